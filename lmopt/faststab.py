@@ -6,9 +6,11 @@ The physical poles of a candidate are the roots of ``det D(s)``,
 
 the eigenvalues of the ``physical`` realisation of :mod:`lmopt.statespace` (size
 ``2n + r q``). Dense eigenvalues cost ``O(n^3)`` per candidate; this module does the
-``O(n^3)`` work once per base model and then costs ``O(n r^2)`` per evaluation of an
-``r x r`` determinant (a few hundred per candidate), a small dense eigenproblem and an
-``O(n^2)`` residual check.
+``O(n^3)`` work once per base model. Per candidate it then costs a few hundred evaluations
+of an ``r x r`` determinant, each ``O(r^2)`` times the number of reference modes near the
+evaluation point (:class:`~lmopt.polesum.PoleSum`: far modes enter through precomputed
+series with a bounded remainder), a small dense eigenproblem and an ``O(N)`` residual
+check through a fixed random projection.
 
 Reference and rank-r update
 ---------------------------
@@ -97,6 +99,7 @@ import scipy.linalg as sla
 
 from lmopt.location import LocationMatrix
 from lmopt.networks import Admittance
+from lmopt.polesum import PoleSum
 from lmopt.statespace import physical_poles
 
 __all__ = [
@@ -276,6 +279,7 @@ class _Candidate:
     b_inf: float
     d: float
     k0: float
+    realisation: tuple[np.ndarray, np.ndarray, np.ndarray]
 
     def h(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``h(s)`` (N/m) and ``h'(s)`` (Ns/m) at complex ``s``."""
@@ -326,6 +330,17 @@ class StabilityPrecompute:
         Budget of evaluations of ``f`` for one argument-principle count.
     auto_dense_below:
         With ``method="auto"``, physical state sizes up to this use dense eigenvalues.
+    grid_density:
+        Initial samples per unit of ``u = asinh(omega / omega_lo)`` on the certifying line
+        (adaptive bisection refines from there; the acceptance tests do not depend on it).
+    sketch_rows, sketch_above:
+        For ``n > sketch_above``, the residual check of a refined pole is computed through a
+        fixed random projection with ``sketch_rows`` rows (``O(rows N)`` instead of
+        ``O(n^2)``; see :meth:`_build_sketch`); 0 rows: always the full residual.
+    series_above:
+        With at least this many reference modes, ``G(s)`` is evaluated by
+        :class:`~lmopt.polesum.PoleSum` (near modes summed, far modes by series with a
+        bounded remainder) instead of the direct modal sum.
 
     Attributes
     ----------
@@ -337,7 +352,11 @@ class StabilityPrecompute:
     reference:
         ``(b_inf, d, k0)`` of the reference: kg, Ns/m, N/m.
     modal_error:
-        Relative error of the modal ``G(s)`` against a direct solve at two test points.
+        Relative error of the modal ``G(s)`` (as evaluated, series included) against a
+        direct solve at three test points.
+    series_error:
+        Relative difference of the series evaluation and the direct modal sum at the same
+        points (0 when the direct sum is used).
     """
 
     def __init__(
@@ -354,6 +373,10 @@ class StabilityPrecompute:
         residual_tol: float = 1e-6,
         max_evaluations: int = 20000,
         auto_dense_below: int = 150,
+        grid_density: float = 1.5,
+        sketch_rows: int = 24,
+        sketch_above: int = 300,
+        series_above: int = 1000,
     ) -> None:
         self.M = np.asarray(M, dtype=float)
         self.C = np.asarray(C, dtype=float)
@@ -367,6 +390,9 @@ class StabilityPrecompute:
         self.residual_tol = float(residual_tol)
         self.max_evaluations = int(max_evaluations)
         self.auto_dense_below = int(auto_dense_below)
+        self.grid_density = float(grid_density)
+        self.series_above = int(series_above)
+        self.series_error = float("nan")
         self.available = False
         self.reason = ""
         self.modal_error = float("nan")
@@ -393,8 +419,11 @@ class StabilityPrecompute:
                 self.reason = ""
                 break
             self.reason = why
+        self._sketch: tuple[np.ndarray, ...] | None = None
         if self.available:
             self._build_reduced(int(n_modes), int(n_least_damped))
+            if sketch_rows and self.n > sketch_above:
+                self._build_sketch(int(sketch_rows))
 
     # -- precompute -----------------------------------------------------------
     def _build_modal(self, Lm: np.ndarray) -> tuple[bool, str]:
@@ -465,6 +494,7 @@ class StabilityPrecompute:
                 err = max(err, float(np.linalg.norm(Gmod - Gd) / max(np.linalg.norm(Gd), 1e-300)))
             return err
 
+        self._ps = None
         self._lam_a, self._Zm_a = lam, self._Zm
         err_full = modal_error()
         if np.any(unseen) and not np.all(unseen):
@@ -472,6 +502,13 @@ class StabilityPrecompute:
             err_cut = modal_error()
             if not err_cut <= max(10.0 * err_full, 1e-12):
                 self._lam_a, self._Zm_a = lam, self._Zm
+        self._ps = PoleSum(self._lam_a, self._Zm_a, exact_below=self.series_above)
+        ps_err = 0.0
+        for st, _ in direct:  # the series against the direct modal sums
+            Gs = self._ps.evaluate(np.array([st]), derivative=False)[0]
+            Ge = self._ps.exact(np.array([st]), derivative=False)[0]
+            ps_err = max(ps_err, float(np.linalg.norm(Gs - Ge) / max(np.linalg.norm(Ge), 1e-300)))
+        self.series_error = ps_err
         self.modal_error = err = modal_error()
         if not np.isfinite(err) or err > 1e-8:
             return False, (
@@ -510,11 +547,18 @@ class StabilityPrecompute:
         self._Cred = T.T @ self.C @ T
         self._Kred = T.T @ self.K @ T
         self._Ured = T.T @ self.U
+        self._Lred = self._Ured @ self._Ured.T
 
     # -- the exact r x r function -----------------------------------------------
     def _G(self, s: np.ndarray) -> np.ndarray:
-        P = 1.0 / (s[:, None] - self._lam_a[None, :])
-        return (P @ self._Zm_a).reshape(s.size, self.r, self.r)
+        """``G(s) = U^T D_ref(s)^-1 U`` (m/N) from the modes: near sums and far series."""
+        s = np.asarray(s, dtype=complex).ravel()
+        if self._ps is None:
+            with np.errstate(all="ignore"):
+                P = 1.0 / (s[:, None] - self._lam_a[None, :])
+            return (P @ self._Zm_a).reshape(s.size, self.r, self.r)
+        G, _ = self._ps.evaluate(s, derivative=False)
+        return G.reshape(s.size, self.r, self.r)
 
     def _eval(
         self, cand: _Candidate, s: np.ndarray, deflate: np.ndarray | None = None
@@ -527,9 +571,9 @@ class StabilityPrecompute:
         s = np.asarray(s, dtype=complex).ravel()
         r = self.r
         with np.errstate(all="ignore"):
-            P = 1.0 / (s[:, None] - self._lam_a[None, :])
-            G = (P @ self._Zm_a).reshape(s.size, r, r)
-            Gp = -((P * P) @ self._Zm_a).reshape(s.size, r, r)
+            Gf, Gpf = self._ps.evaluate(s)
+            G = Gf.reshape(s.size, r, r)
+            Gp = Gpf.reshape(s.size, r, r)
             hs, hp = cand.h(s)
             T = np.eye(r)[None] + hs[:, None, None] * G
             sign, logabs = np.linalg.slogdet(T)
@@ -576,11 +620,34 @@ class StabilityPrecompute:
             sp.b_inf,
             sp.d,
             sp.k0,
+            sp.realisation(),
         )
 
     # -- pieces of the fast path -------------------------------------------------
     def _ritz(self, cand: _Candidate) -> np.ndarray:
-        return physical_poles(self._Mred, self._Cred, self._Kred, _location(self._Ured), cand.adm)
+        """Eigenvalues of the reduced model with the candidate (physical realisation, eq. 31
+        without the outputs): ``[x, v, w_1 .. w_r]``, ``M_p v' = -K_p x - C_p v - U c w``."""
+        Ur, Lr = self._Ured, self._Lred
+        nr, r = Ur.shape
+        A1, b1, c1 = cand.realisation
+        q = A1.shape[0]
+        Mp = self._Mred + cand.b_inf * Lr
+        rhs = [self._Kred + cand.k0 * Lr, self._Cred + cand.d * Lr]
+        if q:
+            rhs.append((Ur[:, :, None] * c1[0][None, None, :]).reshape(nr, r * q))
+        try:
+            Mi = np.linalg.solve(Mp, np.hstack(rhs))
+        except np.linalg.LinAlgError:
+            return physical_poles(self._Mred, self._Cred, self._Kred, _location(Ur), cand.adm)
+        N = 2 * nr + r * q
+        A = np.zeros((N, N))
+        A[:nr, nr : 2 * nr] = np.eye(nr)
+        A[nr : 2 * nr, :] = -Mi
+        for i in range(r):
+            rows = slice(2 * nr + i * q, 2 * nr + (i + 1) * q)
+            A[rows, nr : 2 * nr] = b1 @ Ur[:, [i]].T
+            A[rows, rows] = A1
+        return np.linalg.eigvals(A)
 
     def _newton(self, cand: _Candidate, s0: np.ndarray) -> tuple[np.ndarray, int]:
         """Refine zeros of ``f`` from ``s0``; returns the converged ones and the evaluations."""
@@ -635,18 +702,41 @@ class StabilityPrecompute:
         Tm = np.eye(self.r) + hs[0] * self._G(np.array([p]))[0]
         _, _, vh = np.linalg.svd(Tm)
         alpha = vh[-1].conj()
-        x = self._Vx @ ((self._R @ alpha) / (p - self.lam))
+        c = (self._R @ alpha) / (p - self.lam)  # modal coordinates of x
         pY = p * complex(cand.adm(p))
-        xr = np.column_stack([x.real, x.imag])  # real products: no complex copy of M, C, K
+        Utx = self._L @ c  # U^T x, exact
+        if self._sketch is None:
+            x = self._Vx @ c
+            xr = np.column_stack([x.real, x.imag])  # real products: no complex copy of M, C, K
 
-        def mul(A: np.ndarray) -> np.ndarray:
-            y = A @ xr
-            return y[:, 0] + 1j * y[:, 1]
+            def mul(A: np.ndarray) -> np.ndarray:
+                y = A @ xr
+                return y[:, 0] + 1j * y[:, 1]
 
-        terms = (p * p * mul(self.M), p * mul(self.C), mul(self.K), pY * (self.U @ (self.U.T @ x)))
+            yM, yC, yK, yU = mul(self.M), mul(self.C), mul(self.K), self.U @ Utx
+        else:
+            SM, SC, SK, SU = self._sketch
+            yM, yC, yK, yU = SM @ c, SC @ c, SK @ c, SU @ Utx
+        terms = (p * p * yM, p * yC, yK, pY * yU)
         Dx = terms[0] + terms[1] + terms[2] + terms[3]
         scale = sum(float(np.linalg.norm(t)) for t in terms)
         return float(np.linalg.norm(Dx) / scale) if scale > 0 else float("inf")
+
+    def _build_sketch(self, rows: int) -> None:
+        """Random projections ``W M0 V_x``, ``W C0 V_x``, ``W K0 V_x``, ``W U`` for the residual.
+
+        ``W`` (rows x n, Gaussian, fixed seed) maps every ``n``-vector of the residual to
+        ``rows`` numbers, so the per-candidate residual costs ``O(rows N)`` instead of
+        ``O(n^2)``. For any fixed vector ``y``, ``||W y|| / ||y||`` concentrates around 1
+        (a chi distribution with ``rows`` degrees of freedom: with 24 rows it lies in
+        ``[0.5, 1.5]`` with probability above 0.999), which is ample for a check whose
+        tolerance (1e-6) sits two or more decades above the residual's floor.
+        """
+        rng = np.random.default_rng(20181)
+        W = rng.standard_normal((rows, self.n)) / math.sqrt(rows)
+        Vx = self._Vx
+        SM, SC, SK = ((W @ A) @ Vx for A in (self.M, self.C, self.K))
+        self._sketch = (SM, SC, SK, W @ self.U)
 
     def _local_count(self, cand: _Candidate, p: complex, rho: float) -> tuple[int | None, int]:
         """Certified number of candidate poles in the disc ``|s - p| < rho`` (argument principle).
@@ -659,7 +749,7 @@ class StabilityPrecompute:
             lf, g = self._eval(cand, p + z)
             return lf, g * (1j * z)
 
-        out, n_eval = self._track(ev, np.linspace(0.0, 2.0 * math.pi, 17))
+        out, n_eval = self._track(ev, np.linspace(0.0, 2.0 * math.pi, 9))
         if out is None:
             return None, n_eval
         total = out[0]
@@ -804,7 +894,7 @@ class StabilityPrecompute:
             lf, g = self._eval(cand, s_of(u), deflate)
             return lf, g * (1j * w_lo * np.cosh(u))  # d log f / du
 
-        n0 = max(64, math.ceil(6 * u_max))
+        n0 = max(16, math.ceil(self.grid_density * u_max))
         u0 = np.linspace(0.0, u_max, n0)
         if seeds.size:
             ws = np.abs(seeds.imag)

@@ -282,3 +282,66 @@ def test_random_systems_mostly_fast_and_both_verdicts():
         verdicts.append(pre.analyse(adm).stable)
     assert any(verdicts) and not all(verdicts)
     assert methods.count("fast") >= 0.9 * len(methods), methods
+
+
+# --------------------------------------------------------------------------- large-model paths
+# The series evaluation of G(s) (lmopt.polesum) and the sketched residual are the defaults for
+# large models only; here they are forced on small and medium ones and checked the same way.
+FORCED = {"series_above": 0, "sketch_above": 0}
+
+
+@pytest.mark.parametrize("speed", [30.0, 90.0])
+def test_vehicle_series_and_sketch_paths(speed):
+    veh = build_vehicle(speed, include_primary_lateral=False)
+    M, C, K, U = veh.M0, veh.C0, veh.K0, veh.V_primary
+    pre = StabilityPrecompute(M, C, K, U, **FORCED)
+    assert pre.available and pre._ps.use_series and pre._sketch is not None
+    assert pre.series_error <= 1e-12 and pre.modal_error <= 1e-10
+    for label, adm in DESIGNS:
+        _check_against_dense(pre, M, C, K, U, adm, f"series V={speed} {label}")
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_random_system())
+def test_random_systems_series_and_sketch_paths(case):
+    M, C, K, U, adm, label = case
+    pre = StabilityPrecompute(M, C, K, U, **FORCED)
+    _check_against_dense(pre, M, C, K, U, adm, f"series {label}", require_fast=False)
+
+
+def test_flexible_vehicle_series_path_and_sketched_residual():
+    """A 100-DOF flexible carbody: series path against dense, sketch against full residual."""
+    from lmopt.testmodels import flexible_vehicle
+
+    m = flexible_vehicle(83, 30.0)
+    M, C, K, U = m.M0, m.C0, m.K0, m.V
+    pre = StabilityPrecompute(M, C, K, U, **FORCED)
+    full = StabilityPrecompute(M, C, K, U, sketch_rows=0, series_above=10**9)
+    assert pre._ps.use_series and not full._ps.use_series and full._sketch is None
+    for label, adm in DESIGNS[::4]:
+        _check_against_dense(pre, M, C, K, U, adm, f"flexible {label}")
+        rep, ref = pre.analyse(adm), full.analyse(adm)
+        assert abs(rep.pole - ref.pole) <= 1e-9 * abs(ref.pole)
+        # the sketched residual estimates the full one at the same pole within a small factor
+        cand = full._candidate(adm)
+        r_full = full._residual(cand, ref.pole)
+        r_sketch = pre._residual(cand, ref.pole)
+        assert r_full <= 1e-8 and 0.2 <= r_sketch / max(r_full, 1e-300) <= 5.0, label
+        # a point that is no pole gives a large residual either way
+        off = ref.pole + 0.3 * abs(ref.pole)
+        assert pre._residual(cand, off) > 1e-4 and full._residual(cand, off) > 1e-4
+
+
+def test_reduced_eigenproblem_equals_physical_realisation():
+    """The lean Ritz step equals the dense poles of the reduced physical realisation."""
+    from lmopt.faststab import _location
+
+    veh = build_vehicle(40.0, include_primary_lateral=False)
+    pre = StabilityPrecompute(veh.M0, veh.C0, veh.K0, veh.V_primary, n_modes=6, n_least_damped=2)
+    for label, adm in DESIGNS:
+        got = np.sort_complex(pre._ritz(pre._candidate(adm)))
+        want = np.sort_complex(
+            physical_poles(pre._Mred, pre._Cred, pre._Kred, _location(pre._Ured), adm)
+        )
+        assert got.shape == want.shape, label
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.max(np.abs(want)))
