@@ -161,17 +161,21 @@ def main() -> None:
             tf.append(time.perf_counter() - t0)
         fast_f.append(statistics.median(tf))
         fast_cost.append(J)
-        t0 = time.perf_counter()
-        adm = net.rational(values)
-        if stab_pre is not None:
-            rep = stab_pre.analyse(adm, 0.0)
-            stab_methods.append(rep.method)
-            p_fast = complex(rep.pole)
-        else:
-            pp = physical_poles(model.M0, model.C0, model.K0, loc, adm)
-            stab_methods.append("dense")
-            p_fast = complex(pp[np.argmax(pp.real)])
-        fast_s.append(time.perf_counter() - t0)
+        ts = []
+        for _ in range(max(1, args.fast_repeats // 4)):  # median of repeats, like the cost
+            t0 = time.perf_counter()
+            adm = net.rational(values)
+            if stab_pre is not None:
+                rep = stab_pre.analyse(adm, 0.0)
+                method = rep.method
+                p_fast = complex(rep.pole)
+            else:
+                pp = physical_poles(model.M0, model.C0, model.K0, loc, adm)
+                method = "dense"
+                p_fast = complex(pp[np.argmax(pp.real)])
+            ts.append(time.perf_counter() - t0)
+        stab_methods.append(method)
+        fast_s.append(statistics.median(ts))
         # the same least-damped physical pole from dense eigenvalues (not timed here)
         pp = physical_poles(model.M0, model.C0, model.K0, loc, adm)
         p_ref = pp[np.argmax(pp.real)]

@@ -74,10 +74,17 @@ Per candidate
    :attr:`StabilityReport.method` says which path gave the answer and
    :attr:`StabilityReport.reason` why a fallback happened.
 
-Reference modes the devices cannot see (coupling ``|L_i| |R_i|`` below 1e-13 of the
-largest, e.g. the high bending modes of a flexible carbody) are poles of every candidate
-(they enter the pool of poles as they are) and are left out of the sums for ``G`` when
-the direct-solve check at the precompute shows that costs no accuracy.
+Reference modes the devices cannot see (coupling ``|L_i| |R_i| / |lambda_i|`` below 1e-13
+of the largest, e.g. bending modes with nodes at the device locations) are poles of every
+candidate to within that coupling: they enter the pool of poles as they are, and they are
+left out of the sums for ``G``, replaced by two real poles beyond them whose residues keep
+their first two moments (so the high-frequency limit ``s^2 G -> U^T M_r^-1 U`` stays
+exact). The cut is kept only if ``G`` stays within 1e-6 of the full modal sum on a wide
+grid of the imaginary axis and a damped line, and within 1e-8 of direct solves at the
+test points (:attr:`StabilityPrecompute.cut_error`). Leaving them out changes ``f`` only by
+pole-zero pairs of those modes, which cannot change a count unless a pair straddles the
+line, i.e. unless such a mode lies within its coupling of the line: and then it is in the
+pool.
 
 Residual risk (stated, not hidden): sampling cannot exclude two unknown zeros lying
 within one accepted sub-interval and much closer to the line than its length (a
@@ -295,6 +302,17 @@ class _Candidate:
         return hs, hp
 
 
+@dataclass(frozen=True)
+class _Path:
+    """A path ``t -> s(t)`` for the argument principle: ``s_of``, ``ds/dt``, starting grid ``t0``
+    (increasing) and optional deflation rows ``(p_j, a_j)`` applied on this path only."""
+
+    s_of: Callable[[np.ndarray], np.ndarray]
+    ds_dt: Callable[[np.ndarray], np.ndarray]
+    t0: np.ndarray
+    deflate: np.ndarray | None = None
+
+
 # ---------------------------------------------------------------------------
 # The precompute
 # ---------------------------------------------------------------------------
@@ -357,6 +375,9 @@ class StabilityPrecompute:
     series_error:
         Relative difference of the series evaluation and the direct modal sum at the same
         points (0 when the direct sum is used).
+    n_cut, cut_error:
+        Reference modes left out of the sums for ``G`` (unseen by the devices) and the
+        largest relative change of ``G`` that caused on the check grid.
     """
 
     def __init__(
@@ -369,7 +390,7 @@ class StabilityPrecompute:
         *,
         n_modes: int = 40,
         n_least_damped: int = 10,
-        n_refine: int = 6,
+        n_refine: int = 3,
         residual_tol: float = 1e-6,
         max_evaluations: int = 20000,
         auto_dense_below: int = 150,
@@ -496,11 +517,36 @@ class StabilityPrecompute:
 
         self._ps = None
         self._lam_a, self._Zm_a = lam, self._Zm
-        err_full = modal_error()
+        self.n_cut = 0
+        self.cut_error = 0.0
         if np.any(unseen) and not np.all(unseen):
-            self._lam_a, self._Zm_a = lam[~unseen], self._Zm[~unseen]
+            # sum over the modes the devices see, plus two real poles beyond the unseen ones
+            # whose residues carry the unseen modes' first two moments sum Z_i and
+            # sum Z_i lambda_i (so that s^2 G -> U^T M_r^-1 U stays exact at high frequency)
+            m0 = self._Zm[unseen].sum(axis=0)
+            m1 = (self._Zm[unseen] * lam[unseen, None]).sum(axis=0)
+            mu1, mu2 = -2.0 * float(np.max(mags[unseen])), -4.0 * float(np.max(mags[unseen]))
+            B = (m1 - m0 * mu1) / (mu2 - mu1)
+            lam_cut = np.concatenate([lam[~unseen], [mu1, mu2]])
+            Zm_cut = np.vstack([self._Zm[~unseen], (m0 - B)[None, :], B[None, :]])
+            # against the full modal sum on the imaginary axis and a damped line, up to the
+            # far end of the certifying line
+            w = self.omega_lo * np.logspace(
+                0.0, math.log10(1e6 * self.omega_big / self.omega_lo), 160
+            )
+            grid = np.concatenate([1j * w, -self.omega_lo + 1j * w])
+            with np.errstate(all="ignore"):
+                full = (1.0 / (grid[:, None] - lam[None, :])) @ self._Zm
+                cut = (1.0 / (grid[:, None] - lam_cut[None, :])) @ Zm_cut
+            err_grid = float(
+                np.max(np.linalg.norm(cut - full, axis=1) / np.linalg.norm(full, axis=1))
+            )
+            self._lam_a, self._Zm_a = lam_cut, Zm_cut
             err_cut = modal_error()
-            if not err_cut <= max(10.0 * err_full, 1e-12):
+            if err_grid <= 1e-6 and err_cut <= 1e-8:
+                self.n_cut = int(np.sum(unseen))
+                self.cut_error = err_grid
+            else:
                 self._lam_a, self._Zm_a = lam, self._Zm
         self._ps = PoleSum(self._lam_a, self._Zm_a, exact_below=self.series_above)
         ps_err = 0.0
@@ -585,13 +631,8 @@ class StabilityPrecompute:
                 g = np.full(s.size, np.nan + 0j)
             logf = logabs + 1j * np.angle(sign)
             if deflate is not None and deflate.size:
-                pj, aj = deflate[:, 0], deflate[:, 1]
-                logf = logf + np.sum(
-                    np.log((s[:, None] - aj[None]) / (s[:, None] - pj[None])), axis=1
-                )
-                g = g + np.sum(
-                    1.0 / (s[:, None] - aj[None]) - 1.0 / (s[:, None] - pj[None]), axis=1
-                )
+                dl, dg = _deflation_terms(s, deflate)
+                logf, g = logf + dl, g + dg
         return logf, g
 
     def _candidate(self, adm: Admittance) -> _Candidate:
@@ -738,53 +779,95 @@ class StabilityPrecompute:
         SM, SC, SK = ((W @ A) @ Vx for A in (self.M, self.C, self.K))
         self._sketch = (SM, SC, SK, W @ self.U)
 
+    def _circle(self, p: complex, rho: float) -> _Path:
+        """The circle ``|s - p| = rho`` as a tracked path (9 starting samples)."""
+
+        def s_of(th: np.ndarray) -> np.ndarray:
+            return p + rho * np.exp(1j * th)
+
+        def ds_dt(th: np.ndarray) -> np.ndarray:
+            return 1j * rho * np.exp(1j * th)
+
+        return _Path(s_of, ds_dt, np.linspace(0.0, 2.0 * math.pi, 9))
+
+    def _circle_count(
+        self, cand: _Candidate, p: complex, rho: float, out: tuple[float, complex, complex] | None
+    ) -> int | None:
+        """Candidate poles in ``|s - p| < rho`` from the tracked circle (None: unresolved)."""
+        if out is None:
+            return None
+        w = out[0] / (2.0 * math.pi)
+        if abs(w - round(w)) > 0.1:
+            return None
+        inside_ref = int(np.sum(np.abs(self.lam - p) < rho))
+        inside_dev = int(np.sum(np.abs(cand.device_poles - p) < rho))
+        return int(round(w) + inside_ref + self.r * inside_dev)
+
     def _local_count(self, cand: _Candidate, p: complex, rho: float) -> tuple[int | None, int]:
         """Certified number of candidate poles in the disc ``|s - p| < rho`` (argument principle).
 
         ``rho`` in rad/s; the circle is tracked as in :meth:`_track`.
         """
-
-        def ev(th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            z = rho * np.exp(1j * th)
-            lf, g = self._eval(cand, p + z)
-            return lf, g * (1j * z)
-
-        out, n_eval = self._track(ev, np.linspace(0.0, 2.0 * math.pi, 9))
-        if out is None:
-            return None, n_eval
-        total = out[0]
-        w = total / (2.0 * math.pi)
-        if abs(w - round(w)) > 0.1:
-            return None, n_eval
-        inside_ref = int(np.sum(np.abs(self.lam - p) < rho))
-        inside_dev = int(np.sum(np.abs(cand.device_poles - p) < rho))
-        return int(round(w) + inside_ref + self.r * inside_dev), n_eval
+        (out,), n_eval = self._track(cand, [self._circle(p, rho)])
+        return self._circle_count(cand, p, rho, out), n_eval
 
     def _best(
-        self, cand: _Candidate, zeros: np.ndarray, extra: np.ndarray
+        self, cand: _Candidate, zeros: np.ndarray, extra: np.ndarray, excluded: set[int]
     ) -> tuple[complex | None, float, int, int]:
-        """The largest-real-part pole that passes its checks; refined zeros that fail are dropped.
+        """The largest-real-part pole that passes the residual check.
 
-        A refined zero must pass the residual check and hold at least one candidate pole
-        within ``rho = 1e-8 (|p| + omega_lo)`` (local argument-principle count). ``extra``
-        holds poles known exactly (unseen reference modes, uncancelled device poles).
-        Returns ``(pole, residual, n_dropped, n_evaluations)``.
+        ``zeros`` are refined zeros of ``f`` (each must pass :meth:`_residual`; those that fail
+        are dropped), ``extra`` poles known exactly (unseen reference modes, uncancelled
+        device poles), ``excluded`` indices into ``zeros`` already rejected by their local
+        count. Returns ``(pole, residual, index into the pool, n_dropped)``; the pole is None
+        when nothing passes.
         """
         pool = np.concatenate([zeros, extra])
         dropped = 0
-        n_eval = 0
         for i in np.argsort(-pool.real, kind="stable"):
+            if int(i) in excluded:
+                continue
             p = _upper(pool[i])
             if i >= zeros.size:
-                return p, float("nan"), dropped, n_eval
+                return p, float("nan"), int(i), dropped
             res = self._residual(cand, p)
             if res <= self.residual_tol:
-                cnt, ne = self._local_count(cand, p, 1e-8 * (abs(p) + self.omega_lo))
-                n_eval += ne
-                if cnt is not None and cnt >= 1:
-                    return p, res, dropped, n_eval
+                return p, res, int(i), dropped
             dropped += 1
-        return None, float("nan"), dropped, n_eval
+        return None, float("nan"), -1, dropped
+
+    def _certify(
+        self,
+        cand: _Candidate,
+        p: complex,
+        refined: bool,
+        zeros: np.ndarray,
+        seeds: np.ndarray,
+    ) -> tuple[int | None, int | None, float, int]:
+        """Local count around ``p`` (if ``refined``) and the count right of ``Re p + delta``.
+
+        Both paths are tracked together (:meth:`_track`). Returns ``(local count or None,
+        count right or None, sigma, evaluations)``; the local count is 1 by construction for
+        a pole known exactly (``refined`` False).
+        """
+        rho = 1e-8 * (abs(p) + self.omega_lo)
+        sigma = p.real + rho
+        if seeds.size:
+            # a seed nearly cancelled by a reference mode (distance under a tenth of its
+            # distance to the line) marks a pole-zero pair on one side of the line: its phase
+            # feature is small and cannot change the count, so no sample is placed there
+            near = np.min(np.abs(seeds[:, None] - self.lam[None, :]), axis=1)
+            seeds = seeds[near >= 0.1 * np.maximum(sigma - seeds.real, 0.0)]
+        line = self._line(cand, sigma, _deflation(zeros, sigma, self.omega_lo), seeds)
+        paths = [] if line is None else [line[0]]
+        if refined:
+            paths.append(self._circle(p, rho))
+        if not paths:
+            return (None if refined else 1), None, sigma, 0
+        outs, n_eval = self._track(cand, paths)
+        cnt = None if line is None else self._line_count(cand, sigma, line[1], outs[0])
+        local = self._circle_count(cand, p, rho, outs[-1]) if refined else 1
+        return local, cnt, sigma, n_eval
 
     def count_right_of(
         self, admittance: Admittance, sigma: float, deflate: np.ndarray | None = None
@@ -813,63 +896,110 @@ class StabilityPrecompute:
         return self._count(cand, float(sigma), deflate, seeds=np.zeros(0))
 
     def _track(
-        self, ev: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], t0: np.ndarray
-    ) -> tuple[tuple[float, complex, complex] | None, int]:
-        """Continuous change of ``arg f`` along a path ``t -> s(t)`` by adaptive bisection.
+        self, cand: _Candidate, paths: list[_Path]
+    ) -> tuple[list[tuple[float, complex, complex] | None], int]:
+        """Continuous change of ``arg f`` along paths ``t -> s(t)`` by adaptive bisection.
 
-        ``ev(t)`` returns ``(log f, d log f / dt)`` at the parameters ``t``; ``t0`` is the
-        initial grid (increasing). A sub-interval ``[a, b]`` with midpoint ``m`` is accepted
-        when both half-steps turn by less than pi/4 and the Simpson and trapezoid integrals
-        of ``d log f / dt`` agree with the sampled changes of ``log f`` (0.05 and 0.2);
-        otherwise it is bisected. Returns ``((total phase change, log f(t0[0]),
-        log f(t0[-1])), evaluations)``, the first item None when the budget is exhausted,
-        values are not finite or an interval cannot be resolved.
+        All paths advance together, so each round of bisection is one evaluation of ``f``
+        at the midpoints of every pending sub-interval of every path. A sub-interval
+        ``[a, b]`` with midpoint ``m`` is accepted when both half-steps turn by less than
+        pi/4 and the Simpson and trapezoid integrals of ``d log f / dt`` agree with the
+        sampled changes of ``log f`` (0.05 and 0.2); otherwise it is bisected. Returns, per
+        path, ``(total phase change, log f(t0[0]), log f(t0[-1]))`` or None when values are
+        not finite or an interval cannot be resolved (all pending paths: None when the budget
+        is exhausted), and the number of evaluations.
         """
-        F, D = ev(t0)
-        n_eval = t0.size
-        if not (np.all(np.isfinite(F)) and np.all(np.isfinite(D))):
-            return None, n_eval
-        ua, ub = t0[:-1], t0[1:]
-        Fa, Fb, Da, Db = F[:-1], F[1:], D[:-1], D[1:]
-        total = 0.0
+        n_p = len(paths)
+        sizes = [pa.t0.size for pa in paths]
+        offs = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        t = np.concatenate([pa.t0 for pa in paths])
+        k = np.repeat(np.arange(n_p), sizes)
+        F, D = self._eval_paths(cand, paths, t, k)
+        n_eval = t.size
+        alive = np.ones(n_p, dtype=bool)
+        for i in range(n_p):
+            seg = slice(offs[i], offs[i + 1])
+            if not (np.all(np.isfinite(F[seg])) and np.all(np.isfinite(D[seg]))):
+                alive[i] = False
+        ia = np.concatenate([np.arange(offs[i], offs[i + 1] - 1) for i in range(n_p)])
+        ia = ia.astype(int)
+        ua, ub, ka = t[ia], t[ia + 1], k[ia]
+        Fa, Fb, Da, Db = F[ia], F[ia + 1], D[ia], D[ia + 1]
+        keep = alive[ka]
+        ua, ub, ka, Fa, Fb, Da, Db = (x[keep] for x in (ua, ub, ka, Fa, Fb, Da, Db))
+        total = np.zeros(n_p)
         q4 = math.pi / 4
-        min_width = 1e-14 * max(float(t0[-1] - t0[0]), 1e-300)
+        min_width = np.array([1e-14 * max(float(pa.t0[-1] - pa.t0[0]), 1e-300) for pa in paths])
         while ua.size:
             if n_eval + ua.size > self.max_evaluations:
-                return None, n_eval
+                alive[np.unique(ka)] = False
+                break
             um = 0.5 * (ua + ub)
-            Fm, Dm = ev(um)
+            Fm, Dm = self._eval_paths(cand, paths, um, ka)
             n_eval += um.size
-            if not (np.all(np.isfinite(Fm)) and np.all(np.isfinite(Dm))):
-                return None, n_eval
+            fin = np.isfinite(Fm) & np.isfinite(Dm)
+            if not np.all(fin):
+                alive[np.unique(ka[~fin])] = False
             d1 = (Fm.real - Fa.real) + 1j * _wrap(Fm.imag - Fa.imag)
             d2 = (Fb.real - Fm.real) + 1j * _wrap(Fb.imag - Fm.imag)
             h = ub - ua
             simpson = h / 6.0 * (Da + 4.0 * Dm + Db)
             t1 = h / 4.0 * (Da + Dm)
             t2 = h / 4.0 * (Dm + Db)
-            ok = (
-                (np.abs(d1.imag) < q4)
-                & (np.abs(d2.imag) < q4)
-                & (np.abs(simpson - (d1 + d2)) < 0.05)
-                & (np.abs(t1 - d1) < 0.2)
-                & (np.abs(t2 - d2) < 0.2)
-            )
-            total += float(np.sum(d1.imag[ok] + d2.imag[ok]))
+            with np.errstate(invalid="ignore"):
+                ok = (
+                    (np.abs(d1.imag) < q4)
+                    & (np.abs(d2.imag) < q4)
+                    & (np.abs(simpson - (d1 + d2)) < 0.05)
+                    & (np.abs(t1 - d1) < 0.2)
+                    & (np.abs(t2 - d2) < 0.2)
+                    & fin
+                )
+            np.add.at(total, ka[ok], d1.imag[ok] + d2.imag[ok])
             bad = ~ok
-            if np.any(bad & (h < min_width)):
-                return None, n_eval
-            ua, um_, ub = ua[bad], um[bad], ub[bad]
-            Fa, Fm_, Fb = Fa[bad], Fm[bad], Fb[bad]
-            Da, Dm_, Db = Da[bad], Dm[bad], Db[bad]
+            narrow = bad & (h < min_width[ka])
+            if np.any(narrow):
+                alive[np.unique(ka[narrow])] = False
+            sel = bad & alive[ka]
+            ua, um_, ub, kk = ua[sel], um[sel], ub[sel], ka[sel]
+            Fa, Fm_, Fb = Fa[sel], Fm[sel], Fb[sel]
+            Da, Dm_, Db = Da[sel], Dm[sel], Db[sel]
             ua, ub = np.concatenate([ua, um_]), np.concatenate([um_, ub])
+            ka = np.concatenate([kk, kk])
             Fa, Fb = np.concatenate([Fa, Fm_]), np.concatenate([Fm_, Fb])
             Da, Db = np.concatenate([Da, Dm_]), np.concatenate([Dm_, Db])
-        return (total, complex(F[0]), complex(F[-1])), n_eval
+        out: list[tuple[float, complex, complex] | None] = []
+        for i in range(n_p):
+            out.append(
+                (float(total[i]), complex(F[offs[i]]), complex(F[offs[i + 1] - 1]))
+                if alive[i]
+                else None
+            )
+        return out, n_eval
 
-    def _count(
+    def _eval_paths(
+        self, cand: _Candidate, paths: list[_Path], t: np.ndarray, k: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``log f`` and ``d log f / dt`` at parameters ``t`` of paths ``k`` (one ``f`` call)."""
+        s = np.empty(t.size, dtype=complex)
+        ds = np.empty(t.size, dtype=complex)
+        masks = [k == i for i in range(len(paths))]
+        for pa, m in zip(paths, masks, strict=True):
+            if np.any(m):
+                s[m] = pa.s_of(t[m])
+                ds[m] = pa.ds_dt(t[m])
+        lf, g = self._eval(cand, s)
+        for pa, m in zip(paths, masks, strict=True):
+            if pa.deflate is not None and pa.deflate.size and np.any(m):
+                dl, dg = _deflation_terms(s[m], pa.deflate)
+                lf[m] += dl
+                g[m] += dg
+        return lf, g * ds
+
+    def _line(
         self, cand: _Candidate, sigma: float, deflate: np.ndarray | None, seeds: np.ndarray
-    ) -> tuple[int | None, int]:
+    ) -> tuple[_Path, complex] | None:
+        """The line ``Re s = sigma`` as a tracked path, and ``c = f(i inf)`` (None: c = 0)."""
         w_lo = self.omega_lo
         gm = float(np.linalg.norm(self._Gm, 2))
         w_big = max(
@@ -881,18 +1011,17 @@ class StabilityPrecompute:
         )
         if deflate is not None and deflate.size:
             w_big = max(w_big, float(np.max(np.abs(deflate))))
-        c = np.linalg.det(np.eye(self.r) + cand.db * self._Gm)
+        c = complex(np.linalg.det(np.eye(self.r) + cand.db * self._Gm))
         if not np.isfinite(c) or c == 0:
-            return None, 0
+            return None
         w_max = 1e5 * w_big
         u_max = math.asinh(w_max / w_lo)
 
         def s_of(u: np.ndarray) -> np.ndarray:
             return sigma + 1j * w_lo * np.sinh(u)
 
-        def ev(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            lf, g = self._eval(cand, s_of(u), deflate)
-            return lf, g * (1j * w_lo * np.cosh(u))  # d log f / du
+        def ds_du(u: np.ndarray) -> np.ndarray:
+            return 1j * w_lo * np.cosh(u)
 
         n0 = max(16, math.ceil(self.grid_density * u_max))
         u0 = np.linspace(0.0, u_max, n0)
@@ -901,28 +1030,42 @@ class StabilityPrecompute:
             ws = ws[(ws > 0) & (ws < w_max)]
             us = np.arcsinh(ws / w_lo)
             u0 = np.unique(np.concatenate([u0, us]))
-        out, n_eval = self._track(ev, u0)
+        return _Path(s_of, ds_du, u0, deflate), c
+
+    def _line_count(
+        self, cand: _Candidate, sigma: float, c: complex, out: tuple[float, complex, complex] | None
+    ) -> int | None:
+        """Candidate poles right of ``Re s = sigma`` from the tracked line (None: unresolved)."""
         if out is None:
-            return None, n_eval
+            return None
         total, F0, F_end = out
         # far end: f -> c
-        f_end = np.exp(F_end - np.log(complex(c)))
+        f_end = np.exp(F_end - np.log(c))
         if abs(f_end - 1.0) > 0.05:
-            return None, n_eval
+            return None
         total += _wrap(float(np.angle(1.0 / f_end)))
-        phase0 = float(F0.imag)
-        total_from_start = total
-        # start on the real axis: f(sigma) real, so phase0 is 0 or pi; end at arg c
-        end_phase = phase0 + total_from_start
+        # start on the real axis: f(sigma) real, so its phase is 0 or pi; end at arg c
+        end_phase = float(F0.imag) + total
         if abs(_wrap(end_phase - float(np.angle(c)))) > 0.1:
-            return None, n_eval
-        w = -total_from_start / math.pi
+            return None
+        w = -total / math.pi
         wi = round(w)
         if abs(w - wi) > 0.1:
-            return None, n_eval
+            return None
         p_ref = int(np.sum(self.lam.real > sigma))
         z_dev = int(np.sum(cand.device_poles.real > sigma))
-        return int(wi + p_ref + self.r * z_dev), n_eval
+        return int(wi + p_ref + self.r * z_dev)
+
+    def _count(
+        self, cand: _Candidate, sigma: float, deflate: np.ndarray | None, seeds: np.ndarray
+    ) -> tuple[int | None, int]:
+        """Certified number of candidate poles with ``Re s > sigma`` (None: unresolved)."""
+        line = self._line(cand, sigma, deflate, seeds)
+        if line is None:
+            return None, 0
+        path, c = line
+        (out,), n_eval = self._track(cand, [path])
+        return self._line_count(cand, sigma, c, out), n_eval
 
     # -- public ---------------------------------------------------------------
     def analyse(
@@ -976,20 +1119,24 @@ class StabilityPrecompute:
             z, ne = self._newton(cand, starts)
             n_eval += ne
             zeros = _merge(zeros, z, self.omega_lo)
-            p, res, dropped, ne = self._best(cand, zeros, np.array(extra, dtype=complex))
-            n_eval += ne
-            if p is None:
-                why = (
-                    f"no refined pole passed its checks ({dropped} rejected)"
-                    if dropped
-                    else "no pole found"
-                )
-            else:
-                delta = 1e-8 * (abs(p) + self.omega_lo)
-                sigma = p.real + delta
-                defl = _deflation(zeros, sigma, self.omega_lo)
-                cnt, ne = self._count(cand, sigma, defl, seeds=np.concatenate([zeros, up]))
+            excluded: set[int] = set()
+            extra_a = np.array(extra, dtype=complex)
+            seeds = np.concatenate([zeros, up])
+            while True:
+                p, res, i, dropped = self._best(cand, zeros, extra_a, excluded)
+                if p is None:
+                    n_rej = dropped + len(excluded)
+                    why = (
+                        f"no refined pole passed its checks ({n_rej} rejected)"
+                        if n_rej
+                        else "no pole found"
+                    )
+                    break
+                local, cnt, sigma, ne = self._certify(cand, p, i < zeros.size, zeros, seeds)
                 n_eval += ne
+                if local is None or local < 1:  # no pole of the candidate at p after all
+                    excluded.add(i)
+                    continue
                 if cnt == 0:
                     return StabilityReport(
                         pole=p,
@@ -1007,6 +1154,7 @@ class StabilityPrecompute:
                     if cnt is None
                     else f"{cnt} pole(s) right of the line Re s = {sigma:.6g} not found"
                 )
+                break
             if tried_all or up.size <= self.n_refine:
                 break
             tried_all = True
@@ -1041,6 +1189,15 @@ def _merge(a: np.ndarray, b: np.ndarray, floor: float) -> np.ndarray:
         if all(abs(z - y) > 1e-9 * (abs(z) + floor) for y in out):
             out.append(complex(z))
     return np.array(out, dtype=complex)
+
+
+def _deflation_terms(s: np.ndarray, deflate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``log prod (s - a_j) / (s - p_j)`` and its derivative, rows ``(p_j, a_j)``."""
+    pj, aj = deflate[:, 0], deflate[:, 1]
+    with np.errstate(all="ignore"):
+        dl = np.sum(np.log((s[:, None] - aj[None]) / (s[:, None] - pj[None])), axis=1)
+        dg = np.sum(1.0 / (s[:, None] - aj[None]) - 1.0 / (s[:, None] - pj[None]), axis=1)
+    return dl, dg
 
 
 def _deflation(zeros: np.ndarray, sigma: float, floor: float) -> np.ndarray:

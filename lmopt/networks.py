@@ -71,6 +71,20 @@ def _trim(p: np.ndarray) -> np.ndarray:
     return p[nz[0] :].copy() if nz.size else np.zeros(1)
 
 
+def _pmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Product of two polynomials (``numpy.polymul`` without its poly1d detour)."""
+    return np.convolve(a, b)
+
+
+def _padd(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Sum of two polynomials, highest power first."""
+    if a.size < b.size:
+        a, b = b, a
+    out = a.astype(float, copy=True)
+    out[a.size - b.size :] += b
+    return out
+
+
 def _strip_s(p: np.ndarray) -> tuple[np.ndarray, int]:
     """Split ``p(s) = s^m q(s)`` with ``q(0) != 0``; returns ``(q, m)``."""
     p = _trim(p)
@@ -145,16 +159,29 @@ class Admittance:
         return Admittance(num / lead, den / lead)
 
     # -- arithmetic for series-parallel composition --------------------------
-    def parallel(self, other: Admittance) -> Admittance:
-        """Admittances in parallel add."""
-        num = np.polyadd(np.polymul(self.num, other.den), np.polymul(other.num, self.den))
-        return Admittance(_trim(num), _trim(np.polymul(self.den, other.den))).cancelled()
+    def parallel(self, other: Admittance, *, cancel: bool = True) -> Admittance:
+        """Admittances in parallel add (``cancel=False``: only common powers of s cancelled)."""
+        num = _padd(_pmul(self.num, other.den), _pmul(other.num, self.den))
+        out = Admittance(_trim(num), _trim(_pmul(self.den, other.den)))
+        return out.cancelled() if cancel else out._s_cancelled()
 
-    def series(self, other: Admittance) -> Admittance:
+    def series(self, other: Admittance, *, cancel: bool = True) -> Admittance:
         """In series the reciprocals add: Y = Y1 Y2 / (Y1 + Y2)."""
-        num = np.polymul(self.num, other.num)
-        den = np.polyadd(np.polymul(self.den, other.num), np.polymul(other.den, self.num))
-        return Admittance(_trim(num), _trim(den)).cancelled()
+        num = _pmul(self.num, other.num)
+        den = _padd(_pmul(self.den, other.num), _pmul(other.den, self.num))
+        out = Admittance(_trim(num), _trim(den))
+        return out.cancelled() if cancel else out._s_cancelled()
+
+    def _s_cancelled(self) -> Admittance:
+        """Common powers of s cancelled exactly (no root finding); not normalised."""
+        num, mn = _strip_s(self.num)
+        den, md = _strip_s(self.den)
+        if not np.any(den):
+            raise ValueError("admittance denominator is zero")
+        m = min(mn, md)
+        return Admittance(
+            np.concatenate([num, np.zeros(mn - m)]), np.concatenate([den, np.zeros(md - m)])
+        )
 
     def over_s(self) -> Admittance:
         """``Y'(s) = Y(s) / s``: force per relative acceleration (kg)."""
@@ -493,10 +520,14 @@ class Network:
             parts = [build(c) for c in node.children]
             acc = parts[0]
             for p in parts[1:]:
-                acc = acc.parallel(p) if node.op == "parallel" else acc.series(p)
+                if node.op == "parallel":
+                    acc = acc.parallel(p, cancel=False)
+                else:
+                    acc = acc.series(p, cancel=False)
             return acc
 
-        return build(self.tree)
+        # intermediate results cancel powers of s only; common roots once, at the end
+        return build(self.tree).cancelled()
 
     def admittance(
         self, s: complex | np.ndarray, values: Mapping[str, float] | Sequence[float] | None = None

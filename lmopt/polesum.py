@@ -226,9 +226,10 @@ class PoleSum:
         s = np.asarray(s, dtype=complex).ravel()
         with np.errstate(all="ignore"):
             D = 1.0 / (s[:, None] - self.poles[None, :])
-            G = D @ self.residues
-            Gp = -((D * D) @ self.residues) if derivative else None
-        return G, Gp
+            if not derivative:
+                return D @ self.residues, None
+            out = np.concatenate([D, D * D]) @ self.residues
+        return out[: s.size], -out[s.size :]
 
     def bound(self, s: np.ndarray) -> np.ndarray:
         """Bound on ``||G_series(s) - G(s)||`` (2-norm of the flattened rows) at ``s``."""
