@@ -76,15 +76,19 @@ Per candidate
 
 Reference modes the devices cannot see (coupling ``|L_i| |R_i| / |lambda_i|`` below 1e-13
 of the largest, e.g. bending modes with nodes at the device locations) are poles of every
-candidate to within that coupling: they enter the pool of poles as they are, and they are
-left out of the sums for ``G``, replaced by two real poles beyond them whose residues keep
-their first two moments (so the high-frequency limit ``s^2 G -> U^T M_r^-1 U`` stays
-exact). The cut is kept only if ``G`` stays within 1e-6 of the full modal sum on a wide
-grid of the imaginary axis and a damped line, and within 1e-8 of direct solves at the
-test points (:attr:`StabilityPrecompute.cut_error`). Leaving them out changes ``f`` only by
-pole-zero pairs of those modes, which cannot change a count unless a pair straddles the
-line, i.e. unless such a mode lies within its coupling of the line: and then it is in the
-pool.
+candidate to within that coupling and enter the pool of poles as they are.
+
+Newton's method, the local circle and the residual use every mode. The certifying line, which
+needs the phase of ``f`` and not its last digits, leaves out the near terms of weakly coupled
+modes (those contributing at most 1e-7 of ``G`` even at their own resonance): with few modes
+left, a direct sum over them plus three real poles that carry the others' first three
+moments (keeping ``s^2 G -> U^T M_r^-1 U`` exact); with many, :class:`~lmopt.polesum.PoleSum` with
+all modes in its far series. This line ``G`` is used only if it stays within 1e-6 of the
+full modal sum on a wide grid (imaginary axis, a damped line and every mode frequency;
+:attr:`StabilityPrecompute.cut_error`). A relative change that small in ``G`` changes ``f``
+by far less than ``|f|`` wherever ``I + h G`` is not nearly singular, so it cannot change the
+winding number unless a candidate pole lies within about that distance of the line: the
+pole being certified is deflated and resolved with every mode.
 
 Residual risk (stated, not hidden): sampling cannot exclude two unknown zeros lying
 within one accepted sub-interval and much closer to the line than its length (a
@@ -311,6 +315,7 @@ class _Path:
     ds_dt: Callable[[np.ndarray], np.ndarray]
     t0: np.ndarray
     deflate: np.ndarray | None = None
+    line: bool = False
 
 
 # ---------------------------------------------------------------------------
@@ -376,8 +381,8 @@ class StabilityPrecompute:
         Relative difference of the series evaluation and the direct modal sum at the same
         points (0 when the direct sum is used).
     n_cut, cut_error:
-        Reference modes left out of the sums for ``G`` (unseen by the devices) and the
-        largest relative change of ``G`` that caused on the check grid.
+        Weakly coupled modes whose near terms the certifying line leaves out, and the largest
+        relative change of ``G`` that causes on the check grid (0 when none are left out).
     """
 
     def __init__(
@@ -498,6 +503,8 @@ class StabilityPrecompute:
         cmax = float(np.max(coup)) if coup.size else 0.0
         unseen = coup <= 1e-13 * cmax if cmax > 0 else np.ones(lam.size, dtype=bool)
         self._fixed = lam[unseen]
+        self._fixed_by_imag = self._fixed[np.argsort(self._fixed.imag, kind="stable")]
+        self._lam_by_imag = lam[np.argsort(lam.imag, kind="stable")]
         w_mid = float(np.sqrt(self.omega_lo * 10.0 * np.median(mags[mags > 0]))) if nz.size else 1.0
         tests = np.array([1j * w_mid, w_mid * (-0.05 + 0.7j), 10j * w_mid])
         direct = []
@@ -519,36 +526,43 @@ class StabilityPrecompute:
         self._lam_a, self._Zm_a = lam, self._Zm
         self.n_cut = 0
         self.cut_error = 0.0
-        if np.any(unseen) and not np.all(unseen):
-            # sum over the modes the devices see, plus two real poles beyond the unseen ones
-            # whose residues carry the unseen modes' first two moments sum Z_i and
-            # sum Z_i lambda_i (so that s^2 G -> U^T M_r^-1 U stays exact at high frequency)
-            m0 = self._Zm[unseen].sum(axis=0)
-            m1 = (self._Zm[unseen] * lam[unseen, None]).sum(axis=0)
-            mu1, mu2 = -2.0 * float(np.max(mags[unseen])), -4.0 * float(np.max(mags[unseen]))
-            B = (m1 - m0 * mu1) / (mu2 - mu1)
-            lam_cut = np.concatenate([lam[~unseen], [mu1, mu2]])
-            Zm_cut = np.vstack([self._Zm[~unseen], (m0 - B)[None, :], B[None, :]])
-            # against the full modal sum on the imaginary axis and a damped line, up to the
-            # far end of the certifying line
-            w = self.omega_lo * np.logspace(
-                0.0, math.log10(1e6 * self.omega_big / self.omega_lo), 160
-            )
-            grid = np.concatenate([1j * w, -self.omega_lo + 1j * w])
-            with np.errstate(all="ignore"):
-                full = (1.0 / (grid[:, None] - lam[None, :])) @ self._Zm
-                cut = (1.0 / (grid[:, None] - lam_cut[None, :])) @ Zm_cut
-            err_grid = float(
-                np.max(np.linalg.norm(cut - full, axis=1) / np.linalg.norm(full, axis=1))
-            )
-            self._lam_a, self._Zm_a = lam_cut, Zm_cut
-            err_cut = modal_error()
-            if err_grid <= 1e-6 and err_cut <= 1e-8:
-                self.n_cut = int(np.sum(unseen))
-                self.cut_error = err_grid
-            else:
-                self._lam_a, self._Zm_a = lam, self._Zm
+        near = self._near_mask(lam, self._Zm, mags)
         self._ps = PoleSum(self._lam_a, self._Zm_a, exact_below=self.series_above)
+        self._ps_line = self._ps
+        self._cut_moduli = np.zeros(0)
+        self._cut_err_upto = np.zeros(0)
+        if near is not None and not np.all(near):
+            # for the certifying line only: modes whose contribution is small even at their own
+            # resonance stay in the far series but are left out of the near sums, if G stays
+            # within 1e-6 of the full modal sum on a wide grid (imaginary axis, a damped line,
+            # every mode frequency)
+            ps_cut = self._line_sum(lam, self._Zm, mags, near)
+            w = self.omega_lo * np.logspace(
+                0.0, math.log10(1e5 * self.omega_big / self.omega_lo), 160
+            )
+            grid = np.concatenate([1j * w, -self.omega_lo + 1j * w, 1j * np.abs(lam.imag)])
+            grid = grid[grid != 0]
+            zn = np.linalg.norm(self._Zm, axis=1)
+            err = 0.0
+            errs = []
+            for k in range(0, grid.size, 256):  # in blocks: points x modes stays small
+                g = grid[k : k + 256]
+                full = self._ps.exact(g, derivative=False)[0]
+                cut = ps_cut.evaluate(g, derivative=False)[0]
+                # the direct sum's own rounding: eps times the sum of its terms' magnitudes
+                with np.errstate(all="ignore"):
+                    terms = (1.0 / np.abs(g[:, None] - lam[None, :])) @ zn
+                nf = np.linalg.norm(full, axis=1)
+                e = np.linalg.norm(cut - full, axis=1) / (nf + 1e-13 * terms)
+                err = max(err, float(np.max(e)))
+                errs.append(e)
+            if err <= 1e-6:
+                self._ps_line, self.n_cut, self.cut_error = ps_cut, int(np.sum(~near)), err
+                # largest error at moduli up to each grid modulus: where the cut G is as good
+                # as the full one (the local circle around a pole may then use it too)
+                order = np.argsort(np.abs(grid))
+                self._cut_moduli = np.abs(grid)[order]
+                self._cut_err_upto = np.maximum.accumulate(np.concatenate(errs)[order])
         ps_err = 0.0
         for st, _ in direct:  # the series against the direct modal sums
             Gs = self._ps.evaluate(np.array([st]), derivative=False)[0]
@@ -562,6 +576,50 @@ class StabilityPrecompute:
                 "defective reference modes, e.g. rigid-body modes the devices do not restrain"
             )
         return True, ""
+
+    def _line_sum(
+        self, lam: np.ndarray, Zm: np.ndarray, mags: np.ndarray, near: np.ndarray
+    ) -> PoleSum:
+        """``G`` for the certifying line without the near terms of the modes not in ``near``.
+
+        Few modes left: direct sums over them plus three real poles (at 0.5, 1 and 2 times
+        the others' largest modulus) whose residues keep the others' first three moments
+        ``sum Z_i lambda_i^k``, k = 0, 1, 2 (so ``s^2 G -> U^T M_r^-1 U`` stays exact).
+        Many: :class:`PoleSum` with every mode in its far series and only ``near`` in its
+        near sums.
+        """
+        if int(np.sum(near)) >= self.series_above:
+            return PoleSum(lam, Zm, exact_below=self.series_above, near=near)
+        out = ~near
+        top = float(np.max(mags[out]))
+        x = lam[out] / top
+        moments = np.vstack([(Zm[out] * (x**k)[:, None]).sum(axis=0) for k in range(3)])
+        mu = np.array([-0.5, -1.0, -2.0])  # in units of top: sum_j R_j mu_j^k = moment k
+        R = np.linalg.solve(np.vander(mu, 3, increasing=True).T, moments)
+        lam_c = np.concatenate([lam[near], mu * top])
+        Zm_c = np.vstack([Zm[near], R])
+        return PoleSum(lam_c, Zm_c, exact_below=self.series_above)
+
+    def _near_mask(self, lam: np.ndarray, Zm: np.ndarray, mags: np.ndarray) -> np.ndarray | None:
+        """Modes worth summing exactly near their resonance (False: negligible there too).
+
+        A mode is negligible when ``|Z_i| / (d_i |G(i |Im lambda_i|)|) <= 1e-7``, its largest
+        contribution (at resonance, ``d_i = |Re lambda_i|``) relative to ``G`` there.
+        """
+        N = lam.size
+        if N < 2:
+            return None
+        zn = np.linalg.norm(Zm, axis=1)
+        w = np.abs(lam.imag)
+        pts = 1j * np.where(w > 0, w, mags)
+        ps = PoleSum(lam, Zm, exact_below=10**9)  # direct sums (O(N^2), once)
+        if N > 1000:
+            ps = PoleSum(lam, Zm, exact_below=0)
+        with np.errstate(all="ignore"):
+            gn = np.linalg.norm(ps.evaluate(pts, derivative=False)[0], axis=1)
+            d = np.maximum(np.abs(lam.real), 1e-9 * (mags + self.omega_lo))
+            ratio = zn / (d * gn)
+        return ~(np.isfinite(ratio) & (ratio <= 1e-7))
 
     def _build_reduced(self, n_modes: int, n_least: int) -> None:
         n, lam = self.n, self.lam
@@ -607,7 +665,11 @@ class StabilityPrecompute:
         return G.reshape(s.size, self.r, self.r)
 
     def _eval(
-        self, cand: _Candidate, s: np.ndarray, deflate: np.ndarray | None = None
+        self,
+        cand: _Candidate,
+        s: np.ndarray,
+        deflate: np.ndarray | None = None,
+        ps: PoleSum | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """``log f(s)`` (principal phase) and ``f'/f`` at ``s``, optionally deflated.
 
@@ -617,7 +679,7 @@ class StabilityPrecompute:
         s = np.asarray(s, dtype=complex).ravel()
         r = self.r
         with np.errstate(all="ignore"):
-            Gf, Gpf = self._ps.evaluate(s)
+            Gf, Gpf = (self._ps if ps is None else ps).evaluate(s)
             G = Gf.reshape(s.size, r, r)
             Gp = Gpf.reshape(s.size, r, r)
             hs, hp = cand.h(s)
@@ -788,7 +850,19 @@ class StabilityPrecompute:
         def ds_dt(th: np.ndarray) -> np.ndarray:
             return 1j * rho * np.exp(1j * th)
 
-        return _Path(s_of, ds_dt, np.linspace(0.0, 2.0 * math.pi, 9))
+        # the line's G is used on the circle too where its error is below 1e-11 (the circle's
+        # radius is 1e-8 |p|: |f| on it is about 1e-8 of its size, far above that change)
+        use_cut = self._cut_err_below(abs(p) + rho) <= 1e-11
+        return _Path(s_of, ds_dt, np.linspace(0.0, 2.0 * math.pi, 9), line=use_cut)
+
+    def _cut_err_below(self, modulus: float) -> float:
+        """Largest checked error of the line's ``G`` at moduli up to the next grid point."""
+        if self._ps_line is self._ps:
+            return 0.0
+        j = int(np.searchsorted(self._cut_moduli, modulus, side="left"))
+        if j >= self._cut_moduli.size or j == 0:
+            return float("inf") if j >= self._cut_moduli.size else float(self._cut_err_upto[0])
+        return float(self._cut_err_upto[j])
 
     def _circle_count(
         self, cand: _Candidate, p: complex, rho: float, out: tuple[float, complex, complex] | None
@@ -856,7 +930,7 @@ class StabilityPrecompute:
             # a seed nearly cancelled by a reference mode (distance under a tenth of its
             # distance to the line) marks a pole-zero pair on one side of the line: its phase
             # feature is small and cannot change the count, so no sample is placed there
-            near = np.min(np.abs(seeds[:, None] - self.lam[None, :]), axis=1)
+            near = _nearest_distance(seeds, self._lam_by_imag)
             seeds = seeds[near >= 0.1 * np.maximum(sigma - seeds.real, 0.0)]
         line = self._line(cand, sigma, _deflation(zeros, sigma, self.omega_lo), seeds)
         paths = [] if line is None else [line[0]]
@@ -988,7 +1062,17 @@ class StabilityPrecompute:
             if np.any(m):
                 s[m] = pa.s_of(t[m])
                 ds[m] = pa.ds_dt(t[m])
-        lf, g = self._eval(cand, s)
+        if self._ps_line is self._ps:
+            lf, g = self._eval(cand, s)
+        else:  # the line with the near-sum cut, the rest (circles) with every mode
+            on_line = np.zeros(t.size, dtype=bool)
+            for pa, m in zip(paths, masks, strict=True):
+                on_line |= m & pa.line
+            lf = np.empty(t.size, dtype=complex)
+            g = np.empty(t.size, dtype=complex)
+            for sel, ps in ((on_line, self._ps_line), (~on_line, self._ps)):
+                if np.any(sel):
+                    lf[sel], g[sel] = self._eval(cand, s[sel], ps=ps)
         for pa, m in zip(paths, masks, strict=True):
             if pa.deflate is not None and pa.deflate.size and np.any(m):
                 dl, dg = _deflation_terms(s[m], pa.deflate)
@@ -1030,7 +1114,7 @@ class StabilityPrecompute:
             ws = ws[(ws > 0) & (ws < w_max)]
             us = np.arcsinh(ws / w_lo)
             u0 = np.unique(np.concatenate([u0, us]))
-        return _Path(s_of, ds_du, u0, deflate), c
+        return _Path(s_of, ds_du, u0, deflate, line=True), c
 
     def _line_count(
         self, cand: _Candidate, sigma: float, c: complex, out: tuple[float, complex, complex] | None
@@ -1104,12 +1188,14 @@ class StabilityPrecompute:
         up = ritz[ritz.imag >= -1e-12 * (np.abs(ritz) + self.omega_lo)]
         fixed = self._fixed
         if fixed.size and up.size:
-            dist = np.min(np.abs(up[:, None] - fixed[None, :]), axis=1)
+            dist = _nearest_distance(up, self._fixed_by_imag)
             up = up[dist > 1e-8 * (np.abs(up) + self.omega_lo)]
         up = up[np.argsort(-up.real, kind="stable")]
-        extra = list(fixed)
+        # poles known exactly: only the one with the largest real part can be reached first
+        known = fixed
         if self.rank_U < self.r and cand.device_poles.size:
-            extra += list(cand.device_poles)
+            known = np.concatenate([fixed, cand.device_poles])
+        extra = [complex(known[int(np.argmax(known.real))])] if known.size else []
         n_eval = 0
         why = ""
         tried_all = False
@@ -1189,6 +1275,17 @@ def _merge(a: np.ndarray, b: np.ndarray, floor: float) -> np.ndarray:
         if all(abs(z - y) > 1e-9 * (abs(z) + floor) for y in out):
             out.append(complex(z))
     return np.array(out, dtype=complex)
+
+
+def _nearest_distance(z: np.ndarray, by_imag: np.ndarray, k: int = 8) -> np.ndarray:
+    """Distance from each ``z`` to the nearest of ``by_imag`` (sorted by imaginary part),
+    searched among the ``k`` neighbours in imaginary part on each side: an upper bound on
+    the true distance, exact unless more than ``k`` points crowd one imaginary part."""
+    if by_imag.size == 0:
+        return np.full(z.size, np.inf)
+    j = np.searchsorted(by_imag.imag, z.imag)
+    idx = np.clip(j[:, None] + np.arange(-k, k)[None, :], 0, by_imag.size - 1)
+    return np.min(np.abs(z[:, None] - by_imag[idx]), axis=1)
 
 
 def _deflation_terms(s: np.ndarray, deflate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -60,6 +60,11 @@ class PoleSum:
         Target for ``rho^K / (1 - rho)``, which fixes the number of series terms ``K``.
     exact_below:
         With fewer poles than this, :meth:`evaluate` sums directly (cheaper for small N).
+        Counted over the poles eligible for near sums when ``near`` is given.
+    near:
+        Optional mask (N,) of the poles summed exactly when near a point; the others enter
+        only through the series and are left out when near (for poles whose contribution is
+        negligible even at resonance: a weakly coupled mode). Default: all.
     """
 
     def __init__(
@@ -71,6 +76,7 @@ class PoleSum:
         ratio: float = 2.0**0.25,
         tol: float = 1e-15,
         exact_below: int = 1000,
+        near: np.ndarray | None = None,
     ) -> None:
         if not 0.0 < rho < 1.0:
             raise ValueError(f"rho must lie in (0, 1), got {rho}")
@@ -83,7 +89,14 @@ class PoleSum:
         self.residues = Z[order]
         self.order = order
         self.rho = float(rho)
-        self.use_series = lam.size >= exact_below
+        eligible = np.ones(lam.size, bool) if near is None else np.asarray(near, bool).ravel()
+        if eligible.size != lam.size:
+            raise ValueError(f"near has {eligible.size} entries for {lam.size} poles")
+        eligible = eligible[order]
+        self.n_dropped_near = int(np.sum(~eligible))
+        self._near_idx = np.flatnonzero(eligible)
+        self._cum_near = np.concatenate([[0], np.cumsum(eligible)]).astype(int)
+        self.use_series = int(np.sum(eligible)) >= exact_below or self.n_dropped_near > 0
         self.n_terms = K = max(1, math.ceil(math.log(tol * (1.0 - rho)) / math.log(rho)))
         N, m = self.residues.shape
         self.m = m
@@ -197,11 +210,13 @@ class PoleSum:
                 G[sel] += out[:, 0]
                 if Gp is not None:
                     Gp[sel] += out[:, 1]
-            counts = j_hi - j_lo
+            # near: exact over the poles eligible for it, as one sparse (points x N) times Z
+            e_lo, e_hi = self._cum_near[j_lo], self._cum_near[j_hi]
+            counts = e_hi - e_lo
             tot = int(counts.sum())
-            if tot:  # near: exact, as one sparse (points x N) times Z
+            if tot:
                 first = np.cumsum(counts) - counts
-                idx = np.arange(tot) - np.repeat(first - j_lo, counts)
+                idx = self._near_idx[np.arange(tot) - np.repeat(first - e_lo, counts)]
                 d = 1.0 / (np.repeat(s, counts) - self.poles[idx])
                 indptr = np.concatenate([[0], np.cumsum(counts)])
                 N = self.poles.size
@@ -243,7 +258,7 @@ class PoleSum:
     def near_count(self, s: np.ndarray) -> np.ndarray:
         """Poles summed exactly at each point (the per-point cost, in poles)."""
         _, _, j_lo, j_hi = self._split(np.asarray(s, dtype=complex).ravel())
-        return j_hi - j_lo
+        return self._cum_near[j_hi] - self._cum_near[j_lo]
 
 
 def _powers(x: np.ndarray, K: int) -> np.ndarray:

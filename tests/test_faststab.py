@@ -347,26 +347,31 @@ def test_reduced_eigenproblem_equals_physical_realisation():
         np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.max(np.abs(want)))
 
 
-def test_unseen_modes_cut_keeps_g_and_poles():
-    """Modes the devices cannot see are left out of G with a moment-preserving correction."""
+def test_line_sum_without_weak_modes_keeps_g_and_poles():
+    """On the certifying line, weakly coupled modes enter G through their moments only."""
     from lmopt.testmodels import flexible_vehicle
 
     m = flexible_vehicle(83, 30.0)
     M, C, K, U = m.M0, m.C0, m.K0, m.V
     ref = CATALOGUE["L1"].rational({"k_y": m.k_primary, "c_s": 1e4})
     pre = StabilityPrecompute(M, C, K, U, ref)
-    assert pre.n_cut > 0 and pre._lam_a.size == pre.lam.size - pre.n_cut + 2
-    assert 0.0 < pre.cut_error <= 1e-6 and pre.modal_error <= 1e-8
-    # G against direct solves of D_ref(s) at low and high frequency, and s^2 G -> Gm
+    assert pre.n_cut > 0 and pre._ps_line is not pre._ps
+    assert pre._ps_line.poles.size == pre.lam.size - pre.n_cut + 3
+    assert 0.0 < pre.cut_error <= 1e-6 and pre.modal_error <= 1e-10
+    r = U.shape[1]
+
+    def full(s: complex) -> np.ndarray:
+        return ((1.0 / (s - pre.lam)) @ pre._Zm).reshape(r, r)
+
+    # every G used by Newton and the local circle: the full modal sum, equal to direct solves
     for s in (2j, 15.0 + 40j, 300j, 3e4j):
         D = s * s * pre._Mr + s * pre._Cr + pre._Kr
         Gd = U.T @ np.linalg.solve(D, U.astype(complex))
-        err = np.linalg.norm(pre._G(np.array([s]))[0] - Gd) / np.linalg.norm(Gd)
-        assert err <= (1e-10 if abs(s) < 100 else 1e-6), (s, err)
-    # beyond every mode (to the far end of the certifying line): as the full modal sum
-    for s in 1j * pre.omega_big * np.array([3.0, 1e2, 1e4]):
-        full = ((1.0 / (s - pre.lam)) @ pre._Zm).reshape(U.shape[1], U.shape[1])
-        err = np.linalg.norm(pre._G(np.array([s]))[0] - full) / np.linalg.norm(full)
-        assert err <= 1e-6, (s, err)
+        assert np.linalg.norm(pre._G(np.array([s]))[0] - Gd) <= 1e-10 * np.linalg.norm(Gd)
+    # the line's G: within cut_error of the full sum, from low frequency to the far end
+    ws = pre.omega_lo * np.logspace(0, np.log10(1e4 * pre.omega_big / pre.omega_lo), 40)
+    for s in np.concatenate([0.1 + 1j * ws, -1.0 + 1j * ws]):
+        Gl = pre._ps_line.evaluate(np.array([s]), derivative=False)[0].reshape(r, r)
+        assert np.linalg.norm(Gl - full(s)) <= 2 * pre.cut_error * np.linalg.norm(full(s))
     for label, adm in DESIGNS[::2]:
         _check_against_dense(pre, M, C, K, U, adm, f"cut {label}")
