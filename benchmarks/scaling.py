@@ -17,8 +17,15 @@ primary suspension:
   eigenvalues) per candidate where it finishes in under 60 s (estimated from a few
   frequencies first).
 
-Prints a markdown table and checks the targets for n ~ 2000, r = 4: per candidate < 5 ms
-(median), precompute < 60 s and < 2 GiB.
+A second table adds the certified stability check (:class:`lmopt.faststab.
+StabilityPrecompute`, same reference, reusing the frequency precompute's eigendecomposition
+through ``keep_modes``/``modes``) for the same candidates: its precompute, its
+per-candidate time (``network.rational`` plus ``analyse``), the per-candidate total
+(cost + stability), the peak memory of both precomputes, and the least-damped pole of two
+candidates against dense eigenvalues of the physical realisation.
+
+Prints markdown tables and checks the targets for n ~ 2000, r = 4: per candidate (cost +
+stability) < 5 ms median, both precomputes < 60 s and < 2 GiB.
 
     python benchmarks/scaling.py [--sizes 20 50 200 500 1000 2000] [--devices 4 8 16]
 """
@@ -64,9 +71,10 @@ def row(n: int, r: int, n_candidates: int) -> dict:
     from lmopt.comfort import wd_weighting
     from lmopt.driver import network_catalogue
     from lmopt.fastfreq import FrequencyPrecompute, delay_mix, delayed_input
+    from lmopt.faststab import StabilityPrecompute
     from lmopt.laplace import transfer
     from lmopt.location import from_v
-    from lmopt.statespace import Output, assemble
+    from lmopt.statespace import Output, assemble, physical_poles
     from lmopt.track import erri_b176, temporal_psd
 
     model = build(n, r)
@@ -89,12 +97,18 @@ def row(n: int, r: int, n_candidates: int) -> dict:
     rss0 = rss_mib()
     t0 = time.perf_counter()
     fp = FrequencyPrecompute(model.M0, model.C0, model.K0, model.V, outputs, s, B=model.B,
-                             input_mix=delay_mix(model.delays, s), Y_ref=baseline)  # fmt: skip
+                             input_mix=delay_mix(model.delays, s), Y_ref=baseline,
+                             keep_modes=True)  # fmt: skip
     t_pre = time.perf_counter() - t0
     mem = rss_mib() - rss0
+    t0 = time.perf_counter()
+    # the stability engine reuses the frequency engine's eigendecomposition (same reference)
+    sp = StabilityPrecompute(model.M0, model.C0, model.K0, model.V, baseline, modes=fp.modes)
+    t_pre_stab = time.perf_counter() - t0
+    mem_all = rss_mib() - rss0
     rng = np.random.default_rng(7)
     ones = np.ones((s.size, 1))
-    times, cands = [], []
+    times, stab_times, cands, reports = [], [], [], []
     for k in range(n_candidates):
         net = nets[f"L{1 + k % 6}"]
         values = {e.name: 10 ** rng.uniform(*RANGES[e.name]) for e in net.elements}
@@ -103,6 +117,18 @@ def row(n: int, r: int, n_candidates: int) -> dict:
         Y = net.admittance(s, values)
         fp.mean_square(Y, ones, weight)
         times.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        reports.append(sp.analyse(net.rational(values)))
+        stab_times.append(time.perf_counter() - t0)
+    # the least-damped pole against dense eigenvalues of the physical realisation, for two
+    # candidates (about 20 s each at n = 2000)
+    pole_err = 0.0
+    for k in (0, 3 % len(cands)):
+        net, values = cands[k]
+        pp = physical_poles(model.M0, model.C0, model.K0, from_v(model.V), net.rational(values))
+        p_ref = pp[np.argmax(pp.real)]
+        p_ref = complex(p_ref.real, abs(p_ref.imag))
+        pole_err = max(pole_err, abs(reports[k].pole - p_ref) / abs(p_ref))
     # accuracy against the direct solve at 12 frequencies, for one candidate
     net, values = cands[1 % len(cands)]
     idx = np.linspace(0, N_FREQ - 1, 12).astype(int)
@@ -140,6 +166,14 @@ def row(n: int, r: int, n_candidates: int) -> dict:
         "precompute_s": t_pre,
         "candidate_ms": 1e3 * statistics.median(times),
         "mem_mib": mem,
+        "stab_pre_s": t_pre_stab,
+        "stab_ms": 1e3 * statistics.median(stab_times),
+        "total_ms": 1e3
+        * statistics.median([a + b for a, b in zip(times, stab_times, strict=True)]),
+        "mem_all_mib": mem_all,
+        "stab_fast": sum(rep.method == "fast" for rep in reports),
+        "shared": bool(sp.shared_modes),
+        "pole_err": pole_err,
         "err": err,
         "check": fp.check_error,
         "dense_s": dense,
@@ -214,15 +248,36 @@ def main() -> None:
             f"{method} | {res['precompute_s']:.2f} | {res['candidate_ms']:.3f} | "
             f"{res['mem_mib']:.0f} | {res['err']:.1e} | {dense} |"
         )
+    print()
+    print("With stability (lmopt.faststab, certified least-damped pole), the same candidates:")
+    print()
+    print(
+        "| model | n | r | stability precompute s | stability ms | cost + stability ms | "
+        "both precomputes s | peak mem both MiB | certified fast | pole err vs dense | "
+        "modes shared |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    for res in results:
+        if "skip" in res:
+            continue
+        print(
+            f"| {res['model']} ({res['n_flex']} modes/car) | {res['n']} | {res['r']} | "
+            f"{res['stab_pre_s']:.2f} | {res['stab_ms']:.3f} | {res['total_ms']:.3f} | "
+            f"{res['precompute_s'] + res['stab_pre_s']:.1f} | {res['mem_all_mib']:.0f} | "
+            f"{res['stab_fast']}/{args.candidates} | {res['pole_err']:.1e} | "
+            f"{'yes' if res['shared'] else 'no'} |"
+        )
     big = [x for x in results if "skip" not in x and x["r"] == 4 and x["n"] >= 1500]
     if big:
         b = max(big, key=lambda x: x["n"])
-        ok = b["candidate_ms"] < 5 and b["precompute_s"] < 60 and b["mem_mib"] < 2048
+        pre = b["precompute_s"] + b["stab_pre_s"]
+        ok = b["total_ms"] < 5 and pre < 60 and b["mem_all_mib"] < 2048
         print()
         print(
-            f"targets at n = {b['n']}, r = 4: per candidate {b['candidate_ms']:.2f} ms (< 5), "
-            f"precompute {b['precompute_s']:.1f} s (< 60), {b['mem_mib']:.0f} MiB (< 2048): "
-            f"{'PASS' if ok else 'FAIL'}"
+            f"targets at n = {b['n']}, r = 4 (cost + stability): per candidate "
+            f"{b['total_ms']:.2f} ms (< 5), precompute {pre:.1f} s (< 60; frequency "
+            f"{b['precompute_s']:.1f} + stability {b['stab_pre_s']:.1f}), "
+            f"{b['mem_all_mib']:.0f} MiB (< 2048): {'PASS' if ok else 'FAIL'}"
         )
 
 

@@ -296,6 +296,12 @@ class FrequencyPrecompute:
         border_tol`` (near-resonant on the grid: lightly damped modes the grid passes
         close to) are kept as explicit unknowns of the per-candidate solve, at most
         ``max_border`` of them (the nearest); see the module docstring.
+    keep_modes:
+        Keep the reference modes of a modal precompute as :attr:`modes`
+        ``(lambda, Vx, R)``, ``D_ref(s)^-1 U = Vx diag(1 / (s - lambda)) R`` (rad/s, n x N,
+        N x r), so that :class:`lmopt.faststab.StabilityPrecompute` can reuse this one
+        eigendecomposition (``modes=``) instead of its own (n x N complex: 128 MB at n =
+        2000). None for the Schur and direct methods.
 
     Attributes
     ----------
@@ -341,8 +347,11 @@ class FrequencyPrecompute:
         n_check: int = 3,
         border_tol: float = 1e-2,
         max_border: int = 12,
+        keep_modes: bool = False,
     ) -> None:
         t0 = time.perf_counter()
+        self._keep_modes = bool(keep_modes)
+        self.modes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         if method not in METHODS:
             raise ValueError(f"method {method!r} is not one of {METHODS}")
         M = np.asarray(M, dtype=float)
@@ -438,6 +447,7 @@ class FrequencyPrecompute:
                     # unitary reduction: backward stable, so its check error measures the
                     # conditioning of the problem itself; recorded, never a reason to fall back
                     self._border = None  # drop a rejected modal attempt's bordered part
+                    self.modes = None
                     blocks = self._schur(S, T)
                     self.method = "schur"
                     if n_check > 0:
@@ -652,6 +662,11 @@ class FrequencyPrecompute:
             )
         L = self._factors(T, V)  # (n_L, N)
         RU, RB = self._right(T, v_inv)
+        if self._keep_modes and np.all(mu != 0):
+            # D_ref(s)^-1 U = Vx diag(1 / (s - lambda)) R_x with lambda = sigma - 1/mu:
+            # the modal form lmopt.faststab needs, from this one eigendecomposition
+            Vx = T[: self.n, None] * V[: self.n]
+            self.modes = (self.sigma - 1.0 / mu, Vx, RU / mu[:, None])
         h = self.s - self.sigma
         W = 1.0 / (1.0 + h[:, None] * mu[None, :])  # (n_f, N)
         W[:, J] = 0.0  # bordered: explicit unknowns of the per-candidate solve

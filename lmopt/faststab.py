@@ -360,6 +360,13 @@ class StabilityPrecompute:
         For ``n > sketch_above``, the residual check of a refined pole is computed through a
         fixed random projection with ``sketch_rows`` rows (``O(rows N)`` instead of
         ``O(n^2)``; see :meth:`_build_sketch`); 0 rows: always the full residual.
+    modes:
+        The reference modes ``(lambda, Vx, R)`` with ``D_ref(s)^-1 U = Vx diag(1 / (s -
+        lambda)) R`` for ``Y_ref``'s polynomial part, e.g. :attr:`lmopt.fastfreq.
+        FrequencyPrecompute.modes` of a frequency precompute with the same reference: the
+        eigendecomposition (the bulk of the precompute) is then not repeated. They are
+        checked like the precompute's own (direct solves at three points); if they fail,
+        the modes are computed here.
     series_above:
         With at least this many reference modes, ``G(s)`` is evaluated by
         :class:`~lmopt.polesum.PoleSum` (near modes summed, far modes by series with a
@@ -403,6 +410,7 @@ class StabilityPrecompute:
         sketch_rows: int = 24,
         sketch_above: int = 300,
         series_above: int = 1000,
+        modes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> None:
         self.M = np.asarray(M, dtype=float)
         self.C = np.asarray(C, dtype=float)
@@ -418,6 +426,7 @@ class StabilityPrecompute:
         self.auto_dense_below = int(auto_dense_below)
         self.grid_density = float(grid_density)
         self.series_above = int(series_above)
+        self.shared_modes = False
         self.series_error = float("nan")
         self.available = False
         self.reason = ""
@@ -437,9 +446,16 @@ class StabilityPrecompute:
             if k_s == 0.0:
                 k_s = 0.1 * float(np.linalg.norm(self.U.T @ self.M @ self.U)) / UtU  # 1 rad/s
             tries = [(0.0, c_s * f, k_s * f) for f in (1.0, 10.0, 100.0)]
+        if modes is not None and Y_ref is None:
+            raise ValueError("modes= needs the reference Y_ref they were computed for")
         for b_ref, d_ref, k_ref in tries:
             self.reference = (float(b_ref), float(d_ref), float(k_ref))
-            ok, why = self._build_modal(Lm)
+            ok, why = False, ""
+            if modes is not None:
+                ok, why = self._build_modal(Lm, modes)
+                self.shared_modes = ok
+            if not ok:
+                ok, why = self._build_modal(Lm)
             if ok:
                 self.available = True
                 self.reason = ""
@@ -452,7 +468,9 @@ class StabilityPrecompute:
                 self._build_sketch(int(sketch_rows))
 
     # -- precompute -----------------------------------------------------------
-    def _build_modal(self, Lm: np.ndarray) -> tuple[bool, str]:
+    def _build_modal(
+        self, Lm: np.ndarray, modes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+    ) -> tuple[bool, str]:
         n = self.n
         b_ref, d_ref, k_ref = self.reference
         Mr = self.M + b_ref * Lm
@@ -463,29 +481,39 @@ class StabilityPrecompute:
             lu_m = sla.lu_factor(Mr)
         except (ValueError, np.linalg.LinAlgError):
             return False, "the reference mass matrix is singular"
-        MiK = sla.lu_solve(lu_m, Kr)
-        MiC = sla.lu_solve(lu_m, Cr)
         MiU = sla.lu_solve(lu_m, self.U)
         N = 2 * n
-        A = np.zeros((N, N))
-        A[:n, n:] = np.eye(n)
-        A[n:, :n] = -MiK
-        A[n:, n:] = -MiC
-        lam, Vr = sla.eig(A, check_finite=False)
-        if not np.all(np.isfinite(lam)):
-            return False, "the reference eigenvalues are not finite"
-        # R = rows of V^-1 times [0; M_r^-1 U]: only r right-hand sides are needed
-        rhs = np.zeros((N, self.r))
-        rhs[n:] = MiU
-        with np.errstate(all="ignore"):
-            try:
-                lu_v = sla.lu_factor(Vr, check_finite=False)
-                R = sla.lu_solve(lu_v, rhs.astype(complex), check_finite=False)
-            except (ValueError, np.linalg.LinAlgError):
+        if modes is not None:
+            lam, Vx, R = (np.asarray(x, dtype=complex) for x in modes)
+            if lam.shape != (N,) or Vx.shape != (n, N) or R.shape != (N, self.r):
+                return False, "the given modes do not match the model"
+            if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(R))):
+                return False, "the given modes are not finite"
+        else:
+            MiK = sla.lu_solve(lu_m, Kr)
+            MiC = sla.lu_solve(lu_m, Cr)
+            A = np.zeros((N, N))
+            A[:n, n:] = np.eye(n)
+            A[n:, :n] = -MiK
+            A[n:, n:] = -MiC
+            lam, Vr = sla.eig(A, check_finite=False, overwrite_a=True)
+            del A, MiK, MiC
+            if not np.all(np.isfinite(lam)):
+                return False, "the reference eigenvalues are not finite"
+            # R = rows of V^-1 times [0; M_r^-1 U]: only r right-hand sides are needed
+            rhs = np.zeros((N, self.r))
+            rhs[n:] = MiU
+            with np.errstate(all="ignore"):
+                try:
+                    lu_v = sla.lu_factor(Vr, check_finite=False)
+                    R = sla.lu_solve(lu_v, rhs.astype(complex), check_finite=False)
+                except (ValueError, np.linalg.LinAlgError):
+                    return False, "the reference eigenvector matrix is singular (defective)"
+                del lu_v
+            if not np.all(np.isfinite(R)):
                 return False, "the reference eigenvector matrix is singular (defective)"
-        if not np.all(np.isfinite(R)):
-            return False, "the reference eigenvector matrix is singular (defective)"
-        Vx = Vr[:n]
+            Vx = Vr[:n].copy()
+            del Vr
         L = self.U.T @ Vx  # r x N
         self.lam = lam
         self._Vx = Vx

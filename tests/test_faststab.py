@@ -375,3 +375,37 @@ def test_line_sum_without_weak_modes_keeps_g_and_poles():
         assert np.linalg.norm(Gl - full(s)) <= 2 * pre.cut_error * np.linalg.norm(full(s))
     for label, adm in DESIGNS[::2]:
         _check_against_dense(pre, M, C, K, U, adm, f"cut {label}")
+
+
+def test_modes_shared_with_the_frequency_precompute():
+    """One eigendecomposition for both engines: same poles as the stability engine's own."""
+    from lmopt.fastfreq import FrequencyPrecompute
+    from lmopt.statespace import Output
+    from lmopt.testmodels import flexible_vehicle
+
+    m = flexible_vehicle(33, 30.0)
+    M, C, K, U = m.M0, m.C0, m.K0, m.V
+    ref = CATALOGUE["L1"].rational({"k_y": m.k_primary, "c_s": 1e4})
+    s = 2j * np.pi * np.logspace(-1, np.log10(30.0), 200)
+    outs = [Output("floor", "acceleration", weights=m.carbody_lateral(0.0, 1.0))]
+    fp = FrequencyPrecompute(M, C, K, U, outs, s, B=m.B, Y_ref=ref, keep_modes=True)
+    assert fp.method == "modal" and fp.modes is not None
+    assert FrequencyPrecompute(M, C, K, U, outs, s, B=m.B, Y_ref=ref).modes is None
+    shared = StabilityPrecompute(M, C, K, U, ref, modes=fp.modes)
+    own = StabilityPrecompute(M, C, K, U, ref)
+    assert shared.shared_modes and not own.shared_modes
+    assert shared.modal_error <= 1e-10
+    for label, adm in DESIGNS[::3]:
+        a, b = shared.analyse(adm), own.analyse(adm)
+        assert a.method == b.method == "fast", label
+        assert abs(a.pole - b.pole) <= 1e-9 * abs(b.pole), label
+        _check_against_dense(shared, M, C, K, U, adm, f"shared {label}")
+    # modes of another reference fail the direct-solve check: the engine computes its own
+    other = CATALOGUE["L1"].rational({"k_y": 3.0 * m.k_primary, "c_s": 1e4})
+    sp = StabilityPrecompute(M, C, K, U, other, modes=fp.modes)
+    assert sp.available and not sp.shared_modes
+    with pytest.raises(ValueError, match="Y_ref"):
+        StabilityPrecompute(M, C, K, U, modes=fp.modes)
+    lam, Vx, R = fp.modes
+    bad = StabilityPrecompute(M, C, K, U, ref, modes=(lam[:-2], Vx, R))
+    assert bad.available and not bad.shared_modes
