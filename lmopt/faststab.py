@@ -56,8 +56,9 @@ Per candidate
      the null space of ``I + h G``) must satisfy the ORIGINAL matrices, with the relative
      residual ``||D(p*) x|| / (|p|^2 ||M0 x|| + |p| ||C0 x|| + ||K0 x|| + |p Y| ||Lm x||)``
      below ``residual_tol`` (1e-6; about 1e-14 for the 17-DOF vehicle, 1e-8 for the
-     2000-DOF flexible carbody whose modes reach 1e8 rad/s). Refined zeros that fail are
-     dropped and the next one is tried;
+     2000-DOF flexible carbody whose modes reach 1e8 rad/s; above ``sketch_above`` DOFs it
+     is estimated through a fixed random projection, see :meth:`StabilityPrecompute.
+     _build_sketch`). Refined zeros that fail are dropped and the next one is tried;
    * nothing to its right: the argument principle along ``Re s = Re p* + delta``
      (``delta = 1e-8 (|p*| + omega_lo)``) must count no candidate pole to the right. The
      phase of ``f`` (deflated by the refined poles, which removes their sharp features next
@@ -66,6 +67,13 @@ Per candidate
      accepted only when both half-steps turn by less than pi/4 and the Simpson and
      trapezoid integrals of ``f'/f`` agree with the sampled change of ``log f``; the far
      end must reach ``f -> c`` (within 5 %) and the winding number come out an integer.
+     The starting grid holds ``grid_density`` samples per unit of ``u`` plus one at the
+     frequency of every Ritz value and refined zero (except Ritz values nearly cancelled
+     by a reference mode: a pole-zero pair closer together than a tenth of its distance
+     to the line cannot straddle it).
+
+   The circle and the line are tracked together: each bisection round is one evaluation
+   of ``f`` at the new points of both.
 
    So the largest real part is certified to within ``rho + delta`` (about 2e-8 relative)
    and the returned pole is within ``rho`` of a true pole. If the count fails, all Ritz
@@ -78,7 +86,8 @@ Reference modes the devices cannot see (coupling ``|L_i| |R_i| / |lambda_i|`` be
 of the largest, e.g. bending modes with nodes at the device locations) are poles of every
 candidate to within that coupling and enter the pool of poles as they are.
 
-Newton's method, the local circle and the residual use every mode. The certifying line, which
+Newton's method, the residual and the local circle use every mode, unless the line's ``G``
+below is checked to 1e-12 (1e-11 for the circle) at their moduli. The certifying line, which
 needs the phase of ``f`` and not its last digits, leaves out the near terms of weakly coupled
 modes (those contributing at most 1e-7 of ``G`` even at their own resonance): with few modes
 left, a direct sum over them plus three real poles that carry the others' first three
@@ -89,6 +98,10 @@ full modal sum on a wide grid (imaginary axis, a damped line and every mode freq
 by far less than ``|f|`` wherever ``I + h G`` is not nearly singular, so it cannot change the
 winding number unless a candidate pole lies within about that distance of the line: the
 pole being certified is deflated and resolved with every mode.
+
+The eigendecomposition can come from a :class:`lmopt.fastfreq.FrequencyPrecompute` with the
+same reference (``keep_modes=True`` there, ``modes=`` here), so one ``O(n^3)`` step serves
+both engines; the modes are checked against direct solves either way.
 
 Residual risk (stated, not hidden): sampling cannot exclude two unknown zeros lying
 within one accepted sub-interval and much closer to the line than its length (a
@@ -792,7 +805,7 @@ class StabilityPrecompute:
             act = np.flatnonzero(~done)
             if act.size == 0:
                 break
-            _, g = self._eval(cand, s[act])
+            _, g = self._eval(cand, s[act], ps=self._ps_for(s[act]))
             n_eval += act.size
             with np.errstate(all="ignore"):
                 step = 1.0 / g
@@ -830,7 +843,9 @@ class StabilityPrecompute:
         count of :meth:`_local_count` certifies the pole itself.
         """
         hs, _ = cand.h(np.array([p]))
-        Tm = np.eye(self.r) + hs[0] * self._G(np.array([p]))[0]
+        pa = np.array([p])
+        Gp = self._ps_for(pa).evaluate(pa, derivative=False)[0].reshape(self.r, self.r)
+        Tm = np.eye(self.r) + hs[0] * Gp
         _, _, vh = np.linalg.svd(Tm)
         alpha = vh[-1].conj()
         c = (self._R @ alpha) / (p - self.lam)  # modal coordinates of x
@@ -882,6 +897,15 @@ class StabilityPrecompute:
         # radius is 1e-8 |p|: |f| on it is about 1e-8 of its size, far above that change)
         use_cut = self._cut_err_below(abs(p) + rho) <= 1e-11
         return _Path(s_of, ds_dt, np.linspace(0.0, 2.0 * math.pi, 9), line=use_cut)
+
+    def _ps_for(self, s: np.ndarray, tol: float = 1e-12) -> PoleSum:
+        """The line's (cheaper) sum if its checked error at every ``|s|`` is below ``tol``."""
+        if self._ps_line is self._ps or s.size == 0:
+            return self._ps
+        j = np.searchsorted(self._cut_moduli, np.abs(s), side="left")
+        if np.any(j >= self._cut_moduli.size):
+            return self._ps
+        return self._ps_line if float(np.max(self._cut_err_upto[j])) <= tol else self._ps
 
     def _cut_err_below(self, modulus: float) -> float:
         """Largest checked error of the line's ``G`` at moduli up to the next grid point."""
@@ -1003,7 +1027,9 @@ class StabilityPrecompute:
         """Continuous change of ``arg f`` along paths ``t -> s(t)`` by adaptive bisection.
 
         All paths advance together, so each round of bisection is one evaluation of ``f``
-        at the midpoints of every pending sub-interval of every path. A sub-interval
+        at the midpoints of every pending sub-interval of every path (from the second round
+        on also at their quarter points, so that a failed sub-interval's halves are tested
+        in the same round: fewer rounds, the same acceptance tests). A sub-interval
         ``[a, b]`` with midpoint ``m`` is accepted when both half-steps turn by less than
         pi/4 and the Simpson and trapezoid integrals of ``d log f / dt`` agree with the
         sampled changes of ``log f`` (0.05 and 0.2); otherwise it is bisected. Returns, per
@@ -1030,46 +1056,74 @@ class StabilityPrecompute:
         keep = alive[ka]
         ua, ub, ka, Fa, Fb, Da, Db = (x[keep] for x in (ua, ub, ka, Fa, Fb, Da, Db))
         total = np.zeros(n_p)
-        q4 = math.pi / 4
         min_width = np.array([1e-14 * max(float(pa.t0[-1] - pa.t0[0]), 1e-300) for pa in paths])
+        first = True
         while ua.size:
-            if n_eval + ua.size > self.max_evaluations:
+            # after the first round an interval that failed is likely to fail again: its
+            # quarter points are evaluated with its midpoint, so one round tests two levels
+            spec = not first
+            n_new = ua.size * (3 if spec else 1)
+            if n_eval + n_new > self.max_evaluations:
                 alive[np.unique(ka)] = False
                 break
             um = 0.5 * (ua + ub)
-            Fm, Dm = self._eval_paths(cand, paths, um, ka)
-            n_eval += um.size
-            fin = np.isfinite(Fm) & np.isfinite(Dm)
-            if not np.all(fin):
-                alive[np.unique(ka[~fin])] = False
-            d1 = (Fm.real - Fa.real) + 1j * _wrap(Fm.imag - Fa.imag)
-            d2 = (Fb.real - Fm.real) + 1j * _wrap(Fb.imag - Fm.imag)
-            h = ub - ua
-            simpson = h / 6.0 * (Da + 4.0 * Dm + Db)
-            t1 = h / 4.0 * (Da + Dm)
-            t2 = h / 4.0 * (Dm + Db)
-            with np.errstate(invalid="ignore"):
-                ok = (
-                    (np.abs(d1.imag) < q4)
-                    & (np.abs(d2.imag) < q4)
-                    & (np.abs(simpson - (d1 + d2)) < 0.05)
-                    & (np.abs(t1 - d1) < 0.2)
-                    & (np.abs(t2 - d2) < 0.2)
-                    & fin
+            if spec:
+                ul, ur = 0.5 * (ua + um), 0.5 * (um + ub)
+                P = ua.size
+                Fx, Dx = self._eval_paths(
+                    cand, paths, np.concatenate([um, ul, ur]), np.concatenate([ka, ka, ka])
                 )
-            np.add.at(total, ka[ok], d1.imag[ok] + d2.imag[ok])
+                Fm, Fl, Fr = Fx[:P], Fx[P : 2 * P], Fx[2 * P :]
+                Dm, Dl, Dr = Dx[:P], Dx[P : 2 * P], Dx[2 * P :]
+            else:
+                Fm, Dm = self._eval_paths(cand, paths, um, ka)
+            n_eval += n_new
+            first = False
+            new_k = np.concatenate([ka, ka, ka]) if spec else ka
+            new_F = np.concatenate([Fm, Fl, Fr]) if spec else Fm
+            new_D = np.concatenate([Dm, Dl, Dr]) if spec else Dm
+            fin = np.isfinite(new_F) & np.isfinite(new_D)
+            if not np.all(fin):  # a path through a pole (or an overflow): unresolved
+                alive[np.unique(new_k[~fin])] = False
+            ok, inc = _accept(Fa, Fm, Fb, Da, Dm, Db, ub - ua)
+            np.add.at(total, ka[ok], inc[ok])
             bad = ~ok
-            narrow = bad & (h < min_width[ka])
+            narrow = bad & (ub - ua < min_width[ka])
             if np.any(narrow):
                 alive[np.unique(ka[narrow])] = False
             sel = bad & alive[ka]
-            ua, um_, ub, kk = ua[sel], um[sel], ub[sel], ka[sel]
-            Fa, Fm_, Fb = Fa[sel], Fm[sel], Fb[sel]
-            Da, Dm_, Db = Da[sel], Dm[sel], Db[sel]
-            ua, ub = np.concatenate([ua, um_]), np.concatenate([um_, ub])
-            ka = np.concatenate([kk, kk])
-            Fa, Fb = np.concatenate([Fa, Fm_]), np.concatenate([Fm_, Fb])
-            Da, Db = np.concatenate([Da, Dm_]), np.concatenate([Dm_, Db])
+            # the two halves of every failed interval
+            ka2 = np.concatenate([ka[sel], ka[sel]])
+            ua2 = np.concatenate([ua[sel], um[sel]])
+            ub2 = np.concatenate([um[sel], ub[sel]])
+            Fa2 = np.concatenate([Fa[sel], Fm[sel]])
+            Fb2 = np.concatenate([Fm[sel], Fb[sel]])
+            Da2 = np.concatenate([Da[sel], Dm[sel]])
+            Db2 = np.concatenate([Dm[sel], Db[sel]])
+            if spec:  # test the halves now, with the quarter points as their midpoints
+                Fq = np.concatenate([Fl[sel], Fr[sel]])
+                Dq = np.concatenate([Dl[sel], Dr[sel]])
+                ok2, inc2 = _accept(Fa2, Fq, Fb2, Da2, Dq, Db2, ub2 - ua2)
+                np.add.at(total, ka2[ok2], inc2[ok2])
+                bad2 = ~ok2
+                narrow = bad2 & (ub2 - ua2 < min_width[ka2])
+                if np.any(narrow):
+                    alive[np.unique(ka2[narrow])] = False
+                keep = bad2 & alive[ka2]
+                # failed halves split again at their (known) quarter points
+                uq = np.concatenate([ul[sel], ur[sel]])[keep]
+                kk = ka2[keep]
+                ua = np.concatenate([ua2[keep], uq])
+                ub = np.concatenate([uq, ub2[keep]])
+                ka = np.concatenate([kk, kk])
+                Fa = np.concatenate([Fa2[keep], Fq[keep]])
+                Fb = np.concatenate([Fq[keep], Fb2[keep]])
+                Da = np.concatenate([Da2[keep], Dq[keep]])
+                Db = np.concatenate([Dq[keep], Db2[keep]])
+            else:
+                keep = alive[ka2]
+                ua, ub, ka = ua2[keep], ub2[keep], ka2[keep]
+                Fa, Fb, Da, Db = Fa2[keep], Fb2[keep], Da2[keep], Db2[keep]
         out: list[tuple[float, complex, complex] | None] = []
         for i in range(n_p):
             out.append(
@@ -1290,6 +1344,41 @@ class StabilityPrecompute:
         return StabilityReport(
             rep.pole, rep.stable, rep.method, rep.margin, why, n_evaluations=n_eval
         )
+
+
+def _accept(
+    Fa: np.ndarray,
+    Fm: np.ndarray,
+    Fb: np.ndarray,
+    Da: np.ndarray,
+    Dm: np.ndarray,
+    Db: np.ndarray,
+    h: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Acceptance of sub-intervals ``[a, b]`` with midpoint ``m`` and their phase change.
+
+    ``F`` is ``log f`` and ``D`` its derivative along the path at ``a``, ``m``, ``b``; ``h``
+    the parameter length. Accepted when both half-steps turn by less than pi/4 and the
+    Simpson and trapezoid integrals of ``D`` agree with the sampled changes of ``log f``
+    (0.05 and 0.2), every value being finite.
+    """
+    d1 = (Fm.real - Fa.real) + 1j * _wrap(Fm.imag - Fa.imag)
+    d2 = (Fb.real - Fm.real) + 1j * _wrap(Fb.imag - Fm.imag)
+    simpson = h / 6.0 * (Da + 4.0 * Dm + Db)
+    t1 = h / 4.0 * (Da + Dm)
+    t2 = h / 4.0 * (Dm + Db)
+    q4 = math.pi / 4
+    with np.errstate(invalid="ignore"):
+        ok = (
+            (np.abs(d1.imag) < q4)
+            & (np.abs(d2.imag) < q4)
+            & (np.abs(simpson - (d1 + d2)) < 0.05)
+            & (np.abs(t1 - d1) < 0.2)
+            & (np.abs(t2 - d2) < 0.2)
+            & np.isfinite(Fm)
+            & np.isfinite(Dm)
+        )
+    return ok, d1.imag + d2.imag
 
 
 def _wrap(x: np.ndarray | float) -> np.ndarray | float:
