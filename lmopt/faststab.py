@@ -1057,6 +1057,17 @@ class StabilityPrecompute:
         ua, ub, ka, Fa, Fb, Da, Db = (x[keep] for x in (ua, ub, ka, Fa, Fb, Da, Db))
         total = np.zeros(n_p)
         min_width = np.array([1e-14 * max(float(pa.t0[-1] - pa.t0[0]), 1e-300) for pa in paths])
+
+        def settle(test: tuple[np.ndarray, np.ndarray], k: np.ndarray, width: np.ndarray):
+            """Add the accepted phase changes; mask of the failed intervals still alive (a
+            path whose failed interval is already too narrow is given up)."""
+            ok, inc = test
+            np.add.at(total, k[ok], inc[ok])
+            narrow = ~ok & (width < min_width[k])
+            if np.any(narrow):
+                alive[np.unique(k[narrow])] = False
+            return ~ok & alive[k]
+
         first = True
         while ua.size:
             # after the first round an interval that failed is likely to fail again: its
@@ -1085,13 +1096,7 @@ class StabilityPrecompute:
             fin = np.isfinite(new_F) & np.isfinite(new_D)
             if not np.all(fin):  # a path through a pole (or an overflow): unresolved
                 alive[np.unique(new_k[~fin])] = False
-            ok, inc = _accept(Fa, Fm, Fb, Da, Dm, Db, ub - ua)
-            np.add.at(total, ka[ok], inc[ok])
-            bad = ~ok
-            narrow = bad & (ub - ua < min_width[ka])
-            if np.any(narrow):
-                alive[np.unique(ka[narrow])] = False
-            sel = bad & alive[ka]
+            sel = settle(_accept(Fa, Fm, Fb, Da, Dm, Db, ub - ua), ka, ub - ua)
             # the two halves of every failed interval
             ka2 = np.concatenate([ka[sel], ka[sel]])
             ua2 = np.concatenate([ua[sel], um[sel]])
@@ -1103,13 +1108,7 @@ class StabilityPrecompute:
             if spec:  # test the halves now, with the quarter points as their midpoints
                 Fq = np.concatenate([Fl[sel], Fr[sel]])
                 Dq = np.concatenate([Dl[sel], Dr[sel]])
-                ok2, inc2 = _accept(Fa2, Fq, Fb2, Da2, Dq, Db2, ub2 - ua2)
-                np.add.at(total, ka2[ok2], inc2[ok2])
-                bad2 = ~ok2
-                narrow = bad2 & (ub2 - ua2 < min_width[ka2])
-                if np.any(narrow):
-                    alive[np.unique(ka2[narrow])] = False
-                keep = bad2 & alive[ka2]
+                keep = settle(_accept(Fa2, Fq, Fb2, Da2, Dq, Db2, ub2 - ua2), ka2, ub2 - ua2)
                 # failed halves split again at their (known) quarter points
                 uq = np.concatenate([ul[sel], ur[sel]])[keep]
                 kk = ka2[keep]
