@@ -420,7 +420,7 @@ class StabilityPrecompute:
         max_evaluations: int = 20000,
         auto_dense_below: int = 150,
         grid_density: float = 1.5,
-        sketch_rows: int = 24,
+        sketch_rows: int = 16,
         sketch_above: int = 300,
         series_above: int = 1000,
         modes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
@@ -861,8 +861,9 @@ class StabilityPrecompute:
 
             yM, yC, yK, yU = mul(self.M), mul(self.C), mul(self.K), self.U @ Utx
         else:
-            SM, SC, SK, SU = self._sketch
-            yM, yC, yK, yU = SM @ c, SC @ c, SK @ c, SU @ Utx
+            S, SU = self._sketch
+            yM, yC, yK = np.split(S @ c, 3)
+            yU = SU @ Utx
         terms = (p * p * yM, p * yC, yK, pY * yU)
         Dx = terms[0] + terms[1] + terms[2] + terms[3]
         scale = sum(float(np.linalg.norm(t)) for t in terms)
@@ -874,15 +875,17 @@ class StabilityPrecompute:
         ``W`` (rows x n, Gaussian, fixed seed) maps every ``n``-vector of the residual to
         ``rows`` numbers, so the per-candidate residual costs ``O(rows N)`` instead of
         ``O(n^2)``. For any fixed vector ``y``, ``||W y|| / ||y||`` concentrates around 1
-        (a chi distribution with ``rows`` degrees of freedom: with 24 rows it lies in
-        ``[0.5, 1.5]`` with probability above 0.999), which is ample for a check whose
+        (a chi distribution with ``rows`` degrees of freedom: with 16 rows it lies in
+        ``[0.5, 1.5]`` with probability about 0.99, in ``[0.2, 2]`` with probability above
+        0.9999), which is ample for a check whose
         tolerance (1e-6) sits two or more decades above the residual's floor.
         """
         rng = np.random.default_rng(20181)
         W = rng.standard_normal((rows, self.n)) / math.sqrt(rows)
         Vx = self._Vx
-        SM, SC, SK = ((W @ A) @ Vx for A in (self.M, self.C, self.K))
-        self._sketch = (SM, SC, SK, W @ self.U)
+        # one stacked (3 rows x N) matrix: a single product per residual
+        S = np.vstack([(W @ A) @ Vx for A in (self.M, self.C, self.K)])
+        self._sketch = (S, W @ self.U)
 
     def _circle(self, p: complex, rho: float) -> _Path:
         """The circle ``|s - p| = rho`` as a tracked path (9 starting samples)."""
