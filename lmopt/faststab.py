@@ -1065,7 +1065,7 @@ class StabilityPrecompute:
             """Add the accepted phase changes; mask of the failed intervals still alive (a
             path whose failed interval is already too narrow is given up)."""
             ok, inc = test
-            np.add.at(total, k[ok], inc[ok])
+            total[:] += np.bincount(k[ok], weights=inc[ok], minlength=n_p)
             narrow = ~ok & (width < min_width[k])
             if np.any(narrow):
                 alive[np.unique(k[narrow])] = False
