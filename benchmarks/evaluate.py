@@ -36,11 +36,11 @@ import argparse
 import importlib
 import os
 import statistics
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from _common import random_candidates, set_blas_threads, trapezoid_weights
 
 from lmopt.comfort import wd_weighting
 from lmopt.driver import network_catalogue
@@ -52,20 +52,8 @@ from lmopt.track import erri_b176, temporal_psd
 
 ROOT = Path(__file__).resolve().parent.parent
 
+
 #: log10 ranges of the random element values (N/m, Ns/m, kg), around the railway case.
-RANGES = {"k_y": (6.6, 7.2), "k_s": (6.0, 8.0), "c_s": (3.0, 5.0), "b_s": (1.0, 3.3)}
-RANGES["b_s2"] = RANGES["b_s"]
-
-
-def trapezoid_weights(x: np.ndarray) -> np.ndarray:
-    """Weights w with ``sum w g(x) = trapezoid integral of g`` on the grid x."""
-    w = np.zeros_like(x)
-    dx = np.diff(x)
-    w[1:] += 0.5 * dx
-    w[:-1] += 0.5 * dx
-    return w
-
-
 def cost_from(H: np.ndarray, weight: np.ndarray) -> float:
     """``sqrt(sum_f weight_f sum_o |H_fo|^2)`` for a single combined input (H: n_f x n_out)."""
     return float(np.sqrt(np.sum(np.abs(H) ** 2, axis=1) @ weight))
@@ -73,15 +61,6 @@ def cost_from(H: np.ndarray, weight: np.ndarray) -> float:
 
 def median_ms(times: list[float]) -> float:
     return 1e3 * statistics.median(times)
-
-
-def set_blas_threads(k: int) -> None:
-    """Re-run this script with ``k`` BLAS threads unless the environment already says so."""
-    if k <= 0 or os.environ.get("OPENBLAS_NUM_THREADS") == str(k):
-        return
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ[var] = str(k)
-    os.execv(sys.executable, [sys.executable, *sys.argv])
 
 
 def main() -> None:
@@ -116,12 +95,7 @@ def main() -> None:
     ]
     nets = network_catalogue([ROOT / "networks"])
     baseline = nets["L1"].rational({"k_y": model.k_primary, "c_s": 1e4})
-    rng = np.random.default_rng(args.seed)
-    cands = []
-    for k in range(args.candidates):
-        net = nets[f"L{1 + k % 6}"]
-        values = {e.name: 10 ** rng.uniform(*RANGES[e.name]) for e in net.elements}
-        cands.append((net, values))
+    cands = random_candidates(nets, args.candidates, args.seed)
     delay = np.exp(-np.outer(s, model.delays))  # (n_f, 4)
     print(
         f"flexible vehicle n = {n} (17 + {args.n_flex} bending modes, first "

@@ -43,12 +43,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _common import random_candidates, set_blas_threads, trapezoid_weights
 
 ROOT = Path(__file__).resolve().parent.parent
 N_FREQ = 1000
 DENSE_LIMIT_S = 60.0
-RANGES = {"k_y": (6.6, 7.2), "k_s": (6.0, 8.0), "c_s": (3.0, 5.0), "b_s": (1.0, 3.3)}
-RANGES["b_s2"] = RANGES["b_s"]
 
 
 def build(n: int, r: int):
@@ -84,10 +83,7 @@ def row(n: int, r: int, n_candidates: int) -> dict:
     w = 2 * np.pi * f_hz
     s = 1j * w
     S_t = temporal_psd(lambda om: erri_b176(om, "low"), model.speed)(w)
-    tw = np.zeros_like(w)
-    tw[1:] += 0.5 * np.diff(w)
-    tw[:-1] += 0.5 * np.diff(w)
-    weight = S_t * np.abs(wd_weighting(s)) ** 2 * tw
+    weight = S_t * np.abs(wd_weighting(s)) ** 2 * trapezoid_weights(w)
     outputs = [
         Output(nm, "acceleration", weights=model.carbody_lateral(x, 1.0))
         for nm, x in (("front", 9.5), ("centre", 0.0), ("rear", -9.5))
@@ -106,13 +102,10 @@ def row(n: int, r: int, n_candidates: int) -> dict:
     sp = StabilityPrecompute(model.M0, model.C0, model.K0, model.V, baseline, modes=fp.modes)
     t_pre_stab = time.perf_counter() - t0
     mem_all = rss_mib() - rss0
-    rng = np.random.default_rng(7)
     ones = np.ones((s.size, 1))
-    times, stab_times, cands, reports = [], [], [], []
-    for k in range(n_candidates):
-        net = nets[f"L{1 + k % 6}"]
-        values = {e.name: 10 ** rng.uniform(*RANGES[e.name]) for e in net.elements}
-        cands.append((net, values))
+    times, stab_times, reports = [], [], []
+    cands = random_candidates(nets, n_candidates, 7)
+    for net, values in cands:
         t0 = time.perf_counter()
         Y = net.admittance(s, values)
         fp.mean_square(Y, ones, weight)
@@ -180,15 +173,6 @@ def row(n: int, r: int, n_candidates: int) -> dict:
         "dense_est_s": est,
         "states": ss.n_states,
     }
-
-
-def set_blas_threads(k: int) -> None:
-    """Re-run this script with ``k`` BLAS threads unless the environment already says so."""
-    if k <= 0 or os.environ.get("OPENBLAS_NUM_THREADS") == str(k):
-        return
-    for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ[var] = str(k)
-    os.execv(sys.executable, [sys.executable, *sys.argv])
 
 
 def main() -> None:

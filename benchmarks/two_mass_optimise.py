@@ -11,14 +11,9 @@ quotes the median wall time.
 from __future__ import annotations
 
 import argparse
-import statistics
-import subprocess
-import sys
-import tempfile
-import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from _common import time_optimise
+
 TARGET_S = 30.0
 
 
@@ -27,30 +22,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args()
-    from lmopt.results import read_results
-
-    walls = []
-    for _ in range(args.repeat):
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            subprocess.run(
-                [
-                    sys.executable,
-                    "-m",
-                    "lmopt.cli",
-                    "optimise",
-                    str(ROOT / "configs/two_mass.yaml"),
-                    "-o",
-                    tmp,
-                    "-j",
-                    str(args.jobs),
-                ],
-                check=True,
-                capture_output=True,
-            )
-            walls.append(time.perf_counter() - t0)
-            res = read_results(Path(tmp) / "two_mass.h5")
-    med = statistics.median(walls)
+    walls, med, res = time_optimise("configs/two_mass.yaml", args.jobs, args.repeat)
     print(
         f"lmopt optimise configs/two_mass.yaml -j {args.jobs}: wall median {med:.2f} s over "
         f"{args.repeat} runs (min {min(walls):.2f}, max {max(walls):.2f}); "

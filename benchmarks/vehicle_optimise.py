@@ -12,14 +12,9 @@ and the change of the leading wheelset's T-gamma under the random track
 from __future__ import annotations
 
 import argparse
-import statistics
-import subprocess
-import sys
-import tempfile
-import time
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from _common import time_optimise
+
 TARGET_S = 60.0
 
 
@@ -28,27 +23,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args()
-    from lmopt.results import read_results
-
-    walls = []
-    for _ in range(args.repeat):
-        with tempfile.TemporaryDirectory() as tmp:
-            t0 = time.perf_counter()
-            cmd = [
-                sys.executable,
-                "-m",
-                "lmopt.cli",
-                "optimise",
-                str(ROOT / "configs/vehicle.yaml"),
-                "-o",
-                tmp,
-                "-j",
-                str(args.jobs),
-            ]
-            subprocess.run(cmd, check=True, capture_output=True)
-            walls.append(time.perf_counter() - t0)
-            res = read_results(Path(tmp) / "vehicle.h5")
-    med = statistics.median(walls)
+    walls, med, res = time_optimise("configs/vehicle.yaml", args.jobs, args.repeat)
     print(
         f"lmopt optimise configs/vehicle.yaml -j {args.jobs}: wall median {med:.2f} s over "
         f"{args.repeat} runs (min {min(walls):.2f}, max {max(walls):.2f}); "

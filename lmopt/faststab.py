@@ -534,6 +534,7 @@ class StabilityPrecompute:
         self._R = R
         self._Zm = (L.T[:, :, None] * R[:, None, :]).reshape(N, self.r * self.r)
         self._Gm = self.U.T @ MiU  # U^T M_r^-1 U
+        self._gm_norm = float(np.linalg.norm(self._Gm, 2))
         mags = np.abs(lam)
         self.omega_big = float(max(np.max(mags), 1e-12))
         nz = mags[mags > 1e-9 * self.omega_big]
@@ -563,47 +564,12 @@ class StabilityPrecompute:
                 err = max(err, float(np.linalg.norm(Gmod - Gd) / max(np.linalg.norm(Gd), 1e-300)))
             return err
 
-        self._ps = None
-        self._lam_a, self._Zm_a = lam, self._Zm
         self.n_cut = 0
         self.cut_error = 0.0
-        near = self._near_mask(lam, self._Zm, mags)
-        self._ps = PoleSum(self._lam_a, self._Zm_a, exact_below=self.series_above)
+        self._ps = PoleSum(lam, self._Zm, exact_below=self.series_above)
         self._ps_line = self._ps
         self._cut_moduli = np.zeros(0)
         self._cut_err_upto = np.zeros(0)
-        if near is not None and not np.all(near):
-            # for the certifying line only: modes whose contribution is small even at their own
-            # resonance stay in the far series but are left out of the near sums, if G stays
-            # within 1e-6 of the full modal sum on a wide grid (imaginary axis, a damped line,
-            # every mode frequency)
-            ps_cut = self._line_sum(lam, self._Zm, mags, near)
-            w = self.omega_lo * np.logspace(
-                0.0, math.log10(1e5 * self.omega_big / self.omega_lo), 160
-            )
-            grid = np.concatenate([1j * w, -self.omega_lo + 1j * w, 1j * np.abs(lam.imag)])
-            grid = grid[grid != 0]
-            zn = np.linalg.norm(self._Zm, axis=1)
-            err = 0.0
-            errs = []
-            for k in range(0, grid.size, 256):  # in blocks: points x modes stays small
-                g = grid[k : k + 256]
-                full = self._ps.exact(g, derivative=False)[0]
-                cut = ps_cut.evaluate(g, derivative=False)[0]
-                # the direct sum's own rounding: eps times the sum of its terms' magnitudes
-                with np.errstate(all="ignore"):
-                    terms = (1.0 / np.abs(g[:, None] - lam[None, :])) @ zn
-                nf = np.linalg.norm(full, axis=1)
-                e = np.linalg.norm(cut - full, axis=1) / (nf + 1e-13 * terms)
-                err = max(err, float(np.max(e)))
-                errs.append(e)
-            if err <= 1e-6:
-                self._ps_line, self.n_cut, self.cut_error = ps_cut, int(np.sum(~near)), err
-                # largest error at moduli up to each grid modulus: where the cut G is as good
-                # as the full one (the local circle around a pole may then use it too)
-                order = np.argsort(np.abs(grid))
-                self._cut_moduli = np.abs(grid)[order]
-                self._cut_err_upto = np.maximum.accumulate(np.concatenate(errs)[order])
         ps_err = 0.0
         for st, _ in direct:  # the series against the direct modal sums
             Gs = self._ps.evaluate(np.array([st]), derivative=False)[0]
@@ -616,6 +582,39 @@ class StabilityPrecompute:
                 f"the modal form of the reference is inaccurate (relative error {err:.2g}): "
                 "defective reference modes, e.g. rigid-body modes the devices do not restrain"
             )
+        near = self._near_mask(lam, self._Zm, mags)
+        if near is not None and not np.all(near):
+            # for the certifying line only: modes whose contribution is small even at their own
+            # resonance stay in the far series but are left out of the near sums, if G stays
+            # within 1e-6 of the full modal sum on a wide grid (imaginary axis, a damped line,
+            # every mode frequency)
+            ps_cut = self._line_sum(lam, self._Zm, mags, near)
+            w = self.omega_lo * np.logspace(
+                0.0, math.log10(1e5 * self.omega_big / self.omega_lo), 160
+            )
+            grid = np.concatenate([1j * w, -self.omega_lo + 1j * w, 1j * np.abs(lam.imag)])
+            grid = grid[grid != 0]
+            zn = np.linalg.norm(self._Zm, axis=1)
+            cut_err = 0.0
+            errs = []
+            for k in range(0, grid.size, 256):  # in blocks: points x modes stays small
+                g = grid[k : k + 256]
+                full = self._ps.exact(g, derivative=False)[0]
+                cut = ps_cut.evaluate(g, derivative=False)[0]
+                # the direct sum's own rounding: eps times the sum of its terms' magnitudes
+                with np.errstate(all="ignore"):
+                    terms = (1.0 / np.abs(g[:, None] - lam[None, :])) @ zn
+                nf = np.linalg.norm(full, axis=1)
+                e = np.linalg.norm(cut - full, axis=1) / (nf + 1e-13 * terms)
+                cut_err = max(cut_err, float(np.max(e)))
+                errs.append(e)
+            if cut_err <= 1e-6:
+                self._ps_line, self.n_cut, self.cut_error = ps_cut, int(np.sum(~near)), cut_err
+                # largest error at moduli up to each grid modulus: where the cut G is as good
+                # as the full one (the local circle around a pole may then use it too)
+                order = np.argsort(np.abs(grid))
+                self._cut_moduli = np.abs(grid)[order]
+                self._cut_err_upto = np.maximum.accumulate(np.concatenate(errs)[order])
         return True, ""
 
     def _line_sum(
@@ -653,11 +652,8 @@ class StabilityPrecompute:
         zn = np.linalg.norm(Zm, axis=1)
         w = np.abs(lam.imag)
         pts = 1j * np.where(w > 0, w, mags)
-        ps = PoleSum(lam, Zm, exact_below=10**9)  # direct sums (O(N^2), once)
-        if N > 1000:
-            ps = PoleSum(lam, Zm, exact_below=0)
-        with np.errstate(all="ignore"):
-            gn = np.linalg.norm(ps.evaluate(pts, derivative=False)[0], axis=1)
+        with np.errstate(all="ignore"):  # G at every mode frequency, with every mode
+            gn = np.linalg.norm(self._ps.evaluate(pts, derivative=False)[0], axis=1)
             d = np.maximum(np.abs(lam.real), 1e-9 * (mags + self.omega_lo))
             ratio = zn / (d * gn)
         return ~(np.isfinite(ratio) & (ratio <= 1e-7))
@@ -698,10 +694,6 @@ class StabilityPrecompute:
     def _G(self, s: np.ndarray) -> np.ndarray:
         """``G(s) = U^T D_ref(s)^-1 U`` (m/N) from the modes: near sums and far series."""
         s = np.asarray(s, dtype=complex).ravel()
-        if self._ps is None:
-            with np.errstate(all="ignore"):
-                P = 1.0 / (s[:, None] - self._lam_a[None, :])
-            return (P @ self._Zm_a).reshape(s.size, self.r, self.r)
         G, _ = self._ps.evaluate(s, derivative=False)
         return G.reshape(s.size, self.r, self.r)
 
@@ -898,26 +890,22 @@ class StabilityPrecompute:
 
         # the line's G is used on the circle too where its error is below 1e-11 (the circle's
         # radius is 1e-8 |p|: |f| on it is about 1e-8 of its size, far above that change)
-        use_cut = self._cut_err_below(abs(p) + rho) <= 1e-11
+        use_cut = self._cut_error_at(np.array([abs(p) + rho])) <= 1e-11
         return _Path(s_of, ds_dt, np.linspace(0.0, 2.0 * math.pi, 9), line=use_cut)
 
     def _ps_for(self, s: np.ndarray, tol: float = 1e-12) -> PoleSum:
         """The line's (cheaper) sum if its checked error at every ``|s|`` is below ``tol``."""
-        if self._ps_line is self._ps or s.size == 0:
-            return self._ps
-        j = np.searchsorted(self._cut_moduli, np.abs(s), side="left")
-        if np.any(j >= self._cut_moduli.size):
-            return self._ps
-        return self._ps_line if float(np.max(self._cut_err_upto[j])) <= tol else self._ps
+        return self._ps_line if self._cut_error_at(np.abs(s)) <= tol else self._ps
 
-    def _cut_err_below(self, modulus: float) -> float:
-        """Largest checked error of the line's ``G`` at moduli up to the next grid point."""
-        if self._ps_line is self._ps:
+    def _cut_error_at(self, moduli: np.ndarray) -> float:
+        """Largest checked error of the line's ``G`` at moduli up to the next grid modulus
+        of each given one (0 without a cut, inf beyond the check grid)."""
+        if self._ps_line is self._ps or moduli.size == 0:
             return 0.0
-        j = int(np.searchsorted(self._cut_moduli, modulus, side="left"))
-        if j >= self._cut_moduli.size or j == 0:
-            return float("inf") if j >= self._cut_moduli.size else float(self._cut_err_upto[0])
-        return float(self._cut_err_upto[j])
+        j = np.searchsorted(self._cut_moduli, moduli, side="left")
+        if np.any(j >= self._cut_moduli.size):
+            return float("inf")
+        return float(np.max(self._cut_err_upto[j]))
 
     def _circle_count(
         self, cand: _Candidate, p: complex, rho: float, out: tuple[float, complex, complex] | None
@@ -1169,7 +1157,7 @@ class StabilityPrecompute:
     ) -> tuple[_Path, complex] | None:
         """The line ``Re s = sigma`` as a tracked path, and ``c = f(i inf)`` (None: c = 0)."""
         w_lo = self.omega_lo
-        gm = float(np.linalg.norm(self._Gm, 2))
+        gm = self._gm_norm
         w_big = max(
             self.omega_big,
             float(np.max(np.abs(cand.device_poles))) if cand.device_poles.size else 0.0,
