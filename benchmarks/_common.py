@@ -21,7 +21,8 @@ RANGES["b_s2"] = RANGES["b_s"]
 
 def trapezoid_weights(x: np.ndarray) -> np.ndarray:
     """Weights w with ``sum w g(x) = trapezoid integral of g`` on the grid x (kept apart from
-    :func:`lmopt.costs.log_trapezoid_weights`, the rule in ln f, as an independent check)."""
+    :func:`lmopt.optimise.costs.log_trapezoid_weights`, the rule in ln f, as an independent
+    check)."""
     w = np.zeros_like(x)
     dx = np.diff(x)
     w[1:] += 0.5 * dx
@@ -50,8 +51,8 @@ def random_candidates(nets: dict, count: int, seed: int) -> list[tuple[object, d
 
 def time_optimise(config: str, jobs: int, repeat: int):
     """Wall times (s) of ``repeat`` runs of ``lmopt optimise <config> -j <jobs>`` and the
-    results file of the last one (read with :func:`lmopt.results.read_results`)."""
-    from lmopt.results import read_results
+    results file of the last one (read with :func:`lmopt.io.results.read_results`)."""
+    from lmopt.io.results import read_results
 
     walls, res = [], None
     for _ in range(repeat):

@@ -1,6 +1,6 @@
 """Per-candidate cost of a ride-comfort evaluation: lmopt's fast path against the usual ways.
 
-Model: :func:`lmopt.testmodels.flexible_vehicle` (the 17-DOF reference vehicle plus
+Model: :func:`lmopt.examples.testmodels.flexible_vehicle` (the 17-DOF reference vehicle plus
 carbody bending modes; n = 200 by default), r = 4 primary lateral devices, at 30 m/s.
 Cost: the Wd-weighted RMS lateral floor acceleration (m/s^2) at three floor points
 (over each bogie and at the centre, 1.0 m above rail) under one lateral alignment
@@ -14,10 +14,10 @@ random element values of the L1..L6 networks (``networks/``).
 Paths, per candidate:
 
 (i) lmopt fast: ``network.admittance`` on the grid, then one batched r x r solve and one
-    reduction (:class:`lmopt.fastfreq.FrequencyPrecompute`, built once, reference = the
-    conventional primary suspension); stability by :mod:`lmopt.faststab` if it is there
+    reduction (:class:`lmopt.dynamics.frequency.FrequencyPrecompute`, built once, reference = the
+    conventional primary suspension); stability by :mod:`lmopt.dynamics.stability` if it is there
     (else dense eigenvalues of the physical realisation, labelled so).
-(ii) dense baseline: the eq. 31 state space (``lmopt.statespace.assemble(...,
+(ii) dense baseline: the eq. 31 state space (``lmopt.dynamics.statespace.assemble(...,
     realisation="paper")``), ``(sI - A) X = B`` solved at every frequency, dense
     eigenvalues of A.
 (iii) python-control: ``control.ss(A, B, C, D)`` and ``control.frequency_response``, poles
@@ -42,13 +42,13 @@ from pathlib import Path
 import numpy as np
 from _common import random_candidates, set_blas_threads, trapezoid_weights
 
-from lmopt.comfort import wd_weighting
-from lmopt.driver import network_catalogue
-from lmopt.fastfreq import FrequencyPrecompute, delay_mix
-from lmopt.location import from_v
-from lmopt.statespace import Output, assemble, physical_poles
-from lmopt.testmodels import flexible_vehicle
-from lmopt.track import erri_b176, temporal_psd
+from lmopt.dynamics.frequency import FrequencyPrecompute, delay_mix
+from lmopt.dynamics.statespace import Output, assemble, physical_poles
+from lmopt.examples.testmodels import flexible_vehicle
+from lmopt.model.location import from_v
+from lmopt.model.setup import network_catalogue
+from lmopt.railway.comfort import wd_weighting
+from lmopt.railway.track import erri_b176, temporal_psd
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -111,17 +111,17 @@ def main() -> None:
     )  # fmt: skip
     t_pre_freq = time.perf_counter() - t0
     ones = np.ones((s.size, 1))
-    stab_label = "lmopt.faststab least_damped (certified fast path)"
+    stab_label = "lmopt.dynamics.stability least_damped (certified fast path)"
     stab_pre = None
     t_pre_stab = float("nan")
     try:
-        faststab = importlib.import_module("lmopt.faststab")
+        faststab = importlib.import_module("lmopt.dynamics.stability")
         t0 = time.perf_counter()
         stab_pre = faststab.StabilityPrecompute(model.M0, model.C0, model.K0, model.V, baseline)
         t_pre_stab = time.perf_counter() - t0
     except Exception as exc:  # not there yet, or its API differs: say so and go dense
         stab_label = (
-            f"dense eig of the physical realisation (lmopt.faststab unavailable: "
+            f"dense eig of the physical realisation (lmopt.dynamics.stability unavailable: "
             f"{type(exc).__name__})"
         )
     loc = from_v(model.V)

@@ -1,23 +1,23 @@
 """How the fast evaluation engine scales with the model size n and the device count r.
 
-For each row one model from :mod:`lmopt.testmodels` (r = 4: a flexible vehicle; r = 8, 16:
+For each row one model from :mod:`lmopt.examples.testmodels` (r = 4: a flexible vehicle; r = 8, 16:
 trains of 2 and 4 flexible vehicles) with n in 20, 50, 200, 500, 1000, 2000 DOFs, on 1000
 frequencies (0.1-30 Hz) with one delayed track input (the same alignment at every
 wheelset, ``input_mix``) and three floor accelerations, reference = the conventional
 primary suspension:
 
-* precompute time (s) of :class:`lmopt.fastfreq.FrequencyPrecompute` and the method used;
+* precompute time (s) of :class:`lmopt.dynamics.frequency.FrequencyPrecompute` and the method used;
 * per-candidate time (ms, median over random L1..L6 candidates): ``network.admittance``
   on the grid plus ``mean_square`` (one batched small solve and one reduction);
 * peak memory of the precompute (MiB): growth of the process's peak resident set
   (``resource.getrusage(...).ru_maxrss``) over the row, each row in a fresh process;
-* the accuracy of the fast transfer against lmopt.laplace.transfer (the direct solve) at
+* the accuracy of the fast transfer against lmopt.dynamics.laplace.transfer (the direct solve) at
   12 frequencies (relative to each output's largest value there);
 * the dense baseline (eq. 31 state space, ``(sI - A) X = B`` at every frequency, dense
   eigenvalues) per candidate where it finishes in under 60 s (estimated from a few
   frequencies first).
 
-A second table adds the certified stability check (:class:`lmopt.faststab.
+A second table adds the certified stability check (:class:`lmopt.dynamics.stability.
 StabilityPrecompute`, same reference, reusing the frequency precompute's eigendecomposition
 through ``keep_modes``/``modes``) for the same candidates: its precompute, its
 per-candidate time (``network.rational`` plus ``analyse``), the per-candidate total
@@ -52,7 +52,7 @@ DENSE_LIMIT_S = 60.0
 
 def build(n: int, r: int):
     """The test model with n DOFs and r devices, or None if the size does not fit."""
-    from lmopt.testmodels import flexible_vehicle, train
+    from lmopt.examples.testmodels import flexible_vehicle, train
 
     N = r // 4
     if n % N or n // N < 17:
@@ -67,14 +67,14 @@ def rss_mib() -> float:
 
 def row(n: int, r: int, n_candidates: int) -> dict:
     """One row, run in its own process (clean peak-memory figure)."""
-    from lmopt.comfort import wd_weighting
-    from lmopt.driver import network_catalogue
-    from lmopt.fastfreq import FrequencyPrecompute, delay_mix, delayed_input
-    from lmopt.faststab import StabilityPrecompute
-    from lmopt.laplace import transfer
-    from lmopt.location import from_v
-    from lmopt.statespace import Output, assemble, physical_poles
-    from lmopt.track import erri_b176, temporal_psd
+    from lmopt.dynamics.frequency import FrequencyPrecompute, delay_mix, delayed_input
+    from lmopt.dynamics.laplace import transfer
+    from lmopt.dynamics.stability import StabilityPrecompute
+    from lmopt.dynamics.statespace import Output, assemble, physical_poles
+    from lmopt.model.location import from_v
+    from lmopt.model.setup import network_catalogue
+    from lmopt.railway.comfort import wd_weighting
+    from lmopt.railway.track import erri_b176, temporal_psd
 
     model = build(n, r)
     if model is None:
@@ -233,7 +233,7 @@ def main() -> None:
             f"{res['mem_mib']:.0f} | {res['err']:.1e} | {dense} |"
         )
     print()
-    print("With stability (lmopt.faststab, certified least-damped pole), the same candidates:")
+    print("With stability (dynamics.stability, certified least-damped pole), the same candidates:")
     print()
     print(
         "| model | n | r | stability precompute s | stability ms | cost + stability ms | "

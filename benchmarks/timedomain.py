@@ -1,13 +1,14 @@
 """Benchmark: fast exact time responses and the fast certified least-damped pole.
 
 Time domain
-    The 17-DOF reference vehicle (lmopt.vehicle, base model without primary lateral
+    The 17-DOF reference vehicle (lmopt.railway.vehicle, base model without primary lateral
     springs) at 40 m/s with the L4 network as the primary lateral device (physical
     realisation), the four wheelset inputs the same alignment delayed by x_i / V, 5 km of
     track sampled at 1 kHz (125,001 samples; ERRI B176 "low" alignment spectrum over
-    2 pi/100 .. 2 pi/1 rad/m, lmopt.track.synthesise_track, seed 2024, periodic track so the
+    2 pi/100 .. 2 pi/1 rad/m, lmopt.railway.track.synthesise_track, seed 2024, periodic track so the
     trailing wheelsets see continuous input), output carbody lateral acceleration (m/s^2).
-    ``lmopt.fasttime.simulate_fast`` against ``scipy.signal.lsim`` (first-order hold both):
+    ``lmopt.dynamics.time_response.simulate_fast`` against ``scipy.signal.lsim`` (first-order hold
+    both):
     median of 3 timed runs after one warm-up run each; the error is max |y_fast - y_lsim| /
     max |y_lsim|. The L4 design is the Table 1 one with k_y = 2 k_py = 7.768e6 N/m (the
     conventional primary lateral stiffness), because the Table 1 design (k_y = 2.55e5 N/m)
@@ -15,8 +16,8 @@ Time domain
 
 Stability
     Per-candidate time of ``StabilityPrecompute.analyse`` (fast, certified) against dense
-    eigenvalues of the physical state (``lmopt.statespace.physical_poles``) for the
-    17-DOF vehicle and, when ``lmopt.testmodels`` is importable, its flexible-carbody
+    eigenvalues of the physical state (``lmopt.dynamics.statespace.physical_poles``) for the
+    17-DOF vehicle and, when ``lmopt.examples.testmodels`` is importable, its flexible-carbody
     variants with ~200 and ~2000 DOFs (``flexible_vehicle(n_flex, V)``), 30 m/s, L1..L6 at
     several element values. The precompute (one dense eigendecomposition of the base
     model, O(n^3)) is timed separately.
@@ -56,13 +57,13 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy.signal as sig  # noqa: E402
 
-from lmopt.driver import network_catalogue  # noqa: E402
-from lmopt.faststab import StabilityPrecompute  # noqa: E402
-from lmopt.fasttime import FastPropagator, simulate_fast  # noqa: E402
-from lmopt.location import from_v  # noqa: E402
-from lmopt.statespace import Output, assemble, physical_poles  # noqa: E402
-from lmopt.track import erri_b176, synthesise_track  # noqa: E402
-from lmopt.vehicle import DOF_NAMES, build_vehicle, wheelset_delays  # noqa: E402
+from lmopt.dynamics.stability import StabilityPrecompute  # noqa: E402
+from lmopt.dynamics.statespace import Output, assemble, physical_poles  # noqa: E402
+from lmopt.dynamics.time_response import FastPropagator, simulate_fast  # noqa: E402
+from lmopt.model.location import from_v  # noqa: E402
+from lmopt.model.setup import network_catalogue  # noqa: E402
+from lmopt.railway.track import erri_b176, synthesise_track  # noqa: E402
+from lmopt.railway.vehicle import DOF_NAMES, build_vehicle, wheelset_delays  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CATALOGUE = network_catalogue([ROOT / "networks"])
@@ -211,9 +212,9 @@ def stability() -> None:
     veh = build_vehicle(30.0, include_primary_lateral=False)
     stability_one("17-DOF vehicle", veh.M0, veh.C0, veh.K0, veh.V_primary, n_dense=18)
     try:
-        from lmopt.testmodels import flexible_vehicle
+        from lmopt.examples.testmodels import flexible_vehicle
     except ImportError:
-        print("   (lmopt.testmodels not available: flexible models skipped)")
+        print("   (lmopt.examples.testmodels not available: flexible models skipped)")
         return
     m = flexible_vehicle(183, 30.0)
     stability_one("flexible vehicle ~200 DOF", m.M0, m.C0, m.K0, m.V, n_dense=6)

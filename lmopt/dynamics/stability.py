@@ -1,0 +1,1419 @@
+"""Fast, certified least-damped pole of many candidate devices on one base model.
+
+The physical poles of a candidate are the roots of ``det D(s)``,
+
+    D(s) = s^2 M0 + s C0 + K0 + s Y(s) U U^T,
+
+the eigenvalues of the ``physical`` realisation of :mod:`lmopt.dynamics.statespace` (size
+``2n + r q``). Dense eigenvalues cost ``O(n^3)`` per candidate; this module does the
+``O(n^3)`` work once per base model. Per candidate it then costs a few hundred evaluations
+of an ``r x r`` determinant, each ``O(r^2)`` times the number of reference modes near the
+evaluation point (:class:`~lmopt.dynamics.polesum.PoleSum`: far modes enter through precomputed
+series with a bounded remainder), a small dense eigenproblem and an ``O(N)`` residual
+check through a fixed random projection.
+
+Reference and rank-r update
+---------------------------
+A reference admittance ``Y_ref`` (its polynomial part ``b s + d + k/s`` only) is folded
+into ``M_r = M0 + b Lm``, ``C_r = C0 + d Lm``, ``K_r = K0 + k Lm`` (``Lm = U U^T``), so
+``D_ref(s) = s^2 M_r + s C_r + K_r`` is a plain quadratic pencil. Its ``N = 2n`` modes
+(``lambda_i``, right eigenvectors of the first-order form) are computed once, and with
+``h(s) = s (Y(s) - Y_ref,poly(s))`` (N/m),
+
+    det D(s) = det D_ref(s) f(s),   f(s) = det(I_r + h(s) G(s)),
+    G(s) = U^T D_ref(s)^-1 U = sum_i L_i R_i / (s - lambda_i)   (r x r, m/N).
+
+Exactly (both sides are ratios of characteristic polynomials),
+
+    f(s) = c p_cand(s) / (p_ref(s) den_sp(s)^r),   c = det(M0 + b_inf Lm) / det(M_r),
+
+with ``p_cand`` and ``p_ref`` the characteristic polynomials of the candidate's physical
+state matrix and of the reference, and ``den_sp`` the denominator of the strictly proper
+part of ``Y`` (the device poles). Hence, for any line ``Re s = sigma``,
+
+    #{candidate poles with Re > sigma} = W(sigma) + #{lambda_i: Re > sigma}
+                                          + r #{device poles: Re > sigma},
+
+where ``W`` is the winding number of ``f`` along the line (argument principle; the
+reference and device poles are known). Nothing here assumes symmetry; ``K0`` may be
+singular as long as the reference restrains the rigid-body modes (the default reference
+adds a spring and a damper at the device locations for that reason).
+
+Per candidate
+-------------
+1. Candidates for the least-damped pole: the dense eigenvalues of a reduced model (a
+   one-sided Galerkin projection of ``M0, C0, K0, U`` on the reference modes of smallest
+   modulus and the least damped ones, plus the static and one dynamic correction
+   ``D_ref(s0)^-1 U``); for ``n`` no larger than the basis the projection is exact.
+2. Each of the ``n_refine`` least damped Ritz values is refined by Newton's method on the
+   exact ``f`` (``f'/f = tr((I + hG)^-1 (h' G + h G'))``). Reference modes that the devices
+   cannot see (zero coupling) are poles of every candidate and are added as they are.
+3. Certification of the largest real part ``p*``:
+
+   * the pole itself: the argument principle on the circle ``|s - p*| = rho``,
+     ``rho = 1e-8 (|p*| + omega_lo)``, must count at least one candidate pole inside; and,
+     against gross errors, the eigenvector ``x = D_ref(p*)^-1 U alpha`` (``alpha`` spanning
+     the null space of ``I + h G``) must satisfy the ORIGINAL matrices, with the relative
+     residual ``||D(p*) x|| / (|p|^2 ||M0 x|| + |p| ||C0 x|| + ||K0 x|| + |p Y| ||Lm x||)``
+     below ``residual_tol`` (1e-6; about 1e-14 for the 17-DOF vehicle, 1e-8 for the
+     2000-DOF flexible carbody whose modes reach 1e8 rad/s; above ``sketch_above`` DOFs it
+     is estimated through a fixed random projection, see :meth:`StabilityPrecompute.
+     _build_sketch`). Refined zeros that fail are dropped and the next one is tried;
+   * nothing to its right: the argument principle along ``Re s = Re p* + delta``
+     (``delta = 1e-8 (|p*| + omega_lo)``) must count no candidate pole to the right. The
+     phase of ``f`` (deflated by the refined poles, which removes their sharp features next
+     to the line) is tracked by adaptive bisection on ``omega = omega_lo sinh(u)`` up to
+     ``1e5`` times the largest reference, device or coupling frequency, a sub-interval
+     accepted only when both half-steps turn by less than pi/4 and the Simpson and
+     trapezoid integrals of ``f'/f`` agree with the sampled change of ``log f``; the far
+     end must reach ``f -> c`` (within 5 %) and the winding number come out an integer.
+     The starting grid holds ``grid_density`` samples per unit of ``u`` plus one at the
+     frequency of every Ritz value and refined zero (except Ritz values nearly cancelled
+     by a reference mode: a pole-zero pair closer together than a tenth of its distance
+     to the line cannot straddle it).
+
+   The circle and the line are tracked together: each bisection round is one evaluation
+   of ``f`` at the new points of both.
+
+   So the largest real part is certified to within ``rho + delta`` (about 2e-8 relative)
+   and the returned pole is within ``rho`` of a true pole. If the count fails, all Ritz
+   values are refined and the count repeated; if it still fails (or no refined zero
+   passes, or the precompute could not be verified), the dense eigenvalues are computed.
+   :attr:`StabilityReport.method` says which path gave the answer and
+   :attr:`StabilityReport.reason` why a fallback happened.
+
+Reference modes the devices cannot see (coupling ``|L_i| |R_i| / |lambda_i|`` below 1e-13
+of the largest, e.g. bending modes with nodes at the device locations) are poles of every
+candidate to within that coupling and enter the pool of poles as they are.
+
+Newton's method, the residual and the local circle use every mode, unless the line's ``G``
+below is checked to 1e-12 (1e-11 for the circle) at their moduli. The certifying line, which
+needs the phase of ``f`` and not its last digits, leaves out the near terms of weakly coupled
+modes (those contributing at most 1e-7 of ``G`` even at their own resonance): with few modes
+left, a direct sum over them plus three real poles that carry the others' first three
+moments (keeping ``s^2 G -> U^T M_r^-1 U`` exact); with many,
+:class:`~lmopt.dynamics.polesum.PoleSum` with
+all modes in its far series. This line ``G`` is used only if it stays within 1e-6 of the
+full modal sum on a wide grid (imaginary axis, a damped line and every mode frequency;
+:attr:`StabilityPrecompute.cut_error`). A relative change that small in ``G`` changes ``f``
+by far less than ``|f|`` wherever ``I + h G`` is not nearly singular, so it cannot change the
+winding number unless a candidate pole lies within about that distance of the line: the
+pole being certified is deflated and resolved with every mode.
+
+The eigendecomposition can come from a
+:class:`~lmopt.dynamics.frequency.FrequencyPrecompute` with the
+same reference (``keep_modes=True`` there, ``modes=`` here), so one ``O(n^3)`` step serves
+both engines; the modes are checked against direct solves either way.
+
+Residual risk (stated, not hidden): sampling cannot exclude two unknown zeros lying
+within one accepted sub-interval and much closer to the line than its length (a
+double-pole feature that the endpoints and midpoint of the sub-interval do not see).
+The Ritz values are a second, independent net for exactly those poles.
+
+Units: s and poles in rad/s (1/s for real parts), ``Y`` in Ns/m, ``M`` in kg, ``C`` in
+Ns/m, ``K`` in N/m (rotational DOFs: kg m^2, Nms/rad, Nm/rad).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from lmopt.devices.networks import Admittance
+from lmopt.dynamics.polesum import PoleSum
+from lmopt.dynamics.statespace import physical_poles
+from lmopt.model.location import LocationMatrix
+
+__all__ = [
+    "StabilityPrecompute",
+    "StabilityReport",
+    "dense_least_damped",
+    "least_damped_pole",
+]
+
+
+# ---------------------------------------------------------------------------
+# Results and the dense reference
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StabilityReport:
+    """The least-damped physical pole of one candidate and how it was obtained.
+
+    Attributes
+    ----------
+    pole:
+        The pole with the largest real part (rad/s); of a complex pair, the one with
+        ``Im >= 0``.
+    stable:
+        ``Re(pole) < -margin``: every pole in the open left half-plane by ``margin`` (1/s).
+    method:
+        ``"fast"`` (certified fast path), ``"dense"`` (dense eigenvalues asked for) or
+        ``"dense-fallback"`` (the fast path could not certify its answer).
+    margin:
+        The margin used, 1/s.
+    reason:
+        Why the fast path fell back to dense eigenvalues (empty otherwise).
+    residual:
+        Relative residual of ``pole`` against the full matrices (fast path; NaN if not
+        computed, e.g. for a reference mode the devices cannot see).
+    sigma_line:
+        Abscissa of the certifying line ``Re s = sigma`` (1/s); NaN for dense.
+    count_right:
+        Certified number of candidate poles with ``Re > sigma_line`` (0 when certified).
+    n_evaluations:
+        Evaluations of ``f`` and ``f'/f`` (each ``O(N r^2)``).
+    n_ritz:
+        Size of the reduced eigenproblem (its physical state dimension).
+    """
+
+    pole: complex
+    stable: bool
+    method: str
+    margin: float = 0.0
+    reason: str = ""
+    residual: float = float("nan")
+    sigma_line: float = float("nan")
+    count_right: int | None = None
+    n_evaluations: int = 0
+    n_ritz: int = 0
+
+    def as_tuple(self) -> tuple[complex, bool, str]:
+        """``(pole, stable, method)``."""
+        return self.pole, self.stable, self.method
+
+
+def _as_u(U: np.ndarray | LocationMatrix) -> np.ndarray:
+    if isinstance(U, LocationMatrix):
+        return np.asarray(U.U, dtype=float)
+    U = np.asarray(U, dtype=float)
+    return U.reshape(-1, 1) if U.ndim == 1 else U
+
+
+def _location(U: np.ndarray) -> LocationMatrix:
+    names = tuple(f"device{i + 1}" for i in range(U.shape[1]))
+    return LocationMatrix(U, names, physical=True, method="V")
+
+
+def _upper(p: complex) -> complex:
+    p = complex(p)
+    return p.conjugate() if p.imag < 0 else p
+
+
+def dense_least_damped(
+    M: np.ndarray,
+    C: np.ndarray,
+    K: np.ndarray,
+    U: np.ndarray | LocationMatrix,
+    admittance: Admittance,
+    margin: float = 0.0,
+    *,
+    method: str = "dense",
+    reason: str = "",
+) -> StabilityReport:
+    """Least-damped pole from the dense eigenvalues of the physical realisation (reference).
+
+    Parameters
+    ----------
+    M, C, K:
+        Base mass (kg), damping (Ns/m) and stiffness (N/m) matrices, n x n.
+    U:
+        Device locations, n x r (or a :class:`~lmopt.model.location.LocationMatrix`).
+    admittance:
+        Device admittance ``Y(s)``, Ns/m.
+    margin:
+        Required decay rate, 1/s: stable means ``max Re(pole) < -margin``.
+    method, reason:
+        Recorded in the report.
+    """
+    Um = _as_u(U)
+    poles = physical_poles(
+        np.asarray(M, float), np.asarray(C, float), np.asarray(K, float), _location(Um), admittance
+    )
+    if poles.size == 0:
+        return StabilityReport(complex("nan"), True, method, margin, reason)
+    p = _upper(poles[int(np.argmax(poles.real))])
+    return StabilityReport(p, bool(p.real < -margin), method, float(margin), reason)
+
+
+def least_damped_pole(
+    M: np.ndarray,
+    C: np.ndarray,
+    K: np.ndarray,
+    U: np.ndarray | LocationMatrix,
+    admittance: Admittance,
+    *,
+    margin: float = 0.0,
+    precompute: StabilityPrecompute | None = None,
+    method: str = "auto",
+) -> tuple[complex, bool, str]:
+    """Least-damped physical pole (rad/s), stability by ``margin`` (1/s), and the path used.
+
+    Parameters
+    ----------
+    M, C, K, U, admittance, margin:
+        As for :func:`dense_least_damped`.
+    precompute:
+        A :class:`StabilityPrecompute` of the same ``(M, C, K, U)``; without one the dense
+        eigenvalues are used (building a precompute costs one dense eigendecomposition).
+    method:
+        ``"auto"`` (with a precompute: fast unless the model is small enough for dense
+        eigenvalues to be cheaper, see :meth:`StabilityPrecompute.analyse`; without one:
+        dense), ``"fast"`` or ``"dense"``.
+
+    Returns
+    -------
+    (pole, stable, method_used):
+        ``method_used`` is ``"fast"``, ``"dense"`` or ``"dense-fallback"``.
+    """
+    if method not in ("auto", "fast", "dense"):
+        raise ValueError(f"method '{method}' is not one of auto, fast, dense")
+    if method == "dense" or precompute is None:
+        return dense_least_damped(M, C, K, U, admittance, margin).as_tuple()
+    return precompute.analyse(admittance, margin, "fast" if method == "fast" else "auto").as_tuple()
+
+
+# ---------------------------------------------------------------------------
+# One candidate: h(s) = s (Y(s) - Y_ref,poly(s)) and its derivative
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Candidate:
+    """One candidate device relative to the reference: ``h(s) = db s^2 + dd s + dk + s Y_sp``.
+
+    ``db`` (kg), ``dd`` (Ns/m), ``dk`` (N/m) are the candidate's polynomial part minus the
+    reference's; ``num``/``den`` the strictly proper part ``Y_sp`` (Ns/m) with derivatives
+    ``dnum``/``dden``; ``device_poles`` the roots of ``den`` (rad/s).
+    """
+
+    adm: Admittance
+    db: float
+    dd: float
+    dk: float
+    num: np.ndarray
+    den: np.ndarray
+    dnum: np.ndarray
+    dden: np.ndarray
+    q: int
+    device_poles: np.ndarray
+    b_inf: float
+    d: float
+    k0: float
+    realisation: tuple[np.ndarray, np.ndarray, np.ndarray]
+
+    def h(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``h(s)`` (N/m) and ``h'(s)`` (Ns/m) at complex ``s``."""
+        hs = (self.db * s + self.dd) * s + self.dk
+        hp = 2.0 * self.db * s + self.dd
+        if self.q:
+            nu = np.polyval(self.num, s)
+            de = np.polyval(self.den, s)
+            ysp = nu / de
+            dysp = (np.polyval(self.dnum, s) * de - nu * np.polyval(self.dden, s)) / de**2
+            hs = hs + s * ysp
+            hp = hp + ysp + s * dysp
+        return hs, hp
+
+
+@dataclass(frozen=True)
+class _Path:
+    """A path ``t -> s(t)`` for the argument principle: ``s_of``, ``ds/dt``, starting grid ``t0``
+    (increasing) and optional deflation rows ``(p_j, a_j)`` applied on this path only."""
+
+    s_of: Callable[[np.ndarray], np.ndarray]
+    ds_dt: Callable[[np.ndarray], np.ndarray]
+    t0: np.ndarray
+    deflate: np.ndarray | None = None
+    line: bool = False
+
+
+# ---------------------------------------------------------------------------
+# The precompute
+# ---------------------------------------------------------------------------
+
+
+class StabilityPrecompute:
+    """Once-per-model data for the fast least-damped pole of many candidate devices.
+
+    Parameters
+    ----------
+    M, C, K:
+        Base mass (kg), damping (Ns/m) and stiffness (N/m) matrices, n x n, without the
+        device; need not be symmetric; ``K`` may be singular (``M`` must not be).
+    U:
+        Device locations, n x r (or a :class:`~lmopt.model.location.LocationMatrix`).
+    Y_ref:
+        Reference admittance (e.g. the baseline design); only its polynomial part
+        ``b_inf s + d + k0/s`` is used. ``None``: a spring and a damper at the device
+        locations scaled from the model, ``k = 0.1 ||K||_F / ||Lm||_F`` and
+        ``c = 0.1 ||C||_F / ||Lm||_F`` (raised tenfold, twice, if that reference is
+        defective), so that rigid-body modes the devices restrain are removed from the
+        reference.
+    n_modes:
+        Reference modes of smallest modulus kept in the reduced model.
+    n_least_damped:
+        Further reference modes of largest real part kept in the reduced model.
+    n_refine:
+        Ritz values (upper half-plane) refined by Newton's method per candidate.
+    residual_tol:
+        Largest relative residual accepted for a refined pole (see :meth:`_residual`: a
+        check against gross errors; the local count certifies the pole).
+    max_evaluations:
+        Budget of evaluations of ``f`` for one argument-principle count.
+    auto_dense_below:
+        With ``method="auto"``, physical state sizes up to this use dense eigenvalues.
+    grid_density:
+        Initial samples per unit of ``u = asinh(omega / omega_lo)`` on the certifying line
+        (adaptive bisection refines from there; the acceptance tests do not depend on it).
+    sketch_rows, sketch_above:
+        For ``n > sketch_above``, the residual check of a refined pole is computed through a
+        fixed random projection with ``sketch_rows`` rows (``O(rows N)`` instead of
+        ``O(n^2)``; see :meth:`_build_sketch`); 0 rows: always the full residual.
+    modes:
+        The reference modes ``(lambda, Vx, R)`` with ``D_ref(s)^-1 U = Vx diag(1 / (s -
+        lambda)) R`` for ``Y_ref``'s polynomial part, e.g. :attr:`lmopt.dynamics.frequency.
+        FrequencyPrecompute.modes` of a frequency precompute with the same reference: the
+        eigendecomposition (the bulk of the precompute) is then not repeated. They are
+        checked like the precompute's own (direct solves at three points); if they fail,
+        the modes are computed here.
+    series_above:
+        With at least this many reference modes, ``G(s)`` is evaluated by
+        :class:`~lmopt.dynamics.polesum.PoleSum` (near modes summed, far modes by series with a
+        bounded remainder) instead of the direct modal sum.
+
+    Attributes
+    ----------
+    available:
+        Whether the fast path can be used; when not, :meth:`analyse` returns dense results
+        with ``method="dense-fallback"`` and :attr:`reason`.
+    reason:
+        Why the fast path is unavailable.
+    reference:
+        ``(b_inf, d, k0)`` of the reference: kg, Ns/m, N/m.
+    modal_error:
+        Relative error of the modal ``G(s)`` (as evaluated, series included) against a
+        direct solve at three test points.
+    series_error:
+        Relative difference of the series evaluation and the direct modal sum at the same
+        points (0 when the direct sum is used).
+    n_cut, cut_error:
+        Weakly coupled modes whose near terms the certifying line leaves out, and the largest
+        relative change of ``G`` that causes on the check grid (0 when none are left out).
+    """
+
+    def __init__(
+        self,
+        M: np.ndarray,
+        C: np.ndarray,
+        K: np.ndarray,
+        U: np.ndarray | LocationMatrix,
+        Y_ref: Admittance | None = None,
+        *,
+        n_modes: int = 40,
+        n_least_damped: int = 10,
+        n_refine: int = 3,
+        residual_tol: float = 1e-6,
+        max_evaluations: int = 20000,
+        auto_dense_below: int = 150,
+        grid_density: float = 1.5,
+        sketch_rows: int = 16,
+        sketch_above: int = 300,
+        series_above: int = 1000,
+        modes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        self.M = np.asarray(M, dtype=float)
+        self.C = np.asarray(C, dtype=float)
+        self.K = np.asarray(K, dtype=float)
+        self.U = _as_u(U)
+        n, r = self.U.shape
+        if self.M.shape != (n, n) or self.C.shape != (n, n) or self.K.shape != (n, n):
+            raise ValueError(f"M, C, K must be {n} x {n} to match U ({n} x {r})")
+        self.n, self.r = n, r
+        self.n_refine = int(n_refine)
+        self.residual_tol = float(residual_tol)
+        self.max_evaluations = int(max_evaluations)
+        self.auto_dense_below = int(auto_dense_below)
+        self.grid_density = float(grid_density)
+        self.series_above = int(series_above)
+        self.shared_modes = False
+        self.series_error = float("nan")
+        self.available = False
+        self.reason = ""
+        self.modal_error = float("nan")
+        Lm = self.U @ self.U.T
+        sv = np.linalg.svd(self.U, compute_uv=False)
+        self.rank_U = int(np.sum(sv > 1e-12 * max(sv[0], 1e-300))) if sv.size else 0
+
+        if Y_ref is not None:
+            sp = Y_ref.split()
+            tries = [(sp.b_inf, sp.d, sp.k0)]
+        else:
+            UtU = float(np.linalg.norm(self.U.T @ self.U)) ** 2
+            UtU = max(UtU, 1e-300)
+            k_s = 0.1 * float(np.linalg.norm(self.U.T @ self.K @ self.U)) / UtU
+            c_s = 0.1 * float(np.linalg.norm(self.U.T @ self.C @ self.U)) / UtU
+            if k_s == 0.0:
+                k_s = 0.1 * float(np.linalg.norm(self.U.T @ self.M @ self.U)) / UtU  # 1 rad/s
+            tries = [(0.0, c_s * f, k_s * f) for f in (1.0, 10.0, 100.0)]
+        if modes is not None and Y_ref is None:
+            raise ValueError("modes= needs the reference Y_ref they were computed for")
+        for b_ref, d_ref, k_ref in tries:
+            self.reference = (float(b_ref), float(d_ref), float(k_ref))
+            ok, why = False, ""
+            if modes is not None:
+                ok, why = self._build_modal(Lm, modes)
+                self.shared_modes = ok
+            if not ok:
+                ok, why = self._build_modal(Lm)
+            if ok:
+                self.available = True
+                self.reason = ""
+                break
+            self.reason = why
+        self._sketch: tuple[np.ndarray, ...] | None = None
+        if self.available:
+            self._build_reduced(int(n_modes), int(n_least_damped))
+            if sketch_rows and self.n > sketch_above:
+                self._build_sketch(int(sketch_rows))
+
+    # -- precompute -----------------------------------------------------------
+    def _build_modal(
+        self, Lm: np.ndarray, modes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+    ) -> tuple[bool, str]:
+        n = self.n
+        b_ref, d_ref, k_ref = self.reference
+        Mr = self.M + b_ref * Lm
+        Cr = self.C + d_ref * Lm
+        Kr = self.K + k_ref * Lm
+        self._Mr, self._Cr, self._Kr = Mr, Cr, Kr
+        try:
+            lu_m = sla.lu_factor(Mr)
+        except (ValueError, np.linalg.LinAlgError):
+            return False, "the reference mass matrix is singular"
+        MiU = sla.lu_solve(lu_m, self.U)
+        N = 2 * n
+        if modes is not None:
+            lam, Vx, R = (np.asarray(x, dtype=complex) for x in modes)
+            if lam.shape != (N,) or Vx.shape != (n, N) or R.shape != (N, self.r):
+                return False, "the given modes do not match the model"
+            if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(R))):
+                return False, "the given modes are not finite"
+        else:
+            MiK = sla.lu_solve(lu_m, Kr)
+            MiC = sla.lu_solve(lu_m, Cr)
+            A = np.zeros((N, N))
+            A[:n, n:] = np.eye(n)
+            A[n:, :n] = -MiK
+            A[n:, n:] = -MiC
+            lam, Vr = sla.eig(A, check_finite=False, overwrite_a=True)
+            del A, MiK, MiC
+            if not np.all(np.isfinite(lam)):
+                return False, "the reference eigenvalues are not finite"
+            # R = rows of V^-1 times [0; M_r^-1 U]: only r right-hand sides are needed
+            rhs = np.zeros((N, self.r))
+            rhs[n:] = MiU
+            with np.errstate(all="ignore"):
+                try:
+                    lu_v = sla.lu_factor(Vr, check_finite=False)
+                    R = sla.lu_solve(lu_v, rhs.astype(complex), check_finite=False)
+                except (ValueError, np.linalg.LinAlgError):
+                    return False, "the reference eigenvector matrix is singular (defective)"
+                del lu_v
+            if not np.all(np.isfinite(R)):
+                return False, "the reference eigenvector matrix is singular (defective)"
+            Vx = Vr[:n].copy()
+            del Vr
+        L = self.U.T @ Vx  # r x N
+        self.lam = lam
+        self._Vx = Vx
+        self._L = L
+        self._R = R
+        self._Zm = (L.T[:, :, None] * R[:, None, :]).reshape(N, self.r * self.r)
+        self._Gm = self.U.T @ MiU  # U^T M_r^-1 U
+        self._gm_norm = float(np.linalg.norm(self._Gm, 2))
+        mags = np.abs(lam)
+        self.omega_big = float(max(np.max(mags), 1e-12))
+        nz = mags[mags > 1e-9 * self.omega_big]
+        self.omega_lo = float(0.1 * (np.min(nz) if nz.size else self.omega_big))
+        # modes the devices cannot see are poles of every candidate; G is summed over the
+        # others when that is as accurate (checked against direct solves below)
+        coup = np.linalg.norm(L, axis=0) * np.linalg.norm(R, axis=1) / (mags + self.omega_lo)
+        cmax = float(np.max(coup)) if coup.size else 0.0
+        unseen = coup <= 1e-13 * cmax if cmax > 0 else np.ones(lam.size, dtype=bool)
+        self._fixed = lam[unseen]
+        self._fixed_by_imag = self._fixed[np.argsort(self._fixed.imag, kind="stable")]
+        self._lam_by_imag = lam[np.argsort(lam.imag, kind="stable")]
+        w_mid = float(np.sqrt(self.omega_lo * 10.0 * np.median(mags[mags > 0]))) if nz.size else 1.0
+        tests = np.array([1j * w_mid, w_mid * (-0.05 + 0.7j), 10j * w_mid])
+        direct = []
+        for st in tests:
+            Dt = st * st * Mr + st * Cr + Kr
+            try:
+                direct.append((st, self.U.T @ np.linalg.solve(Dt, self.U.astype(complex))))
+            except np.linalg.LinAlgError:
+                continue
+
+        def modal_error() -> float:
+            err = 0.0
+            for st, Gd in direct:
+                Gmod = self._G(np.array([st]))[0]
+                err = max(err, float(np.linalg.norm(Gmod - Gd) / max(np.linalg.norm(Gd), 1e-300)))
+            return err
+
+        self.n_cut = 0
+        self.cut_error = 0.0
+        self._ps = PoleSum(lam, self._Zm, exact_below=self.series_above)
+        self._ps_line = self._ps
+        self._cut_moduli = np.zeros(0)
+        self._cut_err_upto = np.zeros(0)
+        ps_err = 0.0
+        for st, _ in direct:  # the series against the direct modal sums
+            Gs = self._ps.evaluate(np.array([st]), derivative=False)[0]
+            Ge = self._ps.exact(np.array([st]), derivative=False)[0]
+            ps_err = max(ps_err, float(np.linalg.norm(Gs - Ge) / max(np.linalg.norm(Ge), 1e-300)))
+        self.series_error = ps_err
+        self.modal_error = err = modal_error()
+        if not np.isfinite(err) or err > 1e-8:
+            return False, (
+                f"the modal form of the reference is inaccurate (relative error {err:.2g}): "
+                "defective reference modes, e.g. rigid-body modes the devices do not restrain"
+            )
+        near = self._near_mask(lam, self._Zm, mags)
+        if near is not None and not np.all(near):
+            # for the certifying line only: modes whose contribution is small even at their own
+            # resonance stay in the far series but are left out of the near sums, if G stays
+            # within 1e-6 of the full modal sum on a wide grid (imaginary axis, a damped line,
+            # every mode frequency)
+            ps_cut = self._line_sum(lam, self._Zm, mags, near)
+            w = self.omega_lo * np.logspace(
+                0.0, math.log10(1e5 * self.omega_big / self.omega_lo), 160
+            )
+            grid = np.concatenate([1j * w, -self.omega_lo + 1j * w, 1j * np.abs(lam.imag)])
+            grid = grid[grid != 0]
+            zn = np.linalg.norm(self._Zm, axis=1)
+            cut_err = 0.0
+            errs = []
+            for k in range(0, grid.size, 256):  # in blocks: points x modes stays small
+                g = grid[k : k + 256]
+                full = self._ps.exact(g, derivative=False)[0]
+                cut = ps_cut.evaluate(g, derivative=False)[0]
+                # the direct sum's own rounding: eps times the sum of its terms' magnitudes
+                with np.errstate(all="ignore"):
+                    terms = (1.0 / np.abs(g[:, None] - lam[None, :])) @ zn
+                nf = np.linalg.norm(full, axis=1)
+                e = np.linalg.norm(cut - full, axis=1) / (nf + 1e-13 * terms)
+                cut_err = max(cut_err, float(np.max(e)))
+                errs.append(e)
+            if cut_err <= 1e-6:
+                self._ps_line, self.n_cut, self.cut_error = ps_cut, int(np.sum(~near)), cut_err
+                # largest error at moduli up to each grid modulus: where the cut G is as good
+                # as the full one (the local circle around a pole may then use it too)
+                order = np.argsort(np.abs(grid))
+                self._cut_moduli = np.abs(grid)[order]
+                self._cut_err_upto = np.maximum.accumulate(np.concatenate(errs)[order])
+        return True, ""
+
+    def _line_sum(
+        self, lam: np.ndarray, Zm: np.ndarray, mags: np.ndarray, near: np.ndarray
+    ) -> PoleSum:
+        """``G`` for the certifying line without the near terms of the modes not in ``near``.
+
+        Few modes left: direct sums over them plus three real poles (at 0.5, 1 and 2 times
+        the others' largest modulus) whose residues keep the others' first three moments
+        ``sum Z_i lambda_i^k``, k = 0, 1, 2 (so ``s^2 G -> U^T M_r^-1 U`` stays exact).
+        Many: :class:`PoleSum` with every mode in its far series and only ``near`` in its
+        near sums.
+        """
+        if int(np.sum(near)) >= self.series_above:
+            return PoleSum(lam, Zm, exact_below=self.series_above, near=near)
+        out = ~near
+        top = float(np.max(mags[out]))
+        x = lam[out] / top
+        moments = np.vstack([(Zm[out] * (x**k)[:, None]).sum(axis=0) for k in range(3)])
+        mu = np.array([-0.5, -1.0, -2.0])  # in units of top: sum_j R_j mu_j^k = moment k
+        R = np.linalg.solve(np.vander(mu, 3, increasing=True).T, moments)
+        lam_c = np.concatenate([lam[near], mu * top])
+        Zm_c = np.vstack([Zm[near], R])
+        return PoleSum(lam_c, Zm_c, exact_below=self.series_above)
+
+    def _near_mask(self, lam: np.ndarray, Zm: np.ndarray, mags: np.ndarray) -> np.ndarray | None:
+        """Modes worth summing exactly near their resonance (False: negligible there too).
+
+        A mode is negligible when ``|Z_i| / (d_i |G(i |Im lambda_i|)|) <= 1e-7``, its largest
+        contribution (at resonance, ``d_i = |Re lambda_i|``) relative to ``G`` there.
+        """
+        N = lam.size
+        if N < 2:
+            return None
+        zn = np.linalg.norm(Zm, axis=1)
+        w = np.abs(lam.imag)
+        pts = 1j * np.where(w > 0, w, mags)
+        with np.errstate(all="ignore"):  # G at every mode frequency, with every mode
+            gn = np.linalg.norm(self._ps.evaluate(pts, derivative=False)[0], axis=1)
+            d = np.maximum(np.abs(lam.real), 1e-9 * (mags + self.omega_lo))
+            ratio = zn / (d * gn)
+        return ~(np.isfinite(ratio) & (ratio <= 1e-7))
+
+    def _build_reduced(self, n_modes: int, n_least: int) -> None:
+        n, lam = self.n, self.lam
+        order = np.argsort(np.abs(lam), kind="stable")
+        keep = set(order[: min(n_modes, lam.size)].tolist())
+        keep |= set(np.argsort(-lam.real, kind="stable")[: min(n_least, lam.size)].tolist())
+        idx = np.array(sorted(keep), dtype=int)
+        cols = [self._Vx[:, idx].real, self._Vx[:, idx].imag]
+        wc = float(np.max(np.abs(lam[idx]))) if idx.size else self.omega_lo
+        # static (s0 = 0) and one dynamic correction D_ref(s0)^-1 U (modal acceleration)
+        for s0 in (0.0, 1j * max(wc, self.omega_lo)):
+            D0 = s0 * s0 * self._Mr + s0 * self._Cr + self._Kr
+            with np.errstate(all="ignore"):
+                try:
+                    X = np.linalg.solve(D0, self.U.astype(complex))
+                except np.linalg.LinAlgError:
+                    continue
+            if np.all(np.isfinite(X)):
+                cols += [X.real, X.imag]
+        B = np.hstack(cols)
+        nrm = np.linalg.norm(B, axis=0)
+        B = B[:, nrm > 0] / nrm[nrm > 0]
+        Q, sv, _ = np.linalg.svd(B, full_matrices=False)
+        T = Q[:, sv > 1e-10 * sv[0]] if sv.size else np.zeros((n, 0))
+        if T.shape[1] >= n:
+            T = np.eye(n)
+        self._T = T
+        self._Mred = T.T @ self.M @ T
+        self._Cred = T.T @ self.C @ T
+        self._Kred = T.T @ self.K @ T
+        self._Ured = T.T @ self.U
+        self._Lred = self._Ured @ self._Ured.T
+
+    # -- the exact r x r function -----------------------------------------------
+    def _G(self, s: np.ndarray) -> np.ndarray:
+        """``G(s) = U^T D_ref(s)^-1 U`` (m/N) from the modes: near sums and far series."""
+        s = np.asarray(s, dtype=complex).ravel()
+        G, _ = self._ps.evaluate(s, derivative=False)
+        return G.reshape(s.size, self.r, self.r)
+
+    def _eval(
+        self,
+        cand: _Candidate,
+        s: np.ndarray,
+        deflate: np.ndarray | None = None,
+        ps: PoleSum | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``log f(s)`` (principal phase) and ``f'/f`` at ``s``, optionally deflated.
+
+        Deflation multiplies ``f`` by ``prod (s - a_j) / (s - p_j)`` over the pairs given as
+        rows ``(p_j, a_j)`` of ``deflate``.
+        """
+        s = np.asarray(s, dtype=complex).ravel()
+        r = self.r
+        with np.errstate(all="ignore"):
+            Gf, Gpf = (self._ps if ps is None else ps).evaluate(s)
+            G = Gf.reshape(s.size, r, r)
+            Gp = Gpf.reshape(s.size, r, r)
+            hs, hp = cand.h(s)
+            T = np.eye(r)[None] + hs[:, None, None] * G
+            sign, logabs = np.linalg.slogdet(T)
+            rhs = hp[:, None, None] * G + hs[:, None, None] * Gp
+            try:
+                X = np.linalg.solve(T, rhs)
+                g = np.trace(X, axis1=1, axis2=2)
+            except np.linalg.LinAlgError:
+                g = np.full(s.size, np.nan + 0j)
+            logf = logabs + 1j * np.angle(sign)
+            if deflate is not None and deflate.size:
+                dl, dg = _deflation_terms(s, deflate)
+                logf, g = logf + dl, g + dg
+        return logf, g
+
+    def _candidate(self, adm: Admittance) -> _Candidate:
+        sp = adm.split()
+        b_ref, d_ref, k_ref = self.reference
+        q = sp.n_states
+        if q:
+            num = np.asarray(sp.num_sp, float)
+            den = np.asarray(sp.den_sp, float)
+            dnum, dden = np.polyder(num), np.polyder(den)
+            poles = np.roots(den)
+        else:
+            num = den = dnum = dden = np.zeros(1)
+            poles = np.zeros(0, dtype=complex)
+        return _Candidate(
+            adm,
+            sp.b_inf - b_ref,
+            sp.d - d_ref,
+            sp.k0 - k_ref,
+            num,
+            den,
+            dnum,
+            dden,
+            q,
+            poles.astype(complex),
+            sp.b_inf,
+            sp.d,
+            sp.k0,
+            sp.realisation(),
+        )
+
+    # -- pieces of the fast path -------------------------------------------------
+    def _ritz(self, cand: _Candidate) -> np.ndarray:
+        """Eigenvalues of the reduced model with the candidate (physical realisation, eq. 31
+        without the outputs): ``[x, v, w_1 .. w_r]``, ``M_p v' = -K_p x - C_p v - U c w``."""
+        Ur, Lr = self._Ured, self._Lred
+        nr, r = Ur.shape
+        A1, b1, c1 = cand.realisation
+        q = A1.shape[0]
+        Mp = self._Mred + cand.b_inf * Lr
+        rhs = [self._Kred + cand.k0 * Lr, self._Cred + cand.d * Lr]
+        if q:
+            rhs.append((Ur[:, :, None] * c1[0][None, None, :]).reshape(nr, r * q))
+        try:
+            Mi = np.linalg.solve(Mp, np.hstack(rhs))
+        except np.linalg.LinAlgError:
+            return physical_poles(self._Mred, self._Cred, self._Kred, _location(Ur), cand.adm)
+        N = 2 * nr + r * q
+        A = np.zeros((N, N))
+        A[:nr, nr : 2 * nr] = np.eye(nr)
+        A[nr : 2 * nr, :] = -Mi
+        for i in range(r):
+            rows = slice(2 * nr + i * q, 2 * nr + (i + 1) * q)
+            A[rows, nr : 2 * nr] = b1 @ Ur[:, [i]].T
+            A[rows, rows] = A1
+        return np.linalg.eigvals(A)
+
+    def _newton(self, cand: _Candidate, s0: np.ndarray) -> tuple[np.ndarray, int]:
+        """Refine zeros of ``f`` from ``s0``; returns the converged ones and the evaluations."""
+        s = np.asarray(s0, dtype=complex).copy()
+        done = np.zeros(s.size, dtype=bool)
+        good = np.zeros(s.size, dtype=bool)
+        n_eval = 0
+        floor = 1e-9 * self.omega_lo
+        last = np.full(s.size, np.inf)
+        for _ in range(60):
+            act = np.flatnonzero(~done)
+            if act.size == 0:
+                break
+            _, g = self._eval(cand, s[act], ps=self._ps_for(s[act]))
+            n_eval += act.size
+            with np.errstate(all="ignore"):
+                step = 1.0 / g
+            bad = ~np.isfinite(step)
+            step[bad] = 0.0
+            s[act] = s[act] - step
+            rel = np.abs(step) / (np.abs(s[act]) + floor)
+            last[act] = np.where(bad, np.inf, rel)
+            conv = rel <= 1e-12
+            done[act[bad]] = True
+            fin = conv & ~bad
+            done[act[fin]] = True
+            good[act[fin]] = True
+        # stagnated at the noise level of f (reference far from the candidate): keep, and
+        # let the residual check against the full matrices decide
+        good |= ~done & (last <= 1e-7)
+        z = s[good]
+        z = np.where(np.abs(z.imag) <= 1e-12 * (np.abs(z) + floor), z.real + 0j, z)
+        # deduplicate
+        out: list[complex] = []
+        for zi in z[np.argsort(-z.real)] if z.size else z:
+            if all(abs(zi - zj) > 1e-9 * (abs(zi) + self.omega_lo) for zj in out):
+                out.append(complex(zi))
+        return np.array(out, dtype=complex), n_eval
+
+    def _residual(self, cand: _Candidate, p: complex) -> float:
+        """Relative residual of ``p`` with the full matrices, O(n^2).
+
+        ``||D(p) x|| / (|p|^2 ||M0 x|| + |p| ||C0 x|| + ||K0 x|| + |p Y(p)| ||Lm x||)``: how
+        far the four terms of ``D(p) x`` are from cancelling, for the eigenvector
+        ``x = D_ref(p)^-1 U alpha`` rebuilt from the modes. Its floor grows with the
+        spread of the model (about 1e-14 for the 17-DOF vehicle, 1e-9 to 1e-8 for the
+        flexible carbody with 600 to 2000 DOFs and modes up to 1e8 rad/s), so it is a check
+        against gross errors (a point that is no pole at all); the local argument-principle
+        count of :meth:`_local_count` certifies the pole itself.
+        """
+        hs, _ = cand.h(np.array([p]))
+        pa = np.array([p])
+        Gp = self._ps_for(pa).evaluate(pa, derivative=False)[0].reshape(self.r, self.r)
+        Tm = np.eye(self.r) + hs[0] * Gp
+        _, _, vh = np.linalg.svd(Tm)
+        alpha = vh[-1].conj()
+        c = (self._R @ alpha) / (p - self.lam)  # modal coordinates of x
+        pY = p * complex(cand.adm(p))
+        Utx = self._L @ c  # U^T x, exact
+        if self._sketch is None:
+            x = self._Vx @ c
+            xr = np.column_stack([x.real, x.imag])  # real products: no complex copy of M, C, K
+
+            def mul(A: np.ndarray) -> np.ndarray:
+                y = A @ xr
+                return y[:, 0] + 1j * y[:, 1]
+
+            yM, yC, yK, yU = mul(self.M), mul(self.C), mul(self.K), self.U @ Utx
+        else:
+            S, SU = self._sketch
+            yM, yC, yK = np.split(S @ c, 3)
+            yU = SU @ Utx
+        terms = (p * p * yM, p * yC, yK, pY * yU)
+        Dx = terms[0] + terms[1] + terms[2] + terms[3]
+        scale = sum(float(np.linalg.norm(t)) for t in terms)
+        return float(np.linalg.norm(Dx) / scale) if scale > 0 else float("inf")
+
+    def _build_sketch(self, rows: int) -> None:
+        """Random projections ``W M0 V_x``, ``W C0 V_x``, ``W K0 V_x``, ``W U`` for the residual.
+
+        ``W`` (rows x n, Gaussian, fixed seed) maps every ``n``-vector of the residual to
+        ``rows`` numbers, so the per-candidate residual costs ``O(rows N)`` instead of
+        ``O(n^2)``. For any fixed vector ``y``, ``||W y|| / ||y||`` concentrates around 1
+        (a chi distribution with ``rows`` degrees of freedom: with 16 rows it lies in
+        ``[0.5, 1.5]`` with probability about 0.99, in ``[0.2, 2]`` with probability above
+        0.9999), which is ample for a check whose
+        tolerance (1e-6) sits two or more decades above the residual's floor.
+        """
+        rng = np.random.default_rng(20181)
+        W = rng.standard_normal((rows, self.n)) / math.sqrt(rows)
+        Vx = self._Vx
+        # one stacked (3 rows x N) matrix: a single product per residual
+        S = np.vstack([(W @ A) @ Vx for A in (self.M, self.C, self.K)])
+        self._sketch = (S, W @ self.U)
+
+    def _circle(self, p: complex, rho: float) -> _Path:
+        """The circle ``|s - p| = rho`` as a tracked path (9 starting samples)."""
+
+        def s_of(th: np.ndarray) -> np.ndarray:
+            return p + rho * np.exp(1j * th)
+
+        def ds_dt(th: np.ndarray) -> np.ndarray:
+            return 1j * rho * np.exp(1j * th)
+
+        # the line's G is used on the circle too where its error is below 1e-11 (the circle's
+        # radius is 1e-8 |p|: |f| on it is about 1e-8 of its size, far above that change)
+        use_cut = self._cut_error_at(np.array([abs(p) + rho])) <= 1e-11
+        return _Path(s_of, ds_dt, np.linspace(0.0, 2.0 * math.pi, 9), line=use_cut)
+
+    def _ps_for(self, s: np.ndarray, tol: float = 1e-12) -> PoleSum:
+        """The line's (cheaper) sum if its checked error at every ``|s|`` is below ``tol``."""
+        return self._ps_line if self._cut_error_at(np.abs(s)) <= tol else self._ps
+
+    def _cut_error_at(self, moduli: np.ndarray) -> float:
+        """Largest checked error of the line's ``G`` at moduli up to the next grid modulus
+        of each given one (0 without a cut, inf beyond the check grid)."""
+        if self._ps_line is self._ps or moduli.size == 0:
+            return 0.0
+        j = np.searchsorted(self._cut_moduli, moduli, side="left")
+        if np.any(j >= self._cut_moduli.size):
+            return float("inf")
+        return float(np.max(self._cut_err_upto[j]))
+
+    def _circle_count(
+        self, cand: _Candidate, p: complex, rho: float, out: tuple[float, complex, complex] | None
+    ) -> int | None:
+        """Candidate poles in ``|s - p| < rho`` from the tracked circle (None: unresolved)."""
+        if out is None:
+            return None
+        w = out[0] / (2.0 * math.pi)
+        if abs(w - round(w)) > 0.1:
+            return None
+        inside_ref = int(np.sum(np.abs(self.lam - p) < rho))
+        inside_dev = int(np.sum(np.abs(cand.device_poles - p) < rho))
+        return int(round(w) + inside_ref + self.r * inside_dev)
+
+    def _local_count(self, cand: _Candidate, p: complex, rho: float) -> tuple[int | None, int]:
+        """Certified number of candidate poles in the disc ``|s - p| < rho`` (argument principle).
+
+        ``rho`` in rad/s; the circle is tracked as in :meth:`_track`.
+        """
+        (out,), n_eval = self._track(cand, [self._circle(p, rho)])
+        return self._circle_count(cand, p, rho, out), n_eval
+
+    def _best(
+        self, cand: _Candidate, zeros: np.ndarray, extra: np.ndarray, excluded: set[int]
+    ) -> tuple[complex | None, float, int, int]:
+        """The largest-real-part pole that passes the residual check.
+
+        ``zeros`` are refined zeros of ``f`` (each must pass :meth:`_residual`; those that fail
+        are dropped), ``extra`` poles known exactly (unseen reference modes, uncancelled
+        device poles), ``excluded`` indices into ``zeros`` already rejected by their local
+        count. Returns ``(pole, residual, index into the pool, n_dropped)``; the pole is None
+        when nothing passes.
+        """
+        pool = np.concatenate([zeros, extra])
+        dropped = 0
+        for i in np.argsort(-pool.real, kind="stable"):
+            if int(i) in excluded:
+                continue
+            p = _upper(pool[i])
+            if i >= zeros.size:
+                return p, float("nan"), int(i), dropped
+            res = self._residual(cand, p)
+            if res <= self.residual_tol:
+                return p, res, int(i), dropped
+            dropped += 1
+        return None, float("nan"), -1, dropped
+
+    def _certify(
+        self,
+        cand: _Candidate,
+        p: complex,
+        refined: bool,
+        zeros: np.ndarray,
+        seeds: np.ndarray,
+    ) -> tuple[int | None, int | None, float, int]:
+        """Local count around ``p`` (if ``refined``) and the count right of ``Re p + delta``.
+
+        Both paths are tracked together (:meth:`_track`). Returns ``(local count or None,
+        count right or None, sigma, evaluations)``; the local count is 1 by construction for
+        a pole known exactly (``refined`` False).
+        """
+        rho = 1e-8 * (abs(p) + self.omega_lo)
+        sigma = p.real + rho
+        if seeds.size:
+            # a seed nearly cancelled by a reference mode (distance under a tenth of its
+            # distance to the line) marks a pole-zero pair on one side of the line: its phase
+            # feature is small and cannot change the count, so no sample is placed there
+            near = _nearest_distance(seeds, self._lam_by_imag)
+            seeds = seeds[near >= 0.1 * np.maximum(sigma - seeds.real, 0.0)]
+        line = self._line(cand, sigma, _deflation(zeros, sigma, self.omega_lo), seeds)
+        paths = [] if line is None else [line[0]]
+        if refined:
+            paths.append(self._circle(p, rho))
+        if not paths:
+            return (None if refined else 1), None, sigma, 0
+        outs, n_eval = self._track(cand, paths)
+        cnt = None if line is None else self._line_count(cand, sigma, line[1], outs[0])
+        local = self._circle_count(cand, p, rho, outs[-1]) if refined else 1
+        return local, cnt, sigma, n_eval
+
+    def count_right_of(
+        self, admittance: Admittance, sigma: float, deflate: np.ndarray | None = None
+    ) -> tuple[int | None, int]:
+        """Certified number of candidate poles with ``Re > sigma`` (argument principle).
+
+        Parameters
+        ----------
+        admittance:
+            The candidate ``Y(s)``, Ns/m.
+        sigma:
+            Abscissa of the line, 1/s.
+        deflate:
+            Optional rows ``(p_j, a_j)`` (complex, both with ``Re < sigma``, conjugate
+            pairs included) whose factor ``(s - a_j)/(s - p_j)`` multiplies ``f``; it does
+            not change the count.
+
+        Returns
+        -------
+        (count, n_evaluations):
+            ``count`` is None when the phase could not be resolved within the budget.
+        """
+        if not self.available:
+            return None, 0
+        cand = self._candidate(admittance)
+        return self._count(cand, float(sigma), deflate, seeds=np.zeros(0))
+
+    def _track(
+        self, cand: _Candidate, paths: list[_Path]
+    ) -> tuple[list[tuple[float, complex, complex] | None], int]:
+        """Continuous change of ``arg f`` along paths ``t -> s(t)`` by adaptive bisection.
+
+        All paths advance together, so each round of bisection is one evaluation of ``f``
+        at the midpoints of every pending sub-interval of every path (from the second round
+        on also at their quarter points, so that a failed sub-interval's halves are tested
+        in the same round: fewer rounds, the same acceptance tests). A sub-interval
+        ``[a, b]`` with midpoint ``m`` is accepted when both half-steps turn by less than
+        pi/4 and the Simpson and trapezoid integrals of ``d log f / dt`` agree with the
+        sampled changes of ``log f`` (0.05 and 0.2); otherwise it is bisected. Returns, per
+        path, ``(total phase change, log f(t0[0]), log f(t0[-1]))`` or None when values are
+        not finite or an interval cannot be resolved (all pending paths: None when the budget
+        is exhausted), and the number of evaluations.
+        """
+        n_p = len(paths)
+        sizes = [pa.t0.size for pa in paths]
+        offs = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        t = np.concatenate([pa.t0 for pa in paths])
+        k = np.repeat(np.arange(n_p), sizes)
+        F, D = self._eval_paths(cand, paths, t, k)
+        n_eval = t.size
+        alive = np.ones(n_p, dtype=bool)
+        for i in range(n_p):
+            seg = slice(offs[i], offs[i + 1])
+            if not (np.all(np.isfinite(F[seg])) and np.all(np.isfinite(D[seg]))):
+                alive[i] = False
+        ia = np.concatenate([np.arange(offs[i], offs[i + 1] - 1) for i in range(n_p)])
+        ia = ia.astype(int)
+        ua, ub, ka = t[ia], t[ia + 1], k[ia]
+        Fa, Fb, Da, Db = F[ia], F[ia + 1], D[ia], D[ia + 1]
+        keep = alive[ka]
+        ua, ub, ka, Fa, Fb, Da, Db = (x[keep] for x in (ua, ub, ka, Fa, Fb, Da, Db))
+        total = np.zeros(n_p)
+        min_width = np.array([1e-14 * max(float(pa.t0[-1] - pa.t0[0]), 1e-300) for pa in paths])
+
+        def settle(test: tuple[np.ndarray, np.ndarray], k: np.ndarray, width: np.ndarray):
+            """Add the accepted phase changes; mask of the failed intervals still alive (a
+            path whose failed interval is already too narrow is given up)."""
+            ok, inc = test
+            total[:] += np.bincount(k[ok], weights=inc[ok], minlength=n_p)
+            narrow = ~ok & (width < min_width[k])
+            if np.any(narrow):
+                alive[np.unique(k[narrow])] = False
+            return ~ok & alive[k]
+
+        first = True
+        while ua.size:
+            # after the first round an interval that failed is likely to fail again: its
+            # quarter points are evaluated with its midpoint, so one round tests two levels
+            spec = not first
+            n_new = ua.size * (3 if spec else 1)
+            if n_eval + n_new > self.max_evaluations:
+                alive[np.unique(ka)] = False
+                break
+            um = 0.5 * (ua + ub)
+            if spec:
+                ul, ur = 0.5 * (ua + um), 0.5 * (um + ub)
+                P = ua.size
+                Fx, Dx = self._eval_paths(
+                    cand, paths, np.concatenate([um, ul, ur]), np.concatenate([ka, ka, ka])
+                )
+                Fm, Fl, Fr = Fx[:P], Fx[P : 2 * P], Fx[2 * P :]
+                Dm, Dl, Dr = Dx[:P], Dx[P : 2 * P], Dx[2 * P :]
+            else:
+                Fm, Dm = self._eval_paths(cand, paths, um, ka)
+            n_eval += n_new
+            first = False
+            new_k = np.concatenate([ka, ka, ka]) if spec else ka
+            new_F = np.concatenate([Fm, Fl, Fr]) if spec else Fm
+            new_D = np.concatenate([Dm, Dl, Dr]) if spec else Dm
+            fin = np.isfinite(new_F) & np.isfinite(new_D)
+            if not np.all(fin):  # a path through a pole (or an overflow): unresolved
+                alive[np.unique(new_k[~fin])] = False
+            sel = settle(_accept(Fa, Fm, Fb, Da, Dm, Db, ub - ua), ka, ub - ua)
+            # the two halves of every failed interval
+            ka2 = np.concatenate([ka[sel], ka[sel]])
+            ua2 = np.concatenate([ua[sel], um[sel]])
+            ub2 = np.concatenate([um[sel], ub[sel]])
+            Fa2 = np.concatenate([Fa[sel], Fm[sel]])
+            Fb2 = np.concatenate([Fm[sel], Fb[sel]])
+            Da2 = np.concatenate([Da[sel], Dm[sel]])
+            Db2 = np.concatenate([Dm[sel], Db[sel]])
+            if spec:  # test the halves now, with the quarter points as their midpoints
+                Fq = np.concatenate([Fl[sel], Fr[sel]])
+                Dq = np.concatenate([Dl[sel], Dr[sel]])
+                keep = settle(_accept(Fa2, Fq, Fb2, Da2, Dq, Db2, ub2 - ua2), ka2, ub2 - ua2)
+                # failed halves split again at their (known) quarter points
+                uq = np.concatenate([ul[sel], ur[sel]])[keep]
+                kk = ka2[keep]
+                ua = np.concatenate([ua2[keep], uq])
+                ub = np.concatenate([uq, ub2[keep]])
+                ka = np.concatenate([kk, kk])
+                Fa = np.concatenate([Fa2[keep], Fq[keep]])
+                Fb = np.concatenate([Fq[keep], Fb2[keep]])
+                Da = np.concatenate([Da2[keep], Dq[keep]])
+                Db = np.concatenate([Dq[keep], Db2[keep]])
+            else:
+                keep = alive[ka2]
+                ua, ub, ka = ua2[keep], ub2[keep], ka2[keep]
+                Fa, Fb, Da, Db = Fa2[keep], Fb2[keep], Da2[keep], Db2[keep]
+        out: list[tuple[float, complex, complex] | None] = []
+        for i in range(n_p):
+            out.append(
+                (float(total[i]), complex(F[offs[i]]), complex(F[offs[i + 1] - 1]))
+                if alive[i]
+                else None
+            )
+        return out, n_eval
+
+    def _eval_paths(
+        self, cand: _Candidate, paths: list[_Path], t: np.ndarray, k: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``log f`` and ``d log f / dt`` at parameters ``t`` of paths ``k`` (one ``f`` call)."""
+        s = np.empty(t.size, dtype=complex)
+        ds = np.empty(t.size, dtype=complex)
+        masks = [k == i for i in range(len(paths))]
+        for pa, m in zip(paths, masks, strict=True):
+            if np.any(m):
+                s[m] = pa.s_of(t[m])
+                ds[m] = pa.ds_dt(t[m])
+        if self._ps_line is self._ps:
+            lf, g = self._eval(cand, s)
+        else:  # the line with the near-sum cut, the rest (circles) with every mode
+            on_line = np.zeros(t.size, dtype=bool)
+            for pa, m in zip(paths, masks, strict=True):
+                on_line |= m & pa.line
+            lf = np.empty(t.size, dtype=complex)
+            g = np.empty(t.size, dtype=complex)
+            for sel, ps in ((on_line, self._ps_line), (~on_line, self._ps)):
+                if np.any(sel):
+                    lf[sel], g[sel] = self._eval(cand, s[sel], ps=ps)
+        for pa, m in zip(paths, masks, strict=True):
+            if pa.deflate is not None and pa.deflate.size and np.any(m):
+                dl, dg = _deflation_terms(s[m], pa.deflate)
+                lf[m] += dl
+                g[m] += dg
+        return lf, g * ds
+
+    def _line(
+        self, cand: _Candidate, sigma: float, deflate: np.ndarray | None, seeds: np.ndarray
+    ) -> tuple[_Path, complex] | None:
+        """The line ``Re s = sigma`` as a tracked path, and ``c = f(i inf)`` (None: c = 0)."""
+        w_lo = self.omega_lo
+        gm = self._gm_norm
+        w_big = max(
+            self.omega_big,
+            float(np.max(np.abs(cand.device_poles))) if cand.device_poles.size else 0.0,
+            math.sqrt(abs(cand.dk) * gm),
+            abs(cand.dd) * gm,
+            abs(sigma),
+        )
+        if deflate is not None and deflate.size:
+            w_big = max(w_big, float(np.max(np.abs(deflate))))
+        c = complex(np.linalg.det(np.eye(self.r) + cand.db * self._Gm))
+        if not np.isfinite(c) or c == 0:
+            return None
+        w_max = 1e5 * w_big
+        u_max = math.asinh(w_max / w_lo)
+
+        def s_of(u: np.ndarray) -> np.ndarray:
+            return sigma + 1j * w_lo * np.sinh(u)
+
+        def ds_du(u: np.ndarray) -> np.ndarray:
+            return 1j * w_lo * np.cosh(u)
+
+        n0 = max(16, math.ceil(self.grid_density * u_max))
+        u0 = np.linspace(0.0, u_max, n0)
+        if seeds.size:
+            ws = np.abs(seeds.imag)
+            ws = ws[(ws > 0) & (ws < w_max)]
+            us = np.arcsinh(ws / w_lo)
+            u0 = np.unique(np.concatenate([u0, us]))
+        return _Path(s_of, ds_du, u0, deflate, line=True), c
+
+    def _line_count(
+        self, cand: _Candidate, sigma: float, c: complex, out: tuple[float, complex, complex] | None
+    ) -> int | None:
+        """Candidate poles right of ``Re s = sigma`` from the tracked line (None: unresolved)."""
+        if out is None:
+            return None
+        total, F0, F_end = out
+        # far end: f -> c
+        f_end = np.exp(F_end - np.log(c))
+        if abs(f_end - 1.0) > 0.05:
+            return None
+        total += _wrap(float(np.angle(1.0 / f_end)))
+        # start on the real axis: f(sigma) real, so its phase is 0 or pi; end at arg c
+        end_phase = float(F0.imag) + total
+        if abs(_wrap(end_phase - float(np.angle(c)))) > 0.1:
+            return None
+        w = -total / math.pi
+        wi = round(w)
+        if abs(w - wi) > 0.1:
+            return None
+        p_ref = int(np.sum(self.lam.real > sigma))
+        z_dev = int(np.sum(cand.device_poles.real > sigma))
+        return int(wi + p_ref + self.r * z_dev)
+
+    def _count(
+        self, cand: _Candidate, sigma: float, deflate: np.ndarray | None, seeds: np.ndarray
+    ) -> tuple[int | None, int]:
+        """Certified number of candidate poles with ``Re s > sigma`` (None: unresolved)."""
+        line = self._line(cand, sigma, deflate, seeds)
+        if line is None:
+            return None, 0
+        path, c = line
+        (out,), n_eval = self._track(cand, [path])
+        return self._line_count(cand, sigma, c, out), n_eval
+
+    # -- public ---------------------------------------------------------------
+    def analyse(
+        self, admittance: Admittance, margin: float = 0.0, method: str = "fast"
+    ) -> StabilityReport:
+        """Least-damped pole of one candidate, certified (or from the dense fallback).
+
+        Parameters
+        ----------
+        admittance:
+            The candidate device ``Y(s)``, Ns/m.
+        margin:
+            Required decay rate, 1/s: stable means ``max Re(pole) < -margin``.
+        method:
+            ``"fast"`` (certified, dense fallback), ``"dense"``, or ``"auto"``: dense when
+            the physical state has at most :attr:`auto_dense_below` states (dense
+            eigenvalues are then cheaper: 0.4 ms against 2.6 ms for the 17-DOF vehicle),
+            else fast.
+        """
+        if method not in ("fast", "dense", "auto"):
+            raise ValueError(f"method '{method}' is not one of fast, dense, auto")
+        if method == "auto":
+            q = admittance.split().n_states
+            small = 2 * self.n + self.r * q <= self.auto_dense_below
+            method = "dense" if small else "fast"
+        if method == "dense":
+            return dense_least_damped(self.M, self.C, self.K, self.U, admittance, margin)
+        if not self.available:
+            return self._fallback(admittance, margin, self.reason)
+        cand = self._candidate(admittance)
+        if cand.q == 0 and cand.db == 0.0 and cand.dd == 0.0 and cand.dk == 0.0:
+            # the candidate is the reference: its poles are the reference modes
+            p = _upper(self.lam[int(np.argmax(self.lam.real))])
+            return StabilityReport(p, bool(p.real < -margin), "fast", float(margin))
+        ritz = self._ritz(cand)
+        up = ritz[ritz.imag >= -1e-12 * (np.abs(ritz) + self.omega_lo)]
+        fixed = self._fixed
+        if fixed.size and up.size:
+            dist = _nearest_distance(up, self._fixed_by_imag)
+            up = up[dist > 1e-8 * (np.abs(up) + self.omega_lo)]
+        up = up[np.argsort(-up.real, kind="stable")]
+        # poles known exactly: only the one with the largest real part can be reached first
+        known = fixed
+        if self.rank_U < self.r and cand.device_poles.size:
+            known = np.concatenate([fixed, cand.device_poles])
+        extra = [complex(known[int(np.argmax(known.real))])] if known.size else []
+        n_eval = 0
+        why = ""
+        tried_all = False
+        starts = up[: self.n_refine]
+        zeros = np.zeros(0, dtype=complex)
+        while True:
+            z, ne = self._newton(cand, starts)
+            n_eval += ne
+            zeros = _merge(zeros, z, self.omega_lo)
+            excluded: set[int] = set()
+            extra_a = np.array(extra, dtype=complex)
+            seeds = np.concatenate([zeros, up])
+            while True:
+                p, res, i, dropped = self._best(cand, zeros, extra_a, excluded)
+                if p is None:
+                    n_rej = dropped + len(excluded)
+                    why = (
+                        f"no refined pole passed its checks ({n_rej} rejected)"
+                        if n_rej
+                        else "no pole found"
+                    )
+                    break
+                local, cnt, sigma, ne = self._certify(cand, p, i < zeros.size, zeros, seeds)
+                n_eval += ne
+                if local is None or local < 1:  # no pole of the candidate at p after all
+                    excluded.add(i)
+                    continue
+                if cnt == 0:
+                    return StabilityReport(
+                        pole=p,
+                        stable=bool(p.real < -margin),
+                        method="fast",
+                        margin=float(margin),
+                        residual=res,
+                        sigma_line=sigma,
+                        count_right=0,
+                        n_evaluations=n_eval,
+                        n_ritz=int(ritz.size),
+                    )
+                why = (
+                    "argument-principle count unresolved"
+                    if cnt is None
+                    else f"{cnt} pole(s) right of the line Re s = {sigma:.6g} not found"
+                )
+                break
+            if tried_all or up.size <= self.n_refine:
+                break
+            tried_all = True
+            starts = up[self.n_refine :]
+        return self._fallback(admittance, margin, why, n_eval)
+
+    def least_damped(
+        self, admittance: Admittance, margin: float = 0.0, method: str = "fast"
+    ) -> tuple[complex, bool, str]:
+        """``(pole, stable, method_used)`` of one candidate; see :meth:`analyse`."""
+        return self.analyse(admittance, margin, method).as_tuple()
+
+    def _fallback(
+        self, admittance: Admittance, margin: float, why: str, n_eval: int = 0
+    ) -> StabilityReport:
+        rep = dense_least_damped(
+            self.M, self.C, self.K, self.U, admittance, margin, method="dense-fallback", reason=why
+        )
+        return StabilityReport(
+            rep.pole, rep.stable, rep.method, rep.margin, why, n_evaluations=n_eval
+        )
+
+
+def _accept(
+    Fa: np.ndarray,
+    Fm: np.ndarray,
+    Fb: np.ndarray,
+    Da: np.ndarray,
+    Dm: np.ndarray,
+    Db: np.ndarray,
+    h: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Acceptance of sub-intervals ``[a, b]`` with midpoint ``m`` and their phase change.
+
+    ``F`` is ``log f`` and ``D`` its derivative along the path at ``a``, ``m``, ``b``; ``h``
+    the parameter length. Accepted when both half-steps turn by less than pi/4 and the
+    Simpson and trapezoid integrals of ``D`` agree with the sampled changes of ``log f``
+    (0.05 and 0.2), every value being finite.
+    """
+    d1 = (Fm.real - Fa.real) + 1j * _wrap(Fm.imag - Fa.imag)
+    d2 = (Fb.real - Fm.real) + 1j * _wrap(Fb.imag - Fm.imag)
+    simpson = h / 6.0 * (Da + 4.0 * Dm + Db)
+    t1 = h / 4.0 * (Da + Dm)
+    t2 = h / 4.0 * (Dm + Db)
+    q4 = math.pi / 4
+    with np.errstate(invalid="ignore"):
+        ok = (
+            (np.abs(d1.imag) < q4)
+            & (np.abs(d2.imag) < q4)
+            & (np.abs(simpson - (d1 + d2)) < 0.05)
+            & (np.abs(t1 - d1) < 0.2)
+            & (np.abs(t2 - d2) < 0.2)
+            & np.isfinite(Fm)
+            & np.isfinite(Dm)
+        )
+    return ok, d1.imag + d2.imag
+
+
+def _wrap(x: np.ndarray | float) -> np.ndarray | float:
+    """Angle wrapped to ``(-pi, pi]``."""
+    return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
+
+
+def _merge(a: np.ndarray, b: np.ndarray, floor: float) -> np.ndarray:
+    out = list(a)
+    for z in b:
+        if all(abs(z - y) > 1e-9 * (abs(z) + floor) for y in out):
+            out.append(complex(z))
+    return np.array(out, dtype=complex)
+
+
+def _nearest_distance(z: np.ndarray, by_imag: np.ndarray, k: int = 8) -> np.ndarray:
+    """Distance from each ``z`` to the nearest of ``by_imag`` (sorted by imaginary part),
+    searched among the ``k`` neighbours in imaginary part on each side: an upper bound on
+    the true distance, exact unless more than ``k`` points crowd one imaginary part."""
+    if by_imag.size == 0:
+        return np.full(z.size, np.inf)
+    j = np.searchsorted(by_imag.imag, z.imag)
+    idx = np.clip(j[:, None] + np.arange(-k, k)[None, :], 0, by_imag.size - 1)
+    return np.min(np.abs(z[:, None] - by_imag[idx]), axis=1)
+
+
+def _deflation_terms(s: np.ndarray, deflate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``log prod (s - a_j) / (s - p_j)`` and its derivative, rows ``(p_j, a_j)``."""
+    pj, aj = deflate[:, 0], deflate[:, 1]
+    with np.errstate(all="ignore"):
+        dl = np.sum(np.log((s[:, None] - aj[None]) / (s[:, None] - pj[None])), axis=1)
+        dg = np.sum(1.0 / (s[:, None] - aj[None]) - 1.0 / (s[:, None] - pj[None]), axis=1)
+    return dl, dg
+
+
+def _deflation(zeros: np.ndarray, sigma: float, floor: float) -> np.ndarray:
+    """Rows ``(p, a)`` deflating the refined zeros (and conjugates) left of ``sigma``."""
+    rows: list[tuple[complex, complex]] = []
+    for z in zeros:
+        if z.real >= sigma:
+            continue
+        a = complex(z.real - (abs(z) + floor), z.imag)
+        rows.append((complex(z), a))
+        if z.imag != 0.0:
+            rows.append((complex(z).conjugate(), a.conjugate()))
+    return np.array(rows, dtype=complex).reshape(-1, 2)

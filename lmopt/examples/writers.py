@@ -1,0 +1,220 @@
+"""Ready-to-run examples a new user can write out: ``lmopt example NAME DIR``.
+
+``vehicle``
+    The reference four-axle vehicle (:mod:`lmopt.railway.vehicle`, Manchester
+    Benchmark Vehicle 1 parameters) exported as numbers at 20, 30 and 40 m/s
+    with the primary lateral suspension removed, and ``vehicle.yaml``: L1..L6
+    in the primary lateral position, ERRI B176 low track, Wd-weighted RMS
+    carbody lateral acceleration over the leading bogie, the worst of the
+    three speeds, with an RMS primary-deflection constraint.
+``two_mass``
+    The paper's two-mass system and ``two_mass.yaml``.
+
+The shipped ``configs/`` folder holds exactly what these write.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from lmopt.railway.vehicle import VehicleParameters, export_filename, write_exports
+
+EXAMPLES = ("vehicle", "two_mass")
+VEHICLE_SPEEDS = (20.0, 30.0, 40.0)
+
+_VEHICLE_YAML = """\
+# Primary lateral suspension of a four-axle passenger vehicle (lmopt reference
+# vehicle: Manchester Benchmark Vehicle 1 parameters, 17 lateral DOFs, linear
+# creep forces with conicity {conicity}, f11 = f22 = {f11:.3g} N). Written by
+# `lmopt example vehicle`. The exports hold the base vehicle WITHOUT the primary
+# lateral springs; V places one device per wheelset (both sides lumped, lever
+# arms to bogie yaw and roll included). lmopt sees only these numbers.
+name: vehicle
+
+model:
+  file: vehicle/{first}
+  M: M0                     # kg, kg m^2
+  C: C0                     # Ns/m (creep damping falls as 1/V: one export per speed)
+  K: K0                     # N/m (non-symmetric: creep forces)
+  B: B                      # inputs: track alignment at wheelsets 1..4 (m)
+  dof_names: dof_names
+  input_names: input_names
+
+operating_points:           # exports at three speeds; the cost is the worst of them
+{points}
+aggregate: max
+
+location:
+  V: V
+  device_names: [primary1, primary2, primary3, primary4]
+
+track:
+  inputs: [track_y1, track_y2, track_y3, track_y4]
+  positions_m: [0.0, {p2:.4g}, {p3:.4g}, {p4:.4g}]   # behind the leading wheelset: 0, 2b, 2l, 2l+2b
+  spectrum: {{type: erri_b176, level: low}}
+
+networks: [L1, L2, L3, L4, L5, L6]
+
+outputs:
+  # carbody floor (1.0 m above rail, 0.8 m below the carbody CoG) over the leading bogie
+  - name: floor_front
+    kind: acceleration
+    dofs: {{carbody_y: 1.0, carbody_yaw: {l:.4g}, carbody_roll: 0.8}}
+  - {{name: floor_centre, kind: acceleration, dofs: {{carbody_y: 1.0, carbody_roll: 0.8}}}}
+  - {{name: deflection1, kind: device_deflection, device: primary1}}
+  # wheel-rail creepages of the leading wheelset: rows exported with each speed's matrices
+  - {{name: gamma_x1, kind: combination, rows: {{displacement: creep_Gx, velocity: creep_Gv,
+      input: creep_Gu}}, row: gamma_x1, row_names: creep_names}}
+  - {{name: gamma_y1, kind: combination, rows: {{displacement: creep_Gx, velocity: creep_Gv,
+      input: creep_Gu}}, row: gamma_y1, row_names: creep_names}}
+
+# The conventional primary lateral: the benchmark's stiffness (2 x 3.884e6 N/m per
+# wheelset) with a small bush damping (an assumption; the benchmark gives none).
+baseline:
+  network: L1
+  values: {{k_y: {kpy:.6g}, c_s: 1.0e4}}
+
+stability:
+  min_decay_rate: 0.05      # 1/s, at every speed
+
+optimisation:
+  seed: 2026
+  fixed: {{k_y: {kpy:.6g}}}   # keep the static (curving) stiffness of the primary
+  bounds:
+    c_s: [1.0e2, 1.0e6]
+    k_s: [1.0e5, 1.0e8]
+    b_s: [1.0, 2.0e4]
+    b_s2: [1.0, 2.0e4]
+  cost:
+    type: track_rms
+    outputs: [floor_front]
+    weighting: wd           # EN 12299 Wd (lateral comfort)
+    f_min_hz: 0.1
+    f_max_hz: 20.0
+    n_frequencies: 400
+  constraints:
+    - {{type: track_rms, outputs: [deflection1], weighting: none, f_min_hz: 0.1,
+        f_max_hz: 20.0, n_frequencies: 400, max: 3.5e-4}}   # m RMS, leading wheelset
+  report:                   # evaluated for the baseline and each optimum, not optimised
+    # T-gamma of the leading wheelset (N): 2 f11 gamma_x^2 + 2 f22 gamma_y^2, mean under the track
+    - {{type: track_wear, outputs: [gamma_x1, gamma_y1], coefficients: [{w11:.6g}, {w22:.6g}],
+        f_min_hz: 0.1, f_max_hz: 20.0, n_frequencies: 400}}
+  global: {{algorithm: GN_DIRECT_L, max_evaluations: 150, max_time_s: 60}}
+  local: {{algorithm: LN_BOBYQA, max_evaluations: 150, max_time_s: 60, xtol_rel: 1.0e-4}}
+
+# Steady curving (static solve with each network's static stiffness): leading wheelset
+curving:
+  radius_m: 1000.0
+  unbalanced_acceleration: 0.5    # m/s^2 (cant deficiency)
+  forces: curve_F
+  outputs:
+    - {{name: aoa1, rows: {{displacement: aoa_G}}, row: 1, curve_terms: aoa_r, unit: rad}}
+    - {{name: gamma_x1, rows: {{displacement: creep_Gx}}, row: 1, curve_terms: curve_Gr}}
+    - {{name: gamma_y1, rows: {{displacement: creep_Gx}}, row: 2, curve_terms: curve_Gr}}
+  tgamma: {{outputs: [gamma_x1, gamma_y1], coefficients: [{w11:.6g}, {w22:.6g}]}}
+"""
+
+
+_TWO_MASS_YAML = """\
+# The two-mass system of Lewis et al. (ISMA 2018), section 3, with Table 1 values.
+#
+# Reading of Figure 1 (the figure is missing from the text; this reading is
+# consistent with it): spring k1 from mass 1 to ground; spring k2 and damper c1
+# between the masses; spring k3 from mass 2 to ground; the device Y(s) between
+# the masses (V = [1, -1]^T, so Lm = [[1, -1], [-1, 1]], paper eq. 33).
+# Forces Fs1 on mass 1 and Fs2 on mass 2 are the inputs.
+# m1 = 1250 kg, m2 = 3000 kg, k1 = 8e5, k2 = 9e5, k3 = 6.8e5 N/m, c1 = 6.3e4 Ns/m.
+name: two_mass
+
+model:
+  file: two_mass/model.npz      # relative paths resolve from this file's folder
+  M: M0                         # kg
+  C: C0                         # Ns/m
+  K: K0                         # N/m
+  B: B                          # inputs: forces (N) on mass 1 and mass 2
+  dof_names: dof_names          # mass1, mass2 (lateral displacement, m)
+  input_names: input_names      # Fs1, Fs2
+
+location:
+  V: V                          # one device between the masses
+
+networks: [L1, L2, L3, L4, L5, L6]   # from networks/ (a reconstruction of the paper's Figure 2)
+
+outputs:
+  - {name: x1, kind: displacement, dofs: {mass1: 1.0}}
+  - {name: a1, kind: acceleration, dofs: {mass1: 1.0}}
+  - {name: deflection, kind: device_deflection, device: 1}
+  - {name: force, kind: device_force, device: 1}
+
+baseline: {network: L1}         # L1 at its Table 1 defaults
+
+stability:
+  min_decay_rate: 0.0           # 1/s: every pole must have Re(p) <= -min_decay_rate
+
+optimisation:
+  seed: 1
+  fixed: [k_y]                  # keep the bush's static stiffness at its default
+  cost:
+    # RMS displacement of mass 1 (m) under white-noise forces on both masses:
+    # H2 norm, intensities in N^2 s (two-sided, E[F(t)F(t')] = W delta(t - t')).
+    type: h2
+    outputs: [x1]
+    inputs: {Fs1: 1.0, Fs2: 1.0}
+  global: {algorithm: GN_DIRECT_L, max_evaluations: 600, max_time_s: 20}
+  local:  {algorithm: LN_BOBYQA, max_evaluations: 400, max_time_s: 10}
+"""
+
+
+def write_vehicle(directory: str | Path, *, overwrite: bool = False) -> Path:
+    """Write the vehicle exports under ``directory/vehicle/`` and ``directory/vehicle.yaml``."""
+    directory = Path(directory)
+    cfg = directory / "vehicle.yaml"
+    if cfg.exists() and not overwrite:
+        raise FileExistsError(cfg)
+    params = VehicleParameters()
+    write_exports(directory / "vehicle", VEHICLE_SPEEDS, params)
+    b, lc = params.b, params.l_c
+    points = "\n".join(
+        f"  - {{name: V{v:g}, file: vehicle/{export_filename(v)}, speed_m_s: {v:g}}}"
+        for v in VEHICLE_SPEEDS
+    )
+    cfg.write_text(
+        _VEHICLE_YAML.format(
+            conicity=params.conicity,
+            f11=params.f11,
+            first=export_filename(VEHICLE_SPEEDS[0]),
+            points=points,
+            p2=2 * b,
+            p3=2 * lc,
+            p4=2 * lc + 2 * b,
+            l=lc,
+            kpy=params.k_py_total,
+            w11=2 * params.f11,
+            w22=2 * params.f22,
+        )
+    )
+    return cfg
+
+
+def write_two_mass(directory: str | Path, *, overwrite: bool = False) -> Path:
+    """Write the paper's two-mass system (``two_mass/model.npz``) and ``two_mass.yaml``."""
+    directory = Path(directory)
+    cfg = directory / "two_mass.yaml"
+    if cfg.exists() and not overwrite:
+        raise FileExistsError(cfg)
+    m1, m2, k1, k2, k3, c1 = 1250.0, 3000.0, 8e5, 9e5, 6.8e5, 6.3e4
+    (directory / "two_mass").mkdir(parents=True, exist_ok=True)
+    np.savez(
+        directory / "two_mass" / "model.npz",
+        M0=np.diag([m1, m2]),
+        C0=np.array([[c1, -c1], [-c1, c1]]),
+        K0=np.array([[k1 + k2, -k2], [-k2, k2 + k3]]),
+        B=np.eye(2),
+        V=np.array([[1.0], [-1.0]]),
+        dof_names=np.array(["mass1", "mass2"]),
+        input_names=np.array(["Fs1", "Fs2"]),
+    )
+    cfg.write_text(_TWO_MASS_YAML)
+    return cfg

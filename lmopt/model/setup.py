@@ -1,0 +1,743 @@
+"""The jobs the command line runs, from a validated configuration to results.
+
+Flow: :func:`lmopt.config.load.load_config` -> :func:`prepare` (load the model,
+build the location matrix, resolve networks, outputs and inputs) -> the job
+(:func:`check_summary`, :mod:`lmopt.optimise.run`) -> a writer. Nothing here
+parses command-line arguments or prints; the CLI does.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from lmopt.config.load import (
+    Config,
+    MatrixSource,
+    ModelConfig,
+    NetworkRef,
+    StabilityConfig,
+    read_yaml,
+)
+from lmopt.devices.networks import Network, network_from_mapping
+from lmopt.dynamics.statespace import (
+    Output,
+    check_outputs,
+    least_damped,
+    physical_poles,
+    stability_margin,
+)
+from lmopt.errors import InputError
+from lmopt.io.matrices import ExportedModel, make_model, read_matrix, read_names
+from lmopt.model import location as loc_mod
+from lmopt.model.location import LocationMatrix
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """One export of the model: its name, vehicle speed (m/s, if given) and cost weight."""
+
+    name: str
+    speed_m_s: float | None
+    weight: float
+    model: ExportedModel
+
+
+@dataclass(frozen=True)
+class CurvingData:
+    """Steady-curving data of one export: forces per [1/R, a] and the static outputs."""
+
+    forces: np.ndarray  # n x 2
+    outputs: tuple[Output, ...]
+    curve_terms: np.ndarray  # n_out x 2: each output's direct terms on [1/R, a]
+
+
+@dataclass(frozen=True)
+class Setup:
+    """Everything a job needs, loaded and checked.
+
+    ``model`` is the first operating point's export; ``points`` holds all of
+    them (the same DOFs and inputs, checked).
+    """
+
+    config: Config
+    model: ExportedModel
+    location: LocationMatrix
+    networks: list[Network]
+    outputs: list[Output]
+    input_indices: list[int]
+    baseline: Network
+    baseline_values: np.ndarray
+    points: tuple[OperatingPoint, ...] = ()
+    point_outputs: tuple[tuple[Output, ...], ...] = ()  # outputs per operating point
+    curving: tuple[CurvingData, ...] = ()  # per operating point, when configured
+    track_inputs: tuple[int, ...] = ()  # columns of B carrying each wheelset's alignment
+    track_velocity_inputs: tuple[int, ...] | None = None
+    # network-independent precomputes (cost terms, stability), built once per setup
+    cache: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def B(self) -> np.ndarray:
+        """The selected input columns of B (n x len(input_indices))."""
+        return self.model.B[:, self.input_indices]
+
+    @property
+    def input_names(self) -> list[str]:
+        return [self.model.input_names[i] for i in self.input_indices]
+
+
+# ---------------------------------------------------------------------------
+# Networks
+# ---------------------------------------------------------------------------
+
+
+def read_network_file(path: Path) -> Network:
+    """One network definition file (YAML) -> :class:`Network`."""
+    data, _ = read_yaml(path, what="network")
+    return network_from_mapping(data, source=str(path), name=path.stem)
+
+
+def network_catalogue(paths: Sequence[Path]) -> dict[str, Network]:
+    """Every network in the ``*.yaml`` files of ``paths``; the first folder wins a name."""
+    found: dict[str, Network] = {}
+    for folder in paths:
+        if not Path(folder).is_dir():
+            continue
+        for f in sorted(Path(folder).glob("*.y*ml")):
+            net = read_network_file(f)
+            found.setdefault(net.name, net)
+    return found
+
+
+def resolve_networks(
+    refs: Sequence[NetworkRef], paths: Sequence[Path], cfg_file: Path
+) -> list[Network]:
+    catalogue: dict[str, Network] | None = None
+    nets: list[Network] = []
+    for ref in refs:
+        if ref.inline is not None:
+            try:
+                net = network_from_mapping(ref.inline, source=str(cfg_file))
+            except InputError as exc:
+                key = f"{ref.key}.{exc.key}" if exc.key else ref.key
+                raise InputError(exc.message, file=exc.file, key=key) from None
+        elif ref.file is not None:
+            if not ref.file.is_file():
+                raise InputError("network file not found", file=str(ref.file), key=ref.key)
+            net = read_network_file(ref.file)
+        else:
+            if catalogue is None:
+                catalogue = network_catalogue(paths)
+            if ref.name not in catalogue:
+                where = ", ".join(str(p) for p in paths)
+                raise InputError(
+                    f"no network named '{ref.name}' in {where}; "
+                    f"expected {_one_of(ref.name or '', catalogue)}",
+                    file=str(cfg_file),
+                    key=ref.key,
+                )
+            net = catalogue[ref.name]
+        if any(n.name == net.name for n in nets):
+            raise InputError(
+                f"network '{net.name}' is listed twice", file=str(cfg_file), key=ref.key
+            )
+        nets.append(net)
+    return nets
+
+
+# ---------------------------------------------------------------------------
+# Model, location, outputs
+# ---------------------------------------------------------------------------
+
+
+def _read(src: MatrixSource) -> np.ndarray:
+    return read_matrix(src.file, src.variable, key=src.key)
+
+
+def load_model(config: Config, mc: ModelConfig | None = None) -> ExportedModel:
+    """Read and validate the exported matrices named by ``mc`` (default ``config.model``)."""
+    mc = mc or config.model
+    arrays = {k: _read(getattr(mc, k)) for k in ("M", "C", "K", "B")}
+    names = {}
+    for k in ("dof_names", "input_names"):
+        v = getattr(mc, k)
+        if isinstance(v, MatrixSource):
+            names[k] = read_names(v.file, v.variable, key=v.key)
+        else:
+            names[k] = v
+    return make_model(
+        arrays["M"],
+        arrays["C"],
+        arrays["K"],
+        arrays["B"],
+        dof_names=names["dof_names"],
+        input_names=names["input_names"],
+        source=mc.name,
+        files={
+            **{k: str(getattr(mc, k).file) for k in ("M", "C", "K", "B")},
+            **{
+                k: str(v.file if isinstance(v, MatrixSource) else config.path)
+                for k in ("dof_names", "input_names")
+                if (v := getattr(mc, k)) is not None
+            },
+        },
+        keys={
+            **{k: getattr(mc, k).key for k in ("M", "C", "K", "B")},
+            "dof_names": "model.dof_names",
+            "input_names": "model.input_names",
+        },
+    )
+
+
+def build_location(config: Config, model: ExportedModel) -> LocationMatrix:
+    lc = config.location
+    try:
+        if lc.kind == "devices":
+            return loc_mod.from_devices(lc.devices, model.dof_names)
+        A = _read(lc.source)
+        if A.shape[0] != model.n:
+            raise InputError(
+                f"has {A.shape[0]} rows but the model has {model.n} DOFs "
+                f"(expected {'n x m' if lc.kind == 'V' else 'n x n'} with n = {model.n})"
+            )
+        if lc.kind == "V":
+            return loc_mod.from_v(A, lc.device_names)
+        return loc_mod.from_lm(A, method=lc.decomposition, rank_tol=lc.rank_tol)
+    except InputError as exc:
+        file = str(lc.source.file) if lc.source else str(config.path)
+        key = lc.source.key if lc.source else "location.devices"
+        raise exc.located(file=file, key=key) from None
+
+
+def _one_of(word: str, names, limit: int = 12) -> str:
+    """``one of a, b, c (nearest: b)``, for messages about an unknown name."""
+    names = [str(n) for n in names]
+    shown = ", ".join(names[:limit]) + (
+        f", ... ({len(names) - limit} more)" if len(names) > limit else ""
+    )
+    folded = {n.casefold(): n for n in reversed(names)}
+    near = [folded[c] for c in difflib.get_close_matches(str(word).casefold(), list(folded), n=3)]
+    hint = f" (nearest: {', '.join(near)})" if near else ""
+    return f"one of {shown}{hint}" if names else "a name, but there are none"
+
+
+def _dof(model: ExportedModel, name: str, file: str, key: str) -> int:
+    idx = {n: i for i, n in enumerate(model.dof_names)}
+    low = {n.lower(): i for i, n in enumerate(model.dof_names)}
+    if name in idx:
+        return idx[name]
+    if name.lower() in low:
+        return low[name.lower()]
+    raise InputError(
+        f"unknown DOF '{name}'; expected a DOF name of the model, {_one_of(name, model.dof_names)}",
+        file=file,
+        key=key,
+    )
+
+
+def _combination(config: Config, oc, model: ExportedModel, mc: ModelConfig, key: str) -> Output:
+    """A combination output: row ``oc.row`` of the exported matrices in ``mc.file``."""
+    if mc.file is None:
+        raise InputError(
+            "combination outputs read their rows from the model file: give 'model.file' (and "
+            "'file' for each operating point)",
+            file=str(config.path),
+            key=f"{key}.rows",
+        )
+    arrays = {}
+    for part, var in oc.rows.items():
+        arrays[part] = read_matrix(mc.file, var, key=f"{key}.rows.{part}")
+    nrows = {a.shape[0] for a in arrays.values()}
+    if len(nrows) != 1:
+        raise InputError(
+            f"the matrices {sorted(oc.rows.values())} have different numbers of rows "
+            f"{sorted(nrows)}",
+            file=str(mc.file),
+            key=f"{key}.rows",
+        )
+    j = _row_index(config, oc, mc, nrows.pop(), key)
+    expect = {"displacement": model.n, "velocity": model.n, "input": model.n_inputs}
+    for part, a in arrays.items():
+        if a.shape[1] != expect[part]:
+            raise InputError(
+                f"has {a.shape[1]} columns; expected {expect[part]} (one per "
+                f"{'input' if part == 'input' else 'DOF'})",
+                file=str(mc.file),
+                key=f"{key}.rows.{part}",
+            )
+    row = {part: a[j].copy() for part, a in arrays.items()}
+    return Output(
+        oc.name,
+        "combination",
+        weights=row.get("displacement"),
+        rates=row.get("velocity"),
+        input_weights=row.get("input"),
+        unit_label=oc.unit,
+    )
+
+
+def _row_index(config: Config, oc, mc: ModelConfig, nrow: int, key: str) -> int:
+    """0-based row of an exported matrix: ``oc.row`` as a 1-based number or a row name."""
+    if isinstance(oc.row, int):
+        if oc.row > nrow:
+            raise InputError(
+                f"row {oc.row} does not exist: the matrices have {nrow} rows",
+                file=str(config.path),
+                key=f"{key}.row",
+            )
+        return oc.row - 1
+    if oc.row_names is None:
+        raise InputError(
+            "a row given by name needs 'row_names' (a variable listing the row names)",
+            file=str(config.path),
+            key=f"{key}.row_names",
+        )
+    names = read_names(mc.file, oc.row_names, key=f"{key}.row_names")
+    if oc.row not in names:
+        raise InputError(
+            f"unknown row '{oc.row}'; expected {_one_of(oc.row, names)}",
+            file=str(mc.file),
+            key=f"{key}.row",
+        )
+    return names.index(oc.row)
+
+
+def build_outputs(
+    config: Config, model: ExportedModel, location: LocationMatrix, mc: ModelConfig | None = None
+) -> list[Output]:
+    """The configured outputs for one export (``mc``: its model config, default config.model)."""
+    mc = mc or config.model
+    outs = []
+    f = str(config.path)
+    for i, oc in enumerate(config.outputs):
+        key = f"outputs[{i}]"
+        if oc.kind == "combination":
+            outs.append(_combination(config, oc, model, mc, key))
+        elif oc.dofs is not None:
+            w = np.zeros(model.n)
+            for dof, c in oc.dofs.items():
+                w[_dof(model, dof, f, f"{key}.dofs.{dof}")] += c
+            outs.append(Output(oc.name, oc.kind, weights=w))
+        else:
+            dev = oc.device
+            names = ", ".join(location.device_names)
+            if isinstance(dev, int):
+                if not 1 <= dev <= location.r:
+                    raise InputError(
+                        f"device {dev} does not exist; expected a 1-based index from 1 to "
+                        f"{location.r} or a device name ({names})",
+                        file=f,
+                        key=f"{key}.device",
+                    )
+                j = dev - 1
+            elif dev in location.device_names:
+                j = location.device_names.index(dev)
+            else:
+                raise InputError(
+                    f"unknown device '{dev}'; expected a device name, "
+                    f"{_one_of(dev, location.device_names)}, or a 1-based index",
+                    file=f,
+                    key=f"{key}.device",
+                )
+            outs.append(Output(oc.name, oc.kind, device=j))
+    for i, out in enumerate(outs):
+        try:
+            check_outputs([out], model.n, location)
+        except InputError as exc:
+            raise exc.located(file=f, key=f"outputs[{i}]") from None
+    return outs
+
+
+def build_inputs(config: Config, model: ExportedModel) -> list[int]:
+    if config.inputs is None:
+        return list(range(model.n_inputs))
+    out = []
+    for i, v in enumerate(config.inputs):
+        key = f"inputs[{i}]"
+        if isinstance(v, int):
+            if v > model.n_inputs:
+                raise InputError(
+                    f"input {v} does not exist: B has {model.n_inputs} columns",
+                    file=str(config.path),
+                    key=key,
+                )
+            out.append(v - 1)
+        elif v in model.input_names:
+            out.append(model.input_names.index(v))
+        else:
+            raise InputError(
+                f"unknown input '{v}'; expected {_one_of(v, model.input_names)}, or a "
+                "1-based column of B",
+                file=str(config.path),
+                key=key,
+            )
+    return out
+
+
+def check_cost_inputs(config: Config, input_names: Sequence[str]) -> None:
+    """Every input a cost names must be one of the selected inputs."""
+    if config.optimisation is None:
+        return
+    for cost in config.optimisation.costs:
+        for name in cost.params.get("inputs", {}):
+            if name not in input_names:
+                raise InputError(
+                    f"unknown input '{name}'; expected {_one_of(name, input_names)} "
+                    "(the inputs selected under 'inputs', or all columns of B)",
+                    file=str(config.path),
+                    key=f"{cost.key}.inputs.{name}",
+                )
+
+
+def baseline_design(config: Config, networks: list[Network]) -> tuple[Network, np.ndarray]:
+    """The design improvements are measured against (default: first network at defaults)."""
+    bc = config.baseline
+    net = networks[0]
+    if bc.network is not None:
+        match = [n for n in networks if n.name == bc.network]
+        if match:
+            net = match[0]
+        else:
+            catalogue = network_catalogue(config.network_paths)
+            if bc.network not in catalogue:
+                raise InputError(
+                    f"baseline network '{bc.network}' is neither listed under 'networks' nor "
+                    "found in the network folders; expected "
+                    + _one_of(
+                        bc.network, dict.fromkeys([n.name for n in networks] + sorted(catalogue))
+                    ),
+                    file=str(config.path),
+                    key="baseline.network",
+                )
+            net = catalogue[bc.network]
+    try:
+        values = net.values_vector(bc.values)
+    except KeyError as exc:
+        name = str(exc.args[0])
+        raise InputError(
+            f"network {net.name} has no element '{name}'; expected "
+            f"{_one_of(name, net.element_names)}",
+            file=str(config.path),
+            key=f"baseline.values.{name}",
+        ) from None
+    return net, values
+
+
+def prepare(config: Config) -> Setup:
+    """Load and check everything the configuration names."""
+    points = load_operating_points(config)
+    model = points[0].model
+    location = build_location(config, model)
+    networks = resolve_networks(config.networks, config.network_paths, config.path)
+    outputs = build_outputs(config, model, location, config.operating_points[0].model)
+    inputs = build_inputs(config, model)
+    check_cost_inputs(config, [model.input_names[i] for i in inputs])
+    base_net, base_vals = baseline_design(config, networks)
+    track, track_vel = build_track_inputs(config, model)
+    point_outputs = [tuple(outputs)]
+    for op, pc in zip(points[1:], config.operating_points[1:], strict=True):
+        point_outputs.append(tuple(build_outputs(config, op.model, location, pc.model)))
+    curving = (
+        tuple(
+            build_curving(config, op.model, pc.model)
+            for op, pc in zip(points, config.operating_points, strict=True)
+        )
+        if config.curving is not None
+        else ()
+    )
+    return Setup(
+        config,
+        model,
+        location,
+        networks,
+        outputs,
+        inputs,
+        base_net,
+        base_vals,
+        tuple(points),
+        tuple(point_outputs),
+        curving,
+        track,
+        track_vel,
+    )
+
+
+def build_curving(config: Config, model: ExportedModel, mc: ModelConfig) -> CurvingData:
+    """The curving forces and static outputs of one export (rows read from ``mc.file``)."""
+    cc = config.curving
+    if mc.file is None:
+        raise InputError(
+            "curving reads its matrices from the model file: give 'model.file'",
+            file=str(config.path),
+            key="curving",
+        )
+    F = read_matrix(mc.file, cc.forces, key="curving.forces")
+    if F.shape != (model.n, 2):
+        raise InputError(
+            f"has shape {F.shape}; expected {model.n} x 2 (generalised force per unit "
+            "curvature 1/R and per unit unbalanced acceleration)",
+            file=str(mc.file),
+            key="curving.forces",
+        )
+    outs, terms = [], []
+    for i, oc in enumerate(cc.outputs):
+        key = f"curving.outputs[{i}]"
+        outs.append(_combination(config, oc, model, mc, key))
+        var = cc.curve_terms.get(oc.name)
+        if var is None:
+            terms.append(np.zeros(2))
+            continue
+        T = read_matrix(mc.file, var, key=f"{key}.curve_terms")
+        j = _row_index(config, oc, mc, T.shape[0], key)
+        if T.shape[1] != 2:
+            raise InputError(
+                f"has {T.shape[1]} columns; expected 2 (terms on 1/R and on a)",
+                file=str(mc.file),
+                key=f"{key}.curve_terms",
+            )
+        terms.append(T[j])
+    return CurvingData(F, tuple(outs), np.array(terms))
+
+
+def steady_curving(setup: Setup, network: Network, values: np.ndarray) -> dict[str, np.ndarray]:
+    """Static equilibrium on the configured curve at every export, with the network's
+    static stiffness: ``(K0 + k0 Lm) x = F [1/R, a]``; the outputs and T-gamma there."""
+    cc = setup.config.curving
+    r = np.array([1.0 / cc.radius_m, cc.unbalanced_acceleration])
+    k0 = network.static_stiffness(values)
+    Lm = setup.location.Lm
+    vals, tg = [], []
+    for op, data in zip(setup.points, setup.curving, strict=True):
+        Ks = op.model.K + k0 * Lm
+        try:
+            x = np.linalg.solve(Ks, data.forces @ r)
+        except np.linalg.LinAlgError:
+            vals.append(np.full(len(data.outputs), np.nan))
+            tg.append(np.nan)
+            continue
+        y = (
+            np.array([(o.weights if o.weights is not None else 0.0) @ x for o in data.outputs])
+            + data.curve_terms @ r
+        )
+        vals.append(y)
+        names = [o.name for o in data.outputs]
+        tg.append(
+            sum(
+                c * y[names.index(o)] ** 2
+                for o, c in zip(cc.tgamma_outputs, cc.tgamma_coefficients, strict=True)
+            )
+        )
+    return {"values": np.array(vals), "tgamma": np.array(tg)}
+
+
+def load_operating_points(config: Config) -> list[OperatingPoint]:
+    """Every export; all must have the DOFs and inputs of the first."""
+    points = []
+    for op in config.operating_points:
+        m = load_model(config, op.model)
+        if points:
+            first = points[0].model
+            if m.n != first.n or m.dof_names != first.dof_names:
+                raise InputError(
+                    f"operating point '{op.name}' has {m.n} DOFs {list(m.dof_names)[:4]}...; "
+                    f"expected the {first.n} DOFs of '{points[0].name}' in the same order",
+                    file=str(op.model.M.file),
+                    key=op.model.M.key,
+                )
+            if m.input_names != first.input_names:
+                raise InputError(
+                    f"operating point '{op.name}' has inputs {list(m.input_names)}; expected "
+                    f"{list(first.input_names)} as in '{points[0].name}'",
+                    file=str(op.model.B.file),
+                    key=op.model.B.key,
+                )
+        points.append(OperatingPoint(op.name, op.speed_m_s, op.weight, m))
+    return points
+
+
+def build_track_inputs(
+    config: Config, model: ExportedModel
+) -> tuple[tuple[int, ...], tuple[int, ...] | None]:
+    """Columns of B named by ``track.inputs`` (and ``track.velocity_inputs``)."""
+    tc = config.track
+    if tc is None:
+        return (), None
+
+    def idx(names: list[str], key: str) -> tuple[int, ...]:
+        out = []
+        for i, nm in enumerate(names):
+            if nm not in model.input_names:
+                raise InputError(
+                    f"unknown input '{nm}'; expected {_one_of(nm, model.input_names)}",
+                    file=str(config.path),
+                    key=f"{key}[{i}]",
+                )
+            out.append(model.input_names.index(nm))
+        return tuple(out)
+
+    vel = idx(tc.velocity_inputs, "track.velocity_inputs") if tc.velocity_inputs else None
+    return idx(tc.inputs, "track.inputs"), vel
+
+
+# ---------------------------------------------------------------------------
+# lmopt check
+# ---------------------------------------------------------------------------
+
+
+def is_stable(poles: np.ndarray, stability: StabilityConfig) -> bool:
+    """Every pole decays at least at ``min_decay_rate`` with damping >= ``min_damping_ratio``."""
+    if poles.size == 0:
+        return True
+    _, zeta = least_damped(poles)
+    return stability_margin(poles) >= stability.min_decay_rate and (
+        zeta >= stability.min_damping_ratio
+    )
+
+
+def check_summary(setup: Setup) -> dict:
+    """What ``lmopt check`` reports, as plain data."""
+    m, loc = setup.model, setup.location
+    nets = []
+    for net in setup.networks:
+        adm = net.rational()
+        nets.append(
+            {
+                "name": net.name,
+                "expression": net.expression,
+                "elements": net.element_names,
+                "states_per_device": adm.split().n_states,
+                "total_states": 2 * m.n + loc.r * adm.split().n_states,
+                "static_stiffness_N_per_m": adm.static_stiffness,
+                "admittance": str(adm),
+            }
+        )
+    adm = setup.baseline.rational(setup.baseline_values)
+    poles = physical_poles(m.M, m.C, m.K, loc, adm)
+    p, zeta = least_damped(poles)
+    points = []
+    for op in setup.points:
+        pp = physical_poles(op.model.M, op.model.C, op.model.K, loc, adm)
+        lp, lz = least_damped(pp)
+        points.append(
+            {
+                "name": op.name,
+                "speed_m_s": op.speed_m_s,
+                "stable": is_stable(pp, setup.config.stability),
+                "stability_margin_per_s": stability_margin(pp),
+                "least_damped_pole": lp,
+                "min_damping_ratio": lz,
+            }
+        )
+    return {
+        "config": str(setup.config.path),
+        "n_dofs": m.n,
+        "r_devices": loc.r,
+        "location": loc.method,
+        "devices": list(loc.device_names),
+        "inputs": setup.input_names,
+        "outputs": [{"name": o.name, "kind": o.kind, "unit": o.unit} for o in setup.outputs],
+        "networks": nets,
+        "baseline": {
+            "network": setup.baseline.name,
+            "values": dict(
+                zip(setup.baseline.element_names, setup.baseline_values.tolist(), strict=True)
+            ),
+            "poles": poles,
+            "least_damped_pole": p,
+            "stability_margin_per_s": stability_margin(poles),
+            "min_damping_ratio": zeta,
+            "stable": all(pt["stable"] for pt in points),
+            "operating_points": points,
+        },
+    }
+
+
+# ---------------------------------------------------------------------------
+# lmopt locate
+# ---------------------------------------------------------------------------
+
+LOCATE_MATRIX = {"spring": "K", "damper": "C", "inerter": "M"}
+
+
+def locate(
+    file_a: Path,
+    file_b: Path,
+    value_a: float,
+    value_b: float,
+    *,
+    element: str = "spring",
+    variables: dict[str, str] | None = None,
+    rank_tol: float = 1e-6,
+    method: str = "eig",
+) -> dict:
+    """Recover Lm = (A_b - A_a) / (value_b - value_a) from two exports and decompose it.
+
+    ``element`` says which matrix carries the change (spring: K, damper: C,
+    inerter: M); the other two must be equal in both exports, else the
+    exports differ in more than that element and an InputError says so.
+    Returns Lm, U, the eigenvalues of Lm, the relative asymmetry and the rank.
+    """
+    if element not in LOCATE_MATRIX:
+        raise InputError(
+            f"element '{element}' is not one of spring, damper, inerter", key="--element"
+        )
+    names = {"M": "M0", "C": "C0", "K": "K0", **(variables or {})}
+    mats = {}
+    for tag, f in (("a", file_a), ("b", file_b)):
+        mats[tag] = {k: read_matrix(f, names[k], key=names[k]) for k in ("M", "C", "K")}
+    changed = LOCATE_MATRIX[element]
+    for k in ("M", "C", "K"):
+        A, B = mats["a"][k], mats["b"][k]
+        if A.shape != B.shape or A.shape[0] != A.shape[1]:
+            raise InputError(
+                f"{names[k]} has shape {A.shape} in one export and {B.shape} in the other; "
+                "expected the same square matrix",
+                file=str(file_b),
+                key=names[k],
+            )
+        if k != changed:
+            diff = np.max(np.abs(B - A))
+            scale = max(np.max(np.abs(A)), 1e-300)
+            if diff > 1e-9 * scale:
+                raise InputError(
+                    f"{names[k]} differs between the exports (max |difference| {diff:.3g}, "
+                    f"{diff / scale:.2g} of its largest entry), but changing a {element} changes "
+                    f"only {names[changed]}: the exports differ in more than that element",
+                    file=str(file_b),
+                    key=names[k],
+                )
+    Lm = loc_mod.from_difference(mats["a"][changed], mats["b"][changed], value_a, value_b)
+    scale = np.max(np.abs(Lm))
+    if scale == 0.0:
+        raise InputError(
+            f"{names[changed]} is identical in both exports: the element is not in the model",
+            file=str(file_b),
+            key=names[changed],
+        )
+    asym = float(np.max(np.abs(Lm - Lm.T)) / scale)
+    if asym > 1e-8:
+        i, j = np.unravel_index(np.argmax(np.abs(Lm - Lm.T)), Lm.shape)
+        raise InputError(
+            f"the difference of {names[changed]} divided by the value change is not symmetric "
+            f"(relative asymmetry {asym:.2g} at row {i + 1}, column {j + 1}): the exports differ "
+            "in more than one device element, or the element is not a two-terminal device",
+            file=str(file_b),
+            key=names[changed],
+        )
+    w = np.linalg.eigvalsh(0.5 * (Lm + Lm.T))
+    try:
+        located = loc_mod.from_lm(Lm, method=method, rank_tol=rank_tol)
+    except InputError as exc:
+        raise exc.located(file=str(file_b), key=names[changed]) from None
+    return {
+        "Lm": Lm,
+        "U": located.U,
+        "rank": located.r,
+        "eigenvalues": w[::-1],
+        "relative_asymmetry": asym,
+        "matrix": names[changed],
+    }

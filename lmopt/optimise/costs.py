@@ -1,0 +1,517 @@
+"""Costs of a design: what the optimiser minimises.
+
+Each cost term maps a candidate device (its admittance) to a number in the
+unit of its outputs. A design's cost is the weighted sum of its terms.
+
+``h2``
+    RMS of the outputs under stationary white-noise inputs, by a Lyapunov
+    solve on the realisation without spurious states: inputs ``u_i`` with
+    ``E[u_i(t) u_i(t')] = W_i delta(t - t')`` (intensity ``W_i`` in
+    input-unit^2 s; a one-sided PSD of ``2 W_i`` per Hz), ``A P + P A^T + B W
+    B^T = 0`` and cost ``sqrt(trace(C P C^T))``. With several outputs this is
+    the root of the summed mean squares. An output with direct feedthrough
+    from a noisy input (an acceleration under force input, a device force
+    through an inerter) has infinite variance under white noise: that is
+    reported as an input error naming the output and the remedy
+    (``psd_rms`` on a band-limited grid), never returned as inf.
+
+``psd_rms``
+    RMS over a frequency band, ``sqrt(sum_o integral |H_oi(f)|^2 S_i(f) df)``
+    for uncorrelated inputs with one-sided PSDs ``S_i`` (input-unit^2/Hz),
+    on a log-spaced grid from ``f_min_hz`` to ``f_max_hz`` by the trapezoidal
+    rule in ln f. Uses the direct Laplace solve (:mod:`lmopt.dynamics.laplace`).
+
+``track_rms``
+    RMS of the outputs under lateral track alignment reaching wheelset ``i``
+    delayed by ``tau_i = x_i / V`` (exact delays ``exp(-s tau_i)``, no Pade),
+    optionally weighted by the EN 12299 / ISO 2631 ``Wd`` filter. In the
+    frequency domain: ``sqrt(integral |W H_track(j w)|^2 S(w/V)/V dw)`` with
+    ``H_track = sum_i H_i exp(-j w tau_i)`` and ``S`` the one-sided spatial
+    alignment PSD (m^2/(rad/m)), on a log grid. In the time domain, for a
+    track geometry file: the alignment is replayed at speed ``V`` (exact
+    first-order-hold discretisation), the output weighted by ``Wd`` in time,
+    and the RMS taken after a settling interval (the first 20 % of the run,
+    at most 5 s, is discarded as start-up transient).
+
+``time``
+    A metric of the outputs' time response to a step, a harmonic or a
+    sampled input (exact discretisation, filtered mode by mode:
+    :mod:`lmopt.dynamics.time_response`, checked against :mod:`lmopt.dynamics.responses`): ``rms``
+    (root of the summed mean squares), ``peak`` (max |y|) or
+    ``settling_time`` (s, the last time any output is outside a band of
+    ``settling_band`` times its peak deviation about its final value).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import solve_continuous_lyapunov
+
+from lmopt.devices.networks import Network
+from lmopt.dynamics.laplace import transfer
+from lmopt.dynamics.statespace import Output, StateSpace
+from lmopt.dynamics.time_response import harmonic_response_fast, simulate_fast, step_response_fast
+from lmopt.errors import InputError
+from lmopt.model.location import LocationMatrix
+
+
+@dataclass(frozen=True)
+class DesignModel:
+    """The fixed part of every evaluation: base matrices, location, outputs, inputs."""
+
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    B: np.ndarray  # selected input columns, n x m
+    location: LocationMatrix
+    outputs: tuple[Output, ...]
+    input_names: tuple[str, ...]
+    input_columns: tuple[int, ...] | None = None  # which model inputs the columns of B are
+
+
+class CostTerm:
+    """One term of a cost. Subclasses set ``kind``, ``unit``, ``outputs``, ``inputs``."""
+
+    kind: str = ""
+    outputs: tuple[int, ...] = ()
+    inputs: tuple[int, ...] = ()
+    unit: str = ""
+    name: str = ""
+
+    def value(self, dm: DesignModel, ss: StateSpace, network: Network, values: np.ndarray) -> float:
+        raise NotImplementedError
+
+    def check_design(self, dm: DesignModel, ss: StateSpace, network: Network) -> None:
+        """Raise InputError if this term cannot be evaluated for ``network`` (e.g. feedthrough)."""
+
+
+def log_trapezoid_weights(f: np.ndarray) -> np.ndarray:
+    """Weights ``w`` with ``sum(w * g(f)) ~ integral g df``: the trapezoidal rule in ln f
+    (``integral g df = integral g f dln f``) on a log-spaced (or any increasing) grid."""
+    lnf = np.log(f)
+    w = np.zeros_like(lnf)
+    w[1:] += 0.5 * np.diff(lnf)
+    w[:-1] += 0.5 * np.diff(lnf)
+    return w * f
+
+
+def _unit_of(dm: DesignModel, outs: Sequence[int]) -> str:
+    units = {dm.outputs[o].unit for o in outs}
+    return units.pop() if len(units) == 1 else "mixed"
+
+
+class H2Cost(CostTerm):
+    """RMS under white noise, by Lyapunov (see module docstring)."""
+
+    kind = "h2"
+
+    def __init__(self, dm: DesignModel, outputs: Sequence[int], intensities: dict[int, float]):
+        self.outputs = tuple(outputs)
+        self.inputs = tuple(intensities)
+        self.W = np.array([intensities[i] for i in self.inputs])
+        self.unit = _unit_of(dm, self.outputs)
+        self.name = "h2(" + ",".join(dm.outputs[o].name for o in self.outputs) + ")"
+
+    def check_design(self, dm, ss, network) -> None:
+        D = ss.D[np.ix_(self.outputs, self.inputs)]
+        if np.any(D != 0.0):
+            o, i = np.argwhere(D != 0.0)[0]
+            out = dm.outputs[self.outputs[o]]
+            raise InputError(
+                f"h2 cost: output '{out.name}' ({out.kind}) has a direct feedthrough from input "
+                f"'{dm.input_names[self.inputs[i]]}' with network {network.name}, so its RMS "
+                "under white noise is infinite; use a 'psd_rms' cost over a band-limited "
+                "frequency grid instead"
+            )
+
+    def value(self, dm, ss, network, values) -> float:
+        Bw = ss.B[:, self.inputs] * np.sqrt(self.W)
+        P = solve_continuous_lyapunov(ss.A, -Bw @ Bw.T)
+        C = ss.C[list(self.outputs)]
+        return float(np.sqrt(max(np.trace(C @ P @ C.T), 0.0)))
+
+
+class FrequencyEngine:
+    """A term's transfer on its fixed grid: the rank-r fast path or the direct solve.
+
+    ``method="direct"``: one n x n solve per frequency (:func:`lmopt.dynamics.laplace.transfer`),
+    the reference. Otherwise :class:`lmopt.dynamics.frequency.FrequencyPrecompute` does the n-sized
+    work once (built on first use, with the baseline design as its reference ``Y_ref``)
+    and each candidate is one batched r x r solve; ``combination`` outputs are split
+    into their displacement and velocity rows plus their exact input term. If the
+    precompute cannot be built the direct path is used (``fallback`` says why).
+    """
+
+    def __init__(
+        self,
+        dm: DesignModel,
+        outputs: Sequence[Output],
+        s: np.ndarray,
+        B: np.ndarray,
+        *,
+        inputs: np.ndarray | None = None,
+        input_columns: Sequence[int] | None = None,
+        method: str = "auto",
+        Y_ref=None,
+    ):
+        self.dm, self.outputs, self.s, self.B = dm, list(outputs), s, B
+        self.inputs, self.input_columns = inputs, input_columns
+        self.method, self.Y_ref = method, Y_ref
+        self._fast = None
+        self.fallback = ""
+
+    def _build(self) -> None:
+        from lmopt.dynamics.frequency import FrequencyPrecompute
+
+        aux, plan = [], []
+        for o in self.outputs:
+            if o.kind == "combination":
+                parts = []
+                if o.weights is not None:
+                    parts.append(len(aux))
+                    aux.append(Output(o.name + ".x", "displacement", weights=o.weights))
+                if o.rates is not None:
+                    parts.append(len(aux))
+                    aux.append(Output(o.name + ".v", "velocity", weights=o.rates))
+                plan.append((parts, o.input_terms(self.input_columns, self.B.shape[1])))
+            else:
+                plan.append(([len(aux)], None))
+                aux.append(o)
+        kw = {"B": self.B}
+        if self.inputs is not None:  # B(s_f) = B @ inputs[f]: model-sized work on B only
+            kw["input_mix"] = self.inputs
+        dm = self.dm
+        self._fast = FrequencyPrecompute(
+            dm.M,
+            dm.C,
+            dm.K,
+            dm.location.U,
+            aux,
+            self.s,
+            Y_ref=self.Y_ref,
+            method=self.method,
+            **kw,
+        )
+        self._plan = plan
+
+    def transfer(self, network: Network, values: np.ndarray) -> np.ndarray:
+        """H (n_f, n_outputs, n_inputs or n_input_vectors) for one candidate."""
+        Y = network.admittance(self.s, values)
+        dm = self.dm
+        if self.method != "direct" and self._fast is None and not self.fallback:
+            try:
+                self._build()
+            except (ValueError, np.linalg.LinAlgError) as exc:
+                self.fallback = f"direct solve used: {exc}"
+        if self._fast is None:
+            return transfer(
+                dm.M,
+                dm.C,
+                dm.K,
+                self.B,
+                dm.location.U,
+                Y,
+                self.s,
+                self.outputs,
+                inputs=self.inputs,
+                input_columns=self.input_columns,
+            )
+        Haux = self._fast.transfer(Y)
+        H = np.empty((self.s.size, len(self.outputs), Haux.shape[2]), dtype=complex)
+        for j, (parts, g) in enumerate(self._plan):
+            H[:, j] = Haux[:, parts].sum(axis=1) if parts else 0.0
+            if g is not None:
+                H[:, j] += g if self.inputs is None else np.einsum("m,fmk->fk", g, self.inputs)
+        return H
+
+
+class PsdRmsCost(CostTerm):
+    """RMS over a band for inputs given by one-sided PSDs (see module docstring)."""
+
+    kind = "psd_rms"
+
+    def __init__(
+        self,
+        dm: DesignModel,
+        outputs: Sequence[int],
+        spectra: dict[int, np.ndarray],
+        f_hz: np.ndarray,
+        *,
+        method: str = "auto",
+        Y_ref=None,
+    ):
+        self.outputs = tuple(outputs)
+        self.inputs = tuple(spectra)
+        self.f_hz = np.asarray(f_hz, dtype=float)
+        self.s = 2j * np.pi * self.f_hz
+        self.S = np.array([spectra[i] for i in self.inputs])  # (n_in, n_f), unit^2/Hz
+        self.unit = _unit_of(dm, self.outputs)
+        self.name = "psd_rms(" + ",".join(dm.outputs[o].name for o in self.outputs) + ")"
+        self.weights = log_trapezoid_weights(self.f_hz)
+        self._outs = [dm.outputs[o] for o in self.outputs]
+        self.engine = FrequencyEngine(
+            dm,
+            self._outs,
+            self.s,
+            dm.B[:, list(self.inputs)],
+            input_columns=[dm.input_columns[i] for i in self.inputs]
+            if dm.input_columns is not None
+            else None,
+            method=method,
+            Y_ref=Y_ref,
+        )
+
+    def response(self, dm: DesignModel, network: Network, values: np.ndarray) -> np.ndarray:
+        """H (n_f, n_outputs, n_inputs) of this term's outputs and inputs."""
+        return self.engine.transfer(network, values)
+
+    def value(self, dm, ss, network, values) -> float:
+        H = self.response(dm, network, values)
+        power = np.einsum("foi,if->f", np.abs(H) ** 2, self.S)
+        return float(np.sqrt(max(power @ self.weights, 0.0)))
+
+
+class TimeCost(CostTerm):
+    """A time-response metric (see module docstring)."""
+
+    kind = "time"
+
+    def __init__(
+        self,
+        dm: DesignModel,
+        outputs: Sequence[int],
+        input_index: int,
+        amplitude: float,
+        signal: dict,
+        metric: str,
+        duration_s: float,
+        dt_s: float,
+        settling_band: float,
+        samples: tuple[np.ndarray, np.ndarray] | None = None,
+    ):
+        self.outputs = tuple(outputs)
+        self.inputs = (input_index,)
+        self.amplitude = amplitude
+        self.signal = signal
+        self.metric = metric
+        self.band = settling_band
+        self.t = np.arange(0.0, duration_s + 0.5 * dt_s, dt_s)
+        if samples is not None:  # (t, u) from a file, resampled onto the uniform grid
+            ts, us = samples
+            self.t = np.arange(ts[0], ts[-1] + 0.5 * dt_s, dt_s)
+            self.u = amplitude * np.interp(self.t, ts, us)
+        self.unit = "s" if metric == "settling_time" else _unit_of(dm, self.outputs)
+        self.name = f"time_{metric}(" + ",".join(dm.outputs[o].name for o in self.outputs) + ")"
+
+    def response(self, ss: StateSpace) -> np.ndarray:
+        """Outputs (len(t), n_outputs) of this term."""
+        sub = StateSpace(ss.A, ss.B, ss.C[list(self.outputs)], ss.D[list(self.outputs)])
+        j = self.inputs[0]
+        kind = self.signal["kind"]
+        if kind == "step":
+            return step_response_fast(sub, self.t, j, self.amplitude)
+        if kind == "harmonic":
+            return harmonic_response_fast(
+                sub, self.t, j, self.signal["f_hz"], self.amplitude, self.signal["phase_rad"]
+            )
+        U = np.zeros((self.t.size, ss.B.shape[1]))
+        U[:, j] = self.u
+        return simulate_fast(sub, self.t - self.t[0], U)
+
+    def value(self, dm, ss, network, values) -> float:
+        y = self.response(ss)
+        if self.metric == "rms":
+            return float(np.sqrt(np.mean(np.sum(y**2, axis=1))))
+        if self.metric == "peak":
+            return float(np.max(np.abs(y)))
+        # settling: the first time after which every output stays within the band
+        dev = np.abs(y - y[-1])
+        outside = np.any(dev > self.band * np.max(dev, axis=0), axis=1)
+        idx = np.flatnonzero(outside)
+        if idx.size == 0:
+            return 0.0
+        return float(self.t[min(idx[-1] + 1, self.t.size - 1)] - self.t[0])
+
+
+class TrackRmsCost(CostTerm):
+    """RMS under track alignment with exact wheelset delays (see module docstring)."""
+
+    kind = "track_rms"
+
+    def __init__(
+        self,
+        dm: DesignModel,
+        outputs: Sequence[int],
+        B_full: np.ndarray,
+        track_inputs: Sequence[int],
+        velocity_inputs: Sequence[int] | None,
+        positions_m: Sequence[float],
+        speed_m_s: float,
+        *,
+        weighting: str = "none",
+        spectrum=None,
+        f_hz: np.ndarray | None = None,
+        geometry: tuple[np.ndarray, np.ndarray] | None = None,
+        dt_s: float = 0.002,
+        method: str = "auto",
+        Y_ref=None,
+    ):
+        from lmopt.railway.comfort import wd_weighting
+
+        self.outputs = tuple(outputs)
+        self.inputs = ()
+        self.unit = _unit_of(dm, self.outputs)
+        self.weighting = weighting
+        self.name = (
+            f"track_rms{'_wd' if weighting == 'wd' else ''}("
+            + ",".join(dm.outputs[o].name for o in self.outputs)
+            + ")"
+        )
+        self._outs = [dm.outputs[o] for o in self.outputs]
+        self.V = float(speed_m_s)
+        self.tau = np.asarray(positions_m, dtype=float) / self.V  # s
+        self.positions = np.asarray(positions_m, dtype=float)
+        self.B_full = B_full
+        self.cols_d = list(track_inputs)
+        self.cols_v = None if velocity_inputs is None else list(velocity_inputs)
+        self.geometry = geometry
+        self.dt = dt_s
+        if geometry is None:
+            self.f_hz = np.asarray(f_hz, dtype=float)
+            self.s = 2j * np.pi * self.f_hz
+            self.b_of_s = self.input_vectors(self.s)
+            w = 2 * np.pi * self.f_hz
+            S_t = spectrum(w / self.V) / self.V  # m^2/(rad/s)
+            weight2 = np.abs(wd_weighting(self.s)) ** 2 if weighting == "wd" else 1.0
+            # integral g(w) dw = 2 pi integral g df
+            self.weights = S_t * weight2 * 2 * np.pi * log_trapezoid_weights(self.f_hz)
+            self.engine = FrequencyEngine(
+                dm,
+                self._outs,
+                self.s,
+                self.B_full,
+                inputs=self.b_of_s,
+                method=method,
+                Y_ref=Y_ref,
+            )
+
+    def input_vectors(self, s: np.ndarray) -> np.ndarray:
+        """Per frequency, the model inputs of a unit alignment: (len(s), m, 1), delays included.
+
+        Wheelset i's displacement input carries ``exp(-s tau_i)``, its velocity
+        input (if any) ``s exp(-s tau_i)``; other inputs are zero.
+        """
+        delay = np.exp(-np.outer(s, self.tau))  # (n_f, n_wheelsets)
+        u = np.zeros((s.size, self.B_full.shape[1], 1), dtype=complex)
+        u[:, self.cols_d, 0] = delay
+        if self.cols_v is not None:
+            u[:, self.cols_v, 0] = s[:, None] * delay
+        return u
+
+    def response_on(self, dm: DesignModel, network: Network, values, f_hz) -> np.ndarray:
+        """Output per unit alignment at ``f_hz`` (no weighting): (n_f, n_outputs, 1)."""
+        s = 2j * np.pi * np.asarray(f_hz, dtype=float)
+        Y = network.admittance(s, values)
+        return transfer(
+            dm.M,
+            dm.C,
+            dm.K,
+            self.B_full,
+            dm.location.U,
+            Y,
+            s,
+            self._outs,
+            inputs=self.input_vectors(s),
+        )
+
+    def response(self, dm: DesignModel, network: Network, values: np.ndarray) -> np.ndarray:
+        """Output per unit alignment, (n_f, n_outputs, 1), delays included (no weighting)."""
+        return self.engine.transfer(network, values)
+
+    def mean_squares(self, dm, network, values) -> np.ndarray:
+        """Mean square of each output under the track input (unit^2)."""
+        if self.geometry is not None:
+            y = self._time_outputs(dm, network, values)
+            return np.mean(y**2, axis=0)
+        H = self.response(dm, network, values)
+        return np.maximum((np.abs(H[:, :, 0]) ** 2).T @ self.weights, 0.0)
+
+    def value(self, dm, ss, network, values) -> float:
+        return float(np.sqrt(np.sum(self.mean_squares(dm, network, values))))
+
+    def track_signals(self) -> tuple[np.ndarray, np.ndarray]:
+        """Times (s) and the model inputs (len(t), m) replayed from the geometry file."""
+        x, y = self.geometry
+        lead = self.positions.max()
+        t = np.arange(0.0, (x[-1] - x[0] - lead) / self.V, self.dt)
+        pos = x[0] + lead + self.V * t[:, None] - self.positions[None, :]
+        u = np.zeros((t.size, self.B_full.shape[1]))
+        u[:, self.cols_d] = np.interp(pos, x, y)
+        if self.cols_v is not None:
+            u[:, self.cols_v] = self.V * np.interp(pos, x, np.gradient(y, x))
+        return t, u
+
+    def _time_outputs(self, dm: DesignModel, network: Network, values: np.ndarray) -> np.ndarray:
+        """Output time series (after the start-up transient), (n_t, n_outputs)."""
+        from lmopt.dynamics.statespace import assemble
+        from lmopt.railway.comfort import weight_time_series
+
+        adm = network.rational(values)
+        ss = assemble(dm.M, dm.C, dm.K, self.B_full, dm.location, adm, self._outs)
+        t, u = self.track_signals()
+        y = simulate_fast(ss, t, u)
+        if self.weighting == "wd":
+            y = np.column_stack([weight_time_series(y[:, j], self.dt) for j in range(y.shape[1])])
+        keep = t >= min(5.0, 0.2 * t[-1])
+        return y[keep]
+
+
+class TrackWearCost(TrackRmsCost):
+    """``sum_o c_o E[y_o^2]`` under the track input: with creepage outputs and
+    ``c = 2 f`` (Kalker coefficients) the wheelset wear number T-gamma (N)."""
+
+    kind = "track_wear"
+
+    def __init__(self, dm: DesignModel, outputs, coefficients, *args, **kwargs):
+        super().__init__(dm, outputs, *args, **kwargs)
+        self.coefficients = np.asarray(coefficients, dtype=float)
+        self.unit = "N"
+        self.name = "track_wear(" + ",".join(dm.outputs[o].name for o in self.outputs) + ")"
+
+    def value(self, dm, ss, network, values) -> float:
+        return float(self.coefficients @ self.mean_squares(dm, network, values))
+
+
+@dataclass(frozen=True)
+class WeightedCost:
+    """``sum_i weight_i * term_i``."""
+
+    terms: tuple[CostTerm, ...]
+    weights: tuple[float, ...]
+
+    @property
+    def name(self) -> str:
+        if len(self.terms) == 1 and self.weights[0] == 1.0:
+            return self.terms[0].name
+        return " + ".join(f"{w:g}*{t.name}" for w, t in zip(self.weights, self.terms, strict=True))
+
+    @property
+    def unit(self) -> str:
+        units = {t.unit for t in self.terms}
+        return units.pop() if len(units) == 1 else "weighted"
+
+    def needs_state_space(self) -> bool:
+        return any(t.kind in ("h2", "time") for t in self.terms)
+
+    def value(self, dm: DesignModel, ss: StateSpace, network: Network, values: np.ndarray):
+        return sum(
+            w * t.value(dm, ss, network, values)
+            for w, t in zip(self.weights, self.terms, strict=True)
+        )
+
+    def check_design(self, dm: DesignModel, ss: StateSpace, network: Network) -> None:
+        for t in self.terms:
+            t.check_design(dm, ss, network)

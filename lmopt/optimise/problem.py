@@ -1,0 +1,175 @@
+"""Evaluate one candidate design: element values -> stability and cost.
+
+The optimiser calls :meth:`DesignEvaluator.evaluate` (one model) or
+:meth:`OperatingPointsEvaluator.evaluate` (several exports: speeds, load
+cases) thousands of times per network. A design whose physical poles (the
+realisation without spurious states) are not in the open left half-plane by the configured margin is
+infeasible: it gets a large finite penalty that grows with the violation, so
+the search is pushed back towards stable designs, and is recorded as
+infeasible. A constraint (a cost term with an upper limit, e.g. RMS device
+deflection) that is exceeded makes the design infeasible in the same way.
+NaN or inf never reach the optimiser.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from lmopt.config.load import StabilityConfig
+from lmopt.devices.networks import Network
+from lmopt.dynamics.statespace import StateSpace, assemble, least_damped, stability_margin
+from lmopt.optimise.costs import CostTerm, DesignModel, WeightedCost
+
+PENALTY = 1e12
+"""Cost of an infeasible design (plus its violation); far above any real cost."""
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The outcome of one candidate."""
+
+    cost: float  # in the cost's unit; PENALTY + violation when infeasible
+    feasible: bool
+    margin: float  # -max Re(pole), 1/s
+    min_damping_ratio: float
+    poles: np.ndarray
+    message: str = ""
+    point_costs: dict[str, float] = field(default_factory=dict)
+    constraint_values: dict[str, float] = field(default_factory=dict)
+
+
+class DesignEvaluator:
+    """Cost and stability of element values of one network in one model."""
+
+    def __init__(
+        self,
+        dm: DesignModel,
+        network: Network,
+        cost: WeightedCost,
+        stability: StabilityConfig,
+        constraints: Sequence[tuple[CostTerm, float]] = (),
+        fast_stability=None,
+    ):
+        self.dm = dm
+        self.network = network
+        self.cost = cost
+        self.stability = stability
+        self.constraints = tuple(constraints)
+        # dynamics.stability.StabilityPrecompute: the certified least-damped pole without dense
+        # eigenvalues; only the margin is then known, so a damping-ratio requirement
+        # keeps the dense path
+        self.fast_stability = fast_stability if stability.min_damping_ratio == 0.0 else None
+        terms = [*cost.terms, *(t for t, _ in constraints)]
+        self.needs_state_space = any(t.kind in ("h2", "time") for t in terms)
+
+    def state_space(self, values: np.ndarray, adm=None) -> StateSpace:
+        """The realisation without spurious states, with all declared outputs."""
+        dm = self.dm
+        adm = self.network.rational(values) if adm is None else adm
+        return assemble(
+            dm.M, dm.C, dm.K, dm.B, dm.location, adm, dm.outputs, input_columns=dm.input_columns
+        )
+
+    def _poles(self, adm, ss: StateSpace | None) -> tuple[np.ndarray, float, float]:
+        """Poles (all, or the certified least-damped pair), margin (1/s), min damping ratio."""
+        if ss is None and self.fast_stability is not None:
+            p = complex(self.fast_stability.least_damped(adm, method="auto")[0])
+            zeta = -p.real / abs(p) if abs(p) > 0 else 0.0
+            return np.array([p, p.conjugate()]), -p.real, zeta
+        if ss is None:
+            ss = self.state_space(None, adm)
+        poles = ss.poles()
+        _, zeta = least_damped(poles)
+        return poles, stability_margin(poles), zeta
+
+    def check(self, values: np.ndarray) -> None:
+        """Raise InputError when the cost cannot be evaluated for this network at all."""
+        ss = self.state_space(values)
+        self.cost.check_design(self.dm, ss, self.network)
+        for term, _limit in self.constraints:
+            term.check_design(self.dm, ss, self.network)
+
+    def evaluate(self, values: np.ndarray) -> Evaluation:
+        values = np.asarray(values, dtype=float)
+        try:
+            adm = self.network.rational(values)
+            ss = self.state_space(values, adm) if self.needs_state_space else None
+            poles, margin, zeta = self._poles(adm, ss)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            return Evaluation(PENALTY * 10, False, -np.inf, 0.0, np.array([]), f"failed: {exc}")
+        st = self.stability
+        violation = max(st.min_decay_rate - margin, 0.0) + max(st.min_damping_ratio - zeta, 0.0)
+        if margin < st.min_decay_rate or zeta < st.min_damping_ratio or not np.isfinite(margin):
+            pen = PENALTY * (1.0 + min(violation, 1e6)) if np.isfinite(violation) else PENALTY * 10
+            return Evaluation(pen, False, margin, zeta, poles, "unstable")
+        try:
+            cvals = {
+                t.name: float(t.value(self.dm, ss, self.network, values))
+                for t, _ in self.constraints
+            }
+            value = float(self.cost.value(self.dm, ss, self.network, values))
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            return Evaluation(PENALTY * 10, False, margin, zeta, poles, f"failed: {exc}")
+        if not np.isfinite(value) or not all(np.isfinite(v) for v in cvals.values()):
+            return Evaluation(PENALTY * 10, False, margin, zeta, poles, "non-finite cost")
+        excess = sum(max(cvals[t.name] / limit - 1.0, 0.0) for t, limit in self.constraints)
+        if excess > 0:
+            broken = [t.name for t, lim in self.constraints if cvals[t.name] > lim]
+            return Evaluation(
+                PENALTY * (1.0 + min(excess, 1e6)),
+                False,
+                margin,
+                zeta,
+                poles,
+                "constraint exceeded: " + ", ".join(broken),
+                constraint_values=cvals,
+            )
+        return Evaluation(value, True, margin, zeta, poles, constraint_values=cvals)
+
+
+class OperatingPointsEvaluator:
+    """One design at several operating points (exports at several speeds or load cases).
+
+    Feasible only when stable (and within the constraints) at every point; the
+    cost is the maximum or the weighted mean over the points.
+    """
+
+    def __init__(
+        self,
+        points: Sequence[tuple[str, float, DesignEvaluator]],
+        aggregate: str = "max",
+    ):
+        self.points = tuple(points)
+        self.aggregate = aggregate
+
+    @property
+    def network(self) -> Network:
+        return self.points[0][2].network
+
+    def check(self, values: np.ndarray) -> None:
+        for _, _, ev in self.points:
+            ev.check(values)
+
+    def evaluate(self, values: np.ndarray) -> Evaluation:
+        outs = [(name, w, ev.evaluate(values)) for name, w, ev in self.points]
+        worst = min(outs, key=lambda o: o[2].margin)[2]
+        bad = [(name, o) for name, _, o in outs if not o.feasible]
+        costs = {name: o.cost for name, _, o in outs}
+        if bad:
+            total = sum(o.cost for _, o in bad)
+            msg = "; ".join(f"{name}: {o.message}" for name, o in bad)
+            return Evaluation(
+                total, False, worst.margin, worst.min_damping_ratio, worst.poles, msg, costs
+            )
+        if self.aggregate == "max":
+            value = max(costs.values())
+        else:
+            wsum = sum(w for _, w, _ in outs)
+            value = sum(w * o.cost for _, w, o in outs) / wsum
+        cons = {f"{name}:{k}": v for name, _, o in outs for k, v in o.constraint_values.items()}
+        return Evaluation(
+            value, True, worst.margin, worst.min_damping_ratio, worst.poles, "", costs, cons
+        )

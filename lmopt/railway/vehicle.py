@@ -1,0 +1,1088 @@
+"""A public reference vehicle: the linear LATERAL model of Manchester Benchmark Vehicle 1.
+
+lmopt itself never relies on vehicle physics: users bring numeric matrices exported from
+VAMPIRE, SIMPACK, ... This module only builds one public, documented vehicle so that lmopt can
+ship it as numbers (``.mat`` exports) and its methods can be checked on a realistic model.
+
+The model
+---------
+Equation of motion (SI units), in the Laplace domain with a suspension network ``Y(s)``
+(admittance, force / relative velocity, Ns/m) at the locations ``V``:
+
+.. math::  (s^2 M_0 + s C_0 + K_0 + s Y(s) V V^T) X(s) = B U(s)
+
+17 degrees of freedom (DOFs), in this order (:data:`DOF_NAMES`)::
+
+    carbody_y, carbody_yaw, carbody_roll,
+    bogie1_y, bogie1_yaw, bogie1_roll,
+    bogie2_y, bogie2_yaw, bogie2_roll,
+    wheelset1_y, wheelset1_yaw, ..., wheelset4_y, wheelset4_yaw
+
+Lateral displacements ``*_y`` are in m, yaw and roll angles in rad. Forces in N, moments in
+Nm; hence ``M0`` in kg (kg m^2 on rotational DOFs), ``C0`` in Ns/m (Nms/rad), ``K0`` in N/m
+(Nm/rad) and mixed units (N/rad, Nm/m) in the off-diagonal translation-rotation entries.
+
+Sign conventions (right-handed axes, fixed to the track, moving with the vehicle at speed V):
+
+* ``x`` forward (direction of travel), ``y`` lateral to the LEFT, ``z`` UP;
+  heights are measured upward from the top of rail.
+* yaw ``psi`` is a rotation about ``+z`` (nose to the left is positive); a point of a body at
+  longitudinal offset ``x`` from its centre of gravity (CoG) moves laterally by ``+x psi``.
+* roll ``phi`` is a rotation about ``+x``; a point at height ``h`` ABOVE the body's CoG moves
+  laterally by ``-h phi`` (and a point at lateral offset ``y`` moves vertically by ``+y phi``).
+* bogie 1 is the LEADING bogie, its centre at ``x = +l``; bogie 2 at ``x = -l``. Wheelset 1 is
+  the leading wheelset of bogie 1 (``x = l + b``), wheelset 2 its trailing one (``x = l - b``),
+  wheelsets 3, 4 those of bogie 2 (``x = -l + b``, ``x = -l - b``).
+
+Elements (values: :class:`VehicleParameters`):
+
+* primary (wheelset to bogie frame, at axle height ``h_p``): per axlebox a lateral spring
+  ``k_py``, a longitudinal spring ``k_px`` and a vertical spring ``k_pz``, the axleboxes at
+  ``y = +/- d_p``. Lumped per wheelset: lateral ``2 k_py`` (the device of
+  :attr:`VehicleModel.V_primary`), yaw ``2 k_px d_p^2`` on ``wheelset_yaw - bogie_yaw``, and
+  roll ``2 k_pz d_p^2`` on ``-bogie_roll`` (wheelset roll is not a DOF; taken as zero).
+* secondary (bogie frame to carbody, at height ``h_s``, at the bogie centre ``x = +/- l``): per
+  side a lateral spring ``k_sy`` and damper ``c_sy``, a vertical spring ``k_sz`` and damper
+  ``c_sz`` at ``y = +/- d_s`` (roll ``2 k_sz d_s^2``, ``2 c_sz d_s^2``); per bogie an
+  anti-roll bar ``k_arb`` and a yaw stiffness ``k_byaw`` on the relative roll / yaw.
+* wheel-rail contact: linear Kalker creep forces (spin and gravitational stiffness neglected),
+  see :func:`build_vehicle`. They depend on the speed, so one set of matrices holds for one
+  speed only, and they make ``K0`` non-symmetric.
+
+Not modelled (stated, not hidden): wheelset roll and vertical motion, all vertical / pitch /
+longitudinal DOFs, primary dampers, yaw dampers, the gravitational stiffness of the wheel-rail
+contact, the gravity (pendulum) roll terms of bodies on springs, the track-curvature term of
+the longitudinal creepage in the DYNAMIC model (``B``; the steady-curving terms below do
+include the curvature ``-a0/R``), flange contact, and track flexibility.
+
+Creepages (track-friendliness outputs)
+--------------------------------------
+Creepage = slip velocity of the WHEEL relative to the rail at the contact point, divided by
+``V``, resolved along the local rail (``x`` forward, ``y`` left). The creep force ON THE WHEEL
+is ``F = -f gamma`` per wheel (``f11`` longitudinal, ``f22`` lateral). From the rigid-body
+kinematics of a coned wheelset rolling at ``V / r0`` (left wheel at ``y = +a0``, rolling
+radius ``r0 + conicity (y - y_t)``; the right wheel ``r0 - conicity (y - y_t)``):
+
+* left wheel, longitudinal: ``gamma_x = -(a0 psi'/V + conicity (y - y_t) / r0)``; the right
+  wheel's is ``-gamma_x``. (NOTE the sign: the expression ``+a0 psi'/V + ...`` quoted in some
+  texts is the creepage of the wheel at ``y = -a0``, or the rail-relative-to-wheel slip.)
+* lateral (both wheels): ``gamma_y = y'/V - psi``.
+
+These reproduce the creep terms of ``C0``, ``K0``, ``B`` exactly: the generalised creep force
+on the DOFs is ``Q = -(V Gv)^T diag(2 f) gamma`` (``V Gv`` is the Jacobian of the contact
+slip velocities, i.e. of the contact points' virtual displacements; the factor 2 sums the two
+wheels, whose ``gamma_x`` are opposite and whose lever arms ``-/+ a0`` are opposite), so
+``C0_creep = V Gv^T D Gv``, ``K0_creep = V Gv^T D Gx``, ``B = -V Gv^T D Gu`` with
+``D = diag(tgamma_weights) = diag(2 f11, 2 f22, ...)`` (:func:`creepage_matrices`).
+
+Wear number of a wheelset (both wheels, J/m = N): per wheel ``T = Fx gamma_x + Fy gamma_y``
+with the force magnitudes ``F = f gamma``, i.e. ``f11 gamma_x^2 + f22 gamma_y^2``; the two
+wheels have opposite ``gamma_x`` and equal ``gamma_y``, so
+``T_gamma,i = 2 f11 gamma_x,i^2 + 2 f22 gamma_y,i^2`` (:func:`tgamma_weights`).
+
+Steady curving
+--------------
+Radius ``R`` (m), SIGNED: ``1/R > 0`` for a curve turning to the LEFT (centre of curvature on
+the ``+y`` side). Unbalanced lateral acceleration ``a`` (m/s^2), signed along ``+y``: the part
+of the centripetal acceleration not supplied by the cant, ``a = V^2/R - g h_t / (2 a0)`` for a
+left-hand curve with cant ``h_t`` (``a > 0``: cant deficiency on a left-hand curve).
+
+DOFs in the curve: displacements and rotations of every body relative to ONE frame, the
+*curve frame*: origin on the track centreline at the carbody centre, ``x`` along the track
+tangent there, ``y`` to the left, moving along the curve at ``V`` and so yawing at ``V/R``.
+They are NOT relative to the local track under each body, so all suspension kinematics
+(``K0``, ``V``) hold unchanged and a device's force in the curve is still set by ``V^T x``;
+the curve enters only through the wheel-rail contact and the inertial forces. To first order
+in ``1/R``, under wheelset ``i`` (at ``x_i``) the track centreline is at ``y = x_i^2 / (2R)``
+and its tangent at yaw ``x_i / R``. Hence, at equilibrium (all time derivatives zero):
+
+* angle of attack ``aoa_i = psi_i - x_i / R`` (rad): wheelset yaw relative to the local track
+  tangent, positive nose to the LEFT (about ``+z``);
+* ``gamma_y,i = -aoa_i = -psi_i + x_i / R``;
+* ``gamma_x,i`` (left wheel) ``= -a0/R - conicity (y_i - x_i^2/(2R)) / r0``: the wheelset yaws
+  at ``V/R`` absolutely, which adds ``-a0/R`` to the left (inner) wheel's longitudinal
+  creepage; it vanishes on the pure-rolling line ``y_i - x_i^2/(2R) = -r0 a0 / (conicity R)``
+  (outward, towards the outer rail, whose wheel then rolls on the larger radius);
+* inertia: a pseudo-force ``-m a`` on every body's ``*_y`` DOF (carbody, bogies,
+  wheelsets). It acts at each body's CoG and the roll DOFs are rotations about the CoG, so it
+  has NO roll (or yaw) generalised force: the roll moments ``m a h`` about the suspension
+  levels come from the lever arms already in ``K0``. The wheelset spin's gyroscopic moment
+  (roll, not a DOF) and the ``x``-components of second order in ``1/R`` are neglected.
+
+So ``K_total x = curve_F [1/R, a]`` with ``K_total = K0_base + k_device V V^T`` (the
+conventional ``K0`` for the primary lateral springs) and
+``curve_F[:, 0] = -(V Gv)^T D curve_Gr[:, 0]``, ``curve_F[:, 1] = -m`` on the ``*_y`` rows;
+then ``gamma = Gx x + curve_Gr [1/R, a]`` and ``aoa = aoa_G x + aoa_r [1/R, a]``
+(:func:`curve_matrices`, :func:`steady_curving`).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.io
+
+__all__ = [
+    "CREEP_NAMES",
+    "DOF_NAMES",
+    "INPUT_NAMES",
+    "VehicleModel",
+    "VehicleParameters",
+    "build_vehicle",
+    "creepage_matrices",
+    "critical_speed",
+    "curve_matrices",
+    "export_filename",
+    "free_wheelset",
+    "kinematic_wavelength",
+    "least_damped_real_part",
+    "parameter_table",
+    "state_matrix",
+    "steady_curving",
+    "tgamma_weights",
+    "wheelset_delays",
+    "wheelset_positions",
+    "write_exports",
+]
+
+_BODIES: tuple[str, ...] = ("carbody", "bogie1", "bogie2")
+_WHEELSETS: tuple[str, ...] = ("wheelset1", "wheelset2", "wheelset3", "wheelset4")
+
+#: The 17 DOF names, in matrix order.
+DOF_NAMES: tuple[str, ...] = tuple(
+    [f"{b}_{d}" for b in _BODIES for d in ("y", "yaw", "roll")]
+    + [f"{w}_{d}" for w in _WHEELSETS for d in ("y", "yaw")]
+)
+
+#: The 4 input names: track lateral ALIGNMENT (m) under wheelsets 1..4.
+INPUT_NAMES: tuple[str, ...] = ("track_y1", "track_y2", "track_y3", "track_y4")
+
+_IDX: dict[str, int] = {name: i for i, name in enumerate(DOF_NAMES)}
+
+#: The 8 creepage names (rows of the creepage output matrices): wheelset i's longitudinal
+#: creepage of its LEFT wheel and its lateral creepage, i = 1..4.
+CREEP_NAMES: tuple[str, ...] = tuple(f"gamma_{c}{i}" for i in range(1, 5) for c in ("x", "y"))
+
+_IWNICKI = "Iwnicki 1998, Manchester benchmark vehicle 1 (domain notes section 3)"
+
+
+def _par(value: float, unit: str, source: str) -> Any:
+    """A dataclass field with a default value, its unit and its documented source."""
+    return field(default=value, metadata={"unit": unit, "source": source})
+
+
+@dataclass(frozen=True)
+class VehicleParameters:
+    """Parameters of the reference vehicle (Manchester Benchmark Vehicle 1, lateral model).
+
+    Every field carries its unit and source in ``dataclasses.fields(...)[i].metadata``
+    (``"unit"``, ``"source"``); :func:`parameter_table` lists them. Values marked
+    "assumed" / "chosen here" are NOT from the benchmark: the benchmark uses real wheel and rail
+    profiles and a full 3-D geometry, which a linear lateral model must replace by choices.
+
+    Attributes
+    ----------
+    m_c, I_cx, I_cz, h_c:
+        Carbody mass (kg), roll and yaw inertia (kg m^2), CoG height above rail (m).
+    m_b, I_bx, I_bz, h_b:
+        Bogie-frame mass (kg), roll and yaw inertia (kg m^2), CoG height above rail (m).
+    m_w, I_wz:
+        Wheelset mass (kg) and yaw inertia (kg m^2). Its CoG is at the axle, ``r0`` above rail.
+    r0, a0, conicity, f11, f22:
+        Wheel rolling radius (m), semi-gauge (half the distance between the contact points,
+        m), equivalent conicity (-), Kalker longitudinal and lateral creep coefficients (N).
+    b, l_c:
+        Bogie semi-wheelbase ``b`` (m) and bogie-centre semi-spacing ``l`` (m).
+    k_px, k_py, k_pz, d_p, h_p:
+        Primary stiffness per axlebox, longitudinal, lateral, vertical (N/m); lateral
+        semi-spacing of the axlebox springs (m); height of the primary suspension above rail (m).
+    k_sy, c_sy, k_sz, c_sz:
+        Secondary stiffness (N/m) and damping (Ns/m) per bogie side, lateral and vertical.
+    k_byaw, k_arb:
+        Secondary bogie yaw stiffness and anti-roll bar stiffness per bogie (Nm/rad).
+    d_s, h_s:
+        Lateral semi-spacing of the secondary vertical elements (m) and height above rail of
+        the secondary suspension (m).
+    """
+
+    # bodies
+    m_c: float = _par(32000.0, "kg", _IWNICKI)
+    I_cx: float = _par(56800.0, "kg m^2", _IWNICKI)
+    I_cz: float = _par(1.97e6, "kg m^2", _IWNICKI)
+    h_c: float = _par(1.8, "m", _IWNICKI + "; height of CoG above rail")
+    m_b: float = _par(2615.0, "kg", _IWNICKI)
+    I_bx: float = _par(1722.0, "kg m^2", _IWNICKI)
+    I_bz: float = _par(3067.0, "kg m^2", _IWNICKI)
+    h_b: float = _par(0.6, "m", _IWNICKI + "; height of CoG above rail")
+    m_w: float = _par(1813.0, "kg", _IWNICKI)
+    I_wz: float = _par(1120.0, "kg m^2", _IWNICKI)
+    # wheel-rail contact
+    r0: float = _par(0.46, "m", _IWNICKI + "; wheel radius, also the axle (wheelset CoG) height")
+    a0: float = _par(
+        0.75, "m", "assumed: semi-gauge of standard gauge track (contact points ~1.5 m apart)"
+    )
+    conicity: float = _par(
+        0.15,
+        "-",
+        "chosen here: a mid value of the 0.05-0.2 range for an equivalent conicity (the "
+        "benchmark uses real wheel/rail profiles)",
+    )
+    f11: float = _par(
+        1.0e7,
+        "N",
+        "chosen here: a typical longitudinal Kalker coefficient for this wheelset load "
+        "(order 1e7 N, domain notes section 3); spin creep f23 = f33 = 0 neglected",
+    )
+    f22: float = _par(
+        1.0e7,
+        "N",
+        "chosen here: a typical lateral Kalker coefficient for this wheelset load "
+        "(order 1e7 N, domain notes section 3); gravitational stiffness neglected",
+    )
+    # geometry
+    b: float = _par(1.28, "m", _IWNICKI + "; bogie semi-wheelbase")
+    l_c: float = _par(9.5, "m", _IWNICKI + "; bogie-centre semi-spacing")
+    # primary suspension (per axlebox)
+    k_px: float = _par(31.391e6, "N/m", _IWNICKI + "; primary longitudinal per axlebox")
+    k_py: float = _par(3.884e6, "N/m", _IWNICKI + "; primary lateral per axlebox")
+    k_pz: float = _par(1.22e6, "N/m", _IWNICKI + "; primary vertical per axlebox")
+    d_p: float = _par(1.0, "m", _IWNICKI + "; primary lateral semi-spacing")
+    h_p: float = _par(
+        0.46,
+        "m",
+        "assumed: primary suspension acts at axle height (= r0), 0.14 m below the bogie CoG",
+    )
+    # secondary suspension (per bogie side unless stated)
+    k_sy: float = _par(160e3, "N/m", _IWNICKI + "; secondary lateral per bogie side")
+    c_sy: float = _par(32e3, "Ns/m", _IWNICKI + "; secondary lateral damping per bogie side")
+    k_sz: float = _par(430e3, "N/m", _IWNICKI + "; secondary vertical per bogie side")
+    c_sz: float = _par(20e3, "Ns/m", _IWNICKI + "; secondary vertical damping per bogie side")
+    k_byaw: float = _par(
+        10.5e3, "Nm/rad", _IWNICKI + "; bogie yaw stiffness, taken as the total per bogie"
+    )
+    k_arb: float = _par(940e3, "Nm/rad", _IWNICKI + "; anti-roll bar, per bogie")
+    d_s: float = _par(1.0, "m", _IWNICKI + "; secondary lateral semi-spacing")
+    h_s: float = _par(
+        1.0,
+        "m",
+        "chosen here: secondary (air spring) elements act 1.0 m above rail, between the "
+        "bogie CoG (0.6 m) and the carbody CoG (1.8 m): 0.4 m above the bogie CoG, 0.8 m "
+        "below the carbody CoG (typical air-spring mid-height; no value in the notes)",
+    )
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, int | float) and math.isfinite(value)):
+                raise ValueError(f"VehicleParameters.{f.name} must be a finite number: {value!r}")
+            if value < 0:
+                raise ValueError(f"VehicleParameters.{f.name} must not be negative: {value!r}")
+        for name in ("m_c", "I_cx", "I_cz", "m_b", "I_bx", "I_bz", "m_w", "I_wz", "r0", "a0"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"VehicleParameters.{name} must be positive")
+
+    @property
+    def k_py_total(self) -> float:
+        """Primary lateral stiffness of one wheelset, both sides lumped: ``2 k_py`` (N/m)."""
+        return 2.0 * self.k_py
+
+
+def parameter_table(params: VehicleParameters | None = None) -> str:
+    """One line per parameter: ``name = value unit  (source)``.
+
+    Parameters
+    ----------
+    params:
+        The parameters; the defaults if ``None``.
+
+    Returns
+    -------
+    str
+        The table, newline separated.
+    """
+    params = VehicleParameters() if params is None else params
+    lines = []
+    for f in fields(params):
+        lines.append(
+            f"{f.name} = {getattr(params, f.name):.6g} {f.metadata['unit']}  "
+            f"({f.metadata['source']})"
+        )
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True, eq=False)
+class VehicleModel:
+    """The linear lateral vehicle at one speed: ``M0 q'' + C0 q' + K0 q = B u``.
+
+    Attributes
+    ----------
+    M0:
+        Mass matrix, 17 x 17, kg (kg m^2 on yaw / roll DOFs); diagonal.
+    C0:
+        Damping matrix, 17 x 17, Ns/m (Nms/rad): secondary dampers and creep damping (~1/V).
+    K0:
+        Stiffness matrix, 17 x 17, N/m (Nm/rad, N/rad, Nm/m); NON-symmetric (creep forces).
+    B:
+        Input matrix, 17 x 4, N/m (Nm/m on the wheelset yaw rows): generalised force per m of
+        track alignment under each wheelset.
+    V_primary:
+        Location matrix of the primary lateral suspension, 17 x 4 (dimensionless on ``*_y``
+        rows, m/rad on the bogie yaw and roll rows): column ``i`` maps ``q`` to the relative
+        lateral displacement (m) across the primary lateral spring of wheelset ``i + 1``.
+    dof_names, input_names:
+        :data:`DOF_NAMES` and :data:`INPUT_NAMES`.
+    speed:
+        Vehicle speed, m/s.
+    include_primary_lateral:
+        Whether ``K0`` holds the primary lateral stiffness ``k_py_total V V^T``.
+    params:
+        The parameters used.
+    """
+
+    M0: np.ndarray
+    C0: np.ndarray
+    K0: np.ndarray
+    B: np.ndarray
+    V_primary: np.ndarray
+    dof_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    speed: float
+    include_primary_lateral: bool
+    params: VehicleParameters
+
+    @property
+    def n(self) -> int:
+        """Number of DOFs (17)."""
+        return self.M0.shape[0]
+
+
+def wheelset_positions(params: VehicleParameters | None = None) -> np.ndarray:
+    """Longitudinal positions of wheelsets 1..4 from the carbody centre, ``x`` forward.
+
+    Parameters
+    ----------
+    params:
+        The parameters; the defaults if ``None``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``[l + b, l - b, -l + b, -l - b]`` in m.
+    """
+    p = VehicleParameters() if params is None else params
+    return np.array([p.l_c + p.b, p.l_c - p.b, -p.l_c + p.b, -p.l_c - p.b])
+
+
+def wheelset_delays(V: float, params: VehicleParameters | None = None) -> np.ndarray:
+    """Time delays of the track input at wheelsets 1..4 behind the leading wheelset.
+
+    Every wheelset sees the same alignment ``y_t(x)``; wheelset ``i`` reaches a given point of
+    track ``tau_i`` after wheelset 1, so ``track_y{i}(t) = track_y1(t - tau_i)`` and in
+    frequency input ``i`` carries ``exp(-j w tau_i)``.
+
+    Parameters
+    ----------
+    V:
+        Vehicle speed, m/s (> 0).
+    params:
+        The parameters; the defaults if ``None``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``[0, 2b, 2l, 2l + 2b] / V`` in s.
+    """
+    _check_speed(V)
+    x = wheelset_positions(params)
+    return (x[0] - x) / V
+
+
+def kinematic_wavelength(params: VehicleParameters | None = None) -> float:
+    """Klingel's kinematic wavelength of a free wheelset, ``2 pi sqrt(r0 a0 / conicity)``.
+
+    Parameters
+    ----------
+    params:
+        The parameters; the defaults if ``None``.
+
+    Returns
+    -------
+    float
+        The wavelength in m (9.53 m for ``r0 = 0.46``, ``a0 = 0.75``, ``conicity = 0.15``).
+    """
+    p = VehicleParameters() if params is None else params
+    if p.conicity <= 0:
+        raise ValueError("the kinematic wavelength needs a positive conicity")
+    return 2.0 * math.pi * math.sqrt(p.r0 * p.a0 / p.conicity)
+
+
+def _check_speed(V: float) -> None:
+    if not (isinstance(V, int | float | np.floating | np.integer) and math.isfinite(V) and V > 0):
+        raise ValueError(f"the speed V must be a finite positive number of m/s, got {V!r}")
+
+
+def _creep(V: float, p: VehicleParameters) -> tuple[np.ndarray, np.ndarray, float]:
+    """Creep damping (2x2), creep stiffness (2x2) and alignment input gain for one wheelset.
+
+    DOFs ``(y, psi)``. Lateral force ``Fy = -2 f22 (y'/V - psi)``, yaw moment
+    ``Mz = -2 f11 a0 (a0 psi'/V + conicity (y - y_t) / r0)``; moved to the left-hand side.
+    """
+    c = np.array([[2.0 * p.f22 / V, 0.0], [0.0, 2.0 * p.f11 * p.a0**2 / V]])
+    kt = 2.0 * p.f11 * p.a0 * p.conicity / p.r0
+    k = np.array([[0.0, -2.0 * p.f22], [kt, 0.0]])
+    return c, k, kt
+
+
+def free_wheelset(
+    V: float, params: VehicleParameters | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One unsuspended wheelset on rigid track: DOFs ``(y, yaw)``, linear creep forces only.
+
+    Parameters
+    ----------
+    V:
+        Speed, m/s.
+    params:
+        The parameters (``m_w``, ``I_wz``, ``r0``, ``a0``, ``conicity``, ``f11``, ``f22``).
+
+    Returns
+    -------
+    M, C, K:
+        2 x 2 mass (kg, kg m^2), creep damping (Ns/m, Nms/rad) and creep stiffness matrices
+        ``[[0, -2 f22], [2 f11 a0 conicity / r0, 0]]`` (N/rad, Nm/m): ``M q'' + C q' + K q = 0``.
+        In the limit of infinite creep coefficients the motion is Klingel's kinematic
+        oscillation, ``w = V sqrt(conicity / (r0 a0))``.
+    """
+    _check_speed(V)
+    p = VehicleParameters() if params is None else params
+    c, k, _ = _creep(V, p)
+    return np.diag([p.m_w, p.I_wz]), c, k
+
+
+def _add(K: np.ndarray, v: np.ndarray, k: float) -> None:
+    """Add an element of stiffness (or damping) ``k`` across the relative coordinate ``v^T q``."""
+    K += k * np.outer(v, v)
+
+
+def _vec(**entries: float) -> np.ndarray:
+    v = np.zeros(len(DOF_NAMES))
+    for name, value in entries.items():
+        v[_IDX[name]] += value
+    return v
+
+
+def _primary_lateral_vector(p: VehicleParameters, i: int) -> np.ndarray:
+    """Relative lateral displacement across the primary lateral springs of wheelset ``i``."""
+    bogie = "bogie1" if i < 2 else "bogie2"
+    x_i = p.b if i % 2 == 0 else -p.b  # position of the wheelset in its bogie, x forward
+    h = p.h_p - p.h_b  # height of the spring above the bogie CoG (negative: below)
+    ws = _WHEELSETS[i]
+    # y_w - (y_b + x_i psi_b - h phi_b); the spring is at the wheelset CoG (axle) height.
+    return _vec(**{f"{ws}_y": 1.0, f"{bogie}_y": -1.0, f"{bogie}_yaw": -x_i, f"{bogie}_roll": h})
+
+
+def build_vehicle(
+    V: float,
+    params: VehicleParameters | None = None,
+    *,
+    include_primary_lateral: bool,
+) -> VehicleModel:
+    """Build the 17-DOF linear lateral model at speed ``V``.
+
+    Parameters
+    ----------
+    V:
+        Vehicle speed, m/s (> 0). Creep damping falls as ``1/V``.
+    params:
+        The parameters; :class:`VehicleParameters` defaults if ``None``.
+    include_primary_lateral:
+        ``False``: ``K0`` lacks the primary lateral springs (the base model the Location Matrix
+        method starts from, to which the device ``Y(s)`` is added through ``V_primary``).
+        ``True``: they are included (the conventional vehicle), and exactly
+        ``K0_with = K0_without + 2 k_py V_primary V_primary^T``.
+
+    Returns
+    -------
+    VehicleModel
+        ``M0``, ``C0``, ``K0`` (17 x 17), ``B`` (17 x 4), ``V_primary`` (17 x 4) and names.
+
+    Notes
+    -----
+    Primary lateral device of wheelset ``i`` (column ``i`` of ``V_primary``): both sides'
+    lateral springs lumped, ``2 k_py``, acting on
+    ``wheelset_y - (bogie_y + x_i bogie_yaw - (h_p - h_b) bogie_roll)``, with ``x_i = +b``
+    (leading wheelset of its bogie) or ``-b`` and ``h_p - h_b`` the height of the spring above
+    the bogie CoG (``0.46 - 0.6 = -0.14`` m by default: the spring is below the CoG).
+
+    Creep forces (linear Kalker, per wheelset; left-hand side terms in ``C0``, ``K0``, ``B``):
+
+    * lateral ``Fy = -2 f22 (y'/V - psi)``: ``C0[y, y] += 2 f22 / V``, ``K0[y, psi] -= 2 f22``;
+    * yaw ``Mz = -2 f11 a0 (a0 psi'/V + conicity (y - y_t) / r0)``:
+      ``C0[psi, psi] += 2 f11 a0^2 / V``, ``K0[psi, y] += 2 f11 a0 conicity / r0`` and
+      ``B[psi, i] = 2 f11 a0 conicity / r0`` for the alignment ``y_t`` under wheelset ``i``.
+
+    ``K0`` is therefore non-symmetric (``-2 f22`` versus ``+2 f11 a0 conicity / r0``), and
+    this is preserved. No track-VELOCITY inputs are needed: relative to the rail, the lateral
+    creepage is ``(y' - y_t')/V - (psi - psi_t)`` with the rail's yaw angle
+    ``psi_t = dy_t/dx = y_t'/V``, so the track terms cancel exactly and the lateral creepage is
+    ``y'/V - psi``. The track-curvature term ``-a0 d^2y_t/dx^2`` of the longitudinal creepage
+    is neglected, as in the standard model. Spin creep and the gravitational stiffness are
+    neglected.
+    """
+    _check_speed(V)
+    p = VehicleParameters() if params is None else params
+    n = len(DOF_NAMES)
+    at = _IDX
+
+    M = np.zeros((n, n))
+    C = np.zeros((n, n))
+    K = np.zeros((n, n))
+    B = np.zeros((n, len(INPUT_NAMES)))
+
+    # --- masses
+    for body, (m, ix, iz) in {
+        "carbody": (p.m_c, p.I_cx, p.I_cz),
+        "bogie1": (p.m_b, p.I_bx, p.I_bz),
+        "bogie2": (p.m_b, p.I_bx, p.I_bz),
+    }.items():
+        M[at[f"{body}_y"], at[f"{body}_y"]] = m
+        M[at[f"{body}_yaw"], at[f"{body}_yaw"]] = iz
+        M[at[f"{body}_roll"], at[f"{body}_roll"]] = ix
+    for ws in _WHEELSETS:
+        M[at[f"{ws}_y"], at[f"{ws}_y"]] = p.m_w
+        M[at[f"{ws}_yaw"], at[f"{ws}_yaw"]] = p.I_wz
+
+    # --- secondary suspension (bogie j at x = +/- l, elements at height h_s)
+    for bogie, xj in (("bogie1", p.l_c), ("bogie2", -p.l_c)):
+        # lateral: y_b - (h_s - h_b) phi_b - (y_c + x_j psi_c - (h_s - h_c) phi_c)
+        v_lat = _vec(
+            **{
+                f"{bogie}_y": 1.0,
+                f"{bogie}_roll": -(p.h_s - p.h_b),
+                "carbody_y": -1.0,
+                "carbody_yaw": -xj,
+                "carbody_roll": p.h_s - p.h_c,
+            }
+        )
+        _add(K, v_lat, 2.0 * p.k_sy)
+        _add(C, v_lat, 2.0 * p.c_sy)
+        # vertical springs / dampers at y = +/- d_s: roll of bogie relative to carbody
+        v_roll = _vec(**{f"{bogie}_roll": 1.0, "carbody_roll": -1.0})
+        _add(K, v_roll, 2.0 * p.k_sz * p.d_s**2 + p.k_arb)
+        _add(C, v_roll, 2.0 * p.c_sz * p.d_s**2)
+        # yaw stiffness of the bogie relative to the carbody
+        _add(K, _vec(**{f"{bogie}_yaw": 1.0, "carbody_yaw": -1.0}), p.k_byaw)
+
+    # --- primary suspension and creep forces
+    V_primary = np.zeros((n, len(_WHEELSETS)))
+    c_cr, k_cr, k_track = _creep(V, p)
+    for i, ws in enumerate(_WHEELSETS):
+        bogie = "bogie1" if i < 2 else "bogie2"
+        V_primary[:, i] = _primary_lateral_vector(p, i)
+        # longitudinal springs at y = +/- d_p: yaw of the wheelset relative to the bogie
+        _add(K, _vec(**{f"{ws}_yaw": 1.0, f"{bogie}_yaw": -1.0}), 2.0 * p.k_px * p.d_p**2)
+        # vertical springs at y = +/- d_p: bogie roll against the (non-rolling) wheelset
+        _add(K, _vec(**{f"{bogie}_roll": 1.0}), 2.0 * p.k_pz * p.d_p**2)
+        # creep forces
+        rows = [at[f"{ws}_y"], at[f"{ws}_yaw"]]
+        C[np.ix_(rows, rows)] += c_cr
+        K[np.ix_(rows, rows)] += k_cr
+        B[at[f"{ws}_yaw"], i] = k_track
+
+    if include_primary_lateral:
+        for i in range(len(_WHEELSETS)):
+            _add(K, V_primary[:, i], p.k_py_total)
+
+    return VehicleModel(
+        M0=M,
+        C0=C,
+        K0=K,
+        B=B,
+        V_primary=V_primary,
+        dof_names=DOF_NAMES,
+        input_names=INPUT_NAMES,
+        speed=float(V),
+        include_primary_lateral=bool(include_primary_lateral),
+        params=p,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# creepages and steady curving (see the module docstring for the derivations)
+# --------------------------------------------------------------------------------------------
+
+
+def creepage_matrices(
+    V: float, params: VehicleParameters | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Creepage output matrices: ``gamma = Gx q + Gv q' + Gu u`` (rows :data:`CREEP_NAMES`).
+
+    Parameters
+    ----------
+    V:
+        Speed, m/s (> 0); only ``Gv`` depends on it (``~ 1/V``).
+    params:
+        The parameters; the defaults if ``None``.
+
+    Returns
+    -------
+    Gx, Gv, Gu:
+        8 x 17 (1/m on ``*_y`` columns, 1/rad on yaw columns), 8 x 17 (s/m, s/rad) and 8 x 4
+        (1/m, per m of track alignment, the columns of ``B``). Rows ``gamma_x1, gamma_y1,
+        ..., gamma_x4, gamma_y4``; creepages are dimensionless. Per wheelset ``i``:
+
+        * ``gamma_x,i = -conicity (y_i - y_t,i) / r0 - a0 psi_i' / V`` (LEFT wheel, wheel
+          slip relative to the rail / V; the right wheel's is the negative);
+        * ``gamma_y,i = y_i' / V - psi_i`` (both wheels; no track term, see
+          :func:`build_vehicle`).
+
+        With ``D = diag(tgamma_weights(params))`` the creep terms of :func:`build_vehicle` are
+        exactly ``C0 = V Gv^T D Gv``, ``K0 = V Gv^T D Gx`` and ``B = -V Gv^T D Gu``.
+    """
+    _check_speed(V)
+    p = VehicleParameters() if params is None else params
+    n = len(DOF_NAMES)
+    Gx = np.zeros((len(CREEP_NAMES), n))
+    Gv = np.zeros((len(CREEP_NAMES), n))
+    Gu = np.zeros((len(CREEP_NAMES), len(INPUT_NAMES)))
+    for i, ws in enumerate(_WHEELSETS):
+        rx, ry = 2 * i, 2 * i + 1
+        iy, ipsi = _IDX[f"{ws}_y"], _IDX[f"{ws}_yaw"]
+        Gx[rx, iy] = -p.conicity / p.r0
+        Gv[rx, ipsi] = -p.a0 / V
+        Gu[rx, i] = p.conicity / p.r0
+        Gv[ry, iy] = 1.0 / V
+        Gx[ry, ipsi] = -1.0
+    return Gx, Gv, Gu
+
+
+def tgamma_weights(params: VehicleParameters | None = None) -> np.ndarray:
+    """Weights of the wheelset wear number: ``T_gamma,i = w_x gamma_x,i^2 + w_y gamma_y,i^2``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (8,), in N (= J/m), aligned with :data:`CREEP_NAMES`:
+        ``[2 f11, 2 f22, 2 f11, 2 f22, ...]``. Per wheel ``T = f11 gamma_x^2 + f22 gamma_y^2``;
+        the two wheels of a wheelset have opposite ``gamma_x`` and equal ``gamma_y``.
+    """
+    p = VehicleParameters() if params is None else params
+    return np.tile([2.0 * p.f11, 2.0 * p.f22], len(_WHEELSETS))
+
+
+def _body_masses(p: VehicleParameters) -> dict[int, float]:
+    """Mass (kg) carried by each ``*_y`` DOF."""
+    masses = {_IDX["carbody_y"]: p.m_c, _IDX["bogie1_y"]: p.m_b, _IDX["bogie2_y"]: p.m_b}
+    masses.update({_IDX[f"{ws}_y"]: p.m_w for ws in _WHEELSETS})
+    return masses
+
+
+def curve_matrices(params: VehicleParameters | None = None) -> dict[str, np.ndarray]:
+    """Steady-curving terms in the curve frame (module docstring): forces, creepages, aoa.
+
+    All are speed-independent; ``r = [1/R, a]`` (1/m, m/s^2), ``1/R > 0`` for a left-hand curve,
+    ``a`` the unbalanced lateral acceleration along ``+y``.
+
+    Returns
+    -------
+    dict
+        ``curve_F`` (17 x 2): ``K_total x = curve_F r`` at equilibrium; column 0 in N m (N m^2
+        on yaw rows) per 1/m of curvature, the creep forces of the curvature terms
+        ``-(V Gv)^T D curve_Gr[:, 0]``; column 1 in kg (N per m/s^2), ``-m`` on every ``*_y``
+        row, zero on roll and yaw rows.
+        ``curve_Gr`` (8 x 2): creepage terms, ``gamma = Gx x + curve_Gr r``; column 0 in m:
+        ``-a0 + conicity x_i^2 / (2 r0)`` on ``gamma_x,i``, ``x_i`` on ``gamma_y,i``; column 1
+        zero (s^2/m).
+        ``aoa_G`` (4 x 17, 1 on ``wheelset{i}_yaw``) and ``aoa_r`` (4 x 2, ``[-x_i, 0]``, m):
+        angle of attack ``aoa = aoa_G x + aoa_r r`` (rad), nose left positive.
+    """
+    p = VehicleParameters() if params is None else params
+    n = len(DOF_NAMES)
+    _, Gv1, _ = creepage_matrices(1.0, p)  # V Gv: the contact slip Jacobian
+    x = wheelset_positions(p)
+    Gr = np.zeros((len(CREEP_NAMES), 2))
+    aoa_G = np.zeros((len(_WHEELSETS), n))
+    aoa_r = np.zeros((len(_WHEELSETS), 2))
+    for i, ws in enumerate(_WHEELSETS):
+        Gr[2 * i, 0] = -p.a0 + p.conicity * x[i] ** 2 / (2.0 * p.r0)
+        Gr[2 * i + 1, 0] = x[i]
+        aoa_G[i, _IDX[f"{ws}_yaw"]] = 1.0
+        aoa_r[i, 0] = -x[i]
+    F = np.zeros((n, 2))
+    F[:, 0] = -Gv1.T @ (tgamma_weights(p) * Gr[:, 0])
+    for idx, m in _body_masses(p).items():
+        F[idx, 1] = -m
+    return {"curve_F": F, "curve_Gr": Gr, "aoa_G": aoa_G, "aoa_r": aoa_r}
+
+
+def _curvature(R: float) -> float:
+    """``1/R`` of a signed radius (m); ``inf`` is straight track."""
+    R = float(R)
+    if math.isnan(R) or R == 0.0:
+        raise ValueError(f"the curve radius must be a non-zero number of m (or inf), got {R!r}")
+    return 0.0 if math.isinf(R) else 1.0 / R
+
+
+def _curving_equilibrium(
+    K_struct: np.ndarray,
+    wheelsets: Iterable[tuple[int, int, float]],
+    masses: dict[int, float],
+    inv_R: float,
+    a: float,
+    p: VehicleParameters,
+) -> dict[str, np.ndarray]:
+    """Solve ``K_struct q = Q_creep(q) - m a`` for wheelsets ``(y row, yaw row, x_i)``.
+
+    The creep forces are written from the contact laws (not from the export matrices): in the
+    curve frame, at equilibrium, ``gamma_y = -(psi - x_i/R)`` and (left wheel)
+    ``gamma_x = -a0/R - conicity (y - x_i^2/(2R)) / r0``; lateral force on the wheelset
+    ``Fy = -2 f22 gamma_y`` (both wheels), yaw moment ``Mz = -a0 Fx_left + a0 Fx_right`` with
+    ``Fx_left = -f11 gamma_x = -Fx_right``, i.e. ``Mz = 2 a0 f11 gamma_x``.
+    """
+    K = np.array(K_struct, dtype=float)
+    F = np.zeros(K.shape[0])
+    for idx, m in masses.items():
+        F[idx] -= m * a
+    kt = 2.0 * p.f11 * p.a0 * p.conicity / p.r0
+    ws = list(wheelsets)
+    for iy, ipsi, xi in ws:
+        # Fy = 2 f22 (psi - x_i / R): its psi part to the left-hand side
+        K[iy, ipsi] -= 2.0 * p.f22
+        F[iy] -= 2.0 * p.f22 * xi * inv_R
+        # Mz = 2 a0 f11 (-a0/R - conicity y / r0 + conicity x_i^2 / (2 R r0))
+        K[ipsi, iy] += kt
+        F[ipsi] += 2.0 * p.a0 * p.f11 * (-p.a0 + p.conicity * xi**2 / (2.0 * p.r0)) * inv_R
+    if not np.isfinite(np.linalg.cond(K)) or np.linalg.cond(K) > 1e12:
+        raise ValueError(
+            "the static stiffness is singular: the vehicle has no lateral restraint without "
+            "the primary lateral stiffness (k_primary > 0 needed; no gravitational stiffness)"
+        )
+    q = np.linalg.solve(K, F)
+    y = np.array([q[iy] for iy, _, _ in ws])
+    psi = np.array([q[ipsi] for _, ipsi, _ in ws])
+    xs = np.array([xi for _, _, xi in ws])
+    aoa = psi - xs * inv_R
+    gx = -p.a0 * inv_R - p.conicity * (y - xs**2 * inv_R / 2.0) / p.r0
+    gy = -aoa
+    gamma = np.column_stack([gx, gy]).ravel()
+    return {
+        "x": q,
+        "aoa": aoa,
+        "gamma": gamma,
+        "gamma_x": gx,
+        "gamma_y": gy,
+        "Fx_left": -p.f11 * gx,
+        "Fy": -2.0 * p.f22 * gy,
+        "Mz": 2.0 * p.a0 * p.f11 * gx,
+        "T_gamma": 2.0 * p.f11 * gx**2 + 2.0 * p.f22 * gy**2,
+        "y_rel_track": y - xs**2 * inv_R / 2.0,
+        "force": F,
+        "K": K,
+    }
+
+
+def steady_curving(
+    V: float,
+    R: float,
+    a: float,
+    params: VehicleParameters | None = None,
+    k_primary: float | None = None,
+) -> dict[str, Any]:
+    """Steady curving of the linear vehicle: static equilibrium on a curve (own solve).
+
+    Parameters
+    ----------
+    V:
+        Speed, m/s (> 0). The static equilibrium does not depend on it except through ``a``
+        (which the caller supplies, e.g. ``V**2 / R`` on uncanted track).
+    R:
+        Signed curve radius, m: positive for a curve to the LEFT, ``math.inf`` for straight.
+    a:
+        Unbalanced lateral acceleration along ``+y``, m/s^2 (module docstring).
+    params:
+        The parameters; the defaults if ``None``.
+    k_primary:
+        Static lateral stiffness per wheelset of the primary lateral device, N/m
+        (``2 k_py`` if ``None``); it must be positive (no gravitational stiffness).
+
+    Returns
+    -------
+    dict
+        ``x`` (17, DOFs in the curve frame, m / rad), ``aoa`` (4, rad, nose left positive),
+        ``gamma`` (8, ordered as :data:`CREEP_NAMES`), ``gamma_x`` and ``gamma_y`` (4 each,
+        left wheel's longitudinal and lateral creepage), ``Fx_left`` (4, N, longitudinal
+        creep force on the left wheel; the right wheel's is opposite), ``Fy`` (4, N, lateral
+        creep force on the wheelset, both wheels), ``Mz`` (4, Nm, creep yaw moment),
+        ``T_gamma`` (4, N, wear number per wheelset), ``y_rel_track`` (4, m, wheelset lateral
+        displacement relative to the local track centreline), ``force`` (17, the right-hand
+        side) and ``K`` (17 x 17, the static stiffness including creep).
+    """
+    _check_speed(V)
+    p = VehicleParameters() if params is None else params
+    inv_R = _curvature(R)
+    k = p.k_py_total if k_primary is None else float(k_primary)
+    if not (math.isfinite(k) and k >= 0.0):
+        raise ValueError(f"k_primary must be a finite non-negative stiffness, got {k_primary!r}")
+    base = build_vehicle(V, replace(p, f11=0.0, f22=0.0), include_primary_lateral=False)
+    K_struct = base.K0 + k * base.V_primary @ base.V_primary.T
+    x = wheelset_positions(p)
+    wheelsets = [
+        (_IDX[f"{ws}_y"], _IDX[f"{ws}_yaw"], float(x[i])) for i, ws in enumerate(_WHEELSETS)
+    ]
+    return _curving_equilibrium(K_struct, wheelsets, _body_masses(p), inv_R, float(a), p)
+
+
+def state_matrix(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """First-order state matrix for the state ``[q, q']``: ``[[0, I], [-M^-1 K, -M^-1 C]]``.
+
+    Parameters
+    ----------
+    M, C, K:
+        ``n x n`` mass, damping and stiffness matrices (``M`` non-singular).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``2n x 2n``, in 1/s and 1/s^2 blocks; its eigenvalues are the poles (rad/s).
+    """
+    n = M.shape[0]
+    MinvK = np.linalg.solve(M, K)
+    MinvC = np.linalg.solve(M, C)
+    return np.block([[np.zeros((n, n)), np.eye(n)], [-MinvK, -MinvC]])
+
+
+def least_damped_real_part(
+    V: float,
+    params: VehicleParameters | None = None,
+    *,
+    include_primary_lateral: bool,
+    zero_tol: float = 1e-4,
+) -> float:
+    """Largest real part (1/s) of the poles of the vehicle at speed ``V`` (m/s).
+
+    Positive means unstable. Poles with ``|s| < zero_tol`` (rad/s) are taken as rigid-body
+    poles at ``s = 0`` and ignored: the base vehicle (``include_primary_lateral=False``) has a
+    double pole at 0, the carbody and both bogies translating laterally together, free on the
+    wheelsets. The other arguments are those of :func:`build_vehicle`.
+    """
+    m = build_vehicle(V, params, include_primary_lateral=include_primary_lateral)
+    poles = np.linalg.eigvals(state_matrix(m.M0, m.C0, m.K0))
+    poles = poles[np.abs(poles) >= zero_tol]
+    return float(np.max(poles.real))
+
+
+def critical_speed(
+    params: VehicleParameters | None = None,
+    *,
+    include_primary_lateral: bool,
+    v_min: float = 10.0,
+    v_max: float = 200.0,
+    step: float = 1.0,
+    tol: float = 1e-3,
+    zero_tol: float = 1e-4,
+) -> float | None:
+    """Lowest speed at which the least damped pole crosses into the right half-plane.
+
+    The speeds ``v_min, v_min + step, ..., v_max`` are scanned for the first one with an
+    unstable pole; the crossing is then refined by bisection within that step (so a crossing
+    and re-crossing within one ``step`` is not seen).
+
+    Parameters
+    ----------
+    params, include_primary_lateral:
+        As for :func:`build_vehicle`.
+    v_min, v_max, step, tol:
+        Scan range, scan step and bisection tolerance, all in m/s.
+    zero_tol:
+        Poles smaller than this (rad/s) are rigid-body poles, see
+        :func:`least_damped_real_part`.
+
+    Returns
+    -------
+    float or None
+        The critical speed in m/s; ``v_min`` if already unstable at ``v_min``; ``None`` if
+        stable over the whole range.
+    """
+
+    def unstable(v: float) -> bool:
+        re_max = least_damped_real_part(
+            v, params, include_primary_lateral=include_primary_lateral, zero_tol=zero_tol
+        )
+        return re_max > 0.0
+
+    if unstable(v_min):
+        return float(v_min)
+    grid = np.arange(v_min, v_max + 0.5 * step, step)
+    grid[-1] = min(grid[-1], v_max)
+    lo = float(grid[0])
+    for v in grid[1:]:
+        if unstable(float(v)):
+            hi = float(v)
+            while hi - lo > tol:
+                mid = 0.5 * (lo + hi)
+                if unstable(mid):
+                    hi = mid
+                else:
+                    lo = mid
+            return 0.5 * (lo + hi)
+        lo = float(v)
+    return None
+
+
+def export_filename(speed: float, *, conventional: bool = False) -> str:
+    """File name of one export: ``vehicle_V30.mat``, ``vehicle_V27p5_conventional.mat``.
+
+    Parameters
+    ----------
+    speed:
+        Speed in m/s; written without a trailing ``.0``, a decimal point as ``p``.
+    conventional:
+        Whether the file holds the vehicle WITH the primary lateral springs in ``K0``.
+    """
+    text = f"{float(speed):g}"
+    if not re.fullmatch(r"[0-9.]+", text):
+        raise ValueError(f"cannot name an export for speed {speed!r}")
+    suffix = "_conventional" if conventional else ""
+    return f"vehicle_V{text.replace('.', 'p')}{suffix}.mat"
+
+
+def _readme(model: VehicleModel) -> str:
+    p = model.params
+    which = (
+        "CONVENTIONAL vehicle: K0 INCLUDES the primary lateral springs (K0 = K0_base + "
+        "k_primary_lateral * V * V')."
+        if model.include_primary_lateral
+        else "BASE vehicle: the primary lateral springs are REMOVED from K0; add the device "
+        "Y(s) through V (Lm = V * V')."
+    )
+    return "\n".join(
+        [
+            "lmopt reference vehicle: Manchester Benchmark Vehicle 1, linear LATERAL model "
+            f"at {model.speed:g} m/s (lmopt.railway.vehicle).",
+            which,
+            "Equation: (s^2 M0 + s C0 + K0 + s Y(s) V V') X = B U, Y = force/relative "
+            "velocity (Ns/m).",
+            "Units: SI. DOFs *_y in m, *_yaw and *_roll in rad. M0 kg / kg m^2; C0 Ns/m / "
+            "Nms/rad; K0 N/m / Nm/rad (mixed N/rad, Nm/m off-diagonal); B N/m or Nm/m per m of "
+            "track alignment; V (17x4, primary lateral of wheelsets 1..4) dimensionless / "
+            "m/rad; speed_m_s m/s; delays_s s; k_primary_lateral N/m per wheelset.",
+            "Axes: x forward, y left, z up; yaw about +z, roll about +x. Bogie 1 and "
+            "wheelset 1 lead.",
+            "C0 and K0 depend on speed (creep forces) and K0 is NOT symmetric.",
+            "Inputs track_y1..4: the same lateral alignment delayed by delays_s "
+            "(0, 2b, 2l, 2l+2b)/V.",
+            f"Parameters: conicity {p.conicity:g}, f11 {p.f11:g} N, f22 {p.f22:g} N, "
+            f"r0 {p.r0:g} m, a0 {p.a0:g} m; spin creep and gravitational stiffness neglected.",
+            "Creepages (dimensionless; rows creep_names = gamma_x1, gamma_y1, ..., gamma_x4, "
+            "gamma_y4): gamma = creep_Gx * x + creep_Gv * xdot + creep_Gu * u, with x, xdot "
+            "the 17 DOFs (m, rad) and their velocities, u the 4 alignment inputs (m, columns "
+            "of B). creep_Gx 8x17 in 1/m (on *_y) and 1/rad (on yaw); creep_Gv 8x17 in s/m, "
+            "s/rad (~1/V, this speed only); creep_Gu 8x4 in 1/m. Creepage = slip velocity "
+            "of the WHEEL relative to the rail / V; gamma_x,i is that of wheelset i's LEFT "
+            "wheel (y = +a0; the right wheel's is -gamma_x,i): gamma_x = -(a0 psidot/V + "
+            "conicity (y - y_t)/r0); gamma_y = ydot/V - psi (both wheels).",
+            "Creep force ON the wheel F = -f gamma per wheel; the creep terms of the model "
+            "are exactly C0 = V Gv' D Gv, K0 = V Gv' D Gx, B = -V Gv' D Gu with "
+            "D = diag(tgamma_weights) (generalised creep force -V Gv' D gamma).",
+            "tgamma_weights 1x8 in N (= J/m): wear number of wheelset i (both wheels) "
+            "T_gamma,i = w(2i-1) gamma_x,i^2 + w(2i) gamma_y,i^2, w = [2 f11, 2 f22, ...].",
+            "Steady curving: r = [1/R; a], 1/R in 1/m SIGNED (> 0: curve to the LEFT, "
+            "+y), a = unbalanced lateral acceleration in m/s^2 along +y (V^2/R minus the "
+            "cant's g h_t/(2 a0); > 0 = cant deficiency on a left-hand curve). DOFs relative "
+            "to ONE curve frame (origin on the track centreline at the carbody centre, x "
+            "along the tangent there, yawing with the curve), so K0 and V hold unchanged; "
+            "under wheelset i (at x_i) the track is at y = x_i^2/(2R), its tangent at yaw "
+            "x_i/R. Equilibrium: K_total x = curve_F * r with K_total = K0 + "
+            "(static device stiffness) V V' (this file's K0 plus k_primary_lateral V V' "
+            "when primary_lateral_included = 0; K0 itself when it is 1).",
+            "curve_F 17x2: column 1 N m (N m^2 on yaw rows) per 1/m of curvature (creep "
+            "forces of the curvature terms), column 2 kg (N per m/s^2): -m on every *_y row "
+            "(pseudo-force at each CoG; roll DOFs are about the CoG, so no roll term: the "
+            "m a h moments come from the suspension lever arms in K0). curve_Gr 8x2 (m; "
+            "s^2/m): gamma = creep_Gx * x + curve_Gr * r, i.e. gamma_x,i gains "
+            "-a0/R + conicity x_i^2/(2 r0 R), gamma_y,i gains x_i/R.",
+            "Angle of attack aoa_i = wheelset i yaw relative to the LOCAL track tangent "
+            "(rad, nose to the left positive) = aoa_G * x + aoa_r * r; aoa_G 4x17 "
+            "(dimensionless), aoa_r 4x2 (m; s^2/m): psi_i - x_i/R. At equilibrium "
+            "gamma_y,i = -aoa_i.",
+        ]
+    )
+
+
+def _mat_dict(model: VehicleModel) -> dict[str, Any]:
+    out = {
+        "M0": model.M0,
+        "C0": model.C0,
+        "K0": model.K0,
+        "B": model.B,
+        "dof_names": np.array(model.dof_names, dtype=object),
+        "input_names": np.array(model.input_names, dtype=object),
+        "V": model.V_primary,
+        "speed_m_s": float(model.speed),
+        "delays_s": wheelset_delays(model.speed, model.params).reshape(1, -1),
+        "k_primary_lateral": float(model.params.k_py_total),
+        "primary_lateral_included": float(model.include_primary_lateral),
+        "README": _readme(model),
+    }
+    Gx, Gv, Gu = creepage_matrices(model.speed, model.params)
+    out.update(
+        {
+            "creep_Gx": Gx,
+            "creep_Gv": Gv,
+            "creep_Gu": Gu,
+            "creep_names": np.array(CREEP_NAMES, dtype=object),
+            "tgamma_weights": tgamma_weights(model.params).reshape(1, -1),
+            **curve_matrices(model.params),
+        }
+    )
+    return out
+
+
+def write_exports(
+    directory: str | Path,
+    speeds: Iterable[float],
+    params: VehicleParameters | None = None,
+) -> list[Path]:
+    """Write MATLAB v5 ``.mat`` exports of the vehicle, two per speed.
+
+    For each speed ``V``: ``vehicle_V{V}.mat`` (base vehicle, primary lateral REMOVED) and
+    ``vehicle_V{V}_conventional.mat`` (primary lateral INCLUDED), with the same variables:
+    ``M0``, ``C0``, ``K0``, ``B``, ``dof_names`` and ``input_names`` (cell arrays of char),
+    ``V`` (the primary lateral location matrix, 17 x 4), ``speed_m_s``, ``delays_s`` (1 x 4, s),
+    ``k_primary_lateral`` (``2 k_py``, N/m), ``primary_lateral_included`` (0 or 1), the
+    track-friendliness outputs ``creep_Gx``, ``creep_Gv``, ``creep_Gu`` (8 x 17, 8 x 17,
+    8 x 4: :func:`creepage_matrices`), ``creep_names`` (8 names), ``tgamma_weights`` (1 x 8,
+    N: :func:`tgamma_weights`), the steady-curving terms ``curve_F`` (17 x 2), ``curve_Gr``
+    (8 x 2), ``aoa_G`` (4 x 17), ``aoa_r`` (4 x 2) (:func:`curve_matrices`), and ``README``
+    (a char string describing units and conventions).
+
+    Parameters
+    ----------
+    directory:
+        Output folder; created if missing.
+    speeds:
+        Speeds in m/s.
+    params:
+        The parameters; the defaults if ``None``.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, base then conventional for each speed in order.
+    """
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    for v in speeds:
+        for conventional in (False, True):
+            model = build_vehicle(float(v), params, include_primary_lateral=conventional)
+            path = out / export_filename(v, conventional=conventional)
+            scipy.io.savemat(path, _mat_dict(model), format="5", do_compression=False)
+            written.append(path)
+    return written

@@ -1,0 +1,411 @@
+"""The fast least-damped pole (dynamics.stability) against dense eigenvalues of the physical state.
+
+Every case compares the fast answer with ``lmopt.dynamics.statespace.physical_poles`` (dense
+eigenvalues of the physical realisation): the same pole to 1e-6 relative and the same
+stability verdict. The fast path is required to certify itself on the models used here
+(``method == "fast"``); the dense fallback is exercised separately.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import twomass
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from lmopt.devices.networks import Admittance
+from lmopt.dynamics.stability import (
+    StabilityPrecompute,
+    dense_least_damped,
+    least_damped_pole,
+)
+from lmopt.dynamics.statespace import physical_poles
+from lmopt.model.location import from_v
+from lmopt.model.setup import network_catalogue
+from lmopt.railway.vehicle import build_vehicle
+
+ROOT = Path(__file__).resolve().parents[2]
+CATALOGUE = network_catalogue([ROOT / "networks"])
+FACTORS = (0.2, 1.0, 5.0, 30.0)  # scale of k_y; the other elements at their defaults
+
+
+def _designs():
+    """(name, admittance) for every network at several element values."""
+    out = []
+    for name, net in CATALOGUE.items():
+        for f in FACTORS:
+            vals = net.defaults.copy()
+            vals[0] *= f  # k_y first in every layout
+            out.append((f"{name}-ky*{f:g}", net.rational(vals)))
+        # all elements scaled together (different dynamics of the internal states)
+        out.append((f"{name}-all*3", net.rational(net.defaults * 3.0)))
+    return out
+
+
+DESIGNS = _designs()
+
+
+def _dense(M, C, K, U, adm) -> np.ndarray:
+    return physical_poles(M, C, K, from_v(U), adm)
+
+
+def _check_against_dense(
+    pre: StabilityPrecompute,
+    M,
+    C,
+    K,
+    U,
+    adm,
+    label: str,
+    margin: float = 0.0,
+    require_fast: bool = True,
+) -> str:
+    rep = pre.analyse(adm, margin)
+    poles = _dense(M, C, K, U, adm)
+    re_max = float(np.max(poles.real))
+    scale = max(float(np.max(np.abs(poles))) * 1e-6, 1e-9)
+    # every dense pole that ties for the largest real part (within the tolerance)
+    tied = poles[poles.real >= re_max - 1e-6 * max(abs(re_max), scale)]
+    tied = np.where(tied.imag < 0, tied.conj(), tied)
+    dist = np.min(np.abs(tied - rep.pole))
+    assert dist <= 1e-6 * max(abs(rep.pole), scale), (
+        f"{label}: fast {rep.pole} ({rep.method}, {rep.reason}) vs dense max {tied}"
+    )
+    if abs(re_max + margin) > 1e-6 * max(abs(re_max), scale):
+        assert rep.stable == (re_max < -margin), label
+    if require_fast:
+        assert rep.method == "fast", f"{label}: {rep.method}: {rep.reason}"
+        assert rep.count_right == 0
+        assert np.isnan(rep.residual) or rep.residual <= 1e-8
+    return rep.method
+
+
+@pytest.mark.parametrize("V", [twomass.V1, twomass.V2], ids=["V1", "V2"])
+def test_two_mass_all_networks(V):
+    M, C, K = twomass.M0, twomass.C0, twomass.K0
+    pre = StabilityPrecompute(M, C, K, V)
+    assert pre.available, pre.reason
+    for label, adm in DESIGNS:
+        _check_against_dense(pre, M, C, K, V, adm, f"two-mass {label}")
+
+
+@pytest.mark.parametrize("speed", [20.0, 30.0, 40.0, 90.0])
+def test_vehicle_all_networks(speed):
+    veh = build_vehicle(speed, include_primary_lateral=False)
+    M, C, K, U = veh.M0, veh.C0, veh.K0, veh.V_primary
+    pre = StabilityPrecompute(M, C, K, U)
+    assert pre.available, pre.reason
+    n_unstable = 0
+    for label, adm in DESIGNS:
+        _check_against_dense(pre, M, C, K, U, adm, f"V={speed} {label}")
+        n_unstable += not pre.analyse(adm).stable
+    if speed < 87.0:
+        assert 0 < n_unstable < len(DESIGNS)  # both verdicts are exercised
+    else:  # above the critical speed no design here stabilises the vehicle
+        assert n_unstable == len(DESIGNS)
+
+
+def test_conventional_vehicle_unstable_at_90():
+    """Critical speed ~87 m/s: at 90 m/s the primary springs alone leave a hunting pole."""
+    veh = build_vehicle(90.0, include_primary_lateral=False)
+    k = veh.params.k_py_total
+    spring = Admittance.from_coefficients([k], [1.0, 0.0])
+    pre = StabilityPrecompute(veh.M0, veh.C0, veh.K0, veh.V_primary)
+    pole, stable, method = pre.least_damped(spring)
+    dense = dense_least_damped(veh.M0, veh.C0, veh.K0, veh.V_primary, spring)
+    assert method == "fast"
+    assert not stable and not dense.stable
+    assert pole.real > 0
+    assert abs(pole - dense.pole) <= 1e-6 * abs(dense.pole)
+    # and the same vehicle at 30 m/s is stable
+    veh30 = build_vehicle(30.0, include_primary_lateral=False)
+    pre30 = StabilityPrecompute(veh30.M0, veh30.C0, veh30.K0, veh30.V_primary, Y_ref=spring)
+    p30, s30, m30 = pre30.least_damped(spring)
+    assert s30 and m30 == "fast" and p30.real < 0
+
+
+def test_reference_design_and_margin():
+    """A user reference (the L1 default) and a decay-rate margin."""
+    veh = build_vehicle(30.0, include_primary_lateral=False)
+    M, C, K, U = veh.M0, veh.C0, veh.K0, veh.V_primary
+    pre = StabilityPrecompute(M, C, K, U, Y_ref=CATALOGUE["L1"].rational())
+    assert pre.reference[2] == pytest.approx(2.55e5)
+    for label, adm in DESIGNS[::3]:
+        for margin in (0.0, 0.5, 2.0):
+            _check_against_dense(pre, M, C, K, U, adm, f"ref L1 {label} m={margin}", margin)
+
+
+def test_count_matches_dense():
+    """The argument-principle count equals the number of dense poles right of a line."""
+    veh = build_vehicle(40.0, include_primary_lateral=False)
+    M, C, K, U = veh.M0, veh.C0, veh.K0, veh.V_primary
+    pre = StabilityPrecompute(M, C, K, U)
+    for name in ("L1", "L4", "L6"):
+        adm = CATALOGUE[name].rational()
+        poles = _dense(M, C, K, U, adm)
+        for sigma in (-20.0, -3.0, -1.0, -0.2, 0.0, 1.0, 3.0):
+            cnt, _ = pre.count_right_of(adm, sigma)
+            assert cnt == int(np.sum(poles.real > sigma)), (name, sigma)
+
+
+def test_free_function_paths():
+    M, C, K, V = twomass.M0, twomass.C0, twomass.K0, twomass.V1
+    adm = CATALOGUE["L4"].rational()
+    pre = StabilityPrecompute(M, C, K, V)
+    p_d, s_d, m_d = least_damped_pole(M, C, K, V, adm)
+    p_f, s_f, m_f = least_damped_pole(M, C, K, V, adm, precompute=pre, method="fast")
+    assert m_d == "dense" and m_f == "fast"
+    assert least_damped_pole(M, C, K, V, adm, precompute=pre)[2] == "dense"  # auto: small
+    assert s_d == s_f and abs(p_d - p_f) <= 1e-10 * abs(p_d)
+    assert least_damped_pole(M, C, K, V, adm, precompute=pre, method="dense")[2] == "dense"
+    with pytest.raises(ValueError):
+        least_damped_pole(M, C, K, V, adm, method="bogus")
+    # the candidate equal to its reference
+    pre_ref = StabilityPrecompute(M, C, K, V, Y_ref=CATALOGUE["L1"].rational())
+    same = CATALOGUE["L1"].rational()
+    p, _, m = pre_ref.least_damped(same)
+    assert m == "fast"
+    assert abs(p - dense_least_damped(M, C, K, V, same).pole) <= 1e-10 * abs(p)
+
+
+def test_poor_reduction_never_misses():
+    """A deliberately poor reduced model: the certification catches what Newton misses."""
+    veh = build_vehicle(40.0, include_primary_lateral=False)
+    M, C, K, U = veh.M0, veh.C0, veh.K0, veh.V_primary
+    pre = StabilityPrecompute(M, C, K, U, n_modes=2, n_least_damped=0, n_refine=1)
+    assert pre._T.shape[1] < veh.M0.shape[0]  # a real reduction
+    methods = [
+        _check_against_dense(pre, M, C, K, U, adm, f"poor {label}", require_fast=False)
+        for label, adm in DESIGNS
+    ]
+    assert set(methods) <= {"fast", "dense-fallback"}
+
+
+def test_rigid_mode_not_seen_by_devices_is_reported():
+    """A rigid-body mode the devices cannot touch stays a (double) pole at 0 of every design."""
+    n = 3
+    M = np.diag([1000.0, 1500.0, 800.0])
+    K = np.zeros((n, n))
+    K[1:, 1:] = [[2e5, -1e5], [-1e5, 3e5]]  # DOF 0 free
+    C = np.zeros((n, n))
+    C[1:, 1:] = [[2e3, -1e3], [-1e3, 2e3]]
+    U = np.array([[0.0], [1.0], [-1.0]])  # the device does not touch DOF 0
+    pre = StabilityPrecompute(M, C, K, U)
+    for name in ("L1", "L4"):
+        rep = pre.analyse(CATALOGUE[name].rational())
+        assert rep.method == "fast"
+        assert abs(rep.pole) < 1e-9 and not rep.stable  # Re = 0 is not in the open LHP
+
+
+def test_defective_reference_falls_back_to_dense():
+    """An inerter-only reference leaves a rigid-body Jordan block the devices see."""
+    rng = np.random.default_rng(0)
+    n = 3
+    A = rng.standard_normal((n, n))
+    M = 1e3 * (A @ A.T / n + np.eye(n))
+    B = rng.standard_normal((n, n))
+    Cm = rng.standard_normal((n, n))
+    P = np.eye(n) - np.ones((n, n)) / n  # rigid mode (1, 1, 1)
+    K = 1e6 * (B @ B.T / n) @ P
+    C = 1e4 * (Cm @ Cm.T / n) @ P
+    U = rng.standard_normal((n, 2))
+    pre = StabilityPrecompute(M, C, K, U, Y_ref=Admittance.from_coefficients([500.0, 0.0], [1.0]))
+    assert not pre.available and "modal form" in pre.reason
+    for name in ("L1", "L5"):
+        adm = CATALOGUE[name].rational()
+        rep = pre.analyse(adm)
+        assert rep.method == "dense-fallback" and rep.reason == pre.reason
+        assert rep.pole == dense_least_damped(M, C, K, U, adm).pole
+
+
+@st.composite
+def _random_system(draw):
+    seed = draw(st.integers(0, 2**31 - 1))
+    n = draw(st.integers(2, 6))
+    r = draw(st.integers(1, 3))
+    rigid = draw(st.booleans())
+    creep = draw(st.floats(0.0, 1.5))
+    net = draw(st.sampled_from(sorted(CATALOGUE)))
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((n, n))
+    M = 1e3 * (A @ A.T / n + np.eye(n))
+    B = rng.standard_normal((n, n))
+    K = 1e6 * (B @ B.T / n + 0.1 * np.eye(n))
+    K += creep * 1e6 * rng.standard_normal((n, n))  # non-symmetric, can destabilise
+    Cm = rng.standard_normal((n, n))
+    C = 1e4 * (Cm @ Cm.T / n) + creep * 2e3 * rng.standard_normal((n, n))
+    if rigid:  # a rigid-body mode e: K e = 0, C e = 0 (double pole at 0 without devices)
+        e = rng.standard_normal(n)
+        P = np.eye(n) - np.outer(e, e) / (e @ e)
+        K, C = K @ P, C @ P
+    U = rng.standard_normal((n, r))
+    logf = rng.uniform(-1.0, 1.0, size=len(CATALOGUE[net].elements))
+    adm = CATALOGUE[net].rational(CATALOGUE[net].defaults * 10.0**logf)
+    return M, C, K, U, adm, f"seed={seed} n={n} r={r} rigid={rigid} creep={creep:.2f} {net}"
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_random_system())
+def test_random_nonsymmetric_systems(case):
+    M, C, K, U, adm, label = case
+    pre = StabilityPrecompute(M, C, K, U)
+    if not pre.available:  # allowed, but must then answer densely and correctly
+        assert pre.analyse(adm).method == "dense-fallback"
+    _check_against_dense(pre, M, C, K, U, adm, label, require_fast=False)
+
+
+def test_random_systems_mostly_fast_and_both_verdicts():
+    """The random family exercises stable and unstable cases, and the fast path certifies."""
+    rng = np.random.default_rng(7)
+    verdicts, methods = [], []
+    for i in range(40):
+        n, r = int(rng.integers(2, 7)), int(rng.integers(1, 4))
+        A = rng.standard_normal((n, n))
+        M = 1e3 * (A @ A.T / n + np.eye(n))
+        B = rng.standard_normal((n, n))
+        creep = 1.5 * (i % 2)
+        K = 1e6 * (B @ B.T / n + 0.1 * np.eye(n)) + creep * 1e6 * rng.standard_normal((n, n))
+        Cm = rng.standard_normal((n, n))
+        C = 1e4 * (Cm @ Cm.T / n)
+        if i % 3 == 0:
+            e = rng.standard_normal(n)
+            P = np.eye(n) - np.outer(e, e) / (e @ e)
+            K, C = K @ P, C @ P
+        U = rng.standard_normal((n, r))
+        name = sorted(CATALOGUE)[i % 6]
+        adm = CATALOGUE[name].rational()
+        pre = StabilityPrecompute(M, C, K, U)
+        methods.append(_check_against_dense(pre, M, C, K, U, adm, f"i={i}", require_fast=False))
+        verdicts.append(pre.analyse(adm).stable)
+    assert any(verdicts) and not all(verdicts)
+    assert methods.count("fast") >= 0.9 * len(methods), methods
+
+
+# --------------------------------------------------------------------------- large-model paths
+# The series evaluation of G(s) (dynamics.polesum) and the sketched residual are the defaults for
+# large models only; here they are forced on small and medium ones and checked the same way.
+FORCED = {"series_above": 0, "sketch_above": 0}
+
+
+@pytest.mark.parametrize("speed", [30.0, 90.0])
+def test_vehicle_series_and_sketch_paths(speed):
+    veh = build_vehicle(speed, include_primary_lateral=False)
+    M, C, K, U = veh.M0, veh.C0, veh.K0, veh.V_primary
+    pre = StabilityPrecompute(M, C, K, U, **FORCED)
+    assert pre.available and pre._ps.use_series and pre._sketch is not None
+    assert pre.series_error <= 1e-12 and pre.modal_error <= 1e-10
+    for label, adm in DESIGNS:
+        _check_against_dense(pre, M, C, K, U, adm, f"series V={speed} {label}")
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_random_system())
+def test_random_systems_series_and_sketch_paths(case):
+    M, C, K, U, adm, label = case
+    pre = StabilityPrecompute(M, C, K, U, **FORCED)
+    _check_against_dense(pre, M, C, K, U, adm, f"series {label}", require_fast=False)
+
+
+def test_flexible_vehicle_series_path_and_sketched_residual():
+    """A 100-DOF flexible carbody: series path against dense, sketch against full residual."""
+    from lmopt.examples.testmodels import flexible_vehicle
+
+    m = flexible_vehicle(83, 30.0)
+    M, C, K, U = m.M0, m.C0, m.K0, m.V
+    pre = StabilityPrecompute(M, C, K, U, **FORCED)
+    full = StabilityPrecompute(M, C, K, U, sketch_rows=0, series_above=10**9)
+    assert pre._ps.use_series and not full._ps.use_series and full._sketch is None
+    for label, adm in DESIGNS[::4]:
+        _check_against_dense(pre, M, C, K, U, adm, f"flexible {label}")
+        rep, ref = pre.analyse(adm), full.analyse(adm)
+        assert abs(rep.pole - ref.pole) <= 1e-9 * abs(ref.pole)
+        # the sketched residual estimates the full one at the same pole within a small factor
+        cand = full._candidate(adm)
+        r_full = full._residual(cand, ref.pole)
+        r_sketch = pre._residual(cand, ref.pole)
+        assert r_full <= 1e-8 and 0.2 <= r_sketch / max(r_full, 1e-300) <= 5.0, label
+        # a point that is no pole gives a large residual either way
+        off = ref.pole + 0.3 * abs(ref.pole)
+        assert pre._residual(cand, off) > 1e-4 and full._residual(cand, off) > 1e-4
+
+
+def test_reduced_eigenproblem_equals_physical_realisation():
+    """The lean Ritz step equals the dense poles of the reduced physical realisation."""
+    from lmopt.dynamics.stability import _location
+
+    veh = build_vehicle(40.0, include_primary_lateral=False)
+    pre = StabilityPrecompute(veh.M0, veh.C0, veh.K0, veh.V_primary, n_modes=6, n_least_damped=2)
+    for label, adm in DESIGNS:
+        got = np.sort_complex(pre._ritz(pre._candidate(adm)))
+        want = np.sort_complex(
+            physical_poles(pre._Mred, pre._Cred, pre._Kred, _location(pre._Ured), adm)
+        )
+        assert got.shape == want.shape, label
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.max(np.abs(want)))
+
+
+def test_line_sum_without_weak_modes_keeps_g_and_poles():
+    """On the certifying line, weakly coupled modes enter G through their moments only."""
+    from lmopt.examples.testmodels import flexible_vehicle
+
+    m = flexible_vehicle(83, 30.0)
+    M, C, K, U = m.M0, m.C0, m.K0, m.V
+    ref = CATALOGUE["L1"].rational({"k_y": m.k_primary, "c_s": 1e4})
+    pre = StabilityPrecompute(M, C, K, U, ref)
+    assert pre.n_cut > 0 and pre._ps_line is not pre._ps
+    assert pre._ps_line.poles.size == pre.lam.size - pre.n_cut + 3
+    assert 0.0 < pre.cut_error <= 1e-6 and pre.modal_error <= 1e-10
+    r = U.shape[1]
+
+    def full(s: complex) -> np.ndarray:
+        return ((1.0 / (s - pre.lam)) @ pre._Zm).reshape(r, r)
+
+    # every G used by Newton and the local circle: the full modal sum, equal to direct solves
+    for s in (2j, 15.0 + 40j, 300j, 3e4j):
+        D = s * s * pre._Mr + s * pre._Cr + pre._Kr
+        Gd = U.T @ np.linalg.solve(D, U.astype(complex))
+        assert np.linalg.norm(pre._G(np.array([s]))[0] - Gd) <= 1e-10 * np.linalg.norm(Gd)
+    # the line's G: within cut_error of the full sum, from low frequency to the far end
+    ws = pre.omega_lo * np.logspace(0, np.log10(1e4 * pre.omega_big / pre.omega_lo), 40)
+    for s in np.concatenate([0.1 + 1j * ws, -1.0 + 1j * ws]):
+        Gl = pre._ps_line.evaluate(np.array([s]), derivative=False)[0].reshape(r, r)
+        assert np.linalg.norm(Gl - full(s)) <= 2 * pre.cut_error * np.linalg.norm(full(s))
+    for label, adm in DESIGNS[::2]:
+        _check_against_dense(pre, M, C, K, U, adm, f"cut {label}")
+
+
+def test_modes_shared_with_the_frequency_precompute():
+    """One eigendecomposition for both engines: same poles as the stability engine's own."""
+    from lmopt.dynamics.frequency import FrequencyPrecompute
+    from lmopt.dynamics.statespace import Output
+    from lmopt.examples.testmodels import flexible_vehicle
+
+    m = flexible_vehicle(33, 30.0)
+    M, C, K, U = m.M0, m.C0, m.K0, m.V
+    ref = CATALOGUE["L1"].rational({"k_y": m.k_primary, "c_s": 1e4})
+    s = 2j * np.pi * np.logspace(-1, np.log10(30.0), 200)
+    outs = [Output("floor", "acceleration", weights=m.carbody_lateral(0.0, 1.0))]
+    fp = FrequencyPrecompute(M, C, K, U, outs, s, B=m.B, Y_ref=ref, keep_modes=True)
+    assert fp.method == "modal" and fp.modes is not None
+    assert FrequencyPrecompute(M, C, K, U, outs, s, B=m.B, Y_ref=ref).modes is None
+    shared = StabilityPrecompute(M, C, K, U, ref, modes=fp.modes)
+    own = StabilityPrecompute(M, C, K, U, ref)
+    assert shared.shared_modes and not own.shared_modes
+    assert shared.modal_error <= 1e-10
+    for label, adm in DESIGNS[::3]:
+        a, b = shared.analyse(adm), own.analyse(adm)
+        assert a.method == b.method == "fast", label
+        assert abs(a.pole - b.pole) <= 1e-9 * abs(b.pole), label
+        _check_against_dense(shared, M, C, K, U, adm, f"shared {label}")
+    # modes of another reference fail the direct-solve check: the engine computes its own
+    other = CATALOGUE["L1"].rational({"k_y": 3.0 * m.k_primary, "c_s": 1e4})
+    sp = StabilityPrecompute(M, C, K, U, other, modes=fp.modes)
+    assert sp.available and not sp.shared_modes
+    with pytest.raises(ValueError, match="Y_ref"):
+        StabilityPrecompute(M, C, K, U, modes=fp.modes)
+    lam, Vx, R = fp.modes
+    bad = StabilityPrecompute(M, C, K, U, ref, modes=(lam[:-2], Vx, R))
+    assert bad.available and not bad.shared_modes

@@ -1,0 +1,118 @@
+"""The fast frequency engine inside the costs equals the direct Laplace solve."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lmopt.config.load import load_config
+from lmopt.model.setup import prepare
+from lmopt.optimise.run import make_evaluator
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _both(cfg: str):
+    setup = prepare(load_config(ROOT / "configs" / cfg))
+    opt = setup.config.optimisation
+    direct_cfg = replace(setup.config, optimisation=replace(opt, frequency_method="direct"))
+    return setup, replace(setup, config=direct_cfg)
+
+
+@pytest.mark.parametrize("cfg", ["vehicle.yaml"])
+def test_fast_and_direct_costs_agree_on_shipped_model(cfg):
+    fast, direct = _both(cfg)
+    rng = np.random.default_rng(5)
+    for net in fast.networks:
+        ef, ed = make_evaluator(fast, net), make_evaluator(direct, net)
+        for _ in range(3):
+            lo = np.log10([e.lower for e in net.elements])
+            hi = np.log10([e.upper for e in net.elements])
+            v = 10 ** rng.uniform(lo, hi)
+            v[net.element_names.index("k_y")] = 7.768e6  # fixed in the config
+            a, b = ef.evaluate(v), ed.evaluate(v)
+            assert a.feasible == b.feasible
+            if a.feasible:
+                assert a.cost == pytest.approx(b.cost, rel=1e-9)
+                for k in b.constraint_values:
+                    assert a.constraint_values[k] == pytest.approx(b.constraint_values[k], rel=1e-9)
+    # the reported T-gamma term (combination outputs with exact delayed input terms)
+    opt = fast.config.optimisation
+    for setup_ in (fast,):
+        net = setup_.networks[3]
+        v = net.defaults.copy()
+        v[net.element_names.index("k_y")] = 7.768e6
+        tf = make_evaluator(fast, net, cost_terms=opt.report, constraints=False).evaluate(v)
+        td = make_evaluator(direct, net, cost_terms=opt.report, constraints=False).evaluate(v)
+        assert tf.cost == pytest.approx(td.cost, rel=1e-9)
+
+
+def test_evaluator_fast_stability_equals_dense_on_a_flexible_vehicle():
+    """The optimiser's stability check (certified fast pole) vs dense eigenvalues."""
+    from lmopt.config.load import StabilityConfig
+    from lmopt.dynamics.stability import StabilityPrecompute
+    from lmopt.dynamics.statespace import Output
+    from lmopt.examples.testmodels import flexible_vehicle
+    from lmopt.model.location import from_v
+    from lmopt.model.setup import network_catalogue
+    from lmopt.optimise.costs import DesignModel, TrackRmsCost, WeightedCost
+    from lmopt.optimise.problem import DesignEvaluator
+    from lmopt.railway.track import erri_b176
+
+    m = flexible_vehicle(40, 30.0)
+    loc = from_v(m.V)
+    w = np.zeros(m.n)
+    w[list(m.dof_names).index("carbody_y")] = 1.0
+    outs = (Output("a", "acceleration", weights=w),)
+    dm = DesignModel(m.M0, m.C0, m.K0, m.B, loc, outs, tuple(m.input_names))
+    term = TrackRmsCost(
+        dm,
+        [0],
+        m.B,
+        range(4),
+        None,
+        m.positions,
+        m.speed,
+        spectrum=lambda om: erri_b176(om, "low"),
+        f_hz=np.logspace(-1, 1.3, 200),
+    )
+    cost = WeightedCost((term,), (1.0,))
+    st = StabilityConfig(min_decay_rate=0.05)
+    sp = StabilityPrecompute(m.M0, m.C0, m.K0, loc)
+    nets = network_catalogue([ROOT / "networks"])
+    rng = np.random.default_rng(2)
+    n_checked = 0
+    for net in nets.values():
+        fast = DesignEvaluator(dm, net, cost, st, fast_stability=sp)
+        dense = DesignEvaluator(dm, net, cost, st)
+        for _ in range(3):
+            lo = np.log10([e.lower for e in net.elements])
+            hi = np.log10([e.upper for e in net.elements])
+            v = 10 ** rng.uniform(lo, hi)
+            v[net.element_names.index("k_y")] = m.k_primary
+            a, b = fast.evaluate(v), dense.evaluate(v)
+            assert a.feasible == b.feasible
+            assert a.margin == pytest.approx(b.margin, rel=1e-6, abs=1e-9)
+            if a.feasible:
+                assert a.cost == pytest.approx(b.cost, rel=1e-12)
+            n_checked += 1
+    assert n_checked == 18
+
+
+def test_stored_poles_are_all_physical_poles_even_with_fast_stability(monkeypatch):
+    """Large models use the fast stability check; the stored poles must still be complete."""
+    import lmopt.optimise.run as oj
+    from lmopt.dynamics.statespace import physical_poles
+
+    monkeypatch.setattr(oj, "FAST_STABILITY_MIN_DOFS", 1)  # fast path on the 17-DOF vehicle
+    setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    net = setup.networks[0]
+    r = oj.optimise_network(setup, net, quick=True)
+    assert setup.cache[("stability", setup.points[0].name)] is not None
+    m = setup.points[0].model
+    ref = physical_poles(m.M, m.C, m.K, setup.location, net.rational(r.best_values))
+    assert r.poles.size == ref.size > 2
+    np.testing.assert_allclose(np.sort_complex(r.poles), np.sort_complex(ref), rtol=1e-9)

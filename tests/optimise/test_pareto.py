@@ -1,0 +1,106 @@
+"""Pareto sweep between two cost terms (--pareto N)."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import yaml
+from click.testing import CliRunner
+from scipy.optimize import minimize_scalar
+
+from lmopt.cli.main import main
+from lmopt.config.load import load_config
+from lmopt.io.results import read_results
+from lmopt.model.setup import prepare
+from lmopt.optimise.run import make_evaluator
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _config(tmp_path: Path) -> Path:
+    shutil.copytree(ROOT / "configs" / "two_mass", tmp_path / "two_mass")
+    data = yaml.safe_load((ROOT / "configs" / "two_mass.yaml").read_text())
+    data["name"] = "p"
+    data["networks"] = ["L1", "L3"]
+    data["optimisation"]["cost"] = [
+        {"type": "h2", "outputs": ["x1"], "inputs": {"Fs1": 1.0, "Fs2": 1.0}},
+        {"type": "h2", "outputs": ["deflection"], "inputs": {"Fs1": 1.0, "Fs2": 1.0}},
+    ]
+    data["optimisation"]["global"] = {"algorithm": "GN_DIRECT_L", "max_evaluations": 60}
+    data["optimisation"]["local"] = {
+        "algorithm": "LN_BOBYQA",
+        "max_evaluations": 80,
+        "xtol_rel": 1e-8,
+    }
+    cfg = tmp_path / "p.yaml"
+    cfg.write_text(yaml.safe_dump(data))
+    return cfg
+
+
+def test_pareto_front_of_two_terms(tmp_path):
+    cfg = _config(tmp_path)
+    r = CliRunner().invoke(
+        main,
+        [
+            "optimise",
+            str(cfg),
+            "-o",
+            str(tmp_path / "o"),
+            "-j",
+            "1",
+            "--pareto",
+            "5",
+            "--pareto-network",
+            "L1",
+        ],
+    )
+    assert r.exit_code == 0, r.output
+    nr = read_results(tmp_path / "o" / "p.h5").networks["L1"]
+    assert "pareto_cost" not in read_results(tmp_path / "o" / "p.h5").networks["L3"].extra
+    J = nr.extra["pareto_cost"]
+    assert J.shape == (5, 2) and nr.extra["pareto_feasible"].all()
+    # a weighted-sum front: comfort term non-decreasing, deflection term non-increasing
+    assert np.all(np.diff(J[:, 0]) >= -1e-6 * J[:, 0].max())
+    assert np.all(np.diff(J[:, 1]) <= 1e-6 * J[:, 1].max())
+    assert J[-1, 1] < J[0, 1] and J[-1, 0] > J[0, 0]  # a real trade-off
+    # end points: the single-objective optima, found here by a bounded scalar search on c_s
+    setup = prepare(load_config(cfg))
+    net = next(n for n in setup.networks if n.name == "L1")
+    ic = net.element_names.index("c_s")
+    for j, w in ((0, (1.0, 0.0)), (1, (0.0, 1.0))):
+        ev = make_evaluator(setup, net, term_weights=w, constraints=False)
+
+        def f(z, ev=ev):
+            v = net.defaults.copy()
+            v[ic] = 10**z
+            return ev.evaluate(v).cost
+
+        ref = minimize_scalar(f, bounds=(2.0, 6.0), method="bounded", options={"xatol": 1e-10}).fun
+        end = J[0, 0] if j == 0 else J[-1, 1]
+        # (the deflection optimum sits at the c_s bound, which Brent approaches only)
+        assert abs(end - ref) <= 1e-6 * ref
+
+
+def test_pareto_needs_two_terms(tmp_path):
+    cfg = _config(tmp_path)
+    data = yaml.safe_load(cfg.read_text())
+    data["optimisation"]["cost"] = data["optimisation"]["cost"][:1]
+    cfg.write_text(yaml.safe_dump(data))
+    r = CliRunner().invoke(main, ["optimise", str(cfg), "-o", str(tmp_path / "o"), "--pareto", "3"])
+    assert r.exit_code == 2 and "exactly two cost terms" in r.stderr
+    r = CliRunner().invoke(
+        main,
+        [
+            "optimise",
+            str(cfg),
+            "-o",
+            str(tmp_path / "o"),
+            "--pareto",
+            "3",
+            "--pareto-network",
+            "L9",
+        ],
+    )
+    assert r.exit_code == 2
