@@ -56,6 +56,15 @@ import scipy.linalg
 import scipy.optimize
 import scipy.signal
 
+from lmopt.devices.polynomials import (
+    cancel_common_factors,
+    frequency_scale,
+    nonzero_roots,
+    snap_tiny_roots,
+    trailing_zeros,
+    trim,
+)
+
 __all__ = ["PassivityReport", "check_positive_real", "realisation_is_positive_real"]
 
 _ROOT_RTOL = 1e-6
@@ -161,8 +170,8 @@ def check_positive_real(
     """
     _check_rtol(rtol)
     try:
-        num0 = _strip_leading(_as_coefficients(num, "num"))
-        den0 = _strip_leading(_as_coefficients(den, "den"))
+        num0 = trim(_as_coefficients(num, "num"))
+        den0 = trim(_as_coefficients(den, "den"))
     except _BadInputError as exc:
         return PassivityReport(False, str(exc), math.nan, math.nan, "")
     if not np.any(den0):
@@ -184,8 +193,8 @@ def check_positive_real(
 
     num1, den1, n_snapped, n_cancelled = num0, den0, 0, 0
     for _ in range(2):  # cancellation can expose a rounding-level root, so repeat once
-        num1, den1, snapped = _snap_tiny_roots(num1, den1)
-        num1, den1, cancelled = _cancel_common_factors(num1, den1)
+        num1, den1, snapped = snap_tiny_roots(num1, den1, _TINY_ROOT_RTOL)
+        num1, den1, cancelled = cancel_common_factors(num1, den1, _ROOT_RTOL)
         n_snapped, n_cancelled = n_snapped + snapped, n_cancelled + cancelled
     tf = _ScaledTf.from_coefficients(num1, den1)
     notes = []
@@ -372,83 +381,6 @@ def _as_coefficients(x: object, name: str) -> np.ndarray:
     return arr
 
 
-def _strip_leading(p: np.ndarray) -> np.ndarray:
-    """Drop exactly-zero leading coefficients (keeps one zero if all are zero)."""
-    nz = np.flatnonzero(p)
-    return p[nz[0] :] if nz.size else p[-1:]
-
-
-def _trailing_zeros(p: np.ndarray) -> int:
-    """Multiplicity of the exact root at s = 0 of a polynomial that is not all zero."""
-    return int(p.size - 1 - np.flatnonzero(p)[-1])
-
-
-def _snap_tiny_roots(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-    """Replace real roots with ``|r| <= _TINY_ROOT_RTOL * max |root|`` by exact roots at 0.
-
-    Such roots come from rounding in a constant term that should be zero (e.g. a
-    coefficient 6e4 next to 1e23); left alone, one at +1e-19 would read as a right
-    half-plane pole or zero.
-    """
-    roots = [_nonzero_roots(num), _nonzero_roots(den)]
-    mags = np.abs(np.concatenate(roots))
-    if mags.size == 0:
-        return num, den, 0
-    limit = _TINY_ROOT_RTOL * float(mags.max())
-    out = []
-    count = 0
-    for p, r in zip((num, den), roots, strict=True):
-        tiny = r[(np.abs(r) <= limit) & (r.imag == 0)].real
-        if tiny.size:
-            p = np.polydiv(p, np.poly(tiny))[0]
-            p = np.concatenate([p, np.zeros(tiny.size)])
-            count += tiny.size
-        out.append(p)
-    return out[0], out[1], count
-
-
-def _cancel_common_factors(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-    """Cancel exact common roots at 0 and numerically coinciding other roots.
-
-    A zero ``z`` and pole ``p`` coincide when ``|z - p| <= _ROOT_RTOL * max(|z|, |p|)``.
-    Each polynomial is divided by the product over its own matched roots, so the
-    remainders are at rounding level.
-    """
-    k = min(_trailing_zeros(num), _trailing_zeros(den))
-    if k:
-        num, den = num[:-k], den[:-k]
-    zeros = _nonzero_roots(num)
-    poles = _nonzero_roots(den)
-    used = np.zeros(poles.size, dtype=bool)
-    matched_z: list[complex] = []
-    matched_p: list[complex] = []
-    for z in sorted(zeros, key=lambda r: (r.real, abs(r.imag), r.imag)):
-        if poles.size == 0:
-            break
-        dist = np.where(used, np.inf, np.abs(poles - z))
-        j = int(np.argmin(dist))
-        if dist[j] <= _ROOT_RTOL * max(abs(z), abs(poles[j])):
-            used[j] = True
-            matched_z.append(z)
-            matched_p.append(poles[j])
-    if matched_z:
-        num = np.polydiv(num, np.real(np.poly(matched_z)))[0]
-        den = np.polydiv(den, np.real(np.poly(matched_p)))[0]
-    return num, den, k + len(matched_z)
-
-
-def _nonzero_roots(p: np.ndarray) -> np.ndarray:
-    """Roots of ``p`` other than its exact roots at s = 0."""
-    m0 = _trailing_zeros(p)
-    q = p[: p.size - m0]
-    return np.roots(q) if q.size > 1 else np.zeros(0, dtype=complex)
-
-
-def _frequency_scale(p: np.ndarray, w0: float) -> np.ndarray:
-    """Coefficients of ``p(w0 * sigma)`` in powers of sigma."""
-    return p * w0 ** np.arange(p.size - 1, -1, -1, dtype=float)
-
-
 @dataclass(frozen=True)
 class _ScaledTf:
     """``Y(s) = g * num(s / w0) / den(s / w0)`` with unit-norm num, den and den[0] > 0."""
@@ -460,9 +392,9 @@ class _ScaledTf:
 
     @classmethod
     def from_coefficients(cls, num: np.ndarray, den: np.ndarray) -> _ScaledTf:
-        mags = np.abs(np.concatenate([_nonzero_roots(num), _nonzero_roots(den)]))
+        mags = np.abs(np.concatenate([nonzero_roots(num), nonzero_roots(den)]))
         w0 = float(np.exp(np.mean(np.log(mags)))) if mags.size else 1.0
-        ns, ds = _frequency_scale(num, w0), _frequency_scale(den, w0)
+        ns, ds = frequency_scale(num, w0), frequency_scale(den, w0)
         nn, nd = float(np.linalg.norm(ns)), float(np.linalg.norm(ds))
         sign = 1.0 if ds[0] > 0 else -1.0
         return cls(sign * ns / nn, sign * ds / nd, w0, nn / nd)
@@ -507,7 +439,7 @@ def _classify_roots(bottom: np.ndarray, top: np.ndarray) -> _AxisRoots:
     positive-real function may have) is left in the open left half-plane for the frequency
     grid and the KYP test to judge.
     """
-    roots = _nonzero_roots(bottom)
+    roots = nonzero_roots(bottom)
     mag = np.abs(roots)
     on_axis = np.abs(roots.real) <= _ROOT_RTOL * mag
     rhp = [complex(r) for r in roots[(roots.real > 0) & ~on_axis] if r.imag >= 0]
@@ -525,7 +457,7 @@ def _classify_roots(bottom: np.ndarray, top: np.ndarray) -> _AxisRoots:
             if abs(res.imag) > _RESIDUE_RTOL * abs(res) and res.real > 0:
                 continue
         axis.append(cluster)
-    return _AxisRoots(_trailing_zeros(bottom), rhp, axis)
+    return _AxisRoots(trailing_zeros(bottom), rhp, axis)
 
 
 def _axis_residue(top: np.ndarray, bottom: np.ndarray, w: float) -> complex:
@@ -740,7 +672,7 @@ def _grid_minimum(
 
 def _tf_grid(tf: _ScaledTf) -> tuple[np.ndarray, np.ndarray]:
     """Frequency grid (normalised units) for ``tf`` and its imaginary-axis pole frequencies."""
-    zeros, poles = _nonzero_roots(tf.num), _nonzero_roots(tf.den)
+    zeros, poles = nonzero_roots(tf.num), nonzero_roots(tf.den)
     roots = np.concatenate([zeros, poles])
     axis = _classify_roots(tf.den, tf.num).axis
     avoid = np.array([abs(r) for cluster in axis for r in cluster])

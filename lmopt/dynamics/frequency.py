@@ -124,7 +124,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from lmopt.devices.networks import Admittance, AdmittanceSplit
+from lmopt.devices.admittance import Admittance, AdmittanceSplit
 from lmopt.dynamics.statespace import OUTPUT_KINDS, Output
 
 __all__ = [

@@ -123,7 +123,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from lmopt.devices.networks import Admittance
+from lmopt.devices.admittance import Admittance
 from lmopt.dynamics.polesum import PoleSum
 from lmopt.dynamics.statespace import physical_poles
 from lmopt.model.location import LocationMatrix

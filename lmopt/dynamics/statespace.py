@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lmopt.devices.networks import Admittance
+from lmopt.devices.admittance import Admittance
 from lmopt.errors import InputError
 from lmopt.model.location import LocationMatrix
 

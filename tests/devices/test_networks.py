@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 from twomass import NETWORKS, Y_hand, ky
 
-from lmopt.devices.networks import Admittance, network_from_mapping, parse_expression
+from lmopt.devices.admittance import Admittance
+from lmopt.devices.grammar import parse_expression
+from lmopt.devices.networks import network_from_mapping
 from lmopt.errors import InputError
 from lmopt.model.setup import network_catalogue, read_network_file
 

@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from twomass import C0, K0, M0, NETWORKS, V1, B, Y_hand, Y_hand_poly
 
-from lmopt.devices.networks import Admittance
+from lmopt.devices.admittance import Admittance
 from lmopt.dynamics.frequency import (
     FrequencyPrecompute,
     delay_mix,

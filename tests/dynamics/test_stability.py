@@ -16,7 +16,7 @@ import twomass
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from lmopt.devices.networks import Admittance
+from lmopt.devices.admittance import Admittance
 from lmopt.dynamics.stability import (
     StabilityPrecompute,
     dense_least_damped,

@@ -1,0 +1,165 @@
+"""One polynomial toolkit for admittances and passivity checks.
+
+Coefficients are real, highest power first (``numpy.polyval`` order). Plain
+functions on arrays; nothing here knows of networks or files.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def trim(p: np.ndarray) -> np.ndarray:
+    """Strip leading zeros; the zero polynomial is ``[0.0]``."""
+    p = np.atleast_1d(np.asarray(p, dtype=float))
+    nz = np.flatnonzero(p != 0.0)
+    return p[nz[0] :].copy() if nz.size else np.zeros(1)
+
+
+def polymul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Product of two polynomials (``numpy.polymul`` without its poly1d detour)."""
+    return np.convolve(a, b)
+
+
+def polyadd(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Sum of two polynomials, highest power first."""
+    if a.size < b.size:
+        a, b = b, a
+    out = a.astype(float, copy=True)
+    out[a.size - b.size :] += b
+    return out
+
+
+def strip_s_power(p: np.ndarray) -> tuple[np.ndarray, int]:
+    """Split ``p(s) = s^m q(s)`` with ``q(0) != 0``; returns ``(q, m)``."""
+    p = trim(p)
+    m = 0
+    while p.size > 1 and p[-1] == 0.0:
+        p = p[:-1]
+        m += 1
+    return p, m
+
+
+def cancel_common_roots(num: np.ndarray, den: np.ndarray, rtol: float) -> tuple[np.ndarray, ...]:
+    """Divide out roots (other than 0) that num and den share to within ``rtol``."""
+    if num.size < 2 or den.size < 2:
+        return num, den
+    rn = list(np.roots(num))
+    rd = list(np.roots(den))
+    common: list[complex] = []
+    for z in list(rn):
+        if not rd:
+            break
+        dist = [abs(z - p) for p in rd]
+        j = int(np.argmin(dist))
+        if dist[j] <= rtol * max(1.0, abs(z)):
+            common.append(0.5 * (z + rd[j]))
+            rd.pop(j)
+    if not common:
+        return num, den
+    g = np.real_if_close(np.poly(common), tol=1e6).real
+    qn, rem_n = np.polydiv(num, g)
+    qd, rem_d = np.polydiv(den, g)
+    scale_n = np.max(np.abs(num))
+    scale_d = np.max(np.abs(den))
+    if np.max(np.abs(rem_n), initial=0.0) > 1e-6 * scale_n or (
+        np.max(np.abs(rem_d), initial=0.0) > 1e-6 * scale_d
+    ):
+        return num, den  # not a clean common factor after all
+    return trim(qn), trim(qd)
+
+
+def format_polynomial(p: np.ndarray, var: str = "s") -> str:
+    """Human-readable polynomial, e.g. ``5.2e+04 s + 2.55e+05``."""
+    p = trim(p)
+    deg = p.size - 1
+    terms = []
+    for i, a in enumerate(p):
+        k = deg - i
+        if a == 0.0 and p.size > 1:
+            continue
+        mag = f"{abs(a):.4g}"
+        pw = "" if k == 0 else (f" {var}" if k == 1 else f" {var}^{k}")
+        if k > 0 and mag == "1":
+            mag, pw = "", pw.strip()
+        sign = "-" if a < 0 else "+"
+        terms.append((sign, f"{mag}{pw}"))
+    if not terms:
+        return "0"
+    first = ("-" if terms[0][0] == "-" else "") + terms[0][1]
+    return " ".join([first] + [f"{sg} {t}" for sg, t in terms[1:]])
+
+
+def trailing_zeros(p: np.ndarray) -> int:
+    """Multiplicity of the exact root at s = 0 of a polynomial that is not all zero."""
+    return int(p.size - 1 - np.flatnonzero(p)[-1])
+
+
+def snap_tiny_roots(
+    num: np.ndarray, den: np.ndarray, rtol: float
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Replace real roots with ``|r| <= rtol * max |root|`` by exact roots at 0.
+
+    Such roots come from rounding in a constant term that should be zero (e.g. a
+    coefficient 6e4 next to 1e23); left alone, one at +1e-19 would read as a right
+    half-plane pole or zero.
+    """
+    roots = [nonzero_roots(num), nonzero_roots(den)]
+    mags = np.abs(np.concatenate(roots))
+    if mags.size == 0:
+        return num, den, 0
+    limit = rtol * float(mags.max())
+    out = []
+    count = 0
+    for p, r in zip((num, den), roots, strict=True):
+        tiny = r[(np.abs(r) <= limit) & (r.imag == 0)].real
+        if tiny.size:
+            p = np.polydiv(p, np.poly(tiny))[0]
+            p = np.concatenate([p, np.zeros(tiny.size)])
+            count += tiny.size
+        out.append(p)
+    return out[0], out[1], count
+
+
+def cancel_common_factors(
+    num: np.ndarray, den: np.ndarray, rtol: float
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Cancel exact common roots at 0 and numerically coinciding other roots.
+
+    A zero ``z`` and pole ``p`` coincide when ``|z - p| <= rtol * max(|z|, |p|)``.
+    Each polynomial is divided by the product over its own matched roots, so the
+    remainders are at rounding level.
+    """
+    k = min(trailing_zeros(num), trailing_zeros(den))
+    if k:
+        num, den = num[:-k], den[:-k]
+    zeros = nonzero_roots(num)
+    poles = nonzero_roots(den)
+    used = np.zeros(poles.size, dtype=bool)
+    matched_z: list[complex] = []
+    matched_p: list[complex] = []
+    for z in sorted(zeros, key=lambda r: (r.real, abs(r.imag), r.imag)):
+        if poles.size == 0:
+            break
+        dist = np.where(used, np.inf, np.abs(poles - z))
+        j = int(np.argmin(dist))
+        if dist[j] <= rtol * max(abs(z), abs(poles[j])):
+            used[j] = True
+            matched_z.append(z)
+            matched_p.append(poles[j])
+    if matched_z:
+        num = np.polydiv(num, np.real(np.poly(matched_z)))[0]
+        den = np.polydiv(den, np.real(np.poly(matched_p)))[0]
+    return num, den, k + len(matched_z)
+
+
+def nonzero_roots(p: np.ndarray) -> np.ndarray:
+    """Roots of ``p`` other than its exact roots at s = 0."""
+    m0 = trailing_zeros(p)
+    q = p[: p.size - m0]
+    return np.roots(q) if q.size > 1 else np.zeros(0, dtype=complex)
+
+
+def frequency_scale(p: np.ndarray, w0: float) -> np.ndarray:
+    """Coefficients of ``p(w0 * sigma)`` in powers of sigma."""
+    return p * w0 ** np.arange(p.size - 1, -1, -1, dtype=float)
