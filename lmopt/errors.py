@@ -7,6 +7,9 @@ with status 2; nothing else is caught there, so a traceback always means a bug.
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Sequence
+
 
 class InputError(Exception):
     """Bad user input, reported as one paragraph and exit status 2.
@@ -37,3 +40,33 @@ class InputError(Exception):
     def located(self, *, file: str | None = None, key: str | None = None) -> InputError:
         """A copy with the file and key filled in where they were missing."""
         return InputError(self.message, file=self.file or file, key=self.key or key)
+
+
+def nearest(word: str, names: Sequence[str], n: int = 3, cutoff: float = 0.6) -> list[str]:
+    """The names closest to ``word`` (case-insensitive), best first, at most ``n``."""
+    folded: dict[str, str] = {}
+    for name in names:
+        folded.setdefault(str(name).casefold(), str(name))
+    close = difflib.get_close_matches(str(word).casefold(), list(folded), n=n, cutoff=cutoff)
+    return [folded[c] for c in close]
+
+
+def did_you_mean(word: str, names: Sequence[str], n: int = 1, cutoff: float = 0.6) -> str:
+    """``" (did you mean 'x'?)"``, or ``""`` when no name is close to ``word``."""
+    close = nearest(word, names, n=n, cutoff=cutoff)
+    if not close:
+        return ""
+    return " (did you mean " + " or ".join(f"'{c}'" for c in close) + "?)"
+
+
+def one_of(word: str, names: Sequence[str], limit: int = 12) -> str:
+    """``one of a, b, c (nearest: b)``, for messages about an unknown name."""
+    names = [str(n) for n in names]
+    if not names:
+        return "a name, but there are none"
+    shown = ", ".join(names[:limit])
+    if len(names) > limit:
+        shown += f", ... ({len(names) - limit} more)"
+    near = nearest(word, names)
+    hint = f" (nearest: {', '.join(near)})" if near else ""
+    return f"one of {shown}{hint}"

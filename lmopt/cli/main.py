@@ -16,6 +16,7 @@ import numpy as np
 
 from lmopt import __version__
 from lmopt.errors import InputError
+from lmopt.formatting import format_complex, json_safe
 
 EXIT_FAILED = 1
 EXIT_INPUT = 2
@@ -55,24 +56,6 @@ def _guard(fn):
     return wrapper
 
 
-def _fmt_complex(p: complex) -> str:
-    return f"{p.real:.6g} {'+' if p.imag >= 0 else '-'} {abs(p.imag):.6g}j"
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return [_jsonable(v) for v in obj.tolist()]
-    if isinstance(obj, complex):
-        return {"re": obj.real, "im": obj.imag}
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None
-    return obj
-
-
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="lmopt")
 def main() -> None:
@@ -94,7 +77,7 @@ def check(config: Path, as_json: bool) -> None:
     build_all_terms(setup)
     summary = check_summary(setup)
     if as_json:
-        click.echo(json.dumps(_jsonable(summary), indent=2))
+        click.echo(json.dumps(json_safe(summary), indent=2))
         return
     b = summary["baseline"]
     lines = [
@@ -118,7 +101,7 @@ def check(config: Path, as_json: bool) -> None:
     lines.append(
         f"  stable: {'yes' if b['stable'] else 'NO'}; stability margin "
         f"{b['stability_margin_per_s']:.6g} 1/s; least damped pole "
-        f"{_fmt_complex(b['least_damped_pole'])} rad/s; min damping ratio "
+        f"{format_complex(b['least_damped_pole'])} rad/s; min damping ratio "
         f"{b['min_damping_ratio']:.4g}"
     )
     if len(b["operating_points"]) > 1:
@@ -128,13 +111,13 @@ def check(config: Path, as_json: bool) -> None:
             lines.append(
                 f"    {op['name']}{sp}: stable {'yes' if op['stable'] else 'NO'}, margin "
                 f"{op['stability_margin_per_s']:.4g} 1/s, least damped "
-                f"{_fmt_complex(op['least_damped_pole'])} rad/s"
+                f"{format_complex(op['least_damped_pole'])} rad/s"
             )
     lines.append(f"  poles at {b['operating_points'][0]['name']} (rad/s):")
     for p in b["poles"]:
         f_hz = abs(p) / (2 * np.pi)
         zeta = -p.real / abs(p) if abs(p) > 0 else 0.0
-        lines.append(f"    {_fmt_complex(p):>28}   {f_hz:9.4g} Hz  zeta {zeta:.4g}")
+        lines.append(f"    {format_complex(p):>28}   {f_hz:9.4g} Hz  zeta {zeta:.4g}")
     click.echo("\n".join(lines))
 
 
@@ -297,7 +280,7 @@ def optimise(
             }
             for s in summaries
         ]
-        click.echo(json.dumps(_jsonable({"ok": ok, "runs": payload}), indent=2))
+        click.echo(json.dumps(json_safe({"ok": ok, "runs": payload}), indent=2))
     else:
         for s in summaries:
             click.echo(f"{s.config} -> {s.results_file}")

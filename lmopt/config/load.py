@@ -14,7 +14,6 @@ See ``configs/two_mass.yaml`` for an annotated example of every section.
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import math
 import re
@@ -25,7 +24,7 @@ from typing import Any
 
 import yaml
 
-from lmopt.errors import InputError
+from lmopt.errors import InputError, did_you_mean
 
 # ---------------------------------------------------------------------------
 # YAML reading
@@ -92,10 +91,9 @@ class _Ctx:
             raise self.fail(key, f"expected a mapping with keys {sorted(allowed)}, got {value!r}")
         for k in value:
             if k not in allowed:
-                near = difflib.get_close_matches(str(k), sorted(allowed), n=1, cutoff=0.5)
-                hint = f"; did you mean '{near[0]}'?" if near else ";"
+                hint = did_you_mean(str(k), sorted(allowed), cutoff=0.5)
                 raise self.fail(
-                    _join(key, str(k)), f"unknown key '{k}'{hint} valid keys: {sorted(allowed)}"
+                    _join(key, str(k)), f"unknown key '{k}'{hint}; valid keys: {sorted(allowed)}"
                 )
         for k in required:
             if k not in value:
@@ -133,8 +131,7 @@ class _Ctx:
         if not isinstance(value, str) or not value:
             raise self.fail(key, f"expected a non-empty string, got {value!r}")
         if choices is not None and value not in choices:
-            near = difflib.get_close_matches(value, choices, n=1)
-            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            hint = did_you_mean(value, choices)
             raise self.fail(key, f"'{value}' is not one of {list(choices)}{hint}")
         return value
 
@@ -943,8 +940,7 @@ def _cost(ctx: _Ctx, value: Any, key: str, output_names: set[str]) -> CostConfig
     outs = ctx.string_list(m["outputs"], f"{key}.outputs")
     for o in outs:
         if o not in output_names:
-            near = difflib.get_close_matches(o, sorted(output_names), n=1)
-            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            hint = did_you_mean(o, sorted(output_names))
             raise ctx.fail(
                 f"{key}.outputs",
                 f"'{o}' is not a declared output{hint}; expected one of {sorted(output_names)} "

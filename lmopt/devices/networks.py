@@ -34,7 +34,6 @@ plain data a network file holds.
 
 from __future__ import annotations
 
-import difflib
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -46,7 +45,7 @@ from lmopt.devices.grammar import Node, parse_expression
 from lmopt.devices.polynomials import (
     format_polynomial,
 )
-from lmopt.errors import InputError
+from lmopt.errors import InputError, did_you_mean
 
 ELEMENT_KINDS: dict[str, str] = {"spring": "N/m", "damper": "Ns/m", "inerter": "kg"}
 """Element types and the unit of their value."""
@@ -251,8 +250,7 @@ def network_from_mapping(data: Mapping, *, source: str = "", name: str | None = 
     allowed = {"name", "description", "expression", "elements", "admittance"}
     for k in data:
         if k not in allowed:
-            near = difflib.get_close_matches(str(k), sorted(allowed), n=1)
-            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            hint = did_you_mean(str(k), sorted(allowed))
             raise fail(f"unknown key '{k}'{hint}; expected one of {sorted(allowed)}", str(k))
     net_name = str(data.get("name") or name or "")
     if not net_name:
@@ -273,8 +271,7 @@ def network_from_mapping(data: Mapping, *, source: str = "", name: str | None = 
     used = tree.element_names()
     for nm in used:
         if nm not in decl:
-            near = difflib.get_close_matches(nm, list(decl), n=1)
-            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            hint = did_you_mean(nm, list(decl))
             raise fail(
                 f"element '{nm}' in expression '{expression}' is not declared under "
                 f"'elements'{hint}; declared: {sorted(decl)}",

@@ -64,6 +64,7 @@ from lmopt.devices.polynomials import (
     trailing_zeros,
     trim,
 )
+from lmopt.formatting import format_complex
 
 __all__ = ["PassivityReport", "check_positive_real", "realisation_is_positive_real"]
 
@@ -520,15 +521,10 @@ def _structural_problems(tf: _ScaledTf) -> list[str]:
             if abs(r.imag) > _RESIDUE_RTOL * abs(r) or r.real <= 0:
                 problems.append(
                     f"the imaginary-axis {kind} pair at s = ±{w * w0:.4g}j rad/s has residue "
-                    f"{_fmt_complex(r * res_scale)} {res_unit}, but it must be real and positive"
+                    f"{format_complex(r * res_scale, 3, _RESIDUE_RTOL)} {res_unit}, "
+                    "but it must be real and positive"
                 )
     return problems
-
-
-def _fmt_complex(r: complex) -> str:
-    if abs(r.imag) <= _RESIDUE_RTOL * abs(r):
-        return f"{r.real:.3g}"
-    return f"{r.real:.3g}{r.imag:+.3g}j"
 
 
 # --------------------------------------------------------------------------------------

@@ -29,7 +29,6 @@ the configuration key. This module knows nothing of configuration files or the c
 from __future__ import annotations
 
 import csv
-import difflib
 import math
 import re
 import time
@@ -43,7 +42,7 @@ import numpy as np
 import scipy.io
 import scipy.sparse
 
-from lmopt.errors import InputError
+from lmopt.errors import InputError, did_you_mean
 
 __all__ = [
     "MATRIX_EXTENSIONS",
@@ -96,22 +95,6 @@ def _listing(names: Sequence[str], limit: int = _MAX_LISTED) -> str:
     return shown
 
 
-def _nearest(word: str, names: Sequence[str], n: int = 3) -> list[str]:
-    """The names closest to ``word`` (case-insensitive), best first."""
-    folded: dict[str, str] = {}
-    for name in names:
-        folded.setdefault(name.casefold(), name)
-    close = difflib.get_close_matches(word.casefold(), list(folded), n=n, cutoff=0.6)
-    return [folded[c] for c in close]
-
-
-def _did_you_mean(word: str, names: Sequence[str]) -> str:
-    close = _nearest(word, names)
-    if not close:
-        return ""
-    return " Did you mean " + " or ".join(repr(c) for c in close) + "?"
-
-
 def _short(exc: BaseException) -> str:
     """A library exception as a short one-line phrase."""
     text = " ".join(str(exc).split()) or type(exc).__name__
@@ -160,7 +143,7 @@ def _pick_variable(
         return variable
     _fail(
         f"variable {variable!r} not found; the file holds {_listing(available)}."
-        + _did_you_mean(variable, available),
+        + did_you_mean(variable, available),
         path,
         key,
     )
@@ -296,7 +279,7 @@ def _v5_load(path: Path, variable: str | None, key: str | None) -> tuple[Any, st
         if f not in names:
             _fail(
                 f"struct {where!r} has no field {f!r}; its fields are {_listing(names)}."
-                + _did_you_mean(f, names),
+                + did_you_mean(f, names),
                 path,
                 key,
             )
@@ -379,7 +362,7 @@ def _h5_locate(f: h5py.File, variable: str | None, path: Path, key: str | None) 
         if fld not in members:
             _fail(
                 f"struct {where!r} has no field {fld!r}; its fields are {_listing(members)}."
-                + _did_you_mean(fld, members),
+                + did_you_mean(fld, members),
                 path,
                 key,
             )
@@ -1111,7 +1094,7 @@ def _resolve(
         return _resolve(names, int(text), what, file, key)
     _fail(
         f"unknown {what} {text!r}."
-        + _did_you_mean(text, names)
+        + did_you_mean(text, names)
         + f" The model has {n} {what}s: {_listing(names)}.",
         file,
         key,

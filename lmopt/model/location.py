@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lmopt.errors import InputError
+from lmopt.errors import InputError, did_you_mean
 
 DEFAULT_RANK_TOL = 1e-9
 """Eigenvalues (singular values) of Lm below this fraction of the largest are zero."""
@@ -151,8 +151,6 @@ def from_devices(
     ``sum(coefficient * x[dof])``. Unknown DOF names raise InputError with the
     nearest valid names.
     """
-    import difflib
-
     index = {nm: i for i, nm in enumerate(dof_names)}
     lower = {nm.lower(): i for i, nm in enumerate(dof_names)}
     V = np.zeros((len(dof_names), len(devices)))
@@ -162,8 +160,7 @@ def from_devices(
         for dof, coef in terms.items():
             i = index.get(dof, lower.get(str(dof).lower()))
             if i is None:
-                near = difflib.get_close_matches(str(dof), list(dof_names), n=3)
-                hint = f" (nearest: {', '.join(near)})" if near else ""
+                hint = did_you_mean(str(dof), list(dof_names), n=3)
                 raise InputError(
                     f"device '{dev}' names unknown DOF '{dof}'; expected a DOF name of the "
                     f"model{hint}"

@@ -8,7 +8,6 @@ parses command-line arguments or prints; the CLI does.
 
 from __future__ import annotations
 
-import difflib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,7 +30,7 @@ from lmopt.dynamics.statespace import (
     physical_poles,
     stability_margin,
 )
-from lmopt.errors import InputError
+from lmopt.errors import InputError, one_of
 from lmopt.io.matrices import ExportedModel, make_model, read_matrix, read_names
 from lmopt.model import location as loc_mod
 from lmopt.model.location import LocationMatrix
@@ -136,7 +135,7 @@ def resolve_networks(
                 where = ", ".join(str(p) for p in paths)
                 raise InputError(
                     f"no network named '{ref.name}' in {where}; "
-                    f"expected {_one_of(ref.name or '', catalogue)}",
+                    f"expected {one_of(ref.name or '', catalogue)}",
                     file=str(cfg_file),
                     key=ref.key,
                 )
@@ -213,18 +212,6 @@ def build_location(config: Config, model: ExportedModel) -> LocationMatrix:
         raise exc.located(file=file, key=key) from None
 
 
-def _one_of(word: str, names, limit: int = 12) -> str:
-    """``one of a, b, c (nearest: b)``, for messages about an unknown name."""
-    names = [str(n) for n in names]
-    shown = ", ".join(names[:limit]) + (
-        f", ... ({len(names) - limit} more)" if len(names) > limit else ""
-    )
-    folded = {n.casefold(): n for n in reversed(names)}
-    near = [folded[c] for c in difflib.get_close_matches(str(word).casefold(), list(folded), n=3)]
-    hint = f" (nearest: {', '.join(near)})" if near else ""
-    return f"one of {shown}{hint}" if names else "a name, but there are none"
-
-
 def _dof(model: ExportedModel, name: str, file: str, key: str) -> int:
     idx = {n: i for i, n in enumerate(model.dof_names)}
     low = {n.lower(): i for i, n in enumerate(model.dof_names)}
@@ -233,7 +220,7 @@ def _dof(model: ExportedModel, name: str, file: str, key: str) -> int:
     if name.lower() in low:
         return low[name.lower()]
     raise InputError(
-        f"unknown DOF '{name}'; expected a DOF name of the model, {_one_of(name, model.dof_names)}",
+        f"unknown DOF '{name}'; expected a DOF name of the model, {one_of(name, model.dof_names)}",
         file=file,
         key=key,
     )
@@ -299,7 +286,7 @@ def _row_index(config: Config, oc, mc: ModelConfig, nrow: int, key: str) -> int:
     names = read_names(mc.file, oc.row_names, key=f"{key}.row_names")
     if oc.row not in names:
         raise InputError(
-            f"unknown row '{oc.row}'; expected {_one_of(oc.row, names)}",
+            f"unknown row '{oc.row}'; expected {one_of(oc.row, names)}",
             file=str(mc.file),
             key=f"{key}.row",
         )
@@ -339,7 +326,7 @@ def build_outputs(
             else:
                 raise InputError(
                     f"unknown device '{dev}'; expected a device name, "
-                    f"{_one_of(dev, location.device_names)}, or a 1-based index",
+                    f"{one_of(dev, location.device_names)}, or a 1-based index",
                     file=f,
                     key=f"{key}.device",
                 )
@@ -370,7 +357,7 @@ def build_inputs(config: Config, model: ExportedModel) -> list[int]:
             out.append(model.input_names.index(v))
         else:
             raise InputError(
-                f"unknown input '{v}'; expected {_one_of(v, model.input_names)}, or a "
+                f"unknown input '{v}'; expected {one_of(v, model.input_names)}, or a "
                 "1-based column of B",
                 file=str(config.path),
                 key=key,
@@ -386,7 +373,7 @@ def check_cost_inputs(config: Config, input_names: Sequence[str]) -> None:
         for name in cost.params.get("inputs", {}):
             if name not in input_names:
                 raise InputError(
-                    f"unknown input '{name}'; expected {_one_of(name, input_names)} "
+                    f"unknown input '{name}'; expected {one_of(name, input_names)} "
                     "(the inputs selected under 'inputs', or all columns of B)",
                     file=str(config.path),
                     key=f"{cost.key}.inputs.{name}",
@@ -407,7 +394,7 @@ def baseline_design(config: Config, networks: list[Network]) -> tuple[Network, n
                 raise InputError(
                     f"baseline network '{bc.network}' is neither listed under 'networks' nor "
                     "found in the network folders; expected "
-                    + _one_of(
+                    + one_of(
                         bc.network, dict.fromkeys([n.name for n in networks] + sorted(catalogue))
                     ),
                     file=str(config.path),
@@ -420,7 +407,7 @@ def baseline_design(config: Config, networks: list[Network]) -> tuple[Network, n
         name = str(exc.args[0])
         raise InputError(
             f"network {net.name} has no element '{name}'; expected "
-            f"{_one_of(name, net.element_names)}",
+            f"{one_of(name, net.element_names)}",
             file=str(config.path),
             key=f"baseline.values.{name}",
         ) from None
@@ -572,7 +559,7 @@ def build_track_inputs(
         for i, nm in enumerate(names):
             if nm not in model.input_names:
                 raise InputError(
-                    f"unknown input '{nm}'; expected {_one_of(nm, model.input_names)}",
+                    f"unknown input '{nm}'; expected {one_of(nm, model.input_names)}",
                     file=str(config.path),
                     key=f"{key}[{i}]",
                 )

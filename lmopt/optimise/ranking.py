@@ -52,6 +52,7 @@ from collections.abc import Callable, Iterable
 from typing import TYPE_CHECKING, Any
 
 from lmopt.errors import InputError
+from lmopt.formatting import json_safe
 
 if TYPE_CHECKING:
     from lmopt.io.results import ResultsFile
@@ -278,25 +279,8 @@ def _format_csv(records: list[dict[str, Any]]) -> str:
     return buffer.getvalue()
 
 
-def _json_safe(value: Any) -> Any:
-    """Plain JSON types, with NaN and infinities as ``None``."""
-    if isinstance(value, dict):
-        return {str(k): _json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, bool) or value is None or isinstance(value, str):
-        return value
-    if hasattr(value, "item") and not isinstance(value, int | float):  # numpy scalar
-        value = value.item()
-    if isinstance(value, int):
-        return value
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    return str(value)
-
-
 def _format_json(records: list[dict[str, Any]]) -> str:
-    return json.dumps(_json_safe(records), indent=2, allow_nan=False)
+    return json.dumps(json_safe(records), indent=2, allow_nan=False)
 
 
 def format_ranking(records: list[dict[str, Any]], fmt: str) -> str:

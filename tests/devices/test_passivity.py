@@ -246,7 +246,7 @@ NOT_PASSIVE = {
     ),
     "complex residue on the axis": (
         ([1.0, 2.0], [1.0, 0.0, 1.0]),
-        ["imaginary-axis pole pair at s = ±1j rad/s", "residue 0.5-1j"],
+        ["imaginary-axis pole pair at s = ±1j rad/s", "residue 0.5 - 1j"],
     ),
     "double imaginary-axis pole": (
         (np.poly([-1.0, -1.0, -1.0]), np.polymul([1.0, 0.0, 1.0], [1.0, 0.0, 1.0])),
