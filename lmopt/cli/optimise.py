@@ -1,0 +1,145 @@
+"""``lmopt optimise``: optimise every network of each config into one results file."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from lmopt.cli.options import EXIT_FAILED, handle_errors
+from lmopt.errors import InputError
+from lmopt.formatting import json_safe
+
+
+@click.command()
+@click.argument("configs", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option(
+    "--output-dir",
+    "-o",
+    type=click.Path(path_type=Path),
+    default=Path("results"),
+    show_default=True,
+    help="Folder for the results files (<config name>.h5).",
+)
+@click.option(
+    "--jobs",
+    "-j",
+    type=click.IntRange(min=1),
+    default=None,
+    help="Networks optimised in parallel processes [default: the CPU count].",
+)
+@click.option("--quick", is_flag=True, help="Small budgets, for smoke runs.")
+@click.option("--resume", is_flag=True, help="Skip networks already complete in the results file.")
+@click.option("--overwrite", is_flag=True, help="Replace an existing results file.")
+@click.option("--json", "as_json", is_flag=True, help="Print a machine-readable summary on stdout.")
+@click.option(
+    "--pareto",
+    type=click.IntRange(min=2),
+    default=None,
+    help="Also sweep N weights between the config's two cost terms (e.g. comfort and wear) "
+    "for one network; the front is stored with its results.",
+)
+@click.option(
+    "--pareto-network",
+    default=None,
+    help="The network swept by --pareto [default: the first network of each config].",
+)
+@handle_errors
+def optimise(
+    configs: tuple[Path, ...],
+    output_dir: Path,
+    jobs: int | None,
+    quick: bool,
+    resume: bool,
+    overwrite: bool,
+    as_json: bool,
+    pareto: int | None,
+    pareto_network: str | None,
+) -> None:
+    """Optimise every network of each CONFIG and write one HDF5 results file per config.
+
+    Exit status: 0 when every network finished (converged or budget spent), 1 when
+    some network failed or found no stable design (the others are written), 2 for
+    bad input.
+    """
+    import os
+    import time
+
+    from lmopt.optimise.run import check_results_file, run, validate
+
+    if resume and overwrite:
+        raise InputError("--resume and --overwrite exclude each other", key="--resume")
+    if output_dir.exists() and not output_dir.is_dir():
+        raise InputError(
+            "is not a folder; expected the folder for the results files",
+            file=str(output_dir),
+            key="--output-dir",
+        )
+    jobs = jobs or os.cpu_count() or 1
+    tty = sys.stderr.isatty()
+
+    def log(msg: str) -> None:
+        if tty:
+            click.echo(f"  {msg}", err=True)
+        else:
+            stamp = time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime())
+            click.echo(f"{stamp} lmopt: {msg}", err=True)
+
+    if pareto_network is not None and pareto is None:
+        raise InputError("--pareto-network needs --pareto N", key="--pareto-network")
+    setups = validate(list(configs))
+    sweeps = {}
+    for setup in setups:
+        if pareto is None:
+            continue
+        names = [n.name for n in setup.networks]
+        target = pareto_network or names[0]
+        if target not in names:
+            raise InputError(
+                f"network '{target}' is not among the config's networks {names}",
+                file=str(setup.config.path),
+                key="--pareto-network",
+            )
+        if len(setup.config.optimisation.costs) != 2:
+            raise InputError(
+                "--pareto needs exactly two cost terms (e.g. comfort and wear) under "
+                f"'optimisation.cost'; the config has {len(setup.config.optimisation.costs)}",
+                file=str(setup.config.path),
+                key="optimisation.cost",
+            )
+        sweeps[setup.config.name] = (target, pareto)
+    for setup in setups:  # every existing results file is checked before anything runs
+        check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
+    summaries = []
+    for setup in setups:
+        log(f"{setup.config.name}: {len(setup.networks)} networks, jobs {jobs}")
+        summaries.append(
+            run(
+                setup,
+                output_dir,
+                jobs=jobs,
+                quick=quick,
+                resume=resume,
+                overwrite=overwrite,
+                log=log,
+                pareto=sweeps.get(setup.config.name),
+            )
+        )
+    ok = all(s.ok for s in summaries)
+    if as_json:
+        payload = [
+            {
+                "config": s.config,
+                "results_file": s.results_file,
+                "skipped": s.skipped,
+                "networks": s.networks,
+            }
+            for s in summaries
+        ]
+        click.echo(json.dumps(json_safe({"ok": ok, "runs": payload}), indent=2))
+    else:
+        for s in summaries:
+            click.echo(f"{s.config} -> {s.results_file}")
+    sys.exit(0 if ok else EXIT_FAILED)

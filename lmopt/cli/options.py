@@ -1,0 +1,51 @@
+"""Shared pieces of the commands: exit codes and the error guard."""
+
+from __future__ import annotations
+
+import functools
+import sys
+
+import click
+
+from lmopt.errors import InputError
+
+EXIT_FAILED = 1
+
+
+EXIT_INPUT = 2
+
+
+EXIT_INTERRUPTED = 130
+
+
+def handle_errors(fn):
+    """Turn InputError into a one-paragraph message and exit 2; Ctrl-C into exit 130."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except InputError as exc:
+            click.echo(f"lmopt: error: {exc.paragraph()}", err=True)
+            sys.exit(EXIT_INPUT)
+        except Exception as exc:
+            # NLopt's Python wrapper calls the objective again after a Ctrl-C inside it,
+            # so the KeyboardInterrupt can surface wrapped in SystemError (as its cause)
+            chain: list[BaseException] = []
+            cause: BaseException | None = exc
+            while cause is not None and cause not in chain:
+                chain.append(cause)
+                cause = cause.__cause__ or cause.__context__
+            if not any(isinstance(c, KeyboardInterrupt) for c in chain):
+                raise
+            click.echo(
+                "lmopt: interrupted; finished networks are kept in the results file", err=True
+            )
+            sys.exit(EXIT_INTERRUPTED)
+        except KeyboardInterrupt:
+            click.echo(
+                "lmopt: interrupted; finished networks are kept in the results file", err=True
+            )
+            sys.exit(EXIT_INTERRUPTED)
+
+    return wrapper
