@@ -45,8 +45,8 @@ from _common import random_candidates, set_blas_threads, trapezoid_weights
 from lmopt.dynamics.frequency import FrequencyPrecompute, delay_mix
 from lmopt.dynamics.statespace import Output, assemble, physical_poles
 from lmopt.examples.testmodels import flexible_vehicle
+from lmopt.io.network_files import network_catalogue
 from lmopt.model.location import from_v
-from lmopt.model.setup import network_catalogue
 from lmopt.railway.comfort import wd_weighting
 from lmopt.railway.track import erri_b176, temporal_psd
 

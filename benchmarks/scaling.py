@@ -71,8 +71,8 @@ def row(n: int, r: int, n_candidates: int) -> dict:
     from lmopt.dynamics.laplace import transfer
     from lmopt.dynamics.stability import StabilityPrecompute
     from lmopt.dynamics.statespace import Output, assemble, physical_poles
+    from lmopt.io.network_files import network_catalogue
     from lmopt.model.location import from_v
-    from lmopt.model.setup import network_catalogue
     from lmopt.railway.comfort import wd_weighting
     from lmopt.railway.track import erri_b176, temporal_psd
 

@@ -19,8 +19,9 @@ from lmopt.formatting import format_complex, json_safe
 def check(config: Path, as_json: bool) -> None:
     """Validate CONFIG, load its models and print a summary."""
     from lmopt.config.load import load_config
-    from lmopt.model.setup import check_summary, prepare
-    from lmopt.optimise.run import build_all_terms
+    from lmopt.model.setup import prepare
+    from lmopt.optimise.check import check_summary
+    from lmopt.optimise.terms import build_all_terms
 
     setup = prepare(load_config(config))
     build_all_terms(setup)

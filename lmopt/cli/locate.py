@@ -42,7 +42,7 @@ def locate(
     Lm = (K_b - K_a) / (k_b - k_a) for a spring (C for a damper, M for an inerter),
     checked for symmetry and semi-definiteness and decomposed into U U^T.
     """
-    from lmopt.model.setup import locate as do_locate
+    from lmopt.model.locate import locate as do_locate
 
     out = do_locate(
         export_a,

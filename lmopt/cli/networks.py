@@ -22,7 +22,7 @@ from lmopt.errors import InputError
 def networks(paths: tuple[Path, ...]) -> None:
     """List every network found, with its expression, elements and Y(s)."""
     from lmopt.config.load import shipped_networks_dir
-    from lmopt.model.setup import network_catalogue
+    from lmopt.io.network_files import network_catalogue
 
     for p in paths:
         if not p.is_dir():

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -18,20 +17,15 @@ from lmopt.config.load import (
     Config,
     MatrixSource,
     ModelConfig,
-    NetworkRef,
-    StabilityConfig,
-    read_yaml,
 )
-from lmopt.devices.networks import Network, network_from_mapping
+from lmopt.devices.networks import Network
 from lmopt.dynamics.statespace import (
     Output,
     check_outputs,
-    least_damped,
-    physical_poles,
-    stability_margin,
 )
 from lmopt.errors import InputError, one_of
 from lmopt.io.matrices import ExportedModel, make_model, read_matrix, read_names
+from lmopt.io.network_files import network_catalogue, resolve_networks
 from lmopt.model import location as loc_mod
 from lmopt.model.location import LocationMatrix
 
@@ -92,60 +86,6 @@ class Setup:
 # ---------------------------------------------------------------------------
 # Networks
 # ---------------------------------------------------------------------------
-
-
-def read_network_file(path: Path) -> Network:
-    """One network definition file (YAML) -> :class:`Network`."""
-    data, _ = read_yaml(path, what="network")
-    return network_from_mapping(data, source=str(path), name=path.stem)
-
-
-def network_catalogue(paths: Sequence[Path]) -> dict[str, Network]:
-    """Every network in the ``*.yaml`` files of ``paths``; the first folder wins a name."""
-    found: dict[str, Network] = {}
-    for folder in paths:
-        if not Path(folder).is_dir():
-            continue
-        for f in sorted(Path(folder).glob("*.y*ml")):
-            net = read_network_file(f)
-            found.setdefault(net.name, net)
-    return found
-
-
-def resolve_networks(
-    refs: Sequence[NetworkRef], paths: Sequence[Path], cfg_file: Path
-) -> list[Network]:
-    catalogue: dict[str, Network] | None = None
-    nets: list[Network] = []
-    for ref in refs:
-        if ref.inline is not None:
-            try:
-                net = network_from_mapping(ref.inline, source=str(cfg_file))
-            except InputError as exc:
-                key = f"{ref.key}.{exc.key}" if exc.key else ref.key
-                raise InputError(exc.message, file=exc.file, key=key) from None
-        elif ref.file is not None:
-            if not ref.file.is_file():
-                raise InputError("network file not found", file=str(ref.file), key=ref.key)
-            net = read_network_file(ref.file)
-        else:
-            if catalogue is None:
-                catalogue = network_catalogue(paths)
-            if ref.name not in catalogue:
-                where = ", ".join(str(p) for p in paths)
-                raise InputError(
-                    f"no network named '{ref.name}' in {where}; "
-                    f"expected {one_of(ref.name or '', catalogue)}",
-                    file=str(cfg_file),
-                    key=ref.key,
-                )
-            net = catalogue[ref.name]
-        if any(n.name == net.name for n in nets):
-            raise InputError(
-                f"network '{net.name}' is listed twice", file=str(cfg_file), key=ref.key
-            )
-        nets.append(net)
-    return nets
 
 
 # ---------------------------------------------------------------------------
@@ -490,37 +430,6 @@ def build_curving(config: Config, model: ExportedModel, mc: ModelConfig) -> Curv
     return CurvingData(F, tuple(outs), np.array(terms))
 
 
-def steady_curving(setup: Setup, network: Network, values: np.ndarray) -> dict[str, np.ndarray]:
-    """Static equilibrium on the configured curve at every export, with the network's
-    static stiffness: ``(K0 + k0 Lm) x = F [1/R, a]``; the outputs and T-gamma there."""
-    cc = setup.config.curving
-    r = np.array([1.0 / cc.radius_m, cc.unbalanced_acceleration])
-    k0 = network.static_stiffness(values)
-    Lm = setup.location.Lm
-    vals, tg = [], []
-    for op, data in zip(setup.points, setup.curving, strict=True):
-        Ks = op.model.K + k0 * Lm
-        try:
-            x = np.linalg.solve(Ks, data.forces @ r)
-        except np.linalg.LinAlgError:
-            vals.append(np.full(len(data.outputs), np.nan))
-            tg.append(np.nan)
-            continue
-        y = (
-            np.array([(o.weights if o.weights is not None else 0.0) @ x for o in data.outputs])
-            + data.curve_terms @ r
-        )
-        vals.append(y)
-        names = [o.name for o in data.outputs]
-        tg.append(
-            sum(
-                c * y[names.index(o)] ** 2
-                for o, c in zip(cc.tgamma_outputs, cc.tgamma_coefficients, strict=True)
-            )
-        )
-    return {"values": np.array(vals), "tgamma": np.array(tg)}
-
-
 def load_operating_points(config: Config) -> list[OperatingPoint]:
     """Every export; all must have the DOFs and inputs of the first."""
     points = []
@@ -575,156 +484,6 @@ def build_track_inputs(
 # ---------------------------------------------------------------------------
 
 
-def is_stable(poles: np.ndarray, stability: StabilityConfig) -> bool:
-    """Every pole decays at least at ``min_decay_rate`` with damping >= ``min_damping_ratio``."""
-    if poles.size == 0:
-        return True
-    _, zeta = least_damped(poles)
-    return stability_margin(poles) >= stability.min_decay_rate and (
-        zeta >= stability.min_damping_ratio
-    )
-
-
-def check_summary(setup: Setup) -> dict:
-    """What ``lmopt check`` reports, as plain data."""
-    m, loc = setup.model, setup.location
-    nets = []
-    for net in setup.networks:
-        adm = net.rational()
-        nets.append(
-            {
-                "name": net.name,
-                "expression": net.expression,
-                "elements": net.element_names,
-                "states_per_device": adm.split().n_states,
-                "total_states": 2 * m.n + loc.r * adm.split().n_states,
-                "static_stiffness_N_per_m": adm.static_stiffness,
-                "admittance": str(adm),
-            }
-        )
-    adm = setup.baseline.rational(setup.baseline_values)
-    poles = physical_poles(m.M, m.C, m.K, loc, adm)
-    p, zeta = least_damped(poles)
-    points = []
-    for op in setup.points:
-        pp = physical_poles(op.model.M, op.model.C, op.model.K, loc, adm)
-        lp, lz = least_damped(pp)
-        points.append(
-            {
-                "name": op.name,
-                "speed_m_s": op.speed_m_s,
-                "stable": is_stable(pp, setup.config.stability),
-                "stability_margin_per_s": stability_margin(pp),
-                "least_damped_pole": lp,
-                "min_damping_ratio": lz,
-            }
-        )
-    return {
-        "config": str(setup.config.path),
-        "n_dofs": m.n,
-        "r_devices": loc.r,
-        "location": loc.method,
-        "devices": list(loc.device_names),
-        "inputs": setup.input_names,
-        "outputs": [{"name": o.name, "kind": o.kind, "unit": o.unit} for o in setup.outputs],
-        "networks": nets,
-        "baseline": {
-            "network": setup.baseline.name,
-            "values": dict(
-                zip(setup.baseline.element_names, setup.baseline_values.tolist(), strict=True)
-            ),
-            "poles": poles,
-            "least_damped_pole": p,
-            "stability_margin_per_s": stability_margin(poles),
-            "min_damping_ratio": zeta,
-            "stable": all(pt["stable"] for pt in points),
-            "operating_points": points,
-        },
-    }
-
-
 # ---------------------------------------------------------------------------
 # lmopt locate
 # ---------------------------------------------------------------------------
-
-LOCATE_MATRIX = {"spring": "K", "damper": "C", "inerter": "M"}
-
-
-def locate(
-    file_a: Path,
-    file_b: Path,
-    value_a: float,
-    value_b: float,
-    *,
-    element: str = "spring",
-    variables: dict[str, str] | None = None,
-    rank_tol: float = 1e-6,
-    method: str = "eig",
-) -> dict:
-    """Recover Lm = (A_b - A_a) / (value_b - value_a) from two exports and decompose it.
-
-    ``element`` says which matrix carries the change (spring: K, damper: C,
-    inerter: M); the other two must be equal in both exports, else the
-    exports differ in more than that element and an InputError says so.
-    Returns Lm, U, the eigenvalues of Lm, the relative asymmetry and the rank.
-    """
-    if element not in LOCATE_MATRIX:
-        raise InputError(
-            f"element '{element}' is not one of spring, damper, inerter", key="--element"
-        )
-    names = {"M": "M0", "C": "C0", "K": "K0", **(variables or {})}
-    mats = {}
-    for tag, f in (("a", file_a), ("b", file_b)):
-        mats[tag] = {k: read_matrix(f, names[k], key=names[k]) for k in ("M", "C", "K")}
-    changed = LOCATE_MATRIX[element]
-    for k in ("M", "C", "K"):
-        A, B = mats["a"][k], mats["b"][k]
-        if A.shape != B.shape or A.shape[0] != A.shape[1]:
-            raise InputError(
-                f"{names[k]} has shape {A.shape} in one export and {B.shape} in the other; "
-                "expected the same square matrix",
-                file=str(file_b),
-                key=names[k],
-            )
-        if k != changed:
-            diff = np.max(np.abs(B - A))
-            scale = max(np.max(np.abs(A)), 1e-300)
-            if diff > 1e-9 * scale:
-                raise InputError(
-                    f"{names[k]} differs between the exports (max |difference| {diff:.3g}, "
-                    f"{diff / scale:.2g} of its largest entry), but changing a {element} changes "
-                    f"only {names[changed]}: the exports differ in more than that element",
-                    file=str(file_b),
-                    key=names[k],
-                )
-    Lm = loc_mod.from_difference(mats["a"][changed], mats["b"][changed], value_a, value_b)
-    scale = np.max(np.abs(Lm))
-    if scale == 0.0:
-        raise InputError(
-            f"{names[changed]} is identical in both exports: the element is not in the model",
-            file=str(file_b),
-            key=names[changed],
-        )
-    asym = float(np.max(np.abs(Lm - Lm.T)) / scale)
-    if asym > 1e-8:
-        i, j = np.unravel_index(np.argmax(np.abs(Lm - Lm.T)), Lm.shape)
-        raise InputError(
-            f"the difference of {names[changed]} divided by the value change is not symmetric "
-            f"(relative asymmetry {asym:.2g} at row {i + 1}, column {j + 1}): the exports differ "
-            "in more than one device element, or the element is not a two-terminal device",
-            file=str(file_b),
-            key=names[changed],
-        )
-    w = np.linalg.eigvalsh(0.5 * (Lm + Lm.T))
-    try:
-        located = loc_mod.from_lm(Lm, method=method, rank_tol=rank_tol)
-    except InputError as exc:
-        raise exc.located(file=str(file_b), key=names[changed]) from None
-    return {
-        "Lm": Lm,
-        "U": located.U,
-        "rank": located.r,
-        "eigenvalues": w[::-1],
-        "relative_asymmetry": asym,
-        "matrix": names[changed],
-    }

@@ -12,7 +12,7 @@ from lmopt.devices.admittance import Admittance
 from lmopt.devices.grammar import parse_expression
 from lmopt.devices.networks import network_from_mapping
 from lmopt.errors import InputError
-from lmopt.model.setup import network_catalogue, read_network_file
+from lmopt.io.network_files import network_catalogue, read_network_file
 
 ROOT = Path(__file__).resolve().parents[2]
 S_TEST = np.array([0.3 + 2.0j, -1.0 + 15.0j, 40.0j, 7.0 - 120.0j, 2.0 + 0.5j, 1e3j])

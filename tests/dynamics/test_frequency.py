@@ -24,7 +24,7 @@ from lmopt.dynamics.frequency import (
 )
 from lmopt.dynamics.laplace import transfer
 from lmopt.dynamics.statespace import Output
-from lmopt.model.setup import network_catalogue
+from lmopt.io.network_files import network_catalogue
 from lmopt.railway.vehicle import DOF_NAMES, build_vehicle, wheelset_delays
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -23,8 +23,8 @@ from lmopt.dynamics.stability import (
     least_damped_pole,
 )
 from lmopt.dynamics.statespace import physical_poles
+from lmopt.io.network_files import network_catalogue
 from lmopt.model.location import from_v
-from lmopt.model.setup import network_catalogue
 from lmopt.railway.vehicle import build_vehicle
 
 ROOT = Path(__file__).resolve().parents[2]

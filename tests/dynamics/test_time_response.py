@@ -19,8 +19,8 @@ from lmopt.dynamics.time_response import (
     simulate_fast,
     step_response_fast,
 )
+from lmopt.io.network_files import network_catalogue
 from lmopt.model.location import from_v
-from lmopt.model.setup import network_catalogue
 from lmopt.railway.vehicle import build_vehicle, wheelset_delays
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -15,8 +15,9 @@ from lmopt.cli.main import main
 from lmopt.config.load import load_config
 from lmopt.dynamics.laplace import transfer
 from lmopt.dynamics.statespace import Output, assemble
+from lmopt.io.network_files import network_catalogue
 from lmopt.model.location import from_v
-from lmopt.model.setup import network_catalogue, prepare
+from lmopt.model.setup import prepare
 
 ROOT = Path(__file__).resolve().parents[2]
 W = np.array([1.0, -1.0])

@@ -10,7 +10,7 @@ import pytest
 
 from lmopt.config.load import load_config
 from lmopt.model.setup import prepare
-from lmopt.optimise.run import make_evaluator
+from lmopt.optimise.terms import make_evaluator
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -56,8 +56,8 @@ def test_evaluator_fast_stability_equals_dense_on_a_flexible_vehicle():
     from lmopt.dynamics.stability import StabilityPrecompute
     from lmopt.dynamics.statespace import Output
     from lmopt.examples.testmodels import flexible_vehicle
+    from lmopt.io.network_files import network_catalogue
     from lmopt.model.location import from_v
-    from lmopt.model.setup import network_catalogue
     from lmopt.optimise.costs import DesignModel, TrackRmsCost, WeightedCost
     from lmopt.optimise.problem import DesignEvaluator
     from lmopt.railway.track import erri_b176
@@ -105,9 +105,10 @@ def test_evaluator_fast_stability_equals_dense_on_a_flexible_vehicle():
 def test_stored_poles_are_all_physical_poles_even_with_fast_stability(monkeypatch):
     """Large models use the fast stability check; the stored poles must still be complete."""
     import lmopt.optimise.run as oj
+    import lmopt.optimise.terms as terms
     from lmopt.dynamics.statespace import physical_poles
 
-    monkeypatch.setattr(oj, "FAST_STABILITY_MIN_DOFS", 1)  # fast path on the 17-DOF vehicle
+    monkeypatch.setattr(terms, "FAST_STABILITY_MIN_DOFS", 1)  # fast path on the 17-DOF vehicle
     setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
     net = setup.networks[0]
     r = oj.optimise_network(setup, net, quick=True)

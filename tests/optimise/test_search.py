@@ -17,7 +17,8 @@ from lmopt.config.load import load_config
 from lmopt.io.results import read_results
 from lmopt.model.setup import prepare
 from lmopt.optimise.problem import DesignEvaluator
-from lmopt.optimise.run import baseline_cost, build_cost, design_model
+from lmopt.optimise.search import baseline_cost
+from lmopt.optimise.terms import build_cost, design_model
 
 ROOT = Path(__file__).resolve().parents[2]
 

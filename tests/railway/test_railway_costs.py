@@ -18,10 +18,13 @@ from lmopt.dynamics.laplace import transfer
 from lmopt.dynamics.statespace import Output, assemble, physical_poles
 from lmopt.examples.writers import write_vehicle
 from lmopt.io.results import read_results
+from lmopt.model.locate import locate
 from lmopt.model.location import from_v
-from lmopt.model.setup import locate, prepare
+from lmopt.model.setup import prepare
 from lmopt.optimise.costs import DesignModel, TrackRmsCost
-from lmopt.optimise.run import baseline_cost, critical_speed, make_evaluator
+from lmopt.optimise.reports import critical_speed
+from lmopt.optimise.search import baseline_cost
+from lmopt.optimise.terms import make_evaluator
 from lmopt.railway.track import erri_b176, synthesise_track
 from lmopt.railway.vehicle import VehicleParameters, build_vehicle
 from lmopt.railway.vehicle import critical_speed as bisect_critical_speed
@@ -265,7 +268,7 @@ def test_constraint_is_enforced_and_critical_speed_stored(tmp_path):
 
 def test_curving_report_matches_the_vehicles_own_solver():
     """lmopt's generic static solve (exported rows only) vs the contact-law solver."""
-    from lmopt.model.setup import steady_curving as lm_curving
+    from lmopt.optimise.reports import steady_curving as lm_curving
     from lmopt.railway.vehicle import steady_curving as own_curving
 
     setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))

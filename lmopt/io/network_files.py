@@ -1,0 +1,67 @@
+"""Network files: read one, build the catalogue of a config's network paths, resolve names."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from lmopt.config.load import (
+    NetworkRef,
+    read_yaml,
+)
+from lmopt.devices.networks import Network, network_from_mapping
+from lmopt.errors import InputError, one_of
+
+
+def read_network_file(path: Path) -> Network:
+    """One network definition file (YAML) -> :class:`Network`."""
+    data, _ = read_yaml(path, what="network")
+    return network_from_mapping(data, source=str(path), name=path.stem)
+
+
+def network_catalogue(paths: Sequence[Path]) -> dict[str, Network]:
+    """Every network in the ``*.yaml`` files of ``paths``; the first folder wins a name."""
+    found: dict[str, Network] = {}
+    for folder in paths:
+        if not Path(folder).is_dir():
+            continue
+        for f in sorted(Path(folder).glob("*.y*ml")):
+            net = read_network_file(f)
+            found.setdefault(net.name, net)
+    return found
+
+
+def resolve_networks(
+    refs: Sequence[NetworkRef], paths: Sequence[Path], cfg_file: Path
+) -> list[Network]:
+    catalogue: dict[str, Network] | None = None
+    nets: list[Network] = []
+    for ref in refs:
+        if ref.inline is not None:
+            try:
+                net = network_from_mapping(ref.inline, source=str(cfg_file))
+            except InputError as exc:
+                key = f"{ref.key}.{exc.key}" if exc.key else ref.key
+                raise InputError(exc.message, file=exc.file, key=key) from None
+        elif ref.file is not None:
+            if not ref.file.is_file():
+                raise InputError("network file not found", file=str(ref.file), key=ref.key)
+            net = read_network_file(ref.file)
+        else:
+            if catalogue is None:
+                catalogue = network_catalogue(paths)
+            if ref.name not in catalogue:
+                where = ", ".join(str(p) for p in paths)
+                raise InputError(
+                    f"no network named '{ref.name}' in {where}; "
+                    f"expected {one_of(ref.name or '', catalogue)}",
+                    file=str(cfg_file),
+                    key=ref.key,
+                )
+            net = catalogue[ref.name]
+        if any(n.name == net.name for n in nets):
+            raise InputError(
+                f"network '{net.name}' is listed twice", file=str(cfg_file), key=ref.key
+            )
+        nets.append(net)
+    return nets

@@ -1,0 +1,75 @@
+"""Quantities reported, not optimised, for the baseline and each optimum.
+
+Steady curving, per-operating-point stability and cost, and the critical speed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lmopt.devices.networks import Network
+from lmopt.model.setup import Setup
+from lmopt.optimise.terms import make_evaluator
+
+
+def steady_curving(setup: Setup, network: Network, values: np.ndarray) -> dict[str, np.ndarray]:
+    """Static equilibrium on the configured curve at every export, with the network's
+    static stiffness: ``(K0 + k0 Lm) x = F [1/R, a]``; the outputs and T-gamma there."""
+    cc = setup.config.curving
+    r = np.array([1.0 / cc.radius_m, cc.unbalanced_acceleration])
+    k0 = network.static_stiffness(values)
+    Lm = setup.location.Lm
+    vals, tg = [], []
+    for op, data in zip(setup.points, setup.curving, strict=True):
+        Ks = op.model.K + k0 * Lm
+        try:
+            x = np.linalg.solve(Ks, data.forces @ r)
+        except np.linalg.LinAlgError:
+            vals.append(np.full(len(data.outputs), np.nan))
+            tg.append(np.nan)
+            continue
+        y = (
+            np.array([(o.weights if o.weights is not None else 0.0) @ x for o in data.outputs])
+            + data.curve_terms @ r
+        )
+        vals.append(y)
+        names = [o.name for o in data.outputs]
+        tg.append(
+            sum(
+                c * y[names.index(o)] ** 2
+                for o, c in zip(cc.tgamma_outputs, cc.tgamma_coefficients, strict=True)
+            )
+        )
+    return {"values": np.array(vals), "tgamma": np.array(tg)}
+
+
+def critical_speed(speeds: np.ndarray, max_real: np.ndarray) -> float:
+    """Speed (m/s) where the least damped pole's real part crosses 0, between exports.
+
+    Linear interpolation of ``max Re(pole)`` (1/s) against speed between the two
+    adjacent exports (sorted by speed) where it changes sign from negative to
+    non-negative. NaN when it does not cross within the exports' speed range
+    (stable at every export, or unstable already at the slowest).
+    """
+    order = np.argsort(speeds)
+    v, r = np.asarray(speeds, float)[order], np.asarray(max_real, float)[order]
+    for i in range(v.size - 1):
+        if r[i] < 0.0 <= r[i + 1]:
+            return float(v[i] + (0.0 - r[i]) * (v[i + 1] - v[i]) / (r[i + 1] - r[i]))
+    return float("nan")
+
+
+def point_report(setup: Setup, network: Network, values: np.ndarray) -> dict[str, np.ndarray]:
+    """Per operating point: speed, least damped real part (1/s) and cost, for the results."""
+    ev = make_evaluator(setup, network)
+    speeds, max_real, costs = [], [], []
+    for point, (_, _, pev) in zip(setup.points, ev.points, strict=True):
+        out = pev.evaluate(values)
+        speeds.append(np.nan if point.speed_m_s is None else point.speed_m_s)
+        max_real.append(-out.margin)
+        costs.append(out.cost if out.feasible else np.nan)
+    return {
+        "point_speed_m_s": np.array(speeds),
+        "point_max_real_per_s": np.array(max_real),
+        "point_cost": np.array(costs),
+    }

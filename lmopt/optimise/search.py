@@ -1,0 +1,184 @@
+"""Search of one network: global then local stages from the baseline, and its record."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from lmopt.config.load import StageConfig
+from lmopt.devices.networks import Network
+from lmopt.dynamics.laplace import transfer
+from lmopt.errors import InputError
+from lmopt.io import results as res
+from lmopt.model.setup import Setup
+from lmopt.optimise.algorithms import SearchProblem, run_stage
+from lmopt.optimise.costs import (
+    TimeCost,
+    TrackRmsCost,
+    WeightedCost,
+)
+from lmopt.optimise.problem import OperatingPointsEvaluator
+from lmopt.optimise.terms import (
+    RESPONSE_F_HZ,
+    ElementPlan,
+    design_model,
+    make_evaluator,
+)
+
+QUICK_EVALS = (80, 60)
+
+
+QUICK_TIME_S = 10.0
+
+
+def network_seed(master: int, name: str) -> int:
+    """A per-network seed from the master seed and the network's name (order independent)."""
+    digest = hashlib.sha256(f"{master}:{name}".encode()).digest()
+    return int.from_bytes(digest[:4], "little")
+
+
+def _quick(stage: StageConfig | None, evals: int) -> StageConfig | None:
+    if stage is None:
+        return None
+    return replace(
+        stage,
+        max_evaluations=min(stage.max_evaluations, evals),
+        max_time_s=min(stage.max_time_s, QUICK_TIME_S),
+    )
+
+
+def response_of(setup: Setup, cost: WeightedCost, network: Network, values: np.ndarray):
+    """Frequencies (Hz) and the complex response of the cost's first output to its first input."""
+    term = cost.terms[0]
+    f = getattr(term, "f_hz", None)
+    f = RESPONSE_F_HZ if f is None or isinstance(term, TimeCost) else f
+    if isinstance(term, TrackRmsCost):
+        H = term.response_on(design_model(setup), network, values, f)
+        return f, H[:, 0, 0]
+    s = 2j * np.pi * f
+    m = setup.model
+    out = setup.outputs[term.outputs[0]]
+    H = transfer(
+        m.M,
+        m.C,
+        m.K,
+        setup.B[:, [term.inputs[0]]],
+        setup.location.U,
+        network.admittance(s, values),
+        s,
+        [out],
+    )
+    return f, H[:, 0, 0]
+
+
+def baseline_cost(setup: Setup) -> float:
+    """Cost of the baseline design (aggregated over the operating points).
+
+    Raises InputError if the baseline is not stable at every operating point:
+    improvements cannot be measured against it. Constraints are not applied to
+    the baseline (a baseline may well exceed a deflection limit the optimum must meet).
+    """
+    ev = make_evaluator(setup, setup.baseline, constraints=False)
+    ev.check(setup.baseline_values)
+    out = ev.evaluate(setup.baseline_values)
+    if not out.feasible:
+        vals = ", ".join(
+            f"{n}={v:.4g}"
+            for n, v in zip(setup.baseline.element_names, setup.baseline_values, strict=True)
+        )
+        raise InputError(
+            f"the baseline design {setup.baseline.name} ({vals}) is {out.message}: stability "
+            f"margin {out.margin:.4g} 1/s, min damping ratio {out.min_damping_ratio:.4g} "
+            f"(required {setup.config.stability.min_decay_rate:g} 1/s and "
+            f"{setup.config.stability.min_damping_ratio:g}); improvements cannot be measured "
+            "against it. Choose a stable baseline or check the base model",
+            file=str(setup.config.path),
+            key="baseline",
+        )
+    return out.cost
+
+
+@dataclass
+class SearchOutcome:
+    """Every evaluation of one search, the stages run and the final status."""
+
+    values: list[np.ndarray]
+    costs: np.ndarray
+    feasible: np.ndarray
+    stages: list[res.StageResult]
+    status: str
+    message: str
+
+    @property
+    def best(self) -> int:
+        return int(np.argmin(self.costs))
+
+
+def search(
+    setup: Setup,
+    evaluator: OperatingPointsEvaluator,
+    plan: ElementPlan,
+    seed: int,
+    *,
+    quick: bool = False,
+) -> SearchOutcome:
+    """The configured global then local stages over ``plan``'s free elements, in log10."""
+    opt = setup.config.optimisation
+    hist_v: list[np.ndarray] = []
+    hist_c: list[float] = []
+    hist_f: list[bool] = []
+
+    def values_of(z: np.ndarray) -> np.ndarray:
+        v = plan.start.copy()
+        v[plan.free] = 10.0 ** np.asarray(z)
+        return v
+
+    def objective(z: np.ndarray) -> float:
+        v = values_of(z)
+        ev = evaluator.evaluate(v)
+        hist_v.append(v)
+        hist_c.append(ev.cost)
+        hist_f.append(ev.feasible)
+        return ev.cost
+
+    stages: list[res.StageResult] = []
+    if plan.free.size == 0:
+        objective(np.zeros(0))
+        status, message = "converged", "no free elements: evaluated at the given values"
+    else:
+        lo = np.log10(plan.lower[plan.free])
+        hi = np.log10(plan.upper[plan.free])
+        problem = SearchProblem(objective, lo, hi)
+        z = np.clip(np.log10(plan.start[plan.free]), lo, hi)
+        g = opt.global_stage
+        loc = opt.local_stage
+        if quick:
+            g, loc = _quick(g, QUICK_EVALS[0]), _quick(loc, QUICK_EVALS[1])
+        status, message = "converged", ""
+        for label, stage in (("global", g), ("local", loc)):
+            if stage is None:
+                continue
+            out = run_stage(stage, problem, z, seed)
+            z = out.best_z
+            stages.append(
+                res.StageResult(
+                    label,
+                    out.algorithm,
+                    out.status,
+                    out.message,
+                    values_of(out.best_z),
+                    out.best_f,
+                    out.n_evaluations,
+                    out.wall_s,
+                )
+            )
+            status, message = out.status, f"{label} {out.algorithm}: {out.message}"
+    out = SearchOutcome(
+        hist_v, np.array(hist_c), np.array(hist_f, dtype=bool), stages, status, message
+    )
+    if not out.feasible[out.best]:
+        out.status = "infeasible"
+        out.message = "no stable design found within the bounds: " + message
+    return out

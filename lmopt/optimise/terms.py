@@ -1,0 +1,337 @@
+"""Cost terms and evaluators built from the configuration, per operating point."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lmopt.config.load import Config, CostConfig
+from lmopt.devices.networks import Network
+from lmopt.errors import InputError
+from lmopt.model.setup import OperatingPoint, Setup
+from lmopt.optimise.costs import (
+    CostTerm,
+    DesignModel,
+    H2Cost,
+    PsdRmsCost,
+    TimeCost,
+    TrackRmsCost,
+    TrackWearCost,
+    WeightedCost,
+)
+from lmopt.optimise.problem import DesignEvaluator, OperatingPointsEvaluator
+
+RESPONSE_F_HZ = np.logspace(-1, 2, 300)
+
+
+def design_model(setup: Setup, point: OperatingPoint | None = None) -> DesignModel:
+    """The fixed part of the evaluation at one operating point (default: the first)."""
+    point = point or setup.points[0]
+    m = point.model
+    outputs = setup.point_outputs[setup.points.index(point)]
+    B = m.B[:, setup.input_indices]
+    return DesignModel(
+        m.M,
+        m.C,
+        m.K,
+        B,
+        setup.location,
+        outputs,
+        tuple(setup.input_names),
+        tuple(setup.input_indices),
+    )
+
+
+def _input(setup: Setup, name: str, cc: CostConfig) -> int:
+    names = setup.input_names
+    if name not in names:
+        raise InputError(
+            f"cost input '{name}' is not one of the selected inputs {names}",
+            file=str(setup.config.path),
+            key=f"{cc.key}.inputs",
+        )
+    return names.index(name)
+
+
+def _psd_table(path: Path, key: str, f: np.ndarray) -> np.ndarray:
+    from lmopt.io.matrices import read_matrix
+
+    tab = read_matrix(path, None, key=key)
+    if tab.shape[1] != 2 or tab.shape[0] < 2:
+        raise InputError("expected two columns: f_hz, psd", file=str(path), key=key)
+    fh, S = tab[:, 0], tab[:, 1]
+    if np.any(np.diff(fh) <= 0) or np.any(fh <= 0) or np.any(S < 0):
+        raise InputError(
+            "expected increasing positive frequencies and non-negative PSD values",
+            file=str(path),
+            key=key,
+        )
+    if f[0] < fh[0] or f[-1] > fh[-1]:
+        raise InputError(
+            f"the table covers {fh[0]:g}-{fh[-1]:g} Hz but the cost needs {f[0]:g}-{f[-1]:g} Hz",
+            file=str(path),
+            key=key,
+        )
+    return np.exp(np.interp(np.log(f), np.log(fh), np.log(np.maximum(S, 1e-300))))
+
+
+def _spatial_psd(setup: Setup):
+    """The configured spatial alignment PSD, a function of wavenumber (rad/m)."""
+    from lmopt.railway import track as trk
+
+    spec = setup.config.track.spectrum
+    if spec is None:
+        return None
+    if spec["type"] == "erri_b176":
+        return lambda om: trk.erri_b176(om, spec["level"])
+    if spec["type"] == "fra":
+        return lambda om: trk.fra_alignment(om, spec["class"])
+    if spec["type"] == "power_law":
+        return lambda om: trk.power_law(om, spec["A"], spec["cutoff"])
+    try:
+        return trk.psd_table(spec["file"])
+    except InputError as exc:
+        raise exc.located(file=str(spec["file"]), key="track.spectrum.file") from None
+
+
+def _engine(setup: Setup) -> dict:
+    """How frequency-domain terms solve: the configured method, the baseline as reference."""
+    return {
+        "method": setup.config.optimisation.frequency_method,
+        "Y_ref": setup.baseline.rational(setup.baseline_values),
+    }
+
+
+FAST_STABILITY_MIN_DOFS = 50
+"""Models with at least this many DOFs get the fast stability precompute (below it dense
+eigenvalues per candidate are cheaper than any precompute)."""
+
+
+def fast_stability(setup: Setup, point: OperatingPoint):
+    """The certified fast stability precompute of one export (None for small models)."""
+    key = ("stability", point.name)
+    if key not in setup.cache:
+        m = point.model
+        sp = None
+        if m.n >= FAST_STABILITY_MIN_DOFS:
+            from lmopt.dynamics.stability import StabilityPrecompute
+
+            sp = StabilityPrecompute(m.M, m.C, m.K, setup.location)
+        setup.cache[key] = sp
+    return setup.cache[key]
+
+
+def build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm:
+    """One cost term at one operating point (built once per setup: terms do not depend on
+    the network, and their frequency precomputes are reused by every network)."""
+    key = ("term", point.name, cc.key, setup.config.optimisation.frequency_method)
+    if key not in setup.cache:
+        setup.cache[key] = _build_term(setup, point, cc)
+    return setup.cache[key]
+
+
+def _build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm:
+    dm = design_model(setup, point)
+    out_index = {o.name: i for i, o in enumerate(setup.outputs)}
+    p = cc.params
+    outs = [out_index[o] for o in p["outputs"]]
+    if cc.type == "h2":
+        W = {_input(setup, k, cc): v for k, v in p["inputs"].items()}
+        return H2Cost(dm, outs, W)
+    if cc.type == "psd_rms":
+        f = np.logspace(np.log10(p["f_min_hz"]), np.log10(p["f_max_hz"]), p["n_frequencies"])
+        spectra = {}
+        for k, spec in p["inputs"].items():
+            j = _input(setup, k, cc)
+            if "constant" in spec:
+                spectra[j] = np.full(f.size, spec["constant"])
+            else:
+                spectra[j] = _psd_table(spec["table"], f"{cc.key}.inputs.{k}.table", f)
+        return PsdRmsCost(dm, outs, spectra, f, **_engine(setup))
+    if cc.type in ("track_rms", "track_wear"):
+        from lmopt.railway.track import read_track_csv
+
+        tc = setup.config.track
+        f = np.logspace(np.log10(p["f_min_hz"]), np.log10(p["f_max_hz"]), p["n_frequencies"])
+        geometry = None
+        if p["domain"] == "time":
+            if tc.geometry is None:
+                raise InputError(
+                    "a time-domain track cost needs 'track.geometry' (a CSV of distance_m, "
+                    "alignment_m)",
+                    file=str(setup.config.path),
+                    key=f"{cc.key}.domain",
+                )
+            try:
+                geometry = read_track_csv(tc.geometry)
+            except InputError as exc:
+                raise exc.located(file=str(tc.geometry), key="track.geometry") from None
+        elif tc.spectrum is None:
+            raise InputError(
+                "a frequency-domain track cost needs 'track.spectrum'",
+                file=str(setup.config.path),
+                key=f"{cc.key}.domain",
+            )
+        cls, head = TrackRmsCost, (dm, outs)
+        if cc.type == "track_wear":
+            cls, head = TrackWearCost, (dm, outs, p["coefficients"])
+        return cls(
+            *head,
+            point.model.B,
+            setup.track_inputs,
+            setup.track_velocity_inputs,
+            tc.positions_m,
+            point.speed_m_s,
+            weighting=p["weighting"],
+            spectrum=_spatial_psd(setup) if geometry is None else None,
+            f_hz=f,
+            geometry=geometry,
+            dt_s=p["dt_s"],
+            **_engine(setup),
+        )
+    ((k, amp),) = p["inputs"].items()
+    samples = None
+    if p["signal"]["kind"] == "file":
+        samples = _signal_file(p["signal"]["path"], f"{cc.key}.signal.file")
+    return TimeCost(
+        dm,
+        outs,
+        _input(setup, k, cc),
+        amp,
+        p["signal"],
+        p["metric"],
+        p["duration_s"],
+        p["dt_s"],
+        p["settling_band"],
+        samples,
+    )
+
+
+def build_cost(
+    setup: Setup,
+    point: OperatingPoint | None = None,
+    term_weights: tuple[float, ...] | None = None,
+) -> WeightedCost:
+    """The weighted cost the configuration describes, at one operating point (default: first)."""
+    opt = setup.config.optimisation
+    if opt is None:
+        raise InputError(
+            "the configuration has no 'optimisation' section", file=str(setup.config.path)
+        )
+    point = point or setup.points[0]
+    terms = tuple(build_term(setup, point, cc) for cc in opt.costs)
+    weights = term_weights if term_weights is not None else tuple(c.weight for c in opt.costs)
+    return WeightedCost(terms, tuple(weights))
+
+
+def build_all_terms(setup: Setup) -> None:
+    """Build every cost, constraint and report term at every operating point (bad input
+    such as a missing spectrum table or geometry file is reported now, not mid-run)."""
+    opt = setup.config.optimisation
+    if opt is None:
+        return
+    for point in setup.points:
+        for cc in [*opt.costs, *(k.cost for k in opt.constraints), *opt.report]:
+            build_term(setup, point, cc)
+
+
+def make_evaluator(
+    setup: Setup,
+    network: Network,
+    *,
+    constraints: bool = True,
+    term_weights: tuple[float, ...] | None = None,
+    cost_terms: list[CostConfig] | None = None,
+) -> OperatingPointsEvaluator:
+    """Cost, constraints and stability of ``network`` at every operating point.
+
+    ``term_weights`` replaces the configured weights of the cost terms (Pareto
+    sweeps); ``cost_terms`` replaces the terms themselves (reported quantities).
+    """
+    opt = setup.config.optimisation
+    if opt is None:
+        raise InputError(
+            "the configuration has no 'optimisation' section", file=str(setup.config.path)
+        )
+    points = []
+    for point in setup.points:
+        cons = [(build_term(setup, point, k.cost), k.max) for k in opt.constraints]
+        if not constraints:
+            cons = []
+        ev = DesignEvaluator(
+            design_model(setup, point),
+            network,
+            build_cost(setup, point, term_weights)
+            if cost_terms is None
+            else WeightedCost(
+                tuple(build_term(setup, point, cc) for cc in cost_terms),
+                tuple(1.0 for _ in cost_terms),
+            ),
+            setup.config.stability,
+            cons,
+            fast_stability(setup, point),
+        )
+        points.append((point.name, point.weight, ev))
+    return OperatingPointsEvaluator(points, setup.config.aggregate)
+
+
+def _signal_file(path: Path, key: str) -> tuple[np.ndarray, np.ndarray]:
+    from lmopt.io.matrices import read_matrix
+
+    tab = read_matrix(path, None, key=key)
+    if tab.shape[1] != 2 or tab.shape[0] < 2 or np.any(np.diff(tab[:, 0]) <= 0):
+        raise InputError(
+            "expected two columns t_s, u with increasing times", file=str(path), key=key
+        )
+    return tab[:, 0], tab[:, 1]
+
+
+@dataclass(frozen=True)
+class ElementPlan:
+    """Which elements are free, their bounds, and the values of the fixed ones."""
+
+    start: np.ndarray  # full value vector: defaults, fixed values in place
+    free: np.ndarray  # indices of free elements
+    lower: np.ndarray  # bounds of all elements (SI units)
+    upper: np.ndarray
+
+
+def element_plan(config: Config, network: Network) -> ElementPlan:
+    """Free/fixed elements and bounds for one network (network file, then config overrides)."""
+    opt = config.optimisation
+    names = network.element_names
+    start = network.defaults
+    lower = np.array([e.lower for e in network.elements])
+    upper = np.array([e.upper for e in network.elements])
+    fixed = np.zeros(len(names), dtype=bool)
+    layers = [("optimisation", opt.common)]
+    if network.name in opt.per_network:
+        layers.append((f"optimisation.per_network.{network.name}", opt.per_network[network.name]))
+    for key, ov in layers:
+        for nm, val in ov.fixed.items():
+            if nm not in names:
+                if key == "optimisation":
+                    continue  # common settings apply to the networks that have the element
+                raise InputError(
+                    f"network {network.name} has no element '{nm}'; elements: {names}",
+                    file=str(config.path),
+                    key=f"{key}.fixed",
+                )
+            i = names.index(nm)
+            fixed[i] = True
+            if val is not None:
+                start[i] = val
+        for nm, (lo, hi) in ov.bounds.items():
+            if nm not in names:
+                if key == "optimisation":
+                    continue
+                raise InputError(
+                    f"network {network.name} has no element '{nm}'; elements: {names}",
+                    file=str(config.path),
+                    key=f"{key}.bounds",
+                )
+            i = names.index(nm)
+            lower[i], upper[i] = lo, hi
+    return ElementPlan(start, np.flatnonzero(~fixed), lower, upper)
