@@ -13,6 +13,7 @@ from lmopt.cli.check import check
 from lmopt.cli.compare import compare
 from lmopt.cli.example import example
 from lmopt.cli.locate import locate
+from lmopt.cli.logs import configure_logging
 from lmopt.cli.networks import networks
 from lmopt.cli.optimise import optimise
 from lmopt.cli.track import track
@@ -20,9 +21,17 @@ from lmopt.cli.track import track
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="lmopt")
-def main() -> None:
+@click.option("-v", "--verbose", count=True, help="More detail on stderr (repeatable).")
+@click.option("-q", "--quiet", count=True, help="Only warnings and errors on stderr.")
+def main(verbose: int, quiet: int) -> None:
     """Find the best passive suspension network (springs, dampers, inerters) and its
-    element values inside a large linear model, by the Location Matrix method."""
+    element values inside a large linear model, by the Location Matrix method.
+
+    \b
+    Exit status: 0 success; 1 some network failed or found no stable design (the
+    others are written); 2 bad input (one paragraph on stderr, nothing written);
+    130 interrupted (finished networks are kept)."""
+    configure_logging(verbose - quiet)
 
 
 main.add_command(check)

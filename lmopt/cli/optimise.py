@@ -65,7 +65,6 @@ def optimise(
     bad input.
     """
     import os
-    import time
 
     from lmopt.optimise.run import check_results_file, run, validate
 
@@ -78,15 +77,6 @@ def optimise(
             key="--output-dir",
         )
     jobs = jobs or os.cpu_count() or 1
-    tty = sys.stderr.isatty()
-
-    def log(msg: str) -> None:
-        if tty:
-            click.echo(f"  {msg}", err=True)
-        else:
-            stamp = time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime())
-            click.echo(f"{stamp} lmopt: {msg}", err=True)
-
     if pareto_network is not None and pareto is None:
         raise InputError("--pareto-network needs --pareto N", key="--pareto-network")
     setups = validate(list(configs))
@@ -114,7 +104,6 @@ def optimise(
         check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
     summaries = []
     for setup in setups:
-        log(f"{setup.config.name}: {len(setup.networks)} networks, jobs {jobs}")
         summaries.append(
             run(
                 setup,
@@ -123,7 +112,6 @@ def optimise(
                 quick=quick,
                 resume=resume,
                 overwrite=overwrite,
-                log=log,
                 pareto=sweeps.get(setup.config.name),
             )
         )

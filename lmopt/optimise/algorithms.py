@@ -66,6 +66,7 @@ class _Tracker:
     problem: SearchProblem
     max_evals: int
     max_time_s: float
+    progress: Callable[[int, float, bool], None] | None = None
     start: float = field(default_factory=time.perf_counter)
     n: int = 0
     best_f: float = np.inf
@@ -79,14 +80,25 @@ class _Tracker:
         self.n += 1
         if f < self.best_f:
             self.best_f, self.best_z = f, z.copy()
+        if self.progress is not None:
+            self.progress(self.n, self.best_f, False)
         return f
 
 
 def run_stage(
-    stage: StageConfig, problem: SearchProblem, z0: np.ndarray, seed: int
+    stage: StageConfig,
+    problem: SearchProblem,
+    z0: np.ndarray,
+    seed: int,
+    progress: Callable[[int, float, bool], None] | None = None,
 ) -> StageOutcome:
-    """Run one stage from ``z0`` with the stage's algorithm and budgets."""
-    tr = _Tracker(problem, stage.max_evaluations, stage.max_time_s)
+    """Run one stage from ``z0`` with the stage's algorithm and budgets.
+
+    ``progress(n_evaluations, best_f, final)``, when given, is called after every
+    evaluation and once at the end (``final=True``); it must be cheap (see
+    :func:`lmopt.optimise.progress.stage_reporter`, which throttles).
+    """
+    tr = _Tracker(problem, stage.max_evaluations, stage.max_time_s, progress)
     z0 = np.clip(np.asarray(z0, dtype=float), problem.lower, problem.upper)
     algo = stage.algorithm
     try:
@@ -100,6 +112,8 @@ def run_stage(
         f = float(problem.objective(z0))
         tr.n += 1
         tr.best_f, tr.best_z = f, z0
+    if progress is not None:
+        progress(tr.n, tr.best_f, True)
     return StageOutcome(
         algorithm=algo,
         status=status,

@@ -51,7 +51,7 @@ def pareto_sweep(
         ev = make_evaluator(
             setup, network, term_weights=((1 - w) / base_terms[0], w / base_terms[1])
         )
-        out = search(setup, ev, plan, seed, quick=quick)
+        out = search(setup, ev, plan, seed, quick=quick, name=f"{network.name} pareto w={w:.3g}")
         best = out.values[out.best]
         front.append([te.evaluate(best).cost for te in term_evals])
         vals.append(best)

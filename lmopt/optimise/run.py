@@ -15,14 +15,16 @@ cut-off can depend on machine load).
 
 from __future__ import annotations
 
+import logging
 import os
 import shlex
+import signal
 import sys
 import time
-from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -33,6 +35,7 @@ from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.model.setup import Setup, prepare
 from lmopt.optimise.pareto import pareto_sweep
+from lmopt.optimise.progress import forward_worker_records, worker_logging
 from lmopt.optimise.reports import critical_speed, point_report, steady_curving
 from lmopt.optimise.search import baseline_cost, network_seed, response_of, search
 from lmopt.optimise.terms import (
@@ -46,6 +49,8 @@ from lmopt.optimise.terms import (
 # Building the problem
 # ---------------------------------------------------------------------------
 
+LOG = logging.getLogger("lmopt")
+
 
 # ---------------------------------------------------------------------------
 # One network
@@ -53,6 +58,12 @@ from lmopt.optimise.terms import (
 
 
 _WORKER_SETUPS: dict[str, Setup] = {}
+
+
+def _init_worker(records: Any, level: int) -> None:
+    """Worker start: ignore Ctrl-C (the parent handles it), log through the parent."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    worker_logging(records, level)
 
 
 def _worker(
@@ -181,7 +192,6 @@ def run(
     quick: bool = False,
     resume: bool = False,
     overwrite: bool = False,
-    log: Callable[[str], None] = lambda _m: None,
     pareto: tuple[str, int] | None = None,
 ) -> RunSummary:
     """Optimise every network of one configuration and write the results file.
@@ -210,8 +220,9 @@ def run(
             overwrite=True,
         )
     todo = [n for n in setup.networks if n.name not in skipped]
+    LOG.info(f"{config.name}: {len(setup.networks)} networks, jobs {jobs}")
     for name in sorted(skipped):
-        log(f"{config.name} {name}: already complete in {path.name}, skipped")
+        LOG.info(f"{config.name} {name}: already complete in {path.name}, skipped")
     done: list[dict] = []
 
     def finish(r: res.NetworkResult) -> None:
@@ -222,49 +233,54 @@ def run(
             if not np.isfinite(r.improvement_pct)
             else f" ({r.improvement_pct:+.2f}% vs baseline)"
         )
-        log(
+        LOG.info(
             f"{config.name} {r.name}: {r.status}, cost {r.best_cost:.6g} {r.cost_unit}{imp}, "
-            f"{r.n_evaluations} evaluations, {r.wall_s:.1f} s"
+            f"{r.n_evaluations} evaluations, {r.wall_s:.1f} s",
+            extra={"finished": f"{config.name}/{r.name}"},
         )
 
     if jobs <= 1 or len(todo) <= 1:
         for net in todo:
-            log(f"{config.name} {net.name}: running")
+            LOG.info(f"{config.name} {net.name}: running")
             finish(optimise_network(setup, net, quick=quick, pareto=sweep(net.name)))
     else:
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
             os.environ.setdefault(var, "1")
         import multiprocessing as mp
-        import signal
 
         # workers ignore Ctrl-C (it reaches the whole process group): the parent handles it
         # and ends them, so they neither print tracebacks nor finish their networks first
-        with ProcessPoolExecutor(
-            max_workers=jobs,
-            mp_context=mp.get_context("spawn"),
-            initializer=signal.signal,
-            initargs=(signal.SIGINT, signal.SIG_IGN),
-        ) as pool:
-            pending = {}
-            for net in todo:
-                fut = pool.submit(
-                    _worker, str(config.path), net.name, quick, config.sha256, sweep(net.name)
-                )
-                pending[fut] = net.name
-                log(f"{config.name} {net.name}: queued")
-            try:
-                while pending:
-                    finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                    for fut in finished:
-                        pending.pop(fut)
-                        finish(fut.result())
-            except BaseException:
-                for fut in pending:
-                    fut.cancel()
-                for proc in list((getattr(pool, "_processes", None) or {}).values()):
-                    proc.terminate()  # the results of running networks are not wanted
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
+        records = mp.get_context("spawn").Queue()
+        listener = forward_worker_records(records)
+        try:
+            with ProcessPoolExecutor(
+                max_workers=jobs,
+                mp_context=mp.get_context("spawn"),
+                initializer=_init_worker,
+                initargs=(records, logging.getLogger("lmopt").getEffectiveLevel()),
+            ) as pool:
+                pending = {}
+                for net in todo:
+                    fut = pool.submit(
+                        _worker, str(config.path), net.name, quick, config.sha256, sweep(net.name)
+                    )
+                    pending[fut] = net.name
+                    LOG.info(f"{config.name} {net.name}: queued")
+                try:
+                    while pending:
+                        finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                        for fut in finished:
+                            pending.pop(fut)
+                            finish(fut.result())
+                except BaseException:
+                    for fut in pending:
+                        fut.cancel()
+                    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                        proc.terminate()  # the results of running networks are not wanted
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    raise
+        finally:
+            listener.stop()
     order = {n.name: i for i, n in enumerate(setup.networks)}
     done.sort(key=lambda d: order[d["network"]])
     return RunSummary(str(config.path), str(path), done, sorted(skipped))
@@ -287,7 +303,7 @@ def optimise_network(
     evaluator.check(plan.start)
     seed = network_seed(opt.seed, network.name)
     t0 = time.perf_counter()
-    found = search(setup, evaluator, plan, seed, quick=quick)
+    found = search(setup, evaluator, plan, seed, quick=quick, name=network.name)
     hist_v, costs, feas = found.values, found.costs, found.feasible
     stages, status, message = found.stages, found.status, found.message
     best = found.best

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import time
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -20,6 +21,7 @@ from lmopt.optimise.costs import (
     WeightedCost,
 )
 from lmopt.optimise.problem import OperatingPointsEvaluator
+from lmopt.optimise.progress import stage_reporter
 from lmopt.optimise.terms import (
     RESPONSE_F_HZ,
     ElementPlan,
@@ -123,9 +125,14 @@ def search(
     seed: int,
     *,
     quick: bool = False,
+    name: str = "",
 ) -> SearchOutcome:
-    """The configured global then local stages over ``plan``'s free elements, in log10."""
+    """The configured global then local stages over ``plan``'s free elements, in log10.
+
+    ``name`` (the network's) labels the progress records (:mod:`lmopt.optimise.progress`).
+    """
     opt = setup.config.optimisation
+    started = time.perf_counter()
     hist_v: list[np.ndarray] = []
     hist_c: list[float] = []
     hist_f: list[bool] = []
@@ -160,7 +167,14 @@ def search(
         for label, stage in (("global", g), ("local", loc)):
             if stage is None:
                 continue
-            out = run_stage(stage, problem, z, seed)
+            report = stage_reporter(
+                setup.config.name,
+                name,
+                f"{label} {stage.algorithm}",
+                stage.max_evaluations,
+                started,
+            )
+            out = run_stage(stage, problem, z, seed, report)
             z = out.best_z
             stages.append(
                 res.StageResult(
