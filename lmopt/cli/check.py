@@ -18,7 +18,7 @@ from lmopt.formatting import format_complex, json_safe
 @handle_errors
 def check(config: Path, as_json: bool) -> None:
     """Validate CONFIG, load its models and print a summary."""
-    from lmopt.config.load import load_config
+    from lmopt.config import load_config
     from lmopt.model.setup import prepare
     from lmopt.optimise.check import check_summary
     from lmopt.optimise.terms import build_all_terms

@@ -21,7 +21,7 @@ from lmopt.errors import InputError
 @handle_errors
 def networks(paths: tuple[Path, ...]) -> None:
     """List every network found, with its expression, elements and Y(s)."""
-    from lmopt.config.load import shipped_networks_dir
+    from lmopt.config import shipped_networks_dir
     from lmopt.io.network_files import network_catalogue
 
     for p in paths:

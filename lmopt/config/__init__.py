@@ -1,0 +1,73 @@
+"""The YAML configuration: read, validate, resolve paths. Nothing is loaded here.
+
+Every key is checked: an unknown key is rejected naming it and the nearest
+valid key; a wrong type or value names the file, the key path (e.g.
+``optimisation.global.max_evaluations``) and what was expected. Relative
+paths resolve from the folder of the config file. The result is a tree of
+frozen dataclasses (:mod:`lmopt.config.schema`) that :mod:`lmopt.model.setup`
+turns into models, locations and networks.
+
+Modules: :mod:`~lmopt.config.yaml` (reading YAML), :mod:`~lmopt.config.context`
+(the validation toolkit), :mod:`~lmopt.config.schema` (the dataclasses),
+:mod:`~lmopt.config.load` (the top level, model, location, outputs, track,
+curving), :mod:`~lmopt.config.optimisation` (stages, costs, constraints).
+"""
+
+from lmopt.config.load import load_config, shipped_networks_dir
+from lmopt.config.schema import (
+    AGGREGATES,
+    COST_TYPES,
+    DEFAULT_GLOBAL,
+    DEFAULT_LOCAL,
+    GLOBAL_ALGORITHMS,
+    LOCAL_ALGORITHMS,
+    SPECTRA,
+    TIME_METRICS,
+    BaselineConfig,
+    Config,
+    ConstraintConfig,
+    CostConfig,
+    CurvingConfig,
+    ElementOverrides,
+    LocationConfig,
+    MatrixSource,
+    ModelConfig,
+    NetworkRef,
+    OperatingPointConfig,
+    OptimisationConfig,
+    OutputConfig,
+    StabilityConfig,
+    StageConfig,
+    TrackConfig,
+)
+from lmopt.config.yaml import read_yaml
+
+__all__ = [
+    "AGGREGATES",
+    "COST_TYPES",
+    "DEFAULT_GLOBAL",
+    "DEFAULT_LOCAL",
+    "GLOBAL_ALGORITHMS",
+    "LOCAL_ALGORITHMS",
+    "SPECTRA",
+    "TIME_METRICS",
+    "BaselineConfig",
+    "Config",
+    "ConstraintConfig",
+    "CostConfig",
+    "CurvingConfig",
+    "ElementOverrides",
+    "LocationConfig",
+    "MatrixSource",
+    "ModelConfig",
+    "NetworkRef",
+    "OperatingPointConfig",
+    "OptimisationConfig",
+    "OutputConfig",
+    "StabilityConfig",
+    "StageConfig",
+    "TrackConfig",
+    "load_config",
+    "read_yaml",
+    "shipped_networks_dir",
+]

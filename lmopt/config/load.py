@@ -15,375 +15,37 @@ See ``configs/two_mass.yaml`` for an annotated example of every section.
 from __future__ import annotations
 
 import hashlib
-import math
-import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from lmopt.errors import InputError, did_you_mean
-
-# ---------------------------------------------------------------------------
-# YAML reading
-# ---------------------------------------------------------------------------
-
-
-class _Loader(yaml.SafeLoader):
-    """SafeLoader with YAML 1.2 floats (``1e5``, ``2.55e5``)."""
-
-
-_FLOAT_12 = re.compile(
-    r"""^(?:[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?(?:[eE][-+]?[0-9]+)?
-    |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-    |[-+]?\.(?:inf|Inf|INF)
-    |\.(?:nan|NaN|NAN))$""",
-    re.X,
+from lmopt.config.context import Context, join_key
+from lmopt.config.optimisation import parse_optimisation
+from lmopt.config.schema import (
+    AGGREGATES,
+    SPECTRA,
+    BaselineConfig,
+    Config,
+    CurvingConfig,
+    LocationConfig,
+    MatrixSource,
+    ModelConfig,
+    NetworkRef,
+    OperatingPointConfig,
+    OutputConfig,
+    StabilityConfig,
+    TrackConfig,
 )
-_Loader.yaml_implicit_resolvers = {
-    k: [(tag, rx) for tag, rx in v if tag != "tag:yaml.org,2002:float"]
-    for k, v in yaml.SafeLoader.yaml_implicit_resolvers.items()
-}
-_Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
-# integers still win where they match (resolvers are tried in order: int was added first)
-
-
-def read_yaml(path: Path, *, what: str = "configuration") -> Any:
-    """Parse a YAML file, turning every problem into an InputError with the line number."""
-    path = Path(path)
-    if path.is_dir():
-        raise InputError(f"this is a folder; expected a {what} file (YAML)", file=str(path))
-    if not path.is_file():
-        raise InputError(f"{what} file not found", file=str(path))
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read the {what} file: {exc}", file=str(path)) from None
-    try:
-        return yaml.load(text, Loader=_Loader), text
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise InputError(f"malformed YAML{where}: {problem}", file=str(path)) from None
-
+from lmopt.config.yaml import read_yaml
 
 # ---------------------------------------------------------------------------
 # Small validation toolkit
 # ---------------------------------------------------------------------------
 
 
-class _Ctx:
-    """Where we are: the file and the key path, for error messages."""
-
-    def __init__(self, file: Path):
-        self.file = file
-
-    def fail(self, key: str, msg: str) -> InputError:
-        return InputError(msg, file=str(self.file), key=key)
-
-    def mapping(self, value: Any, key: str, allowed: set[str], required: set[str] = frozenset()):
-        if value is None:
-            value = {}
-        if not isinstance(value, Mapping):
-            raise self.fail(key, f"expected a mapping with keys {sorted(allowed)}, got {value!r}")
-        for k in value:
-            if k not in allowed:
-                hint = did_you_mean(str(k), sorted(allowed), cutoff=0.5)
-                raise self.fail(
-                    _join(key, str(k)), f"unknown key '{k}'{hint}; valid keys: {sorted(allowed)}"
-                )
-        for k in required:
-            if k not in value:
-                raise self.fail(_join(key, k), f"missing required key '{k}'")
-        return value
-
-    def free_mapping(self, value: Any, key: str, expected: str) -> Mapping:
-        """A mapping whose keys are user names (DOFs, elements): ``{}`` for None."""
-        if value is None:
-            return {}
-        if not isinstance(value, Mapping):
-            raise self.fail(key, f"expected {expected}, got {value!r}")
-        return value
-
-    def number(
-        self, value: Any, key: str, *, positive: bool = False, minimum: float | None = None
-    ) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(key, f"expected a number, got {value!r}")
-        v = float(value)
-        if not math.isfinite(v):
-            raise self.fail(key, f"expected a finite number, got {value!r}")
-        if positive and v <= 0:
-            raise self.fail(key, f"expected a positive number, got {value!r}")
-        if minimum is not None and v < minimum:
-            raise self.fail(key, f"expected a number >= {minimum:g}, got {value!r}")
-        return v
-
-    def integer(self, value: Any, key: str, *, minimum: int = 0) -> int:
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise self.fail(key, f"expected a whole number >= {minimum}, got {value!r}")
-        return int(value)
-
-    def string(self, value: Any, key: str, choices: tuple[str, ...] | None = None) -> str:
-        if not isinstance(value, str) or not value:
-            raise self.fail(key, f"expected a non-empty string, got {value!r}")
-        if choices is not None and value not in choices:
-            hint = did_you_mean(value, choices)
-            raise self.fail(key, f"'{value}' is not one of {list(choices)}{hint}")
-        return value
-
-    def path(self, value: Any, key: str) -> Path:
-        s = self.string(value, key)
-        p = Path(s).expanduser()
-        return p if p.is_absolute() else (self.file.parent / p)
-
-    def string_list(self, value: Any, key: str) -> list[str]:
-        if isinstance(value, str):
-            value = [value]
-        if not isinstance(value, list) or not value:
-            raise self.fail(key, f"expected a list of names, got {value!r}")
-        return [self.string(v, f"{key}[{i}]") for i, v in enumerate(value)]
-
-    def bounds(self, value: Any, key: str) -> tuple[float, float]:
-        if not isinstance(value, list) or len(value) != 2:
-            raise self.fail(key, f"expected [lower, upper], got {value!r}")
-        lo = self.number(value[0], key, positive=True)
-        hi = self.number(value[1], key, positive=True)
-        if not lo < hi:
-            raise self.fail(key, f"bounds [{lo:g}, {hi:g}] are empty: need 0 < lower < upper")
-        return lo, hi
-
-
-def _join(prefix: str, key: str) -> str:
-    return f"{prefix}.{key}" if prefix else key
-
-
 # ---------------------------------------------------------------------------
 # The configuration tree
 # ---------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class MatrixSource:
-    """Where one array lives: a file and (for .mat/.npz) a variable; ``key`` for messages."""
-
-    file: Path
-    variable: str | None
-    key: str
-
-
-@dataclass(frozen=True)
-class ModelConfig:
-    """The exported base model (no device in it)."""
-
-    name: str
-    M: MatrixSource
-    C: MatrixSource
-    K: MatrixSource
-    B: MatrixSource
-    dof_names: MatrixSource | list[str] | None = None
-    input_names: MatrixSource | list[str] | None = None
-    file: Path | None = None  # the default file: where exported output rows are read
-
-
-@dataclass(frozen=True)
-class LocationConfig:
-    """One of: ``V`` (source), ``Lm`` (source + decomposition), ``devices``."""
-
-    kind: str
-    source: MatrixSource | None = None
-    decomposition: str = "eig"
-    rank_tol: float = 1e-9
-    device_names: list[str] | None = None
-    devices: list[tuple[str, dict[str, float]]] = field(default_factory=list)
-
-
-@dataclass(frozen=True)
-class OutputConfig:
-    """An output. ``combination`` outputs take row ``row`` of exported matrices
-    ``rows`` (keys displacement, velocity, input: variable names in each
-    operating point's model file); ``row`` may be a name from ``row_names``."""
-
-    name: str
-    kind: str
-    dofs: dict[str, float] | None = None
-    device: str | int | None = None
-    rows: dict[str, str] | None = None
-    row: int | str | None = None
-    row_names: str | None = None
-    unit: str = ""
-
-
-@dataclass(frozen=True)
-class NetworkRef:
-    """A network named (looked up in the search path), given as a file, or inline."""
-
-    name: str | None = None
-    file: Path | None = None
-    inline: Mapping | None = None
-    key: str = "networks"
-
-
-@dataclass(frozen=True)
-class BaselineConfig:
-    network: str | None = None
-    values: dict[str, float] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class StabilityConfig:
-    """A design is stable when every physical pole p has ``-Re p >= min_decay_rate`` (1/s)
-    and damping ratio ``>= min_damping_ratio``."""
-
-    min_decay_rate: float = 0.0
-    min_damping_ratio: float = 0.0
-
-
-@dataclass(frozen=True)
-class CostConfig:
-    """One cost term: ``type`` is h2, psd_rms or time; ``params`` its validated keys."""
-
-    type: str
-    weight: float
-    params: dict[str, Any]
-    key: str
-
-
-@dataclass(frozen=True)
-class StageConfig:
-    algorithm: str
-    max_evaluations: int
-    max_time_s: float
-    xtol_rel: float = 1e-6
-    ftol_rel: float = 1e-9
-    population: int = 0
-
-
-@dataclass(frozen=True)
-class ElementOverrides:
-    """Per-network (or all-network) element settings: fixed values and bounds."""
-
-    fixed: dict[str, float | None] = field(default_factory=dict)  # None: fix at default
-    bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class ConstraintConfig:
-    """A cost term that must not exceed ``max`` (in its unit) at any operating point."""
-
-    cost: CostConfig
-    max: float
-
-
-@dataclass(frozen=True)
-class OperatingPointConfig:
-    """One export of the model (a speed, a load case, a linearisation state)."""
-
-    name: str
-    model: ModelConfig
-    speed_m_s: float | None
-    weight: float
-
-
-@dataclass(frozen=True)
-class TrackConfig:
-    """Lateral track alignment reaching each wheelset, delayed by position / speed.
-
-    ``inputs`` are the columns of B that carry each wheelset's alignment
-    displacement (m); ``velocity_inputs`` optionally those carrying its
-    rate (m/s). ``positions_m`` is each wheelset's distance behind the first.
-    ``spectrum`` is the spatial alignment PSD (m^2/(rad/m)); ``geometry`` a
-    CSV of distance_m, alignment_m for time-domain costs.
-    """
-
-    inputs: list[str]
-    velocity_inputs: list[str] | None
-    positions_m: list[float]
-    spectrum: dict[str, Any] | None
-    geometry: Path | None
-
-
-@dataclass(frozen=True)
-class CurvingConfig:
-    """Steady curving on radius ``radius_m`` with unbalanced lateral acceleration
-    ``unbalanced_acceleration`` (m/s^2): a static solve with the network's static
-    stiffness, ``(K0 + k0 Lm) x = F [1/R, a]`` (``forces``: an n x 2 variable in each
-    export), reported through ``outputs`` (exported rows on x plus ``curve_terms``
-    rows on [1/R, a]) and, optionally, T-gamma = sum c_o y_o^2."""
-
-    radius_m: float
-    unbalanced_acceleration: float
-    forces: str
-    outputs: list[OutputConfig]
-    curve_terms: dict[str, str]
-    tgamma_outputs: list[str]
-    tgamma_coefficients: list[float]
-
-
-@dataclass(frozen=True)
-class OptimisationConfig:
-    costs: list[CostConfig]
-    global_stage: StageConfig | None
-    local_stage: StageConfig | None
-    seed: int
-    common: ElementOverrides
-    per_network: dict[str, ElementOverrides]
-    constraints: list[ConstraintConfig] = field(default_factory=list)
-    report: list[CostConfig] = field(default_factory=list)
-    frequency_method: str = "auto"
-
-
-@dataclass(frozen=True)
-class Config:
-    """A validated configuration file."""
-
-    path: Path
-    text: str
-    sha256: str
-    name: str
-    model: ModelConfig
-    location: LocationConfig
-    networks: list[NetworkRef]
-    network_paths: list[Path]
-    inputs: list[str | int] | None
-    outputs: list[OutputConfig]
-    baseline: BaselineConfig
-    stability: StabilityConfig
-    optimisation: OptimisationConfig | None
-    operating_points: list[OperatingPointConfig] = field(default_factory=list)
-    aggregate: str = "max"
-    track: TrackConfig | None = None
-    curving: CurvingConfig | None = None
-
-
-GLOBAL_ALGORITHMS = (
-    "GN_DIRECT_L",
-    "GN_DIRECT",
-    "GN_CRS2_LM",
-    "GN_ISRES",
-    "GN_ESCH",
-    "GN_MLSL_LDS",
-    "scipy.differential_evolution",
-    "none",
-)
-LOCAL_ALGORITHMS = (
-    "LN_BOBYQA",
-    "LN_SBPLX",
-    "LN_COBYLA",
-    "LN_NELDERMEAD",
-    "LN_PRAXIS",
-    "scipy.minimize.Nelder-Mead",
-    "scipy.minimize.Powell",
-    "scipy.minimize.L-BFGS-B",
-    "none",
-)
-COST_TYPES = ("h2", "psd_rms", "time", "track_rms", "track_wear")
-AGGREGATES = ("max", "weighted_mean")
-SPECTRA = ("erri_b176", "fra", "power_law", "table")
-TIME_METRICS = ("rms", "peak", "settling_time")
 
 
 def shipped_networks_dir() -> Path:
@@ -407,7 +69,7 @@ def load_config(path: str | Path) -> Config:
     """
     path = Path(path)
     data, text = read_yaml(path)
-    ctx = _Ctx(path)
+    ctx = Context(path)
     top = ctx.mapping(
         data,
         "",
@@ -468,7 +130,7 @@ def load_config(path: str | Path) -> Config:
     )
     opt = None
     if top.get("optimisation") is not None:
-        opt = _optimisation(ctx, top["optimisation"], {o.name for o in outputs})
+        opt = parse_optimisation(ctx, top["optimisation"], {o.name for o in outputs})
     track = _track(ctx, top["track"]) if top.get("track") is not None else None
     points = _operating_points(ctx, top, model)
     if track is not None and any(p.speed_m_s is None for p in points):
@@ -503,7 +165,7 @@ def load_config(path: str | Path) -> Config:
     )
 
 
-def _curving(ctx: _Ctx, value: Any) -> CurvingConfig:
+def _curving(ctx: Context, value: Any) -> CurvingConfig:
     keys = {"radius_m", "unbalanced_acceleration", "forces", "outputs", "tgamma"}
     m = ctx.mapping(value, "curving", keys, required={"radius_m", "forces", "outputs"})
     raw = m["outputs"]
@@ -544,7 +206,7 @@ def _curving(ctx: _Ctx, value: Any) -> CurvingConfig:
     )
 
 
-def _operating_points(ctx: _Ctx, top: Mapping, model: ModelConfig) -> list[OperatingPointConfig]:
+def _operating_points(ctx: Context, top: Mapping, model: ModelConfig) -> list[OperatingPointConfig]:
     """Each operating point is ``model`` with the keys it overrides (file, M, C, K, B)."""
     raw = top.get("operating_points")
     if raw is None:
@@ -575,7 +237,7 @@ def _operating_points(ctx: _Ctx, top: Mapping, model: ModelConfig) -> list[Opera
     return points
 
 
-def _track(ctx: _Ctx, value: Any) -> TrackConfig:
+def _track(ctx: Context, value: Any) -> TrackConfig:
     keys = {"inputs", "velocity_inputs", "positions_m", "spectrum", "geometry"}
     m = ctx.mapping(value, "track", keys, required={"inputs", "positions_m"})
     inputs = ctx.string_list(m["inputs"], "track.inputs")
@@ -621,21 +283,21 @@ def _track(ctx: _Ctx, value: Any) -> TrackConfig:
     return TrackConfig(inputs, vel, positions, spectrum, geometry)
 
 
-def _source(ctx: _Ctx, value: Any, key: str, default_file: Path | None) -> MatrixSource:
+def _source(ctx: Context, value: Any, key: str, default_file: Path | None) -> MatrixSource:
     if isinstance(value, str):
         if default_file is None:
             # a bare string is a file of its own
             return MatrixSource(ctx.path(value, key), None, key)
         return MatrixSource(default_file, value, key)
     m = ctx.mapping(value, key, {"file", "variable"})
-    file = ctx.path(m["file"], _join(key, "file")) if "file" in m else default_file
+    file = ctx.path(m["file"], join_key(key, "file")) if "file" in m else default_file
     if file is None:
         raise ctx.fail(key, "no 'file' given here and no model.file to default to")
-    var = ctx.string(m["variable"], _join(key, "variable")) if "variable" in m else None
+    var = ctx.string(m["variable"], join_key(key, "variable")) if "variable" in m else None
     return MatrixSource(file, var, key)
 
 
-def _model(ctx: _Ctx, value: Any, prefix: str = "model") -> ModelConfig:
+def _model(ctx: Context, value: Any, prefix: str = "model") -> ModelConfig:
     keys = {"name", "file", "M", "C", "K", "B", "dof_names", "input_names"}
     m = ctx.mapping(value, prefix, keys, required={"M", "C", "K", "B"})
     default = ctx.path(m["file"], f"{prefix}.file") if "file" in m else None
@@ -658,7 +320,7 @@ def _model(ctx: _Ctx, value: Any, prefix: str = "model") -> ModelConfig:
     )
 
 
-def _location(ctx: _Ctx, value: Any, model: ModelConfig) -> LocationConfig:
+def _location(ctx: Context, value: Any, model: ModelConfig) -> LocationConfig:
     keys = {"V", "Lm", "devices", "device_names", "decomposition", "rank_tol"}
     m = ctx.mapping(value, "location", keys)
     given = [k for k in ("V", "Lm", "devices") if k in m]
@@ -701,7 +363,7 @@ def _location(ctx: _Ctx, value: Any, model: ModelConfig) -> LocationConfig:
     )
 
 
-def _networks(ctx: _Ctx, value: Any) -> list[NetworkRef]:
+def _networks(ctx: Context, value: Any) -> list[NetworkRef]:
     if isinstance(value, str):
         value = [value]
     if not isinstance(value, list) or not value:
@@ -718,7 +380,7 @@ def _networks(ctx: _Ctx, value: Any) -> list[NetworkRef]:
     return refs
 
 
-def _outputs(ctx: _Ctx, value: Any, key: str = "outputs") -> list[OutputConfig]:
+def _outputs(ctx: Context, value: Any, key: str = "outputs") -> list[OutputConfig]:
     from lmopt.dynamics.statespace import OUTPUT_KINDS
 
     prefix = key
@@ -788,7 +450,7 @@ def _outputs(ctx: _Ctx, value: Any, key: str = "outputs") -> list[OutputConfig]:
     return outs
 
 
-def _baseline(ctx: _Ctx, value: Any) -> BaselineConfig:
+def _baseline(ctx: Context, value: Any) -> BaselineConfig:
     if value is None:
         return BaselineConfig()
     if isinstance(value, str):
@@ -799,246 +461,3 @@ def _baseline(ctx: _Ctx, value: Any) -> BaselineConfig:
         network=ctx.string(m["network"], "baseline.network"),
         values={k: ctx.number(v, f"baseline.values.{k}", positive=True) for k, v in vals.items()},
     )
-
-
-def _overrides(ctx: _Ctx, m: Mapping, key: str) -> ElementOverrides:
-    fixed: dict[str, float | None] = {}
-    raw = m.get("fixed")
-    if isinstance(raw, list):
-        fixed = {ctx.string(v, f"{key}.fixed[{i}]"): None for i, v in enumerate(raw)}
-    elif raw is not None:
-        fm = ctx.free_mapping(raw, f"{key}.fixed", "a list of element names or {element: value}")
-        fixed = {k: ctx.number(v, f"{key}.fixed.{k}", positive=True) for k, v in fm.items()}
-    braw = m.get("bounds")
-    bm = ctx.free_mapping(braw, f"{key}.bounds", "{element_name: [lower, upper]}")
-    bounds = {k: ctx.bounds(v, f"{key}.bounds.{k}") for k, v in bm.items()}
-    return ElementOverrides(fixed=fixed, bounds=bounds)
-
-
-def _stage(ctx: _Ctx, value: Any, key: str, default: StageConfig, choices) -> StageConfig | None:
-    if value is None:
-        return default
-    if value == "none" or value is False:
-        return None
-    allowed = {"algorithm", "max_evaluations", "max_time_s", "xtol_rel", "ftol_rel", "population"}
-    m = ctx.mapping(value, key, allowed)
-    algo = ctx.string(m.get("algorithm", default.algorithm), f"{key}.algorithm", choices)
-    if algo == "none":
-        return None
-    return StageConfig(
-        algorithm=algo,
-        max_evaluations=ctx.integer(
-            m.get("max_evaluations", default.max_evaluations), f"{key}.max_evaluations", minimum=1
-        ),
-        max_time_s=ctx.number(
-            m.get("max_time_s", default.max_time_s), f"{key}.max_time_s", positive=True
-        ),
-        xtol_rel=ctx.number(m.get("xtol_rel", default.xtol_rel), f"{key}.xtol_rel", positive=True),
-        ftol_rel=ctx.number(m.get("ftol_rel", default.ftol_rel), f"{key}.ftol_rel", positive=True),
-        population=ctx.integer(m.get("population", default.population), f"{key}.population"),
-    )
-
-
-DEFAULT_GLOBAL = StageConfig("GN_DIRECT_L", max_evaluations=1500, max_time_s=60.0)
-DEFAULT_LOCAL = StageConfig("LN_BOBYQA", max_evaluations=800, max_time_s=30.0)
-
-
-def _optimisation(ctx: _Ctx, value: Any, output_names: set[str]) -> OptimisationConfig:
-    keys = {
-        "cost",
-        "global",
-        "local",
-        "seed",
-        "fixed",
-        "bounds",
-        "per_network",
-        "constraints",
-        "report",
-        "frequency_method",
-    }
-    m = ctx.mapping(value, "optimisation", keys, required={"cost"})
-    raw_costs = m["cost"] if isinstance(m["cost"], list) else [m["cost"]]
-    costs = [
-        _cost(ctx, c, f"optimisation.cost[{i}]", output_names) for i, c in enumerate(raw_costs)
-    ]
-    if not costs:
-        raise ctx.fail("optimisation.cost", "give at least one cost")
-    per = {}
-    pn = m.get("per_network") or {}
-    if not isinstance(pn, Mapping):
-        raise ctx.fail("optimisation.per_network", "expected {network: {fixed, bounds}}")
-    for net, spec in pn.items():
-        key = f"optimisation.per_network.{net}"
-        per[str(net)] = _overrides(ctx, ctx.mapping(spec, key, {"fixed", "bounds"}), key)
-    return OptimisationConfig(
-        costs=costs,
-        global_stage=_stage(
-            ctx, m.get("global"), "optimisation.global", DEFAULT_GLOBAL, GLOBAL_ALGORITHMS
-        ),
-        local_stage=_stage(
-            ctx, m.get("local"), "optimisation.local", DEFAULT_LOCAL, LOCAL_ALGORITHMS
-        ),
-        seed=ctx.integer(m.get("seed", 0), "optimisation.seed"),
-        common=_overrides(ctx, m, "optimisation"),
-        per_network=per,
-        constraints=_constraints(ctx, m.get("constraints"), output_names),
-        report=_report(ctx, m.get("report"), output_names),
-        frequency_method=ctx.string(
-            m.get("frequency_method", "auto"),
-            "optimisation.frequency_method",
-            ("auto", "modal", "schur", "direct"),
-        ),
-    )
-
-
-def _report(ctx: _Ctx, value: Any, output_names: set[str]) -> list[CostConfig]:
-    """Cost terms evaluated for the baseline and each optimum, stored, not optimised."""
-    if value is None:
-        return []
-    if not isinstance(value, list):
-        raise ctx.fail("optimisation.report", "expected a list of cost terms")
-    return [_cost(ctx, c, f"optimisation.report[{i}]", output_names) for i, c in enumerate(value)]
-
-
-def _constraints(ctx: _Ctx, value: Any, output_names: set[str]) -> list[ConstraintConfig]:
-    if value is None:
-        return []
-    if not isinstance(value, list):
-        raise ctx.fail("optimisation.constraints", "expected a list of {type, outputs, ..., max}")
-    out = []
-    for i, item in enumerate(value):
-        key = f"optimisation.constraints[{i}]"
-        if not isinstance(item, Mapping) or "max" not in item:
-            raise ctx.fail(key, "a constraint is a cost term with 'max' (its upper limit)")
-        limit = ctx.number(item["max"], f"{key}.max", positive=True)
-        body = {k: v for k, v in item.items() if k != "max"}
-        out.append(ConstraintConfig(_cost(ctx, body, key, output_names), limit))
-    return out
-
-
-def _cost(ctx: _Ctx, value: Any, key: str, output_names: set[str]) -> CostConfig:
-    if not isinstance(value, Mapping) or "type" not in value:
-        raise ctx.fail(key, f"expected a mapping with 'type' (one of {list(COST_TYPES)})")
-    ctype = ctx.string(value["type"], f"{key}.type", COST_TYPES)
-    common = {"type", "weight", "outputs", "inputs"}
-    extra = {
-        "h2": set(),
-        "psd_rms": {"f_min_hz", "f_max_hz", "n_frequencies"},
-        "time": {"signal", "metric", "duration_s", "dt_s", "settling_band"},
-        "track_rms": {"f_min_hz", "f_max_hz", "n_frequencies", "weighting", "domain", "dt_s"},
-        "track_wear": {"f_min_hz", "f_max_hz", "n_frequencies", "coefficients", "domain", "dt_s"},
-    }[ctype]
-    track = ctype in ("track_rms", "track_wear")
-    if track:
-        common = common - {"inputs"}
-    required = (
-        {"outputs", "coefficients"}
-        if ctype == "track_wear"
-        else ({"outputs"} if track else {"outputs", "inputs"})
-    )
-    m = ctx.mapping(value, key, common | extra, required=required)
-    outs = ctx.string_list(m["outputs"], f"{key}.outputs")
-    for o in outs:
-        if o not in output_names:
-            hint = did_you_mean(o, sorted(output_names))
-            raise ctx.fail(
-                f"{key}.outputs",
-                f"'{o}' is not a declared output{hint}; expected one of {sorted(output_names)} "
-                "(the names under 'outputs')",
-            )
-    params: dict[str, Any] = {"outputs": outs}
-    if track:
-        if ctype == "track_wear":
-            co = m["coefficients"]
-            if not isinstance(co, list) or len(co) != len(outs):
-                raise ctx.fail(
-                    f"{key}.coefficients",
-                    f"expected one coefficient (N) per output ({len(outs)}), e.g. 2 f11 and "
-                    "2 f22 for longitudinal and lateral creepages",
-                )
-            params["coefficients"] = [
-                ctx.number(c, f"{key}.coefficients[{j}]", minimum=0.0) for j, c in enumerate(co)
-            ]
-        params["weighting"] = ctx.string(
-            m.get("weighting", "none"), f"{key}.weighting", ("none", "wd")
-        )
-        params["domain"] = ctx.string(
-            m.get("domain", "frequency"), f"{key}.domain", ("frequency", "time")
-        )
-        params["f_min_hz"] = ctx.number(m.get("f_min_hz", 0.1), f"{key}.f_min_hz", positive=True)
-        params["f_max_hz"] = ctx.number(m.get("f_max_hz", 30.0), f"{key}.f_max_hz", positive=True)
-        if params["f_max_hz"] <= params["f_min_hz"]:
-            raise ctx.fail(f"{key}.f_max_hz", "f_max_hz must exceed f_min_hz")
-        params["n_frequencies"] = ctx.integer(
-            m.get("n_frequencies", 1000), f"{key}.n_frequencies", minimum=16
-        )
-        params["dt_s"] = ctx.number(m.get("dt_s", 0.002), f"{key}.dt_s", positive=True)
-        weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", positive=True)
-        return CostConfig(type=ctype, weight=weight, params=params, key=key)
-    inputs = m["inputs"]
-    if isinstance(inputs, str):
-        inputs = {inputs: 1.0}
-    if not isinstance(inputs, Mapping) or not inputs:
-        raise ctx.fail(f"{key}.inputs", "expected {input_name: intensity or spectrum}")
-    if ctype == "h2":
-        params["inputs"] = {
-            str(k): ctx.number(v, f"{key}.inputs.{k}", positive=True) for k, v in inputs.items()
-        }
-    elif ctype == "psd_rms":
-        params["inputs"] = {
-            str(k): _spectrum(ctx, v, f"{key}.inputs.{k}") for k, v in inputs.items()
-        }
-        params["f_min_hz"] = ctx.number(m.get("f_min_hz", 0.1), f"{key}.f_min_hz", positive=True)
-        params["f_max_hz"] = ctx.number(m.get("f_max_hz", 100.0), f"{key}.f_max_hz", positive=True)
-        if params["f_max_hz"] <= params["f_min_hz"]:
-            raise ctx.fail(f"{key}.f_max_hz", "f_max_hz must exceed f_min_hz")
-        params["n_frequencies"] = ctx.integer(
-            m.get("n_frequencies", 1000), f"{key}.n_frequencies", minimum=16
-        )
-    else:
-        if len(inputs) != 1:
-            raise ctx.fail(f"{key}.inputs", "a time cost takes one input: {input_name: amplitude}")
-        ((iname, amp),) = inputs.items()
-        params["inputs"] = {str(iname): ctx.number(amp, f"{key}.inputs.{iname}")}
-        params["signal"] = _signal(ctx, m.get("signal", "step"), f"{key}.signal")
-        params["metric"] = ctx.string(m.get("metric", "rms"), f"{key}.metric", TIME_METRICS)
-        params["duration_s"] = ctx.number(
-            m.get("duration_s", 10.0), f"{key}.duration_s", positive=True
-        )
-        params["dt_s"] = ctx.number(m.get("dt_s", 0.005), f"{key}.dt_s", positive=True)
-        params["settling_band"] = ctx.number(
-            m.get("settling_band", 0.02), f"{key}.settling_band", positive=True
-        )
-    weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", positive=True)
-    return CostConfig(type=ctype, weight=weight, params=params, key=key)
-
-
-def _spectrum(ctx: _Ctx, value: Any, key: str) -> dict[str, Any]:
-    """A one-sided input PSD: a constant (units^2/Hz) or a table file (f_hz, psd)."""
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        return {"constant": ctx.number(value, key, positive=True)}
-    m = ctx.mapping(value, key, {"constant", "table"})
-    if ("constant" in m) == ("table" in m):
-        raise ctx.fail(key, "give one of 'constant' (units^2/Hz) or 'table' (CSV: f_hz, psd)")
-    if "constant" in m:
-        return {"constant": ctx.number(m["constant"], f"{key}.constant", positive=True)}
-    return {"table": ctx.path(m["table"], f"{key}.table")}
-
-
-def _signal(ctx: _Ctx, value: Any, key: str) -> dict[str, Any]:
-    if value == "step":
-        return {"kind": "step"}
-    m = ctx.mapping(value, key, {"step", "harmonic", "file"})
-    if len(m) != 1:
-        raise ctx.fail(key, "give one of step, harmonic: {f_hz}, file: path (CSV t_s, u)")
-    ((kind, spec),) = m.items()
-    if kind == "step":
-        return {"kind": "step"}
-    if kind == "harmonic":
-        hm = ctx.mapping(spec, f"{key}.harmonic", {"f_hz", "phase_rad"}, required={"f_hz"})
-        return {
-            "kind": "harmonic",
-            "f_hz": ctx.number(hm["f_hz"], f"{key}.harmonic.f_hz", positive=True),
-            "phase_rad": ctx.number(hm.get("phase_rad", 0.0), f"{key}.harmonic.phase_rad"),
-        }
-    return {"kind": "file", "path": ctx.path(spec, f"{key}.file")}

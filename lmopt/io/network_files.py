@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from lmopt.config.load import (
+from lmopt.config import (
     NetworkRef,
     read_yaml,
 )

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lmopt.config.load import (
+from lmopt.config import (
     Config,
     MatrixSource,
     ModelConfig,
@@ -24,9 +24,10 @@ from lmopt.dynamics.statespace import (
     check_outputs,
 )
 from lmopt.errors import InputError, one_of
-from lmopt.io.matrices import ExportedModel, make_model, read_matrix, read_names
+from lmopt.io.matrices import read_matrix, read_names
 from lmopt.io.network_files import network_catalogue, resolve_networks
 from lmopt.model import location as loc_mod
+from lmopt.model.exported import ExportedModel, make_model
 from lmopt.model.location import LocationMatrix
 
 

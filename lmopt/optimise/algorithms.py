@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lmopt.config.load import StageConfig
+from lmopt.config import StageConfig
 
 NLOPT_SUCCESS = {1: "converged", 2: "converged", 3: "converged", 4: "converged"}
 NLOPT_BUDGET = {5: "budget", 6: "budget"}

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lmopt.config.load import (
+from lmopt.config import (
     StabilityConfig,
 )
 from lmopt.dynamics.statespace import (

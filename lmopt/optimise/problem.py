@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lmopt.config.load import StabilityConfig
+from lmopt.config import StabilityConfig
 from lmopt.devices.networks import Network
 from lmopt.dynamics.statespace import StateSpace, assemble, least_damped, stability_margin
 from lmopt.optimise.costs import CostTerm, DesignModel, WeightedCost

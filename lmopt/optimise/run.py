@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from lmopt.config.load import Config, load_config
+from lmopt.config import Config, load_config
 from lmopt.devices.networks import Network
 from lmopt.dynamics.statespace import physical_poles
 from lmopt.errors import InputError

@@ -8,7 +8,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from lmopt.config.load import StageConfig
+from lmopt.config import StageConfig
 from lmopt.devices.networks import Network
 from lmopt.dynamics.laplace import transfer
 from lmopt.errors import InputError

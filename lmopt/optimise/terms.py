@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lmopt.config.load import Config, CostConfig
+from lmopt.config import Config, CostConfig
 from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.model.setup import OperatingPoint, Setup

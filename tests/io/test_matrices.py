@@ -9,17 +9,11 @@ import numpy as np
 import pytest
 import scipy.io
 import scipy.sparse
+from matlab_v73 import write_mat73
 
 from lmopt.errors import InputError
-from lmopt.io.matrices import (
-    ExportedModel,
-    dof_index,
-    input_index,
-    make_model,
-    read_matrix,
-    read_names,
-    write_mat73,
-)
+from lmopt.io.matrices import read_matrix, read_names
+from lmopt.model.exported import ExportedModel, dof_index, input_index, make_model
 
 # Non-symmetric on purpose, so that a missing transpose is caught.
 M = np.array([[1000.0, 2.0, 0.5], [3.0, 800.0, 7.0], [11.0, 13.0, 1200.0]])

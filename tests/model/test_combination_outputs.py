@@ -12,7 +12,7 @@ from click.testing import CliRunner
 from twomass import C0, K0, M0, V1, B, D_hand, Y_hand
 
 from lmopt.cli.main import main
-from lmopt.config.load import load_config
+from lmopt.config import load_config
 from lmopt.dynamics.laplace import transfer
 from lmopt.dynamics.statespace import Output, assemble
 from lmopt.io.network_files import network_catalogue

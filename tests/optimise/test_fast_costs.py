@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lmopt.config.load import load_config
+from lmopt.config import load_config
 from lmopt.model.setup import prepare
 from lmopt.optimise.terms import make_evaluator
 
@@ -52,7 +52,7 @@ def test_fast_and_direct_costs_agree_on_shipped_model(cfg):
 
 def test_evaluator_fast_stability_equals_dense_on_a_flexible_vehicle():
     """The optimiser's stability check (certified fast pole) vs dense eigenvalues."""
-    from lmopt.config.load import StabilityConfig
+    from lmopt.config import StabilityConfig
     from lmopt.dynamics.stability import StabilityPrecompute
     from lmopt.dynamics.statespace import Output
     from lmopt.examples.testmodels import flexible_vehicle

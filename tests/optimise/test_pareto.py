@@ -11,7 +11,7 @@ from click.testing import CliRunner
 from scipy.optimize import minimize_scalar
 
 from lmopt.cli.main import main
-from lmopt.config.load import load_config
+from lmopt.config import load_config
 from lmopt.io.results import read_results
 from lmopt.model.setup import prepare
 from lmopt.optimise.terms import make_evaluator

@@ -13,7 +13,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from twomass import C0, K0, M0, B, D_hand, Y_hand, cs, ky
 
 from lmopt.cli.main import main
-from lmopt.config.load import load_config
+from lmopt.config import load_config
 from lmopt.io.results import read_results
 from lmopt.model.setup import prepare
 from lmopt.optimise.problem import DesignEvaluator

@@ -12,7 +12,7 @@ import yaml
 from click.testing import CliRunner
 
 from lmopt.cli.main import main
-from lmopt.config.load import load_config
+from lmopt.config import load_config
 from lmopt.devices.networks import network_from_mapping
 from lmopt.dynamics.laplace import transfer
 from lmopt.dynamics.statespace import Output, assemble, physical_poles

@@ -1,0 +1,96 @@
+"""The validation toolkit: where we are (file, key path) and typed reads that fail with both."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from lmopt.errors import InputError, did_you_mean
+
+
+class Context:
+    """Where we are: the file and the key path, for error messages."""
+
+    def __init__(self, file: Path):
+        self.file = file
+
+    def fail(self, key: str, msg: str) -> InputError:
+        return InputError(msg, file=str(self.file), key=key)
+
+    def mapping(self, value: Any, key: str, allowed: set[str], required: set[str] = frozenset()):
+        if value is None:
+            value = {}
+        if not isinstance(value, Mapping):
+            raise self.fail(key, f"expected a mapping with keys {sorted(allowed)}, got {value!r}")
+        for k in value:
+            if k not in allowed:
+                hint = did_you_mean(str(k), sorted(allowed), cutoff=0.5)
+                raise self.fail(
+                    join_key(key, str(k)), f"unknown key '{k}'{hint}; valid keys: {sorted(allowed)}"
+                )
+        for k in required:
+            if k not in value:
+                raise self.fail(join_key(key, k), f"missing required key '{k}'")
+        return value
+
+    def free_mapping(self, value: Any, key: str, expected: str) -> Mapping:
+        """A mapping whose keys are user names (DOFs, elements): ``{}`` for None."""
+        if value is None:
+            return {}
+        if not isinstance(value, Mapping):
+            raise self.fail(key, f"expected {expected}, got {value!r}")
+        return value
+
+    def number(
+        self, value: Any, key: str, *, positive: bool = False, minimum: float | None = None
+    ) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(key, f"expected a number, got {value!r}")
+        v = float(value)
+        if not math.isfinite(v):
+            raise self.fail(key, f"expected a finite number, got {value!r}")
+        if positive and v <= 0:
+            raise self.fail(key, f"expected a positive number, got {value!r}")
+        if minimum is not None and v < minimum:
+            raise self.fail(key, f"expected a number >= {minimum:g}, got {value!r}")
+        return v
+
+    def integer(self, value: Any, key: str, *, minimum: int = 0) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise self.fail(key, f"expected a whole number >= {minimum}, got {value!r}")
+        return int(value)
+
+    def string(self, value: Any, key: str, choices: tuple[str, ...] | None = None) -> str:
+        if not isinstance(value, str) or not value:
+            raise self.fail(key, f"expected a non-empty string, got {value!r}")
+        if choices is not None and value not in choices:
+            hint = did_you_mean(value, choices)
+            raise self.fail(key, f"'{value}' is not one of {list(choices)}{hint}")
+        return value
+
+    def path(self, value: Any, key: str) -> Path:
+        s = self.string(value, key)
+        p = Path(s).expanduser()
+        return p if p.is_absolute() else (self.file.parent / p)
+
+    def string_list(self, value: Any, key: str) -> list[str]:
+        if isinstance(value, str):
+            value = [value]
+        if not isinstance(value, list) or not value:
+            raise self.fail(key, f"expected a list of names, got {value!r}")
+        return [self.string(v, f"{key}[{i}]") for i, v in enumerate(value)]
+
+    def bounds(self, value: Any, key: str) -> tuple[float, float]:
+        if not isinstance(value, list) or len(value) != 2:
+            raise self.fail(key, f"expected [lower, upper], got {value!r}")
+        lo = self.number(value[0], key, positive=True)
+        hi = self.number(value[1], key, positive=True)
+        if not lo < hi:
+            raise self.fail(key, f"bounds [{lo:g}, {hi:g}] are empty: need 0 < lower < upper")
+        return lo, hi
+
+
+def join_key(prefix: str, key: str) -> str:
+    return f"{prefix}.{key}" if prefix else key
