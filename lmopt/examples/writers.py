@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from lmopt.railway.vehicle import VehicleParameters, export_filename, write_exports
+from lmopt.examples.vehicle_exports import export_filename, write_exports
+from lmopt.railway.vehicle import VehicleParameters
 
 EXAMPLES = ("vehicle", "two_mass")
 VEHICLE_SPEEDS = (20.0, 30.0, 40.0)

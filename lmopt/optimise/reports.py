@@ -12,7 +12,7 @@ from lmopt.model.setup import Setup
 from lmopt.optimise.terms import make_evaluator
 
 
-def steady_curving(setup: Setup, network: Network, values: np.ndarray) -> dict[str, np.ndarray]:
+def curving_report(setup: Setup, network: Network, values: np.ndarray) -> dict[str, np.ndarray]:
     """Static equilibrium on the configured curve at every export, with the network's
     static stiffness: ``(K0 + k0 Lm) x = F [1/R, a]``; the outputs and T-gamma there."""
     cc = setup.config.curving
@@ -41,22 +41,6 @@ def steady_curving(setup: Setup, network: Network, values: np.ndarray) -> dict[s
             )
         )
     return {"values": np.array(vals), "tgamma": np.array(tg)}
-
-
-def critical_speed(speeds: np.ndarray, max_real: np.ndarray) -> float:
-    """Speed (m/s) where the least damped pole's real part crosses 0, between exports.
-
-    Linear interpolation of ``max Re(pole)`` (1/s) against speed between the two
-    adjacent exports (sorted by speed) where it changes sign from negative to
-    non-negative. NaN when it does not cross within the exports' speed range
-    (stable at every export, or unstable already at the slowest).
-    """
-    order = np.argsort(speeds)
-    v, r = np.asarray(speeds, float)[order], np.asarray(max_real, float)[order]
-    for i in range(v.size - 1):
-        if r[i] < 0.0 <= r[i + 1]:
-            return float(v[i] + (0.0 - r[i]) * (v[i + 1] - v[i]) / (r[i + 1] - r[i]))
-    return float("nan")
 
 
 def point_report(setup: Setup, network: Network, values: np.ndarray) -> dict[str, np.ndarray]:

@@ -36,7 +36,7 @@ from lmopt.io import results as res
 from lmopt.model.setup import Setup, prepare
 from lmopt.optimise.pareto import pareto_sweep
 from lmopt.optimise.progress import forward_worker_records, worker_logging
-from lmopt.optimise.reports import critical_speed, point_report, steady_curving
+from lmopt.optimise.reports import curving_report, point_report
 from lmopt.optimise.search import baseline_cost, network_seed, response_of, search
 from lmopt.optimise.terms import (
     build_cost,
@@ -44,6 +44,7 @@ from lmopt.optimise.terms import (
     element_plan,
     make_evaluator,
 )
+from lmopt.railway.critical_speed import interpolated_critical_speed
 
 # ---------------------------------------------------------------------------
 # Building the problem
@@ -331,8 +332,8 @@ def optimise_network(
         extra["report_baseline"] = np.array(base_r)
         extra["report_optimum"] = np.array(opt_r)
     if setup.curving:
-        cb = steady_curving(setup, setup.baseline, setup.baseline_values)
-        co = steady_curving(setup, network, best_values)
+        cb = curving_report(setup, setup.baseline, setup.baseline_values)
+        co = curving_report(setup, network, best_values)
         extra["curving_names"] = np.array([o.name for o in setup.curving[0].outputs])
         extra["curving_baseline"] = cb["values"]  # (n_points, n_outputs)
         extra["curving_optimum"] = co["values"]
@@ -348,8 +349,8 @@ def optimise_network(
         if np.all(np.isfinite(sp)):
             extra["critical_speed_m_s"] = np.array(
                 [
-                    critical_speed(sp, rep_base["point_max_real_per_s"]),
-                    critical_speed(sp, rep_opt["point_max_real_per_s"]),
+                    interpolated_critical_speed(sp, rep_base["point_max_real_per_s"]),
+                    interpolated_critical_speed(sp, rep_opt["point_max_real_per_s"]),
                 ]
             )
     return res.NetworkResult(

@@ -19,7 +19,8 @@ from lmopt.examples.testmodels import (
     flexible_vehicle,
     train,
 )
-from lmopt.railway.vehicle import DOF_NAMES, build_vehicle, state_matrix, wheelset_delays
+from lmopt.railway.critical_speed import state_matrix
+from lmopt.railway.vehicle import DOF_NAMES, build_vehicle, wheelset_delays
 
 V = 30.0
 

@@ -22,12 +22,12 @@ from lmopt.model.locate import locate
 from lmopt.model.location import from_v
 from lmopt.model.setup import prepare
 from lmopt.optimise.costs import DesignModel, TrackRmsCost
-from lmopt.optimise.reports import critical_speed
 from lmopt.optimise.search import baseline_cost
 from lmopt.optimise.terms import make_evaluator
+from lmopt.railway.critical_speed import interpolated_critical_speed as critical_speed
+from lmopt.railway.critical_speed import vehicle_critical_speed as bisect_critical_speed
 from lmopt.railway.track import erri_b176, synthesise_track
 from lmopt.railway.vehicle import VehicleParameters, build_vehicle
-from lmopt.railway.vehicle import critical_speed as bisect_critical_speed
 
 ROOT = Path(__file__).resolve().parents[2]
 PARAMS = VehicleParameters()
@@ -129,7 +129,7 @@ def test_track_rms_frequency_domain_equals_time_domain_over_long_track():
 
 
 def test_locate_recovers_v_up_to_orthogonal_q(tmp_path):
-    from lmopt.railway.vehicle import write_exports
+    from lmopt.examples.vehicle_exports import write_exports
 
     write_exports(tmp_path, [30.0])
     out = locate(
@@ -148,7 +148,7 @@ def test_locate_recovers_v_up_to_orthogonal_q(tmp_path):
 
 
 def test_locate_rejects_exports_differing_in_more(tmp_path):
-    from lmopt.railway.vehicle import write_exports
+    from lmopt.examples.vehicle_exports import write_exports
 
     write_exports(tmp_path, [30.0, 40.0])
     r = CliRunner().invoke(
@@ -268,8 +268,8 @@ def test_constraint_is_enforced_and_critical_speed_stored(tmp_path):
 
 def test_curving_report_matches_the_vehicles_own_solver():
     """lmopt's generic static solve (exported rows only) vs the contact-law solver."""
-    from lmopt.optimise.reports import steady_curving as lm_curving
-    from lmopt.railway.vehicle import steady_curving as own_curving
+    from lmopt.optimise.reports import curving_report as lm_curving
+    from lmopt.railway.curving import steady_curving as own_curving
 
     setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
     cc = setup.config.curving

@@ -9,20 +9,18 @@ import numpy as np
 import pytest
 import scipy.io
 
-from lmopt.railway import vehicle
+from lmopt.examples.vehicle_exports import export_filename, write_exports
+from lmopt.railway import curving, vehicle
+from lmopt.railway.critical_speed import least_damped_real_part, state_matrix
+from lmopt.railway.critical_speed import vehicle_critical_speed as critical_speed
 from lmopt.railway.vehicle import (
     DOF_NAMES,
     INPUT_NAMES,
     VehicleParameters,
     build_vehicle,
-    critical_speed,
-    export_filename,
     free_wheelset,
     kinematic_wavelength,
-    least_damped_real_part,
-    state_matrix,
     wheelset_delays,
-    write_exports,
 )
 
 P = VehicleParameters()
@@ -394,7 +392,7 @@ def test_creepage_matrix_entries() -> None:
     assert vehicle.CREEP_NAMES[:3] == ("gamma_x1", "gamma_y1", "gamma_x2")
     assert vehicle.CREEP_NAMES[-1] == "gamma_y4" and len(vehicle.CREEP_NAMES) == 8
     V = 30.0
-    Gx, Gv, Gu = vehicle.creepage_matrices(V)
+    Gx, Gv, Gu = curving.creepage_matrices(V)
     assert Gx.shape == Gv.shape == (8, N) and Gu.shape == (8, 4)
     ex, ev, eu = np.zeros((8, N)), np.zeros((8, N)), np.zeros((8, 4))
     for i in range(4):
@@ -406,9 +404,9 @@ def test_creepage_matrix_entries() -> None:
     np.testing.assert_allclose(Gx, ex, rtol=1e-15, atol=0)
     np.testing.assert_allclose(Gv, ev, rtol=1e-15, atol=0)
     np.testing.assert_allclose(Gu, eu, rtol=1e-15, atol=0)
-    np.testing.assert_array_equal(vehicle.tgamma_weights(), [2e7] * 8)
+    np.testing.assert_array_equal(curving.tgamma_weights(), [2e7] * 8)
     # only the velocity terms depend on the speed, as 1/V
-    Gx2, Gv2, Gu2 = vehicle.creepage_matrices(2 * V)
+    Gx2, Gv2, Gu2 = curving.creepage_matrices(2 * V)
     np.testing.assert_array_equal(Gx2, Gx)
     np.testing.assert_array_equal(Gu2, Gu)
     np.testing.assert_allclose(Gv2, Gv / 2, rtol=1e-15)
@@ -428,7 +426,7 @@ def test_creep_forces_from_creepages_reproduce_c0_k0_b(V: float) -> None:
     term relative to its velocity (Jacobian) term, for a missing factor 2, or for Gx^T in
     place of V Gv^T. (The overall sign of gamma is fixed by the kinematics test below.)
     """
-    Gx, Gv, Gu = vehicle.creepage_matrices(V)
+    Gx, Gv, Gu = curving.creepage_matrices(V)
     rng = np.random.default_rng(7)
     for conv in (False, True):
         m, m0 = build_vehicle(V, include_primary_lateral=conv), _without_creep(V, conv)
@@ -447,7 +445,7 @@ def test_creep_forces_from_creepages_reproduce_c0_k0_b(V: float) -> None:
                 Q[psi] = -P.a0 * FxL + P.a0 * FxR
             lhs = -Cc @ qd - Kc @ q + m.B @ u
             np.testing.assert_allclose(lhs, Q, rtol=1e-12, atol=1e-9 * np.abs(Q).max())
-        D = np.diag(vehicle.tgamma_weights())
+        D = np.diag(curving.tgamma_weights())
         scale = np.abs(Kc).max()
         np.testing.assert_allclose(Cc, V * Gv.T @ D @ Gv, rtol=1e-13, atol=1e-13 * scale)
         np.testing.assert_allclose(Kc, V * Gv.T @ D @ Gx, rtol=1e-13, atol=1e-13 * scale)
@@ -502,8 +500,8 @@ def test_creepages_match_contact_kinematics(R: float) -> None:
     """
     V = 30.0
     inv_R = 0.0 if math.isinf(R) else 1.0 / R
-    Gx, Gv, Gu = vehicle.creepage_matrices(V)
-    Gr = vehicle.curve_matrices()["curve_Gr"]
+    Gx, Gv, Gu = curving.creepage_matrices(V)
+    Gr = curving.curve_matrices()["curve_Gr"]
     xs = vehicle.wheelset_positions()
     rng = np.random.default_rng(3)
     eps = 1e-6
@@ -528,7 +526,7 @@ def test_creepages_match_contact_kinematics(R: float) -> None:
 def test_tgamma_weights_are_the_creep_work_per_metre() -> None:
     """T_gamma = sum over both wheels of F . gamma (F = f gamma) = dissipated power / V."""
     V = 30.0
-    w = vehicle.tgamma_weights()
+    w = curving.tgamma_weights()
     rng = np.random.default_rng(11)
     g = rng.normal(size=8) * 1e-3
     for i in range(4):
@@ -542,7 +540,7 @@ def test_tgamma_weights_are_the_creep_work_per_metre() -> None:
 
 
 def test_curve_matrix_entries() -> None:
-    c = vehicle.curve_matrices()
+    c = curving.curve_matrices()
     F, Gr, aG, ar = c["curve_F"], c["curve_Gr"], c["aoa_G"], c["aoa_r"]
     assert F.shape == (N, 2) and Gr.shape == (8, 2) and aG.shape == (4, N) and ar.shape == (4, 2)
     xs = np.array([9.5 + 1.28, 9.5 - 1.28, -9.5 + 1.28, -9.5 - 1.28])
@@ -606,7 +604,7 @@ def test_single_wheelset_steady_curving_by_hand(k_lat, k_yaw, R, a) -> None:
         )
         assert psi == pytest.approx(k_lat * y / (2 * P.f22), rel=1e-14)
     K = np.diag([k_lat, k_yaw])
-    out = vehicle._curving_equilibrium(K, [(0, 1, 0.0)], {0: P.m_w}, inv_R, a, P)
+    out = curving._curving_equilibrium(K, [(0, 1, 0.0)], {0: P.m_w}, inv_R, a, P)
     np.testing.assert_allclose(out["x"], [y, psi], rtol=1e-12)
     assert out["aoa"][0] == pytest.approx(psi, rel=1e-12)
     gx = -P.a0 * inv_R - P.conicity * y / P.r0
@@ -618,10 +616,10 @@ def test_single_wheelset_steady_curving_by_hand(k_lat, k_yaw, R, a) -> None:
     # the same reduced system through the EXPORTED matrices (a vehicle with x_i = 0)
     p0 = dataclasses.replace(P, b=0.0, l_c=0.0)
     V = 30.0
-    Gx, Gv, _ = vehicle.creepage_matrices(V, p0)
-    c = vehicle.curve_matrices(p0)
+    Gx, Gv, _ = curving.creepage_matrices(V, p0)
+    c = curving.curve_matrices(p0)
     r, cols = [0, 1], list(_ws_rows(0))
-    D = np.diag(vehicle.tgamma_weights(p0)[r])
+    D = np.diag(curving.tgamma_weights(p0)[r])
     Kr = K + V * Gv[np.ix_(r, cols)].T @ D @ Gx[np.ix_(r, cols)]
     Fr = c["curve_F"][cols] @ np.array([inv_R, a])
     xr = np.linalg.solve(Kr, Fr)
@@ -637,12 +635,12 @@ def test_single_wheelset_limits() -> None:
     R = 800.0
     y_pure = -P.r0 * P.a0 / (P.conicity * R)  # outward (towards -y on a left-hand curve)
     y, _ = _closed_form_single_wheelset(2 * 3.884e6, 1e-3, 1 / R, 0.0)
-    out = vehicle._curving_equilibrium(
+    out = curving._curving_equilibrium(
         np.diag([2 * 3.884e6, 1e-3]), [(0, 1, 0.0)], {}, 1 / R, 0.0, P
     )
     assert out["x"][0] == pytest.approx(y_pure, rel=1e-6) and y == pytest.approx(y_pure, rel=1e-6)
     assert abs(out["gamma_x"][0]) < 1e-9
-    stiff = vehicle._curving_equilibrium(
+    stiff = curving._curving_equilibrium(
         np.diag([2 * 3.884e6, 1e12]), [(0, 1, 0.0)], {}, 1 / R, 0.0, P
     )
     # psi -> -(2 f11 a0^2 / R) / k_yaw: vanishes as the yaw spring stiffens
@@ -653,7 +651,7 @@ def test_single_wheelset_limits() -> None:
 @pytest.mark.parametrize(("R", "a"), [(800.0, 0.0), (-600.0, -0.5), (1500.0, 0.65)])
 def test_steady_curving_satisfies_the_exported_equilibrium(tmp_path, R, a) -> None:
     V = 30.0
-    sc = vehicle.steady_curving(V, R, a)
+    sc = curving.steady_curving(V, R, a)
     rvec = np.array([1 / R, a])
     for path in write_exports(tmp_path, [V]):
         d = scipy.io.loadmat(path)
@@ -684,7 +682,7 @@ def test_steady_curving_satisfies_the_exported_equilibrium(tmp_path, R, a) -> No
 @pytest.mark.parametrize(("R", "a"), [(800.0, 0.0), (-600.0, 0.9)])
 def test_steady_curving_whole_vehicle_balance(R, a) -> None:
     """Suspension forces are internal: creep forces balance the pseudo-forces as a whole."""
-    sc = vehicle.steady_curving(30.0, R, a)
+    sc = curving.steady_curving(30.0, R, a)
     xs = vehicle.wheelset_positions()
     m_total = P.m_c + 2 * P.m_b + 4 * P.m_w
     assert sc["Fy"].sum() == pytest.approx(m_total * a, abs=1e-9 * np.abs(sc["Fy"]).sum())
@@ -703,7 +701,7 @@ def test_yaw_free_wheelsets_run_on_the_pure_rolling_line(R, a) -> None:
     its longitudinal creepage vanishes exactly: it sits -r0 a0 / (conicity R) off the local
     centreline, whatever the lateral load."""
     soft = dataclasses.replace(P, k_px=0.0)
-    sc = vehicle.steady_curving(30.0, R, a, soft)
+    sc = curving.steady_curving(30.0, R, a, soft)
     np.testing.assert_allclose(sc["gamma_x"], 0.0, atol=1e-12)
     y_pure = -P.r0 * P.a0 / (P.conicity * R)
     np.testing.assert_allclose(sc["y_rel_track"], y_pure, rtol=1e-9)
@@ -718,7 +716,7 @@ def test_stiffer_primary_yaw_increases_angle_of_attack() -> None:
     R = 1000.0
     aoa, T = [], []
     for s in (0.1, 0.3, 1.0, 3.0, 10.0, 100.0, 1e4):
-        sc = vehicle.steady_curving(30.0, R, 0.0, dataclasses.replace(P, k_px=P.k_px * s))
+        sc = curving.steady_curving(30.0, R, 0.0, dataclasses.replace(P, k_px=P.k_px * s))
         aoa.append(sc["aoa"])
         T.append(sc["T_gamma"])
     aoa, T = np.array(aoa), np.array(T)
@@ -729,14 +727,14 @@ def test_stiffer_primary_yaw_increases_angle_of_attack() -> None:
 
 
 def test_steady_curving_checks_and_straight_track() -> None:
-    sc = vehicle.steady_curving(30.0, math.inf, 0.0)
+    sc = curving.steady_curving(30.0, math.inf, 0.0)
     np.testing.assert_array_equal(sc["x"], 0.0)
     with pytest.raises(ValueError):
-        vehicle.steady_curving(30.0, 0.0, 0.0)
+        curving.steady_curving(30.0, 0.0, 0.0)
     with pytest.raises(ValueError):
-        vehicle.steady_curving(30.0, 800.0, 0.0, k_primary=0.0)  # no lateral restraint
+        curving.steady_curving(30.0, 800.0, 0.0, k_primary=0.0)  # no lateral restraint
     # the steady state does not depend on the speed (only a does, supplied by the caller)
-    a, b = vehicle.steady_curving(20.0, 700.0, 0.3), vehicle.steady_curving(40.0, 700.0, 0.3)
+    a, b = curving.steady_curving(20.0, 700.0, 0.3), curving.steady_curving(40.0, 700.0, 0.3)
     np.testing.assert_allclose(a["x"], b["x"], rtol=1e-12)
 
 
@@ -753,15 +751,15 @@ def test_exports_hold_the_track_friendliness_variables(tmp_path) -> None:
         "aoa_G": (4, N),
         "aoa_r": (4, 2),
     }
-    c = vehicle.curve_matrices()
+    c = curving.curve_matrices()
     for d, speed in zip(data, [30.0, 30.0, 45.5, 45.5], strict=True):
         for key, shape in shapes.items():
             assert d[key].shape == shape, key
-        Gx, Gv, Gu = vehicle.creepage_matrices(speed)
+        Gx, Gv, Gu = curving.creepage_matrices(speed)
         np.testing.assert_array_equal(d["creep_Gx"], Gx)
         np.testing.assert_array_equal(d["creep_Gv"], Gv)
         np.testing.assert_array_equal(d["creep_Gu"], Gu)
-        np.testing.assert_array_equal(d["tgamma_weights"].ravel(), vehicle.tgamma_weights())
+        np.testing.assert_array_equal(d["tgamma_weights"].ravel(), curving.tgamma_weights())
         for key in ("curve_F", "curve_Gr", "aoa_G", "aoa_r"):
             np.testing.assert_array_equal(d[key], c[key])
         assert _names(d["creep_names"]) == list(vehicle.CREEP_NAMES)
