@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from lmopt.devices import passivity
+from lmopt.devices import kyp, passivity
 from lmopt.devices.passivity import (
     PassivityReport,
     check_positive_real,
@@ -332,7 +332,7 @@ def test_bad_rtol_is_a_programming_error():
 
 def test_kyp_verdict_wins_over_the_grid(monkeypatch):
     def infeasible(*args):
-        return passivity._KypResult(False, "CLARABEL", 0.5, 1.0, "KYP LMI infeasible (fake)")
+        return kyp._KypResult(False, "CLARABEL", 0.5, 1.0, "KYP LMI infeasible (fake)")
 
     monkeypatch.setattr(passivity, "_kyp_certificate", infeasible)
     report = check_positive_real(*K_PAR_C_SER_B)
@@ -343,7 +343,7 @@ def test_kyp_verdict_wins_over_the_grid(monkeypatch):
 
 def test_solver_failure_falls_back_to_the_grid(monkeypatch):
     def failed(*args):
-        return passivity._KypResult(None, "", math.nan, math.nan, "")
+        return kyp._KypResult(None, "", math.nan, math.nan, "")
 
     monkeypatch.setattr(passivity, "_kyp_certificate", failed)
     ok = check_positive_real(*K_PAR_C_SER_B)
@@ -369,19 +369,19 @@ PROPER_PASSIVE = {
 @pytest.mark.parametrize("name", list(PROPER_PASSIVE))
 def test_kyp_certificate_feasible_for_passive_proper_parts(name):
     A, Bm, Cm, D = scipy.signal.tf2ss(*PROPER_PASSIVE[name])
-    result = passivity._kyp_certificate(A, Bm, Cm, D)
+    result = kyp._kyp_certificate(A, Bm, Cm, D)
     assert result.feasible is True, result.certificate
     assert result.solver == "CLARABEL"
     assert result.p_min_eig > 0
-    assert result.lmi_max_eig <= passivity._KYP_TOL
+    assert result.lmi_max_eig <= kyp._KYP_TOL
 
 
 @pytest.mark.parametrize("tf", [SUBTLE_BAD, physical(*SUBTLE_BAD)], ids=["unit", "physical"])
 def test_kyp_certificate_infeasible_for_subtle_non_passive(tf):
     A, Bm, Cm, D = scipy.signal.tf2ss(*tf)
-    result = passivity._kyp_certificate(A, Bm, Cm, D)
+    result = kyp._kyp_certificate(A, Bm, Cm, D)
     assert result.feasible is False
-    assert result.lmi_max_eig > 100 * passivity._KYP_TOL
+    assert result.lmi_max_eig > 100 * kyp._KYP_TOL
     assert result.certificate.startswith("KYP LMI infeasible")
 
 
@@ -393,7 +393,7 @@ def test_kyp_certificate_proves_lmi_on_the_returned_p():
     """
     A, Bm, Cm, D = scipy.signal.tf2ss(*SUBTLE_OK)
     P = np.array([[2.0, 0.3], [0.3, 1.0]])
-    M = passivity._kyp_matrix(P, A, Bm, Cm, float(D[0, 0]))
+    M = kyp._kyp_matrix(P, A, Bm, Cm, float(D[0, 0]))
     for w in (0.1, 1.0, 7.0):
         x = np.linalg.solve(1j * w * np.eye(2) - A, Bm)
         v = np.vstack([x, [[1.0]]])
