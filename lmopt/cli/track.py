@@ -52,10 +52,11 @@ def track(output, spectrum, level, track_class, table, length_m, dx_m, wavelengt
     """
     import math
 
+    from lmopt.io.tables import spatial_psd_table, write_track_csv
     from lmopt.railway import track as trk
 
     if table is not None:
-        S = trk.psd_table(table)
+        S = spatial_psd_table(table)
     elif spectrum == "erri_b176":
 
         def S(om):
@@ -72,7 +73,7 @@ def track(output, spectrum, level, track_class, table, length_m, dx_m, wavelengt
         S, length_m, dx_m, seed, omega_min=2 * math.pi / hi, omega_max=2 * math.pi / lo
     )
     try:
-        trk.write_track_csv(output, x, y)
+        write_track_csv(output, x, y)
     except OSError as exc:
         raise InputError(f"cannot write the track file: {exc.strerror}", file=str(output)) from None
     click.echo(

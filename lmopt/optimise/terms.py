@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from lmopt.config import Config, CostConfig
 from lmopt.devices.networks import Network
 from lmopt.errors import InputError
+from lmopt.io.tables import frequency_psd_table, read_track_csv, signal_table, spatial_psd_table
 from lmopt.model.setup import OperatingPoint, Setup
 from lmopt.optimise.costs import (
     CostTerm,
@@ -55,28 +55,6 @@ def _input(setup: Setup, name: str, cc: CostConfig) -> int:
     return names.index(name)
 
 
-def _psd_table(path: Path, key: str, f: np.ndarray) -> np.ndarray:
-    from lmopt.io.matrices import read_matrix
-
-    tab = read_matrix(path, None, key=key)
-    if tab.shape[1] != 2 or tab.shape[0] < 2:
-        raise InputError("expected two columns: f_hz, psd", file=str(path), key=key)
-    fh, S = tab[:, 0], tab[:, 1]
-    if np.any(np.diff(fh) <= 0) or np.any(fh <= 0) or np.any(S < 0):
-        raise InputError(
-            "expected increasing positive frequencies and non-negative PSD values",
-            file=str(path),
-            key=key,
-        )
-    if f[0] < fh[0] or f[-1] > fh[-1]:
-        raise InputError(
-            f"the table covers {fh[0]:g}-{fh[-1]:g} Hz but the cost needs {f[0]:g}-{f[-1]:g} Hz",
-            file=str(path),
-            key=key,
-        )
-    return np.exp(np.interp(np.log(f), np.log(fh), np.log(np.maximum(S, 1e-300))))
-
-
 def _spatial_psd(setup: Setup):
     """The configured spatial alignment PSD, a function of wavenumber (rad/m)."""
     from lmopt.railway import track as trk
@@ -91,7 +69,7 @@ def _spatial_psd(setup: Setup):
     if spec["type"] == "power_law":
         return lambda om: trk.power_law(om, spec["A"], spec["cutoff"])
     try:
-        return trk.psd_table(spec["file"])
+        return spatial_psd_table(spec["file"])
     except InputError as exc:
         raise exc.located(file=str(spec["file"]), key="track.spectrum.file") from None
 
@@ -148,11 +126,9 @@ def _build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm
             if "constant" in spec:
                 spectra[j] = np.full(f.size, spec["constant"])
             else:
-                spectra[j] = _psd_table(spec["table"], f"{cc.key}.inputs.{k}.table", f)
+                spectra[j] = frequency_psd_table(spec["table"], f"{cc.key}.inputs.{k}.table", f)
         return PsdRmsCost(dm, outs, spectra, f, **_engine(setup))
     if cc.type in ("track_rms", "track_wear"):
-        from lmopt.railway.track import read_track_csv
-
         tc = setup.config.track
         f = np.logspace(np.log10(p["f_min_hz"]), np.log10(p["f_max_hz"]), p["n_frequencies"])
         geometry = None
@@ -194,7 +170,7 @@ def _build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm
     ((k, amp),) = p["inputs"].items()
     samples = None
     if p["signal"]["kind"] == "file":
-        samples = _signal_file(p["signal"]["path"], f"{cc.key}.signal.file")
+        samples = signal_table(p["signal"]["path"], f"{cc.key}.signal.file")
     return TimeCost(
         dm,
         outs,
@@ -275,17 +251,6 @@ def make_evaluator(
         )
         points.append((point.name, point.weight, ev))
     return OperatingPointsEvaluator(points, setup.config.aggregate)
-
-
-def _signal_file(path: Path, key: str) -> tuple[np.ndarray, np.ndarray]:
-    from lmopt.io.matrices import read_matrix
-
-    tab = read_matrix(path, None, key=key)
-    if tab.shape[1] != 2 or tab.shape[0] < 2 or np.any(np.diff(tab[:, 0]) <= 0):
-        raise InputError(
-            "expected two columns t_s, u with increasing times", file=str(path), key=key
-        )
-    return tab[:, 0], tab[:, 1]
 
 
 @dataclass(frozen=True)

@@ -15,20 +15,18 @@ Conventions
 
 Spectra: :func:`erri_b176` (ERRI B176 / ORE low and high levels),
 :func:`fra_alignment` (US FRA track classes 1-6), :func:`power_law` and
-:func:`psd_table` (a tabulated spectrum from CSV). :func:`rms_from_psd`
-integrates a spectrum over a band; :func:`synthesise_track` makes a seeded
-random track with a given spectrum; :func:`write_track_csv`,
-:func:`read_track_csv` and :func:`resample_track` move tracks between files,
+:class:`TabulatedPSD` (a tabulated spectrum; files are read by
+:mod:`lmopt.io.tables`). :func:`rms_from_psd` integrates a spectrum over a band;
+:func:`synthesise_track` makes a seeded random track with a given spectrum;
+:func:`resample_track` resamples a track (files: :mod:`lmopt.io.tables`),
 distance and time.
 """
 
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -49,14 +47,11 @@ __all__ = [
     "erri_b176",
     "fra_alignment",
     "power_law",
-    "psd_table",
-    "read_track_csv",
     "resample_track",
     "rms_from_psd",
     "synthesise_track",
     "temporal_psd",
     "variance_from_psd",
-    "write_track_csv",
 ]
 
 PSDFunction = Callable[[np.ndarray], np.ndarray]
@@ -91,9 +86,9 @@ public implementation of that table, not from the book itself.
 """
 
 PSD_COLUMNS: tuple[str, str] = ("wavenumber_rad_per_m", "psd_m2_per_rad_per_m")
-"""Column names of a PSD table file (:func:`psd_table`)."""
+"""Column names of a PSD table file (:func:`lmopt.io.tables.spatial_psd_table`)."""
 TRACK_COLUMNS: tuple[str, str] = ("distance_m", "alignment_m")
-"""Column names of a track file (:func:`write_track_csv`, :func:`read_track_csv`)."""
+"""Column names of a track file (:mod:`lmopt.io.tables`)."""
 
 
 def _wavenumbers(Omega: ArrayLike) -> np.ndarray:
@@ -206,92 +201,6 @@ def power_law(Omega: ArrayLike, A: float, cutoff: float) -> np.ndarray:
 # --------------------------------------------------------------------------- CSV files
 
 
-def _read_lines(path: str | os.PathLike[str]) -> list[str]:
-    try:
-        return Path(path).read_text(encoding="utf-8").splitlines()
-    except FileNotFoundError:
-        raise InputError("the file does not exist", file=str(path)) from None
-    except IsADirectoryError:
-        raise InputError("this is a directory, not a CSV file", file=str(path)) from None
-    except UnicodeDecodeError:
-        raise InputError("the file is not UTF-8 text", file=str(path)) from None
-    except OSError as exc:
-        raise InputError(f"the file cannot be read: {exc.strerror}", file=str(path)) from None
-
-
-def _read_two_columns(
-    path: str | os.PathLike[str], columns: tuple[str, str], *, header_required: bool
-) -> tuple[np.ndarray, np.ndarray, list[int]]:
-    """Two finite float columns from a CSV file, with the line number of each row.
-
-    Blank lines and lines starting with ``#`` are skipped. The first other
-    line is the header ``columns[0],columns[1]`` (names compared after
-    stripping, case-insensitively); it may be omitted unless ``header_required``.
-    """
-    file = str(path)
-    names = ",".join(columns)
-    first, second, line_numbers = [], [], []
-    seen_first = False
-    for number, raw in enumerate(_read_lines(path), start=1):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
-        fields = [f.strip() for f in line.split(",")]
-        if not seen_first:
-            seen_first = True
-            try:
-                [float(f) for f in fields]
-                numeric = True
-            except ValueError:
-                numeric = False
-            if not numeric:
-                if [f.lower() for f in fields] != list(columns):
-                    raise InputError(
-                        f"line {number}: the header is '{line}', expected the columns '{names}'",
-                        file=file,
-                    )
-                continue
-            if header_required:
-                raise InputError(
-                    f"line {number}: the first line must be the header '{names}'", file=file
-                )
-        if len(fields) != 2:
-            raise InputError(
-                f"line {number}: expected 2 comma-separated values ({names}), found {len(fields)}",
-                file=file,
-            )
-        values = []
-        for name, text in zip(columns, fields, strict=True):
-            try:
-                value = float(text)
-            except ValueError:
-                raise InputError(
-                    f"line {number}: {name} '{text}' is not a number", file=file
-                ) from None
-            if not math.isfinite(value):
-                raise InputError(f"line {number}: {name} '{text}' is not finite", file=file)
-            values.append(value)
-        first.append(values[0])
-        second.append(values[1])
-        line_numbers.append(number)
-    if not seen_first:
-        raise InputError(f"the file is empty; expected the columns '{names}'", file=file)
-    if len(first) < 2:
-        raise InputError(f"at least two data rows are needed, found {len(first)}", file=file)
-    return np.array(first), np.array(second), line_numbers
-
-
-def _check_increasing(values: np.ndarray, lines: list[int], name: str, file: str) -> None:
-    bad = np.flatnonzero(np.diff(values) <= 0)
-    if bad.size:
-        i = int(bad[0]) + 1
-        raise InputError(
-            f"line {lines[i]}: {name} {values[i]!r} does not increase "
-            f"(previous row, line {lines[i - 1]}: {values[i - 1]!r})",
-            file=file,
-        )
-
-
 @dataclass(frozen=True, eq=False)
 class TabulatedPSD:
     """A one-sided spatial PSD from a table, interpolated linearly in log-log.
@@ -337,115 +246,6 @@ class TabulatedPSD:
             )
         logw = np.log(np.clip(w, lo, hi))
         return np.exp(np.interp(logw, np.log(self.omega), np.log(self.psd)))
-
-
-def psd_table(path: str | os.PathLike[str]) -> TabulatedPSD:
-    """Read a tabulated one-sided spatial PSD from a two-column CSV file.
-
-    Columns ``wavenumber_rad_per_m,psd_m2_per_rad_per_m`` (wavenumber in rad/m,
-    PSD in m^2/(rad/m)); the header line is optional (if present it must name
-    exactly these columns, which guards against cycles/m or wavelength data).
-    Blank lines and ``#`` comment lines are ignored. Between rows the PSD is
-    interpolated linearly in ``(log Omega, log S)``, i.e. as a power law.
-
-    Parameters
-    ----------
-    path:
-        The CSV file.
-
-    Returns
-    -------
-    TabulatedPSD
-        Callable spectrum, defined on the tabulated wavenumber range.
-
-    Raises
-    ------
-    InputError
-        Naming the file and line: missing or unreadable file, wrong header or
-        number of columns, non-numeric, NaN or infinite values, fewer than two
-        rows, wavenumbers not strictly increasing or not positive, PSD values
-        not positive.
-    """
-    file = str(path)
-    omega, psd, lines = _read_two_columns(path, PSD_COLUMNS, header_required=False)
-    for i in range(omega.size):
-        if omega[i] <= 0:
-            raise InputError(
-                f"line {lines[i]}: wavenumber_rad_per_m {omega[i]!r} must be positive", file=file
-            )
-        if psd[i] <= 0:
-            raise InputError(
-                f"line {lines[i]}: psd_m2_per_rad_per_m {psd[i]!r} must be positive "
-                "(negative or zero values have no logarithm for log-log interpolation)",
-                file=file,
-            )
-    _check_increasing(omega, lines, "wavenumber_rad_per_m", file)
-    return TabulatedPSD(omega=omega, psd=psd, source=file)
-
-
-def write_track_csv(path: str | os.PathLike[str], x: ArrayLike, y: ArrayLike) -> None:
-    """Write a track to CSV with header ``distance_m,alignment_m``.
-
-    Values are written with 17 significant digits, so :func:`read_track_csv`
-    returns exactly the same floats.
-
-    Parameters
-    ----------
-    path:
-        Output file (overwritten).
-    x:
-        Distance along the track, m, strictly increasing, 1-D.
-    y:
-        Lateral alignment, m, same length as ``x``.
-
-    Raises
-    ------
-    ValueError
-        If the arrays are not 1-D, of equal length (>= 2), finite, with ``x``
-        strictly increasing.
-    """
-    x, y = _check_track(x, y)
-    rows = [",".join(TRACK_COLUMNS)]
-    rows.extend(f"{xi:.17g},{yi:.17g}" for xi, yi in zip(x.tolist(), y.tolist(), strict=True))
-    Path(path).write_text("\n".join(rows) + "\n", encoding="utf-8")
-
-
-def read_track_csv(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
-    """Read a track written by :func:`write_track_csv` (or by hand).
-
-    Parameters
-    ----------
-    path:
-        CSV file whose first (non-blank, non-``#``) line is ``distance_m,alignment_m``,
-        followed by rows of two numbers.
-
-    Returns
-    -------
-    x, y : numpy.ndarray
-        Distance (m, strictly increasing) and lateral alignment (m).
-
-    Raises
-    ------
-    InputError
-        Naming the file and line: missing file, missing or wrong header,
-        wrong number of columns, non-numeric, NaN or infinite values, fewer
-        than two rows, distance not strictly increasing.
-    """
-    x, y, lines = _read_two_columns(path, TRACK_COLUMNS, header_required=True)
-    _check_increasing(x, lines, "distance_m", str(path))
-    return x, y
-
-
-def _check_track(x: ArrayLike, y: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    if x.ndim != 1 or y.shape != x.shape or x.size < 2:
-        raise ValueError("x and y must be 1-D arrays of the same length (at least 2)")
-    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
-        raise ValueError("x and y must be finite")
-    if np.any(np.diff(x) <= 0):
-        raise ValueError("the distance x must be strictly increasing")
-    return x, y
 
 
 # --------------------------------------------------------------------------- spectra use
@@ -687,7 +487,7 @@ def resample_track(
     InputError
         If ``V`` or ``dt`` is not positive.
     ValueError
-        If ``x`` and ``y`` are not a valid track (see :func:`write_track_csv`).
+        If ``x`` and ``y`` are not a valid track (see :func:`lmopt.io.tables.write_track_csv`).
     """
     if not (np.isfinite(V) and V > 0):
         raise InputError(f"the speed must be positive (m/s), got {V}", key="V")
@@ -698,3 +498,15 @@ def resample_track(
     n = math.floor(duration / dt + 1e-9) + 1
     t = dt * np.arange(n)
     return t, np.interp(x[0] + V * t, x, y)
+
+
+def _check_track(x: ArrayLike, y: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if x.ndim != 1 or y.shape != x.shape or x.size < 2:
+        raise ValueError("x and y must be 1-D arrays of the same length (at least 2)")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+        raise ValueError("x and y must be finite")
+    if np.any(np.diff(x) <= 0):
+        raise ValueError("the distance x must be strictly increasing")
+    return x, y

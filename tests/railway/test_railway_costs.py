@@ -381,7 +381,8 @@ def test_vehicle_config_bad_input_is_reported_by_check(tmp_path, edit, phrase):
 
 
 def test_lmopt_track_writes_the_target_variance(tmp_path):
-    from lmopt.railway.track import read_track_csv, variance_from_psd
+    from lmopt.io.tables import read_track_csv
+    from lmopt.railway.track import variance_from_psd
 
     out = tmp_path / "t.csv"
     r = CliRunner().invoke(main, ["track", str(out), "--seed", "4", "--length", "2000"])

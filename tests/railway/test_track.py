@@ -9,6 +9,8 @@ import pytest
 from scipy.signal import welch
 
 from lmopt.errors import InputError
+from lmopt.io.tables import read_track_csv, write_track_csv
+from lmopt.io.tables import spatial_psd_table as psd_table
 from lmopt.railway.track import (
     ERRI_A,
     ERRI_OMEGA_C,
@@ -18,14 +20,11 @@ from lmopt.railway.track import (
     erri_b176,
     fra_alignment,
     power_law,
-    psd_table,
-    read_track_csv,
     resample_track,
     rms_from_psd,
     synthesise_track,
     temporal_psd,
     variance_from_psd,
-    write_track_csv,
 )
 
 
