@@ -1,15 +1,52 @@
 """lmopt: Location Matrix optimisation of passive suspension networks.
 
-The package is split one module per concept:
+Finds the best passive suspension network (springs, dampers, inerters) and its
+element values inside a large linear vehicle model (Lewis et al., ISMA 2018)::
 
-* :mod:`lmopt.io.matrices`      exported mass, damping, stiffness and input matrices
-* :mod:`lmopt.model.location`    location matrices Lm = U U^T
-* :mod:`lmopt.devices.networks`    series-parallel networks and their admittances
-* :mod:`lmopt.devices.passivity`   positive-real (passivity) certificates
-* :mod:`lmopt.dynamics.statespace`  the Location Matrix state space
-* :mod:`lmopt.dynamics.responses`   frequency and time responses
-* :mod:`lmopt.config.load`      validated YAML configuration
-* :mod:`lmopt.model.setup`      the jobs the command line runs
+    import lmopt
+    cfg = lmopt.load_config("configs/two_mass.yaml")   # or lmopt.Config.from_dict({...})
+    res = lmopt.optimise(cfg, output_dir="results", jobs=2)
+    res.ranking()                                       # the records `lmopt compare` prints
+    lmopt.read_results("results/two_mass.h5")
+    lmopt.evaluate(cfg, "L4", {"c_s": 4e4})             # one design: cost terms, poles
+    lmopt.Network.from_expression("k || (c -- b)")
+
+Packages, by concept (imports flow downwards; the numerics import nothing above them):
+
+* :mod:`lmopt.cli`       one thin module per command
+* :mod:`lmopt.optimise`  cost terms, the evaluator, algorithms, search, Pareto, the run
+* :mod:`lmopt.config`    the YAML schema, loading and path resolution
+* :mod:`lmopt.io`        matrix files (.mat, .npz, .csv), tables, network files, results HDF5
+* :mod:`lmopt.model`     the exported model, location matrices, the prepared setup
+* :mod:`lmopt.railway`   track spectra, comfort weighting, curving, critical speed, vehicle
+* :mod:`lmopt.dynamics`  state space, frequency engine, stability engine, time responses
+* :mod:`lmopt.devices`   networks and their grammar, admittances, passivity
+* :mod:`lmopt.examples`  example writers and scalable test models
 """
 
 __version__ = "0.1.0"
+
+from lmopt.api import DesignEvaluation, OptimisationResult, evaluate, optimise
+from lmopt.config import Config, load_config
+from lmopt.devices.admittance import Admittance
+from lmopt.devices.networks import Network
+from lmopt.errors import InputError
+from lmopt.io.results import ResultsFile, read_results
+from lmopt.optimise.ranking import format_ranking, rank_records
+
+__all__ = [
+    "Admittance",
+    "Config",
+    "DesignEvaluation",
+    "InputError",
+    "Network",
+    "OptimisationResult",
+    "ResultsFile",
+    "__version__",
+    "evaluate",
+    "format_ranking",
+    "load_config",
+    "optimise",
+    "rank_records",
+    "read_results",
+]

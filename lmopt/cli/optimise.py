@@ -66,55 +66,19 @@ def optimise(
     """
     import os
 
-    from lmopt.optimise.run import check_results_file, run, validate
+    from lmopt.optimise.run import optimise_configs
 
-    if resume and overwrite:
-        raise InputError("--resume and --overwrite exclude each other", key="--resume")
-    if output_dir.exists() and not output_dir.is_dir():
-        raise InputError(
-            "is not a folder; expected the folder for the results files",
-            file=str(output_dir),
-            key="--output-dir",
-        )
-    jobs = jobs or os.cpu_count() or 1
     if pareto_network is not None and pareto is None:
         raise InputError("--pareto-network needs --pareto N", key="--pareto-network")
-    setups = validate(list(configs))
-    sweeps = {}
-    for setup in setups:
-        if pareto is None:
-            continue
-        names = [n.name for n in setup.networks]
-        target = pareto_network or names[0]
-        if target not in names:
-            raise InputError(
-                f"network '{target}' is not among the config's networks {names}",
-                file=str(setup.config.path),
-                key="--pareto-network",
-            )
-        if len(setup.config.optimisation.costs) != 2:
-            raise InputError(
-                "--pareto needs exactly two cost terms (e.g. comfort and wear) under "
-                f"'optimisation.cost'; the config has {len(setup.config.optimisation.costs)}",
-                file=str(setup.config.path),
-                key="optimisation.cost",
-            )
-        sweeps[setup.config.name] = (target, pareto)
-    for setup in setups:  # every existing results file is checked before anything runs
-        check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
-    summaries = []
-    for setup in setups:
-        summaries.append(
-            run(
-                setup,
-                output_dir,
-                jobs=jobs,
-                quick=quick,
-                resume=resume,
-                overwrite=overwrite,
-                pareto=sweeps.get(setup.config.name),
-            )
-        )
+    summaries = optimise_configs(
+        list(configs),
+        output_dir,
+        jobs=jobs or os.cpu_count() or 1,
+        quick=quick,
+        resume=resume,
+        overwrite=overwrite,
+        pareto=None if pareto is None else (pareto_network, pareto),
+    )
     ok = all(s.ok for s in summaries)
     if as_json:
         payload = [

@@ -1,4 +1,4 @@
-"""The YAML configuration: read, validate, resolve paths. Nothing is loaded here.
+"""The top level of a configuration: model, location, networks, outputs, points, track, curving.
 
 Every key is checked: an unknown key is rejected naming it and the nearest
 valid key; a wrong type or value names the file, the key path (e.g.
@@ -69,6 +69,17 @@ def load_config(path: str | Path) -> Config:
     """
     path = Path(path)
     data, text = read_yaml(path)
+    return config_from_mapping(data, text, path)
+
+
+def config_from_mapping(data: Any, text: str, path: Path) -> Config:
+    """Validate already-parsed configuration ``data`` (the YAML's top-level mapping).
+
+    ``text`` is the configuration's text (stored in results files and hashed
+    for ``--resume``); ``path`` names it in messages, and relative paths in it
+    resolve from ``path``'s folder.
+    """
+    path = Path(path)
     ctx = Context(path)
     top = ctx.mapping(
         data,

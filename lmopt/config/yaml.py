@@ -14,7 +14,7 @@ import yaml
 
 from lmopt.errors import InputError
 
-__all__ = ["read_yaml"]
+__all__ = ["read_yaml", "yaml_text"]
 
 
 class _Loader(yaml.SafeLoader):
@@ -47,6 +47,11 @@ def read_yaml(path: Path, *, what: str = "configuration") -> Any:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read the {what} file: {exc}", file=str(path)) from None
+    return yaml_text(text, path)
+
+
+def yaml_text(text: str, path: Path) -> tuple[Any, str]:
+    """Parse YAML ``text`` (named ``path`` in messages); returns ``(data, text)``."""
     try:
         return yaml.load(text, Loader=_Loader), text
     except yaml.YAMLError as exc:

@@ -50,6 +50,18 @@ from lmopt.errors import InputError, did_you_mean
 ELEMENT_KINDS: dict[str, str] = {"spring": "N/m", "damper": "Ns/m", "inerter": "kg"}
 """Element types and the unit of their value."""
 
+ELEMENT_DEFAULTS: dict[str, tuple[float, float, float]] = {
+    "spring": (1.0e5, 1.0e3, 1.0e8),
+    "damper": (1.0e4, 1.0e1, 1.0e6),
+    "inerter": (1.0e2, 1.0e0, 1.0e5),
+}
+"""Default ``(value, lower, upper)`` per element type, in N/m, Ns/m and kg.
+
+The ranges span what railway and road suspension devices use: springs from a
+soft secondary (1e3 N/m) to a near-rigid bush (1e8 N/m), dampers from light
+(10 Ns/m) to very heavy (1e6 Ns/m), inerters from 1 kg to 1e5 kg (inertance
+well above the bodies' masses, where a device would dominate them)."""
+
 _KIND_ALIASES = {
     "spring": "spring",
     "k": "spring",
@@ -157,6 +169,66 @@ class Network:
                 f"network {self.name} takes {len(self.elements)} element values, got {vec.shape}"
             )
         return vec
+
+    @classmethod
+    def from_expression(
+        cls,
+        expression: str,
+        elements: Mapping[str, str | Mapping[str, object]] | None = None,
+        *,
+        name: str = "network",
+        description: str = "",
+    ) -> Network:
+        """A network from an expression such as ``"k || (c -- b)"``.
+
+        Parameters
+        ----------
+        expression:
+            Element names joined by ``||`` (parallel) and ``--`` (series).
+        elements:
+            Per element name either its type (``"spring"``, ``"damper"``,
+            ``"inerter"``) or a full definition ``{type, value, bounds}`` as in a
+            network file (value in N/m, Ns/m or kg). Left out, or for a name it
+            does not list, the type comes from the name's first letter (``k``
+            spring, ``c`` damper, ``b`` inerter) and the value and bounds from
+            :data:`ELEMENT_DEFAULTS`.
+        name, description:
+            As in a network file.
+
+        Raises
+        ------
+        InputError
+            An expression that does not parse, or an element whose type is unknown.
+        """
+        decl: dict[str, object] = {}
+        given = dict(elements or {})
+        try:
+            used = parse_expression(expression).element_names()
+        except ValueError as exc:
+            raise InputError(f"cannot parse '{expression}': {exc}", key="expression") from None
+        for el in used:
+            spec = given.pop(el, None)
+            if isinstance(spec, Mapping):
+                decl[el] = dict(spec)
+                continue
+            kind = _KIND_ALIASES.get(str(spec).lower()) if spec is not None else None
+            if kind is None and spec is None:
+                kind = {"k": "spring", "c": "damper", "b": "inerter"}.get(el[:1].lower())
+            if kind is None:
+                raise InputError(
+                    f"element '{el}': give its type (spring, damper or inerter)"
+                    + ("" if spec is None else f", not '{spec}'"),
+                    key=f"elements.{el}",
+                )
+            value, lower, upper = ELEMENT_DEFAULTS[kind]
+            decl[el] = {"type": kind, "value": value, "bounds": [lower, upper]}
+        if given:
+            raise InputError(
+                f"elements {sorted(given)} are not in the expression '{expression}'",
+                key="elements",
+            )
+        data = {"name": name, "description": description, "expression": expression}
+        return network_from_mapping({**data, "elements": decl}, source="")
 
     def rational(self, values: Mapping[str, float] | Sequence[float] | None = None) -> Admittance:
         """``Y(s)`` as an exact polynomial ratio for the given element values."""

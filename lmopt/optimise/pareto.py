@@ -26,13 +26,7 @@ def pareto_sweep(
     their units) and the element values of each optimum, and feasibility.
     """
     opt = setup.config.optimisation
-    if len(opt.costs) != 2:
-        raise InputError(
-            f"--pareto needs exactly two cost terms (e.g. comfort and wear); the config has "
-            f"{len(opt.costs)}",
-            file=str(setup.config.path),
-            key="optimisation.cost",
-        )
+    pareto_request(setup, network.name, n_points)
     term_evals = [
         make_evaluator(setup, network, term_weights=w, constraints=False)
         for w in ((1.0, 0.0), (0.0, 1.0))
@@ -64,3 +58,28 @@ def pareto_sweep(
         "pareto_values": np.array(vals),
         "pareto_feasible": np.array(feas),
     }
+
+
+def pareto_request(setup: Setup, network: str | None, n_points: int) -> tuple[str, int]:
+    """Check a Pareto sweep request against a setup; returns ``(network name, N)``.
+
+    The network defaults to the configuration's first; the configuration must
+    have exactly two cost terms (e.g. comfort and wear).
+    """
+    names = [n.name for n in setup.networks]
+    target = network or names[0]
+    if target not in names:
+        raise InputError(
+            f"network '{target}' is not among the config's networks {names}",
+            file=str(setup.config.path),
+            key="--pareto-network",
+        )
+    n_costs = len(setup.config.optimisation.costs)
+    if n_costs != 2:
+        raise InputError(
+            "--pareto needs exactly two cost terms (e.g. comfort and wear) under "
+            f"'optimisation.cost'; the config has {n_costs}",
+            file=str(setup.config.path),
+            key="optimisation.cost",
+        )
+    return target, n_points

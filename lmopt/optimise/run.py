@@ -15,12 +15,14 @@ cut-off can depend on machine load).
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import os
 import shlex
 import signal
 import sys
 import time
+from collections.abc import Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,12 +31,14 @@ from typing import Any
 import numpy as np
 
 from lmopt.config import Config, load_config
+from lmopt.config.load import config_from_mapping
+from lmopt.config.yaml import yaml_text
 from lmopt.devices.networks import Network
 from lmopt.dynamics.statespace import physical_poles
 from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.model.setup import Setup, prepare
-from lmopt.optimise.pareto import pareto_sweep
+from lmopt.optimise.pareto import pareto_request, pareto_sweep
 from lmopt.optimise.progress import forward_worker_records, worker_logging
 from lmopt.optimise.reports import curving_report, point_report
 from lmopt.optimise.search import baseline_cost, network_seed, response_of, search
@@ -68,25 +72,19 @@ def _init_worker(records: Any, level: int) -> None:
 
 
 def _worker(
-    config_path: str,
-    network_name: str,
-    quick: bool,
-    config_sha256: str | None = None,
-    pareto: int = 0,
+    config_text: str, config_path: str, network_name: str, quick: bool, pareto: int = 0
 ) -> res.NetworkResult:
-    config = load_config(config_path)
-    if config.sha256 not in _WORKER_SETUPS:  # tasks in one worker share the precomputes
+    """One network in a worker process, from the configuration text fixed at the start.
+
+    The worker parses the text the parent validated (so a config file edited during
+    the run changes nothing) and prepares the setup once per configuration.
+    """
+    sha = hashlib.sha256(config_text.encode("utf-8")).hexdigest()
+    if sha not in _WORKER_SETUPS:  # tasks in one worker share the precomputes
         _WORKER_SETUPS.clear()
-        _WORKER_SETUPS[config.sha256] = prepare(config)
-    setup = _WORKER_SETUPS[config.sha256]
-    if config_sha256 is not None and setup.config.sha256 != config_sha256:
-        # the file was edited after the run started: never mix two configurations
-        raise InputError(
-            "the configuration file changed while lmopt optimise was running; the networks "
-            "finished before the change are kept. Restore the file and run again with "
-            "--resume, or start afresh with --overwrite",
-            file=config_path,
-        )
+        data, _ = yaml_text(config_text, Path(config_path))
+        _WORKER_SETUPS[sha] = prepare(config_from_mapping(data, config_text, Path(config_path)))
+    setup = _WORKER_SETUPS[sha]
     net = next(n for n in setup.networks if n.name == network_name)
     return optimise_network(setup, net, quick=quick, pareto=pareto)
 
@@ -142,11 +140,11 @@ def _record(r: res.NetworkResult) -> dict:
     }
 
 
-def validate(configs: list[Path]) -> list[Setup]:
+def validate(configs: Sequence[Config | Path]) -> list[Setup]:
     """Load and check every configuration before anything runs (bad input: exit 2)."""
     setups = []
     for p in configs:
-        setup = prepare(load_config(p))
+        setup = prepare(p if isinstance(p, Config) else load_config(p))
         try:
             baseline_cost(setup)
             for net in setup.networks:
@@ -164,6 +162,52 @@ def validate(configs: list[Path]) -> list[Setup]:
             "would collide; give each a distinct top-level 'name'"
         )
     return setups
+
+
+def optimise_configs(
+    configs: Sequence[Config | Path],
+    output_dir: Path,
+    *,
+    jobs: int = 1,
+    quick: bool = False,
+    resume: bool = False,
+    overwrite: bool = False,
+    pareto: tuple[str | None, int] | None = None,
+) -> list[RunSummary]:
+    """Check every configuration and results file, then optimise each configuration.
+
+    Nothing is written until every configuration, model and existing results
+    file has been checked (bad input: :class:`InputError`, nothing written).
+    ``pareto = (network or None, N)`` sweeps N weights for that network (default:
+    each configuration's first) between its two cost terms.
+    """
+    if resume and overwrite:
+        raise InputError("--resume and --overwrite exclude each other", key="--resume")
+    output_dir = Path(output_dir)
+    if output_dir.exists() and not output_dir.is_dir():
+        raise InputError(
+            "is not a folder; expected the folder for the results files",
+            file=str(output_dir),
+            key="--output-dir",
+        )
+    setups = validate(list(configs))
+    sweeps = {
+        s.config.name: pareto_request(s, pareto[0], pareto[1]) for s in setups if pareto is not None
+    }
+    for setup in setups:  # every existing results file is checked before anything runs
+        check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
+    return [
+        run(
+            setup,
+            output_dir,
+            jobs=jobs,
+            quick=quick,
+            resume=resume,
+            overwrite=overwrite,
+            pareto=sweeps.get(setup.config.name),
+        )
+        for setup in setups
+    ]
 
 
 def check_results_file(
@@ -263,7 +307,7 @@ def run(
                 pending = {}
                 for net in todo:
                     fut = pool.submit(
-                        _worker, str(config.path), net.name, quick, config.sha256, sweep(net.name)
+                        _worker, config.text, str(config.path), net.name, quick, sweep(net.name)
                     )
                     pending[fut] = net.name
                     LOG.info(f"{config.name} {net.name}: queued")

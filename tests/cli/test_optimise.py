@@ -358,7 +358,7 @@ def test_ctrl_c_with_worker_processes(tmp_path):
 
 
 def test_config_edited_during_a_parallel_run_is_not_mixed_in(tmp_path):
-    """Workers re-read the config: one edited after the run started must not be used."""
+    """Workers get the config text validated at the start: an edit during the run is not used."""
     config = slow_config(tmp_path)
     path = tmp_path / "out" / "two_mass.h5"
     proc = start_proc("optimise", config.name, "-o", "out", "-j", "2", cwd=tmp_path)
@@ -374,11 +374,11 @@ def test_config_edited_during_a_parallel_run_is_not_mixed_in(tmp_path):
         os.killpg(proc.pid, signal.SIGKILL)
         proc.communicate()
         raise
-    assert proc.returncode == 2, err
+    assert proc.returncode == 0, err
     assert "Traceback" not in err
-    assert config.name in err and "changed" in err
     r = read_results(path)
-    for net in r.networks.values():  # anything written came from the original config
+    assert sorted(r.networks) == ["L1", "L2", "L3"]
+    for net in r.networks.values():  # everything written came from the original config
         assert net.n_evaluations > 50
 
 

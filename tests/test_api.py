@@ -1,0 +1,131 @@
+"""The public Python API: the README example, evaluate() against a hand-built model, logging."""
+
+from __future__ import annotations
+
+import logging
+import re
+import shutil
+
+import numpy as np
+import pytest
+import scipy.linalg
+import twomass
+from support import ROOT, invoke
+
+import lmopt
+from lmopt.optimise.progress import ProgressEvent
+
+
+def _readme_example() -> str:
+    text = (ROOT / "README.md").read_text()
+    section = text.split("## Python API", 1)[1]
+    return re.search(r"```python\n(.*?)```", section, re.S).group(1)
+
+
+def test_readme_python_example_runs(tmp_path, monkeypatch, capsys):
+    shutil.copytree(ROOT / "configs", tmp_path / "configs")
+    monkeypatch.chdir(tmp_path)
+    exec(compile(_readme_example(), "README.md", "exec"), {})
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].split()[0] in {f"L{i}" for i in range(1, 7)}
+    assert (tmp_path / "results" / "two_mass.h5").is_file()
+    # the printed Y(s) is the hand-derived k/s + c b s / (c + b s) with k, c, b = 2e5, 3e4, 500:
+    # (c s^2 + k s + k c / b) / (s^2 + (c / b) s)
+    assert out[-1] == "(3e+04 s^2 + 2e+05 s + 1.2e+07) / (s^2 + 60 s)"
+
+
+def _two_mass_l1_h2(cs: float) -> float:
+    """RMS displacement of mass 1 under unit white-noise forces, L1 = k_y || c_s, by hand."""
+    M, C, K, V = twomass.M0, twomass.C0, twomass.K0, twomass.V1
+    Lm = V @ V.T
+    C1, K1 = C + cs * Lm, K + twomass.ky * Lm
+    Mi = np.linalg.inv(M)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Mi @ K1, -Mi @ C1]])
+    Bq = np.vstack([np.zeros((2, 2)), Mi])
+    Cq = np.array([[1.0, 0.0, 0.0, 0.0]])
+    P = scipy.linalg.solve_continuous_lyapunov(A, -Bq @ Bq.T)
+    return float(np.sqrt((Cq @ P @ Cq.T)[0, 0])), np.linalg.eigvals(A)
+
+
+def test_evaluate_equals_a_hand_built_lyapunov_solve():
+    cfg = lmopt.load_config(ROOT / "configs" / "two_mass.yaml")
+    d = lmopt.evaluate(cfg, "L1", {"c_s": 3.0e4})
+    ref, poles = _two_mass_l1_h2(3.0e4)
+    assert d.feasible and d.cost_unit == "m"
+    assert d.cost == pytest.approx(ref, rel=1e-10)
+    assert d.values == {"k_y": twomass.ky, "c_s": 3.0e4}  # k_y fixed by the config
+    assert list(d.terms.values()) == [pytest.approx(ref, rel=1e-10)]
+    lead = poles[np.argmax(poles.real)]
+    assert d.least_damped_pole.real == pytest.approx(lead.real, rel=1e-9)
+    assert abs(d.least_damped_pole.imag) == pytest.approx(abs(lead.imag), rel=1e-9)
+    assert d.stability_margin == pytest.approx(-lead.real, rel=1e-9)
+
+
+def test_evaluate_rejects_unknown_elements_and_networks():
+    cfg = lmopt.load_config(ROOT / "configs" / "two_mass.yaml")
+    with pytest.raises(lmopt.InputError, match=r"no element 'c_x'.*nearest: c_s"):
+        lmopt.evaluate(cfg, "L1", {"c_x": 1.0})
+    with pytest.raises(lmopt.InputError, match="no network 'L9'"):
+        lmopt.evaluate(cfg, "L9")
+    with pytest.raises(lmopt.InputError, match="finite and positive"):
+        lmopt.evaluate(cfg, "L1", [2.55e5, -1.0])
+
+
+def test_config_from_dict_behaves_as_the_file(tmp_path):
+    import yaml
+
+    path = ROOT / "configs" / "two_mass.yaml"
+    data = yaml.safe_load(path.read_text())
+    cfg = lmopt.Config.from_dict(data, base_dir=path.parent, name="two_mass")
+    a = lmopt.evaluate(cfg, "L4")
+    b = lmopt.evaluate(lmopt.load_config(path), "L4")
+    assert a.cost == b.cost and a.values == b.values
+    with pytest.raises(lmopt.InputError, match=r"unknown key 'netwroks'.*did you mean 'networks'"):
+        lmopt.Config.from_dict({**data, "netwroks": data["networks"]}, base_dir=path.parent)
+
+
+def test_network_from_expression_matches_the_hand_formula():
+    net = lmopt.Network.from_expression("k || (c -- b)")
+    assert [e.kind for e in net.elements] == ["spring", "damper", "inerter"]
+    s = 1j * np.logspace(-1, 3, 9)
+    k, c, b = 2.0e5, 3.0e4, 500.0
+    hand = k / s + c * b * s / (c + b * s)
+    got = net.rational({"k": k, "c": c, "b": b})(s)
+    np.testing.assert_allclose(got, hand, rtol=1e-12)
+    with pytest.raises(lmopt.InputError, match="give its type"):
+        lmopt.Network.from_expression("x || k")
+    with pytest.raises(lmopt.InputError, match="not in the expression"):
+        lmopt.Network.from_expression("k || c", {"b": "inerter"})
+
+
+def test_optimise_logs_progress_and_never_prints(tmp_path, capsys, caplog):
+    cfg = lmopt.load_config(ROOT / "configs" / "two_mass.yaml")
+    with caplog.at_level(logging.INFO, logger="lmopt"):
+        res = lmopt.optimise(cfg, tmp_path, quick=True)
+    assert capsys.readouterr() == ("", "")
+    assert res.ok and res.results_file == tmp_path / "two_mass.h5"
+    assert [r["network"] for r in res.ranking()] != []
+    assert res.ranking() == lmopt.rank_records([lmopt.read_results(res.results_file)])
+    events = [r.progress for r in caplog.records if hasattr(r, "progress")]
+    assert {e.network for e in events} == {f"L{i}" for i in range(1, 7)}
+    # each stage's final record counts what the results file stores for that stage
+    stored = res.read().networks
+    for e in (e for e in events if e.final):
+        assert isinstance(e, ProgressEvent) and 0 < e.n_evaluations <= e.budget
+        kind = e.stage.split()[0]
+        (st,) = [s for s in stored[e.network].stages if s.name == kind]
+        assert st.n_evaluations == e.n_evaluations
+        assert st.best_cost == pytest.approx(e.best_cost)
+
+
+def test_cli_prints_plain_progress_lines_and_quiet_silences_them(tmp_path):
+    cfg = ROOT / "configs" / "two_mass.yaml"
+    r = invoke("optimise", cfg, "-o", tmp_path / "a", "--quick", "-j", "1")
+    assert r.exit_code == 0, r.stderr
+    lines = r.stderr.splitlines()
+    assert any(
+        re.match(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d lmopt: two_mass L1: global", x) for x in lines
+    )
+    assert any("evaluations, best" in x for x in lines)
+    r = invoke("-q", "optimise", cfg, "-o", tmp_path / "b", "--quick", "-j", "1")
+    assert r.exit_code == 0 and r.stderr == ""
