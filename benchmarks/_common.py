@@ -21,7 +21,7 @@ RANGES["b_s2"] = RANGES["b_s"]
 
 def trapezoid_weights(x: np.ndarray) -> np.ndarray:
     """Weights w with ``sum w g(x) = trapezoid integral of g`` on the grid x (kept apart from
-    :func:`lmopt.optimise.costs.log_trapezoid_weights`, the rule in ln f, as an independent
+    :func:`lmopt.optimisation.costs.log_trapezoid_weights`, the rule in ln f, as an independent
     check)."""
     w = np.zeros_like(x)
     dx = np.diff(x)

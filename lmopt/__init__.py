@@ -14,7 +14,7 @@ element values inside a large linear vehicle model (Lewis et al., ISMA 2018)::
 Packages, by concept (imports flow downwards; the numerics import nothing above them):
 
 * :mod:`lmopt.cli`       one thin module per command
-* :mod:`lmopt.optimise`  cost terms, the evaluator, algorithms, search, Pareto, the run
+* :mod:`lmopt.optimisation`  cost terms, the evaluator, algorithms, search, Pareto, the run
 * :mod:`lmopt.config`    the YAML schema, loading and path resolution
 * :mod:`lmopt.io`        matrix files (.mat, .npz, .csv), tables, network files, results HDF5
 * :mod:`lmopt.model`     the exported model, location matrices, the prepared setup
@@ -32,7 +32,7 @@ from lmopt.devices.admittance import Admittance
 from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.io.results import ResultsFile, read_results
-from lmopt.optimise.ranking import format_ranking, rank_records
+from lmopt.optimisation.ranking import format_ranking, rank_records
 
 __all__ = [
     "Admittance",

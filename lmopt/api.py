@@ -11,7 +11,7 @@ check`` call, for a notebook or a script::
     d.cost, d.least_damped_pole
 
 Nothing here prints: progress goes to the ``lmopt`` logger
-(:mod:`lmopt.optimise.progress`).
+(:mod:`lmopt.optimisation.progress`).
 """
 
 from __future__ import annotations
@@ -30,9 +30,9 @@ from lmopt.dynamics.statespace import least_damped, physical_poles
 from lmopt.errors import InputError, one_of
 from lmopt.io.results import ResultsFile, read_results
 from lmopt.model.setup import Setup, prepare
-from lmopt.optimise.ranking import rank_records
-from lmopt.optimise.run import RunSummary, optimise_configs
-from lmopt.optimise.terms import element_plan, make_evaluator
+from lmopt.optimisation.ranking import rank_records
+from lmopt.optimisation.run import RunSummary, optimise_configs
+from lmopt.optimisation.terms import element_plan, make_evaluator
 
 __all__ = ["DesignEvaluation", "OptimisationResult", "evaluate", "optimise"]
 

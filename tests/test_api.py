@@ -13,7 +13,7 @@ import twomass
 from support import ROOT, invoke
 
 import lmopt
-from lmopt.optimise.progress import ProgressEvent
+from lmopt.optimisation.progress import ProgressEvent
 
 
 def _readme_example() -> str:

@@ -20,8 +20,8 @@ def check(config: Path, as_json: bool) -> None:
     """Validate CONFIG, load its models and print a summary."""
     from lmopt.config import load_config
     from lmopt.model.setup import prepare
-    from lmopt.optimise.check import check_summary
-    from lmopt.optimise.terms import build_all_terms
+    from lmopt.optimisation.check import check_summary
+    from lmopt.optimisation.terms import build_all_terms
 
     setup = prepare(load_config(config))
     build_all_terms(setup)

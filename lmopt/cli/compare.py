@@ -22,7 +22,7 @@ from lmopt.cli.options import handle_errors
 def compare(files: tuple[Path, ...], fmt: str) -> None:
     """Rank the networks of one or more results FILES by cost."""
     from lmopt.io.results import read_results
-    from lmopt.optimise.ranking import format_ranking, rank_records
+    from lmopt.optimisation.ranking import format_ranking, rank_records
 
     loaded = [read_results(f) for f in files]
     click.echo(format_ranking(rank_records(loaded), fmt), nl=False)

@@ -15,7 +15,7 @@ import time
 
 import click
 
-from lmopt.optimise.progress import ProgressEvent
+from lmopt.optimisation.progress import ProgressEvent
 
 __all__ = ["PLAIN_INTERVAL_S", "configure_logging"]
 
@@ -91,7 +91,6 @@ def configure_logging(verbosity: int, *, tty: bool | None = None) -> None:
     handler: logging.Handler = _LiveHandler() if tty else _PlainHandler()
     handler._lmopt_cli = True  # type: ignore[attr-defined]
     logger.addHandler(handler)
-    logger.propagate = False
     if verbosity <= -1:
         logger.setLevel(logging.WARNING)
     elif verbosity == 0:

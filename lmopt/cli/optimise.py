@@ -66,7 +66,7 @@ def optimise(
     """
     import os
 
-    from lmopt.optimise.run import optimise_configs
+    from lmopt.optimisation.run import optimise_configs
 
     if pareto_network is not None and pareto is None:
         raise InputError("--pareto-network needs --pareto N", key="--pareto-network")

@@ -2,7 +2,7 @@
 
 Flow: :func:`lmopt.config.load.load_config` -> :func:`prepare` (load the model,
 build the location matrix, resolve networks, outputs and inputs) -> the job
-(:func:`check_summary`, :mod:`lmopt.optimise.run`) -> a writer. Nothing here
+(:func:`check_summary`, :mod:`lmopt.optimisation.run`) -> a writer. Nothing here
 parses command-line arguments or prints; the CLI does.
 """
 

@@ -1,4 +1,4 @@
-"""Tests of the HDF5 results file (lmopt.io.results) and the ranking (lmopt.optimise.ranking)."""
+"""The HDF5 results file (lmopt.io.results) and the ranking (lmopt.optimisation.ranking)."""
 
 from __future__ import annotations
 
@@ -24,8 +24,8 @@ from lmopt.io.results import (
     read_results,
     write_network,
 )
-from lmopt.optimise import ranking
-from lmopt.optimise.ranking import format_ranking, rank_records
+from lmopt.optimisation import ranking
+from lmopt.optimisation.ranking import format_ranking, rank_records
 
 SHA = "a" * 64
 VERSIONS = {"numpy": "2.0.0", "scipy": "1.14.0", "nlopt": "2.7.1", "h5py": "3.16.0"}

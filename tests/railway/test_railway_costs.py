@@ -21,9 +21,9 @@ from lmopt.io.results import read_results
 from lmopt.model.locate import locate
 from lmopt.model.location import from_v
 from lmopt.model.setup import prepare
-from lmopt.optimise.costs import DesignModel, TrackRmsCost
-from lmopt.optimise.search import baseline_cost
-from lmopt.optimise.terms import make_evaluator
+from lmopt.optimisation.costs import DesignModel, TrackRmsCost
+from lmopt.optimisation.search import baseline_cost
+from lmopt.optimisation.terms import make_evaluator
 from lmopt.railway.critical_speed import interpolated_critical_speed as critical_speed
 from lmopt.railway.critical_speed import vehicle_critical_speed as bisect_critical_speed
 from lmopt.railway.track import erri_b176, synthesise_track
@@ -268,7 +268,7 @@ def test_constraint_is_enforced_and_critical_speed_stored(tmp_path):
 
 def test_curving_report_matches_the_vehicles_own_solver():
     """lmopt's generic static solve (exported rows only) vs the contact-law solver."""
-    from lmopt.optimise.reports import curving_report as lm_curving
+    from lmopt.optimisation.reports import curving_report as lm_curving
     from lmopt.railway.curving import steady_curving as own_curving
 
     setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
@@ -287,7 +287,7 @@ def test_curving_report_matches_the_vehicles_own_solver():
 def test_track_wear_frequency_domain_equals_time_domain():
     """T-gamma (N) of the leading wheelset: exact-delay PSD integral vs a 30 km track."""
     from lmopt.model.setup import OperatingPoint  # noqa: F401  (documentation of the point type)
-    from lmopt.optimise.costs import TrackWearCost
+    from lmopt.optimisation.costs import TrackWearCost
 
     setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
     point = setup.points[1]  # 30 m/s

@@ -10,7 +10,7 @@ import pytest
 
 from lmopt.config import load_config
 from lmopt.model.setup import prepare
-from lmopt.optimise.terms import make_evaluator
+from lmopt.optimisation.terms import make_evaluator
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -58,8 +58,8 @@ def test_evaluator_fast_stability_equals_dense_on_a_flexible_vehicle():
     from lmopt.examples.testmodels import flexible_vehicle
     from lmopt.io.network_files import network_catalogue
     from lmopt.model.location import from_v
-    from lmopt.optimise.costs import DesignModel, TrackRmsCost, WeightedCost
-    from lmopt.optimise.problem import DesignEvaluator
+    from lmopt.optimisation.costs import DesignModel, TrackRmsCost, WeightedCost
+    from lmopt.optimisation.problem import DesignEvaluator
     from lmopt.railway.track import erri_b176
 
     m = flexible_vehicle(40, 30.0)
@@ -104,8 +104,8 @@ def test_evaluator_fast_stability_equals_dense_on_a_flexible_vehicle():
 
 def test_stored_poles_are_all_physical_poles_even_with_fast_stability(monkeypatch):
     """Large models use the fast stability check; the stored poles must still be complete."""
-    import lmopt.optimise.run as oj
-    import lmopt.optimise.terms as terms
+    import lmopt.optimisation.run as oj
+    import lmopt.optimisation.terms as terms
     from lmopt.dynamics.statespace import physical_poles
 
     monkeypatch.setattr(terms, "FAST_STABILITY_MIN_DOFS", 1)  # fast path on the 17-DOF vehicle

@@ -21,7 +21,7 @@ import numpy as np
 from lmopt.config import StabilityConfig
 from lmopt.devices.networks import Network
 from lmopt.dynamics.statespace import StateSpace, assemble, least_damped, stability_margin
-from lmopt.optimise.costs import CostTerm, DesignModel, WeightedCost
+from lmopt.optimisation.costs import CostTerm, DesignModel, WeightedCost
 
 PENALTY = 1e12
 """Cost of an infeasible design (plus its violation); far above any real cost."""

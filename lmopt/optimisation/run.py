@@ -38,11 +38,11 @@ from lmopt.dynamics.statespace import physical_poles
 from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.model.setup import Setup, prepare
-from lmopt.optimise.pareto import pareto_request, pareto_sweep
-from lmopt.optimise.progress import forward_worker_records, worker_logging
-from lmopt.optimise.reports import curving_report, point_report
-from lmopt.optimise.search import baseline_cost, network_seed, response_of, search
-from lmopt.optimise.terms import (
+from lmopt.optimisation.pareto import pareto_request, pareto_sweep
+from lmopt.optimisation.progress import forward_worker_records, worker_logging
+from lmopt.optimisation.reports import curving_report, point_report
+from lmopt.optimisation.search import baseline_cost, network_seed, response_of, search
+from lmopt.optimisation.terms import (
     build_cost,
     build_term,
     element_plan,

@@ -7,8 +7,8 @@ import numpy as np
 from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.model.setup import Setup
-from lmopt.optimise.search import network_seed, search
-from lmopt.optimise.terms import (
+from lmopt.optimisation.search import network_seed, search
+from lmopt.optimisation.terms import (
     build_cost,
     element_plan,
     make_evaluator,

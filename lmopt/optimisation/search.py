@@ -14,15 +14,15 @@ from lmopt.dynamics.laplace import transfer
 from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.model.setup import Setup
-from lmopt.optimise.algorithms import SearchProblem, run_stage
-from lmopt.optimise.costs import (
+from lmopt.optimisation.algorithms import SearchProblem, run_stage
+from lmopt.optimisation.costs import (
     TimeCost,
     TrackRmsCost,
     WeightedCost,
 )
-from lmopt.optimise.problem import OperatingPointsEvaluator
-from lmopt.optimise.progress import stage_reporter
-from lmopt.optimise.terms import (
+from lmopt.optimisation.problem import OperatingPointsEvaluator
+from lmopt.optimisation.progress import stage_reporter
+from lmopt.optimisation.terms import (
     RESPONSE_F_HZ,
     ElementPlan,
     design_model,
@@ -129,7 +129,7 @@ def search(
 ) -> SearchOutcome:
     """The configured global then local stages over ``plan``'s free elements, in log10.
 
-    ``name`` (the network's) labels the progress records (:mod:`lmopt.optimise.progress`).
+    ``name`` (the network's) labels the progress records (:mod:`lmopt.optimisation.progress`).
     """
     opt = setup.config.optimisation
     started = time.perf_counter()

@@ -96,7 +96,7 @@ def run_stage(
 
     ``progress(n_evaluations, best_f, final)``, when given, is called after every
     evaluation and once at the end (``final=True``); it must be cheap (see
-    :func:`lmopt.optimise.progress.stage_reporter`, which throttles).
+    :func:`lmopt.optimisation.progress.stage_reporter`, which throttles).
     """
     tr = _Tracker(problem, stage.max_evaluations, stage.max_time_s, progress)
     z0 = np.clip(np.asarray(z0, dtype=float), problem.lower, problem.upper)

@@ -9,7 +9,7 @@ import numpy as np
 
 from lmopt.devices.networks import Network
 from lmopt.model.setup import Setup
-from lmopt.optimise.terms import make_evaluator
+from lmopt.optimisation.terms import make_evaluator
 
 
 def curving_report(setup: Setup, network: Network, values: np.ndarray) -> dict[str, np.ndarray]:

@@ -11,7 +11,7 @@ from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.io.tables import frequency_psd_table, read_track_csv, signal_table, spatial_psd_table
 from lmopt.model.setup import OperatingPoint, Setup
-from lmopt.optimise.costs import (
+from lmopt.optimisation.costs import (
     CostTerm,
     DesignModel,
     H2Cost,
@@ -21,7 +21,7 @@ from lmopt.optimise.costs import (
     TrackWearCost,
     WeightedCost,
 )
-from lmopt.optimise.problem import DesignEvaluator, OperatingPointsEvaluator
+from lmopt.optimisation.problem import DesignEvaluator, OperatingPointsEvaluator
 
 RESPONSE_F_HZ = np.logspace(-1, 2, 300)
 
