@@ -76,12 +76,13 @@ class _LiveHandler(logging.Handler):
         self._draw()
 
 
-def configure_logging(verbosity: int, *, tty: bool | None = None) -> None:
+def configure_logging(verbosity: int, *, tty: bool | None = None) -> logging.Handler:
     """Route the ``lmopt`` logger to stderr for one command.
 
     ``verbosity``: -1 and below warnings only (``-q``), 0 information and
     progress, 1 and above debug (``-v``). ``tty`` defaults to whether stderr is a
-    terminal. Calling it again replaces the handler (one per process).
+    terminal. Calling it again replaces the handler (one per process). Returns
+    the handler, for the caller to remove when the command ends.
     """
     logger = logging.getLogger("lmopt")
     for h in list(logger.handlers):
@@ -97,3 +98,4 @@ def configure_logging(verbosity: int, *, tty: bool | None = None) -> None:
         logger.setLevel(logging.INFO)
     else:
         logger.setLevel(logging.DEBUG)
+    return handler

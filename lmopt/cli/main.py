@@ -6,6 +6,8 @@ written); 2 bad input (one paragraph on stderr, no traceback); 130 interrupted.
 
 from __future__ import annotations
 
+import logging
+
 import click
 
 from lmopt import __version__
@@ -31,7 +33,11 @@ def main(verbose: int, quiet: int) -> None:
     Exit status: 0 success; 1 some network failed or found no stable design (the
     others are written); 2 bad input (one paragraph on stderr, nothing written);
     130 interrupted (finished networks are kept)."""
-    configure_logging(verbose - quiet)
+    handler = configure_logging(verbose - quiet)
+    # the library never prints: once the command ends, its log display goes away
+    click.get_current_context().call_on_close(
+        lambda: logging.getLogger("lmopt").removeHandler(handler)
+    )
 
 
 main.add_command(check)

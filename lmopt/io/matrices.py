@@ -133,18 +133,23 @@ def _np_load(path: Path, ext: str, variable: str | None, key: str | None) -> tup
             fail(f"array {name!r} could not be read ({short_error(exc)}).", path, key)
 
 
-def _read_text(path: Path, key: str | None) -> list[tuple[int, str]]:
-    """Non-blank, non-comment lines as ``(line_number, text)`` with comments removed."""
+def _decode_text(path: Path, key: str | None, expected: str) -> str:
+    """The file's text (UTF-8, else Latin-1); unreadable or binary files fail."""
     try:
         raw = path.read_bytes()
     except OSError as exc:
         fail(f"the file could not be read ({exc.strerror or short_error(exc)}).", path, key)
     if b"\x00" in raw[:4096]:
-        fail("the file looks binary; expected a plain-text numeric matrix.", path, key)
+        fail(f"the file looks binary; expected {expected} as plain text.", path, key)
     try:
-        text = raw.decode("utf-8-sig")
+        return raw.decode("utf-8-sig")
     except UnicodeDecodeError:
-        text = raw.decode("latin-1")
+        return raw.decode("latin-1")
+
+
+def _read_text(path: Path, key: str | None) -> list[tuple[int, str]]:
+    """Non-blank, non-comment lines as ``(line_number, text)`` with comments removed."""
+    text = _decode_text(path, key, "a numeric matrix")
     lines: list[tuple[int, str]] = []
     for number, line in enumerate(text.splitlines(), start=1):
         line = line.split("#", 1)[0].strip()
@@ -263,16 +268,7 @@ def _text_names(path: Path, key: str | None) -> list[str]:
 
 
 def _read_text_names(path: Path, key: str | None) -> list[str]:
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        fail(f"the file could not be read ({exc.strerror or short_error(exc)}).", path, key)
-    if b"\x00" in raw[:4096]:
-        fail("the file looks binary; expected names as plain text.", path, key)
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        text = raw.decode("latin-1")
+    text = _decode_text(path, key, "names")
     return [ln.strip() for ln in text.splitlines() if ln.strip() and not ln.lstrip()[:1] == "#"]
 
 
