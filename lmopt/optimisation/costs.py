@@ -103,6 +103,11 @@ def _unit_of(dm: DesignModel, outs: Sequence[int]) -> str:
     return units.pop() if len(units) == 1 else "mixed"
 
 
+H2_RESIDUAL_RTOL = 1e-8
+"""An H2 Lyapunov solution whose residual ``||A P + P A^T + B W B^T||`` exceeds this times
+``2 ||A P|| + ||B W B^T||`` is rejected (the candidate then counts as failed)."""
+
+
 class H2Cost(CostTerm):
     """RMS under white noise, by Lyapunov (see module docstring)."""
 
@@ -129,9 +134,19 @@ class H2Cost(CostTerm):
 
     def value(self, dm, ss, network, values) -> float:
         Bw = ss.B[:, self.inputs] * np.sqrt(self.W)
-        P = solve_continuous_lyapunov(ss.A, -Bw @ Bw.T)
+        Q = Bw @ Bw.T
+        P = solve_continuous_lyapunov(ss.A, -Q)
+        # a nearly undamped or very stiff design (poles near the axis, eigenvalue sums
+        # near 0) can make the solve meaningless: a wrong RMS is worse than a penalty
+        AP = ss.A @ P
+        scale = 2.0 * np.linalg.norm(AP) + np.linalg.norm(Q)
+        if not np.all(np.isfinite(P)) or np.linalg.norm(AP + AP.T + Q) > H2_RESIDUAL_RTOL * scale:
+            raise ValueError("the Lyapunov solve of the H2 cost is inaccurate")
         C = ss.C[list(self.outputs)]
-        return float(np.sqrt(max(np.trace(C @ P @ C.T), 0.0)))
+        ms = float(np.trace(C @ P @ C.T))
+        if ms < -H2_RESIDUAL_RTOL * float(np.trace(np.abs(C) @ np.abs(P) @ np.abs(C).T)):
+            raise ValueError("the Lyapunov solve of the H2 cost gave a negative mean square")
+        return float(np.sqrt(max(ms, 0.0)))
 
 
 class FrequencyEngine:
