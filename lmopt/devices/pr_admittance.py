@@ -271,7 +271,8 @@ def _spectral_factor(even: np.ndarray, n: int) -> np.ndarray:
     """
     ev = np.asarray(even, float)[0::2]  # E(x) coefficients in x = -sigma^2: E_j = (-1)^j ev_j
     ex = ev * (-1.0) ** np.arange(ev.size)
-    nz = np.flatnonzero(np.abs(ex) > 1e-14 * np.max(np.abs(ex), initial=0.0))
+    ex = np.where(np.abs(ex) > 1e-13 * np.max(np.abs(ex), initial=0.0), ex, 0.0)
+    nz = np.flatnonzero(ex)
     if nz.size == 0:
         return np.zeros(n + 1)
     ex = ex[: nz[-1] + 1]

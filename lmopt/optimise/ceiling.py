@@ -49,6 +49,7 @@ __all__ = [
     "CeilingResult",
     "StaticStiffness",
     "ceiling",
+    "ceilings",
     "families",
     "reference_scales",
     "static_stiffness",
@@ -367,6 +368,24 @@ def ceiling(
         starts=fam_starts,
         family_costs=family_costs,
     )
+
+
+def ceilings(
+    setup: Setup,
+    degrees: Sequence[int],
+    *,
+    warm_starts: Sequence[tuple[str, Admittance]] = (),
+    quick: bool = False,
+    log: Callable[[str], None] = lambda _m: None,
+) -> list[CeilingResult]:
+    """:func:`ceiling` for each degree, in increasing order, each search also started from
+    the optimum of the order below (the families are nested, so a higher order is never
+    worse than a lower one for want of a start)."""
+    out: list[CeilingResult] = []
+    for d in sorted(set(int(d) for d in degrees)):
+        below = [(f"ceiling d={c.degree}", c.admittance) for c in out if c.feasible]
+        out.append(ceiling(setup, d, warm_starts=[*warm_starts, *below], quick=quick, log=log))
+    return out
 
 
 def setup_cost_name(setup: Setup) -> tuple[str, str]:

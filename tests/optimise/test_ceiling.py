@@ -1,0 +1,113 @@
+"""The ceiling on the paper's two-mass system: no network of equal or lower order beats it.
+
+Independent checks: each L network is optimised by ``lmopt optimise``'s own search
+(:func:`lmopt.optimise_job.optimise_network`); the ceiling runs without the networks as
+warm starts (only from the optimum of the order below), so its own search found it. The
+ceiling's RMS is recomputed by integrating ``|H(jw)|^2`` of the hand-written two-mass
+model (``tests/twomass.py``) over frequency, and its Bott-Duffin realisation is evaluated
+as an ordinary network.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lmopt.config import load_config
+from lmopt.devices.synthesis import realise
+from lmopt.driver import prepare
+from lmopt.networks import Admittance, Network
+from lmopt.optimise.ceiling import ceilings as run_ceilings
+from lmopt.optimise_job import make_evaluator, optimise_network
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import twomass as tm
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return prepare(load_config(ROOT / "configs" / "two_mass.yaml"))
+
+
+@pytest.fixture(scope="module")
+def networks(setup):
+    """(name, McMillan degree of Y, optimised cost) of L1..L6."""
+    out = []
+    for net in setup.networks:
+        r = optimise_network(setup, net)
+        out.append((net.name, net.rational().degree, r.best_cost))
+    return out
+
+
+@pytest.fixture(scope="module")
+def ceilings(setup):
+    return {c.degree: c for c in run_ceilings(setup, (0, 1, 3))}
+
+
+def h2_by_integration(Y) -> float:
+    """RMS of x1 (m) under unit-intensity white forces on both masses, by quadrature."""
+    w = np.concatenate(
+        [np.linspace(1e-4, 400.0, 200_001), np.logspace(np.log10(400.0), 5, 20_001)[1:]]
+    )
+    s = 1j * w
+    Lm = tm.V1 @ tm.V1.T
+    D = (
+        s[:, None, None] ** 2 * tm.M0
+        + s[:, None, None] * tm.C0
+        + tm.K0
+        + (s * Y(s))[:, None, None] * Lm
+    )
+    H = np.linalg.solve(D, np.broadcast_to(tm.B, D.shape))[:, 0, :]  # x1 per force 1, 2
+    ms = np.sum(np.abs(H) ** 2, axis=1)
+    # two-sided intensity W = 1 N^2 s: variance = (1/pi) integral_0^inf |H|^2 dw
+    return float(np.sqrt(np.trapezoid(ms, w) / np.pi))
+
+
+def test_no_network_of_equal_or_lower_degree_beats_the_ceiling(networks, ceilings):
+    for d, c in ceilings.items():
+        assert c.feasible and c.passive
+        assert c.total_degree <= d + 1
+        rivals = [cost for _, deg, cost in networks if deg - 1 <= d]
+        assert rivals and c.cost <= min(rivals) * (1 + 1e-9)
+    # the orders are nested: a higher order is never worse
+    assert ceilings[3].cost <= ceilings[1].cost * (1 + 1e-6) <= ceilings[0].cost * (1 + 1e-6)
+
+
+def test_the_first_order_ceiling_is_k_y_with_a_pure_inerter_and_damping_only_hurts(
+    networks, ceilings
+):
+    """Finding: every L optimum drives its damper to a bound; the ceiling has none."""
+    c = ceilings[1]
+    sp = c.admittance.split()
+    assert sp.k0 == pytest.approx(tm.ky, rel=1e-12)
+    assert sp.n_states == 0 and sp.d < 1e-3 * sp.b_inf * 27.8  # Y = k_y/s + b s (+ ~0)
+    assert 2000.0 < sp.b_inf < 4000.0
+    l2 = dict((n, cost) for n, _, cost in networks)["L2"]
+    assert c.cost < l2  # L2's damper stops at its lower bound, 100 Ns/m
+
+
+def test_the_ceiling_cost_agrees_with_a_direct_frequency_integration(ceilings):
+    c = ceilings[1]
+    assert h2_by_integration(c.admittance) == pytest.approx(c.cost, rel=2e-4)
+
+
+def test_the_realised_network_has_the_ceiling_cost(setup, ceilings):
+    c = ceilings[3]
+    r = realise(c.admittance)
+    assert r.max_rel_error < 1e-10
+    ev = make_evaluator(setup, r.network).evaluate(r.network.defaults)
+    assert ev.feasible and ev.cost == pytest.approx(c.cost, rel=1e-7)
+
+
+def test_a_nearly_rigid_device_is_no_longer_scored_as_zero_cost(setup):
+    """A huge Maxwell element (found by an early ceiling search) made the Lyapunov solve
+    of the H2 cost meaningless; it was clamped to 0 m. It must now fail or cost more."""
+    y = Admittance.from_coefficients([7.318e12 + tm.ky, tm.ky * 0.05998], [1.0, 0.05998, 0.0])
+    net = Network("rigid", "Y(s) = ...", (), fixed=y)
+    ev = make_evaluator(setup, net).evaluate(np.zeros(0))
+    assert (not ev.feasible) or ev.cost > 1.4e-5
