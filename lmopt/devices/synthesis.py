@@ -45,6 +45,9 @@ __all__ = ["Realisation", "realise"]
 
 ZERO_RTOL = 1e-12
 """A normalised coefficient or constant below this is taken as zero."""
+CONSTANT_ATOL = 1e-9
+"""A constant remainder in ``[-1e-9, 1e-12]`` (normalised: relative to ``|Y(j w0)|``) is
+rounding: no damper (the check grid then measures what dropping it costs)."""
 AXIS_RTOL = 1e-7
 """A root is on the imaginary axis when ``|Re p| <= AXIS_RTOL |p|``."""
 MAX_DEPTH = 40
@@ -272,7 +275,7 @@ def _realise(num: np.ndarray, den: np.ndarray, depth: int = 0) -> _Node:
     num, den = _cancel(num, den)
     if _deg(num) == 0 and _deg(den) == 0:
         c = num[0] / den[0]
-        if c < 0:
+        if c < -CONSTANT_ATOL:
             raise ArithmeticError(f"negative damper {c:g}: the admittance is not PR")
         return _Node("damper", c) if c > ZERO_RTOL else OPEN
     node = _preamble(num, den, depth)

@@ -111,3 +111,32 @@ def test_a_nearly_rigid_device_is_no_longer_scored_as_zero_cost(setup):
     net = Network("rigid", "Y(s) = ...", (), fixed=y)
     ev = make_evaluator(setup, net).evaluate(np.zeros(0))
     assert (not ev.feasible) or ev.cost > 1.4e-5
+
+
+def test_a_run_stores_the_ceilings_beside_the_networks_and_compares_them(setup, tmp_path):
+    from dataclasses import replace
+
+    from lmopt import results as res
+    from lmopt.errors import InputError
+    from lmopt.io.ceiling_results import read_ceilings
+    from lmopt.optimise import ceiling as ceil
+    from lmopt.optimise_job import run as optimise_run
+
+    optimise_run(setup, tmp_path, quick=True)
+    out = ceil.run(setup, tmp_path, [0, 1], quick=True)
+    stored = read_ceilings(tmp_path / "two_mass.h5")
+    assert sorted(stored) == [0, 1]
+    nets = res.read_results(tmp_path / "two_mass.h5").networks
+    rows = {r["network"]: r for r in out["networks"]}
+    assert set(rows) == set(nets)
+    # L2 = k_y || c || b: McMillan degree 2, order 1, against the first-order ceiling
+    l2 = rows["L2"]
+    assert (l2["degree"], l2["order"], l2["n_elements"]) == (2, 1, 3)
+    want = 100 * (nets["L2"].best_cost - stored[1].cost) / stored[1].cost
+    assert l2["gap_pct"] == pytest.approx(want, rel=1e-12) and l2["gap_pct"] >= 0
+    assert rows["L6"]["order"] == 3 and np.isnan(rows["L6"]["ceiling"])  # d=3 not run
+    assert stored[1].expression and stored[1].realisation_error < 1e-10
+    # a results file of another configuration is refused, not mixed
+    other = replace(setup, config=replace(setup.config, sha256="0" * 64))
+    with pytest.raises(InputError, match="another version of the configuration"):
+        ceil.run(other, tmp_path, [0], quick=True)

@@ -1,0 +1,150 @@
+"""The ceiling's records in the results file: ``/ceiling/d<k>``, one group per order.
+
+An addition to the layout of :mod:`lmopt.results` (``format_version`` 1 readers ignore
+the group). Written by ``lmopt ceiling``, read by :func:`read_ceilings`.
+
+``/ceiling/d<k>/`` (``k`` the degree bound of the PR remainder ``Y_r``)
+    attributes ``degree``, ``total_degree`` (McMillan degree of ``Y``, poles at 0 and
+    infinity counted), ``family`` (e.g. ``"n2+b"``), ``cost``, ``cost_name``,
+    ``cost_unit``, ``feasible``, ``k_y`` (N/m), ``k_y_fixed``, ``passive`` (the KYP
+    check), ``certificate``, ``passivity_reason``, ``n_evaluations``, ``wall_s`` (s),
+    ``expression`` (the realised network, lmopt's grammar, ``""`` if synthesis failed),
+    ``n_elements``, ``realisation_error`` (max relative deviation of the network's
+    ``Y(s)`` from ``num/den`` on the check grid), ``synthesis_message``, and
+    ``complete`` (written last).
+
+    datasets ``num``, ``den`` (``Y(s)`` in Ns/m, highest power first),
+    ``element_names``, ``element_types`` (spring, damper, inerter) and
+    ``element_values`` (N/m, Ns/m, kg) of the realisation.
+
+Writing copies the file, writes the group into the copy and renames it over the
+original (as :func:`lmopt.results.write_network` does).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from dataclasses import dataclass
+
+import h5py
+import numpy as np
+
+from lmopt.results import _fsync, _fsync_dir, _open_h5, _open_results, _remove, _to_str
+
+__all__ = ["CeilingRecord", "read_ceilings", "write_ceiling"]
+
+_STR = h5py.string_dtype("utf-8")
+
+
+@dataclass
+class CeilingRecord:
+    """One stored ceiling (see the module docstring for the units)."""
+
+    degree: int
+    total_degree: int
+    family: str
+    cost: float
+    cost_name: str
+    cost_unit: str
+    feasible: bool
+    k_y: float
+    k_y_fixed: bool
+    passive: bool
+    certificate: str
+    passivity_reason: str
+    n_evaluations: int
+    wall_s: float
+    num: np.ndarray
+    den: np.ndarray
+    expression: str
+    element_names: list[str]
+    element_types: list[str]
+    element_values: np.ndarray
+    realisation_error: float
+    synthesis_message: str = ""
+
+    @property
+    def n_elements(self) -> int:
+        return len(self.element_names)
+
+
+_ATTRS = (
+    "degree",
+    "total_degree",
+    "family",
+    "cost",
+    "cost_name",
+    "cost_unit",
+    "feasible",
+    "k_y",
+    "k_y_fixed",
+    "passive",
+    "certificate",
+    "passivity_reason",
+    "n_evaluations",
+    "wall_s",
+    "expression",
+    "realisation_error",
+    "synthesis_message",
+)
+
+
+def write_ceiling(path: str | os.PathLike[str], rec: CeilingRecord) -> None:
+    """Add (or replace) ``/ceiling/d<degree>`` in an existing results file, crash safe."""
+    path = os.fspath(path)
+    with _open_results(path):
+        pass
+    tmp = path + ".tmp"
+    try:
+        shutil.copyfile(path, tmp)
+        with _open_h5(tmp, "r+") as f:
+            top = f.require_group("ceiling")
+            name = f"d{int(rec.degree)}"
+            if name in top:
+                del top[name]
+            g = top.create_group(name)
+            for key in ("num", "den", "element_values"):
+                g.create_dataset(key, data=np.asarray(getattr(rec, key), dtype=np.float64))
+            for key in ("element_names", "element_types"):
+                g.create_dataset(key, data=np.array(getattr(rec, key), dtype=object), dtype=_STR)
+            for key in _ATTRS:
+                v = getattr(rec, key)
+                g.attrs[key] = v if isinstance(v, bool | int | float) else str(v)
+            g.attrs["n_elements"] = rec.n_elements
+            g.attrs["complete"] = True
+            f.flush()
+        _fsync(tmp)
+        os.replace(tmp, path)
+        _fsync_dir(os.path.dirname(os.path.abspath(path)))
+    except BaseException:
+        _remove(tmp)
+        raise
+
+
+def read_ceilings(path: str | os.PathLike[str]) -> dict[int, CeilingRecord]:
+    """The complete ``/ceiling/d<k>`` groups of a results file, by degree (may be empty)."""
+    out: dict[int, CeilingRecord] = {}
+    with _open_results(os.fspath(path)) as f:
+        top = f.get("ceiling")
+        if top is None:
+            return out
+        for name in top:
+            g = top[name]
+            a = g.attrs
+            if not a.get("complete", False):
+                continue
+            kw = {}
+            for key in _ATTRS:
+                v = a[key]
+                kw[key] = _to_str(v) if isinstance(v, bytes | str | np.bytes_) else v.item()
+            rec = CeilingRecord(
+                **kw,
+                num=np.asarray(g["num"][()]),
+                den=np.asarray(g["den"][()]),
+                element_names=[_to_str(v) for v in g["element_names"].asstr()[()]],
+                element_types=[_to_str(v) for v in g["element_types"].asstr()[()]],
+                element_values=np.asarray(g["element_values"][()]),
+            )
+            out[rec.degree] = rec
+    return dict(sorted(out.items()))
