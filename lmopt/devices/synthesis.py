@@ -30,7 +30,8 @@ expression in lmopt's grammar (``||`` parallel, ``--`` series), the element valu
 the largest relative deviation of the network's ``Y(s)`` (evaluated by
 :class:`lmopt.networks.Network` from the tree, not from these polynomials) from the target
 on a wide grid. When that deviation exceeds ``polish_rtol`` the element values are
-refined by least squares on the same topology (``polished`` says so).
+refined by least squares on the same topology (``polished`` says so); a network still
+off by more than ``ACCEPT_RTOL`` is refused.
 """
 
 from __future__ import annotations
@@ -51,6 +52,8 @@ rounding: no damper (the check grid then measures what dropping it costs)."""
 AXIS_RTOL = 1e-7
 """A root is on the imaginary axis when ``|Re p| <= AXIS_RTOL |p|``."""
 MAX_DEPTH = 40
+ACCEPT_RTOL = 1e-6
+"""A realisation deviating from the target by more than this (relative) is refused."""
 
 
 @dataclass(frozen=True)
@@ -369,7 +372,11 @@ def realise(
     Raises
     ------
     ArithmeticError
-        When ``adm`` is not positive-real or the recursion fails numerically.
+        When ``adm`` is not positive-real, the recursion fails numerically, or the
+        network deviates from ``adm`` by more than ``ACCEPT_RTOL`` (1e-6) on the grid.
+        Admittances whose real part spans more than about nine decades over frequency
+        (e.g. ``Re Y(0)`` 1e-9 of ``|Y(j w0)|``) lose digits in the polynomial arithmetic:
+        they are realised to about 1e-8 or refused.
     """
     adm = adm.cancelled()
     if w0 is None:
@@ -419,6 +426,11 @@ def realise(
             elements = {nm: (kind, float(v)) for (nm, (kind, _)), v in pairs}
             net = _network(name, expression, elements)
             err, polished = err_p, True
+    if not err <= ACCEPT_RTOL:
+        raise ArithmeticError(
+            f"the realised network deviates from Y(s) by {err:.2g} (relative) on the check "
+            "grid: the admittance is too ill-conditioned for this synthesis"
+        )
     return Realisation(expression, elements, net, err, polished)
 
 
