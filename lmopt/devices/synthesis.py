@@ -24,8 +24,9 @@ admittance ``Y`` and its impedance ``Z = 1/Y`` alternately:
    two branches each with one reactive element and a PR function (``F(k) R`` with
    zeros, ``F(k)/R`` with poles at ``+-j w1``) of degree ``n - 2`` after step 1.
 
-The work is done in normalised units (``s = w_s sigma``, ``Y = g Y~``) and the element
-values converted back at the end. :func:`realise` returns a :class:`Realisation` with the
+The work is done in normalised units (``s = w0 sigma``, ``Y = g Y~``, ``g`` the geometric
+mean of ``|Y(jw)|`` over six decades around ``w0``) and the element values converted back
+at the end. :func:`realise` returns a :class:`Realisation` with the
 expression in lmopt's grammar (``||`` parallel, ``--`` series), the element values, and
 the largest relative deviation of the network's ``Y(s)`` (evaluated by
 :class:`lmopt.networks.Network` from the tree, not from these polynomials) from the target
@@ -383,7 +384,11 @@ def realise(
         roots = np.concatenate([np.roots(adm.num), np.roots(adm.den)])
         mags = np.abs(roots[np.abs(roots) > 0])
         w0 = float(np.exp(np.mean(np.log(mags)))) if mags.size else 1.0
-    g = float(abs(adm(1j * w0)))
+    # magnitude scale: the geometric mean of |Y| over six decades around w0 (|Y(j w0)|
+    # alone can be near 0 at a lightly damped zero)
+    with np.errstate(divide="ignore"):
+        mags = np.abs(adm(1j * w0 * np.logspace(-3, 3, 61)))
+    g = float(np.exp(np.mean(np.log(mags[mags > 0])))) if np.any(mags > 0) else 1.0
     # normalised: Y~(sigma) = Y(w0 sigma) / g
     num = adm.num * w0 ** np.arange(adm.num.size)[::-1] / g
     den = adm.den * w0 ** np.arange(adm.den.size)[::-1]

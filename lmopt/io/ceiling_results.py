@@ -10,8 +10,10 @@ the group). Written by ``lmopt ceiling``, read by :func:`read_ceilings`.
     check), ``certificate``, ``passivity_reason``, ``n_evaluations``, ``wall_s`` (s),
     ``expression`` (the realised network, lmopt's grammar, ``""`` if synthesis failed),
     ``n_elements``, ``realisation_error`` (max relative deviation of the network's
-    ``Y(s)`` from ``num/den`` on the check grid), ``synthesis_message``, and
-    ``complete`` (written last).
+    ``Y(s)`` from ``num/den`` on the check grid), ``realised_degree`` (McMillan degree of
+    the realised network's admittance: lower than ``total_degree`` when the optimum's
+    extra poles cancel against zeros to rounding; -1 without a realisation),
+    ``synthesis_message``, and ``complete`` (written last).
 
     datasets ``num``, ``den`` (``Y(s)`` in Ns/m, highest power first),
     ``element_names``, ``element_types`` (spring, damper, inerter) and
@@ -63,6 +65,7 @@ class CeilingRecord:
     element_values: np.ndarray
     realisation_error: float
     synthesis_message: str = ""
+    realised_degree: int = -1
 
     @property
     def n_elements(self) -> int:
@@ -87,6 +90,7 @@ _ATTRS = (
     "expression",
     "realisation_error",
     "synthesis_message",
+    "realised_degree",
 )
 
 

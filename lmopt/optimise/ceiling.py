@@ -448,10 +448,12 @@ def record_of(result: CeilingResult) -> CeilingRecord:
     types: list[str] = []
     values: list[float] = []
     expression, err, message = "", float("nan"), ""
+    realised_degree = -1
     if result.feasible:
         try:
             r = realise(result.admittance, name=f"ceiling_d{result.degree}")
             expression, err = r.expression, r.max_rel_error
+            realised_degree = r.network.rational().degree
             for nm, (kind, v) in r.elements.items():
                 names.append(nm)
                 types.append(kind)
@@ -483,6 +485,7 @@ def record_of(result: CeilingResult) -> CeilingRecord:
         element_values=np.array(values),
         realisation_error=err,
         synthesis_message=message,
+        realised_degree=realised_degree,
     )
 
 
@@ -667,6 +670,8 @@ def _record_dict(r: CeilingRecord) -> dict:
             for n, t, v in zip(r.element_names, r.element_types, r.element_values, strict=True)
         },
         "realisation_error": r.realisation_error,
+        "realised_degree": r.realised_degree,
+        "synthesis_message": r.synthesis_message,
         "n_evaluations": r.n_evaluations,
         "wall_s": r.wall_s,
     }
