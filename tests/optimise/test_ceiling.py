@@ -119,7 +119,7 @@ def test_a_run_stores_the_ceilings_beside_the_networks_and_compares_them(setup, 
     from lmopt import results as res
     from lmopt.errors import InputError
     from lmopt.io.ceiling_results import read_ceilings
-    from lmopt.optimise import ceiling as ceil
+    from lmopt.optimise import ceiling_run as ceil
     from lmopt.optimise_job import run as optimise_run
 
     optimise_run(setup, tmp_path, quick=True)
@@ -136,6 +136,8 @@ def test_a_run_stores_the_ceilings_beside_the_networks_and_compares_them(setup, 
     assert l2["gap_pct"] == pytest.approx(want, rel=1e-12) and l2["gap_pct"] >= 0
     assert rows["L6"]["order"] == 3 and np.isnan(rows["L6"]["ceiling"])  # d=3 not run
     assert stored[1].expression and stored[1].realisation_error < 1e-10
+    text = ceil.format_summary(out)
+    assert stored[1].expression in text and f"{l2['gap_pct']:.4g}" in text
     # a results file of another configuration is refused, not mixed
     other = replace(setup, config=replace(setup.config, sha256="0" * 64))
     with pytest.raises(InputError, match="another version of the configuration"):
