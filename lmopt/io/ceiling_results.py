@@ -13,7 +13,8 @@ the group). Written by ``lmopt ceiling``, read by :func:`read_ceilings`.
     ``Y(s)`` from ``num/den`` on the check grid), ``realised_degree`` (McMillan degree of
     the realised network's admittance: lower than ``total_degree`` when the optimum's
     extra poles cancel against zeros to rounding; -1 without a realisation),
-    ``synthesis_message``, and ``complete`` (written last).
+    ``realised_cost`` (the configured cost of the realised network, evaluated as a
+    network), ``synthesis_message``, and ``complete`` (written last).
 
     datasets ``num``, ``den`` (``Y(s)`` in Ns/m, highest power first),
     ``element_names``, ``element_types`` (spring, damper, inerter) and
@@ -66,6 +67,7 @@ class CeilingRecord:
     realisation_error: float
     synthesis_message: str = ""
     realised_degree: int = -1
+    realised_cost: float = float("nan")
 
     @property
     def n_elements(self) -> int:
@@ -91,6 +93,7 @@ _ATTRS = (
     "realisation_error",
     "synthesis_message",
     "realised_degree",
+    "realised_cost",
 )
 
 

@@ -23,18 +23,23 @@ from lmopt.errors import InputError
 from lmopt.io.ceiling_results import CeilingRecord, read_ceilings, write_ceiling
 from lmopt.networks import network_from_mapping
 from lmopt.optimise.ceiling import CeilingResult, ceilings, static_stiffness
-from lmopt.optimise_job import _versions, results_path
+from lmopt.optimise_job import _versions, make_evaluator, results_path
 
 __all__ = ["compare_with_networks", "format_summary", "network_order", "record_of", "run"]
 
 
-def record_of(result: CeilingResult) -> CeilingRecord:
-    """The stored form of a ceiling, with its Bott-Duffin realisation (when it succeeds)."""
+def record_of(result: CeilingResult, setup: Setup | None = None) -> CeilingRecord:
+    """The stored form of a ceiling, with its Bott-Duffin realisation (when it succeeds).
+
+    With ``setup``, the realised network is evaluated like any network (cost, constraints,
+    stability at every operating point): ``realised_cost`` should equal the ceiling's cost.
+    """
     names: list[str] = []
     types: list[str] = []
     values: list[float] = []
     expression, err, message = "", float("nan"), ""
     realised_degree = -1
+    realised_cost = float("nan")
     if result.feasible:
         try:
             r = realise(result.admittance, name=f"ceiling_d{result.degree}")
@@ -46,6 +51,9 @@ def record_of(result: CeilingResult) -> CeilingRecord:
                 values.append(v)
             if r.polished:
                 message = "element values refined by least squares"
+            if setup is not None:
+                ev = make_evaluator(setup, r.network).evaluate(r.network.defaults)
+                realised_cost = ev.cost if ev.feasible else float("nan")
         except ArithmeticError as exc:
             message = f"synthesis failed: {exc}"
     return CeilingRecord(
@@ -72,6 +80,7 @@ def record_of(result: CeilingResult) -> CeilingRecord:
         realisation_error=err,
         synthesis_message=message,
         realised_degree=realised_degree,
+        realised_cost=realised_cost,
     )
 
 
@@ -206,7 +215,7 @@ def run(
         if name in by_name and np.isfinite(r.best_cost)
     ]
     for result in ceilings(setup, degrees, warm_starts=warm, quick=quick, log=log):
-        rec = record_of(result)
+        rec = record_of(result, setup)
         write_ceiling(path, rec)
         log(
             f"{config.name} ceiling d={rec.degree}: cost {rec.cost:.6g} {rec.cost_unit}, "
@@ -245,6 +254,7 @@ def _record_dict(r: CeilingRecord) -> dict:
         },
         "realisation_error": r.realisation_error,
         "realised_degree": r.realised_degree,
+        "realised_cost": r.realised_cost,
         "synthesis_message": r.synthesis_message,
         "n_evaluations": r.n_evaluations,
         "wall_s": r.wall_s,
@@ -258,7 +268,8 @@ def _g(x: float) -> str:
 def format_summary(summary: dict) -> str:
     """Two plain-text tables: the ceilings, then each network against its order's ceiling."""
     lines = [f"{summary['results_file']}: ceiling (best positive-real device of each order)"]
-    head = ["order d", "deg Y", "cost", "family", "realised", "elements", "max rel err", "KYP"]
+    head = ["order d", "deg Y", "cost", "family", "realised", "elements", "max rel err"]
+    head += ["realised cost", "KYP"]
     rows = []
     unit = ""
     for c in summary["ceilings"]:
@@ -272,6 +283,7 @@ def format_summary(summary: dict) -> str:
                 c["expression"] or (c["synthesis_message"] or "-"),
                 str(c["n_elements"]) if c["expression"] else "-",
                 f"{c['realisation_error']:.1e}" if c["expression"] else "-",
+                _g(c["realised_cost"]),
                 "passive" if c["passive"] else "NOT passive",
             ]
         )
