@@ -143,3 +143,20 @@ def test_a_run_stores_the_ceilings_beside_the_networks_and_compares_them(setup, 
     other = replace(setup, config=replace(setup.config, sha256="0" * 64))
     with pytest.raises(InputError, match="another version of the configuration"):
         ceil.run(other, tmp_path, [0], quick=True)
+
+
+def test_on_the_reference_vehicle_no_network_beats_the_bare_static_spring():
+    """Finding: with k_y fixed at the conventional 7.768e6 N/m, every PR device beside it
+    makes ride comfort worse; the ceiling of orders 0 and 1 is k_y alone and L1..L3 stop
+    at their lower bounds (c = 100 Ns/m, b = 1 kg), just above it."""
+    vsetup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    found = run_ceilings(vsetup, (0, 1))
+    for net in vsetup.networks[:3]:  # L1, L2, L3: orders 0, 1, 1
+        r = optimise_network(vsetup, net, quick=True)
+        order = net.rational().degree - 1
+        assert found[order].cost <= r.best_cost * (1 + 1e-9)
+    c = found[1]
+    assert c.feasible and c.passive
+    s = 1j * np.logspace(-1, 3, 200)
+    rest = c.admittance(s) - c.k_y / s
+    assert np.max(np.abs(rest) / np.abs(c.k_y / s)) < 1e-6  # Y_r ~ 0
