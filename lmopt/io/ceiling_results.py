@@ -10,11 +10,9 @@ the group). Written by ``lmopt ceiling``, read by :func:`read_ceilings`.
     check), ``certificate``, ``passivity_reason``, ``n_evaluations``, ``wall_s`` (s),
     ``expression`` (the realised network, lmopt's grammar, ``""`` if synthesis failed),
     ``n_elements``, ``realisation_error`` (max relative deviation of the network's
-    ``Y(s)`` from ``num/den`` on the check grid), ``realised_degree`` (McMillan degree of
-    the realised network's admittance: lower than ``total_degree`` when the optimum's
-    extra poles cancel against zeros to rounding; -1 without a realisation),
-    ``realised_cost`` (the configured cost of the realised network, evaluated as a
-    network), ``synthesis_message``, and ``complete`` (written last).
+    ``Y(s)`` from ``num/den`` on the check grid), ``realised_cost`` (the configured
+    cost of the admittance the realised network presents at its port),
+    ``synthesis_message``, and ``complete`` (written last).
 
     datasets ``num``, ``den`` (``Y(s)`` in Ns/m, highest power first),
     ``element_names``, ``element_types`` (spring, damper, inerter) and
@@ -66,7 +64,6 @@ class CeilingRecord:
     element_values: np.ndarray
     realisation_error: float
     synthesis_message: str = ""
-    realised_degree: int = -1
     realised_cost: float = float("nan")
 
     @property
@@ -92,7 +89,6 @@ _ATTRS = (
     "expression",
     "realisation_error",
     "synthesis_message",
-    "realised_degree",
     "realised_cost",
 )
 

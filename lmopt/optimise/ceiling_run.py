@@ -21,30 +21,39 @@ from lmopt.devices.synthesis import realise
 from lmopt.driver import Setup
 from lmopt.errors import InputError
 from lmopt.io.ceiling_results import CeilingRecord, read_ceilings, write_ceiling
-from lmopt.networks import network_from_mapping
+from lmopt.networks import Admittance, Network, network_from_mapping
 from lmopt.optimise.ceiling import CeilingResult, ceilings, static_stiffness
 from lmopt.optimise_job import _versions, make_evaluator, results_path
 
 __all__ = ["compare_with_networks", "format_summary", "network_order", "record_of", "run"]
 
+PORT_CANCEL_RTOL = 1e-6
+"""Relative root distance at which the realised network's pole-zero pairs cancel."""
+
 
 def record_of(result: CeilingResult, setup: Setup | None = None) -> CeilingRecord:
     """The stored form of a ceiling, with its Bott-Duffin realisation (when it succeeds).
 
-    With ``setup``, the realised network is evaluated like any network (cost, constraints,
-    stability at every operating point): ``realised_cost`` should equal the ceiling's cost.
+    With ``setup``, the admittance the realised network presents at its port (from its
+    element values, common factors cancelled to ``PORT_CANCEL_RTOL``) is evaluated like
+    any device (cost, constraints, stability at every operating point):
+    ``realised_cost`` should equal the ceiling's cost.
     """
     names: list[str] = []
     types: list[str] = []
     values: list[float] = []
     expression, err, message = "", float("nan"), ""
-    realised_degree = -1
     realised_cost = float("nan")
     if result.feasible:
         try:
             r = realise(result.admittance, name=f"ceiling_d{result.degree}")
             expression, err = r.expression, r.max_rel_error
-            realised_degree = r.network.rational().degree
+            # what the network presents at its port: its admittance from the element
+            # values, with the pole-zero pairs of the (non-minimal) Bott-Duffin
+            # structure cancelled to 1e-6; uncancelled they leave internal modes
+            # within rounding of the axis that a strict stability check would flag
+            port = r.network.rational()
+            port = Admittance.from_coefficients(port.num, port.den, rtol=PORT_CANCEL_RTOL)
             for nm, (kind, v) in r.elements.items():
                 names.append(nm)
                 types.append(kind)
@@ -52,7 +61,8 @@ def record_of(result: CeilingResult, setup: Setup | None = None) -> CeilingRecor
             if r.polished:
                 message = "element values refined by least squares"
             if setup is not None:
-                ev = make_evaluator(setup, r.network).evaluate(r.network.defaults)
+                device = Network(r.network.name, r.expression, (), fixed=port)
+                ev = make_evaluator(setup, device).evaluate(np.zeros(0))
                 realised_cost = ev.cost if ev.feasible else float("nan")
         except ArithmeticError as exc:
             message = f"synthesis failed: {exc}"
@@ -79,7 +89,6 @@ def record_of(result: CeilingResult, setup: Setup | None = None) -> CeilingRecor
         element_values=np.array(values),
         realisation_error=err,
         synthesis_message=message,
-        realised_degree=realised_degree,
         realised_cost=realised_cost,
     )
 
@@ -253,7 +262,6 @@ def _record_dict(r: CeilingRecord) -> dict:
             for n, t, v in zip(r.element_names, r.element_types, r.element_values, strict=True)
         },
         "realisation_error": r.realisation_error,
-        "realised_degree": r.realised_degree,
         "realised_cost": r.realised_cost,
         "synthesis_message": r.synthesis_message,
         "n_evaluations": r.n_evaluations,
@@ -277,7 +285,7 @@ def format_summary(summary: dict) -> str:
         rows.append(
             [
                 str(c["degree"]),
-                f"{c['total_degree']}" + (f" ({c['realised_degree']})" if c["expression"] else ""),
+                str(c["total_degree"]),
                 _g(c["cost"]),
                 c["family"],
                 c["expression"] or (c["synthesis_message"] or "-"),
