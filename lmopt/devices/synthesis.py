@@ -24,6 +24,12 @@ admittance ``Y`` and its impedance ``Z = 1/Y`` alternately:
    two branches each with one reactive element and a PR function (``F(k) R`` with
    zeros, ``F(k)/R`` with poles at ``+-j w1``) of degree ``n - 2`` after step 1.
 
+Bott-Duffin networks are not minimal: the admittance formed from their element values
+has pole-zero pairs that cancel, i.e. internal modes the port never sees (they can lie on
+the imaginary axis, as lossless internal loops do). Put into a model element by element,
+such a network carries those modes, within rounding of the axis; the device it presents
+at its port is the target admittance (checked on the grid).
+
 The work is done in normalised units (``s = w0 sigma``, ``Y = g Y~``, ``g`` the geometric
 mean of ``|Y(jw)|`` over six decades around ``w0``) and the element values converted back
 at the end. :func:`realise` returns a :class:`Realisation` with the

@@ -10,9 +10,8 @@ the group). Written by ``lmopt ceiling``, read by :func:`read_ceilings`.
     check), ``certificate``, ``passivity_reason``, ``n_evaluations``, ``wall_s`` (s),
     ``expression`` (the realised network, lmopt's grammar, ``""`` if synthesis failed),
     ``n_elements``, ``realisation_error`` (max relative deviation of the network's
-    ``Y(s)`` from ``num/den`` on the check grid), ``realised_cost`` (the configured
-    cost of the admittance the realised network presents at its port),
-    ``synthesis_message``, and ``complete`` (written last).
+    ``Y(s)`` from ``num/den`` on the check grid), ``synthesis_message``, and
+    ``complete`` (written last).
 
     datasets ``num``, ``den`` (``Y(s)`` in Ns/m, highest power first),
     ``element_names``, ``element_types`` (spring, damper, inerter) and
@@ -64,7 +63,6 @@ class CeilingRecord:
     element_values: np.ndarray
     realisation_error: float
     synthesis_message: str = ""
-    realised_cost: float = float("nan")
 
     @property
     def n_elements(self) -> int:
@@ -89,7 +87,6 @@ _ATTRS = (
     "expression",
     "realisation_error",
     "synthesis_message",
-    "realised_cost",
 )
 
 

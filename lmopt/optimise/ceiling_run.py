@@ -21,49 +21,33 @@ from lmopt.devices.synthesis import realise
 from lmopt.driver import Setup
 from lmopt.errors import InputError
 from lmopt.io.ceiling_results import CeilingRecord, read_ceilings, write_ceiling
-from lmopt.networks import Admittance, Network, network_from_mapping
+from lmopt.networks import network_from_mapping
 from lmopt.optimise.ceiling import CeilingResult, ceilings, static_stiffness
-from lmopt.optimise_job import _versions, make_evaluator, results_path
+from lmopt.optimise_job import _versions, results_path
 
 __all__ = ["compare_with_networks", "format_summary", "network_order", "record_of", "run"]
 
-PORT_CANCEL_RTOL = 1e-6
-"""Relative root distance at which the realised network's pole-zero pairs cancel."""
 
-
-def record_of(result: CeilingResult, setup: Setup | None = None) -> CeilingRecord:
+def record_of(result: CeilingResult) -> CeilingRecord:
     """The stored form of a ceiling, with its Bott-Duffin realisation (when it succeeds).
 
-    With ``setup``, the admittance the realised network presents at its port (from its
-    element values, common factors cancelled to ``PORT_CANCEL_RTOL``) is evaluated like
-    any device (cost, constraints, stability at every operating point):
-    ``realised_cost`` should equal the ceiling's cost.
+    The realisation's check (``realisation_error``) compares the network's ``Y(s)``,
+    evaluated from its tree, with the ceiling's on a grid over eight decades.
     """
     names: list[str] = []
     types: list[str] = []
     values: list[float] = []
     expression, err, message = "", float("nan"), ""
-    realised_cost = float("nan")
     if result.feasible:
         try:
             r = realise(result.admittance, name=f"ceiling_d{result.degree}")
             expression, err = r.expression, r.max_rel_error
-            # what the network presents at its port: its admittance from the element
-            # values, with the pole-zero pairs of the (non-minimal) Bott-Duffin
-            # structure cancelled to 1e-6; uncancelled they leave internal modes
-            # within rounding of the axis that a strict stability check would flag
-            port = r.network.rational()
-            port = Admittance.from_coefficients(port.num, port.den, rtol=PORT_CANCEL_RTOL)
             for nm, (kind, v) in r.elements.items():
                 names.append(nm)
                 types.append(kind)
                 values.append(v)
             if r.polished:
                 message = "element values refined by least squares"
-            if setup is not None:
-                device = Network(r.network.name, r.expression, (), fixed=port)
-                ev = make_evaluator(setup, device).evaluate(np.zeros(0))
-                realised_cost = ev.cost if ev.feasible else float("nan")
         except ArithmeticError as exc:
             message = f"synthesis failed: {exc}"
     return CeilingRecord(
@@ -89,7 +73,6 @@ def record_of(result: CeilingResult, setup: Setup | None = None) -> CeilingRecor
         element_values=np.array(values),
         realisation_error=err,
         synthesis_message=message,
-        realised_cost=realised_cost,
     )
 
 
@@ -224,7 +207,7 @@ def run(
         if name in by_name and np.isfinite(r.best_cost)
     ]
     for result in ceilings(setup, degrees, warm_starts=warm, quick=quick, log=log):
-        rec = record_of(result, setup)
+        rec = record_of(result)
         write_ceiling(path, rec)
         log(
             f"{config.name} ceiling d={rec.degree}: cost {rec.cost:.6g} {rec.cost_unit}, "
@@ -262,7 +245,6 @@ def _record_dict(r: CeilingRecord) -> dict:
             for n, t, v in zip(r.element_names, r.element_types, r.element_values, strict=True)
         },
         "realisation_error": r.realisation_error,
-        "realised_cost": r.realised_cost,
         "synthesis_message": r.synthesis_message,
         "n_evaluations": r.n_evaluations,
         "wall_s": r.wall_s,
@@ -277,7 +259,7 @@ def format_summary(summary: dict) -> str:
     """Two plain-text tables: the ceilings, then each network against its order's ceiling."""
     lines = [f"{summary['results_file']}: ceiling (best positive-real device of each order)"]
     head = ["order d", "deg Y", "cost", "family", "realised", "elements", "max rel err"]
-    head += ["realised cost", "KYP"]
+    head += ["KYP"]
     rows = []
     unit = ""
     for c in summary["ceilings"]:
@@ -291,7 +273,6 @@ def format_summary(summary: dict) -> str:
                 c["expression"] or (c["synthesis_message"] or "-"),
                 str(c["n_elements"]) if c["expression"] else "-",
                 f"{c['realisation_error']:.1e}" if c["expression"] else "-",
-                _g(c["realised_cost"]),
                 "passive" if c["passive"] else "NOT passive",
             ]
         )

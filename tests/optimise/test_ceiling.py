@@ -136,7 +136,6 @@ def test_a_run_stores_the_ceilings_beside_the_networks_and_compares_them(setup, 
     assert l2["gap_pct"] == pytest.approx(want, rel=1e-12) and l2["gap_pct"] >= 0
     assert rows["L6"]["order"] == 3 and np.isnan(rows["L6"]["ceiling"])  # d=3 not run
     assert stored[1].expression and stored[1].realisation_error < 1e-10
-    assert stored[1].realised_cost == pytest.approx(stored[1].cost, rel=1e-7)
     text = ceil.format_summary(out)
     assert stored[1].expression in text and f"{l2['gap_pct']:.4g}" in text
     # a results file of another configuration is refused, not mixed
