@@ -240,7 +240,8 @@ class CeilingResult:
         return self.admittance.degree
 
 
-def _scaled(stage, dim: int, quick: bool, evals: int):
+def _scaled(stage, quick: bool, evals: int):
+    """The stage, with ``--quick`` budgets when asked."""
     if stage is None:
         return None
     if quick:
@@ -308,8 +309,8 @@ def ceiling(
         if g is not None and not quick:
             scale = global_scale if global_scale is not None else max(1.0, 0.5 * dev.dim)
             g = replace(g, max_evaluations=int(g.max_evaluations * scale))
-        g = _scaled(g, dev.dim, quick, QUICK_EVALS[0])
-        loc = _scaled(loc, dev.dim, quick, QUICK_EVALS[1])
+        g = _scaled(g, quick, QUICK_EVALS[0])
+        loc = _scaled(loc, quick, QUICK_EVALS[1])
         fam_best: tuple[float, np.ndarray] | None = None
         fam_starts = []
         for name, z in starts:
@@ -379,8 +380,8 @@ def ceilings(
     log: Callable[[str], None] = lambda _m: None,
 ) -> list[CeilingResult]:
     """:func:`ceiling` for each degree, in increasing order, each search also started from
-    the optimum of the order below (the families are nested, so a higher order is never
-    worse than a lower one for want of a start)."""
+    the optima of the lower orders computed before it (the families are nested, so a
+    higher order is never worse than a computed lower one for want of a start)."""
     out: list[CeilingResult] = []
     for d in sorted(set(int(d) for d in degrees)):
         below = [(f"ceiling d={c.degree}", c.admittance) for c in out if c.feasible]
