@@ -29,6 +29,7 @@ contains), then a final local polish of the best.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -43,6 +44,8 @@ from lmopt.optimise_job import QUICK_EVALS, QUICK_TIME_S, element_plan, make_eva
 from lmopt.optimisers import SearchProblem, run_stage
 from lmopt.passivity import check_positive_real
 from lmopt.statespace import physical_poles
+
+LOG = logging.getLogger("lmopt")
 
 __all__ = [
     "CandidateDevice",
@@ -260,7 +263,7 @@ def ceiling(
     warm_starts: Sequence[tuple[str, Admittance]] = (),
     quick: bool = False,
     global_scale: float | None = None,
-    log: Callable[[str], None] = lambda _m: None,
+    log: Callable[[str], None] | None = None,
 ) -> CeilingResult:
     """The best configured cost over ``k_y/s + Y_r``, ``Y_r`` PR of degree ``<= degree``.
 
@@ -277,9 +280,10 @@ def ceiling(
         Small budgets, as ``lmopt optimise --quick``.
     global_scale : float, optional
         Multiplier of the global stage's evaluation budget (default ``max(1, dim / 2)``).
-    log : callable
-        Receives one line per family.
+    log : callable, optional
+        Receives one line per family (default: the ``lmopt`` logger at INFO).
     """
+    log = log or LOG.info
     opt = setup.config.optimisation
     if opt is None:
         raise InputError(
@@ -377,7 +381,7 @@ def ceilings(
     *,
     warm_starts: Sequence[tuple[str, Admittance]] = (),
     quick: bool = False,
-    log: Callable[[str], None] = lambda _m: None,
+    log: Callable[[str], None] | None = None,
 ) -> list[CeilingResult]:
     """:func:`ceiling` for each degree, in increasing order, each search also started from
     the optima of the lower orders computed before it (the families are nested, so a

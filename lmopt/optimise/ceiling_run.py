@@ -9,6 +9,7 @@ network gets to the ceiling of its order (:func:`compare_with_networks`).
 
 from __future__ import annotations
 
+import logging
 import shlex
 import sys
 from collections.abc import Callable, Sequence
@@ -24,6 +25,8 @@ from lmopt.io.ceiling_results import CeilingRecord, read_ceilings, write_ceiling
 from lmopt.networks import network_from_mapping
 from lmopt.optimise.ceiling import CeilingResult, ceilings, static_stiffness
 from lmopt.optimise_job import _versions, results_path
+
+LOG = logging.getLogger("lmopt")
 
 __all__ = ["compare_with_networks", "format_summary", "network_order", "record_of", "run"]
 
@@ -158,7 +161,7 @@ def run(
     degrees: Sequence[int],
     *,
     quick: bool = False,
-    log: Callable[[str], None] = lambda _m: None,
+    log: Callable[[str], None] | None = None,
 ) -> dict:
     """Ceilings of ``degrees`` for one configuration, stored in ``DIR/<name>.h5``.
 
@@ -177,6 +180,7 @@ def run(
     InputError
         When the results file was written for another configuration.
     """
+    log = log or LOG.info
     config = setup.config
     path = results_path(config, Path(output_dir))
     Path(output_dir).mkdir(parents=True, exist_ok=True)
