@@ -4,9 +4,10 @@ An addition to the layout of :mod:`lmopt.results` (``format_version`` 1 readers 
 the group). Written by ``lmopt ceiling``, read by :func:`read_ceilings`.
 
 ``/ceiling/d<k>/`` (``k`` the degree bound of the PR remainder ``Y_r``)
-    attributes ``degree``, ``total_degree`` (McMillan degree of ``Y``, poles at 0 and
-    infinity counted), ``family`` (e.g. ``"n2+b"``), ``cost``, ``cost_name``,
-    ``cost_unit``, ``feasible``, ``k_y`` (N/m), ``k_y_fixed``, ``passive`` (the KYP
+    attributes ``degree``, ``device_order`` (the order whose optimum is stored: lower than
+    ``degree`` when the higher order bought nothing), ``total_degree`` (McMillan degree
+    of ``Y``, poles at 0 and infinity counted), ``family`` (e.g. ``"n2+b"``), ``cost``,
+    ``cost_name``, ``cost_unit``, ``feasible``, ``k_y`` (N/m), ``k_y_fixed``, ``passive`` (the KYP
     check), ``certificate``, ``passivity_reason``, ``n_evaluations``, ``wall_s`` (s),
     ``expression`` (the realised network, lmopt's grammar, ``""`` if synthesis failed),
     ``n_elements``, ``realisation_error`` (max relative deviation of the network's
@@ -63,6 +64,7 @@ class CeilingRecord:
     element_values: np.ndarray
     realisation_error: float
     synthesis_message: str = ""
+    device_order: int = -1
 
     @property
     def n_elements(self) -> int:
@@ -87,6 +89,7 @@ _ATTRS = (
     "expression",
     "realisation_error",
     "synthesis_message",
+    "device_order",
 )
 
 

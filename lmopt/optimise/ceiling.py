@@ -60,6 +60,9 @@ __all__ = [
 
 STATIC_ELEMENT = "k_y"
 """The element that carries the static stiffness in the configured networks."""
+SAME_COST_RTOL = 1e-9
+"""A lower order whose optimum is within this (relative) of a higher order's best is the
+device reported for the higher order too."""
 GLOBAL_EVALS_PER_DIM = 0.5
 """The global stage's evaluation budget is scaled by ``max(1, 0.5 dim)``."""
 
@@ -216,6 +219,10 @@ class CeilingResult:
         Where the local stages started: ``"global"`` and the warm starts' names.
     family_costs : dict
         The best cost of each family.
+    device_order : int
+        The order whose optimum is reported: ``degree``, or a lower order whose optimum
+        is within ``SAME_COST_RTOL`` of this order's best (the extra poles then buy
+        nothing, and the simpler device is kept; see :func:`ceilings`).
     """
 
     degree: int
@@ -236,6 +243,11 @@ class CeilingResult:
     wall_s: float
     starts: list[str] = field(default_factory=list)
     family_costs: dict[str, float] = field(default_factory=dict)
+    device_order: int = -1
+
+    def __post_init__(self) -> None:
+        if self.device_order < 0:
+            self.device_order = self.degree
 
     @property
     def total_degree(self) -> int:
@@ -311,7 +323,11 @@ def ceiling(
         seed = opt.seed + 7919 * degree + fam.n
         g, loc = opt.global_stage, opt.local_stage
         if g is not None and not quick:
-            scale = global_scale if global_scale is not None else max(1.0, 0.5 * dev.dim)
+            scale = (
+                global_scale
+                if global_scale is not None
+                else max(1.0, GLOBAL_EVALS_PER_DIM * dev.dim)
+            )
             g = replace(g, max_evaluations=int(g.max_evaluations * scale))
         g = _scaled(g, quick, QUICK_EVALS[0])
         loc = _scaled(loc, quick, QUICK_EVALS[1])
@@ -389,7 +405,14 @@ def ceilings(
     out: list[CeilingResult] = []
     for d in sorted(set(int(d) for d in degrees)):
         below = [(f"ceiling d={c.degree}", c.admittance) for c in out if c.feasible]
-        out.append(ceiling(setup, d, warm_starts=[*warm_starts, *below], quick=quick, log=log))
+        found = ceiling(setup, d, warm_starts=[*warm_starts, *below], quick=quick, log=log)
+        simpler = [c for c in out if c.feasible and c.cost <= found.cost * (1 + SAME_COST_RTOL)]
+        if found.feasible and simpler:
+            # the higher order buys nothing: report the simplest device reaching the cost
+            low = min(simpler, key=lambda c: c.device_order)
+            kept = ("degree", "n_evaluations", "wall_s", "starts", "family_costs")
+            found = replace(low, **{k: getattr(found, k) for k in kept})
+        out.append(found)
     return out
 
 

@@ -55,6 +55,7 @@ def record_of(result: CeilingResult) -> CeilingRecord:
             message = f"synthesis failed: {exc}"
     return CeilingRecord(
         degree=result.degree,
+        device_order=result.device_order,
         total_degree=result.total_degree,
         family=result.family,
         cost=result.cost,
@@ -213,8 +214,9 @@ def run(
     for result in ceilings(setup, degrees, warm_starts=warm, quick=quick, log=log):
         rec = record_of(result)
         write_ceiling(path, rec)
+        same = "" if rec.device_order == rec.degree else f"the device of d={rec.device_order}, "
         log(
-            f"{config.name} ceiling d={rec.degree}: cost {rec.cost:.6g} {rec.cost_unit}, "
+            f"{config.name} ceiling d={rec.degree}: cost {rec.cost:.6g} {rec.cost_unit}, {same}"
             f"Y of degree {rec.total_degree}, realised with {rec.n_elements} elements "
             f"(max rel. error {rec.realisation_error:.1e})"
         )
@@ -232,6 +234,7 @@ def run(
 def _record_dict(r: CeilingRecord) -> dict:
     return {
         "degree": r.degree,
+        "device_order": r.device_order,
         "total_degree": r.total_degree,
         "family": r.family,
         "cost": r.cost,
@@ -262,7 +265,8 @@ def _g(x: float) -> str:
 def format_summary(summary: dict) -> str:
     """Two plain-text tables: the ceilings, then each network against its order's ceiling."""
     lines = [f"{summary['results_file']}: ceiling (best positive-real device of each order)"]
-    head = ["order d", "deg Y", "cost", "family", "realised", "elements", "max rel err"]
+    head = ["order d", "device", "deg Y", "cost", "family", "realised", "elements"]
+    head += ["max rel err"]
     head += ["KYP"]
     rows = []
     unit = ""
@@ -271,6 +275,7 @@ def format_summary(summary: dict) -> str:
         rows.append(
             [
                 str(c["degree"]),
+                "same" if c["device_order"] == c["degree"] else f"as d={c['device_order']}",
                 str(c["total_degree"]),
                 _g(c["cost"]),
                 c["family"],
@@ -280,7 +285,7 @@ def format_summary(summary: dict) -> str:
                 "passive" if c["passive"] else "NOT passive",
             ]
         )
-    head[2] = f"cost [{unit}]"
+    head[3] = f"cost [{unit}]"
     lines += _table(head, rows)
     if summary["networks"]:
         lines.append("")

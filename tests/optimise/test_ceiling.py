@@ -74,6 +74,8 @@ def test_no_network_of_equal_or_lower_degree_beats_the_ceiling(networks, ceiling
         assert c.total_degree <= d + 1
         rivals = [cost for _, deg, cost in networks if deg - 1 <= d]
         assert rivals and c.cost <= min(rivals) * (1 + 1e-9)
+    # the third order buys nothing over the first: the first-order device is kept
+    assert ceilings[3].device_order == 1 and ceilings[1].device_order == 1
     # the orders are nested: a higher order is never worse
     assert ceilings[3].cost <= ceilings[1].cost * (1 + 1e-6) <= ceilings[0].cost * (1 + 1e-6)
 
