@@ -161,3 +161,23 @@ def test_on_the_reference_vehicle_no_network_beats_the_bare_static_spring():
     s = 1j * np.logspace(-1, 3, 200)
     rest = c.admittance(s) - c.k_y / s
     assert np.max(np.abs(rest) / np.abs(c.k_y / s)) < 1e-6  # Y_r ~ 0
+
+
+def test_a_config_without_a_static_spring_element_is_an_input_error(tmp_path):
+    import shutil
+
+    import yaml
+
+    from lmopt.errors import InputError
+
+    shutil.copytree(ROOT / "configs" / "two_mass", tmp_path / "two_mass")
+    data = yaml.safe_load((ROOT / "configs" / "two_mass.yaml").read_text())
+    data["networks"] = [
+        {"name": "D", "expression": "c", "elements": {"c": {"type": "damper", "value": 1e4}}}
+    ]
+    data["baseline"] = {"network": "D"}
+    data["optimisation"]["fixed"] = []
+    cfg = tmp_path / "no_ky.yaml"
+    cfg.write_text(yaml.safe_dump(data))
+    with pytest.raises(InputError, match="k_y"):
+        run_ceilings(prepare(load_config(cfg)), (0,))
