@@ -1,6 +1,6 @@
 """Positive-real admittances of a given McMillan degree, passive by construction.
 
-Every candidate of the ceiling search (:mod:`lmopt.optimise.ceiling`) is a point ``z`` of a
+Every candidate of the ceiling search (:mod:`lmopt.optimisation.ceiling`) is a point ``z`` of a
 box, and every point of the box is a positive-real (PR) admittance: no certificate has to
 be checked per candidate. The family with ``n`` finite poles and an optional inerter term is
 
@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.polynomial import polynomial as P  # noqa: N812
 
-from lmopt.networks import Admittance
+from lmopt.devices.admittance import Admittance
 
 __all__ = ["PRFamily", "mcmillan_degree"]
 

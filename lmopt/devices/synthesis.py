@@ -35,7 +35,7 @@ mean of ``|Y(jw)|`` over six decades around ``w0``) and the element values conve
 at the end. :func:`realise` returns a :class:`Realisation` with the
 expression in lmopt's grammar (``||`` parallel, ``--`` series), the element values, and
 the largest relative deviation of the network's ``Y(s)`` (evaluated by
-:class:`lmopt.networks.Network` from the tree, not from these polynomials) from the target
+:class:`lmopt.devices.networks.Network` from the tree, not from these polynomials) from the target
 on a wide grid. When that deviation exceeds ``polish_rtol`` the element values are
 refined by least squares on the same topology (``polished`` says so); a network still
 off by more than ``ACCEPT_RTOL`` is refused.
@@ -47,7 +47,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lmopt.networks import Admittance, Network, network_from_mapping
+from lmopt.devices.admittance import Admittance
+from lmopt.devices.networks import Network, network_from_mapping
 
 __all__ = ["Realisation", "realise"]
 

@@ -1,6 +1,6 @@
 """The ceiling's records in the results file: ``/ceiling/d<k>``, one group per order.
 
-An addition to the layout of :mod:`lmopt.results` (``format_version`` 1 readers ignore
+An addition to the layout of :mod:`lmopt.io.results` (``format_version`` 1 readers ignore
 the group). Written by ``lmopt ceiling``, read by :func:`read_ceilings`.
 
 ``/ceiling/d<k>/`` (``k`` the degree bound of the PR remainder ``Y_r``)
@@ -19,7 +19,7 @@ the group). Written by ``lmopt ceiling``, read by :func:`read_ceilings`.
     ``element_values`` (N/m, Ns/m, kg) of the realisation.
 
 Writing copies the file, writes the group into the copy and renames it over the
-original (as :func:`lmopt.results.write_network` does).
+original (as :func:`lmopt.io.results.write_network` does).
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import h5py
 import numpy as np
 
-from lmopt.results import _fsync, _fsync_dir, _open_h5, _open_results, _remove, _to_str
+from lmopt.io.results import _fsync, _fsync_dir, _open_h5, _open_results, _remove, _to_str
 
 __all__ = ["CeilingRecord", "read_ceilings", "write_ceiling"]
 

@@ -7,18 +7,13 @@ inerter, ``c s / (s + c/b)``), and round trips from the hand-derived L1..L6 admi
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
-
-from lmopt.devices.pr_admittance import PRFamily, mcmillan_degree, numerator_from_even_part
-from lmopt.networks import Admittance
-from lmopt.passivity import check_positive_real
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import twomass as tm
+
+from lmopt.devices.admittance import Admittance
+from lmopt.devices.passivity import check_positive_real
+from lmopt.devices.pr_admittance import PRFamily, mcmillan_degree, numerator_from_even_part
 
 W0, Y0 = 27.8, 5.28e4  # rad/s, Ns/m: the scales the two-mass ceiling uses
 FAMILIES = [(0, False), (1, False), (0, True), (2, False), (1, True), (3, False), (2, True)]

@@ -1,7 +1,7 @@
 """Bott-Duffin synthesis: the realised network reproduces the target admittance.
 
 The network's ``Y(s)`` is evaluated by lmopt's expression tree
-(:meth:`lmopt.networks.Network.admittance`), independently of the polynomials the
+(:meth:`lmopt.devices.networks.Network.admittance`), independently of the polynomials the
 synthesis works on. Element counts are checked against hand-known realisations
 (L1..L6 come back as themselves) and against the published count of the Bott-Duffin
 realisation of a biquadratic minimum function: six reactive elements and two
@@ -10,21 +10,16 @@ resistors (Hughes and Smith, IEEE TAC 59(2), 2014, on Bott and Duffin 1949).
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
+import twomass as tm
 import yaml
+from support import ROOT
 
+from lmopt.devices.admittance import Admittance
+from lmopt.devices.networks import network_from_mapping
 from lmopt.devices.pr_admittance import PRFamily
 from lmopt.devices.synthesis import check_grid, realise
-from lmopt.networks import Admittance, network_from_mapping
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-import twomass as tm
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def kinds(r) -> dict[str, int]:

@@ -1,7 +1,7 @@
 """The ceiling on the paper's two-mass system: no network of equal or lower order beats it.
 
 Independent checks: each L network is optimised by ``lmopt optimise``'s own search
-(:func:`lmopt.optimise_job.optimise_network`); the ceiling runs without the networks as
+(:func:`lmopt.optimisation.run.optimise_network`); the ceiling runs without the networks as
 warm starts (only from the optimum of the order below), so its own search found it. The
 ceiling's RMS is recomputed by integrating ``|H(jw)|^2`` of the hand-written two-mass
 model (``tests/twomass.py``) over frequency, and its Bott-Duffin realisation is evaluated
@@ -10,23 +10,19 @@ as an ordinary network.
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
+import twomass as tm
+from support import ROOT
 
 from lmopt.config import load_config
+from lmopt.devices.admittance import Admittance
+from lmopt.devices.networks import Network
 from lmopt.devices.synthesis import realise
-from lmopt.driver import prepare
-from lmopt.networks import Admittance, Network
-from lmopt.optimise.ceiling import ceilings as run_ceilings
-from lmopt.optimise_job import make_evaluator, optimise_network
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-import twomass as tm
-
-ROOT = Path(__file__).resolve().parents[2]
+from lmopt.model.setup import prepare
+from lmopt.optimisation.ceiling import ceilings as run_ceilings
+from lmopt.optimisation.run import optimise_network
+from lmopt.optimisation.terms import make_evaluator
 
 
 @pytest.fixture(scope="module")
@@ -118,11 +114,11 @@ def test_a_nearly_rigid_device_is_no_longer_scored_as_zero_cost(setup):
 def test_a_run_stores_the_ceilings_beside_the_networks_and_compares_them(setup, tmp_path):
     from dataclasses import replace
 
-    from lmopt import results as res
     from lmopt.errors import InputError
+    from lmopt.io import results as res
     from lmopt.io.ceiling_results import read_ceilings
-    from lmopt.optimise import ceiling_run as ceil
-    from lmopt.optimise_job import run as optimise_run
+    from lmopt.optimisation import ceiling_run as ceil
+    from lmopt.optimisation.run import run as optimise_run
 
     optimise_run(setup, tmp_path, quick=True)
     out = ceil.run(setup, tmp_path, [0, 1], quick=True)

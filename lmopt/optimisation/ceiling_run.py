@@ -1,6 +1,6 @@
 """A ceiling run: search each order, realise it, store it, compare the networks with it.
 
-:func:`run` is what ``lmopt ceiling`` calls: the ceilings of :mod:`lmopt.optimise.ceiling`
+:func:`run` is what ``lmopt ceiling`` calls: the ceilings of :mod:`lmopt.optimisation.ceiling`
 for the requested orders, each realised by :func:`lmopt.devices.synthesis.realise` and
 written to ``/ceiling/d<k>`` of the configuration's results file
 (:mod:`lmopt.io.ceiling_results`), and the table that says how close each optimised
@@ -17,14 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
-from lmopt import results as res
+from lmopt.devices.networks import network_from_mapping
 from lmopt.devices.synthesis import realise
-from lmopt.driver import Setup
 from lmopt.errors import InputError
+from lmopt.io import results as res
 from lmopt.io.ceiling_results import CeilingRecord, read_ceilings, write_ceiling
-from lmopt.networks import network_from_mapping
-from lmopt.optimise.ceiling import CeilingResult, ceilings, static_stiffness
-from lmopt.optimise_job import _versions, results_path
+from lmopt.model.setup import Setup
+from lmopt.optimisation.ceiling import CeilingResult, ceilings, static_stiffness
+from lmopt.optimisation.run import _versions, results_path
 
 LOG = logging.getLogger("lmopt")
 
@@ -105,7 +105,7 @@ def compare_with_networks(records, networks, *, k_y: float, k_y_fixed: bool) -> 
     ----------
     records : dict of int -> CeilingRecord
         The ceilings by order ``d``.
-    networks : dict of str -> lmopt.results.NetworkResult
+    networks : dict of str -> lmopt.io.results.NetworkResult
         The optimised networks (a results file's ``networks``).
     k_y, k_y_fixed
         The ceilings' static stiffness (N/m) and whether it was fixed.

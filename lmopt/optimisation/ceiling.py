@@ -16,8 +16,8 @@ compared with the ceiling of order ``d = D - 1``; its cost can never be below th
 ``Y_r`` is searched over the two families of :class:`lmopt.devices.pr_admittance.PRFamily`
 that make up degree ``<= d``: ``d`` finite poles, or ``d - 1`` finite poles and an inerter
 term. Every candidate is PR by construction; the optimum's KYP certificate is checked with
-:func:`lmopt.passivity.check_positive_real` afterwards. Each candidate is evaluated by the
-same evaluator as a network (:func:`lmopt.optimise_job.make_evaluator`: cost, constraints
+:func:`lmopt.devices.passivity.check_positive_real` afterwards. Each candidate is evaluated by the
+same evaluator as a network (:func:`lmopt.optimisation.terms.make_evaluator`: cost, constraints
 and stability at every operating point) through :class:`CandidateDevice`, which offers the
 two methods the evaluator asks of a network (``rational`` and ``admittance``).
 
@@ -36,14 +36,15 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from lmopt.devices.admittance import Admittance
+from lmopt.devices.passivity import check_positive_real
 from lmopt.devices.pr_admittance import PRFamily
-from lmopt.driver import Setup
+from lmopt.dynamics.statespace import physical_poles
 from lmopt.errors import InputError
-from lmopt.networks import Admittance
-from lmopt.optimise_job import QUICK_EVALS, QUICK_TIME_S, element_plan, make_evaluator
-from lmopt.optimisers import SearchProblem, run_stage
-from lmopt.passivity import check_positive_real
-from lmopt.statespace import physical_poles
+from lmopt.model.setup import Setup
+from lmopt.optimisation.algorithms import SearchProblem, run_stage
+from lmopt.optimisation.search import QUICK_EVALS, QUICK_TIME_S
+from lmopt.optimisation.terms import element_plan, make_evaluator
 
 LOG = logging.getLogger("lmopt")
 
@@ -142,7 +143,7 @@ class CandidateDevice:
 
     The value vector the evaluator passes is the family's coordinates ``z``, followed by
     ``log10 k_y`` when the static stiffness is free. Offers the parts of the
-    :class:`lmopt.networks.Network` interface the evaluation uses: ``name``,
+    :class:`lmopt.devices.networks.Network` interface the evaluation uses: ``name``,
     ``expression``, ``elements``, ``rational(values)`` and ``admittance(s, values)``.
     """
 
@@ -282,7 +283,7 @@ def ceiling(
     Parameters
     ----------
     setup : Setup
-        The prepared configuration (:func:`lmopt.driver.prepare`).
+        The prepared configuration (:func:`lmopt.model.setup.prepare`).
     degree : int
         ``d >= 0``, the McMillan degree bound of ``Y_r``.
     warm_starts : sequence of (name, Admittance)
@@ -418,7 +419,7 @@ def ceilings(
 
 def setup_cost_name(setup: Setup) -> tuple[str, str]:
     """Name and unit of the configured cost."""
-    from lmopt.optimise_job import build_cost
+    from lmopt.optimisation.terms import build_cost
 
     c = build_cost(setup)
     return c.name, c.unit
