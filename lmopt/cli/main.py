@@ -11,6 +11,7 @@ import logging
 import click
 
 from lmopt import __version__
+from lmopt.cli.ceiling import ceiling
 from lmopt.cli.check import check
 from lmopt.cli.compare import compare
 from lmopt.cli.example import example
@@ -44,6 +45,7 @@ main.add_command(check)
 main.add_command(networks)
 main.add_command(optimise)
 main.add_command(compare)
+main.add_command(ceiling)
 main.add_command(example)
 main.add_command(locate)
 main.add_command(track)

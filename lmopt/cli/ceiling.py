@@ -1,0 +1,80 @@
+"""``lmopt ceiling``: the best cost any passive device of each order can reach."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from lmopt.cli.options import EXIT_FAILED, handle_errors
+from lmopt.errors import InputError
+from lmopt.formatting import json_safe
+
+MAX_DEGREE = 4
+"""Highest order accepted by ``--degree`` (the search and the synthesis are tested to 3)."""
+
+
+def parse_degrees(text: str) -> list[int]:
+    """``"0,1,3"`` -> ``[0, 1, 3]``; InputError naming ``--degree`` otherwise."""
+    try:
+        out = sorted({int(t) for t in text.split(",") if t.strip()})
+    except ValueError:
+        out = []
+    if not out or out[0] < 0 or out[-1] > MAX_DEGREE:
+        raise InputError(
+            f"expected comma-separated orders between 0 and {MAX_DEGREE} (e.g. 0,1,2,3), "
+            f"got {text!r}",
+            key="--degree",
+        )
+    return out
+
+
+@click.command()
+@click.argument("config", type=click.Path(path_type=Path))
+@click.option(
+    "--degree",
+    "-d",
+    default="0,1,2,3",
+    show_default=True,
+    help="Orders d: the McMillan degree bound of the positive-real part beside k_y.",
+)
+@click.option(
+    "--output-dir",
+    "-o",
+    type=click.Path(path_type=Path),
+    default=Path("results"),
+    show_default=True,
+    help="Folder of the results file (<config name>.h5); its networks are compared.",
+)
+@click.option("--quick", is_flag=True, help="Small budgets, for smoke runs.")
+@click.option("--json", "as_json", is_flag=True, help="Print a machine-readable summary.")
+@handle_errors
+def ceiling(config: Path, degree: str, output_dir: Path, quick: bool, as_json: bool) -> None:
+    """The best cost of any passive device of each order for CONFIG, its realisation as a
+    spring/damper/inerter network, and how close each optimised network gets to it.
+
+    Stored under /ceiling/d<k> of the results file written by `lmopt optimise`
+    (created if absent). Exit status: 0 success; 1 some order found no feasible
+    device or its optimum failed the KYP check; 2 bad input.
+    """
+    from lmopt.config import load_config
+    from lmopt.model.setup import prepare
+    from lmopt.optimisation.ceiling_run import format_summary, run
+
+    degrees = parse_degrees(degree)
+    if output_dir.exists() and not output_dir.is_dir():
+        raise InputError(
+            "is not a folder; expected the folder for the results file",
+            file=str(output_dir),
+            key="--output-dir",
+        )
+    setup = prepare(load_config(config))
+    summary = run(setup, output_dir, degrees, quick=quick)
+    if as_json:
+        click.echo(json.dumps(json_safe(summary), indent=2))
+    else:
+        click.echo(format_summary(summary), nl=False)
+    if not all(c["feasible"] and c["passive"] for c in summary["ceilings"]):
+        sys.exit(EXIT_FAILED)
