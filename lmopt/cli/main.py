@@ -14,10 +14,13 @@ from lmopt import __version__
 from lmopt.cli.check import check
 from lmopt.cli.compare import compare
 from lmopt.cli.example import example
+from lmopt.cli.export import export
 from lmopt.cli.locate import locate
 from lmopt.cli.logs import configure_logging
 from lmopt.cli.networks import networks
 from lmopt.cli.optimise import optimise
+from lmopt.cli.plot import plot
+from lmopt.cli.report import report
 from lmopt.cli.track import track
 
 
@@ -47,6 +50,9 @@ main.add_command(compare)
 main.add_command(example)
 main.add_command(locate)
 main.add_command(track)
+main.add_command(report)
+main.add_command(plot)
+main.add_command(export)
 
 
 if __name__ == "__main__":  # pragma: no cover

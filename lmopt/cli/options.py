@@ -49,3 +49,12 @@ def handle_errors(fn):
             sys.exit(EXIT_INTERRUPTED)
 
     return wrapper
+
+
+def check_output_folder(output) -> None:
+    """Raise InputError when the folder of an output file does not exist."""
+    from pathlib import Path
+
+    folder = Path(output).resolve().parent
+    if not folder.is_dir():
+        raise InputError(f"cannot write: no folder {folder}", file=str(output))

@@ -56,8 +56,29 @@ Root attributes
                                  baseline, ``(n_freq,)`` or ``(n_freq, n_out)``
     ``response/optimum``         the same at the optimum
     ``poles``                    complex poles at the optimum, rad/s
+    ``baseline_poles``           complex poles of the baseline design, rad/s
+    ``admittance/num``, ``den``  ``Y(s) = num(s) / den(s)`` at the optimum
+                                 (force / relative velocity, Ns/m, s in rad/s),
+                                 coefficients highest power first, ``den`` monic
+    ``admittance/baseline_num``, ``baseline_den``   the same for the baseline
+    ``spectrum/frequency_hz``    frequencies, Hz, of the PSDs below
+    ``spectrum/psd_baseline``    one-sided PSD of the cost's first term (its
+                                 outputs summed, input spectra and weighting
+                                 included; unit in the group's ``unit`` attribute),
+                                 baseline design, at the operating point named by
+                                 the attribute ``operating_point``
+    ``spectrum/psd_optimum``     the same at the optimum
     ``extra/<key>``              further datasets
     ===========================  =================================================
+
+    Every dataset carries a ``units`` attribute: an SI unit string (``"Hz"``,
+    ``"rad/s"``, ``"m/s^2"``, ``"1"`` for dimensionless numbers, ``""`` for text),
+    or, for datasets holding one value per element (``lower``, ``upper``,
+    ``best_values``, ``history/values``, ``baseline_values``, stage values), the
+    per-element units as an array of strings. The ``admittance``, ``baseline_poles``
+    and ``spectrum`` entries and the ``units`` attributes were added within
+    ``format_version = 1``: files without them read as before (the fields are
+    ``None``).
 
     The history datasets are chunked, gzip compressed and resizable
     (``maxshape = None``). Optional datasets (baseline values, response, poles)
@@ -215,6 +236,46 @@ class NetworkResult:
     response_optimum: np.ndarray | None
     poles: np.ndarray | None
     extra: dict[str, np.ndarray] = field(default_factory=dict)
+    extra_units: dict[str, str] = field(default_factory=dict)
+    admittance_num: np.ndarray | None = None
+    admittance_den: np.ndarray | None = None
+    baseline_admittance_num: np.ndarray | None = None
+    baseline_admittance_den: np.ndarray | None = None
+    baseline_poles: np.ndarray | None = None
+    spectrum: Spectrum | None = None
+
+
+@dataclass
+class Spectrum:
+    """The PSD of the cost's first term for the baseline and at the optimum.
+
+    Attributes
+    ----------
+    frequency_hz:
+        Frequencies, Hz, shape ``(n_freq,)``.
+    psd_baseline, psd_optimum:
+        One-sided PSDs of the term's outputs summed, input spectra and weighting
+        included, in ``unit``, shape ``(n_freq,)``. For an RMS term the integral
+        over ``frequency_hz`` (trapezoidal rule in ln f) is the term's mean square
+        at ``operating_point``; for an ``h2`` term it is the part of it inside the
+        band.
+    unit:
+        Unit of the PSDs, e.g. ``"(m/s^2)^2/Hz"``.
+    rms_unit:
+        Unit of the root of their integral, e.g. ``"m/s^2"``.
+    operating_point:
+        Name of the operating point (export) the PSDs belong to.
+    description:
+        What the PSD is (term, weighting, input spectrum).
+    """
+
+    frequency_hz: np.ndarray
+    psd_baseline: np.ndarray
+    psd_optimum: np.ndarray
+    unit: str
+    rms_unit: str
+    operating_point: str
+    description: str
 
 
 @dataclass
@@ -604,15 +665,123 @@ def _write_network_group(group: h5py.Group, result: NetworkResult) -> None:
             response.create_dataset(name, data=np.asarray(value, dtype=np.complex128))
     if result.poles is not None:
         group.create_dataset("poles", data=np.asarray(result.poles, dtype=np.complex128))
+    if result.baseline_poles is not None:
+        group.create_dataset(
+            "baseline_poles", data=np.asarray(result.baseline_poles, dtype=np.complex128)
+        )
+    if result.admittance_num is not None:
+        adm = group.create_group("admittance")
+        adm.attrs["description"] = (
+            "Y(s) = num(s) / den(s): force (N) / relative velocity (m/s), s in rad/s, "
+            "coefficients highest power first"
+        )
+        for name in ("num", "den", "baseline_num", "baseline_den"):
+            attr = ("baseline_" if name.startswith("baseline") else "") + "admittance_"
+            value = getattr(result, attr + name.removeprefix("baseline_"))
+            if value is not None:
+                adm.create_dataset(name, data=np.asarray(value, dtype=np.float64))
+    if result.spectrum is not None:
+        sp = result.spectrum
+        g = group.create_group("spectrum")
+        for name in ("unit", "rms_unit", "operating_point", "description"):
+            g.attrs[name] = str(getattr(sp, name))
+        g.create_dataset("frequency_hz", data=np.asarray(sp.frequency_hz, dtype=np.float64))
+        g.create_dataset("psd_baseline", data=np.asarray(sp.psd_baseline, dtype=np.float64))
+        g.create_dataset("psd_optimum", data=np.asarray(sp.psd_optimum, dtype=np.float64))
     extra = group.create_group("extra", track_order=True)
     for key, value in result.extra.items():
         _write_array(extra, key, value)
+    _write_units(group, result)
     for name in ("expression", "status", "message", "cost_name", "cost_unit", "baseline_network"):
         group.attrs[name] = str(getattr(result, name))
     for name in ("best_cost", "baseline_cost", "improvement_pct", "wall_s"):
         group.attrs[name] = float(getattr(result, name))
     group.attrs["n_evaluations"] = np.int64(result.n_evaluations)
     group.attrs["seed"] = np.int64(result.seed)
+
+
+_EXTRA_SUFFIX_UNITS = (
+    ("_m_s", "m/s"),
+    ("_per_s", "1/s"),
+    ("_hz", "Hz"),
+    ("_pct", "%"),
+    ("_weight", "1"),
+    ("_feasible", "1"),
+    ("free", "1"),
+)
+
+
+def _extra_unit(result: NetworkResult, key: str, dataset: h5py.Dataset) -> str:
+    """The unit of ``extra/<key>``: given by the result, else from the name's suffix."""
+    if key in result.extra_units:
+        return result.extra_units[key]
+    return _derived_extra_unit(key, dataset, result.cost_unit)
+
+
+def _derived_extra_unit(key: str, dataset: h5py.Dataset, cost_unit: str) -> str:
+    if h5py.check_string_dtype(dataset.dtype) is not None:
+        return ""
+    if key in ("point_cost", "baseline_point_cost"):
+        return cost_unit
+    for suffix, unit in _EXTRA_SUFFIX_UNITS:
+        if key.endswith(suffix):
+            return unit
+    return "see the key's description in the README"
+
+
+def _write_units(group: h5py.Group, result: NetworkResult) -> None:
+    """A ``units`` attribute on every dataset of a network group."""
+    per_element = np.array([str(u) for u in result.units], dtype=object)
+    baseline_units = np.array(
+        [_unit_of_name(result, n) for n in result.baseline_element_names], dtype=object
+    )
+    fixed = {
+        "element_names": "",
+        "units": "",
+        "baseline_element_names": "",
+        "history/cost": result.cost_unit,
+        "history/feasible": "1",
+        "response/frequency_hz": "Hz",
+        "poles": "rad/s",
+        "baseline_poles": "rad/s",
+        "admittance/num": "Ns/m (Y = num/den, s in rad/s)",
+        "admittance/den": "1 (Y = num/den, s in rad/s)",
+        "admittance/baseline_num": "Ns/m (Y = num/den, s in rad/s)",
+        "admittance/baseline_den": "1 (Y = num/den, s in rad/s)",
+        "spectrum/frequency_hz": "Hz",
+    }
+    if result.spectrum is not None:
+        fixed["spectrum/psd_baseline"] = result.spectrum.unit
+        fixed["spectrum/psd_optimum"] = result.spectrum.unit
+    response_unit = result.extra_units.get("response", f"{result.cost_unit} per unit input")
+    fixed["response/baseline"] = response_unit
+    fixed["response/optimum"] = response_unit
+
+    def visit(name: str, obj: Any) -> None:
+        if not isinstance(obj, h5py.Dataset):
+            return
+        _str_dt = h5py.string_dtype("utf-8")
+        if name in fixed:
+            obj.attrs.create("units", fixed[name], dtype=_str_dt)
+        elif name in ("lower", "upper", "best_values", "history/values") or (
+            name.startswith("stages/") and name.endswith("/best_values")
+        ):
+            obj.attrs.create("units", per_element, dtype=_str_dt)
+        elif name == "baseline_values":
+            obj.attrs.create("units", baseline_units, dtype=_str_dt)
+        elif name.startswith("extra/"):
+            obj.attrs.create("units", _extra_unit(result, name[6:], obj), dtype=_str_dt)
+        else:
+            obj.attrs.create("units", "", dtype=_str_dt)
+
+    group.visititems(visit)
+
+
+def _unit_of_name(result: NetworkResult, name: str) -> str:
+    """SI unit of a baseline element from its name's type letter (k, c, b)."""
+    if name in result.element_names:
+        return str(result.units[result.element_names.index(name)])
+    return {"k": "N/m", "c": "Ns/m", "b": "kg"}.get(name[:1], "")
 
 
 def write_network(path: str | os.PathLike[str], result: NetworkResult) -> None:
@@ -745,6 +914,39 @@ def _read_network(name: str, g: h5py.Group) -> NetworkResult:
         response_optimum=_optional(response, "optimum"),
         poles=_optional(g, "poles"),
         extra={key: _read_array(extra[key]) for key in extra},
+        extra_units=_read_extra_units(extra, _to_str(a["cost_unit"])),
+        admittance_num=_optional(g, "admittance/num"),
+        admittance_den=_optional(g, "admittance/den"),
+        baseline_admittance_num=_optional(g, "admittance/baseline_num"),
+        baseline_admittance_den=_optional(g, "admittance/baseline_den"),
+        baseline_poles=_optional(g, "baseline_poles"),
+        spectrum=_read_spectrum(g),
+    )
+
+
+def _read_extra_units(extra: Any, cost_unit: str) -> dict[str, str]:
+    """The ``units`` of ``extra/*`` that the writer was given (not the ones it derived)."""
+    out = {}
+    for key in extra:
+        unit = extra[key].attrs.get("units")
+        if not isinstance(unit, str | bytes):
+            continue
+        derived = _derived_extra_unit(key, extra[key], cost_unit)
+        if _to_str(unit) != derived:
+            out[key] = _to_str(unit)
+    return out
+
+
+def _read_spectrum(g: h5py.Group) -> Spectrum | None:
+    sp = g.get("spectrum")
+    if sp is None:
+        return None
+    return Spectrum(
+        frequency_hz=np.asarray(sp["frequency_hz"][()]),
+        psd_baseline=np.asarray(sp["psd_baseline"][()]),
+        psd_optimum=np.asarray(sp["psd_optimum"][()]),
+        **{k: _to_str(sp.attrs.get(k, "")) for k in ("unit", "rms_unit", "operating_point")},
+        description=_to_str(sp.attrs.get("description", "")),
     )
 
 

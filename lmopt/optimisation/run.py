@@ -38,10 +38,12 @@ from lmopt.dynamics.statespace import physical_poles
 from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.model.setup import Setup, prepare
+from lmopt.optimisation.costs import TrackRmsCost
 from lmopt.optimisation.pareto import pareto_request, pareto_sweep
 from lmopt.optimisation.progress import forward_worker_records, worker_logging
 from lmopt.optimisation.reports import curving_report, point_report
 from lmopt.optimisation.search import baseline_cost, network_seed, response_of, search
+from lmopt.optimisation.spectrum import spectrum_of
 from lmopt.optimisation.terms import (
     build_cost,
     build_term,
@@ -359,6 +361,17 @@ def optimise_network(
     # evaluator of a large model only certifies the least damped one
     m0 = setup.points[0].model
     best_poles = physical_poles(m0.M, m0.C, m0.K, setup.location, network.rational(best_values))
+    base_adm = setup.baseline.rational(setup.baseline_values)
+    base_poles = physical_poles(m0.M, m0.C, m0.K, setup.location, base_adm)
+    best_adm = network.rational(best_values)
+    term0 = cost.terms[0]
+    extra_units = {
+        "response": f"{term0.unit}/m"
+        if isinstance(term0, TrackRmsCost)
+        else f"{term0.unit} per unit of input {setup.input_names[term0.inputs[0]]}"
+        if term0.inputs
+        else term0.unit
+    }
     # an infeasible network has no cost: its penalty stays in the history only
     best_cost = float(costs[best]) if feas[best] else float("nan")
     extra = {"free": np.isin(np.arange(len(network.elements)), plan.free)}
@@ -375,6 +388,10 @@ def optimise_network(
         extra["report_names"] = np.array(names)
         extra["report_baseline"] = np.array(base_r)
         extra["report_optimum"] = np.array(opt_r)
+        units = [build_term(setup, setup.points[0], cc).unit for cc in opt.report]
+        extra["report_units"] = np.array(units)
+        if len(set(units)) == 1:
+            extra_units["report_baseline"] = extra_units["report_optimum"] = units[0]
     if setup.curving:
         cb = curving_report(setup, setup.baseline, setup.baseline_values)
         co = curving_report(setup, network, best_values)
@@ -382,6 +399,11 @@ def optimise_network(
         extra["curving_baseline"] = cb["values"]  # (n_points, n_outputs)
         extra["curving_optimum"] = co["values"]
         extra["curving_tgamma"] = np.array([cb["tgamma"], co["tgamma"]])  # N, (2, n_points)
+        extra_units["curving_tgamma"] = "N"
+        extra["curving_units"] = np.array([o.unit for o in setup.curving[0].outputs])
+        extra_units["curving_baseline"] = extra_units["curving_optimum"] = (
+            "per output, see curving_units"
+        )
     if len(setup.points) > 1:
         rep_opt = point_report(setup, network, best_values)
         rep_base = point_report(setup, setup.baseline, setup.baseline_values)
@@ -397,6 +419,12 @@ def optimise_network(
                     interpolated_critical_speed(sp, rep_opt["point_max_real_per_s"]),
                 ]
             )
+    pareto_extra = pareto_sweep(setup, network, pareto, quick=quick) if pareto > 1 else {}
+    if pareto_extra:
+        pu = {t.unit for t in cost.terms}
+        extra_units["pareto_values"] = "per element, see units"
+        if len(pu) == 1:
+            extra_units["pareto_cost"] = extra_units["pareto_baseline_cost"] = pu.pop()
     return res.NetworkResult(
         name=network.name,
         expression=network.expression,
@@ -426,8 +454,12 @@ def optimise_network(
         response_baseline=r_base,
         response_optimum=r_opt,
         poles=best_poles,
-        extra={
-            **extra,
-            **(pareto_sweep(setup, network, pareto, quick=quick) if pareto > 1 else {}),
-        },
+        extra={**extra, **pareto_extra},
+        extra_units=extra_units,
+        admittance_num=best_adm.num,
+        admittance_den=best_adm.den,
+        baseline_admittance_num=base_adm.num,
+        baseline_admittance_den=base_adm.den,
+        baseline_poles=base_poles,
+        spectrum=spectrum_of(setup, network, best_values, extra.get("point_cost")),
     )

@@ -1,0 +1,42 @@
+"""``lmopt export``: an optimum as a network file, or as Y(s) and a realisation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from lmopt.cli.options import handle_errors
+from lmopt.errors import InputError
+
+_SUFFIXES = {".yaml": "yaml", ".yml": "yaml", ".mat": "mat", ".json": "json"}
+
+
+@click.command(name="export")
+@click.argument("file", type=click.Path(path_type=Path))
+@click.argument("network")
+@click.option(
+    "--format",
+    "fmt",
+    type=click.Choice(["yaml", "mat", "json"]),
+    default=None,
+    help="Output format (default: from the output file's suffix).",
+)
+@click.option("-o", "--output", type=click.Path(path_type=Path), required=True)
+@handle_errors
+def export(file: Path, network: str, fmt: str | None, output: Path) -> None:
+    """Export the optimum of NETWORK in a results FILE: a network file with the optimised
+    values (yaml), or its element values, Y(s) and a minimal state-space realisation
+    (mat, json; input relative velocity in m/s, output force in N)."""
+    from lmopt.io.export import FORMATS, export_network
+    from lmopt.io.results import read_results
+
+    if fmt is None:
+        fmt = _SUFFIXES.get(output.suffix.lower())
+        if fmt is None:
+            raise InputError(
+                f"cannot tell the format from the suffix; give --format {'|'.join(FORMATS)}",
+                file=str(output),
+            )
+    record = export_network(read_results(file), network, fmt, output)
+    click.echo(f"wrote {output}: {network}, {record['admittance']}, {record['A'].shape[0]} states")

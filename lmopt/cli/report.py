@@ -1,0 +1,43 @@
+"""``lmopt report``: one self-contained HTML page of every figure the results support."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from lmopt.cli.options import check_output_folder, handle_errors
+
+
+@click.command()
+@click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(path_type=Path),
+    default=Path("report.html"),
+    show_default=True,
+    help="The HTML file to write.",
+)
+@click.option(
+    "--best",
+    "n_best",
+    type=click.IntRange(1),
+    default=3,
+    show_default=True,
+    help="How many of the best networks the spectrum and speed figures compare.",
+)
+@handle_errors
+def report(files: tuple[Path, ...], output: Path, n_best: int) -> None:
+    """Write one self-contained HTML page with every figure the results FILES support.
+
+    Needs Matplotlib: pip install 'lmopt[plot]'."""
+    from lmopt.io.results import read_results
+    from lmopt.report.figures import require_matplotlib
+    from lmopt.report.html import write_report
+
+    require_matplotlib()
+    loaded = [read_results(f) for f in files]
+    check_output_folder(output)
+    write_report(loaded, output, n_best=n_best)
+    click.echo(f"wrote {output}")

@@ -1,0 +1,589 @@
+"""What each figure of a report shows, gathered and computed from a results file.
+
+Every function here takes a :class:`lmopt.results.ResultsFile` (or one of its
+networks) and returns a small dataclass of arrays that a plotting function in
+:mod:`lmopt.report.figures` draws as it is: all computing (admittances at the
+Bode grid, cumulative RMS, best-so-far costs, the least damped pole) happens
+here, none in the plots.
+
+Sources in the results file (see :mod:`lmopt.results`):
+
+* Bode: ``admittance/num``, ``den`` at the optimum and ``baseline_num``,
+  ``baseline_den``; for files written before those existed the admittance is
+  rebuilt from the stored expression and element values (element type from its
+  unit).
+* Spectrum: ``spectrum/*`` (one-sided PSD of the cost's first term with its
+  input spectrum and weighting, at the operating point deciding the cost).
+  Files without it have no spectrum figure.
+* Convergence: ``history/cost``, ``history/feasible`` and each stage's
+  ``n_evaluations`` (the history is in evaluation order, stage after stage).
+* Poles: ``poles`` and ``baseline_poles``.
+* Pareto front: ``extra/pareto_*``; speed sweep: ``extra/point_*``,
+  ``extra/baseline_point_max_real_per_s``, ``extra/critical_speed_m_s``;
+  reported terms: ``extra/report_*``, ``extra/curving_tgamma``.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from lmopt.devices.admittance import Admittance
+from lmopt.devices.polynomials import format_polynomial
+from lmopt.optimisation.costs import log_trapezoid_weights
+
+__all__ = [
+    "BodeData",
+    "ComplexityData",
+    "ConvergenceData",
+    "ParetoData",
+    "PoleData",
+    "ReportTermsData",
+    "SpectrumData",
+    "SpeedData",
+    "admittance_of",
+    "baseline_admittance_of",
+    "bode_data",
+    "complexity_data",
+    "convergence_data",
+    "cumulative_rms",
+    "pareto_data",
+    "pole_data",
+    "ranked_names",
+    "report_terms_data",
+    "spectrum_data",
+    "speed_data",
+]
+
+ENUMERATED = re.compile(r"^E(\d+)-\d+$")
+"""Names of enumerated networks, e.g. ``E4-017`` (4 elements, number 17)."""
+
+_UNRANKED = ("infeasible", "failed")
+
+
+# ----------------------------------------------------------------------------- admittances
+
+
+def admittance_of(net: Any) -> Admittance:
+    """``Y(s)`` (Ns/m) at a stored network's optimum.
+
+    From ``admittance/num`` and ``den`` when stored, else rebuilt from the
+    expression and ``best_values``.
+    """
+    if net.admittance_num is not None and net.admittance_den is not None:
+        return Admittance.from_coefficients(net.admittance_num, net.admittance_den)
+    from lmopt.io.export import network_of
+
+    return network_of(net).rational(net.best_values)
+
+
+def baseline_admittance_of(net: Any, results: Any = None) -> Admittance | None:
+    """``Y(s)`` of the baseline design the network was measured against, or None.
+
+    From ``admittance/baseline_num``, ``baseline_den``; for older files, rebuilt
+    when the baseline network is itself in ``results``.
+    """
+    if net.baseline_admittance_num is not None and net.baseline_admittance_den is not None:
+        return Admittance.from_coefficients(
+            net.baseline_admittance_num, net.baseline_admittance_den
+        )
+    if results is None or net.baseline_values is None:
+        return None
+    other = results.networks.get(net.baseline_network)
+    if other is None or list(other.element_names) != list(net.baseline_element_names):
+        return None
+    from lmopt.io.export import network_of
+
+    return network_of(other).rational(net.baseline_values)
+
+
+def admittance_text(adm: Admittance) -> tuple[str, str]:
+    """Numerator and denominator of ``Y(s)`` as text, e.g. ``("5.2e+04 s + 2.55e+05", "s")``."""
+    return format_polynomial(adm.num), format_polynomial(adm.den)
+
+
+# ----------------------------------------------------------------------------- ranking
+
+
+def ranked_names(results: Any) -> list[str]:
+    """Network names of one file, best (lowest finite cost) first, unranked last."""
+
+    def key(name: str) -> tuple[bool, float, str]:
+        net = results.networks[name]
+        ok = net.status not in _UNRANKED and np.isfinite(net.best_cost)
+        return (not ok, float(net.best_cost) if ok else 0.0, name)
+
+    return sorted(results.networks, key=key)
+
+
+# ----------------------------------------------------------------------------- Bode
+
+
+@dataclass
+class BodeData:
+    """``Y(j w)`` at the optimum and for the baseline.
+
+    Attributes
+    ----------
+    f_hz : ndarray, shape (n_freq,)
+        Frequencies, Hz.
+    optimum : ndarray of complex, shape (n_freq,)
+        ``Y(j 2 pi f)`` at the optimum, Ns/m.
+    baseline : ndarray of complex, shape (n_freq,), or None
+        The same for the baseline design.
+    network, baseline_network : str
+        Labels.
+    """
+
+    f_hz: np.ndarray
+    optimum: np.ndarray
+    baseline: np.ndarray | None
+    network: str
+    baseline_network: str
+
+
+def bode_data(net: Any, results: Any = None, f_hz: np.ndarray | None = None) -> BodeData:
+    """Admittance of one network at its optimum and of its baseline on a log grid.
+
+    Parameters
+    ----------
+    net : lmopt.results.NetworkResult
+        The network.
+    results : lmopt.results.ResultsFile, optional
+        Its file (to rebuild the baseline of files without ``admittance/``).
+    f_hz : ndarray, optional
+        Frequencies (Hz); default 300 points log-spaced over the stored response's
+        band, or 0.1-100 Hz.
+    """
+    if f_hz is None:
+        band = net.frequency_hz if net.frequency_hz is not None else np.array([0.1, 100.0])
+        f_hz = np.logspace(np.log10(band.min()), np.log10(band.max()), 300)
+    s = 2j * np.pi * np.asarray(f_hz, dtype=float)
+    base = baseline_admittance_of(net, results)
+    return BodeData(
+        f_hz=np.asarray(f_hz, dtype=float),
+        optimum=admittance_of(net)(s),
+        baseline=None if base is None else base(s),
+        network=net.name,
+        baseline_network=net.baseline_network or "baseline",
+    )
+
+
+# ----------------------------------------------------------------------------- spectrum
+
+
+def cumulative_rms(f_hz: np.ndarray, psd: np.ndarray) -> np.ndarray:
+    """``sqrt(integral_{f_0}^{f} S df)`` at each grid point, by the trapezoidal rule in ln f.
+
+    The same rule as the cost (:func:`lmopt.costs.log_trapezoid_weights`), so the
+    last value is the RMS the cost integrates. Shape ``(n_freq,)``, the PSD's unit
+    to the power 1/2 times Hz^(1/2).
+    """
+    f = np.asarray(f_hz, dtype=float)
+    g = np.asarray(psd, dtype=float) * f  # integrand in ln f
+    lnf = np.log(f)
+    steps = 0.5 * (g[1:] + g[:-1]) * np.diff(lnf)
+    out = np.concatenate([[0.0], np.cumsum(steps)])
+    return np.sqrt(np.maximum(out, 0.0))
+
+
+@dataclass
+class SpectrumData:
+    """PSDs and cumulative RMS of the cost's output: the baseline and some optima.
+
+    Attributes
+    ----------
+    f_hz : ndarray, shape (n_freq,)
+        Frequencies, Hz.
+    psd : dict of str to ndarray, each (n_freq,)
+        One-sided PSD per curve label (``"baseline (L1)"``, ``"L3"``, ...), in ``unit``.
+    cumulative : dict of str to ndarray, each (n_freq,)
+        :func:`cumulative_rms` of each PSD, in ``rms_unit``.
+    rms : dict of str to float
+        The last value of each cumulative curve.
+    cost : dict of str to float
+        The stored cost of each curve (``best_cost``, ``baseline_cost``), for reference.
+    unit, rms_unit, description, operating_point : str
+        From the results file.
+    """
+
+    f_hz: np.ndarray
+    psd: dict[str, np.ndarray]
+    cumulative: dict[str, np.ndarray]
+    rms: dict[str, float]
+    cost: dict[str, float]
+    unit: str
+    rms_unit: str
+    description: str
+    operating_point: str
+
+
+def spectrum_data(results: Any, networks: list[str] | None = None, n_best: int = 3):
+    """The spectrum figure's data for one file, or None when no network stores a spectrum.
+
+    Parameters
+    ----------
+    results : lmopt.results.ResultsFile
+        The file.
+    networks : list of str, optional
+        The networks to show (default: the ``n_best`` best ranked with a spectrum).
+    n_best : int
+        How many networks by default.
+    """
+    names = [n for n in (networks or ranked_names(results)) if n in results.networks]
+    names = [n for n in names if results.networks[n].spectrum is not None]
+    if not names:
+        return None
+    if networks is None:
+        names = [n for n in names if results.networks[n].status not in _UNRANKED][:n_best]
+        if not names:
+            return None
+    first = results.networks[names[0]]
+    sp0 = first.spectrum
+    psd: dict[str, np.ndarray] = {f"baseline ({first.baseline_network})": sp0.psd_baseline}
+    cost = {f"baseline ({first.baseline_network})": float(first.baseline_cost)}
+    for n in names:
+        net = results.networks[n]
+        if net.spectrum.frequency_hz.shape != sp0.frequency_hz.shape:
+            continue
+        psd[n] = net.spectrum.psd_optimum
+        cost[n] = float(net.best_cost)
+    cumulative = {k: cumulative_rms(sp0.frequency_hz, v) for k, v in psd.items()}
+    return SpectrumData(
+        f_hz=sp0.frequency_hz,
+        psd=psd,
+        cumulative=cumulative,
+        rms={k: float(v[-1]) for k, v in cumulative.items()},
+        cost=cost,
+        unit=sp0.unit,
+        rms_unit=sp0.rms_unit,
+        description=sp0.description,
+        operating_point=sp0.operating_point,
+    )
+
+
+def spectrum_rms(f_hz: np.ndarray, psd: np.ndarray) -> float:
+    """``sqrt(integral S df)`` by the cost's rule (:func:`log_trapezoid_weights`)."""
+    return float(np.sqrt(max(np.asarray(psd) @ log_trapezoid_weights(np.asarray(f_hz)), 0.0)))
+
+
+# ----------------------------------------------------------------------------- convergence
+
+
+@dataclass
+class ConvergenceData:
+    """Cost of every evaluation and the best feasible cost so far, per stage.
+
+    Attributes
+    ----------
+    network : str
+    evaluation : ndarray of int, shape (n_eval,)
+        1, 2, ... in the order evaluated.
+    cost : ndarray, shape (n_eval,)
+        Cost of each evaluation (infeasible ones carry the penalty), cost unit.
+    feasible : ndarray of bool, shape (n_eval,)
+    best_so_far : ndarray, shape (n_eval,)
+        Lowest feasible cost up to each evaluation (NaN before the first feasible one).
+    stages : list of (str, int, int)
+        ``(label, first, last)`` evaluation numbers of each stage, e.g.
+        ``("global GN_DIRECT_L", 1, 80)``.
+    unit : str
+    """
+
+    network: str
+    evaluation: np.ndarray
+    cost: np.ndarray
+    feasible: np.ndarray
+    best_so_far: np.ndarray
+    stages: list[tuple[str, int, int]]
+    unit: str
+
+
+def convergence_data(net: Any) -> ConvergenceData:
+    """The convergence history of one network."""
+    cost = np.asarray(net.history_cost, dtype=float)
+    feas = np.asarray(net.history_feasible, dtype=bool)
+    masked = np.where(feas & np.isfinite(cost), cost, np.inf)
+    best = np.minimum.accumulate(masked) if cost.size else masked
+    best = np.where(np.isfinite(best), best, np.nan)
+    stages, start = [], 1
+    for st in net.stages:
+        end = min(start + int(st.n_evaluations) - 1, cost.size)
+        if end >= start:
+            stages.append((f"{st.name} {st.algorithm}", start, end))
+        start = end + 1
+    if start <= cost.size:
+        stages.append(("other", start, cost.size))
+    return ConvergenceData(
+        network=net.name,
+        evaluation=np.arange(1, cost.size + 1),
+        cost=cost,
+        feasible=feas,
+        best_so_far=best,
+        stages=stages,
+        unit=net.cost_unit,
+    )
+
+
+# ----------------------------------------------------------------------------- poles
+
+
+@dataclass
+class PoleData:
+    """Poles at the optimum and of the baseline, and the least damped one.
+
+    Attributes
+    ----------
+    network : str
+    poles : ndarray of complex, shape (n_poles,)
+        rad/s.
+    baseline_poles : ndarray of complex, or None
+        rad/s.
+    least_damped : complex
+        The pole with the largest real part (the stability margin's pole), rad/s.
+    least_damped_ratio : float
+        Its damping ratio ``-Re p / |p|``.
+    min_damping_ratio : float
+        The smallest damping ratio of any oscillatory pole (Im p != 0).
+    xlim : (float, float)
+        A real-part range (1/s) showing the poles nearest the imaginary axis.
+    hidden : int
+        Poles (Im >= 0) left of ``xlim``.
+    """
+
+    network: str
+    poles: np.ndarray
+    baseline_poles: np.ndarray | None
+    least_damped: complex
+    least_damped_ratio: float
+    min_damping_ratio: float
+    xlim: tuple[float, float]
+    hidden: int
+
+
+def _ratio(p: np.ndarray) -> np.ndarray:
+    mag = np.abs(p)
+    return np.where(mag > 0, -p.real / np.where(mag > 0, mag, 1.0), 1.0)
+
+
+def pole_data(net: Any) -> PoleData | None:
+    """Pole map data of one network, or None when the file stores no poles."""
+    if net.poles is None or np.size(net.poles) == 0:
+        return None
+    p = np.asarray(net.poles, dtype=complex)
+    ld = p[int(np.argmax(p.real))]
+    osc = p[np.abs(p.imag) > 1e-9 * np.maximum(np.abs(p), 1.0)]
+    base = None if net.baseline_poles is None else np.asarray(net.baseline_poles, dtype=complex)
+    reach = max(10.0 * abs(ld.real), 1.0)
+    left = max(float(p.real.min()) * 1.05, -reach)
+    right = max(0.05 * reach, 1.2 * ld.real if ld.real > 0 else 0.05 * reach)
+    upper = p[p.imag >= 0]
+    return PoleData(
+        network=net.name,
+        poles=p,
+        baseline_poles=base,
+        least_damped=complex(ld),
+        least_damped_ratio=float(_ratio(np.array([ld]))[0]),
+        min_damping_ratio=float(_ratio(osc).min()) if osc.size else float("nan"),
+        xlim=(left, right),
+        hidden=int(np.sum(upper.real < left)),
+    )
+
+
+# ----------------------------------------------------------------------------- extras
+
+
+@dataclass
+class ParetoData:
+    """A stored Pareto front between the two cost terms.
+
+    Attributes
+    ----------
+    network : str
+    terms : list of str
+        Names of the two terms.
+    cost : ndarray, shape (n_points, 2)
+        Term values at each weight's optimum.
+    baseline : ndarray, shape (2,)
+        Term values of the baseline.
+    weight : ndarray, shape (n_points,)
+        The weights ``w`` of the second term.
+    feasible : ndarray of bool, shape (n_points,)
+    units : list of str
+    """
+
+    network: str
+    terms: list[str]
+    cost: np.ndarray
+    baseline: np.ndarray
+    weight: np.ndarray
+    feasible: np.ndarray
+    units: list[str]
+
+
+def pareto_data(net: Any) -> ParetoData | None:
+    """The network's Pareto front, or None when it has none."""
+    x = net.extra
+    if "pareto_cost" not in x:
+        return None
+    terms = [str(t) for t in x.get("pareto_terms", ["term 1", "term 2"])]
+    unit = net.extra_units.get("pareto_cost", "")
+    return ParetoData(
+        network=net.name,
+        terms=terms,
+        cost=np.asarray(x["pareto_cost"], dtype=float).reshape(-1, 2),
+        baseline=np.asarray(x.get("pareto_baseline_cost", [np.nan, np.nan]), dtype=float),
+        weight=np.asarray(x.get("pareto_weight", []), dtype=float),
+        feasible=np.asarray(x.get("pareto_feasible", []), dtype=bool),
+        units=[unit, unit],
+    )
+
+
+@dataclass
+class SpeedData:
+    """Least damped real part against speed, baseline and optima.
+
+    Attributes
+    ----------
+    speed_m_s : ndarray, shape (n_points,)
+        Speed of each operating point, m/s.
+    baseline : ndarray, shape (n_points,)
+        Largest pole real part of the baseline at each speed, 1/s.
+    optimum : dict of str to ndarray
+        The same per network at its optimum.
+    critical_baseline : float
+        Critical speed of the baseline, m/s (NaN: no crossing between the exports).
+    critical : dict of str to float
+        Critical speed of each optimum, m/s.
+    """
+
+    speed_m_s: np.ndarray
+    baseline: np.ndarray
+    optimum: dict[str, np.ndarray]
+    critical_baseline: float
+    critical: dict[str, float]
+    point_names: list[str] = field(default_factory=list)
+
+
+def speed_data(results: Any, networks: list[str] | None = None) -> SpeedData | None:
+    """Speed sweep of the least damped pole, or None when the file has one export only."""
+    names = networks or ranked_names(results)
+    nets = [
+        results.networks[n] for n in names if "point_max_real_per_s" in results.networks[n].extra
+    ]
+    nets = [n for n in nets if np.all(np.isfinite(n.extra.get("point_speed_m_s", [np.nan])))]
+    if not nets:
+        return None
+    x0 = nets[0].extra
+    cs = {n.name: n.extra.get("critical_speed_m_s", np.array([np.nan, np.nan])) for n in nets}
+    return SpeedData(
+        speed_m_s=np.asarray(x0["point_speed_m_s"], dtype=float),
+        baseline=np.asarray(x0["baseline_point_max_real_per_s"], dtype=float),
+        optimum={n.name: np.asarray(n.extra["point_max_real_per_s"], dtype=float) for n in nets},
+        critical_baseline=float(cs[nets[0].name][0]),
+        critical={k: float(v[1]) for k, v in cs.items()},
+        point_names=[str(p) for p in x0.get("point_names", [])],
+    )
+
+
+@dataclass
+class ReportTermsData:
+    """Reported quantities (e.g. T-gamma) of the baseline and each optimum.
+
+    Attributes
+    ----------
+    names : list of str
+        One label per quantity, e.g. ``"track_wear(gamma_x1,gamma_y1)"`` or
+        ``"curving T-gamma V20"``.
+    units : list of str
+    baseline : ndarray, shape (n_quantities,)
+    optimum : dict of str to ndarray, each (n_quantities,)
+    """
+
+    names: list[str]
+    units: list[str]
+    baseline: np.ndarray
+    optimum: dict[str, np.ndarray]
+
+
+def report_terms_data(results: Any, networks: list[str] | None = None):
+    """Reported terms and curving T-gamma, or None when the file has neither."""
+    names = [n for n in (networks or ranked_names(results)) if n in results.networks]
+    labels: list[str] | None = None
+    units: list[str] = []
+    base = None
+    opt: dict[str, np.ndarray] = {}
+    for n in names:
+        x = results.networks[n].extra
+        lab, un, b, o = [], [], [], []
+        if "report_names" in x:
+            lab += [str(v) for v in x["report_names"]]
+            un += [str(v) for v in x.get("report_units", [""] * len(x["report_names"]))]
+            b += list(np.asarray(x["report_baseline"], dtype=float))
+            o += list(np.asarray(x["report_optimum"], dtype=float))
+        if "curving_tgamma" in x:
+            tg = np.asarray(x["curving_tgamma"], dtype=float).reshape(2, -1)
+            points = [str(p) for p in x.get("point_names", [])] or [
+                str(i + 1) for i in range(tg.shape[1])
+            ]
+            lab += [f"curving T-gamma {p}" for p in points[: tg.shape[1]]]
+            un += ["N"] * tg.shape[1]
+            b += list(tg[0])
+            o += list(tg[1])
+        if not lab:
+            continue
+        if labels is None:
+            labels, units, base = lab, un, np.array(b)
+        if lab == labels:
+            opt[n] = np.array(o)
+    if labels is None:
+        return None
+    return ReportTermsData(names=labels, units=units, baseline=base, optimum=opt)
+
+
+@dataclass
+class ComplexityData:
+    """Best cost against the number of elements, for enumerated networks.
+
+    Attributes
+    ----------
+    names : list of str
+    n_elements : ndarray of int, shape (n_networks,)
+    cost : ndarray, shape (n_networks,)
+    best_n : ndarray of int, best_cost : ndarray
+        The lowest cost at each number of elements (the front).
+    unit : str
+    """
+
+    names: list[str]
+    n_elements: np.ndarray
+    cost: np.ndarray
+    best_n: np.ndarray
+    best_cost: np.ndarray
+    unit: str
+
+
+def complexity_data(results: Any) -> ComplexityData | None:
+    """For a run with enumerated networks (``E<n>-<k>``), else None."""
+    nets = [
+        net
+        for name, net in results.networks.items()
+        if ENUMERATED.match(name) and net.status not in _UNRANKED and np.isfinite(net.best_cost)
+    ]
+    if not nets:
+        return None
+    n = np.array([len(net.element_names) for net in nets])
+    c = np.array([float(net.best_cost) for net in nets])
+    best_n = np.unique(n)
+    best_c = np.array([c[n == k].min() for k in best_n])
+    return ComplexityData(
+        names=[net.name for net in nets],
+        n_elements=n,
+        cost=c,
+        best_n=best_n,
+        best_cost=best_c,
+        unit=nets[0].cost_unit,
+    )

@@ -1,0 +1,494 @@
+"""The report's figures, drawn with Matplotlib from the data of :mod:`lmopt.report.data`.
+
+Each function draws the data it is given on the Axes it is handed (or on a new
+figure when none is given) and returns the Axes, as python-control's
+``bode_plot`` does; nothing is computed here beyond what drawing needs (unit
+conversion for the axes: rad/s to Hz, radians to degrees)::
+
+    from lmopt.io.results import read_results
+    from lmopt.report import data, figures
+
+    results = read_results("results/two_mass.h5")
+    mag, phase = figures.bode_plot(data.bode_data(results.networks["L4"], results))
+    mag.figure.savefig("bode_L4.svg")
+
+Matplotlib is an optional extra (``pip install 'lmopt[plot]'``) and is imported
+only when a figure is drawn; without it :func:`require_matplotlib` raises an
+:class:`lmopt.errors.InputError` that names the extra.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from typing import Any
+
+import numpy as np
+
+from lmopt.errors import InputError
+
+__all__ = [
+    "FIGSIZE",
+    "bode_plot",
+    "complexity_plot",
+    "convergence_plot",
+    "new_axes",
+    "pareto_plot",
+    "pole_map",
+    "report_terms_plot",
+    "require_matplotlib",
+    "save_figure",
+    "spectrum_plot",
+    "speed_plot",
+    "svg_text",
+]
+
+FIGSIZE = (6.4, 3.6)
+"""Default figure size, inches."""
+
+_BASE = {"color": "0.35", "linestyle": "--", "linewidth": 1.4}
+
+
+def require_matplotlib() -> Any:
+    """Import Matplotlib (the ``plot`` extra) or raise an InputError naming the extra."""
+    try:
+        import matplotlib
+        from matplotlib.figure import Figure  # noqa: F401
+    except ImportError as exc:
+        raise InputError(
+            "drawing figures needs Matplotlib, which is not installed: install lmopt's plot "
+            "extra with `pip install 'lmopt[plot]'` (or `pip install matplotlib`)"
+        ) from exc
+    return matplotlib
+
+
+def new_axes(nrows: int = 1, *, sharex: bool = False, figsize=None, left: float = 0.13):
+    """A new figure (not registered with pyplot) and its Axes (an array if ``nrows > 1``).
+
+    Fixed margins (``left`` is the fraction of the width kept for the y labels) rather
+    than a layout engine: a constrained layout costs four to six times the drawing.
+    """
+    require_matplotlib()
+    from matplotlib.figure import Figure
+
+    height = FIGSIZE[1] * (1.0 if nrows == 1 else 0.75 * nrows)
+    fig = Figure(figsize=figsize or (FIGSIZE[0], height))
+    axes = fig.subplots(nrows, 1, sharex=sharex, squeeze=False)[:, 0]
+    pad = 0.42 / height  # inches kept for the title (top) and the x label (bottom)
+    fig.subplots_adjust(left=left, right=0.97, top=1 - pad, bottom=1.25 * pad, hspace=0.12)
+    return axes[0] if nrows == 1 else axes
+
+
+def _pair(axes, sharex: bool = True):
+    if axes is None:
+        return new_axes(2, sharex=sharex)
+    axes = np.asarray(axes, dtype=object).ravel()
+    if axes.size != 2:
+        raise ValueError("expected two Axes (upper and lower)")
+    return axes
+
+
+def _one(ax):
+    return new_axes(1) if ax is None else ax
+
+
+def save_figure(fig, path: str | os.PathLike[str]) -> None:
+    """Write a figure; the format from the suffix (``.svg``, ``.png``, ``.pdf``)."""
+    fmt = os.fspath(path).rsplit(".", 1)[-1].lower()
+    if fmt not in ("svg", "png", "pdf"):
+        raise InputError(
+            f"cannot write a figure as .{fmt}; expected a file name ending in .svg, .png or .pdf",
+            file=os.fspath(path),
+        )
+    fig.savefig(path, format=fmt, dpi=150 if fmt == "png" else "figure")
+
+
+def svg_text(fig) -> str:
+    """The figure as an ``<svg>`` element (no XML prolog), text kept as text."""
+    import matplotlib
+
+    buf = io.StringIO()
+    with matplotlib.rc_context({"svg.fonttype": "none", "svg.hashsalt": "lmopt"}):
+        fig.savefig(buf, format="svg")
+    text = buf.getvalue()
+    text = text[text.index("<svg") :]
+    start, end = text.find("<metadata>"), text.find("</metadata>")
+    if 0 <= start < end:  # the creator's RDF block: links, no content
+        text = text[:start] + text[end + len("</metadata>") :]
+    return text
+
+
+# ----------------------------------------------------------------------------- figures
+
+
+def bode_plot(data, axes=None):
+    """Magnitude (Ns/m, log) and phase (degrees) of ``Y(j w)``, optimum against baseline.
+
+    Parameters
+    ----------
+    data : lmopt.report.data.BodeData
+    axes : pair of Axes, optional
+        Magnitude and phase axes; new ones when not given.
+
+    Returns
+    -------
+    ndarray of Axes, shape (2,)
+    """
+    mag, ph = _pair(axes)
+    f = data.f_hz
+    mag.loglog(f, np.abs(data.optimum), label=f"{data.network} optimum", color="C0", lw=2)
+    ph.semilogx(f, np.degrees(np.angle(data.optimum)), color="C0", lw=2)
+    if data.baseline is not None:
+        mag.loglog(f, np.abs(data.baseline), label=f"baseline ({data.baseline_network})", **_BASE)
+        ph.semilogx(f, np.degrees(np.angle(data.baseline)), **_BASE)
+    mag.set_ylabel("|Y| [Ns/m]")
+    ph.set_ylabel("phase [deg]")
+    ph.set_xlabel("frequency [Hz]")
+    ph.set_ylim(-95, 95)
+    ph.set_yticks([-90, -45, 0, 45, 90])
+    mag.set_title(f"Admittance Y(jω) of {data.network}: force / relative velocity")
+    mag.legend(loc="best", fontsize="small")
+    for a in (mag, ph):
+        a.grid(True, which="both", alpha=0.3)
+    return np.array([mag, ph], dtype=object)
+
+
+def spectrum_plot(data, axes=None):
+    """One-sided PSD of the cost's output and its cumulative RMS, baseline against optima.
+
+    Parameters
+    ----------
+    data : lmopt.report.data.SpectrumData
+    axes : pair of Axes, optional
+
+    Returns
+    -------
+    ndarray of Axes, shape (2,)
+    """
+    top, bottom = _pair(axes)
+    f = data.f_hz
+    for i, (label, psd) in enumerate(data.psd.items()):
+        style = _BASE if label.startswith("baseline") else {"color": f"C{i - 1}", "lw": 1.6}
+        rms = data.rms[label]
+        top.loglog(f, np.maximum(psd, 1e-300), label=label, **style)
+        bottom.semilogx(
+            f, data.cumulative[label], label=f"{label}: {rms:.4g} {data.rms_unit}", **style
+        )
+    top.set_ylabel(f"PSD [{data.unit}]")
+    bottom.set_ylabel(f"cumulative RMS [{data.rms_unit}]")
+    bottom.set_xlabel("frequency [Hz]")
+    point = f" at {data.operating_point}" if data.operating_point else ""
+    top.set_title(f"PSD of {data.description}{point}", fontsize="medium")
+    bottom.legend(loc="upper left", fontsize="small")
+    for a in (top, bottom):
+        a.grid(True, which="both", alpha=0.3)
+    return np.array([top, bottom], dtype=object)
+
+
+def convergence_plot(data, ax=None):
+    """Best feasible cost so far against evaluation, each stage in its own shade.
+
+    Parameters
+    ----------
+    data : lmopt.report.data.ConvergenceData or list of them
+        One network (its evaluations are drawn as dots, stages shaded) or several
+        (one best-so-far line each, stage changes marked).
+    ax : Axes, optional
+
+    Returns
+    -------
+    Axes
+    """
+    ax = _one(ax)
+    many = isinstance(data, list | tuple)
+    items = list(data) if many else [data]
+    for i, d in enumerate(items):
+        color = f"C{i % 10}"
+        if not many:
+            ok = d.feasible & np.isfinite(d.cost)
+            ax.plot(
+                d.evaluation[ok], d.cost[ok], ".", color="0.6", ms=3, label="feasible evaluation"
+            )
+            for j, (label, a, b) in enumerate(d.stages):
+                ax.axvspan(a - 0.5, b + 0.5, color=f"C{j + 1}", alpha=0.08, lw=0)
+                late = a > 0.75 * d.evaluation.size  # a short last stage: label to its left
+                ax.text(
+                    b + 0.5 if late else a,
+                    1.0,
+                    f"{label} " if late else f" {label}",
+                    transform=ax.get_xaxis_transform(),
+                    va="top",
+                    ha="right" if late else "left",
+                    fontsize="small",
+                )
+        ax.plot(
+            d.evaluation,
+            d.best_so_far,
+            color=color,
+            lw=1.8,
+            label=f"{d.network}: best so far" if many else "best feasible so far",
+        )
+        if many:
+            for _label, a, _b in d.stages[1:]:
+                k = min(a - 1, d.best_so_far.size - 1)
+                ax.plot(d.evaluation[k], d.best_so_far[k], "|", color=color, ms=12, mew=2)
+    unit = items[0].unit if items else ""
+    ax.set_xlabel("evaluation")
+    ax.set_ylabel(f"cost [{unit}]")
+    if ax.get_yscale() == "linear":
+        ax.ticklabel_format(axis="y", useOffset=False)
+    if not many:  # keep the best-so-far line readable: far outliers are clipped
+        ok = items[0].feasible & np.isfinite(items[0].cost)
+        if ok.sum() > 5:
+            lo, hi = np.nanmin(items[0].best_so_far), np.quantile(items[0].cost[ok], 0.9)
+            top = max(hi, np.nanmax(items[0].best_so_far))
+            ax.set_ylim(lo - 0.05 * (top - lo), top + 0.05 * (top - lo))
+    finite = np.concatenate([d.best_so_far[np.isfinite(d.best_so_far)] for d in items] or [[]])
+    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 20:
+        ax.set_yscale("log")
+    title = "Convergence: best cost against evaluation"
+    ax.set_title(
+        title
+        + ("" if many else f" ({items[0].network})")
+        + (" (| = next stage starts)" if many else ""),
+        fontsize="medium",
+    )
+    ax.legend(loc="center right", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def pole_map(data, ax=None):
+    """Poles near the imaginary axis (Re in 1/s, Im in Hz), the least damped one marked.
+
+    Parameters
+    ----------
+    data : lmopt.report.data.PoleData
+    ax : Axes, optional
+
+    Returns
+    -------
+    Axes
+    """
+    ax = _one(ax)
+    if data.baseline_poles is not None:
+        b = data.baseline_poles[data.baseline_poles.imag >= 0]
+        ax.plot(b.real, b.imag / (2 * np.pi), "o", mfc="none", color="0.5", ms=6, label="baseline")
+    p = data.poles[data.poles.imag >= 0]
+    ax.plot(
+        p.real,
+        p.imag / (2 * np.pi),
+        "x",
+        color="C0",
+        ms=6,
+        mew=1.5,
+        label=f"{data.network} optimum",
+    )
+    ld = data.least_damped
+    ax.plot(
+        [ld.real],
+        [abs(ld.imag) / (2 * np.pi)],
+        "o",
+        ms=14,
+        mfc="none",
+        color="C3",
+        mew=2,
+        label=(
+            f"least damped: Re {ld.real:.3g} 1/s, {abs(ld.imag) / (2 * np.pi):.3g} Hz, "
+            f"ζ = {data.least_damped_ratio:.3g}"
+        ),
+    )
+    left, right = data.xlim
+    ax.set_xlim(left, right)
+    top = p.imag[(p.real >= left)] / (2 * np.pi)
+    ymax = max(float(top.max()) if top.size else 1.0, 1e-3) * 1.15
+    ax.set_ylim(0, ymax)
+    ax.axvline(0.0, color="k", lw=1)
+    for k, zeta in enumerate((0.05, 0.1, 0.2)):  # constant damping: Im/Re = -sqrt(1-z^2)/z
+        slope = np.sqrt(1 - zeta**2) / zeta
+        ax.plot([0, left], [0, -left * slope / (2 * np.pi)], ":", color="0.6", lw=1)
+        y = min(ymax * (0.93 - 0.09 * k), -left * slope / (2 * np.pi))
+        ax.text(
+            -y * 2 * np.pi / slope,
+            y,
+            f" ζ={zeta:g}",
+            fontsize="x-small",
+            color="0.4",
+            ha="left",
+            va="center",
+        )
+    ax.set_xlabel("real part [1/s]")
+    ax.set_ylabel("imaginary part / 2π [Hz]")
+    hidden = f"; {data.hidden} faster decaying poles off the left edge" if data.hidden else ""
+    ax.set_title(f"Poles of {data.network} near the imaginary axis{hidden}", fontsize="medium")
+    ax.legend(loc="lower left", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def pareto_plot(data, ax=None):
+    """The Pareto front between the two cost terms, with the baseline.
+
+    Parameters
+    ----------
+    data : lmopt.report.data.ParetoData
+    ax : Axes, optional
+    """
+    ax = _one(ax)
+    c = data.cost
+    ok = data.feasible if data.feasible.size == len(c) else np.ones(len(c), bool)
+    order = np.argsort(c[:, 0])
+    ax.plot(c[order, 0], c[order, 1], "-", color="C0", lw=1, alpha=0.6)
+    ax.plot(c[ok, 0], c[ok, 1], "o", color="C0", label=f"{data.network}: optimum per weight")
+    if np.any(~ok):
+        ax.plot(c[~ok, 0], c[~ok, 1], "x", color="C3", label="infeasible")
+    if np.all(np.isfinite(data.baseline)):
+        ax.plot(*data.baseline, "s", color="0.3", ms=8, label="baseline")
+    for w, x, y in zip(data.weight, c[:, 0], c[:, 1], strict=False):
+        ax.annotate(
+            f"w={w:.2g}", (x, y), fontsize="x-small", xytext=(3, 3), textcoords="offset points"
+        )
+    u = [f" [{u}]" if u else "" for u in data.units]
+    ax.set_xlabel(data.terms[0] + u[0])
+    ax.set_ylabel(data.terms[1] + u[1])
+    ax.set_title(f"Pareto front of {data.network}", fontsize="medium")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def speed_plot(data, ax=None):
+    """Largest pole real part against speed; a crossing of 0 is the critical speed.
+
+    Parameters
+    ----------
+    data : lmopt.report.data.SpeedData
+    ax : Axes, optional
+    """
+    ax = _one(ax)
+    v = data.speed_m_s
+    order = np.argsort(v)
+    ax.plot(
+        v[order],
+        data.baseline[order],
+        "s--",
+        color="0.35",
+        ms=9,
+        mfc="none",
+        lw=1.4,
+        label=_critical("baseline", data.critical_baseline, v, data.baseline),
+        zorder=5,
+    )
+    for i, (name, r) in enumerate(data.optimum.items()):
+        ax.plot(
+            v[order],
+            r[order],
+            "o-",
+            color=f"C{i}",
+            lw=1.4,
+            label=_critical(name, data.critical.get(name, np.nan), v, r),
+        )
+        cs = data.critical.get(name, np.nan)
+        if np.isfinite(cs):
+            ax.axvline(cs, color=f"C{i}", lw=1, ls=":")
+    ax.axhline(0.0, color="k", lw=1)
+    ax.set_xlabel("speed [m/s]")
+    ax.set_ylabel("largest pole real part [1/s]")
+    ax.set_title(
+        "Stability against speed (critical speed where the curve crosses 0)", fontsize="medium"
+    )
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def _critical(name: str, value: float, speeds: np.ndarray, max_real: np.ndarray) -> str:
+    if np.isfinite(value):
+        return f"{name}: critical speed {value:.4g} m/s"
+    if np.all(max_real < 0):
+        return f"{name}: stable at every export (critical speed above {np.max(speeds):.4g} m/s)"
+    if np.all(max_real >= 0):
+        return f"{name}: unstable at every export (critical speed below {np.min(speeds):.4g} m/s)"
+    return f"{name}: no crossing from stable to unstable between the exports"
+
+
+def report_terms_plot(data, ax=None):
+    """Reported quantities (T-gamma, ...) of each optimum relative to the baseline, %.
+
+    Horizontal bars, one group per quantity (labelled with the baseline's value).
+
+    Parameters
+    ----------
+    data : lmopt.report.data.ReportTermsData
+    ax : Axes, optional
+    """
+    ax = new_axes(1, left=0.34) if ax is None else ax
+    names = list(data.optimum)
+    n_q = len(data.names)
+    height = 0.8 / max(1, len(names))
+    y = np.arange(n_q)
+    for i, name in enumerate(names):
+        rel = (
+            100.0
+            * (data.optimum[name] - data.baseline)
+            / np.where(data.baseline != 0, data.baseline, np.nan)
+        )
+        pos = y + (i - (len(names) - 1) / 2) * height
+        ax.barh(pos, rel, height, label=name, color=f"C{i}")
+        for yy, v in zip(pos, data.optimum[name], strict=True):
+            ax.annotate(
+                f"{v:.4g}",
+                (0.0, yy),
+                xytext=(3, 0),
+                textcoords="offset points",
+                va="center",
+                fontsize="x-small",
+            )
+    ax.axvline(0.0, color="k", lw=1)
+    rels = np.concatenate(
+        [[0.0]]
+        + [
+            100.0
+            * (data.optimum[n] - data.baseline)
+            / np.where(data.baseline != 0, data.baseline, 1.0)
+            for n in names
+        ]
+    )
+    rels = rels[np.isfinite(rels)]
+    lo, hi = float(rels.min()), float(rels.max())
+    span = max(hi - lo, 1e-3)
+    ax.set_xlim(lo - 0.05 * span, hi + 0.2 * span)  # room for the value labels
+    labels = [
+        f"{n}\nbaseline {b:.4g} {u}"
+        for n, b, u in zip(data.names, data.baseline, data.units, strict=True)
+    ]
+    ax.set_yticks(y, labels, fontsize="x-small")
+    ax.invert_yaxis()
+    ax.set_xlabel("change against baseline [%] (bar labels: value at the optimum)")
+    ax.set_title("Reported quantities at each optimum", fontsize="medium")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, axis="x", alpha=0.3)
+    return ax
+
+
+def complexity_plot(data, ax=None):
+    """Best cost against number of elements for enumerated networks.
+
+    Parameters
+    ----------
+    data : lmopt.report.data.ComplexityData
+    ax : Axes, optional
+    """
+    ax = _one(ax)
+    ax.plot(data.n_elements, data.cost, "o", color="0.6", ms=4, label="each network")
+    ax.plot(data.best_n, data.best_cost, "o-", color="C0", lw=2, label="best per complexity")
+    for n, c in zip(data.best_n, data.best_cost, strict=True):
+        name = data.names[int(np.flatnonzero((data.n_elements == n) & (data.cost == c))[0])]
+        ax.annotate(name, (n, c), fontsize="x-small", xytext=(4, -10), textcoords="offset points")
+    ax.set_xlabel("number of elements")
+    ax.set_ylabel(f"best cost [{data.unit}]")
+    ax.set_xticks(data.best_n)
+    ax.set_title("Best cost against network complexity", fontsize="medium")
+    ax.legend(loc="best", fontsize="small")
+    ax.grid(True, alpha=0.3)
+    return ax

@@ -1,0 +1,332 @@
+"""``lmopt report``: one self-contained HTML page of every figure the results support.
+
+The page needs no network access: the figures are inline SVG (Matplotlib, text
+kept as text), the style sheet is inline and there is no script. For each
+results file it shows
+
+* the ranking table as ``lmopt compare`` prints it (with a ``flags`` column
+  when the records carry flags);
+* the PSD of the cost's output and its cumulative RMS, baseline against the
+  best networks (when the file stores ``spectrum/``);
+* the convergence of every network; the critical-speed sweep, reported terms
+  (e.g. T-gamma) and the cost against complexity of enumerated networks, when
+  present;
+* per network: element values with units and bounds (values at a bound are
+  flagged), ``Y(s)`` as a formula, the Bode plot of ``Y(j w)`` against the
+  baseline, its convergence, its pole map and its Pareto front (when stored).
+
+Several files are shown side by side (one column each on a wide screen).
+Every figure is a ``<figure class="lmopt-figure" data-kind=... data-network=...>``
+holding one ``<svg>``.
+"""
+
+from __future__ import annotations
+
+import datetime
+import html
+import os
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from lmopt import __version__
+from lmopt.report import data as rd
+from lmopt.report import figures as rf
+
+__all__ = ["build_report", "write_report"]
+
+_CSS = """
+body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,sans-serif;margin:1.5em;color:#222;
+ max-width:2600px}
+h1{font-size:1.5em;margin-bottom:.2em} h2{font-size:1.25em;border-bottom:2px solid #ccd;
+ padding-bottom:.2em;margin-top:1.4em} h3{font-size:1.1em;margin:1.2em 0 .4em}
+.meta{color:#555;font-size:.9em}
+table{border-collapse:collapse;font-size:.85em;margin:.5em 0}
+th,td{border:1px solid #ccd;padding:.25em .5em;vertical-align:top}
+th{background:#eef} td.num{text-align:right;font-variant-numeric:tabular-nums}
+.files{display:grid;grid-template-columns:repeat(auto-fit,minmax(640px,1fr));gap:2em}
+.lmopt-figure{margin:.6em 0;max-width:100%} .lmopt-figure svg{max-width:100%;height:auto}
+figcaption{font-size:.85em;color:#444;margin-top:.2em}
+.formula{display:inline-flex;flex-direction:column;text-align:center;vertical-align:middle;
+ font-family:'DejaVu Serif',Georgia,serif;margin-left:.4em}
+.formula .num{border-bottom:1px solid #222;padding:0 .3em} .formula .den{padding:0 .3em}
+.flag{color:#a40;font-weight:600} .network{border-left:3px solid #ccd;padding-left:1em}
+.note{color:#555;font-size:.85em}
+"""
+
+
+def _e(text: Any) -> str:
+    return html.escape(str(text), quote=True)
+
+
+def _num(x: Any) -> str:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return _e(x)
+    return "-" if not np.isfinite(v) else f"{v:.4g}"
+
+
+def _figure(draw: Callable[[], Any], kind: str, caption: str, network: str = "") -> str:
+    """Draw one figure and wrap its SVG; a figure that fails to draw becomes a note."""
+    handle = draw()
+    first = np.asarray(handle, dtype=object).ravel()[0]
+    fig = first.figure
+    svg = rf.svg_text(fig)
+    attrs = f'class="lmopt-figure" data-kind="{_e(kind)}"'
+    if network:
+        attrs += f' data-network="{_e(network)}"'
+    return f"<figure {attrs}>{svg}<figcaption>{_e(caption)}</figcaption></figure>"
+
+
+def _ranking_table(results_list: list[Any]) -> str:
+    from lmopt.optimisation.ranking import _columns, _group_title, _groups, rank_records
+
+    records = rank_records(results_list)
+    blocks = []
+    for file, group in _groups(records):
+        columns = list(_columns(group))
+        headers = [h for h, _, _ in columns]
+        if any("flags" in r for r in group) and "flags" not in headers:
+
+            def flags(r: dict) -> str:
+                f = r.get("flags", "")
+                return ", ".join(map(str, f)) if isinstance(f, list | tuple) else str(f or "")
+
+            columns.insert(6, ("flags", False, flags))
+        rows = ["<tr>" + "".join(f"<th>{_e(h)}</th>" for h, _, _ in columns) + "</tr>"]
+        for r in group:
+            cells = "".join(
+                f'<td class="num">{_e(cell(r))}</td>' if right else f"<td>{_e(cell(r))}</td>"
+                for _, right, cell in columns
+            )
+            rows.append(f"<tr>{cells}</tr>")
+        title = _e(_group_title(file, group))
+        blocks.append(f'<p class="meta">{title}</p><table class="ranking">{"".join(rows)}</table>')
+    return "\n".join(blocks)
+
+
+def _formula(adm) -> str:
+    num, den = rd.admittance_text(adm)
+    return (
+        f'Y(s) = <span class="formula"><span class="num">{_e(num)}</span>'
+        f'<span class="den">{_e(den)}</span></span> Ns/m'
+    )
+
+
+def _at_bound(value: float, lo: float, hi: float) -> str:
+    if not (lo > 0 and hi > 0 and value > 0):
+        return ""
+    tol = 0.01 * np.log10(hi / lo)  # within 1 % of the log range
+    if np.log10(value / lo) <= tol:
+        return "at lower bound"
+    if np.log10(hi / value) <= tol:
+        return "at upper bound"
+    return ""
+
+
+def _elements_table(net: Any) -> str:
+    free = net.extra.get("free")
+    rows = ["<tr><th>element</th><th>value</th><th>unit</th><th>bounds</th><th></th></tr>"]
+    for i, (name, unit, v, lo, hi) in enumerate(
+        zip(net.element_names, net.units, net.best_values, net.lower, net.upper, strict=True)
+    ):
+        fixed = free is not None and i < len(free) and not bool(free[i])
+        note = "fixed" if fixed else _at_bound(float(v), float(lo), float(hi))
+        rows.append(
+            f"<tr><td>{_e(name)}</td><td class='num'>{_num(v)}</td><td>{_e(unit)}</td>"
+            f"<td class='num'>{_num(lo)} – {_num(hi)}</td>"
+            f"<td class='{'flag' if 'bound' in note else ''}'>{_e(note)}</td></tr>"
+        )
+    return f'<table class="elements">{"".join(rows)}</table>'
+
+
+def _network_section(results: Any, name: str) -> str:
+    net = results.networks[name]
+    parts = [f'<div class="network" id="{_e(_anchor(results, name))}">']
+    parts.append(f"<h3>{_e(name)}: <code>{_e(net.expression)}</code></h3>")
+    parts.append(
+        f'<p class="meta">status {_e(net.status)} ({_e(net.message)}); cost '
+        f"{_num(net.best_cost)} {_e(net.cost_unit)}, baseline {_num(net.baseline_cost)} "
+        f"({_e(net.baseline_network)}), improvement {_num(net.improvement_pct)} %; "
+        f"{net.n_evaluations} evaluations</p>"
+    )
+    parts.append(_elements_table(net))
+    parts.append(f"<p>{_formula(rd.admittance_of(net))}</p>")
+    base = rd.baseline_admittance_of(net, results)
+    if base is not None:
+        parts.append(f'<p class="note">baseline {_e(net.baseline_network)}: {_formula(base)}</p>')
+    bode = rd.bode_data(net, results)
+    parts.append(
+        _figure(
+            lambda: rf.bode_plot(bode),
+            "bode",
+            f"Bode plot of the admittance of {name} at its optimum against the baseline.",
+            name,
+        )
+    )
+    conv = rd.convergence_data(net)
+    if conv.evaluation.size:
+        parts.append(
+            _figure(
+                lambda: rf.convergence_plot(conv),
+                "convergence",
+                f"{name}: cost of every feasible evaluation and the best so far, per stage.",
+                name,
+            )
+        )
+    poles = rd.pole_data(net)
+    if poles is not None:
+        parts.append(
+            _figure(
+                lambda: rf.pole_map(poles),
+                "poles",
+                f"Poles of the whole system with {name} at its optimum (first operating point); "
+                "the least damped pole is circled.",
+                name,
+            )
+        )
+    pareto = rd.pareto_data(net)
+    if pareto is not None:
+        parts.append(
+            _figure(
+                lambda: rf.pareto_plot(pareto),
+                "pareto",
+                f"Pareto front of {name} between the two cost terms.",
+                name,
+            )
+        )
+    parts.append("</div>")
+    return "\n".join(parts)
+
+
+def _anchor(results: Any, name: str) -> str:
+    return f"{os.path.basename(str(results.path))}-{name}".replace(" ", "_")
+
+
+def _file_section(results: Any, *, n_best: int) -> str:
+    names = rd.ranked_names(results)
+    label = os.path.basename(str(results.path))
+    parts = [f'<section class="results-file" data-file="{_e(label)}">', f"<h2>{_e(label)}</h2>"]
+    parts.append(
+        f'<p class="meta">{_e(results.path)}; written {_e(results.created_utc)} by lmopt '
+        f"{_e(results.lmopt_version)}; seed {results.seed}; {len(names)} networks"
+        + (f"; incomplete: {_e(', '.join(results.incomplete))}" if results.incomplete else "")
+        + "</p>"
+    )
+    spec = rd.spectrum_data(results, n_best=n_best)
+    if spec is not None:
+        parts.append(
+            _figure(
+                lambda: rf.spectrum_plot(spec),
+                "spectrum",
+                "PSD of the cost's output (input spectrum and weighting included) and its "
+                "cumulative RMS: baseline against the best networks."
+                + (
+                    " The cost has several terms: this is its first term only."
+                    if " + " in next(iter(results.networks.values())).cost_name
+                    else ""
+                ),
+            )
+        )
+    else:
+        parts.append('<p class="note">No output spectrum stored for this cost.</p>')
+    convs = [rd.convergence_data(results.networks[n]) for n in names]
+    convs = [c for c in convs if c.evaluation.size]
+    if convs:
+        parts.append(
+            _figure(
+                lambda: rf.convergence_plot(convs),
+                "convergence-all",
+                "Best feasible cost against evaluation for every network.",
+            )
+        )
+    speed = rd.speed_data(results, names[:n_best])
+    if speed is not None:
+        parts.append(
+            _figure(
+                lambda: rf.speed_plot(speed),
+                "speed",
+                "Largest real part of the poles at each exported speed; the critical speed is "
+                "where it crosses zero (linear interpolation between exports).",
+            )
+        )
+    terms = rd.report_terms_data(results, names[:n_best])
+    if terms is not None:
+        parts.append(
+            _figure(
+                lambda: rf.report_terms_plot(terms),
+                "report-terms",
+                "Reported quantities (not optimised), each optimum against the baseline.",
+            )
+        )
+    comp = rd.complexity_data(results)
+    if comp is not None:
+        parts.append(
+            _figure(
+                lambda: rf.complexity_plot(comp),
+                "complexity",
+                "Best cost against number of elements of the enumerated networks.",
+            )
+        )
+    for name in names:
+        parts.append(_network_section(results, name))
+    parts.append("</section>")
+    return "\n".join(parts)
+
+
+def build_report(results_list: list[Any], *, n_best: int = 3) -> str:
+    """The HTML page for one or more results files.
+
+    Parameters
+    ----------
+    results_list : list of lmopt.results.ResultsFile
+        The files, in the order shown.
+    n_best : int
+        How many of the best networks the spectrum and speed figures compare
+        with the baseline.
+
+    Returns
+    -------
+    str
+        A complete HTML document.
+
+    Raises
+    ------
+    lmopt.errors.InputError
+        Matplotlib (the ``plot`` extra) is not installed.
+    """
+    rf.require_matplotlib()
+    files = ", ".join(os.path.basename(str(r.path)) for r in results_list)
+    now = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
+    body = [
+        "<h1>lmopt report</h1>",
+        f'<p class="meta">{_e(files)}; made {_e(now)} by lmopt {_e(__version__)}</p>',
+        "<h2>Ranking</h2>",
+        _ranking_table(results_list),
+        '<div class="files">',
+        *(_file_section(r, n_best=n_best) for r in results_list),
+        "</div>",
+    ]
+    return (
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        f"<title>lmopt report: {_e(files)}</title>"
+        '<meta name="viewport" content="width=device-width, initial-scale=1">'
+        f"<style>{_CSS}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n"
+    )
+
+
+def write_report(results_list: list[Any], path: str | os.PathLike[str], **kw: Any) -> None:
+    """Write :func:`build_report` to ``path`` (through a temporary file and a rename)."""
+    text = build_report(results_list, **kw)
+    path = os.fspath(path)
+    tmp = path + ".tmp"
+    try:
+        with open(tmp, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise

@@ -1,0 +1,125 @@
+"""``lmopt report`` and ``lmopt plot`` as a user runs them, and without Matplotlib."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from lmopt.cli import main
+
+pytest.importorskip("matplotlib")
+
+ROOT = Path(__file__).resolve().parents[2]
+NO_MPL = "import sys; sys.modules['matplotlib'] = None; from lmopt.cli import main; main()"
+
+
+def invoke(*args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def test_report_holds_every_figure_the_data_supports(report_html, results):
+    text = report_html.read_text()
+    kinds = re.findall(r'<figure class="lmopt-figure" data-kind="([a-z-]+)"', text)
+    n_networks = sum(len(r.networks) for r in results.values())
+    assert kinds.count("bode") == n_networks
+    assert kinds.count("poles") == n_networks
+    assert kinds.count("convergence") == n_networks
+    assert kinds.count("spectrum") == 3
+    assert kinds.count("convergence-all") == 3
+    assert kinds.count("speed") == 1 and kinds.count("report-terms") == 1  # vehicle only
+    assert kinds.count("pareto") == 1 and kinds.count("complexity") == 1  # enum only
+    assert text.count("<svg") == len(kinds)
+    # the ranking as compare prints it, one table per file
+    assert text.count('<table class="ranking">') == 3
+    # Y(s) of each network as a formula, and values at a bound flagged
+    assert text.count('<span class="formula">') >= n_networks
+    assert "at lower bound" in text
+
+
+def test_report_is_self_contained(report_html):
+    text = report_html.read_text()
+    assert "<script" not in text
+    assert not re.search(r'(src|href)\s*=\s*"(https?:)?//', text)
+    urls = set(re.findall(r"https?://[^\s\"'<>)]+", text))
+    assert urls <= {"http://www.w3.org/2000/svg", "http://www.w3.org/1999/xlink"}, urls
+
+
+def test_report_shows_y_of_s_with_the_stored_coefficients(report_html, results):
+    from lmopt.devices.polynomials import format_polynomial
+
+    net = results["two_mass"].networks["L4"]
+    with h5py.File(results["two_mass"].path) as f:
+        num = f["networks/L4/admittance/num"][()]
+    assert np.allclose(num, net.admittance_num)
+    assert format_polynomial(num) in report_html.read_text()
+
+
+@pytest.mark.parametrize("suffix", [".svg", ".png", ".pdf"])
+def test_plot_writes_the_figure_in_the_format_of_the_suffix(runs, tmp_path, suffix):
+    out = tmp_path / f"fig{suffix}"
+    r = invoke("plot", "bode", runs["two_mass"], "--network", "L4", "-o", out)
+    assert r.exit_code == 0, r.output
+    head = out.read_bytes()[:400]
+    magic = {".svg": b"<svg", ".png": b"\x89PNG", ".pdf": b"%PDF"}[suffix]
+    assert magic in head
+
+
+def test_plot_of_an_svg_holds_the_drawn_curves(runs, tmp_path):
+    out = tmp_path / "spectrum.svg"
+    assert invoke("plot", "spectrum", runs["vehicle"], "-o", out).exit_code == 0
+    text = out.read_text()
+    assert text.count("<path") > 20 and "cumulative RMS" in text
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["plot", "bode", "{two_mass}", "--network", "L9", "-o", "{tmp}/a.svg"], ["L9", "L1"]),
+        (["plot", "bode", "{two_mass}", "-o", "{tmp}/a.jpg"], [".svg", ".png", ".pdf"]),
+        (["plot", "pareto", "{two_mass}", "-o", "{tmp}/a.svg"], ["Pareto", "--pareto"]),
+        (["plot", "bode", "{tmp}/missing.h5", "-o", "{tmp}/a.svg"], ["missing.h5", "no such"]),
+        (["report", "{two_mass}", "-o", "{tmp}/no/such/dir/r.html"], ["no folder"]),
+    ],
+)
+def test_bad_input_is_one_paragraph_and_exit_2(runs, tmp_path, args, words):
+    args = [a.format(two_mass=runs["two_mass"], tmp=tmp_path) for a in args]
+    r = invoke(*args)
+    assert r.exit_code == 2, r.output
+    assert "Traceback" not in r.output
+    for w in words:
+        assert w in r.output
+    assert not list(tmp_path.glob("a.*"))
+
+
+def _run_without_matplotlib(*args, cwd: Path):
+    return subprocess.run(
+        [sys.executable, "-c", NO_MPL, *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def test_without_matplotlib_report_and_plot_name_the_extra_and_compare_still_works(runs, tmp_path):
+    for args in (
+        ["report", runs["two_mass"], "-o", tmp_path / "r.html"],
+        ["plot", "bode", runs["two_mass"], "-o", tmp_path / "b.svg"],
+    ):
+        p = _run_without_matplotlib(*args, cwd=tmp_path)
+        assert p.returncode == 2, p.stderr
+        assert "lmopt[plot]" in p.stderr and "Traceback" not in p.stderr
+    assert not list(tmp_path.iterdir())
+    p = _run_without_matplotlib("compare", runs["two_mass"], cwd=tmp_path)
+    assert p.returncode == 0 and "L4" in p.stdout
+    p = _run_without_matplotlib(
+        "export", runs["two_mass"], "L4", "-o", tmp_path / "L4.json", cwd=tmp_path
+    )
+    assert p.returncode == 0, p.stderr
