@@ -352,6 +352,9 @@ class PoleData:
         A real-part range (1/s) showing the poles nearest the imaginary axis.
     hidden : int
         Poles (Im >= 0) left of ``xlim``.
+    least_ratio_pole : complex or None
+        The oscillatory pole (Im > 0) of smallest damping ratio, rad/s, when it is
+        not ``least_damped`` itself (a slow real pole can have the largest real part).
     """
 
     network: str
@@ -362,6 +365,7 @@ class PoleData:
     min_damping_ratio: float
     xlim: tuple[float, float]
     hidden: int
+    least_ratio_pole: complex | None = None
 
 
 def _ratio(p: np.ndarray) -> np.ndarray:
@@ -390,7 +394,16 @@ def pole_data(net: Any) -> PoleData | None:
         min_damping_ratio=float(_ratio(osc).min()) if osc.size else float("nan"),
         xlim=(left, right),
         hidden=int(np.sum(upper.real < left)),
+        least_ratio_pole=_least_ratio_pole(osc, ld),
     )
+
+
+def _least_ratio_pole(osc: np.ndarray, ld: complex) -> complex | None:
+    osc = osc[osc.imag > 0]
+    if osc.size == 0:
+        return None
+    p = complex(osc[int(np.argmin(_ratio(osc)))])
+    return None if np.isclose(p, complex(ld.real, abs(ld.imag))) else p
 
 
 # ----------------------------------------------------------------------------- extras

@@ -199,7 +199,7 @@ def convergence_plot(data, ax=None):
     -------
     Axes
     """
-    ax = _one(ax)
+    ax = new_axes(1, left=0.16) if ax is None else ax
     many = isinstance(data, list | tuple)
     items = list(data) if many else [data]
     for i, d in enumerate(items):
@@ -298,7 +298,22 @@ def pole_map(data, ax=None):
             f"ζ = {data.least_damped_ratio:.3g}"
         ),
     )
+    if data.least_ratio_pole is not None:
+        q = data.least_ratio_pole
+        ax.plot(
+            [q.real],
+            [q.imag / (2 * np.pi)],
+            "^",
+            ms=11,
+            mfc="none",
+            color="C1",
+            mew=2,
+            label=(
+                f"least damping ratio: ζ = {-q.real / abs(q):.3g}, {q.imag / (2 * np.pi):.3g} Hz"
+            ),
+        )
     left, right = data.xlim
+    left = min(left, 1.1 * data.least_ratio_pole.real) if data.least_ratio_pole else left
     ax.set_xlim(left, right)
     top = p.imag[(p.real >= left)] / (2 * np.pi)
     ymax = max(float(top.max()) if top.size else 1.0, 1e-3) * 1.15

@@ -6,16 +6,16 @@ One quick optimise run of the shipped two-mass config per module.
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 import scipy.io as sio
+import support
 import yaml
-from click.testing import CliRunner
 
-from lmopt.cli import main
 from lmopt.devices.networks import network_from_mapping
 from lmopt.io.results import read_results
 
@@ -25,7 +25,15 @@ F_HZ = np.logspace(-2, 3, 50)
 
 
 def invoke(*args):
-    return CliRunner().invoke(main, [str(a) for a in args])
+    """Run ``lmopt ARGS...`` in-process; the command's stderr log handler is removed after it
+    (it would otherwise outlive the command and write later library logs to stderr)."""
+    try:
+        return support.invoke(*args)
+    finally:
+        logger = logging.getLogger("lmopt")
+        for h in [h for h in logger.handlers if getattr(h, "_lmopt_cli", False)]:
+            logger.removeHandler(h)
+        logger.setLevel(logging.NOTSET)
 
 
 def shipped(name: str):

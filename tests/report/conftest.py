@@ -12,14 +12,14 @@ One session-scoped run each (about 10 s on two cores in all):
 
 from __future__ import annotations
 
+import logging
 import shutil
 from pathlib import Path
 
 import pytest
+import support
 import yaml
-from click.testing import CliRunner
 
-from lmopt.cli import main
 from lmopt.io.results import read_results
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -43,8 +43,20 @@ ENUM_NETWORKS = [
 ]
 
 
-def run_cli(*args) -> None:
-    result = CliRunner().invoke(main, [str(a) for a in args])
+def invoke(*args):
+    """Run ``lmopt ARGS...`` in-process; the command's stderr log handler is removed after it
+    (it would otherwise outlive the command and write later library logs to stderr)."""
+    try:
+        return support.invoke(*args)
+    finally:
+        logger = logging.getLogger("lmopt")
+        for h in [h for h in logger.handlers if getattr(h, "_lmopt_cli", False)]:
+            logger.removeHandler(h)
+        logger.setLevel(logging.NOTSET)
+
+
+def run_cli(*args):
+    result = invoke(*args)
     assert result.exit_code == 0, result.output
     return result
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import re
 import subprocess
 import sys
@@ -10,9 +11,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from click.testing import CliRunner
-
-from lmopt.cli import main
+import support
 
 pytest.importorskip("matplotlib")
 
@@ -21,7 +20,15 @@ NO_MPL = "import sys; sys.modules['matplotlib'] = None; from lmopt.cli import ma
 
 
 def invoke(*args):
-    return CliRunner().invoke(main, [str(a) for a in args])
+    """Run ``lmopt ARGS...`` in-process; the command's stderr log handler is removed after it
+    (it would otherwise outlive the command and write later library logs to stderr)."""
+    try:
+        return support.invoke(*args)
+    finally:
+        logger = logging.getLogger("lmopt")
+        for h in [h for h in logger.handlers if getattr(h, "_lmopt_cli", False)]:
+            logger.removeHandler(h)
+        logger.setLevel(logging.NOTSET)
 
 
 def test_report_holds_every_figure_the_data_supports(report_html, results):
