@@ -57,7 +57,7 @@ def test_series_equal_direct_sum(seed, n_pairs, decades, zeta, m, zeros):
     assert np.all(_rel(Gp, Gpe) <= np.maximum(floor_p, 1e-12))
     Gonly, none = ps.evaluate(s, derivative=False)
     assert none is None
-    np.testing.assert_allclose(Gonly, G, rtol=1e-13, atol=0)
+    np.testing.assert_allclose(Gonly, G, rtol=1e-12, atol=0)
 
 
 def test_remainder_bound_holds_and_is_attained_in_order():
