@@ -129,6 +129,7 @@ from lmopt.dynamics.statespace import OUTPUT_KINDS, Output
 
 __all__ = [
     "METHODS",
+    "DiagonalForm",
     "FrequencyPrecompute",
     "delay_mix",
     "delayed_input",
@@ -248,6 +249,73 @@ class _OutputPlan:
 
     kind: str
     row: int  # row of E (DOF signals) or column of U (devices)
+
+
+@dataclass(frozen=True)
+class DiagonalForm:
+    """``G_UU(s_f) = Q diag(lam) Q^-1`` per frequency, for batches of candidates.
+
+    See :meth:`FrequencyPrecompute.diagonal_form`. Arrays at the ``k`` frequencies ``ok``
+    (indices into the grid): ``lam`` (k, r), ``Q`` (k, r, r) with unit columns, ``beta =
+    G_EU Q`` (k, n_e, r), ``gamma = Q^-1 G_UB`` (k, r, m), ``G_EB`` (k, n_e, m), the
+    kernels ``kernel_E[f, (o, j), i] = beta_oi gamma_ij`` (k, n_e m, r) and ``kernel_Z`` (the
+    same with ``Q`` for ``beta``, (k, r m, r)); ``solve``
+    the frequencies kept on the direct ``r x r`` solve, ``cond`` (n_f,) the 2-norm condition
+    number of ``Q`` at every frequency (inf where ``G_UU`` is not finite), ``cond_max`` the
+    largest accepted.
+    """
+
+    lam: np.ndarray
+    Q: np.ndarray
+    beta: np.ndarray
+    gamma: np.ndarray
+    G_EB: np.ndarray
+    kernel_E: np.ndarray
+    kernel_Z: np.ndarray
+    ok: np.ndarray
+    solve: np.ndarray
+    cond: np.ndarray
+    cond_max: float
+
+    @classmethod
+    def build(cls, fp: FrequencyPrecompute, cond_max: float = 1e5) -> DiagonalForm:
+        """The diagonal form of a precompute's (full) blocks; see the class docstring."""
+        G_EB, G_EU, G_UU, G_UB = fp.full_blocks()
+        n_f, r = G_UU.shape[0], G_UU.shape[1]
+        fin = np.all(np.isfinite(G_UU), axis=(1, 2))
+        lam = np.zeros((n_f, r), dtype=complex)
+        Q = np.zeros((n_f, r, r), dtype=complex)
+        cond = np.full(n_f, np.inf)
+        if np.any(fin):
+            lam[fin], Q[fin] = np.linalg.eig(G_UU[fin])
+            sv = np.linalg.svd(Q[fin], compute_uv=False)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                cond[fin] = sv[:, 0] / sv[:, -1]
+        bad = ~(cond <= cond_max)
+        bd = fp._border
+        if bd is not None:  # near a bordered pole the full blocks are large: keep the solve
+            dA = np.abs(np.diagonal(bd.A, axis1=1, axis2=2))
+            bad |= np.min(dA, axis=1) < fp._border_tol
+        ok, solve = np.flatnonzero(~bad), np.flatnonzero(bad)
+        Qo = Q[ok]
+        beta = G_EU[ok] @ Qo
+        gamma = np.linalg.solve(Qo, G_UB[ok]) if ok.size else G_UB[ok]
+        k, ne, m = ok.size, G_EB.shape[1], G_EB.shape[2]
+        # per frequency, output row (o, j) = sum_i beta_oi gamma_ij w_i: kernels (k, rows, r)
+        gT = gamma.transpose(0, 2, 1)[:, None]  # (k, 1, m, r)
+        return cls(
+            lam=np.ascontiguousarray(lam[ok]),
+            Q=np.ascontiguousarray(Qo),
+            beta=beta,
+            gamma=gamma,
+            G_EB=np.ascontiguousarray(G_EB[ok]),
+            kernel_E=np.ascontiguousarray((beta[:, :, None, :] * gT).reshape(k, ne * m, r)),
+            kernel_Z=np.ascontiguousarray((Qo[:, :, None, :] * gT).reshape(k, r * m, r)),
+            ok=ok,
+            solve=solve,
+            cond=cond,
+            cond_max=float(cond_max),
+        )
 
 
 class FrequencyPrecompute:
@@ -468,6 +536,7 @@ class FrequencyPrecompute:
         self.n_border = 0 if self._border is None else self._border.A.shape[1]
         self._lu_sigma = None  # n x n, only needed while precomputing
         self._eye_r = np.eye(self.r)
+        self._diag: DiagonalForm | None = None
         self.precompute_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ set-up
@@ -920,6 +989,146 @@ class FrequencyPrecompute:
         )
         Zd, yJ = X[:, :r], X[:, r:]
         return Zd, self.G_EB - d3 * (self.G_EU @ Zd) + bd.LE @ yJ
+
+    def _solve_at(self, dl: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_solve` for a batch: ``dl`` (Q, k) at the frequencies ``idx`` (k,).
+
+        Returns ``Z`` (Q, k, r, m) and ``H_E`` (Q, k, n_e, m).
+        """
+        d4 = dl[:, :, None, None]
+        G_EB, G_EU, G_UU, G_UB = (g[idx] for g in (self.G_EB, self.G_EU, self.G_UU, self.G_UB))
+        bd = self._border
+        nq = dl.shape[0]
+        if bd is None:
+            Zd = np.linalg.solve(self._eye_r + d4 * G_UU, np.broadcast_to(G_UB, (nq, *G_UB.shape)))
+            return Zd, G_EB - d4 * (G_EU @ Zd)
+        r = self.r
+        LU, A, RU, RB, LE = bd.LU[idx], bd.A[idx], bd.RU[idx], bd.RB[idx], bd.LE[idx]
+        shape = (nq, idx.size)
+        top = np.concatenate(
+            [self._eye_r + d4 * G_UU, np.broadcast_to(-LU, (*shape, *LU.shape[1:]))], axis=3
+        )
+        bot = np.concatenate([d4 * RU, np.broadcast_to(A, (*shape, *A.shape[1:]))], axis=3)
+        rhs = np.concatenate([G_UB, RB], axis=1)
+        X = np.linalg.solve(
+            np.concatenate([top, bot], axis=2), np.broadcast_to(rhs, (*shape, *rhs.shape[1:]))
+        )
+        Zd, yJ = X[:, :, :r], X[:, :, r:]
+        return Zd, G_EB - d4 * (G_EU @ Zd) + LE @ yJ
+
+    # ------------------------------------------------------------ batches of candidates
+    def diagonal_form(self) -> DiagonalForm:
+        """The per-frequency eigendecomposition of ``G_UU`` (built on first use, then kept).
+
+        Every device carries the same admittance, so ``I + delta(s) G_UU(s)`` diagonalises
+        in the eigenvectors of ``G_UU(s)``, independent of the candidate:
+        ``G_UU = Q diag(lam) Q^-1`` and
+
+            Z = U^T X = (Q) diag(1 / (1 + delta lam)) (Q^-1 G_UB),
+            H_E = G_EB - delta (G_EU Q) diag(1 / (1 + delta lam)) (Q^-1 G_UB),
+
+        no linear solve per candidate. The blocks include the bordered poles
+        (:meth:`full_blocks`). Frequencies where this is not accurate are kept on the
+        per-frequency ``r x r`` (bordered ``r + J``) solve: where the 2-norm condition
+        number of ``Q`` (unit columns) exceeds :attr:`DiagonalForm.cond_max` (eigenvalues of
+        ``G_UU`` coalescing: a defective or nearly defective ``G_UU``; the error of the
+        diagonal form grows like ``eps cond(Q)``) and, with bordered poles, where the grid is
+        within ``border_tol`` (relative) of one of them (the full blocks are large there and
+        the difference cancels, which the bordered solve avoids).
+        """
+        if self._diag is None:
+            self._diag = DiagonalForm.build(self)
+        return self._diag
+
+    def transfer_batch(self, Y: np.ndarray) -> np.ndarray:
+        """Transfer matrices of a batch of candidates: the diagonal form, no solve per candidate.
+
+        Parameters
+        ----------
+        Y:
+            (Q, n_f) complex admittances (Ns/m) of Q candidates on the grid ``s``.
+
+        Returns
+        -------
+        numpy.ndarray
+            H, (Q, n_f, n_outputs, m) complex (a view), equal to :meth:`transfer` of each
+            row to rounding (see :meth:`diagonal_form` for the frequencies solved directly).
+        """
+        return np.moveaxis(self._transfer_fq(Y), 3, 0)
+
+    def _transfer_fq(self, Y: np.ndarray) -> np.ndarray:
+        """:meth:`transfer_batch` frequency-major: H (n_f, n_outputs, m, Q).
+
+        Per frequency, every output row is ``alpha + K w``: ``K`` (rows x r) fixed, ``w``
+        (r x Q) the candidates' ``1 / (1 + delta lam_i)`` (times ``-delta`` for DOF
+        signals), so the whole batch is one stacked product over the frequencies.
+        """
+        Yb = np.asarray(Y, dtype=complex)
+        if Yb.ndim == 1:
+            Yb = Yb[None]
+        nq = Yb.shape[0]
+        YT = np.broadcast_to(Yb, (nq, self.n_f)).T  # (n_f, Q)
+        dg = self.diagonal_form()
+        dl = self.s[:, None] * (YT - self.Y_ref_poly[:, None])  # (n_f, Q)
+        r, m, ne = self.r, self.m, self.n_e
+        need_z = any(p.kind not in _DOF_KINDS for p in self._plan)
+        ok = dg.ok
+        if ok.size < self.n_f:
+            Zd = np.empty((self.n_f, r, m, nq), dtype=complex) if need_z else None
+            HE = np.empty((self.n_f, ne, m, nq), dtype=complex)
+        if ok.size:
+            dlo = dl[ok]
+            w = np.reciprocal(1.0 + dlo[:, None, :] * dg.lam[:, :, None])  # (k, r, Q)
+            full = ok.size == self.n_f  # no frequency on the solve: no scatter
+            if ne:
+                X = dg.kernel_E @ w  # (k, n_e m, Q)
+                X *= dlo[:, None, :]
+                X = np.subtract(dg.G_EB.reshape(ok.size, ne * m, 1), X, out=X)
+                X = X.reshape(ok.size, ne, m, nq)
+                if full:
+                    HE = X
+                else:
+                    HE[ok] = X
+            if need_z:
+                X = (dg.kernel_Z @ w).reshape(ok.size, r, m, nq)
+                if full:
+                    Zd = X
+                else:
+                    Zd[ok] = X
+        if dg.solve.size:
+            zs, hs = self._solve_at(dl[dg.solve].T, dg.solve)  # (Q, k, ., m)
+            HE[dg.solve] = np.moveaxis(hs, 0, 3)
+            if need_z:
+                Zd[dg.solve] = np.moveaxis(zs, 0, 3)
+        rows = [p.row for p in self._plan]
+        if not need_z and rows == list(range(ne)):
+            return HE  # DOF signals only, in output order
+        H = np.empty((self.n_f, len(self._plan), m, nq), dtype=complex)
+        for j, p in enumerate(self._plan):
+            if p.kind in _DOF_KINDS:
+                H[:, j] = HE[:, p.row]
+            elif p.kind == "device_deflection":
+                H[:, j] = Zd[:, p.row]
+            else:
+                H[:, j] = (self.s[:, None] * YT)[:, None, :] * Zd[:, p.row]
+        return H
+
+    def mean_square_batch(
+        self,
+        Y: np.ndarray,
+        spectra: np.ndarray,
+        weights: np.ndarray,
+        output_weights: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """:meth:`mean_square` of a batch: ``Y`` (Q, n_f); returns (Q,) in output unit^2."""
+        H = self._transfer_fq(Y)  # (n_f, n_out, m, Q)
+        P = H.real**2 + H.imag**2
+        S = np.broadcast_to(np.asarray(spectra, dtype=float), (self.n_f, self.m))
+        per_out = np.einsum("foiq,fi->foq", P, S)
+        if output_weights is not None:
+            ow = np.broadcast_to(np.asarray(output_weights, dtype=float), per_out.shape[:2])
+            per_out = per_out * ow[:, :, None]
+        return np.asarray(weights, dtype=float) @ np.sum(per_out, axis=1)
 
     def device_deflections(self, Y: np.ndarray) -> np.ndarray:
         """``U^T X`` per input: (n_f, r, m) (m per input unit), by one batched small solve."""
