@@ -258,7 +258,7 @@ class DiagonalForm:
     See :meth:`FrequencyPrecompute.diagonal_form`. Arrays at the ``k`` frequencies ``ok``
     (indices into the grid): ``lam`` (k, r), ``Q`` (k, r, r) with unit columns, ``beta =
     G_EU Q`` (k, n_e, r), ``gamma = Q^-1 G_UB`` (k, r, m), ``G_EB`` (k, n_e, m), the
-    kernels ``kernel_E[f, (o, j), i] = beta_oi gamma_ij`` (k, n_e m, r) and ``kernel_Z`` (the
+    kernels ``kernel_e[f, (o, j), i] = beta_oi gamma_ij`` (k, n_e m, r) and ``kernel_z`` (the
     same with ``Q`` for ``beta``, (k, r m, r)); ``solve``
     the frequencies kept on the direct ``r x r`` solve, ``cond`` (n_f,) the 2-norm condition
     number of ``Q`` at every frequency (inf where ``G_UU`` is not finite), ``cond_max`` the
@@ -270,8 +270,8 @@ class DiagonalForm:
     beta: np.ndarray
     gamma: np.ndarray
     G_EB: np.ndarray
-    kernel_E: np.ndarray
-    kernel_Z: np.ndarray
+    kernel_e: np.ndarray
+    kernel_z: np.ndarray
     ok: np.ndarray
     solve: np.ndarray
     cond: np.ndarray
@@ -309,8 +309,8 @@ class DiagonalForm:
             beta=beta,
             gamma=gamma,
             G_EB=np.ascontiguousarray(G_EB[ok]),
-            kernel_E=np.ascontiguousarray((beta[:, :, None, :] * gT).reshape(k, ne * m, r)),
-            kernel_Z=np.ascontiguousarray((Qo[:, :, None, :] * gT).reshape(k, r * m, r)),
+            kernel_e=np.ascontiguousarray((beta[:, :, None, :] * gT).reshape(k, ne * m, r)),
+            kernel_z=np.ascontiguousarray((Qo[:, :, None, :] * gT).reshape(k, r * m, r)),
             ok=ok,
             solve=solve,
             cond=cond,
@@ -1081,7 +1081,7 @@ class FrequencyPrecompute:
             w = np.reciprocal(1.0 + dlo[:, None, :] * dg.lam[:, :, None])  # (k, r, Q)
             full = ok.size == self.n_f  # no frequency on the solve: no scatter
             if ne:
-                X = dg.kernel_E @ w  # (k, n_e m, Q)
+                X = dg.kernel_e @ w  # (k, n_e m, Q)
                 X *= dlo[:, None, :]
                 X = np.subtract(dg.G_EB.reshape(ok.size, ne * m, 1), X, out=X)
                 X = X.reshape(ok.size, ne, m, nq)
@@ -1090,7 +1090,7 @@ class FrequencyPrecompute:
                 else:
                     HE[ok] = X
             if need_z:
-                X = (dg.kernel_Z @ w).reshape(ok.size, r, m, nq)
+                X = (dg.kernel_z @ w).reshape(ok.size, r, m, nq)
                 if full:
                     Zd = X
                 else:

@@ -240,11 +240,13 @@ class PoleSum:
         """Direct ``O(N m)`` sums (the reference for :meth:`evaluate`)."""
         s = np.asarray(s, dtype=complex).ravel()
         with np.errstate(all="ignore"):
-            D = 1.0 / (s[:, None] - self.poles[None, :])
+            D = np.reciprocal(s[:, None] - self.poles[None, :])
             if not derivative:
                 return D @ self.residues, None
-            out = np.concatenate([D, D * D]) @ self.residues
-        return out[: s.size], -out[s.size :]
+            G = D @ self.residues
+            D *= D
+            Gp = D @ self.residues
+        return G, np.negative(Gp, out=Gp)
 
     def bound(self, s: np.ndarray) -> np.ndarray:
         """Bound on ``||G_series(s) - G(s)||`` (2-norm of the flattened rows) at ``s``."""

@@ -117,7 +117,6 @@ Ns/m, ``K`` in N/m (rotational DOFs: kg m^2, Nms/rad, Nm/rad).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -125,13 +124,14 @@ import scipy.linalg as sla
 
 from lmopt.devices.admittance import Admittance
 from lmopt.dynamics.polesum import PoleSum
-from lmopt.dynamics.statespace import physical_poles
+from lmopt.dynamics.statespace import _assemble_physical, physical_poles
 from lmopt.model.location import LocationMatrix
 
 __all__ = [
     "StabilityPrecompute",
     "StabilityReport",
     "dense_least_damped",
+    "dense_least_damped_batch",
     "least_damped_pole",
 ]
 
@@ -241,6 +241,38 @@ def dense_least_damped(
     return StabilityReport(p, bool(p.real < -margin), method, float(margin), reason)
 
 
+def dense_least_damped_batch(
+    M: np.ndarray,
+    C: np.ndarray,
+    K: np.ndarray,
+    U: np.ndarray | LocationMatrix,
+    admittances: list[Admittance],
+    margin: float = 0.0,
+) -> list[StabilityReport]:
+    """:func:`dense_least_damped` of many candidates: one stacked eigenvalue call per size."""
+    Um = _as_u(U)
+    loc = _location(Um)
+    M, C, K = (np.asarray(a, float) for a in (M, C, K))
+    n = M.shape[0]
+    mats = [
+        _assemble_physical(M, C, K, np.zeros((n, 1)), Um, adm, []).A for adm in admittances
+    ]
+    out: list[StabilityReport | None] = [None] * len(mats)
+    sizes: dict[int, list[int]] = {}
+    for i, A in enumerate(mats):
+        sizes.setdefault(A.shape[0], []).append(i)
+    for sz, idx in sizes.items():
+        if sz == 0:
+            for i in idx:
+                out[i] = dense_least_damped(M, C, K, loc, admittances[i], margin)
+            continue
+        ev = np.linalg.eigvals(np.stack([mats[i] for i in idx]))
+        for j, i in enumerate(idx):
+            p = _upper(ev[j][int(np.argmax(ev[j].real))])
+            out[i] = StabilityReport(p, bool(p.real < -margin), "dense", float(margin))
+    return out  # type: ignore[return-value]
+
+
 def least_damped_pole(
     M: np.ndarray,
     C: np.ndarray,
@@ -323,14 +355,135 @@ class _Candidate:
 
 @dataclass(frozen=True)
 class _Path:
-    """A path ``t -> s(t)`` for the argument principle: ``s_of``, ``ds/dt``, starting grid ``t0``
-    (increasing) and optional deflation rows ``(p_j, a_j)`` applied on this path only."""
+    """A path ``t -> s(t)`` for the argument principle, of one candidate (``cand``, an index
+    into a :class:`_Batch`): the line ``s = centre + 1j scale sinh(t)`` (``circle`` False) or
+    the circle ``s = centre + scale exp(1j t)``; starting grid ``t0`` (increasing), optional
+    deflation rows ``(p_j, a_j)`` applied on this path only, and whether the line's cheaper
+    ``G`` is used on it (``line``)."""
 
-    s_of: Callable[[np.ndarray], np.ndarray]
-    ds_dt: Callable[[np.ndarray], np.ndarray]
+    centre: complex
+    scale: float
+    circle: bool
     t0: np.ndarray
     deflate: np.ndarray | None = None
     line: bool = False
+    cand: int = 0
+
+
+@dataclass(frozen=True)
+class _PathTable:
+    """The paths of one :meth:`StabilityPrecompute._track` call as arrays (n_p,): centre,
+    scale, circle, line, cand; ``deflate`` (n_p, J, 2) padded with neutral pairs (None
+    when no path deflates) and ``has_deflate``."""
+
+    centre: np.ndarray
+    scale: np.ndarray
+    circle: np.ndarray
+    line: np.ndarray
+    cand: np.ndarray
+    deflate: np.ndarray | None
+    has_deflate: np.ndarray
+
+    @classmethod
+    def of(cls, paths: list[_Path]) -> _PathTable:
+        J = max((pa.deflate.shape[0] for pa in paths if pa.deflate is not None), default=0)
+        has = np.array([pa.deflate is not None and pa.deflate.size > 0 for pa in paths])
+        dfl = None
+        if J and np.any(has):
+            dfl = np.full((len(paths), J, 2), _NEUTRAL, dtype=complex)
+            for i, pa in enumerate(paths):
+                if has[i]:
+                    dfl[i, : pa.deflate.shape[0]] = pa.deflate
+        return cls(
+            np.array([pa.centre for pa in paths], dtype=complex),
+            np.array([pa.scale for pa in paths], dtype=float),
+            np.array([pa.circle for pa in paths], dtype=bool),
+            np.array([pa.line for pa in paths], dtype=bool),
+            np.array([pa.cand for pa in paths], dtype=int),
+            dfl,
+            has.astype(bool).reshape(len(paths)),
+        )
+
+
+@dataclass(frozen=True)
+class _CertifyJob:
+    """The paths certifying one pole ``p``: the line ``Re s = sigma`` (first, if there is
+    one: ``c = f(i inf)`` not None) and the circle of radius ``rho`` (if ``refined``)."""
+
+    p: complex
+    rho: float
+    sigma: float
+    refined: bool
+    paths: list[_Path]
+    c: complex | None
+
+
+@dataclass(frozen=True)
+class _Batch:
+    """Candidates stacked for a vectorised ``h(s)``: per-point candidate indices ``k``.
+
+    ``db``, ``dd``, ``dk`` (Q,) as in :class:`_Candidate`; ``num``, ``den``, ``dnum``,
+    ``dden`` (Q, L) the strictly proper parts' polynomials padded with leading zeros (Horner
+    with leading zeros gives the same values); ``has_sp`` (Q,) whether ``q > 0``.
+    """
+
+    cands: tuple[_Candidate, ...]
+    db: np.ndarray
+    dd: np.ndarray
+    dk: np.ndarray
+    num: np.ndarray
+    den: np.ndarray
+    dnum: np.ndarray
+    dden: np.ndarray
+    has_sp: np.ndarray
+
+    @classmethod
+    def of(cls, cands: list[_Candidate]) -> _Batch:
+        def pad(key: str) -> np.ndarray:
+            polys = [np.atleast_1d(getattr(c, key)) for c in cands]
+            L = max(p.size for p in polys)
+            out = np.zeros((len(polys), L))
+            for i, p in enumerate(polys):
+                out[i, L - p.size :] = p
+            return out
+
+        return cls(
+            tuple(cands),
+            np.array([c.db for c in cands], dtype=float),
+            np.array([c.dd for c in cands], dtype=float),
+            np.array([c.dk for c in cands], dtype=float),
+            pad("num"),
+            pad("den"),
+            pad("dnum"),
+            pad("dden"),
+            np.array([c.q > 0 for c in cands], dtype=bool),
+        )
+
+    def h(self, s: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``h(s)`` (N/m) and ``h'(s)`` (Ns/m) at points ``s`` of candidates ``k``."""
+        db, dd, dk = self.db[k], self.dd[k], self.dk[k]
+        hs = (db * s + dd) * s + dk
+        hp = 2.0 * db * s + dd
+        sel = self.has_sp[k]
+        if np.any(sel):
+            ss, kk = s[sel], k[sel]
+            nu = _polyval_rows(self.num, kk, ss)
+            de = _polyval_rows(self.den, kk, ss)
+            ysp = nu / de
+            dysp = (
+                _polyval_rows(self.dnum, kk, ss) * de - nu * _polyval_rows(self.dden, kk, ss)
+            ) / de**2
+            hs[sel] = hs[sel] + ss * ysp
+            hp[sel] = hp[sel] + ysp + ss * dysp
+        return hs, hp
+
+
+def _polyval_rows(P: np.ndarray, k: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``polyval(P[k_i], s_i)`` for every point (Horner, like :func:`numpy.polyval`)."""
+    y = np.zeros(s.shape, dtype=complex)
+    for j in range(P.shape[1]):
+        y = y * s + P[k, j]
+    return y
 
 
 # ---------------------------------------------------------------------------
@@ -701,12 +854,13 @@ class StabilityPrecompute:
 
     def _eval(
         self,
-        cand: _Candidate,
+        cb: _Batch,
         s: np.ndarray,
+        k: np.ndarray,
         deflate: np.ndarray | None = None,
         ps: PoleSum | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """``log f(s)`` (principal phase) and ``f'/f`` at ``s``, optionally deflated.
+        """``log f(s)`` (principal phase) and ``f'/f`` at ``s`` for candidates ``k`` of ``cb``.
 
         Deflation multiplies ``f`` by ``prod (s - a_j) / (s - p_j)`` over the pairs given as
         rows ``(p_j, a_j)`` of ``deflate``.
@@ -717,7 +871,7 @@ class StabilityPrecompute:
             Gf, Gpf = (self._ps if ps is None else ps).evaluate(s)
             G = Gf.reshape(s.size, r, r)
             Gp = Gpf.reshape(s.size, r, r)
-            hs, hp = cand.h(s)
+            hs, hp = cb.h(s, k)
             T = np.eye(r)[None] + hs[:, None, None] * G
             sign, logabs = np.linalg.slogdet(T)
             rhs = hp[:, None, None] * G + hs[:, None, None] * Gp
@@ -765,6 +919,30 @@ class StabilityPrecompute:
     def _ritz(self, cand: _Candidate) -> np.ndarray:
         """Eigenvalues of the reduced model with the candidate (physical realisation, eq. 31
         without the outputs): ``[x, v, w_1 .. w_r]``, ``M_p v' = -K_p x - C_p v - U c w``."""
+        A = self._ritz_matrix(cand)
+        if A is None:
+            Ur = self._Ured
+            return physical_poles(self._Mred, self._Cred, self._Kred, _location(Ur), cand.adm)
+        return np.linalg.eigvals(A)
+
+    def _ritz_batch(self, cands: list[_Candidate]) -> list[np.ndarray]:
+        """:meth:`_ritz` of many candidates: one stacked eigenvalue call per matrix size."""
+        mats = [self._ritz_matrix(c) for c in cands]
+        out: list[np.ndarray | None] = [None] * len(cands)
+        sizes: dict[int, list[int]] = {}
+        for i, A in enumerate(mats):
+            if A is None:
+                out[i] = self._ritz(cands[i])
+            else:
+                sizes.setdefault(A.shape[0], []).append(i)
+        for idx in sizes.values():
+            ev = np.linalg.eigvals(np.stack([mats[i] for i in idx]))
+            for j, i in enumerate(idx):
+                out[i] = ev[j]
+        return out  # type: ignore[return-value]
+
+    def _ritz_matrix(self, cand: _Candidate) -> np.ndarray | None:
+        """State matrix of :meth:`_ritz` (None: singular reduced mass with the inerter)."""
         Ur, Lr = self._Ured, self._Lred
         nr, r = Ur.shape
         A1, b1, c1 = cand.realisation
@@ -776,7 +954,7 @@ class StabilityPrecompute:
         try:
             Mi = np.linalg.solve(Mp, np.hstack(rhs))
         except np.linalg.LinAlgError:
-            return physical_poles(self._Mred, self._Cred, self._Kred, _location(Ur), cand.adm)
+            return None
         N = 2 * nr + r * q
         A = np.zeros((N, N))
         A[:nr, nr : 2 * nr] = np.eye(nr)
@@ -785,22 +963,50 @@ class StabilityPrecompute:
             rows = slice(2 * nr + i * q, 2 * nr + (i + 1) * q)
             A[rows, nr : 2 * nr] = b1 @ Ur[:, [i]].T
             A[rows, rows] = A1
-        return np.linalg.eigvals(A)
+        return A
 
     def _newton(self, cand: _Candidate, s0: np.ndarray) -> tuple[np.ndarray, int]:
         """Refine zeros of ``f`` from ``s0``; returns the converged ones and the evaluations."""
+        zs, ne = self._newton_batch(_Batch.of([cand]), np.asarray(s0, dtype=complex),
+                                    np.zeros(np.size(s0), dtype=int))  # fmt: skip
+        return zs[0], int(ne[0])
+
+    def _eval_auto(
+        self, cb: _Batch, s: np.ndarray, k: np.ndarray, tol: float = 1e-12
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_eval` with every mode, or with the line's cheaper sum at the points whose
+        modulus it is checked at to ``tol`` (:meth:`_cut_errors`)."""
+        if self._ps_line is self._ps:
+            return self._eval(cb, s, k)
+        cheap = self._cut_errors(np.abs(s)) <= tol
+        if np.all(cheap):
+            return self._eval(cb, s, k, ps=self._ps_line)
+        if not np.any(cheap):
+            return self._eval(cb, s, k)
+        lf = np.empty(s.size, dtype=complex)
+        g = np.empty(s.size, dtype=complex)
+        for sel, ps in ((cheap, self._ps_line), (~cheap, self._ps)):
+            lf[sel], g[sel] = self._eval(cb, s[sel], k[sel], ps=ps)
+        return lf, g
+
+    def _newton_batch(
+        self, cb: _Batch, s0: np.ndarray, k: np.ndarray
+    ) -> tuple[list[np.ndarray], np.ndarray]:
+        """:meth:`_newton` for starting points ``s0`` of candidates ``k``: per candidate the
+        converged zeros (deduplicated, by decreasing real part) and the evaluations."""
+        nq = len(cb.cands)
         s = np.asarray(s0, dtype=complex).copy()
         done = np.zeros(s.size, dtype=bool)
         good = np.zeros(s.size, dtype=bool)
-        n_eval = 0
+        n_eval = np.zeros(nq, dtype=int)
         floor = 1e-9 * self.omega_lo
         last = np.full(s.size, np.inf)
         for _ in range(60):
             act = np.flatnonzero(~done)
             if act.size == 0:
                 break
-            _, g = self._eval(cand, s[act], ps=self._ps_for(s[act]))
-            n_eval += act.size
+            _, g = self._eval_auto(cb, s[act], k[act])
+            n_eval += np.bincount(k[act], minlength=nq)
             with np.errstate(all="ignore"):
                 step = 1.0 / g
             bad = ~np.isfinite(step)
@@ -816,16 +1022,23 @@ class StabilityPrecompute:
         # stagnated at the noise level of f (reference far from the candidate): keep, and
         # let the residual check against the full matrices decide
         good |= ~done & (last <= 1e-7)
-        z = s[good]
-        z = np.where(np.abs(z.imag) <= 1e-12 * (np.abs(z) + floor), z.real + 0j, z)
-        # deduplicate
-        out: list[complex] = []
-        for zi in z[np.argsort(-z.real)] if z.size else z:
-            if all(abs(zi - zj) > 1e-9 * (abs(zi) + self.omega_lo) for zj in out):
-                out.append(complex(zi))
-        return np.array(out, dtype=complex), n_eval
+        s = np.where(np.abs(s.imag) <= 1e-12 * (np.abs(s) + floor), s.real + 0j, s)
+        res = []
+        for q in range(nq):
+            z = s[good & (k == q)]
+            # deduplicate
+            out: list[complex] = []
+            for zi in z[np.argsort(-z.real)] if z.size else z:
+                if all(abs(zi - zj) > 1e-9 * (abs(zi) + self.omega_lo) for zj in out):
+                    out.append(complex(zi))
+            res.append(np.array(out, dtype=complex))
+        return res, n_eval
 
     def _residual(self, cand: _Candidate, p: complex) -> float:
+        """Relative residual of one pole ``p``; see :meth:`_residuals`."""
+        return float(self._residuals([cand], np.array([p], dtype=complex))[0])
+
+    def _residuals(self, cands: list[_Candidate], p: np.ndarray) -> np.ndarray:
         """Relative residual of ``p`` with the full matrices, O(n^2).
 
         ``||D(p) x|| / (|p|^2 ||M0 x|| + |p| ||C0 x|| + ||K0 x|| + |p Y(p)| ||Lm x||)``: how
@@ -836,22 +1049,35 @@ class StabilityPrecompute:
         against gross errors (a point that is no pole at all); the local argument-principle
         count of :meth:`_local_count` certifies the pole itself.
         """
-        hs, _ = cand.h(np.array([p]))
-        pa = np.array([p])
-        Gp = self._ps_for(pa).evaluate(pa, derivative=False)[0].reshape(self.r, self.r)
-        Tm = np.eye(self.r) + hs[0] * Gp
+        p = np.asarray(p, dtype=complex).ravel()
+        P, r = p.size, self.r
+        if P == 0:
+            return np.zeros(0)
+        cb = _Batch.of(list(cands))
+        k = np.arange(P)
+        hs, _ = cb.h(p, k)
+        Gp = np.empty((P, r * r), dtype=complex)
+        cheap = (
+            self._cut_errors(np.abs(p)) <= 1e-12
+            if self._ps_line is not self._ps
+            else np.zeros(P, dtype=bool)
+        )
+        for sel, ps in ((cheap, self._ps_line), (~cheap, self._ps)):
+            if np.any(sel):
+                Gp[sel] = ps.evaluate(p[sel], derivative=False)[0]
+        Tm = np.eye(r)[None] + hs[:, None, None] * Gp.reshape(P, r, r)
         _, _, vh = np.linalg.svd(Tm)
-        alpha = vh[-1].conj()
-        c = (self._R @ alpha) / (p - self.lam)  # modal coordinates of x
-        pY = p * complex(cand.adm(p))
+        alpha = vh[:, -1].conj()  # (P, r)
+        c = (self._R @ alpha.T) / (p[None, :] - self.lam[:, None])  # (N, P) modal coordinates
+        pY = p * np.array([complex(cd.adm(pi)) for cd, pi in zip(cands, p, strict=True)])
         Utx = self._L @ c  # U^T x, exact
         if self._sketch is None:
-            x = self._Vx @ c
-            xr = np.column_stack([x.real, x.imag])  # real products: no complex copy of M, C, K
+            x = self._Vx @ c  # (n, P)
+            xr = np.hstack([x.real, x.imag])  # real products: no complex copy of M, C, K
 
             def mul(A: np.ndarray) -> np.ndarray:
                 y = A @ xr
-                return y[:, 0] + 1j * y[:, 1]
+                return y[:, :P] + 1j * y[:, P:]
 
             yM, yC, yK, yU = mul(self.M), mul(self.C), mul(self.K), self.U @ Utx
         else:
@@ -860,8 +1086,9 @@ class StabilityPrecompute:
             yU = SU @ Utx
         terms = (p * p * yM, p * yC, yK, pY * yU)
         Dx = terms[0] + terms[1] + terms[2] + terms[3]
-        scale = sum(float(np.linalg.norm(t)) for t in terms)
-        return float(np.linalg.norm(Dx) / scale) if scale > 0 else float("inf")
+        scale = sum(np.linalg.norm(t, axis=0) for t in terms)
+        with np.errstate(all="ignore"):
+            return np.where(scale > 0, np.linalg.norm(Dx, axis=0) / scale, np.inf)
 
     def _build_sketch(self, rows: int) -> None:
         """Random projections ``W M0 V_x``, ``W C0 V_x``, ``W K0 V_x``, ``W U`` for the residual.
@@ -881,23 +1108,24 @@ class StabilityPrecompute:
         S = np.vstack([(W @ A) @ Vx for A in (self.M, self.C, self.K)])
         self._sketch = (S, W @ self.U)
 
-    def _circle(self, p: complex, rho: float) -> _Path:
+    def _circle(self, p: complex, rho: float, cand: int = 0) -> _Path:
         """The circle ``|s - p| = rho`` as a tracked path (9 starting samples)."""
-
-        def s_of(th: np.ndarray) -> np.ndarray:
-            return p + rho * np.exp(1j * th)
-
-        def ds_dt(th: np.ndarray) -> np.ndarray:
-            return 1j * rho * np.exp(1j * th)
-
         # the line's G is used on the circle too where its error is below 1e-11 (the circle's
         # radius is 1e-8 |p|: |f| on it is about 1e-8 of its size, far above that change)
         use_cut = self._cut_error_at(np.array([abs(p) + rho])) <= 1e-11
-        return _Path(s_of, ds_dt, np.linspace(0.0, 2.0 * math.pi, 9), line=use_cut)
+        return _Path(
+            complex(p), float(rho), True, np.linspace(0.0, 2.0 * math.pi, 9), None, use_cut, cand
+        )
 
-    def _ps_for(self, s: np.ndarray, tol: float = 1e-12) -> PoleSum:
-        """The line's (cheaper) sum if its checked error at every ``|s|`` is below ``tol``."""
-        return self._ps_line if self._cut_error_at(np.abs(s)) <= tol else self._ps
+    def _cut_errors(self, moduli: np.ndarray) -> np.ndarray:
+        """:meth:`_cut_error_at` of each modulus on its own."""
+        if self._ps_line is self._ps or moduli.size == 0:
+            return np.zeros(moduli.shape)
+        j = np.searchsorted(self._cut_moduli, moduli, side="left")
+        out = np.full(moduli.shape, np.inf)
+        inside = j < self._cut_moduli.size
+        out[inside] = self._cut_err_upto[j[inside]]
+        return out
 
     def _cut_error_at(self, moduli: np.ndarray) -> float:
         """Largest checked error of the line's ``G`` at moduli up to the next grid modulus
@@ -927,8 +1155,8 @@ class StabilityPrecompute:
 
         ``rho`` in rad/s; the circle is tracked as in :meth:`_track`.
         """
-        (out,), n_eval = self._track(cand, [self._circle(p, rho)])
-        return self._circle_count(cand, p, rho, out), n_eval
+        (out,), n_eval = self._track(_Batch.of([cand]), [self._circle(p, rho)])
+        return self._circle_count(cand, p, rho, out), int(n_eval[0])
 
     def _best(
         self, cand: _Candidate, zeros: np.ndarray, extra: np.ndarray, excluded: set[int]
@@ -969,6 +1197,23 @@ class StabilityPrecompute:
         count right or None, sigma, evaluations)``; the local count is 1 by construction for
         a pole known exactly (``refined`` False).
         """
+        job = self._certify_paths(cand, p, refined, zeros, seeds, 0)
+        if not job.paths:
+            return (None if refined else 1), None, job.sigma, 0
+        outs, n_eval = self._track(_Batch.of([cand]), job.paths)
+        local, cnt = self._certify_counts(cand, job, outs)
+        return local, cnt, job.sigma, int(n_eval[0])
+
+    def _certify_paths(
+        self,
+        cand: _Candidate,
+        p: complex,
+        refined: bool,
+        zeros: np.ndarray,
+        seeds: np.ndarray,
+        ci: int,
+    ) -> _CertifyJob:
+        """The paths of :meth:`_certify` (candidate index ``ci`` in its batch)."""
         rho = 1e-8 * (abs(p) + self.omega_lo)
         sigma = p.real + rho
         if seeds.size:
@@ -977,16 +1222,21 @@ class StabilityPrecompute:
             # feature is small and cannot change the count, so no sample is placed there
             near = _nearest_distance(seeds, self._lam_by_imag)
             seeds = seeds[near >= 0.1 * np.maximum(sigma - seeds.real, 0.0)]
-        line = self._line(cand, sigma, _deflation(zeros, sigma, self.omega_lo), seeds)
+        line = self._line(cand, sigma, _deflation(zeros, sigma, self.omega_lo), seeds, ci)
         paths = [] if line is None else [line[0]]
         if refined:
-            paths.append(self._circle(p, rho))
-        if not paths:
-            return (None if refined else 1), None, sigma, 0
-        outs, n_eval = self._track(cand, paths)
-        cnt = None if line is None else self._line_count(cand, sigma, line[1], outs[0])
-        local = self._circle_count(cand, p, rho, outs[-1]) if refined else 1
-        return local, cnt, sigma, n_eval
+            paths.append(self._circle(p, rho, ci))
+        return _CertifyJob(p, rho, sigma, refined, paths, None if line is None else line[1])
+
+    def _certify_counts(
+        self, cand: _Candidate, job: _CertifyJob, outs: list
+    ) -> tuple[int | None, int | None]:
+        """``(local count, count right)`` of a tracked :class:`_CertifyJob`."""
+        if not job.paths:
+            return (None if job.refined else 1), None
+        cnt = None if job.c is None else self._line_count(cand, job.sigma, job.c, outs[0])
+        local = self._circle_count(cand, job.p, job.rho, outs[-1]) if job.refined else 1
+        return local, cnt
 
     def count_right_of(
         self, admittance: Admittance, sigma: float, deflate: np.ndarray | None = None
@@ -1015,8 +1265,8 @@ class StabilityPrecompute:
         return self._count(cand, float(sigma), deflate, seeds=np.zeros(0))
 
     def _track(
-        self, cand: _Candidate, paths: list[_Path]
-    ) -> tuple[list[tuple[float, complex, complex] | None], int]:
+        self, cb: _Batch, paths: list[_Path]
+    ) -> tuple[list[tuple[float, complex, complex] | None], np.ndarray]:
         """Continuous change of ``arg f`` along paths ``t -> s(t)`` by adaptive bisection.
 
         All paths advance together, so each round of bisection is one evaluation of ``f``
@@ -1027,16 +1277,21 @@ class StabilityPrecompute:
         pi/4 and the Simpson and trapezoid integrals of ``d log f / dt`` agree with the
         sampled changes of ``log f`` (0.05 and 0.2); otherwise it is bisected. Returns, per
         path, ``(total phase change, log f(t0[0]), log f(t0[-1]))`` or None when values are
-        not finite or an interval cannot be resolved (all pending paths: None when the budget
-        is exhausted), and the number of evaluations.
+        not finite or an interval cannot be resolved (all pending paths of a candidate: None
+        when its budget is exhausted), and the number of evaluations per candidate of ``cb``
+        (the paths of several candidates advance together, each candidate with its own
+        budget :attr:`max_evaluations`).
         """
         n_p = len(paths)
+        nq = len(cb.cands)
+        pc = np.array([pa.cand for pa in paths], dtype=int)
         sizes = [pa.t0.size for pa in paths]
         offs = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         t = np.concatenate([pa.t0 for pa in paths])
         k = np.repeat(np.arange(n_p), sizes)
-        F, D = self._eval_paths(cand, paths, t, k)
-        n_eval = t.size
+        tab = _PathTable.of(paths)
+        F, D = self._eval_paths(cb, tab, t, k)
+        n_eval = np.bincount(pc[k], minlength=nq)
         alive = np.ones(n_p, dtype=bool)
         for i in range(n_p):
             seg = slice(offs[i], offs[i + 1])
@@ -1066,22 +1321,28 @@ class StabilityPrecompute:
             # after the first round an interval that failed is likely to fail again: its
             # quarter points are evaluated with its midpoint, so one round tests two levels
             spec = not first
-            n_new = ua.size * (3 if spec else 1)
-            if n_eval + n_new > self.max_evaluations:
-                alive[np.unique(ka)] = False
-                break
+            new_c = np.bincount(pc[ka], minlength=nq) * (3 if spec else 1)
+            over = n_eval + new_c > self.max_evaluations
+            if np.any(over):  # those candidates' pending paths are given up
+                dead = over[pc[ka]]
+                alive[np.unique(ka[dead])] = False
+                new_c[over] = 0
+                live = ~dead
+                ua, ub, ka, Fa, Fb, Da, Db = (x[live] for x in (ua, ub, ka, Fa, Fb, Da, Db))
+                if not ua.size:
+                    break
             um = 0.5 * (ua + ub)
             if spec:
                 ul, ur = 0.5 * (ua + um), 0.5 * (um + ub)
                 P = ua.size
                 Fx, Dx = self._eval_paths(
-                    cand, paths, np.concatenate([um, ul, ur]), np.concatenate([ka, ka, ka])
+                    cb, tab, np.concatenate([um, ul, ur]), np.concatenate([ka, ka, ka])
                 )
                 Fm, Fl, Fr = Fx[:P], Fx[P : 2 * P], Fx[2 * P :]
                 Dm, Dl, Dr = Dx[:P], Dx[P : 2 * P], Dx[2 * P :]
             else:
-                Fm, Dm = self._eval_paths(cand, paths, um, ka)
-            n_eval += n_new
+                Fm, Dm = self._eval_paths(cb, tab, um, ka)
+            n_eval += new_c
             first = False
             new_k = np.concatenate([ka, ka, ka]) if spec else ka
             new_F = np.concatenate([Fm, Fl, Fr]) if spec else Fm
@@ -1126,36 +1387,47 @@ class StabilityPrecompute:
         return out, n_eval
 
     def _eval_paths(
-        self, cand: _Candidate, paths: list[_Path], t: np.ndarray, k: np.ndarray
+        self, cb: _Batch, paths: list[_Path] | _PathTable, t: np.ndarray, k: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """``log f`` and ``d log f / dt`` at parameters ``t`` of paths ``k`` (one ``f`` call)."""
+        tab = paths if isinstance(paths, _PathTable) else _PathTable.of(paths)
+        circ = tab.circle[k]
+        c0, a = tab.centre[k], tab.scale[k]
         s = np.empty(t.size, dtype=complex)
         ds = np.empty(t.size, dtype=complex)
-        masks = [k == i for i in range(len(paths))]
-        for pa, m in zip(paths, masks, strict=True):
-            if np.any(m):
-                s[m] = pa.s_of(t[m])
-                ds[m] = pa.ds_dt(t[m])
+        if np.any(circ):
+            e = np.exp(1j * t[circ])
+            s[circ] = c0[circ] + a[circ] * e
+            ds[circ] = 1j * a[circ] * e
+        ln = ~circ
+        if np.any(ln):
+            s[ln] = c0[ln] + 1j * a[ln] * np.sinh(t[ln])
+            ds[ln] = 1j * a[ln] * np.cosh(t[ln])
+        kc = tab.cand[k]
         if self._ps_line is self._ps:
-            lf, g = self._eval(cand, s)
+            lf, g = self._eval(cb, s, kc)
         else:  # the line with the near-sum cut, the rest (circles) with every mode
-            on_line = np.zeros(t.size, dtype=bool)
-            for pa, m in zip(paths, masks, strict=True):
-                on_line |= m & pa.line
+            on_line = tab.line[k]
             lf = np.empty(t.size, dtype=complex)
             g = np.empty(t.size, dtype=complex)
             for sel, ps in ((on_line, self._ps_line), (~on_line, self._ps)):
                 if np.any(sel):
-                    lf[sel], g[sel] = self._eval(cand, s[sel], ps=ps)
-        for pa, m in zip(paths, masks, strict=True):
-            if pa.deflate is not None and pa.deflate.size and np.any(m):
-                dl, dg = _deflation_terms(s[m], pa.deflate)
-                lf[m] += dl
-                g[m] += dg
+                    lf[sel], g[sel] = self._eval(cb, s[sel], kc[sel], ps=ps)
+        if tab.deflate is not None:
+            dfl = tab.has_deflate[k]
+            if np.any(dfl):
+                dl, dg = _deflation_rows(s[dfl], tab.deflate[k[dfl]])
+                lf[dfl] += dl
+                g[dfl] += dg
         return lf, g * ds
 
     def _line(
-        self, cand: _Candidate, sigma: float, deflate: np.ndarray | None, seeds: np.ndarray
+        self,
+        cand: _Candidate,
+        sigma: float,
+        deflate: np.ndarray | None,
+        seeds: np.ndarray,
+        ci: int = 0,
     ) -> tuple[_Path, complex] | None:
         """The line ``Re s = sigma`` as a tracked path, and ``c = f(i inf)`` (None: c = 0)."""
         w_lo = self.omega_lo
@@ -1175,12 +1447,6 @@ class StabilityPrecompute:
         w_max = 1e5 * w_big
         u_max = math.asinh(w_max / w_lo)
 
-        def s_of(u: np.ndarray) -> np.ndarray:
-            return sigma + 1j * w_lo * np.sinh(u)
-
-        def ds_du(u: np.ndarray) -> np.ndarray:
-            return 1j * w_lo * np.cosh(u)
-
         n0 = max(16, math.ceil(self.grid_density * u_max))
         u0 = np.linspace(0.0, u_max, n0)
         if seeds.size:
@@ -1188,7 +1454,7 @@ class StabilityPrecompute:
             ws = ws[(ws > 0) & (ws < w_max)]
             us = np.arcsinh(ws / w_lo)
             u0 = np.unique(np.concatenate([u0, us]))
-        return _Path(s_of, ds_du, u0, deflate, line=True), c
+        return _Path(complex(sigma), float(w_lo), False, u0, deflate, True, ci), c
 
     def _line_count(
         self, cand: _Candidate, sigma: float, c: complex, out: tuple[float, complex, complex] | None
@@ -1222,8 +1488,8 @@ class StabilityPrecompute:
         if line is None:
             return None, 0
         path, c = line
-        (out,), n_eval = self._track(cand, [path])
-        return self._line_count(cand, sigma, c, out), n_eval
+        (out,), n_eval = self._track(_Batch.of([cand]), [path])
+        return self._line_count(cand, sigma, c, out), int(n_eval[0])
 
     # -- public ---------------------------------------------------------------
     def analyse(
@@ -1254,22 +1520,10 @@ class StabilityPrecompute:
         if not self.available:
             return self._fallback(admittance, margin, self.reason)
         cand = self._candidate(admittance)
-        if cand.q == 0 and cand.db == 0.0 and cand.dd == 0.0 and cand.dk == 0.0:
-            # the candidate is the reference: its poles are the reference modes
-            p = _upper(self.lam[int(np.argmax(self.lam.real))])
-            return StabilityReport(p, bool(p.real < -margin), "fast", float(margin))
+        if self._is_reference(cand):
+            return self._reference_report(margin)
         ritz = self._ritz(cand)
-        up = ritz[ritz.imag >= -1e-12 * (np.abs(ritz) + self.omega_lo)]
-        fixed = self._fixed
-        if fixed.size and up.size:
-            dist = _nearest_distance(up, self._fixed_by_imag)
-            up = up[dist > 1e-8 * (np.abs(up) + self.omega_lo)]
-        up = up[np.argsort(-up.real, kind="stable")]
-        # poles known exactly: only the one with the largest real part can be reached first
-        known = fixed
-        if self.rank_U < self.r and cand.device_poles.size:
-            known = np.concatenate([fixed, cand.device_poles])
-        extra = [complex(known[int(np.argmax(known.real))])] if known.size else []
+        up, extra = self._starts(cand, ritz)
         n_eval = 0
         why = ""
         tried_all = False
@@ -1320,6 +1574,164 @@ class StabilityPrecompute:
             tried_all = True
             starts = up[self.n_refine :]
         return self._fallback(admittance, margin, why, n_eval)
+
+    @staticmethod
+    def _is_reference(cand: _Candidate) -> bool:
+        return cand.q == 0 and cand.db == 0.0 and cand.dd == 0.0 and cand.dk == 0.0
+
+    def _reference_report(self, margin: float) -> StabilityReport:
+        """The candidate is the reference: its poles are the reference modes."""
+        p = _upper(self.lam[int(np.argmax(self.lam.real))])
+        return StabilityReport(p, bool(p.real < -margin), "fast", float(margin))
+
+    def _starts(self, cand: _Candidate, ritz: np.ndarray) -> tuple[np.ndarray, list[complex]]:
+        """Ritz values to refine (upper half-plane, not unseen modes, by decreasing real
+        part) and the exactly known pole that can be reached first (a list of 0 or 1)."""
+        up = ritz[ritz.imag >= -1e-12 * (np.abs(ritz) + self.omega_lo)]
+        fixed = self._fixed
+        if fixed.size and up.size:
+            dist = _nearest_distance(up, self._fixed_by_imag)
+            up = up[dist > 1e-8 * (np.abs(up) + self.omega_lo)]
+        up = up[np.argsort(-up.real, kind="stable")]
+        # poles known exactly: only the one with the largest real part can be reached first
+        known = fixed
+        if self.rank_U < self.r and cand.device_poles.size:
+            known = np.concatenate([fixed, cand.device_poles])
+        extra = [complex(known[int(np.argmax(known.real))])] if known.size else []
+        return up, extra
+
+    def analyse_batch(
+        self, admittances: list[Admittance], margin: float = 0.0, method: str = "fast"
+    ) -> list[StabilityReport]:
+        """:meth:`analyse` of many candidates, each round vectorised across the batch.
+
+        The Ritz values (one stacked eigenvalue call), Newton's method, the residual checks
+        and the tracking of every candidate's line and circle run as one computation over
+        the whole batch, with each candidate's own evaluation budget; the results equal
+        :meth:`analyse` one at a time to rounding. A candidate whose first certification
+        does not succeed (a rejected refined zero, an unresolved or nonzero count) is
+        finished by :meth:`analyse` itself (its later attempts and dense fallback).
+
+        Parameters
+        ----------
+        admittances:
+            The candidate devices ``Y(s)``, Ns/m.
+        margin, method:
+            As for :meth:`analyse`.
+
+        Returns
+        -------
+        list of StabilityReport
+            One per candidate, in order.
+        """
+        if method not in ("fast", "dense", "auto"):
+            raise ValueError(f"method '{method}' is not one of fast, dense, auto")
+        adms = list(admittances)
+        out: list[StabilityReport | None] = [None] * len(adms)
+        dense, fast = [], []
+        for i, adm in enumerate(adms):
+            m = method
+            if m == "auto":
+                small = 2 * self.n + self.r * adm.split().n_states <= self.auto_dense_below
+                m = "dense" if small else "fast"
+            (dense if m == "dense" else fast).append(i)
+        for i, rep in zip(dense, dense_least_damped_batch(
+            self.M, self.C, self.K, self.U, [adms[i] for i in dense], margin
+        ), strict=True):  # fmt: skip
+            out[i] = rep
+        if fast and not self.available:
+            for i in fast:
+                out[i] = self._fallback(adms[i], margin, self.reason)
+        elif fast:
+            for i, rep in zip(fast, self._fast_batch([adms[i] for i in fast], margin),
+                              strict=True):  # fmt: skip
+                out[i] = rep
+        return out  # type: ignore[return-value]
+
+    def _fast_batch(self, adms: list[Admittance], margin: float) -> list[StabilityReport]:
+        """The first attempt of the fast path for every candidate at once (see
+        :meth:`analyse_batch`); the others are finished one at a time."""
+        nq = len(adms)
+        cands = [self._candidate(a) for a in adms]
+        out: list[StabilityReport | None] = [None] * nq
+        todo = [i for i in range(nq) if not self._is_reference(cands[i])]
+        for i in range(nq):
+            if i not in todo:
+                out[i] = self._reference_report(margin)
+        ritz = dict(zip(todo, self._ritz_batch([cands[i] for i in todo]), strict=True))
+        ups, extras = {}, {}
+        s0, k0 = [], []
+        for i in todo:
+            ups[i], extras[i] = self._starts(cands[i], ritz[i])
+            st = ups[i][: self.n_refine]
+            s0.append(st)
+            k0.append(np.full(st.size, i, dtype=int))
+        cb = _Batch.of(cands)
+        zs, n_eval = self._newton_batch(
+            cb,
+            np.concatenate(s0) if s0 else np.zeros(0, dtype=complex),
+            np.concatenate(k0) if k0 else np.zeros(0, dtype=int),
+        )
+        zeros = {i: _merge(np.zeros(0, dtype=complex), zs[i], self.omega_lo) for i in todo}
+        # the largest-real-part pole that passes the residual check (:meth:`_best`), the
+        # residuals of all candidates computed together, one pool position per round
+        pools = {i: np.concatenate([zeros[i], np.array(extras[i], dtype=complex)]) for i in todo}
+        order = {i: np.argsort(-pools[i].real, kind="stable") for i in todo}
+        pos = dict.fromkeys(todo, 0)
+        best: dict[int, tuple[complex, float, int]] = {}
+        open_ = list(todo)
+        while open_:
+            ask: list[tuple[int, complex, int]] = []
+            for i in open_:
+                if pos[i] >= order[i].size:
+                    continue  # nothing passes: finished one at a time
+                j = int(order[i][pos[i]])
+                p = _upper(pools[i][j])
+                if j >= zeros[i].size:
+                    best[i] = (p, float("nan"), j)
+                else:
+                    ask.append((i, p, j))
+            if not ask:
+                break
+            res = self._residuals([cands[i] for i, _, _ in ask], np.array([a[1] for a in ask]))
+            open_ = []
+            for (i, p, j), rv in zip(ask, res, strict=True):
+                if rv <= self.residual_tol:
+                    best[i] = (p, float(rv), j)
+                else:
+                    pos[i] += 1
+                    open_.append(i)
+        jobs: dict[int, _CertifyJob] = {}
+        for i, (p, _res, j) in best.items():
+            seeds = np.concatenate([zeros[i], ups[i]])
+            jobs[i] = self._certify_paths(cands[i], p, j < zeros[i].size, zeros[i], seeds, i)
+        paths = [pa for job in jobs.values() for pa in job.paths]
+        outs = []
+        if paths:
+            outs, ne = self._track(cb, paths)
+            n_eval = n_eval + ne
+        at = 0
+        for i, job in jobs.items():
+            n = len(job.paths)
+            local, cnt = self._certify_counts(cands[i], job, outs[at : at + n])
+            at += n
+            if local is not None and local >= 1 and cnt == 0:
+                p, res_i, _ = best[i]
+                out[i] = StabilityReport(
+                    pole=p,
+                    stable=bool(p.real < -margin),
+                    method="fast",
+                    margin=float(margin),
+                    residual=res_i,
+                    sigma_line=job.sigma,
+                    count_right=0,
+                    n_evaluations=int(n_eval[i]),
+                    n_ritz=int(ritz[i].size),
+                )
+        for i in range(nq):
+            if out[i] is None:
+                out[i] = self.analyse(adms[i], margin, "fast")
+        return out  # type: ignore[return-value]
 
     def least_damped(
         self, admittance: Admittance, margin: float = 0.0, method: str = "fast"
@@ -1404,6 +1816,19 @@ def _deflation_terms(s: np.ndarray, deflate: np.ndarray) -> tuple[np.ndarray, np
         dl = np.sum(np.log((s[:, None] - aj[None]) / (s[:, None] - pj[None])), axis=1)
         dg = np.sum(1.0 / (s[:, None] - aj[None]) - 1.0 / (s[:, None] - pj[None]), axis=1)
     return dl, dg
+
+
+def _deflation_rows(s: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_deflation_terms` with rows per point: ``rows`` (points, J, 2)."""
+    pj, aj = rows[:, :, 0], rows[:, :, 1]
+    with np.errstate(all="ignore"):
+        dl = np.sum(np.log((s[:, None] - aj) / (s[:, None] - pj)), axis=1)
+        dg = np.sum(1.0 / (s[:, None] - aj) - 1.0 / (s[:, None] - pj), axis=1)
+    return dl, dg
+
+
+_NEUTRAL = complex(-1e300, 0.0)
+"""A deflation pair ``(p, a) = (_NEUTRAL, _NEUTRAL)`` contributes exactly 0 (padding)."""
 
 
 def _deflation(zeros: np.ndarray, sigma: float, floor: float) -> np.ndarray:
