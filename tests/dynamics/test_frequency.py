@@ -17,6 +17,7 @@ from twomass import C0, K0, M0, NETWORKS, V1, B, Y_hand, Y_hand_poly
 
 from lmopt.devices.admittance import Admittance
 from lmopt.dynamics.frequency import (
+    DiagonalForm,
     FrequencyPrecompute,
     delay_mix,
     delayed_input,
@@ -282,13 +283,23 @@ def check_random(nets, seed: int, n: int, r: int, m: int, kind: str, rigid: bool
         meth: FrequencyPrecompute(M, C, K, U, outs, s, B=Bm, Y_ref=Y_ref, method=meth)
         for meth in methods
     }
+    Ys, refs = [], []
     for _ in range(3):
         net, values = random_network_admittance(rng, nets, 1.0)
         Y = net.admittance(s, values)
         ref_H = transfer(M, C, K, Bm, U, Y, s, outs)
+        Ys.append(Y)
+        refs.append(ref_H)
         for meth, fp in fps.items():
             err = rel_err(fp.transfer(Y), ref_H)
             assert err <= TOL, (meth, fp.method, fp.fallback_reason, net.name, err)
+    # the batch (diagonal form of G_UU per frequency): the direct solve to TOL, the
+    # one-at-a-time path to rounding
+    for meth, fp in fps.items():
+        Hb = fp.transfer_batch(np.array(Ys))
+        for q, ref_H in enumerate(refs):
+            assert rel_err(Hb[q], ref_H) <= TOL, (meth, fp.method, "batch", q)
+            assert rel_err(Hb[q], fp.transfer(Ys[q])) <= 1e-11, (meth, "batch vs single", q)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
@@ -403,3 +414,90 @@ def test_failed_modal_check_falls_back_to_schur(nets):
     direct = FrequencyPrecompute(M, C, K, U, outs, s[[0, 35, 71]], B=Bm, method="direct")
     for g, d in zip(full, (direct.G_EB, direct.G_EU, direct.G_UU, direct.G_UB), strict=True):
         assert np.max(np.abs(g - d)) <= 1e-8 * np.max(np.abs(d))
+
+
+def test_batch_mean_square_equals_single(nets):
+    """mean_square_batch: each row equal to mean_square of that candidate (vehicle, delays)."""
+    veh = build_vehicle(30.0, include_primary_lateral=False)
+    s = 2j * np.pi * np.logspace(-1, np.log10(30.0), 300)
+    outs = vehicle_outputs()
+    Y_ref = nets["L1"].rational()
+    fp = FrequencyPrecompute(
+        veh.M0, veh.C0, veh.K0, veh.V_primary, outs, s, B=veh.B,
+        input_mix=delay_mix(wheelset_delays(30.0), s), Y_ref=Y_ref,
+    )  # fmt: skip
+    rng = np.random.default_rng(3)
+    Ys = np.array([random_network_admittance(rng, nets, 1.0)[0].admittance(s) for _ in range(5)])
+    S = np.exp(-np.abs(s) / 50.0)[:, None]
+    w = np.gradient(np.abs(s))
+    ow = rng.uniform(0.5, 2.0, len(outs))
+    got = fp.mean_square_batch(Ys, S, w, ow)
+    for q, Y in enumerate(Ys):
+        assert got[q] == pytest.approx(fp.mean_square(Y, S, w, ow), rel=1e-11)
+
+
+def _coalescing_system():
+    """A 2-device system and a complex frequency where the eigenvalues of G_UU coincide.
+
+    ``G_UU(s) = U^T D(s)^-1 U`` is complex symmetric (symmetric M, C, K); its eigenvalues
+    coincide where the discriminant ``(g11 - g22)^2 + 4 g12 g21`` vanishes, found here by
+    Newton's method. There ``G_UU`` is defective (it is not a multiple of I).
+    """
+    rng = np.random.default_rng(11)
+    n = 4
+    A = rng.standard_normal((n, n))
+    M = np.eye(n) + 0.1 * (A @ A.T)
+    B = rng.standard_normal((n, n))
+    K = 50.0 * (B @ B.T / n + np.eye(n))
+    C = 0.5 * np.eye(n)
+    U = rng.standard_normal((n, 2))
+
+    def disc(s: complex) -> complex:  # relative discriminant of G_UU's eigenvalues
+        G = U.T @ np.linalg.solve(s * s * M + s * C + K, U.astype(complex))
+        return ((G[0, 0] - G[1, 1]) ** 2 + 4.0 * G[0, 1] * G[1, 0]) / np.trace(G) ** 2
+
+    grid = [x + 1j * y for x in np.linspace(-3, 1, 41) for y in np.linspace(0.1, 15, 75)]
+    s = min(grid, key=lambda z: abs(disc(z)))
+    for _ in range(60):
+        h = 1e-7 * (1.0 + abs(s))
+        step = disc(s) / ((disc(s + h) - disc(s - h)) / (2.0 * h))
+        s -= step
+        if abs(step) < 1e-14 * abs(s):
+            break
+    return M, C, K, U, s
+
+
+def test_coalescing_eigenvalues_fall_back_to_the_solve(nets):
+    """Where G_UU's eigenvalues coalesce, cond(Q) flags the frequency and it is solved."""
+    M, C, K, U, s_c = _coalescing_system()
+    G = U.T @ np.linalg.solve(s_c * s_c * M + s_c * C + K, U.astype(complex))
+    ev = np.linalg.eigvals(G)
+    assert abs(ev[0] - ev[1]) <= 1e-6 * abs(ev[0])  # coalesced, and G is not scalar
+    assert abs(G[0, 1]) > 1e-3 * abs(G[0, 0])
+    # at s_c and 1e-12 from it: cond(Q) ~ |s - s_c|^-1/2 above cond_max; 1e-7 away: below
+    # it, on the diagonal form, and still accurate
+    s = np.concatenate([1j * np.logspace(-0.5, 1.5, 40), s_c * (1 + np.array([0, 1e-12, 1e-7]))])
+    outs = [Output("x", "displacement", weights=np.ones(4))]
+    outs += [Output(f"d{i}", "device_deflection", device=i) for i in range(2)]
+    outs += [Output(f"f{i}", "device_force", device=i) for i in range(2)]
+    Bm = np.eye(4)[:, :1]
+    fp = FrequencyPrecompute(M, C, K, U, outs, s, B=Bm, method="direct")
+    dg = fp.diagonal_form()
+    assert set(dg.solve.tolist()) == {40, 41}, dg.cond[-3:]
+    assert np.all(dg.cond[:40] < 1e3) and np.all(dg.cond[40:42] > dg.cond_max)
+    assert 1e2 < dg.cond[42] <= dg.cond_max
+    Ys = np.array([nets[n].admittance(s) for n in ("L1", "L3", "L5")])
+    Hb = fp.transfer_batch(Ys)
+    refs = [transfer(M, C, K, Bm, U, Y, s, outs) for Y in Ys]
+    for q in range(len(Ys)):
+        assert rel_err(Hb[q], refs[q]) <= TOL
+
+    def point_err(H: np.ndarray, ref: np.ndarray) -> float:  # at the coalescence, pointwise
+        return float(np.max(np.abs(H[40] - ref[40])) / np.max(np.abs(ref[40])))
+
+    kept = max(point_err(Hb[q], refs[q]) for q in range(len(Ys)))
+    assert kept <= 1e-11
+    # forcing the diagonal form there loses digits (eps cond(Q)): what the fallback avoids
+    fp._diag = DiagonalForm.build(fp, cond_max=np.inf)
+    Hd = fp.transfer_batch(Ys)
+    assert max(point_err(Hd[q], refs[q]) for q in range(len(Ys))) > 10 * max(kept, 1e-13)

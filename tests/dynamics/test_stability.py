@@ -409,3 +409,57 @@ def test_modes_shared_with_the_frequency_precompute():
     lam, Vx, R = fp.modes
     bad = StabilityPrecompute(M, C, K, U, ref, modes=(lam[:-2], Vx, R))
     assert bad.available and not bad.shared_modes
+
+
+# --------------------------------------------------------------------------- batches
+def _assert_batch_equals_single(pre: StabilityPrecompute, adms: list, label: str) -> None:
+    """analyse_batch equals analyse one at a time: pole to rounding, verdict and path."""
+    for method in ("fast", "auto"):
+        batch = pre.analyse_batch(adms, 0.0, method)
+        for q, adm in enumerate(adms):
+            one = pre.analyse(adm, 0.0, method)
+            b = batch[q]
+            assert b.method == one.method and b.stable == one.stable, (label, q, method)
+            assert abs(b.pole - one.pole) <= 1e-12 * abs(one.pole), (label, q, b, one)
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_random_system())
+def test_random_systems_batch_equals_single(case):
+    """The hypothesis systems: the drawn design plus one design of every network, in one
+    batch (mixed internal-state counts, so several reduced-model sizes)."""
+    M, C, K, U, adm, label = case
+    pre = StabilityPrecompute(M, C, K, U)
+    adms = [adm] + [d for _, d in DESIGNS[1::5]]
+    _assert_batch_equals_single(pre, adms, label)
+    # and against dense eigenvalues
+    for q, rep in enumerate(pre.analyse_batch(adms[:4])):
+        p = _dense(M, C, K, U, adms[q])
+        p = p[np.argmax(p.real)]
+        assert abs(rep.pole.real - p.real) <= 1e-6 * abs(p), (label, q)
+
+
+def test_flexible_vehicle_batch_equals_single():
+    """A 200-DOF flexible carbody (line sum with weak modes cut, sketched residual above
+    300 DOFs not reached): every design of every network in one batch."""
+    from lmopt.testmodels import flexible_vehicle
+
+    m = flexible_vehicle(183, 30.0)
+    ref = CATALOGUE["L1"].rational({"k_y": m.k_primary, "c_s": 1e4})
+    pre = StabilityPrecompute(m.M0, m.C0, m.K0, m.V, ref)
+    adms = [d for _, d in DESIGNS]
+    batch = pre.analyse_batch(adms)
+    assert sum(b.method == "fast" for b in batch) == len(adms)
+    _assert_batch_equals_single(pre, adms[::4], "flexible")
+
+
+def test_dense_batch_equals_dense():
+    veh = build_vehicle(30.0, include_primary_lateral=False)
+    M, C, K, U = veh.M0, veh.C0, veh.K0, veh.V_primary
+    from lmopt.faststab import dense_least_damped_batch
+
+    adms = [d for _, d in DESIGNS]
+    for b, adm in zip(dense_least_damped_batch(M, C, K, U, adms, 0.5), adms, strict=True):
+        one = dense_least_damped(M, C, K, U, adm, 0.5)
+        assert b.method == "dense" and b.stable == one.stable
+        assert abs(b.pole - one.pole) <= 1e-13 * abs(one.pole)
