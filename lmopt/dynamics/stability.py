@@ -254,9 +254,7 @@ def dense_least_damped_batch(
     loc = _location(Um)
     M, C, K = (np.asarray(a, float) for a in (M, C, K))
     n = M.shape[0]
-    mats = [
-        _assemble_physical(M, C, K, np.zeros((n, 1)), Um, adm, []).A for adm in admittances
-    ]
+    mats = [_assemble_physical(M, C, K, np.zeros((n, 1)), Um, adm, []).A for adm in admittances]
     out: list[StabilityReport | None] = [None] * len(mats)
     sizes: dict[int, list[int]] = {}
     for i, A in enumerate(mats):

@@ -35,11 +35,17 @@ class _BudgetSpentError(Exception):
 
 @dataclass
 class SearchProblem:
-    """Minimise ``objective(z)`` over ``lower <= z <= upper`` (z = log10 of values)."""
+    """Minimise ``objective(z)`` over ``lower <= z <= upper`` (z = log10 of values).
+
+    ``objective_batch`` (optional) evaluates a batch: points (Q, dim) -> costs (Q,), equal to
+    ``objective`` row by row; population methods (``scipy.differential_evolution``) then
+    pass whole generations at once.
+    """
 
     objective: Callable[[np.ndarray], float]
     lower: np.ndarray
     upper: np.ndarray
+    objective_batch: Callable[[np.ndarray], np.ndarray] | None = None
 
     @property
     def dim(self) -> int:
@@ -82,6 +88,26 @@ class _Tracker:
             self.best_f, self.best_z = f, z.copy()
         if self.progress is not None:
             self.progress(self.n, self.best_f, False)
+        return f
+
+    def batch(self, Z: np.ndarray) -> np.ndarray:
+        """Costs of the points ``Z`` (Q, dim) through ``objective_batch``, within the budgets:
+        when fewer evaluations remain than points, the first ones are evaluated (and the best
+        kept) before the budget is declared spent, as one at a time would."""
+        if self.n >= self.max_evals or time.perf_counter() - self.start > self.max_time_s:
+            raise _BudgetSpentError
+        Z = np.clip(np.atleast_2d(np.asarray(Z, dtype=float)), self.problem.lower,
+                    self.problem.upper)  # fmt: skip
+        room = self.max_evals - self.n
+        take = Z[:room]
+        f = np.asarray(self.problem.objective_batch(take), dtype=float).reshape(take.shape[0])
+        self.n += take.shape[0]
+        if f.size:
+            i = int(np.argmin(f))
+            if f[i] < self.best_f:
+                self.best_f, self.best_z = float(f[i]), take[i].copy()
+        if take.shape[0] < Z.shape[0]:
+            raise _BudgetSpentError
         return f
 
 
@@ -196,6 +222,18 @@ def _nlopt_result_name(code: int) -> str:
     return names.get(code, str(code))
 
 
+def _de_seed(seed: int) -> dict:
+    """The seed keyword of ``differential_evolution``: ``rng=`` (SciPy >= 1.15), else
+    ``seed=`` (a Generator is accepted by both)."""
+    import inspect
+
+    from scipy import optimize
+
+    params = inspect.signature(optimize.differential_evolution).parameters
+    key = "rng" if "rng" in params else "seed"
+    return {key: np.random.default_rng(seed)}
+
+
 def _run_scipy(algo, stage, problem, tr, z0, seed) -> tuple[str, str]:
     from scipy import optimize
 
@@ -203,16 +241,27 @@ def _run_scipy(algo, stage, problem, tr, z0, seed) -> tuple[str, str]:
     if algo == "scipy.differential_evolution":
         pop = stage.population or 15
         maxiter = max(1, stage.max_evaluations // (pop * problem.dim) - 1)
+        kw = {}
+        if problem.objective_batch is not None:
+            # a whole generation per call (SciPy >= 1.9; implies updating="deferred"); the
+            # function gets x of shape (dim, S) and returns S costs
+            kw = {"vectorized": True, "updating": "deferred"}
+
+            def func(x: np.ndarray) -> np.ndarray:
+                return tr.batch(np.asarray(x).T) if np.ndim(x) == 2 else tr(x)
+        else:
+            func = tr
         res = optimize.differential_evolution(
-            tr,
+            func,
             bounds,
             popsize=pop,
             maxiter=maxiter,
             tol=stage.ftol_rel,
             polish=False,
-            rng=np.random.default_rng(seed),
             x0=z0,
             init="sobol" if problem.dim > 1 else "latinhypercube",
+            **_de_seed(seed),
+            **kw,
         )
         return ("converged" if res.success else "budget"), str(res.message)
     method = algo.split(".", 2)[2]

@@ -87,6 +87,46 @@ class CostTerm:
     def check_design(self, dm: DesignModel, ss: StateSpace, network: Network) -> None:
         """Raise InputError if this term cannot be evaluated for ``network`` (e.g. feedthrough)."""
 
+    def values_batch(self, dm: DesignModel, network: Network, values: np.ndarray) -> np.ndarray:
+        """:meth:`value` of a batch of element values (Q, p) for terms that need no state
+        space (the frequency-domain terms override it with one vectorised evaluation)."""
+        return np.array([self.value(dm, None, network, v) for v in np.atleast_2d(values)])
+
+
+def admittance_batch(network: Network, s: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``Y(s)`` (Ns/m) of a batch of element values: (Q, p) values, (n_f,) s -> (Q, n_f).
+
+    :meth:`lmopt.networks.Network.admittance` with every element value a column: the same
+    operations on (Q, n_f) arrays, row q equal to ``network.admittance(s, values[q])``.
+    """
+    s = np.asarray(s, dtype=complex)
+    V = np.atleast_2d(np.asarray(values, dtype=float))
+    if network.fixed is not None:
+        return np.broadcast_to(network.fixed(s), (V.shape[0], s.size)).copy()
+    if V.shape[1] != len(network.elements):
+        raise ValueError(
+            f"network {network.name} takes {len(network.elements)} element values, got {V.shape[1]}"
+        )
+    index = {e.name: i for i, e in enumerate(network.elements)}
+    shape = (V.shape[0], s.size)
+
+    def ev(node) -> np.ndarray:
+        if node.op == "element":
+            i = index[node.name]
+            kind, v = network.elements[i].kind, V[:, i, None]
+            if kind == "spring":
+                return v / s[None]
+            if kind == "damper":
+                return np.broadcast_to(v.astype(complex), shape)
+            return v * s[None]
+        parts = [ev(c) for c in node.children]
+        if node.op == "parallel":
+            return sum(parts[1:], parts[0])
+        return 1.0 / sum((1.0 / p for p in parts[1:]), 1.0 / parts[0])
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.ascontiguousarray(np.broadcast_to(ev(network.tree), shape))
+
 
 def log_trapezoid_weights(f: np.ndarray) -> np.ndarray:
     """Weights ``w`` with ``sum(w * g(f)) ~ integral g df``: the trapezoidal rule in ln f
@@ -242,6 +282,32 @@ class FrequencyEngine:
                 H[:, j] += g if self.inputs is None else np.einsum("m,fmk->fk", g, self.inputs)
         return H
 
+    def transfer_batch(self, network: Network, values: np.ndarray) -> np.ndarray:
+        """H frequency-major, (n_f, n_outputs, n_inputs, Q), for a batch of element values
+        (Q, p): the diagonal form of the fast path
+        (:meth:`lmopt.fastfreq.FrequencyPrecompute.transfer_batch`), or :meth:`transfer`
+        per candidate where there is no fast path."""
+        V = np.atleast_2d(np.asarray(values, dtype=float))
+        if self.method != "direct" and self._fast is None and not self.fallback:
+            try:
+                self._build()
+            except (ValueError, np.linalg.LinAlgError) as exc:
+                self.fallback = f"direct solve used: {exc}"
+        if self._fast is None:
+            return np.stack([self.transfer(network, v) for v in V], axis=-1)
+        Haux = self._fast._transfer_fq(admittance_batch(network, self.s, V))
+        nq = V.shape[0]
+        trivial = all(parts == [j] and g is None for j, (parts, g) in enumerate(self._plan))
+        if trivial:
+            return Haux
+        H = np.empty((self.s.size, len(self.outputs), Haux.shape[2], nq), dtype=complex)
+        for j, (parts, g) in enumerate(self._plan):
+            H[:, j] = Haux[:, parts].sum(axis=1) if parts else 0.0
+            if g is not None:
+                gin = g if self.inputs is None else np.einsum("m,fmk->fk", g, self.inputs)
+                H[:, j] += np.asarray(gin)[..., None]
+        return H
+
 
 class PsdRmsCost(CostTerm):
     """RMS over a band for inputs given by one-sided PSDs (see module docstring)."""
@@ -287,6 +353,11 @@ class PsdRmsCost(CostTerm):
         H = self.response(dm, network, values)
         power = np.einsum("foi,if->f", np.abs(H) ** 2, self.S)
         return float(np.sqrt(max(power @ self.weights, 0.0)))
+
+    def values_batch(self, dm, network, values) -> np.ndarray:
+        H = self.engine.transfer_batch(network, values)  # (n_f, o, i, Q)
+        power = np.einsum("foiq,if->qf", H.real**2 + H.imag**2, self.S)
+        return np.sqrt(np.maximum(power @ self.weights, 0.0))
 
 
 class TimeCost(CostTerm):
@@ -457,6 +528,17 @@ class TrackRmsCost(CostTerm):
     def value(self, dm, ss, network, values) -> float:
         return float(np.sqrt(np.sum(self.mean_squares(dm, network, values))))
 
+    def mean_squares_batch(self, dm, network, values) -> np.ndarray:
+        """:meth:`mean_squares` of a batch of element values (Q, p): (Q, n_outputs)."""
+        V = np.atleast_2d(np.asarray(values, dtype=float))
+        if self.geometry is not None:
+            return np.array([self.mean_squares(dm, network, v) for v in V])
+        H = self.engine.transfer_batch(network, V)[:, :, 0]  # (n_f, o, Q)
+        return np.maximum(np.einsum("foq,f->qo", H.real**2 + H.imag**2, self.weights), 0.0)
+
+    def values_batch(self, dm, network, values) -> np.ndarray:
+        return np.sqrt(np.sum(self.mean_squares_batch(dm, network, values), axis=1))
+
     def track_signals(self) -> tuple[np.ndarray, np.ndarray]:
         """Times (s) and the model inputs (len(t), m) replayed from the geometry file."""
         x, y = self.geometry
@@ -499,6 +581,9 @@ class TrackWearCost(TrackRmsCost):
     def value(self, dm, ss, network, values) -> float:
         return float(self.coefficients @ self.mean_squares(dm, network, values))
 
+    def values_batch(self, dm, network, values) -> np.ndarray:
+        return self.mean_squares_batch(dm, network, values) @ self.coefficients
+
 
 @dataclass(frozen=True)
 class WeightedCost:
@@ -530,3 +615,10 @@ class WeightedCost:
     def check_design(self, dm: DesignModel, ss: StateSpace, network: Network) -> None:
         for t in self.terms:
             t.check_design(dm, ss, network)
+
+    def values_batch(self, dm: DesignModel, network: Network, values: np.ndarray) -> np.ndarray:
+        """:meth:`value` of a batch of element values (Q, p), for terms without a state space."""
+        return sum(
+            w * t.values_batch(dm, network, values)
+            for w, t in zip(self.weights, self.terms, strict=True)
+        )

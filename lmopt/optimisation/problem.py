@@ -100,11 +100,9 @@ class DesignEvaluator:
             poles, margin, zeta = self._poles(adm, ss)
         except (np.linalg.LinAlgError, ValueError) as exc:
             return Evaluation(PENALTY * 10, False, -np.inf, 0.0, np.array([]), f"failed: {exc}")
-        st = self.stability
-        violation = max(st.min_decay_rate - margin, 0.0) + max(st.min_damping_ratio - zeta, 0.0)
-        if margin < st.min_decay_rate or zeta < st.min_damping_ratio or not np.isfinite(margin):
-            pen = PENALTY * (1.0 + min(violation, 1e6)) if np.isfinite(violation) else PENALTY * 10
-            return Evaluation(pen, False, margin, zeta, poles, "unstable")
+        unstable = self._unstable(poles, margin, zeta)
+        if unstable is not None:
+            return unstable
         try:
             cvals = {
                 t.name: float(t.value(self.dm, ss, self.network, values))
@@ -113,6 +111,108 @@ class DesignEvaluator:
             value = float(self.cost.value(self.dm, ss, self.network, values))
         except (np.linalg.LinAlgError, ValueError) as exc:
             return Evaluation(PENALTY * 10, False, margin, zeta, poles, f"failed: {exc}")
+        return self._finish(value, cvals, poles, margin, zeta)
+
+    def _unstable(self, poles: np.ndarray, margin: float, zeta: float) -> Evaluation | None:
+        """The penalised evaluation of a design that misses the stability requirement."""
+        st = self.stability
+        violation = max(st.min_decay_rate - margin, 0.0) + max(st.min_damping_ratio - zeta, 0.0)
+        if margin < st.min_decay_rate or zeta < st.min_damping_ratio or not np.isfinite(margin):
+            pen = PENALTY * (1.0 + min(violation, 1e6)) if np.isfinite(violation) else PENALTY * 10
+            return Evaluation(pen, False, margin, zeta, poles, "unstable")
+        return None
+
+    def evaluate_batch(self, values: np.ndarray) -> list[Evaluation]:
+        """:meth:`evaluate` of a batch of element values (Q, p), vectorised across the batch.
+
+        Stability by :meth:`lmopt.faststab.StabilityPrecompute.analyse_batch` (or stacked
+        dense eigenvalues), the frequency-domain cost and constraint terms by one diagonal-form
+        evaluation of the whole batch (:meth:`lmopt.costs.CostTerm.values_batch`). Terms that
+        need a state space (h2, time) keep the one-candidate path. Equal to :meth:`evaluate`
+        of each row to rounding.
+        """
+        V = np.atleast_2d(np.asarray(values, dtype=float))
+        if self.needs_state_space or V.shape[0] == 0:
+            return [self.evaluate(v) for v in V]
+        out: list[Evaluation | None] = [None] * V.shape[0]
+        adms: dict[int, object] = {}
+        for q, v in enumerate(V):
+            try:
+                adms[q] = self.network.rational(v)
+            except (np.linalg.LinAlgError, ValueError):
+                out[q] = self.evaluate(v)  # the same failure, reported the same way
+        idx = list(adms)
+        try:
+            stab = self._poles_batch([adms[q] for q in idx])
+        except (np.linalg.LinAlgError, ValueError):
+            return [o if o is not None else self.evaluate(V[q]) for q, o in enumerate(out)]
+        stable = []
+        for q, (poles, margin, zeta) in zip(idx, stab, strict=True):
+            unstable = self._unstable(poles, margin, zeta)
+            if unstable is not None:
+                out[q] = unstable
+            else:
+                stable.append((q, poles, margin, zeta))
+        if stable:
+            Vs = V[[q for q, *_ in stable]]
+            try:
+                cv = {
+                    t.name: t.values_batch(self.dm, self.network, Vs) for t, _ in self.constraints
+                }
+                costs = self.cost.values_batch(self.dm, self.network, Vs)
+            except (np.linalg.LinAlgError, ValueError):
+                for q, *_ in stable:
+                    out[q] = self.evaluate(V[q])
+                return out  # type: ignore[return-value]
+            for j, (q, poles, margin, zeta) in enumerate(stable):
+                cvals = {name: float(vals[j]) for name, vals in cv.items()}
+                out[q] = self._finish(float(costs[j]), cvals, poles, margin, zeta)
+        return out  # type: ignore[return-value]
+
+    def _poles_batch(self, adms: list) -> list[tuple[np.ndarray, float, float]]:
+        """:meth:`_poles` (without a state space) of many admittances at once."""
+        if self.fast_stability is not None:
+            reps = self.fast_stability.analyse_batch(adms, 0.0, "auto")
+            res = []
+            for rep in reps:
+                p = complex(rep.pole)
+                zeta = -p.real / abs(p) if abs(p) > 0 else 0.0
+                res.append((np.array([p, p.conjugate()]), -p.real, zeta))
+            return res
+        dm = self.dm
+        mats = [
+            assemble(
+                dm.M, dm.C, dm.K, dm.B, dm.location, adm, dm.outputs,
+                input_columns=dm.input_columns,
+            ).A
+            for adm in adms
+        ]  # fmt: skip
+        res: list[tuple[np.ndarray, float, float] | None] = [None] * len(mats)
+        by_size: dict[int, list[int]] = {}
+        for i, A in enumerate(mats):
+            by_size.setdefault(A.shape[0], []).append(i)
+        for size, members in by_size.items():
+            ev = (
+                np.linalg.eigvals(np.stack([mats[i] for i in members]))
+                if size
+                else np.zeros((len(members), 0), dtype=complex)
+            )
+            for j, i in enumerate(members):
+                lam = ev[j]
+                poles = lam[np.lexsort((lam.imag, lam.real))]  # as StateSpace.poles
+                _, zeta = least_damped(poles)
+                res[i] = (poles, stability_margin(poles), zeta)
+        return res  # type: ignore[return-value]
+
+    def _finish(
+        self,
+        value: float,
+        cvals: dict[str, float],
+        poles: np.ndarray,
+        margin: float,
+        zeta: float,
+    ) -> Evaluation:
+        """The evaluation of a stable design from its cost and constraint values."""
         if not np.isfinite(value) or not all(np.isfinite(v) for v in cvals.values()):
             return Evaluation(PENALTY * 10, False, margin, zeta, poles, "non-finite cost")
         excess = sum(max(cvals[t.name] / limit - 1.0, 0.0) for t, limit in self.constraints)
@@ -154,7 +254,20 @@ class OperatingPointsEvaluator:
             ev.check(values)
 
     def evaluate(self, values: np.ndarray) -> Evaluation:
-        outs = [(name, w, ev.evaluate(values)) for name, w, ev in self.points]
+        return self._combine([(name, w, ev.evaluate(values)) for name, w, ev in self.points])
+
+    def evaluate_batch(self, values: np.ndarray) -> list[Evaluation]:
+        """:meth:`evaluate` of a batch of element values (Q, p); see
+        :meth:`DesignEvaluator.evaluate_batch`."""
+        V = np.atleast_2d(np.asarray(values, dtype=float))
+        per_point = [(name, w, ev.evaluate_batch(V)) for name, w, ev in self.points]
+        return [
+            self._combine([(name, w, outs[q]) for name, w, outs in per_point])
+            for q in range(V.shape[0])
+        ]
+
+    def _combine(self, outs: list[tuple[str, float, Evaluation]]) -> Evaluation:
+        """One design's evaluation from its evaluations at every operating point."""
         worst = min(outs, key=lambda o: o[2].margin)[2]
         bad = [(name, o) for name, _, o in outs if not o.feasible]
         costs = {name: o.cost for name, _, o in outs}

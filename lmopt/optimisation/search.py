@@ -150,6 +150,15 @@ def search(
         hist_f.append(ev.feasible)
         return ev.cost
 
+    def objective_batch(Z: np.ndarray) -> np.ndarray:
+        # a generation of a population method at once (DesignEvaluator.evaluate_batch)
+        V = np.array([values_of(z) for z in np.atleast_2d(Z)])
+        evs = evaluator.evaluate_batch(V)
+        hist_v.extend(V)
+        hist_c.extend(e.cost for e in evs)
+        hist_f.extend(e.feasible for e in evs)
+        return np.array([e.cost for e in evs], dtype=float)
+
     stages: list[res.StageResult] = []
     if plan.free.size == 0:
         objective(np.zeros(0))
@@ -157,7 +166,7 @@ def search(
     else:
         lo = np.log10(plan.lower[plan.free])
         hi = np.log10(plan.upper[plan.free])
-        problem = SearchProblem(objective, lo, hi)
+        problem = SearchProblem(objective, lo, hi, objective_batch)
         z = np.clip(np.log10(plan.start[plan.free]), lo, hi)
         g = opt.global_stage
         loc = opt.local_stage

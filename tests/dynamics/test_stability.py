@@ -442,7 +442,7 @@ def test_random_systems_batch_equals_single(case):
 def test_flexible_vehicle_batch_equals_single():
     """A 200-DOF flexible carbody (line sum with weak modes cut, sketched residual above
     300 DOFs not reached): every design of every network in one batch."""
-    from lmopt.testmodels import flexible_vehicle
+    from lmopt.examples.testmodels import flexible_vehicle
 
     m = flexible_vehicle(183, 30.0)
     ref = CATALOGUE["L1"].rational({"k_y": m.k_primary, "c_s": 1e4})
@@ -456,7 +456,7 @@ def test_flexible_vehicle_batch_equals_single():
 def test_dense_batch_equals_dense():
     veh = build_vehicle(30.0, include_primary_lateral=False)
     M, C, K, U = veh.M0, veh.C0, veh.K0, veh.V_primary
-    from lmopt.faststab import dense_least_damped_batch
+    from lmopt.dynamics.stability import dense_least_damped_batch
 
     adms = [d for _, d in DESIGNS]
     for b, adm in zip(dense_least_damped_batch(M, C, K, U, adms, 0.5), adms, strict=True):

@@ -117,3 +117,83 @@ def test_stored_poles_are_all_physical_poles_even_with_fast_stability(monkeypatc
     ref = physical_poles(m.M, m.C, m.K, setup.location, net.rational(r.best_values))
     assert r.poles.size == ref.size > 2
     np.testing.assert_allclose(np.sort_complex(r.poles), np.sort_complex(ref), rtol=1e-9)
+
+
+def _random_values(net, rng, n: int, k_y: float | None = None) -> np.ndarray:
+    lo = np.log10([e.lower for e in net.elements])
+    hi = np.log10([e.upper for e in net.elements])
+    V = 10 ** rng.uniform(lo, hi, size=(n, lo.size))
+    if k_y is not None:
+        V[:, net.element_names.index("k_y")] = k_y
+    return V
+
+
+def _assert_same(a, b, label) -> None:
+    assert a.feasible == b.feasible and a.message == b.message, label
+    assert a.cost == pytest.approx(b.cost, rel=1e-11), label
+    assert a.margin == pytest.approx(b.margin, rel=1e-9, abs=1e-12), label
+    assert a.point_costs.keys() == b.point_costs.keys()
+    for k in b.point_costs:
+        assert a.point_costs[k] == pytest.approx(b.point_costs[k], rel=1e-11), label
+    for k in b.constraint_values:
+        assert a.constraint_values[k] == pytest.approx(b.constraint_values[k], rel=1e-11)
+
+
+def test_evaluate_batch_equals_evaluate_on_shipped_model():
+    """The vehicle config (two operating points, constraints, dense stability on 17 DOFs):
+    a batch of candidates, stable and unstable, equals one at a time, and the fast batch
+    equals the direct solve."""
+    fast, direct = _both("vehicle.yaml")
+    rng = np.random.default_rng(8)
+    n_feasible = n_infeasible = 0
+    for net in fast.networks:
+        ev, ed = make_evaluator(fast, net), make_evaluator(direct, net)
+        V = _random_values(net, rng, 6)
+        V[:3, net.element_names.index("k_y")] = 7.768e6
+        batch = ev.evaluate_batch(V)
+        for q, v in enumerate(V):
+            _assert_same(batch[q], ev.evaluate(v), (net.name, q))
+            ref = ed.evaluate(v)
+            assert batch[q].feasible == ref.feasible
+            assert batch[q].cost == pytest.approx(ref.cost, rel=1e-9)
+            n_feasible += ref.feasible
+            n_infeasible += not ref.feasible
+    assert n_feasible >= 6 and n_infeasible >= 1  # both branches exercised
+
+
+def test_evaluate_batch_with_fast_stability_on_a_flexible_vehicle():
+    """Fast certified stability in batches plus the diagonal-form cost (n = 57)."""
+    from lmopt.config import StabilityConfig
+    from lmopt.optimisation.costs import DesignModel, TrackRmsCost, WeightedCost
+    from lmopt.io.network_files import network_catalogue
+    from lmopt.optimisation.problem import DesignEvaluator
+    from lmopt.dynamics.stability import StabilityPrecompute
+    from lmopt.model.location import from_v
+    from lmopt.dynamics.statespace import Output
+    from lmopt.examples.testmodels import flexible_vehicle
+    from lmopt.railway.track import erri_b176
+
+    m = flexible_vehicle(40, 30.0)
+    loc = from_v(m.V)
+    w = np.zeros(m.n)
+    w[list(m.dof_names).index("carbody_y")] = 1.0
+    outs = (Output("a", "acceleration", weights=w), Output("d0", "device_deflection", device=0))
+    dm = DesignModel(m.M0, m.C0, m.K0, m.B, loc, outs, tuple(m.input_names))
+    kw = {"spectrum": lambda om: erri_b176(om, "low"), "f_hz": np.logspace(-1, 1.3, 200)}
+    term = TrackRmsCost(dm, [0], m.B, range(4), None, m.positions, m.speed, **kw)
+    defl = TrackRmsCost(dm, [1], m.B, range(4), None, m.positions, m.speed, **kw)
+    cost = WeightedCost((term,), (1.0,))
+    sp = StabilityPrecompute(m.M0, m.C0, m.K0, loc)
+    nets = network_catalogue([ROOT / "networks"])
+    rng = np.random.default_rng(4)
+    for net in nets.values():
+        ev = DesignEvaluator(
+            dm, net, cost, StabilityConfig(min_decay_rate=0.05), [(defl, 0.02)], sp
+        )
+        dense = DesignEvaluator(dm, net, cost, StabilityConfig(min_decay_rate=0.05), [(defl, 0.02)])
+        V = _random_values(net, rng, 5, m.k_primary)
+        for q, (a, v) in enumerate(zip(ev.evaluate_batch(V), V, strict=True)):
+            _assert_same(a, ev.evaluate(v), (net.name, q))
+            b = dense.evaluate(v)
+            assert a.feasible == b.feasible
+            assert a.margin == pytest.approx(b.margin, rel=1e-6, abs=1e-9)
