@@ -22,12 +22,26 @@ Paths, per candidate:
     eigenvalues of A.
 (iii) python-control: ``control.ss(A, B, C, D)`` and ``control.frequency_response``, poles
     by ``sys.poles()`` (skipped with an install hint if ``control`` is missing).
+(iv) modal peer, the strongest alternative: one dense eigendecomposition of the physical
+    state space per candidate, ``A = X diag(lam) X^-1``, the modal frequency response
+    ``H(jw) = C X diag(1 / (jw - lam)) X^-1 B + D`` on every frequency, and the poles from
+    the same eigenvalues.
+(v) lmopt in batches (``--batch`` candidates of one network per call): the diagonal form
+    of the frequency engine (:meth:`lmopt.fastfreq.FrequencyPrecompute.mean_square_batch`,
+    element values through :func:`lmopt.costs.admittance_batch`) and
+    :meth:`lmopt.faststab.StabilityPrecompute.analyse_batch` (``method="auto"``: dense
+    eigenvalues below the crossover state size, the certified fast path above it), one batch
+    per network L1..L6; per candidate = batch time / batch size.
 
-Every path's cost is compared in the same run (reference: the dense path). The last line
-is ``speedup_vs_dense=<x> speedup_vs_control=<y> max_rel_cost_err=<e>`` (per-candidate
-medians of the totals: frequency part plus stability; ``nan`` for a skipped column).
+Every path's cost is compared in the same run (reference: the dense path; for the batch
+candidates, which are too many for it, the modal peer of every candidate and the dense
+path on the first candidate of each batch; poles against dense eigenvalues, every one).
+The last line is ``speedup_vs_dense=<x> speedup_vs_control=<y> speedup_vs_modal=<z>
+max_rel_cost_err=<e>`` (per-candidate medians of the totals, frequency part plus
+stability, of the one-at-a-time path (i) for the first two and of the batches (v) against
+the modal peer for the third; ``nan`` for a skipped column).
 
-    python benchmarks/evaluate.py [--n-flex 183] [--n-freq 1000] [--candidates 5]
+    python benchmarks/evaluate.py [--n-flex 183] [--n-freq 1000] [--candidates 5] [--batch 64]
 """
 
 from __future__ import annotations
@@ -40,13 +54,14 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _common import random_candidates, set_blas_threads, trapezoid_weights
+from _common import RANGES, random_candidates, set_blas_threads, trapezoid_weights
 
 from lmopt.dynamics.frequency import FrequencyPrecompute, delay_mix
 from lmopt.dynamics.statespace import Output, assemble, physical_poles
 from lmopt.examples.testmodels import flexible_vehicle
 from lmopt.io.network_files import network_catalogue
 from lmopt.model.location import from_v
+from lmopt.optimisation.costs import admittance_batch
 from lmopt.railway.comfort import wd_weighting
 from lmopt.railway.track import erri_b176, temporal_psd
 
@@ -71,6 +86,8 @@ def main() -> None:
     ap.add_argument("--fast-repeats", type=int, default=20, help="timing repeats, fast path")
     ap.add_argument("--speed", type=float, default=30.0, help="m/s")
     ap.add_argument("--seed", type=int, default=2026)
+    ap.add_argument("--batch", type=int, default=64, help="candidates per batch (v)")
+    ap.add_argument("--batch-repeats", type=int, default=3, help="timing repeats per batch")
     ap.add_argument(
         "--blas-threads", type=int, default=1,
         help="BLAS threads (default 1; 0 leaves the environment alone): on a busy 2-core "
@@ -199,6 +216,68 @@ def main() -> None:
             sys_.poles()
             ctl_s.append(time.perf_counter() - t0)
 
+    # ---- (iv) modal peer: dense eigendecomposition of the physical state, modal FRF, poles
+    def modal_peer(net, values) -> tuple[float, complex, float, float]:
+        """Cost, least-damped pole, eigendecomposition time and FRF time of one candidate."""
+        t0 = time.perf_counter()
+        ss = assemble(model.M0, model.C0, model.K0, model.B, loc, net.rational(values), outputs)
+        lam, X = np.linalg.eig(ss.A)
+        R = np.linalg.solve(X, ss.B.astype(complex))  # X^-1 B, (N, 4)
+        CX = ss.C @ X
+        t_eig = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        Rd = delay @ R.T  # (n_f, N): the delayed inputs combined
+        G = 1.0 / (s[:, None] - lam[None, :])
+        H = (G * Rd) @ CX.T + delay @ ss.D.T  # (n_f, n_out)
+        J = cost_from(H, weight)
+        t_frf = time.perf_counter() - t0
+        p = lam[int(np.argmax(lam.real))]
+        return J, complex(p.real, abs(p.imag)), t_eig, t_frf
+
+    peer_f, peer_s, peer_cost = [], [], []
+    for net, values in cands:
+        J, _p, te, tfr = modal_peer(net, values)
+        peer_cost.append(J)
+        peer_f.append(tfr)
+        peer_s.append(te)
+
+    # ---- (v) lmopt in batches: one batch of --batch candidates per network
+    rng = np.random.default_rng(args.seed + 1)
+    bat_f, bat_s, bat_methods = [], [], []
+    bat_cost_err, bat_pole_err, bat_dense_err = [], [], []
+    for name in ("L1", "L2", "L3", "L4", "L5", "L6"):
+        net = nets[name]
+        V = np.array([[10 ** rng.uniform(*RANGES[e.name]) for e in net.elements]
+                      for _ in range(args.batch)])  # fmt: skip
+        tf, ts = [], []
+        for _ in range(args.batch_repeats):
+            t0 = time.perf_counter()
+            Yb = admittance_batch(net, s, V)
+            Jb = np.sqrt(fp.mean_square_batch(Yb, ones, weight, None))
+            tf.append(time.perf_counter() - t0)
+            if stab_pre is not None:
+                t0 = time.perf_counter()
+                adms = [net.rational(v) for v in V]
+                reps = stab_pre.analyse_batch(adms, 0.0, "auto")
+                ts.append(time.perf_counter() - t0)
+        bat_f.append(statistics.median(tf) / args.batch)
+        bat_s.append(statistics.median(ts) / args.batch if ts else float("nan"))
+        bat_methods += [rp.method for rp in reps] if stab_pre is not None else []
+        for q, v in enumerate(V):
+            Jp, _pp, _, _ = modal_peer(net, v)
+            bat_cost_err.append(abs(Jb[q] - Jp) / Jp)
+            if stab_pre is not None:
+                pp = physical_poles(model.M0, model.C0, model.K0, loc, net.rational(v))
+                p_ref = pp[np.argmax(pp.real)]
+                p_ref = complex(p_ref.real, abs(p_ref.imag))
+                pb = complex(reps[q].pole)
+                bat_pole_err.append(abs(complex(pb.real, abs(pb.imag)) - p_ref) / abs(p_ref))
+        # the first candidate of each batch against the dense path (eq. 31, solve per f)
+        ss = assemble(model.M0, model.C0, model.K0, model.B, loc, net.rational(V[0]), outputs,
+                      realisation="paper")  # fmt: skip
+        Jd = cost_from(np.einsum("foi,fi->fo", ss.frequency_response(s), delay), weight)
+        bat_dense_err.append(abs(Jb[0] - Jd) / Jd)
+
     # ---- report
     fast_tot = [a + b for a, b in zip(fast_f, fast_s, strict=True)]
     dense_tot = [a + b for a, b in zip(dense_f, dense_s, strict=True)]
@@ -218,6 +297,10 @@ def main() -> None:
             dense_tot)]  # fmt: skip
     if control is not None:
         rows.append(("(iii) python-control", ctl_f, ctl_s, ctl_tot))
+    peer_tot = [a + b for a, b in zip(peer_f, peer_s, strict=True)]
+    rows.append(("(iv) modal peer", peer_f, peer_s, peer_tot))
+    bat_tot = [a + b for a, b in zip(bat_f, bat_s, strict=True)]
+    rows.append((f"(v) lmopt batches of {args.batch}", bat_f, bat_s, bat_tot))
     for name, ff, st, tt in rows:
         print(
             f"| {name} | {median_ms(ff):.3f} | {median_ms(st):.3f} | {median_ms(tt):.3f} | "
@@ -246,6 +329,24 @@ def main() -> None:
         f"least damped physical pole, fast vs dense eigenvalues: max relative error "
         f"{max(pole_errs):.1e} (target 1e-6)"
     )
+    errs_peer = [abs(a - b) / b for a, b in zip(peer_cost, dense_cost, strict=True)]
+    print(f"modal peer cost vs dense: max relative error {max(errs_peer):.1e}")
+    n_b = len(bat_cost_err)
+    print(
+        f"batches: {n_b} candidates, stability methods {sorted(set(bat_methods))}; cost vs "
+        f"the modal peer max rel err {max(bat_cost_err):.1e}, first of each batch vs dense "
+        f"{max(bat_dense_err):.1e}; pole vs dense eigenvalues max rel err "
+        + (f"{max(bat_pole_err):.1e}" if bat_pole_err else "nan")
+    )
+    med_bat = median_ms(bat_tot)
+    sp_modal = median_ms(peer_tot) / med_bat
+    print(
+        f"batches of {args.batch}: {1e3 * med_bat:.1f} us per candidate (frequency part "
+        f"{1e3 * median_ms(bat_f):.1f} us, stability {1e3 * median_ms(bat_s):.1f} us); modal "
+        f"peer {median_ms(peer_tot):.3f} ms (eig {median_ms(peer_s):.3f}, FRF "
+        f"{median_ms(peer_f):.3f}): {sp_modal:.1f}x"
+    )
+    errs += bat_cost_err + bat_dense_err
     sp_dense = median_ms(dense_tot) / med_fast
     sp_ctl = median_ms(ctl_tot) / med_fast if control is not None else float("nan")
     print(
@@ -261,7 +362,7 @@ def main() -> None:
         f"; load average {os.getloadavg()[0]:.1f} (shared machine)"
     )
     print(f"speedup_vs_dense={sp_dense:.1f} speedup_vs_control={sp_ctl:.1f} "
-          f"max_rel_cost_err={max(errs):.2e}")  # fmt: skip
+          f"speedup_vs_modal={sp_modal:.1f} max_rel_cost_err={max(errs):.2e}")  # fmt: skip
 
 
 if __name__ == "__main__":

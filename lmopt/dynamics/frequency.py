@@ -537,6 +537,7 @@ class FrequencyPrecompute:
         self._lu_sigma = None  # n x n, only needed while precomputing
         self._eye_r = np.eye(self.r)
         self._diag: DiagonalForm | None = None
+        self._workspace: dict[str, np.ndarray] = {}
         self.precompute_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ set-up
@@ -1067,7 +1068,7 @@ class FrequencyPrecompute:
         if Yb.ndim == 1:
             Yb = Yb[None]
         nq = Yb.shape[0]
-        YT = np.broadcast_to(Yb, (nq, self.n_f)).T  # (n_f, Q)
+        YT = np.ascontiguousarray(np.broadcast_to(Yb, (nq, self.n_f)).T)  # (n_f, Q)
         dg = self.diagonal_form()
         dl = self.s[:, None] * (YT - self.Y_ref_poly[:, None])  # (n_f, Q)
         r, m, ne = self.r, self.m, self.n_e
@@ -1077,8 +1078,13 @@ class FrequencyPrecompute:
             Zd = np.empty((self.n_f, r, m, nq), dtype=complex) if need_z else None
             HE = np.empty((self.n_f, ne, m, nq), dtype=complex)
         if ok.size:
-            dlo = dl[ok]
-            w = np.reciprocal(1.0 + dlo[:, None, :] * dg.lam[:, :, None])  # (k, r, Q)
+            dlo = dl if ok.size == self.n_f else dl[ok]
+            # w = 1 / (1 + delta lam), (k, r, Q), in place in a kept work array (a fresh
+            # multi-MB temporary per call costs more in page faults than the arithmetic)
+            w = self._work("w", (ok.size, r, nq))
+            np.multiply(dlo[:, None, :], dg.lam[:, :, None], out=w)
+            w += 1.0
+            np.reciprocal(w, out=w)
             full = ok.size == self.n_f  # no frequency on the solve: no scatter
             if ne:
                 X = dg.kernel_e @ w  # (k, n_e m, Q)
@@ -1112,6 +1118,13 @@ class FrequencyPrecompute:
             else:
                 H[:, j] = (self.s[:, None] * YT)[:, None, :] * Zd[:, p.row]
         return H
+
+    def _work(self, key: str, shape: tuple[int, ...]) -> np.ndarray:
+        """A complex work array of ``shape`` kept between calls (temporaries only)."""
+        buf = self._workspace.get(key)
+        if buf is None or buf.shape != shape:
+            buf = self._workspace[key] = np.empty(shape, dtype=complex)
+        return buf
 
     def mean_square_batch(
         self,
