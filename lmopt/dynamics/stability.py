@@ -128,6 +128,7 @@ from lmopt.dynamics.statespace import _assemble_physical, physical_poles
 from lmopt.model.location import LocationMatrix
 
 __all__ = [
+    "BATCH_DENSE_BELOW",
     "StabilityPrecompute",
     "StabilityReport",
     "dense_least_damped",
@@ -135,6 +136,14 @@ __all__ = [
     "least_damped_pole",
 ]
 
+
+BATCH_DENSE_BELOW = 96
+"""Physical state size up to which :meth:`StabilityPrecompute.analyse_batch` with
+``method="auto"`` uses dense eigenvalues: the measured crossover in batches
+(``python benchmarks/crossover.py``: dense cheaper up to 88 states, the fast path from
+100 states on; see benchmarks/README.md). One at a time the crossover is higher
+(``auto_dense_below``, 150), since batching removes more of the fast path's Python
+overhead than of the dense one's."""
 
 # ---------------------------------------------------------------------------
 # Results and the dense reference
@@ -519,6 +528,8 @@ class StabilityPrecompute:
         Budget of evaluations of ``f`` for one argument-principle count.
     auto_dense_below:
         With ``method="auto"``, physical state sizes up to this use dense eigenvalues.
+    auto_dense_below_batch:
+        The same for :meth:`analyse_batch` (default :data:`BATCH_DENSE_BELOW`).
     grid_density:
         Initial samples per unit of ``u = asinh(omega / omega_lo)`` on the certifying line
         (adaptive bisection refines from there; the acceptance tests do not depend on it).
@@ -572,6 +583,7 @@ class StabilityPrecompute:
         residual_tol: float = 1e-6,
         max_evaluations: int = 20000,
         auto_dense_below: int = 150,
+        auto_dense_below_batch: int = BATCH_DENSE_BELOW,
         grid_density: float = 1.5,
         sketch_rows: int = 16,
         sketch_above: int = 300,
@@ -590,6 +602,7 @@ class StabilityPrecompute:
         self.residual_tol = float(residual_tol)
         self.max_evaluations = int(max_evaluations)
         self.auto_dense_below = int(auto_dense_below)
+        self.auto_dense_below_batch = int(auto_dense_below_batch)
         self.grid_density = float(grid_density)
         self.series_above = int(series_above)
         self.shared_modes = False
@@ -1615,7 +1628,8 @@ class StabilityPrecompute:
         admittances:
             The candidate devices ``Y(s)``, Ns/m.
         margin, method:
-            As for :meth:`analyse`.
+            As for :meth:`analyse`, except that ``"auto"`` switches at
+            :attr:`auto_dense_below_batch` states (the crossover in batches).
 
         Returns
         -------
@@ -1630,8 +1644,8 @@ class StabilityPrecompute:
         for i, adm in enumerate(adms):
             m = method
             if m == "auto":
-                small = 2 * self.n + self.r * adm.split().n_states <= self.auto_dense_below
-                m = "dense" if small else "fast"
+                n_states = 2 * self.n + self.r * adm.split().n_states
+                m = "dense" if n_states <= self.auto_dense_below_batch else "fast"
             (dense if m == "dense" else fast).append(i)
         for i, rep in zip(dense, dense_least_damped_batch(
             self.M, self.C, self.K, self.U, [adms[i] for i in dense], margin

@@ -463,3 +463,27 @@ def test_dense_batch_equals_dense():
         one = dense_least_damped(M, C, K, U, adm, 0.5)
         assert b.method == "dense" and b.stable == one.stable
         assert abs(b.pole - one.pole) <= 1e-13 * abs(one.pole)
+
+
+@pytest.mark.parametrize(("n_flex", "expect"), [(23, "dense"), (33, "fast")])
+def test_batch_engine_choice_at_the_crossover(n_flex, expect):
+    """analyse_batch(method="auto") on either side of the measured crossover (BATCH_DENSE_BELOW
+    states; benchmarks/crossover.py): n = 40 (80-88 states) dense, n = 50 (100-108) fast;
+    both answers equal dense eigenvalues."""
+    from lmopt.faststab import BATCH_DENSE_BELOW
+    from lmopt.testmodels import flexible_vehicle
+
+    m = flexible_vehicle(n_flex, 30.0)
+    ref = CATALOGUE["L1"].rational({"k_y": m.k_primary, "c_s": 1e4})
+    pre = StabilityPrecompute(m.M0, m.C0, m.K0, m.V, ref)
+    adms = [d for _, d in DESIGNS[::3]]
+    sizes = [2 * m.n + m.r * a.split().n_states for a in adms]
+    assert (
+        (max(sizes) <= BATCH_DENSE_BELOW) if expect == "dense" else (min(sizes) > BATCH_DENSE_BELOW)
+    )
+    reps = pre.analyse_batch(adms, 0.0, "auto")
+    assert {r.method for r in reps} == {expect}
+    for rep, adm in zip(reps, adms, strict=True):
+        p = _dense(m.M0, m.C0, m.K0, m.V, adm)
+        p = p[np.argmax(p.real)]
+        assert abs(rep.pole - complex(p.real, abs(p.imag))) <= 1e-6 * abs(p)
