@@ -25,7 +25,6 @@ import time
 
 import numpy as np
 from _common import RANGES, ROOT, set_blas_threads
-
 from lmopt.driver import network_catalogue
 from lmopt.faststab import StabilityPrecompute, dense_least_damped_batch
 from lmopt.testmodels import flexible_vehicle

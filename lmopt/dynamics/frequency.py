@@ -131,6 +131,7 @@ __all__ = [
     "METHODS",
     "DiagonalForm",
     "FrequencyPrecompute",
+    "ModalBasis",
     "delay_mix",
     "delayed_input",
     "reference_polynomial",
@@ -252,6 +253,79 @@ class _OutputPlan:
 
 
 @dataclass(frozen=True)
+class ModalBasis:
+    """The eigendecomposition of a reference system's balanced shift-invert matrix.
+
+    Independent of the outputs, inputs and frequency grid of a precompute, so that several
+    :class:`FrequencyPrecompute` of one model (one operating point: cost, constraint and
+    report terms) and :class:`lmopt.faststab.StabilityPrecompute` (:meth:`modes`) share one
+    ``O(n^3)`` step. ``sigma`` the real shift (rad/s), ``lu_sigma`` the equilibrated LU of
+    ``D_ref(sigma)``, ``T`` (N,) the balancing scale, ``mu`` (N,) and ``V`` (N, N) the
+    eigenvalues and eigenvectors of the balanced ``S``, ``lu_v`` the real LU of its real
+    storage, ``pair`` the first index of each conjugate pair, ``cond_modal`` the condition
+    estimate; ``n`` and ``reference`` ``(b_inf, d, k0)`` identify the model it belongs to.
+    """
+
+    n: int
+    reference: tuple[float, float, float]
+    sigma: float
+    lu_sigma: tuple
+    T: np.ndarray
+    mu: np.ndarray
+    V: np.ndarray
+    lu_v: tuple
+    pair: np.ndarray
+    cond_modal: float
+
+    @classmethod
+    def compute(
+        cls,
+        M: np.ndarray,
+        C: np.ndarray,
+        K: np.ndarray,
+        U: np.ndarray,
+        s: np.ndarray,
+        Y_ref: Admittance | AdmittanceSplit | Sequence[float] | None = None,
+    ) -> ModalBasis | None:
+        """The basis of one model and reference, its shift chosen for the grid ``s`` (rad/s;
+        e.g. every grid of an operating point together); None when the modal form is not
+        usable (then each precompute decides on its own)."""
+        n = np.asarray(M).shape[0]
+        try:
+            fp = FrequencyPrecompute(
+                M, C, K, U, [], s, B=np.zeros((n, 1)), Y_ref=Y_ref, method="modal",
+                n_check=0, max_border=0, keep_basis=True,
+            )  # fmt: skip
+        except (ValueError, np.linalg.LinAlgError):
+            return None
+        return fp.basis
+
+    def fits(self, n: int, reference: tuple[float, float, float], s: np.ndarray) -> bool:
+        """Same model size and reference, and no grid point at the shift."""
+        return (
+            n == self.n
+            and tuple(reference) == tuple(self.reference)
+            and not np.any(s == self.sigma)
+        )
+
+    def modes(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """``(lambda, Vx, R)`` with ``D_ref(s)^-1 U = Vx diag(1 / (s - lambda)) R`` (the
+        ``modes=`` of :class:`lmopt.faststab.StabilityPrecompute`); None with an infinite
+        eigenvalue (``mu = 0``)."""
+        mu, V, n = self.mu, self.V, self.n
+        if not np.all(mu != 0):
+            return None
+        lu, row, col = self.lu_sigma
+        x = col[:, None] * sla.lu_solve(lu, row[:, None] * np.asarray(U, float), check_finite=False)
+        z = np.vstack([x, self.sigma * x]) / self.T[:, None]
+        Yr = sla.lu_solve(self.lu_v, z, check_finite=False).astype(complex)
+        a, b = Yr[self.pair].copy(), Yr[self.pair + 1].copy()
+        Yr[self.pair] = 0.5 * (a - 1j * b)
+        Yr[self.pair + 1] = 0.5 * (a + 1j * b)
+        return self.sigma - 1.0 / mu, self.T[:n, None] * V[:n], Yr / mu[:, None]
+
+
+@dataclass(frozen=True)
 class DiagonalForm:
     """``G_UU(s_f) = Q diag(lam) Q^-1`` per frequency, for batches of candidates.
 
@@ -370,6 +444,15 @@ class FrequencyPrecompute:
         N x r), so that :class:`lmopt.dynamics.stability.StabilityPrecompute` can reuse this one
         eigendecomposition (``modes=``) instead of its own (n x N complex: 128 MB at n =
         2000). None for the Schur and direct methods.
+    keep_basis:
+        Keep the eigendecomposition itself as :attr:`basis` (a :class:`ModalBasis`, about
+        ``N^2`` complex numbers: 256 MB at n = 2000) for further precomputes of the same model
+        and reference (other outputs, inputs or grids).
+    basis:
+        A :class:`ModalBasis` of the same model and reference (e.g. another precompute's
+        :attr:`basis`): its shift and eigendecomposition are used instead of computing them
+        (the O(n^3) step); the blocks are then checked like the precompute's own and, in
+        ``"auto"``, a failed check falls back to this precompute's own computation.
 
     Attributes
     ----------
@@ -377,6 +460,8 @@ class FrequencyPrecompute:
         The method actually used.
     fallback_reason:
         Why ``"auto"`` left the modal form (empty if it did not).
+    shared_basis:
+        Whether the blocks came from a given :class:`ModalBasis`.
     cond_modal:
         Estimated condition number of the modal matrix (nan if not computed).
     check_error:
@@ -416,9 +501,14 @@ class FrequencyPrecompute:
         border_tol: float = 1e-2,
         max_border: int = 12,
         keep_modes: bool = False,
+        keep_basis: bool = False,
+        basis: ModalBasis | None = None,
     ) -> None:
         t0 = time.perf_counter()
         self._keep_modes = bool(keep_modes)
+        self._keep_basis = bool(keep_basis)
+        self.basis: ModalBasis | None = None
+        self.shared_basis = False
         self.modes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         if method not in METHODS:
             raise ValueError(f"method {method!r} is not one of {METHODS}")
@@ -489,7 +579,31 @@ class FrequencyPrecompute:
         self._border: _Border | None = None
         reasons: list[str] = []
         blocks = None
-        if method != "direct":
+        use_basis = (
+            basis is not None
+            and method in ("auto", "modal")
+            and basis.fits(n, (self.b_inf, self.d, self.k0), self.s)
+        )
+        if method != "direct" and use_basis:
+            # the shared eigendecomposition (ModalBasis); a failed check makes this term
+            # compute its own shift-invert matrix and fall back exactly as without it
+            self._lu_sigma, self.sigma = basis.lu_sigma, basis.sigma
+            blocks, why = self._modal(None, basis.T, basis)
+            if blocks is None:
+                reasons.append(f"shared basis: {why}")
+            elif n_check > 0:
+                err = self._check(blocks, n_check)
+                if not err <= check_tol:
+                    reasons.append(f"shared basis: check error {err:.2e} > {check_tol:.1e}")
+                    blocks = None
+            if blocks is not None:
+                self.method = "modal"
+                self.shared_basis = True
+            else:
+                self._border = None
+                self.modes = None
+                self.basis = None
+        if method != "direct" and blocks is None:
             S, T = self._shift_invert()
             if S is None:
                 if method != "auto":
@@ -516,6 +630,7 @@ class FrequencyPrecompute:
                     # conditioning of the problem itself; recorded, never a reason to fall back
                     self._border = None  # drop a rejected modal attempt's bordered part
                     self.modes = None
+                    self.basis = None
                     blocks = self._schur(S, T)
                     self.method = "schur"
                     if n_check > 0:
@@ -696,25 +811,47 @@ class FrequencyPrecompute:
         self._mu_blocks = mu[keep]
 
     # ------------------------------------------------------------------ methods
-    def _modal(self, S: np.ndarray, T: np.ndarray) -> tuple[_Blocks | None, str]:
+    def _modal(
+        self, S: np.ndarray | None, T: np.ndarray, basis: ModalBasis | None = None
+    ) -> tuple[_Blocks | None, str]:
         """Blocks from the eigendecomposition of the balanced shift-invert matrix (or a reason).
 
         ``(sE - A)^-1 [0; F] = T V diag(1 / (1 + (s - sigma) mu)) V^-1 T^-1 [x; sigma x]``.
+        With ``basis`` (same model, reference and shift) its eigendecomposition is used.
         """
-        mu, V = np.linalg.eig(S)
-        N = mu.size
-        # S is real: V = Vr P with the real matrix Vr = [.., Re v, Im v, ..] (LAPACK's own
-        # storage) and P = [[1, 1], [i, -i]] per conjugate pair, so V^-1 = P^-1 Vr^-1 needs
-        # only a real LU (4x cheaper than a complex one)
-        pair = np.flatnonzero(mu.imag > 0)
-        if pair.size and (pair[-1] + 1 >= N or np.any(mu[pair + 1] != mu[pair].conj())):
-            return None, "eigenvalues not in conjugate pairs"
-        Vr = V.real.copy()
-        Vr[:, pair + 1] = V[:, pair].imag
-        lu_V = sla.lu_factor(Vr, check_finite=False)
-        anorm = float(np.max(np.sum(np.abs(Vr), axis=0)))
-        rcond, _info = sla.lapack.dgecon(lu_V[0], anorm)
-        self.cond_modal = float("inf") if rcond == 0 else 1.0 / float(rcond)
+        if basis is None:
+            mu, V = np.linalg.eig(S)
+            N = mu.size
+            # S is real: V = Vr P with the real matrix Vr = [.., Re v, Im v, ..] (LAPACK's own
+            # storage) and P = [[1, 1], [i, -i]] per conjugate pair, so V^-1 = P^-1 Vr^-1
+            # needs only a real LU (4x cheaper than a complex one)
+            pair = np.flatnonzero(mu.imag > 0)
+            if pair.size and (pair[-1] + 1 >= N or np.any(mu[pair + 1] != mu[pair].conj())):
+                return None, "eigenvalues not in conjugate pairs"
+            Vr = V.real.copy()
+            Vr[:, pair + 1] = V[:, pair].imag
+            lu_V = sla.lu_factor(Vr, check_finite=False)
+            anorm = float(np.max(np.sum(np.abs(Vr), axis=0)))
+            rcond, _info = sla.lapack.dgecon(lu_V[0], anorm)
+            del Vr
+            self.cond_modal = float("inf") if rcond == 0 else 1.0 / float(rcond)
+        else:
+            mu, V, lu_V, pair = basis.mu, basis.V, basis.lu_v, basis.pair
+            N = mu.size
+            self.cond_modal = basis.cond_modal
+        if self._keep_basis and basis is None:
+            self.basis = ModalBasis(
+                n=self.n,
+                reference=(self.b_inf, self.d, self.k0),
+                sigma=self.sigma,
+                lu_sigma=self._lu_sigma,
+                T=T,
+                mu=mu,
+                V=V,
+                lu_v=lu_V,
+                pair=pair,
+                cond_modal=self.cond_modal,
+            )
 
         def v_inv(X: np.ndarray) -> np.ndarray:
             Yr = sla.lu_solve(lu_V, X, check_finite=False).astype(complex)

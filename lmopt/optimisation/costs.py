@@ -218,7 +218,16 @@ class FrequencyEngine:
         self._fast = None
         self.fallback = ""
 
-    def _build(self) -> None:
+    def build(self, basis=None) -> None:
+        """Build the fast precompute now (else on first use), with an optional shared
+        :class:`lmopt.dynamics.frequency.ModalBasis` of the same model and reference."""
+        if self.method != "direct" and self._fast is None and not self.fallback:
+            try:
+                self._build(basis)
+            except (ValueError, np.linalg.LinAlgError) as exc:
+                self.fallback = f"direct solve used: {exc}"
+
+    def _build(self, basis=None) -> None:
         from lmopt.dynamics.frequency import FrequencyPrecompute
 
         aux, plan = [], []
@@ -248,6 +257,7 @@ class FrequencyEngine:
             self.s,
             Y_ref=self.Y_ref,
             method=self.method,
+            basis=basis,
             **kw,
         )
         self._plan = plan

@@ -88,7 +88,11 @@ eigenvalues per candidate are cheaper than any precompute)."""
 
 
 def fast_stability(setup: Setup, point: OperatingPoint):
-    """The certified fast stability precompute of one export (None for small models)."""
+    """The certified fast stability precompute of one export (None for small models).
+
+    With the baseline as reference and the operating point's shared eigendecomposition
+    (:func:`prepare_point`) when that is usable, else with its own default reference.
+    """
     key = ("stability", point.name)
     if key not in setup.cache:
         m = point.model
@@ -96,9 +100,57 @@ def fast_stability(setup: Setup, point: OperatingPoint):
         if m.n >= FAST_STABILITY_MIN_DOFS:
             from lmopt.dynamics.stability import StabilityPrecompute
 
-            sp = StabilityPrecompute(m.M, m.C, m.K, setup.location)
+            basis = setup.cache.get(("basis", point.name))
+            modes = basis.modes(setup.location.U) if basis is not None else None
+            if modes is not None:
+                sp = StabilityPrecompute(
+                    m.M, m.C, m.K, setup.location, _engine(setup)["Y_ref"], modes=modes
+                )
+            if sp is None or not sp.available:
+                sp = StabilityPrecompute(m.M, m.C, m.K, setup.location)
         setup.cache[key] = sp
     return setup.cache[key]
+
+
+def prepare_point(setup: Setup, point: OperatingPoint) -> None:
+    """Every precompute of one operating point, once, from one eigendecomposition.
+
+    One :class:`lmopt.dynamics.frequency.ModalBasis` of the point's model and the baseline
+    reference (its shift chosen for all the point's frequency grids together) serves the
+    frequency precompute of every cost, constraint and report term and the stability
+    precompute; it is dropped afterwards (it holds about ``(2n)^2`` complex numbers).
+    Networks only change the admittance, so nothing here is repeated per network.
+    """
+    key = ("prepared", point.name)
+    opt = setup.config.optimisation
+    if key in setup.cache or opt is None:
+        return
+    ccs = [*opt.costs, *(k.cost for k in opt.constraints), *opt.report]
+    grids = [
+        2j * np.pi * np.logspace(np.log10(c.params["f_min_hz"]),
+                                 np.log10(c.params["f_max_hz"]), c.params["n_frequencies"])
+        for c in ccs
+        if c.type in ("psd_rms", "track_rms", "track_wear") and c.params.get("domain") != "time"
+    ]  # fmt: skip
+    eng = _engine(setup)
+    basis = None
+    if grids and eng["method"] in ("auto", "modal"):
+        from lmopt.dynamics.frequency import ModalBasis
+
+        m = point.model
+        basis = ModalBasis.compute(
+            m.M, m.C, m.K, setup.location.U, np.concatenate(grids), eng["Y_ref"]
+        )
+    setup.cache[("basis", point.name)] = basis
+    try:
+        for cc in ccs:
+            engine = getattr(build_term(setup, point, cc), "engine", None)
+            if engine is not None:
+                engine.build(basis)
+        fast_stability(setup, point)
+    finally:
+        del setup.cache[("basis", point.name)]
+    setup.cache[key] = True
 
 
 def build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm:
@@ -233,6 +285,7 @@ def make_evaluator(
         )
     points = []
     for point in setup.points:
+        prepare_point(setup, point)
         cons = [(build_term(setup, point, k.cost), k.max) for k in opt.constraints]
         if not constraints:
             cons = []

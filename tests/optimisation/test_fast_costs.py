@@ -164,13 +164,13 @@ def test_evaluate_batch_equals_evaluate_on_shipped_model():
 def test_evaluate_batch_with_fast_stability_on_a_flexible_vehicle():
     """Fast certified stability in batches plus the diagonal-form cost (n = 57)."""
     from lmopt.config import StabilityConfig
-    from lmopt.optimisation.costs import DesignModel, TrackRmsCost, WeightedCost
-    from lmopt.io.network_files import network_catalogue
-    from lmopt.optimisation.problem import DesignEvaluator
     from lmopt.dynamics.stability import StabilityPrecompute
-    from lmopt.model.location import from_v
     from lmopt.dynamics.statespace import Output
     from lmopt.examples.testmodels import flexible_vehicle
+    from lmopt.io.network_files import network_catalogue
+    from lmopt.model.location import from_v
+    from lmopt.optimisation.costs import DesignModel, TrackRmsCost, WeightedCost
+    from lmopt.optimisation.problem import DesignEvaluator
     from lmopt.railway.track import erri_b176
 
     m = flexible_vehicle(40, 30.0)
@@ -197,3 +197,43 @@ def test_evaluate_batch_with_fast_stability_on_a_flexible_vehicle():
             b = dense.evaluate(v)
             assert a.feasible == b.feasible
             assert a.margin == pytest.approx(b.margin, rel=1e-6, abs=1e-9)
+
+
+def test_one_eigendecomposition_per_operating_point(monkeypatch):
+    """make_evaluator: every frequency term and the stability check of an operating point
+    come from one eigendecomposition (lmopt.fastfreq.ModalBasis), done once per point for
+    all networks; the stability engine does none of its own."""
+    import scipy.linalg as sla
+
+    import lmopt.optimisation.terms as oj
+
+    monkeypatch.setattr(oj, "FAST_STABILITY_MIN_DOFS", 1)  # fast path on the 17-DOF vehicle
+    calls: list[int] = []
+    eig, seig = np.linalg.eig, sla.eig
+
+    def counting(a, *args, **kw):
+        if np.ndim(a) == 2 and a.shape[0] > 20:  # the model-sized ones (2n = 34)
+            calls.append(a.shape[0])
+        return eig(a, *args, **kw)
+
+    def counting_scipy(a, *args, **kw):
+        calls.append(-a.shape[0])
+        return seig(a, *args, **kw)
+
+    monkeypatch.setattr(np.linalg, "eig", counting)
+    monkeypatch.setattr(sla, "eig", counting_scipy)
+    setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    for net in setup.networks:
+        make_evaluator(setup, net)
+    n = setup.points[0].model.n
+    assert calls == [2 * n] * len(setup.points)  # one per point, none in the stability engine
+    for point in setup.points:
+        sp = oj.fast_stability(setup, point)
+        assert sp.available and sp.shared_modes
+        engines = [
+            t.engine
+            for (kind, name, *_), t in setup.cache.items()
+            if kind == "term" and name == point.name and hasattr(t, "engine")
+        ]
+        assert engines and all(e._fast.shared_basis for e in engines)
+        assert ("basis", point.name) not in setup.cache  # dropped after use
