@@ -24,10 +24,21 @@ per-candidate time (``network.rational`` plus ``analyse``), the per-candidate to
 (cost + stability), the peak memory of both precomputes, and the least-damped pole of two
 candidates against dense eigenvalues of the physical realisation.
 
+A third table: lmopt in batches (``--batch`` random candidates of each network L1..L6 per
+call: :meth:`lmopt.fastfreq.FrequencyPrecompute.mean_square_batch` through the diagonal
+form, :meth:`lmopt.faststab.StabilityPrecompute.analyse_batch` with ``method="auto"``), per
+candidate = batch time / batch size (median over the networks), checked against the
+one-at-a-time path (cost of every candidate, pole of the first two of each batch), and the
+modal peer (one dense eigendecomposition of the physical state space per candidate, the
+modal frequency response and the poles from it; timed on one candidate where estimated under
+60 s, else estimated from ``100 N^3`` flops at 2e10 flop/s plus its measured FRF part).
+
 Prints markdown tables and checks the targets for n ~ 2000, r = 4: per candidate (cost +
-stability) < 5 ms median, both precomputes < 60 s and < 2 GiB.
+stability) < 5 ms median one at a time and < 1 ms in batches, both precomputes < 60 s and
+< 2 GiB.
 
     python benchmarks/scaling.py [--sizes 20 50 200 500 1000 2000] [--devices 4 8 16]
+        [--batch 64]
 """
 
 from __future__ import annotations
@@ -43,7 +54,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _common import random_candidates, set_blas_threads, trapezoid_weights
+from _common import RANGES, random_candidates, set_blas_threads, trapezoid_weights
 
 ROOT = Path(__file__).resolve().parent.parent
 N_FREQ = 1000
@@ -65,7 +76,7 @@ def rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
 
 
-def row(n: int, r: int, n_candidates: int) -> dict:
+def row(n: int, r: int, n_candidates: int, batch: int = 64) -> dict:
     """One row, run in its own process (clean peak-memory figure)."""
     from lmopt.dynamics.frequency import FrequencyPrecompute, delay_mix, delayed_input
     from lmopt.dynamics.laplace import transfer
@@ -130,8 +141,52 @@ def row(n: int, r: int, n_candidates: int) -> dict:
     Bs = delayed_input(model.B, model.delays, s[idx])
     Hd = transfer(model.M0, model.C0, model.K0, Bs, model.V, Y[idx], s[idx], outputs)
     err = float(np.max(np.abs(H - Hd) / np.max(np.abs(Hd), axis=0)))
-    # dense baseline, if it fits in the time limit
+    # lmopt in batches, per network, against the one-at-a-time path
+    from lmopt.costs import admittance_batch
+
+    rng = np.random.default_rng(11)
+    bf, bs, b_cost_err, b_pole_err, b_methods = [], [], 0.0, 0.0, set()
+    for name in ("L1", "L2", "L3", "L4", "L5", "L6"):
+        bnet = nets[name]
+        V = np.array([[10 ** rng.uniform(*RANGES[e.name]) for e in bnet.elements]
+                      for _ in range(batch)])  # fmt: skip
+        t0 = time.perf_counter()
+        Jb = fp.mean_square_batch(admittance_batch(bnet, s, V), ones, weight)
+        bf.append((time.perf_counter() - t0) / batch)
+        t0 = time.perf_counter()
+        reps_b = sp.analyse_batch([bnet.rational(v) for v in V], 0.0, "auto")
+        bs.append((time.perf_counter() - t0) / batch)
+        b_methods |= {rp.method for rp in reps_b}
+        for q in range(batch):
+            Js = fp.mean_square(bnet.admittance(s, V[q]), ones, weight)
+            b_cost_err = max(b_cost_err, abs(Jb[q] - Js) / Js)
+        for q in range(2):
+            one = sp.analyse(bnet.rational(V[q]), 0.0, "auto")
+            b_pole_err = max(b_pole_err, abs(reps_b[q].pole - one.pole) / abs(one.pole))
+    # modal peer: dense eigendecomposition of the physical state, modal FRF, poles
     loc = from_v(model.V)
+    ssp = assemble(model.M0, model.C0, model.K0, model.B, loc, net.rational(values), outputs)
+    Np = ssp.n_states
+    delay = np.exp(-np.outer(s, model.delays))
+    t0 = time.perf_counter()
+    lam_t = np.linalg.eigvals(ssp.A[:2, :2])  # warm-up
+    Rt = np.ones((Np, model.B.shape[1]), dtype=complex)
+    Gt = 1.0 / (s[:, None] - np.linspace(-1, -2, Np)[None, :] + 0j)
+    _ = (Gt * (delay @ Rt.T)) @ (ssp.C @ np.eye(Np)).T.astype(complex)
+    t_frf = time.perf_counter() - t0
+    peer_est = 100.0 * Np**3 / 2e10 + t_frf
+    peer = None
+    if peer_est < DENSE_LIMIT_S:
+        t0 = time.perf_counter()
+        ssp = assemble(model.M0, model.C0, model.K0, model.B, loc, net.rational(values), outputs)
+        lam_t, X = np.linalg.eig(ssp.A)
+        R = np.linalg.solve(X, ssp.B.astype(complex))
+        Hm = ((1.0 / (s[:, None] - lam_t[None, :])) * (delay @ R.T)) @ (ssp.C @ X).T
+        Hm = Hm + delay @ ssp.D.T
+        float(np.sqrt(np.sum(np.abs(Hm) ** 2, axis=1) @ weight))
+        lam_t[int(np.argmax(lam_t.real))]
+        peer = time.perf_counter() - t0
+    # dense baseline, if it fits in the time limit
     t0 = time.perf_counter()
     ss = assemble(model.M0, model.C0, model.K0, model.B, loc, net.rational(values), outputs,
                   realisation="paper")  # fmt: skip
@@ -170,6 +225,15 @@ def row(n: int, r: int, n_candidates: int) -> dict:
         "err": err,
         "check": fp.check_error,
         "dense_s": dense,
+        "batch": batch,
+        "batch_freq_us": 1e6 * statistics.median(bf),
+        "batch_stab_us": 1e6 * statistics.median(bs),
+        "batch_total_us": 1e6 * statistics.median([a + b for a, b in zip(bf, bs, strict=True)]),
+        "batch_cost_err": b_cost_err,
+        "batch_pole_err": b_pole_err,
+        "batch_methods": sorted(b_methods),
+        "peer_s": peer,
+        "peer_est_s": peer_est,
         "dense_est_s": est,
         "states": ss.n_states,
     }
@@ -180,6 +244,7 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[20, 50, 200, 500, 1000, 2000])
     ap.add_argument("--devices", type=int, nargs="+", default=[4, 8, 16])
     ap.add_argument("--candidates", type=int, default=30)
+    ap.add_argument("--batch", type=int, default=64, help="candidates per batch")
     ap.add_argument("--row", type=int, nargs=2, metavar=("N", "R"), help=argparse.SUPPRESS)
     ap.add_argument(
         "--blas-threads", type=int, default=1,
@@ -189,7 +254,7 @@ def main() -> None:
     args = ap.parse_args()
     set_blas_threads(args.blas_threads)
     if args.row:
-        print(json.dumps(row(args.row[0], args.row[1], args.candidates)))
+        print(json.dumps(row(args.row[0], args.row[1], args.candidates, args.batch)))
         return
     load0 = os.getloadavg()[0]
     results = []
@@ -197,7 +262,7 @@ def main() -> None:
         for n in args.sizes:
             proc = subprocess.run(
                 [sys.executable, __file__, "--row", str(n), str(r), "--candidates",
-                 str(args.candidates)],
+                 str(args.candidates), "--batch", str(args.batch)],
                 capture_output=True, text=True, check=False,
             )  # fmt: skip
             if proc.returncode != 0:
@@ -251,6 +316,26 @@ def main() -> None:
             f"{res['stab_fast']}/{args.candidates} | {res['pole_err']:.1e} | "
             f"{'yes' if res['shared'] else 'no'} |"
         )
+    print()
+    print(f"In batches of {args.batch} (per network L1..L6), against the modal peer:")
+    print()
+    print(
+        "| model | n | r | frequency us/cand | stability us/cand | total us/cand | stability "
+        "methods | max rel diff vs single (cost, pole) | modal peer ms/cand | vs modal peer |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---|---|---:|---:|")
+    for res in results:
+        if "skip" in res:
+            continue
+        peer = res["peer_s"] if res["peer_s"] is not None else res["peer_est_s"]
+        tag = "" if res["peer_s"] is not None else " (est.)"
+        print(
+            f"| {res['model']} ({res['n_flex']} modes/car) | {res['n']} | {res['r']} | "
+            f"{res['batch_freq_us']:.1f} | {res['batch_stab_us']:.1f} | "
+            f"{res['batch_total_us']:.1f} | {','.join(res['batch_methods'])} | "
+            f"{res['batch_cost_err']:.1e}, {res['batch_pole_err']:.1e} | "
+            f"{1e3 * peer:.1f}{tag} | {1e6 * peer / res['batch_total_us']:.0f}x |"
+        )
     big = [x for x in results if "skip" not in x and x["r"] == 4 and x["n"] >= 1500]
     if big:
         b = max(big, key=lambda x: x["n"])
@@ -262,6 +347,12 @@ def main() -> None:
             f"{b['total_ms']:.2f} ms (< 5), precompute {pre:.1f} s (< 60; frequency "
             f"{b['precompute_s']:.1f} + stability {b['stab_pre_s']:.1f}), "
             f"{b['mem_all_mib']:.0f} MiB (< 2048): {'PASS' if ok else 'FAIL'}"
+        )
+        okb = b["batch_total_us"] < 1000 and pre < 60 and b["mem_all_mib"] < 2048
+        print(
+            f"targets at n = {b['n']}, r = 4, batches of {b['batch']}: per candidate "
+            f"{b['batch_total_us'] / 1e3:.3f} ms (< 1): {'PASS' if okb else 'FAIL'}; "
+            f"frequency part {b['batch_freq_us']:.1f} us (< 50)"
         )
 
 
