@@ -117,6 +117,7 @@ input unit (e.g. m/s^2 per m of track alignment).
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -141,6 +142,47 @@ METHODS: tuple[str, ...] = ("auto", "modal", "schur", "direct")
 """Precompute methods (see the module docstring)."""
 
 _DOF_KINDS = {"displacement": 0, "velocity": 1, "acceleration": 2}
+
+
+_KERNEL: list = []  # [compiled function or None], filled on first use
+
+
+def _numba_kernel():
+    """The compiled mean-square loop of :meth:`FrequencyPrecompute.mean_square_batch`, or
+    None (numba not installed, or ``LMOPT_NUMBA=0``: the numpy path)."""
+    if os.environ.get("LMOPT_NUMBA", "1") == "0":
+        return None
+    if not _KERNEL:
+        try:
+            import numba
+        except ImportError:
+            _KERNEL.append(None)
+            return None
+
+        @numba.njit(cache=True)
+        def mean_square_kernel(dl, lam, Ke, geb, coef):  # pragma: no cover - compiled
+            n_f, nq = dl.shape
+            r = lam.shape[1]
+            R = Ke.shape[1]
+            out = np.zeros(nq)
+            w = np.empty(r, np.complex128)
+            for f in range(n_f):
+                for q in range(nq):
+                    d = dl[f, q]
+                    for i in range(r):
+                        w[i] = 1.0 / (1.0 + d * lam[f, i])
+                    acc = 0.0
+                    for j in range(R):
+                        x = 0j
+                        for i in range(r):
+                            x += Ke[f, j, i] * w[i]
+                        h = geb[f, j] - d * x
+                        acc += coef[f, j] * (h.real * h.real + h.imag * h.imag)
+                    out[q] += acc
+            return out
+
+        _KERNEL.append(mean_square_kernel)
+    return _KERNEL[0]
 
 
 def delayed_input(B: np.ndarray, delays: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -1270,7 +1312,69 @@ class FrequencyPrecompute:
         weights: np.ndarray,
         output_weights: np.ndarray | None = None,
     ) -> np.ndarray:
-        """:meth:`mean_square` of a batch: ``Y`` (Q, n_f); returns (Q,) in output unit^2."""
+        """:meth:`mean_square` of a batch: ``Y`` (Q, n_f); returns (Q,) in output unit^2.
+
+        With numba installed (and ``LMOPT_NUMBA`` not ``0``) and DOF-signal outputs only,
+        one compiled loop over frequencies and candidates forms ``1 / (1 + delta lam)``, the
+        outputs and the weighted ``|H|^2`` without temporaries (about 4x faster than the
+        numpy path on the 17-DOF vehicle, batches of 64; equal to rounding); otherwise, and
+        at the frequencies kept on the solve, the numpy path.
+        """
+        kernel = _numba_kernel()
+        dofs_only = all(p.kind in _DOF_KINDS for p in self._plan) and [
+            p.row for p in self._plan
+        ] == list(range(self.n_e))
+        if kernel is not None and dofs_only and self.n_e:
+            return self._mean_square_compiled(kernel, Y, spectra, weights, output_weights)
+        return self._mean_square_numpy(Y, spectra, weights, output_weights)
+
+    def _coefficients(
+        self, spectra: np.ndarray, weights: np.ndarray, output_weights: np.ndarray | None
+    ) -> np.ndarray:
+        """``weights_f ow_fo S_fi`` per frequency and output row (o, i): (n_f, n_e m)."""
+        S = np.broadcast_to(np.asarray(spectra, dtype=float), (self.n_f, self.m))
+        ow = (
+            np.ones((self.n_f, self.n_e))
+            if output_weights is None
+            else np.broadcast_to(np.asarray(output_weights, dtype=float), (self.n_f, self.n_e))
+        )
+        w = np.asarray(weights, dtype=float)
+        return np.ascontiguousarray(
+            (w[:, None, None] * ow[:, :, None] * S[:, None, :]).reshape(self.n_f, -1)
+        )
+
+    def _mean_square_compiled(self, kernel, Y, spectra, weights, output_weights) -> np.ndarray:
+        Yb = np.atleast_2d(np.asarray(Y, dtype=complex))
+        nq = Yb.shape[0]
+        YT = np.ascontiguousarray(np.broadcast_to(Yb, (nq, self.n_f)).T)
+        dl = self.s[:, None] * (YT - self.Y_ref_poly[:, None])  # (n_f, Q)
+        dg = self.diagonal_form()
+        coef = self._coefficients(spectra, weights, output_weights)
+        ok = dg.ok
+        k, R = ok.size, self.n_e * self.m
+        out = np.zeros(nq)
+        if k:
+            out += kernel(
+                np.ascontiguousarray(dl[ok]),
+                dg.lam,
+                dg.kernel_e,
+                np.ascontiguousarray(dg.G_EB.reshape(k, R)),
+                np.ascontiguousarray(coef[ok]),
+            )
+        if dg.solve.size:
+            _zs, hs = self._solve_at(dl[dg.solve].T, dg.solve)  # (Q, k, n_e, m)
+            P = (hs.real**2 + hs.imag**2).reshape(nq, dg.solve.size, R)
+            out += np.einsum("qfj,fj->q", P, coef[dg.solve])
+        return out
+
+    def _mean_square_numpy(
+        self,
+        Y: np.ndarray,
+        spectra: np.ndarray,
+        weights: np.ndarray,
+        output_weights: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """:meth:`mean_square_batch` with numpy only (the fallback without numba)."""
         H = self._transfer_fq(Y)  # (n_f, n_out, m, Q)
         P = H.real**2 + H.imag**2
         S = np.broadcast_to(np.asarray(spectra, dtype=float), (self.n_f, self.m))

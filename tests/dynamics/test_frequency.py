@@ -501,3 +501,28 @@ def test_coalescing_eigenvalues_fall_back_to_the_solve(nets):
     fp._diag = DiagonalForm.build(fp, cond_max=np.inf)
     Hd = fp.transfer_batch(Ys)
     assert max(point_err(Hd[q], refs[q]) for q in range(len(Ys))) > 10 * max(kept, 1e-13)
+
+
+@pytest.mark.parametrize("numba_on", ["1", "0"])
+def test_mean_square_batch_compiled_and_numpy_paths(nets, monkeypatch, numba_on):
+    """Both paths of mean_square_batch (the numba loop if installed, the numpy fallback)
+    equal mean_square one at a time, with a frequency on the solve (coalescence)."""
+    import lmopt.fastfreq as ff
+
+    monkeypatch.setenv("LMOPT_NUMBA", numba_on)
+    M, C, K, U, s_c = _coalescing_system()
+    s = np.concatenate([1j * np.logspace(-0.5, 1.5, 60), [s_c]])
+    rng = np.random.default_rng(2)
+    outs = [Output(f"x{i}", "displacement", weights=rng.standard_normal(4)) for i in range(2)]
+    outs.append(Output("a", "acceleration", weights=rng.standard_normal(4)))
+    fp = FrequencyPrecompute(M, C, K, U, outs, s, B=rng.standard_normal((4, 2)))
+    assert fp.diagonal_form().solve.size == 1
+    Ys = np.array([nets[n].admittance(s) for n in ("L1", "L2", "L4", "L6")])
+    S = rng.uniform(0.5, 2.0, (s.size, 2))
+    w = rng.uniform(0.1, 1.0, s.size)
+    ow = rng.uniform(0.5, 2.0, (s.size, 3))
+    got = fp.mean_square_batch(Ys, S, w, ow)
+    for q, Y in enumerate(Ys):
+        assert got[q] == pytest.approx(fp.mean_square(Y, S, w, ow), rel=1e-11)
+    if numba_on == "0":
+        assert ff._numba_kernel() is None
