@@ -292,6 +292,35 @@ class FrequencyEngine:
                 H[:, j] += g if self.inputs is None else np.einsum("m,fmk->fk", g, self.inputs)
         return H
 
+    def mean_square_batch(
+        self,
+        network: Network,
+        values: np.ndarray,
+        spectra: np.ndarray,
+        weights: np.ndarray,
+        output_weights: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """``sum_f weights_f sum_o ow_o sum_i |H_foi|^2 S_fi`` of a batch (Q, p) -> (Q,):
+        :meth:`lmopt.fastfreq.FrequencyPrecompute.mean_square_batch` when the outputs are
+        the precompute's own, else from :meth:`transfer_batch`."""
+        V = np.atleast_2d(np.asarray(values, dtype=float))
+        H = None
+        if self.method != "direct" and self._fast is None and not self.fallback:
+            self.build()
+        trivial = self._fast is not None and all(
+            parts == [j] and g is None for j, (parts, g) in enumerate(self._plan)
+        )
+        if trivial:
+            Y = admittance_batch(network, self.s, V)
+            return self._fast.mean_square_batch(Y, spectra, weights, output_weights)
+        H = self.transfer_batch(network, V)  # (n_f, o, i, Q)
+        S = np.broadcast_to(np.asarray(spectra, dtype=float), (self.s.size, H.shape[2]))
+        per_out = np.einsum("foiq,fi->foq", H.real**2 + H.imag**2, S)
+        if output_weights is not None:
+            ow = np.asarray(output_weights, dtype=float)
+            per_out = per_out * np.broadcast_to(ow, per_out.shape[:2])[:, :, None]
+        return np.asarray(weights, dtype=float) @ per_out.sum(axis=1)
+
     def transfer_batch(self, network: Network, values: np.ndarray) -> np.ndarray:
         """H frequency-major, (n_f, n_outputs, n_inputs, Q), for a batch of element values
         (Q, p): the diagonal form of the fast path
@@ -365,9 +394,8 @@ class PsdRmsCost(CostTerm):
         return float(np.sqrt(max(power @ self.weights, 0.0)))
 
     def values_batch(self, dm, network, values) -> np.ndarray:
-        H = self.engine.transfer_batch(network, values)  # (n_f, o, i, Q)
-        power = np.einsum("foiq,if->qf", H.real**2 + H.imag**2, self.S)
-        return np.sqrt(np.maximum(power @ self.weights, 0.0))
+        ms = self.engine.mean_square_batch(network, values, self.S.T, self.weights)
+        return np.sqrt(np.maximum(ms, 0.0))
 
 
 class TimeCost(CostTerm):
@@ -547,7 +575,10 @@ class TrackRmsCost(CostTerm):
         return np.maximum(np.einsum("foq,f->qo", H.real**2 + H.imag**2, self.weights), 0.0)
 
     def values_batch(self, dm, network, values) -> np.ndarray:
-        return np.sqrt(np.sum(self.mean_squares_batch(dm, network, values), axis=1))
+        if self.geometry is not None:
+            return np.sqrt(np.sum(self.mean_squares_batch(dm, network, values), axis=1))
+        ms = self.engine.mean_square_batch(network, values, 1.0, self.weights)
+        return np.sqrt(np.maximum(ms, 0.0))
 
     def track_signals(self) -> tuple[np.ndarray, np.ndarray]:
         """Times (s) and the model inputs (len(t), m) replayed from the geometry file."""
@@ -592,7 +623,9 @@ class TrackWearCost(TrackRmsCost):
         return float(self.coefficients @ self.mean_squares(dm, network, values))
 
     def values_batch(self, dm, network, values) -> np.ndarray:
-        return self.mean_squares_batch(dm, network, values) @ self.coefficients
+        if self.geometry is not None:
+            return self.mean_squares_batch(dm, network, values) @ self.coefficients
+        return self.engine.mean_square_batch(network, values, 1.0, self.weights, self.coefficients)
 
 
 @dataclass(frozen=True)
