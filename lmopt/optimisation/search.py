@@ -56,6 +56,11 @@ def response_of(setup: Setup, cost: WeightedCost, network: Network, values: np.n
     term = cost.terms[0]
     f = getattr(term, "f_hz", None)
     f = RESPONSE_F_HZ if f is None or isinstance(term, TimeCost) else f
+    if getattr(term, "engine", None) is not None and f is term.f_hz:
+        # the term's own grid: its frequency engine (equal to the direct solve to 1e-9,
+        # tests/optimisation/test_fast_costs.py), not n x n solves per frequency (minutes
+        # at n = 2000)
+        return f, term.response(design_model(setup), network, values)[:, 0, 0]
     if isinstance(term, TrackRmsCost):
         H = term.response_on(design_model(setup), network, values, f)
         return f, H[:, 0, 0]
