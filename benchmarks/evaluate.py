@@ -34,8 +34,10 @@ Paths, per candidate:
     per network L1..L6; per candidate = batch time / batch size.
 
 Every path's cost is compared in the same run (reference: the dense path; for the batch
-candidates, which are too many for it, the modal peer of every candidate and the dense
-path on the first candidate of each batch; poles against dense eigenvalues, every one).
+candidates, which are too many for it, the one-at-a-time fast path for every candidate and
+the dense path on the first candidate of each batch; poles against dense eigenvalues, every
+one; the deviation from the modal peer is printed too, it is no reference: its eigenvectors
+cost it digits).
 The last line is ``speedup_vs_dense=<x> speedup_vs_control=<y> speedup_vs_modal=<z>
 max_rel_cost_err=<e>`` (per-candidate medians of the totals, frequency part plus
 stability, of the one-at-a-time path (i) for the first two and of the batches (v) against
@@ -244,7 +246,7 @@ def main() -> None:
     # ---- (v) lmopt in batches: one batch of --batch candidates per network
     rng = np.random.default_rng(args.seed + 1)
     bat_f, bat_s, bat_methods = [], [], []
-    bat_cost_err, bat_pole_err, bat_dense_err = [], [], []
+    bat_cost_err, bat_pole_err, bat_dense_err, bat_peer_err = [], [], [], []
     for name in ("L1", "L2", "L3", "L4", "L5", "L6"):
         net = nets[name]
         V = np.array([[10 ** rng.uniform(*RANGES[e.name]) for e in net.elements]
@@ -264,8 +266,12 @@ def main() -> None:
         bat_s.append(statistics.median(ts) / args.batch if ts else float("nan"))
         bat_methods += [rp.method for rp in reps] if stab_pre is not None else []
         for q, v in enumerate(V):
+            # every candidate against the one-at-a-time fast path (itself checked against
+            # dense above) and the modal peer (reported; it is less accurate: eigenvectors)
+            Js = np.sqrt(fp.mean_square(net.admittance(s, v), ones, weight, None))
+            bat_cost_err.append(abs(Jb[q] - Js) / Js)
             Jp, _pp, _, _ = modal_peer(net, v)
-            bat_cost_err.append(abs(Jb[q] - Jp) / Jp)
+            bat_peer_err.append(abs(Jb[q] - Jp) / Jp)
             if stab_pre is not None:
                 pp = physical_poles(model.M0, model.C0, model.K0, loc, net.rational(v))
                 p_ref = pp[np.argmax(pp.real)]
@@ -334,8 +340,9 @@ def main() -> None:
     n_b = len(bat_cost_err)
     print(
         f"batches: {n_b} candidates, stability methods {sorted(set(bat_methods))}; cost vs "
-        f"the modal peer max rel err {max(bat_cost_err):.1e}, first of each batch vs dense "
-        f"{max(bat_dense_err):.1e}; pole vs dense eigenvalues max rel err "
+        f"the one-at-a-time path max rel err {max(bat_cost_err):.1e}, first of each batch vs "
+        f"dense {max(bat_dense_err):.1e} (vs the modal peer {max(bat_peer_err):.1e}); pole vs "
+        "dense eigenvalues max rel err "
         + (f"{max(bat_pole_err):.1e}" if bat_pole_err else "nan")
     )
     med_bat = median_ms(bat_tot)
