@@ -342,8 +342,7 @@ def main() -> None:
         f"batches: {n_b} candidates, stability methods {sorted(set(bat_methods))}; cost vs "
         f"the one-at-a-time path max rel err {max(bat_cost_err):.1e}, first of each batch vs "
         f"dense {max(bat_dense_err):.1e} (vs the modal peer {max(bat_peer_err):.1e}); pole vs "
-        "dense eigenvalues max rel err "
-        + (f"{max(bat_pole_err):.1e}" if bat_pole_err else "nan")
+        "dense eigenvalues max rel err " + (f"{max(bat_pole_err):.1e}" if bat_pole_err else "nan")
     )
     med_bat = median_ms(bat_tot)
     sp_modal = median_ms(peer_tot) / med_bat
