@@ -124,7 +124,7 @@ import scipy.linalg as sla
 
 from lmopt.devices.admittance import Admittance
 from lmopt.dynamics.polesum import PoleSum
-from lmopt.dynamics.statespace import _assemble_physical, physical_poles
+from lmopt.dynamics.statespace import physical_poles
 from lmopt.model.location import LocationMatrix
 
 __all__ = [
@@ -262,22 +262,60 @@ def dense_least_damped_batch(
     Um = _as_u(U)
     loc = _location(Um)
     M, C, K = (np.asarray(a, float) for a in (M, C, K))
-    n = M.shape[0]
-    mats = [_assemble_physical(M, C, K, np.zeros((n, 1)), Um, adm, []).A for adm in admittances]
-    out: list[StabilityReport | None] = [None] * len(mats)
-    sizes: dict[int, list[int]] = {}
-    for i, A in enumerate(mats):
-        sizes.setdefault(A.shape[0], []).append(i)
-    for sz, idx in sizes.items():
-        if sz == 0:
+    out: list[StabilityReport | None] = [None] * len(admittances)
+    splits = [adm.split() for adm in admittances]
+    groups: dict[int, list[int]] = {}
+    for i, sp in enumerate(splits):
+        groups.setdefault(sp.n_states, []).append(i)
+    for idx in groups.values():
+        A = _physical_matrices(M, C, K, Um, [splits[i] for i in idx])
+        if A is None:  # singular mass with the inerters: one at a time, as the reference
             for i in idx:
                 out[i] = dense_least_damped(M, C, K, loc, admittances[i], margin)
             continue
-        ev = np.linalg.eigvals(np.stack([mats[i] for i in idx]))
+        ev = np.linalg.eigvals(A)
         for j, i in enumerate(idx):
             p = _upper(ev[j][int(np.argmax(ev[j].real))])
             out[i] = StabilityReport(p, bool(p.real < -margin), "dense", float(margin))
     return out  # type: ignore[return-value]
+
+
+def _physical_matrices(
+    M: np.ndarray, C: np.ndarray, K: np.ndarray, U: np.ndarray, splits: list
+) -> np.ndarray | None:
+    """State matrices (G, N, N) of the physical realisation (:mod:`lmopt.statespace`,
+    ``[x, v, w_1 .. w_r]``) for admittance splits with the same number of internal states,
+    by one stacked solve; None when a mass matrix with the inerters is singular."""
+    n, r = U.shape
+    G = len(splits)
+    q = splits[0].n_states
+    N = 2 * n + r * q
+    Lm = U @ U.T
+    b = np.array([sp.b_inf for sp in splits])[:, None, None]
+    d = np.array([sp.d for sp in splits])[:, None, None]
+    k = np.array([sp.k0 for sp in splits])[:, None, None]
+    reals = [sp.realisation() for sp in splits]
+    rhs = [K[None] + k * Lm[None], C[None] + d * Lm[None]]
+    if q:
+        c1 = np.stack([re[2][0] for re in reals])  # (G, q)
+        rhs.append((U[None, :, :, None] * c1[:, None, None, :]).reshape(G, n, r * q))
+    try:
+        Mi = np.linalg.solve(M[None] + b * Lm[None], np.concatenate(rhs, axis=2))
+    except np.linalg.LinAlgError:
+        return None
+    A = np.zeros((G, N, N))
+    A[:, :n, n : 2 * n] = np.eye(n)
+    A[:, n : 2 * n, :n] = -Mi[:, :, :n]
+    A[:, n : 2 * n, n : 2 * n] = -Mi[:, :, n : 2 * n]
+    if q:
+        A[:, n : 2 * n, 2 * n :] = -Mi[:, :, 2 * n :]
+        A1 = np.stack([re[0] for re in reals])  # (G, q, q)
+        b1 = np.stack([re[1][:, 0] for re in reals])  # (G, q)
+        for i in range(r):
+            rows = slice(2 * n + i * q, 2 * n + (i + 1) * q)
+            A[:, rows, n : 2 * n] = b1[:, :, None] * U[None, :, i][:, None, :]
+            A[:, rows, rows] = A1
+    return A
 
 
 def least_damped_pole(
