@@ -1,14 +1,14 @@
 """Where the certified fast stability check overtakes dense eigenvalues, in batches.
 
-For the flexible-carbody vehicle (:func:`lmopt.testmodels.flexible_vehicle`, r = 4, with
+For the flexible-carbody vehicle (:func:`lmopt.examples.testmodels.flexible_vehicle`, r = 4, with
 the conventional primary suspension as reference) at growing model size, one batch of
 ``--batch`` random candidates of each network L1..L6 through
-:func:`lmopt.faststab.dense_least_damped_batch` (assembly of the physical realisation and
-one stacked eigenvalue call) and through :meth:`lmopt.faststab.StabilityPrecompute.
+:func:`lmopt.dynamics.stability.dense_least_damped_batch` (assembly of the physical realisation and
+one stacked eigenvalue call) and through :meth:`lmopt.dynamics.stability.StabilityPrecompute.
 analyse_batch` (``method="fast"``); per candidate = batch time / batch size, median over
 the networks and ``--repeats`` repeats, both measured in the same run. Both answers are
 compared (least-damped pole, relative). The state size ``N = 2 n + r q`` (q internal
-states per device) is what :meth:`~lmopt.faststab.StabilityPrecompute.analyse` compares
+states per device) is what :meth:`~lmopt.dynamics.stability.StabilityPrecompute.analyse` compares
 with ``auto_dense_below``; the last line gives the smallest measured N where fast wins:
 
     crossover_states=<N> (dense <= N_below, fast >= N_above)
@@ -25,9 +25,10 @@ import time
 
 import numpy as np
 from _common import RANGES, ROOT, set_blas_threads
-from lmopt.driver import network_catalogue
-from lmopt.faststab import StabilityPrecompute, dense_least_damped_batch
-from lmopt.testmodels import flexible_vehicle
+
+from lmopt.dynamics.stability import StabilityPrecompute, dense_least_damped_batch
+from lmopt.examples.testmodels import flexible_vehicle
+from lmopt.io.network_files import network_catalogue
 
 
 def main() -> None:

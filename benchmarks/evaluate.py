@@ -27,9 +27,9 @@ Paths, per candidate:
     ``H(jw) = C X diag(1 / (jw - lam)) X^-1 B + D`` on every frequency, and the poles from
     the same eigenvalues.
 (v) lmopt in batches (``--batch`` candidates of one network per call): the diagonal form
-    of the frequency engine (:meth:`lmopt.fastfreq.FrequencyPrecompute.mean_square_batch`,
-    element values through :func:`lmopt.costs.admittance_batch`) and
-    :meth:`lmopt.faststab.StabilityPrecompute.analyse_batch` (``method="auto"``: dense
+    of the frequency engine (:meth:`lmopt.dynamics.frequency.FrequencyPrecompute.mean_square_batch`,
+    element values through :func:`lmopt.optimisation.costs.admittance_batch`) and
+    :meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse_batch` (``method="auto"``: dense
     eigenvalues below the crossover state size, the certified fast path above it), one batch
     per network L1..L6; per candidate = batch time / batch size.
 

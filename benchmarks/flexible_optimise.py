@@ -1,14 +1,14 @@
 """End to end: ``lmopt optimise`` on a large flexible-carbody export, L1..L6, three speeds.
 
-Writes the exports first (:func:`lmopt.testmodels.flexible_vehicle` with ``--n-flex`` bending
-modes, n = 17 + n_flex DOFs, r = 4; base vehicle without the primary lateral, one MATLAB v5
-file per speed), a configuration (Wd-weighted RMS floor acceleration over the leading bogie
-under ERRI B176 low track with exact wheelset delays, worst of the three speeds, stability
-margin 0.05 1/s at every speed, k_y fixed; global stage ``scipy.differential_evolution``
-passing whole generations to the batched evaluator, local ``LN_BOBYQA`` one candidate at a
-time), then times ``python -m lmopt.cli optimise`` on it. Every operating point's
-precomputes (one eigendecomposition shared by the frequency terms and the stability check)
-are built once; with ``-j 1`` one process does all networks.
+Writes the exports first (:func:`lmopt.examples.testmodels.flexible_vehicle` with
+``--n-flex`` bending modes, n = 17 + n_flex DOFs, r = 4; base vehicle without the primary
+lateral, one MATLAB v5 file per speed), a configuration (Wd-weighted RMS floor acceleration
+over the leading bogie under ERRI B176 low track with exact wheelset delays, worst of the
+three speeds, stability margin 0.05 1/s at every speed, k_y fixed; global stage
+``scipy.differential_evolution`` passing whole generations to the batched evaluator, local
+``LN_BOBYQA`` one candidate at a time), then times ``python -m lmopt.cli optimise`` on it.
+Every operating point's precomputes (one eigendecomposition shared by the frequency terms
+and the stability check) are built once; with ``-j 1`` one process does all networks.
 
 The last line is ``wall_s=<t> target_s=180 n=<n>``.
 
@@ -85,7 +85,7 @@ optimisation:
 
 def write_case(directory: Path, n_flex: int, g_evals: int, l_evals: int) -> Path:
     """The exports and the configuration; returns the configuration's path."""
-    from lmopt.testmodels import flexible_vehicle
+    from lmopt.examples.testmodels import flexible_vehicle
 
     (directory / "exports").mkdir(parents=True, exist_ok=True)
     model = None

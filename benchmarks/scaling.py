@@ -25,13 +25,14 @@ per-candidate time (``network.rational`` plus ``analyse``), the per-candidate to
 candidates against dense eigenvalues of the physical realisation.
 
 A third table: lmopt in batches (``--batch`` random candidates of each network L1..L6 per
-call: :meth:`lmopt.fastfreq.FrequencyPrecompute.mean_square_batch` through the diagonal
-form, :meth:`lmopt.faststab.StabilityPrecompute.analyse_batch` with ``method="auto"``), per
-candidate = batch time / batch size (median over the networks), checked against the
-one-at-a-time path (cost of every candidate, pole of the first two of each batch), and the
-modal peer (one dense eigendecomposition of the physical state space per candidate, the
-modal frequency response and the poles from it; timed on one candidate where estimated under
-60 s, else estimated from ``100 N^3`` flops at 2e10 flop/s plus its measured FRF part).
+call: :meth:`lmopt.dynamics.frequency.FrequencyPrecompute.mean_square_batch` through the
+diagonal form, :meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse_batch` with
+``method="auto"``), per candidate = batch time / batch size (median over the networks),
+checked against the one-at-a-time path (cost of every candidate, pole of the first two of
+each batch), and the modal peer (one dense eigendecomposition of the physical state space
+per candidate, the modal frequency response and the poles from it; timed on one candidate
+where estimated under 60 s, else estimated from ``100 N^3`` flops at 2e10 flop/s plus its
+measured FRF part).
 
 Prints markdown tables and checks the targets for n ~ 2000, r = 4: per candidate (cost +
 stability) < 5 ms median one at a time and < 1 ms in batches, both precomputes < 60 s and
@@ -142,7 +143,7 @@ def row(n: int, r: int, n_candidates: int, batch: int = 64) -> dict:
     Hd = transfer(model.M0, model.C0, model.K0, Bs, model.V, Y[idx], s[idx], outputs)
     err = float(np.max(np.abs(H - Hd) / np.max(np.abs(Hd), axis=0)))
     # lmopt in batches, per network, against the one-at-a-time path
-    from lmopt.costs import admittance_batch
+    from lmopt.optimisation.costs import admittance_batch
 
     rng = np.random.default_rng(11)
     bf, bs, b_cost_err, b_pole_err, b_methods = [], [], 0.0, 0.0, set()

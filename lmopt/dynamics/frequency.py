@@ -300,8 +300,8 @@ class ModalBasis:
 
     Independent of the outputs, inputs and frequency grid of a precompute, so that several
     :class:`FrequencyPrecompute` of one model (one operating point: cost, constraint and
-    report terms) and :class:`lmopt.faststab.StabilityPrecompute` (:meth:`modes`) share one
-    ``O(n^3)`` step. ``sigma`` the real shift (rad/s), ``lu_sigma`` the equilibrated LU of
+    report terms) and :class:`lmopt.dynamics.stability.StabilityPrecompute` (:meth:`modes`)
+    share one ``O(n^3)`` step. ``sigma`` the real shift (rad/s), ``lu_sigma`` the equilibrated LU of
     ``D_ref(sigma)``, ``T`` (N,) the balancing scale, ``mu`` (N,) and ``V`` (N, N) the
     eigenvalues and eigenvectors of the balanced ``S``, ``lu_v`` the real LU of its real
     storage, ``pair`` the first index of each conjugate pair, ``cond_modal`` the condition
@@ -352,7 +352,7 @@ class ModalBasis:
 
     def modes(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """``(lambda, Vx, R)`` with ``D_ref(s)^-1 U = Vx diag(1 / (s - lambda)) R`` (the
-        ``modes=`` of :class:`lmopt.faststab.StabilityPrecompute`); None with an infinite
+        ``modes=`` of :class:`lmopt.dynamics.stability.StabilityPrecompute`); None with an infinite
         eigenvalue (``mu = 0``)."""
         mu, V, n = self.mu, self.V, self.n
         if not np.all(mu != 0):

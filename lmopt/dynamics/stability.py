@@ -283,7 +283,7 @@ def dense_least_damped_batch(
 def _physical_matrices(
     M: np.ndarray, C: np.ndarray, K: np.ndarray, U: np.ndarray, splits: list
 ) -> np.ndarray | None:
-    """State matrices (G, N, N) of the physical realisation (:mod:`lmopt.statespace`,
+    """State matrices (G, N, N) of the physical realisation (:mod:`lmopt.dynamics.statespace`,
     ``[x, v, w_1 .. w_r]``) for admittance splits with the same number of internal states,
     by one stacked solve; None when a mass matrix with the inerters is singular."""
     n, r = U.shape

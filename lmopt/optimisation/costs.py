@@ -96,7 +96,7 @@ class CostTerm:
 def admittance_batch(network: Network, s: np.ndarray, values: np.ndarray) -> np.ndarray:
     """``Y(s)`` (Ns/m) of a batch of element values: (Q, p) values, (n_f,) s -> (Q, n_f).
 
-    :meth:`lmopt.networks.Network.admittance` with every element value a column: the same
+    :meth:`lmopt.devices.networks.Network.admittance` with every element value a column: the same
     operations on (Q, n_f) arrays, row q equal to ``network.admittance(s, values[q])``.
     """
     s = np.asarray(s, dtype=complex)
@@ -301,7 +301,7 @@ class FrequencyEngine:
         output_weights: np.ndarray | None = None,
     ) -> np.ndarray:
         """``sum_f weights_f sum_o ow_o sum_i |H_foi|^2 S_fi`` of a batch (Q, p) -> (Q,):
-        :meth:`lmopt.fastfreq.FrequencyPrecompute.mean_square_batch` when the outputs are
+        :meth:`lmopt.dynamics.frequency.FrequencyPrecompute.mean_square_batch` when the outputs are
         the precompute's own, else from :meth:`transfer_batch`."""
         V = np.atleast_2d(np.asarray(values, dtype=float))
         H = None
@@ -324,7 +324,7 @@ class FrequencyEngine:
     def transfer_batch(self, network: Network, values: np.ndarray) -> np.ndarray:
         """H frequency-major, (n_f, n_outputs, n_inputs, Q), for a batch of element values
         (Q, p): the diagonal form of the fast path
-        (:meth:`lmopt.fastfreq.FrequencyPrecompute.transfer_batch`), or :meth:`transfer`
+        (:meth:`lmopt.dynamics.frequency.FrequencyPrecompute.transfer_batch`), or :meth:`transfer`
         per candidate where there is no fast path."""
         V = np.atleast_2d(np.asarray(values, dtype=float))
         if self.method != "direct" and self._fast is None and not self.fallback:

@@ -125,10 +125,11 @@ class DesignEvaluator:
     def evaluate_batch(self, values: np.ndarray) -> list[Evaluation]:
         """:meth:`evaluate` of a batch of element values (Q, p), vectorised across the batch.
 
-        Stability by :meth:`lmopt.faststab.StabilityPrecompute.analyse_batch` (or stacked
-        dense eigenvalues), the frequency-domain cost and constraint terms by one diagonal-form
-        evaluation of the whole batch (:meth:`lmopt.costs.CostTerm.values_batch`). Terms that
-        need a state space (h2, time) keep the one-candidate path. Equal to :meth:`evaluate`
+        Stability by :meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse_batch` (or
+        stacked dense eigenvalues), the frequency-domain cost and constraint terms by one
+        diagonal-form evaluation of the whole batch
+        (:meth:`lmopt.optimisation.costs.CostTerm.values_batch`). Terms that need a state
+        space (h2, time) keep the one-candidate path. Equal to :meth:`evaluate`
         of each row to rounding.
         """
         V = np.atleast_2d(np.asarray(values, dtype=float))

@@ -507,7 +507,7 @@ def test_coalescing_eigenvalues_fall_back_to_the_solve(nets):
 def test_mean_square_batch_compiled_and_numpy_paths(nets, monkeypatch, numba_on):
     """Both paths of mean_square_batch (the numba loop if installed, the numpy fallback)
     equal mean_square one at a time, with a frequency on the solve (coalescence)."""
-    import lmopt.fastfreq as ff
+    import lmopt.dynamics.frequency as ff
 
     monkeypatch.setenv("LMOPT_NUMBA", numba_on)
     M, C, K, U, s_c = _coalescing_system()

@@ -470,8 +470,8 @@ def test_batch_engine_choice_at_the_crossover(n_flex, expect):
     """analyse_batch(method="auto") on either side of the measured crossover (BATCH_DENSE_BELOW
     states; benchmarks/crossover.py): n = 40 (80-88 states) dense, n = 50 (100-108) fast;
     both answers equal dense eigenvalues."""
-    from lmopt.faststab import BATCH_DENSE_BELOW
-    from lmopt.testmodels import flexible_vehicle
+    from lmopt.dynamics.stability import BATCH_DENSE_BELOW
+    from lmopt.examples.testmodels import flexible_vehicle
 
     m = flexible_vehicle(n_flex, 30.0)
     ref = CATALOGUE["L1"].rational({"k_y": m.k_primary, "c_s": 1e4})

@@ -201,7 +201,7 @@ def test_evaluate_batch_with_fast_stability_on_a_flexible_vehicle():
 
 def test_one_eigendecomposition_per_operating_point(monkeypatch):
     """make_evaluator: every frequency term and the stability check of an operating point
-    come from one eigendecomposition (lmopt.fastfreq.ModalBasis), done once per point for
+    come from one eigendecomposition (lmopt.dynamics.frequency.ModalBasis), done once per point for
     all networks; the stability engine does none of its own."""
     import scipy.linalg as sla
 
