@@ -31,8 +31,8 @@ diagonal form, :meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse_batch
 checked against the one-at-a-time path (cost of every candidate, pole of the first two of
 each batch), and the modal peer (one dense eigendecomposition of the physical state space
 per candidate, the modal frequency response and the poles from it; timed on one candidate
-where estimated under 60 s, else estimated from ``100 N^3`` flops at 2e10 flop/s plus its
-measured FRF part).
+where estimated under 60 s, else estimated as ``15 N^3 / 2e10`` s (calibrated on the peer
+measured at n = 500 in issue 14: 737 ms) plus its measured FRF part).
 
 Prints markdown tables and checks the targets for n ~ 2000, r = 4: per candidate (cost +
 stability) < 5 ms median one at a time and < 1 ms in batches, both precomputes < 60 s and
@@ -175,7 +175,7 @@ def row(n: int, r: int, n_candidates: int, batch: int = 64) -> dict:
     Gt = 1.0 / (s[:, None] - np.linspace(-1, -2, Np)[None, :] + 0j)
     _ = (Gt * (delay @ Rt.T)) @ (ssp.C @ np.eye(Np)).T.astype(complex)
     t_frf = time.perf_counter() - t0
-    peer_est = 100.0 * Np**3 / 2e10 + t_frf
+    peer_est = 15.0 * Np**3 / 2e10 + t_frf  # 15 N^3: the issue's peer at n = 500 (0.74 s)
     peer = None
     if peer_est < DENSE_LIMIT_S:
         t0 = time.perf_counter()
