@@ -8,7 +8,38 @@ with status 2; nothing else is caught there, so a traceback always means a bug.
 from __future__ import annotations
 
 import difflib
+import reprlib
 from collections.abc import Sequence
+from typing import Any
+
+__all__ = ["MAX_MESSAGE", "InputError", "did_you_mean", "nearest", "one_of", "shown"]
+
+MAX_SHOWN = 60
+"""The longest echo of a user's value in a message (characters)."""
+
+MAX_MESSAGE = 2000
+"""The longest message an :class:`InputError` prints (characters); longer ones are cut."""
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel = 2
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxset = _REPR.maxdict = 4
+_REPR.maxstring = _REPR.maxother = _REPR.maxlong = 40
+
+
+def shown(value: Any, limit: int = MAX_SHOWN) -> str:
+    """A short ``repr`` of a user's value for a message: at most ``limit`` characters.
+
+    Containers show their first few items only, so the cost is bounded whatever the
+    value (a YAML alias bomb expands to millions of items; its full ``repr`` would
+    exhaust memory). Every message that echoes a value uses this.
+    """
+    try:
+        text = _REPR.repr(value)
+    except Exception:  # a hostile __repr__: name the type only
+        text = f"<{type(value).__name__}>"
+    if len(text) > limit:
+        text = text[: max(limit - 3, 1)] + "..."
+    return text
 
 
 class InputError(Exception):
@@ -35,6 +66,8 @@ class InputError(Exception):
         parts = [p for p in (self.file, self.key) if p]
         prefix = ": ".join(parts)
         text = " ".join(self.message.split())
+        if len(text) > MAX_MESSAGE:
+            text = text[: MAX_MESSAGE - 3] + "..."
         return f"{prefix}: {text}" if prefix else text
 
     def located(self, *, file: str | None = None, key: str | None = None) -> InputError:

@@ -7,7 +7,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from lmopt.errors import InputError, did_you_mean
+from lmopt.errors import InputError, did_you_mean, shown
 
 
 class Context:
@@ -23,7 +23,9 @@ class Context:
         if value is None:
             value = {}
         if not isinstance(value, Mapping):
-            raise self.fail(key, f"expected a mapping with keys {sorted(allowed)}, got {value!r}")
+            raise self.fail(
+                key, f"expected a mapping with keys {sorted(allowed)}, got {shown(value)}"
+            )
         for k in value:
             if k not in allowed:
                 hint = did_you_mean(str(k), sorted(allowed), cutoff=0.5)
@@ -40,31 +42,31 @@ class Context:
         if value is None:
             return {}
         if not isinstance(value, Mapping):
-            raise self.fail(key, f"expected {expected}, got {value!r}")
+            raise self.fail(key, f"expected {expected}, got {shown(value)}")
         return value
 
     def number(
         self, value: Any, key: str, *, positive: bool = False, minimum: float | None = None
     ) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(key, f"expected a number, got {value!r}")
+            raise self.fail(key, f"expected a number, got {shown(value)}")
         v = float(value)
         if not math.isfinite(v):
-            raise self.fail(key, f"expected a finite number, got {value!r}")
+            raise self.fail(key, f"expected a finite number, got {shown(value)}")
         if positive and v <= 0:
-            raise self.fail(key, f"expected a positive number, got {value!r}")
+            raise self.fail(key, f"expected a positive number, got {shown(value)}")
         if minimum is not None and v < minimum:
-            raise self.fail(key, f"expected a number >= {minimum:g}, got {value!r}")
+            raise self.fail(key, f"expected a number >= {minimum:g}, got {shown(value)}")
         return v
 
     def integer(self, value: Any, key: str, *, minimum: int = 0) -> int:
         if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise self.fail(key, f"expected a whole number >= {minimum}, got {value!r}")
+            raise self.fail(key, f"expected a whole number >= {minimum}, got {shown(value)}")
         return int(value)
 
     def string(self, value: Any, key: str, choices: tuple[str, ...] | None = None) -> str:
         if not isinstance(value, str) or not value:
-            raise self.fail(key, f"expected a non-empty string, got {value!r}")
+            raise self.fail(key, f"expected a non-empty string, got {shown(value)}")
         if choices is not None and value not in choices:
             hint = did_you_mean(value, choices)
             raise self.fail(key, f"'{value}' is not one of {list(choices)}{hint}")
@@ -79,12 +81,12 @@ class Context:
         if isinstance(value, str):
             value = [value]
         if not isinstance(value, list) or not value:
-            raise self.fail(key, f"expected a list of names, got {value!r}")
+            raise self.fail(key, f"expected a list of names, got {shown(value)}")
         return [self.string(v, f"{key}[{i}]") for i, v in enumerate(value)]
 
     def bounds(self, value: Any, key: str) -> tuple[float, float]:
         if not isinstance(value, list) or len(value) != 2:
-            raise self.fail(key, f"expected [lower, upper], got {value!r}")
+            raise self.fail(key, f"expected [lower, upper], got {shown(value)}")
         lo = self.number(value[0], key, positive=True)
         hi = self.number(value[1], key, positive=True)
         if not lo < hi:

@@ -37,6 +37,7 @@ from lmopt.config.schema import (
     TrackConfig,
 )
 from lmopt.config.yaml import read_yaml
+from lmopt.errors import shown
 
 # ---------------------------------------------------------------------------
 # Small validation toolkit
@@ -110,7 +111,7 @@ def config_from_mapping(data: Any, text: str, path: Path) -> Config:
     if isinstance(raw_paths, str):
         raw_paths = [raw_paths]
     if not isinstance(raw_paths, list):
-        raise ctx.fail("network_paths", f"expected a list of folders, got {raw_paths!r}")
+        raise ctx.fail("network_paths", f"expected a list of folders, got {shown(raw_paths)}")
     paths = [ctx.path(p, f"network_paths[{i}]") for i, p in enumerate(raw_paths)]
     for i, p in enumerate(paths):
         if not p.is_dir():

@@ -10,6 +10,8 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
+from lmopt.errors import shown
+
 _TOKEN = re.compile(r"\s*(?:(\|\|)|(--)|(\()|(\))|([A-Za-z_][A-Za-z0-9_]*)|(\S))")
 
 
@@ -62,7 +64,7 @@ def parse_expression(text: str) -> Node:
     for kind, tok, col in tokens:
         if kind == "bad":
             raise ValueError(
-                f"unexpected character {tok!r} at column {col}: use element names, "
+                f"unexpected character {shown(tok)} at column {col}: use element names, "
                 "'||' (parallel), '--' (series) and parentheses"
             )
     i = 0
@@ -112,12 +114,12 @@ def parse_expression(text: str) -> Node:
             return node
         if kind == "rp":
             raise ValueError(f"unbalanced parentheses: ')' at column {col} has no matching '('")
-        raise ValueError(f"{tok!r} at column {col} where an element or '(' was expected")
+        raise ValueError(f"{shown(tok)} at column {col} where an element or '(' was expected")
 
     node = group()
     if i < len(tokens):
         kind, tok, col = tokens[i]
         if kind == "rp":
             raise ValueError(f"unbalanced parentheses: ')' at column {col} has no matching '('")
-        raise ValueError(f"unexpected {tok!r} at column {col}: expected '||' or '--'")
+        raise ValueError(f"unexpected {shown(tok)} at column {col}: expected '||' or '--'")
     return node

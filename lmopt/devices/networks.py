@@ -45,7 +45,7 @@ from lmopt.devices.grammar import Node, parse_expression
 from lmopt.devices.polynomials import (
     format_polynomial,
 )
-from lmopt.errors import InputError, did_you_mean
+from lmopt.errors import InputError, did_you_mean, shown
 
 ELEMENT_KINDS: dict[str, str] = {"spring": "N/m", "damper": "Ns/m", "inerter": "kg"}
 """Element types and the unit of their value."""
@@ -398,9 +398,9 @@ def _positive(x: object, key: str, fail) -> float:
     try:
         v = float(x)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise fail(f"expected a positive number, got {x!r}", key) from None
+        raise fail(f"expected a positive number, got {shown(x)}", key) from None
     if not math.isfinite(v) or v <= 0.0:
-        raise fail(f"expected a positive finite number, got {x!r}", key)
+        raise fail(f"expected a positive finite number, got {shown(x)}", key)
     return v
 
 
@@ -418,7 +418,9 @@ def _polynomial_network(data: Mapping, name: str, description: str, source: str,
         try:
             arr = np.asarray([float(v) for v in seq])
         except (TypeError, ValueError):
-            raise fail(f"non-numeric coefficient in {list(seq)!r}", f"admittance.{k}") from None
+            raise fail(
+                f"non-numeric coefficient in {shown(list(seq))}", f"admittance.{k}"
+            ) from None
         if not np.all(np.isfinite(arr)):
             raise fail("coefficients must be finite", f"admittance.{k}")
         coeffs[k] = arr

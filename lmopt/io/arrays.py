@@ -10,7 +10,7 @@ import numpy as np
 import scipy.io
 import scipy.sparse
 
-from lmopt.errors import InputError, did_you_mean
+from lmopt.errors import InputError, did_you_mean, shown
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 
@@ -164,7 +164,7 @@ def clean_names(
         if isinstance(name, bytes | np.bytes_):
             name = bytes(name).decode("utf-8", errors="replace")
         if not isinstance(name, str):
-            fail(f"{label}: entry {i} is {name!r}, not text; expected names.", path, key)
+            fail(f"{label}: entry {i} is {shown(name)}, not text; expected names.", path, key)
         name = name.strip()
         if not name:
             fail(f"{label}: name {i} is empty; expected a non-empty name.", path, key)

@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from lmopt.errors import InputError
+from lmopt.errors import InputError, shown
 from lmopt.io.arrays import (
     MATRIX_EXTENSIONS,
     TEXT_EXTENSIONS,
@@ -123,14 +123,14 @@ def _np_load(path: Path, ext: str, variable: str | None, key: str | None) -> tup
         except ValueError as exc:
             if "pickle" in str(exc):
                 fail(
-                    f"array {name!r} holds Python objects (pickled data), which are not read "
+                    f"array {shown(name)} holds Python objects (pickled data), which are not read "
                     "for safety; expected numeric or string arrays.",
                     path,
                     key,
                 )
-            fail(f"array {name!r} could not be read ({short_error(exc)}).", path, key)
+            fail(f"array {shown(name)} could not be read ({short_error(exc)}).", path, key)
         except Exception as exc:
-            fail(f"array {name!r} could not be read ({short_error(exc)}).", path, key)
+            fail(f"array {shown(name)} could not be read ({short_error(exc)}).", path, key)
 
 
 def _decode_text(path: Path, key: str | None, expected: str) -> str:
@@ -213,10 +213,10 @@ def _text_matrix(path: Path, key: str | None) -> np.ndarray:
                 if not token:
                     problem = f"field {col} is empty"
                 else:
-                    problem = f"field {col} is {token!r}, which is not a number"
+                    problem = f"field {col} is {shown(token)}, which is not a number"
                     try:
                         complex(token.replace("i", "j"))
-                        problem = f"field {col} is the complex value {token!r}"
+                        problem = f"field {col} is the complex value {shown(token)}"
                     except ValueError:
                         pass
                 hint = ""

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from lmopt.errors import InputError
+from lmopt.errors import InputError, shown
 from lmopt.railway.track import PSD_COLUMNS, TRACK_COLUMNS, TabulatedPSD, _check_track
 
 
@@ -98,8 +98,8 @@ def _check_increasing(values: np.ndarray, lines: list[int], name: str, file: str
     if bad.size:
         i = int(bad[0]) + 1
         raise InputError(
-            f"line {lines[i]}: {name} {values[i]!r} does not increase "
-            f"(previous row, line {lines[i - 1]}: {values[i - 1]!r})",
+            f"line {lines[i]}: {name} {shown(values[i])} does not increase "
+            f"(previous row, line {lines[i - 1]}: {shown(values[i - 1])})",
             file=file,
         )
 
@@ -136,11 +136,12 @@ def spatial_psd_table(path: str | os.PathLike[str]) -> TabulatedPSD:
     for i in range(omega.size):
         if omega[i] <= 0:
             raise InputError(
-                f"line {lines[i]}: wavenumber_rad_per_m {omega[i]!r} must be positive", file=file
+                f"line {lines[i]}: wavenumber_rad_per_m {shown(omega[i])} must be positive",
+                file=file,
             )
         if psd[i] <= 0:
             raise InputError(
-                f"line {lines[i]}: psd_m2_per_rad_per_m {psd[i]!r} must be positive "
+                f"line {lines[i]}: psd_m2_per_rad_per_m {shown(psd[i])} must be positive "
                 "(negative or zero values have no logarithm for log-log interpolation)",
                 file=file,
             )

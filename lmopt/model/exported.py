@@ -16,7 +16,7 @@ import numpy as np
 import scipy.io
 import scipy.sparse
 
-from lmopt.errors import did_you_mean
+from lmopt.errors import did_you_mean, shown
 from lmopt.io.arrays import (
     MAX_LISTED,
     clean_names,
@@ -114,10 +114,11 @@ def _check_names(
         seen.setdefault(name, []).append(i)
     dups = {n: pos for n, pos in seen.items() if len(pos) > 1}
     if dups:
-        shown = "; ".join(
-            f"{n!r} at positions {', '.join(map(str, pos))}" for n, pos in list(dups.items())[:8]
+        listed = "; ".join(
+            f"{shown(n)} at positions {', '.join(map(str, pos))}"
+            for n, pos in list(dups.items())[:8]
         )
-        fail(f"the {what} names must be unique; duplicated: {shown}.", file, key)
+        fail(f"the {what} names must be unique; duplicated: {listed}.", file, key)
     return out
 
 
@@ -282,7 +283,7 @@ def _check_mass(M: np.ndarray, names: tuple[str, ...] | None, file: str | None, 
                 if i in zero_rows and i in zero_cols
                 else ("row" if i in zero_rows else "column")
             )
-            name = f" ({names[i]!r})" if names is not None else ""
+            name = f" ({shown(names[i])})" if names is not None else ""
             parts.append(f"DOF {i + 1}{name} has an all-zero {which}")
         more = f" and {len(zero) - MAX_LISTED} more" if len(zero) > MAX_LISTED else ""
         message += " " + "; ".join(parts) + more + ", i.e. no mass or inertia."
@@ -303,7 +304,7 @@ def _resolve(
     n = len(names)
     if isinstance(name_or_index, bool | np.bool_):
         fail(
-            f"{what} reference {name_or_index!r} is a boolean; expected a {what} name or a "
+            f"{what} reference {shown(name_or_index)} is a boolean; expected a {what} name or a "
             f"1-based index from 1 to {n}.",
             file,
             key,
@@ -319,7 +320,7 @@ def _resolve(
         return index - 1
     if not isinstance(name_or_index, str):
         fail(
-            f"{what} reference {name_or_index!r} is neither a name nor an integer; expected a "
+            f"{what} reference {shown(name_or_index)} is neither a name nor an integer; expected a "
             f"{what} name or a 1-based index from 1 to {n}.",
             file,
             key,
