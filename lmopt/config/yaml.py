@@ -2,6 +2,14 @@
 
 Numbers follow YAML 1.2: ``2.55e5`` is a float (PyYAML's YAML 1.1 default
 would read it as a string).
+
+Hostile or ambiguous YAML is refused (an :class:`~lmopt.errors.InputError`, exit 2)
+before any value is built:
+
+* a key given twice in one mapping (at any level), naming the key and both lines:
+  PyYAML would silently keep the second;
+* aliases (``*name``) whose expansion would exceed :data:`MAX_YAML_NODES` nodes in
+  all (an "alias bomb" of nested anchors), and recursive aliases.
 """
 
 from __future__ import annotations
@@ -12,13 +20,81 @@ from typing import Any
 
 import yaml
 
-from lmopt.errors import InputError
+from lmopt.errors import InputError, shown
 
-__all__ = ["read_yaml", "yaml_text"]
+__all__ = ["MAX_YAML_NODES", "read_yaml", "yaml_text"]
+
+MAX_YAML_NODES = 100_000
+"""The most nodes (scalars, lists, mappings) a YAML document may expand to, aliases
+followed: a configuration has a few hundred; nested aliases can reach billions."""
 
 
 class _Loader(yaml.SafeLoader):
-    """SafeLoader with YAML 1.2 floats (``1e5``, ``2.55e5``)."""
+    """SafeLoader with YAML 1.2 floats (``1e5``, ``2.55e5``), no duplicate keys, no alias bombs."""
+
+    def construct_document(self, node):
+        _check_tree(node)
+        return super().construct_document(node)
+
+
+class _Refused(yaml.YAMLError):
+    """YAML that parses but is refused: a duplicate key, an alias bomb, a recursive alias."""
+
+    def __init__(self, problem: str, mark, key: str | None = None):
+        super().__init__(problem)
+        self.problem = problem
+        self.problem_mark = mark
+        self.key = key
+
+
+def _line(node: yaml.Node) -> int:
+    return node.start_mark.line + 1
+
+
+def _check_tree(root: yaml.Node) -> None:
+    """Raise yaml errors for duplicate keys, recursive aliases or an oversized expansion."""
+    sizes: dict[int, int] = {}
+    active: set[int] = set()
+
+    def size(node: yaml.Node, path: str) -> int:
+        ident = id(node)
+        if ident in sizes:
+            return sizes[ident]
+        if ident in active:
+            raise _Refused(
+                "a recursive alias (an anchor used inside itself)", node.start_mark, path
+            )
+        active.add(ident)
+        total = 1
+        if isinstance(node, yaml.SequenceNode):
+            total += sum(size(item, f"{path}[{i}]") for i, item in enumerate(node.value))
+        elif isinstance(node, yaml.MappingNode):
+            seen: dict[Any, yaml.Node] = {}
+            for key, value in node.value:
+                if isinstance(key, yaml.ScalarNode) and key.tag != "tag:yaml.org,2002:merge":
+                    if key.value in seen:
+                        first = seen[key.value]
+                        raise _Refused(
+                            f"the key {shown(key.value)} is given twice in one mapping, at "
+                            f"lines {_line(first)} and {_line(key)}; give it once",
+                            key.start_mark,
+                            f"{path}.{key.value}" if path else str(key.value),
+                        )
+                    seen[key.value] = key
+                name = str(key.value) if isinstance(key, yaml.ScalarNode) else "?"
+                total += size(key, path) + size(value, f"{path}.{name}" if path else name)
+        active.discard(ident)
+        sizes[ident] = total
+        if total > MAX_YAML_NODES:
+            raise _Refused(
+                f"the document expands to more than {MAX_YAML_NODES} values (aliases "
+                "followed): nested aliases (an 'alias bomb') are refused",
+                node.start_mark,
+                path or None,
+            )
+        return total
+
+    size(root, "")
 
 
 _FLOAT_12 = re.compile(
@@ -58,4 +134,8 @@ def yaml_text(text: str, path: Path) -> tuple[Any, str]:
         mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        if isinstance(exc, _Refused):
+            raise InputError(
+                f"refused YAML{where}: {problem}", file=str(path), key=exc.key
+            ) from None
         raise InputError(f"malformed YAML{where}: {problem}", file=str(path)) from None
