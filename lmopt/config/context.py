@@ -7,6 +7,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from lmopt.config.limits import MAX_CONFIG_NUMBER, MAX_ELEMENT_VALUE, MAX_LIST
 from lmopt.errors import InputError, did_you_mean, shown
 
 
@@ -46,8 +47,15 @@ class Context:
         return value
 
     def number(
-        self, value: Any, key: str, *, positive: bool = False, minimum: float | None = None
+        self,
+        value: Any,
+        key: str,
+        *,
+        positive: bool = False,
+        minimum: float | None = None,
+        maximum: float = MAX_CONFIG_NUMBER,
     ) -> float:
+        """A finite float of magnitude at most ``maximum`` (default :data:`MAX_CONFIG_NUMBER`)."""
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.fail(key, f"expected a number, got {shown(value)}")
         v = float(value)
@@ -57,11 +65,22 @@ class Context:
             raise self.fail(key, f"expected a positive number, got {shown(value)}")
         if minimum is not None and v < minimum:
             raise self.fail(key, f"expected a number >= {minimum:g}, got {shown(value)}")
+        if abs(v) > maximum:
+            raise self.fail(
+                key, f"{v:g} is beyond the limit {maximum:g} for this key (the README lists limits)"
+            )
         return v
 
-    def integer(self, value: Any, key: str, *, minimum: int = 0) -> int:
+    def integer(self, value: Any, key: str, *, minimum: int = 0, maximum: int = 10**9) -> int:
+        """A whole number from ``minimum`` to ``maximum``."""
         if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
             raise self.fail(key, f"expected a whole number >= {minimum}, got {shown(value)}")
+        if value > maximum:
+            raise self.fail(
+                key,
+                f"{shown(value)} is beyond the limit {maximum} for this key (the README lists "
+                "limits)",
+            )
         return int(value)
 
     def string(self, value: Any, key: str, choices: tuple[str, ...] | None = None) -> str:
@@ -82,16 +101,25 @@ class Context:
             value = [value]
         if not isinstance(value, list) or not value:
             raise self.fail(key, f"expected a list of names, got {shown(value)}")
+        self.count(value, key)
         return [self.string(v, f"{key}[{i}]") for i, v in enumerate(value)]
 
     def bounds(self, value: Any, key: str) -> tuple[float, float]:
         if not isinstance(value, list) or len(value) != 2:
             raise self.fail(key, f"expected [lower, upper], got {shown(value)}")
-        lo = self.number(value[0], key, positive=True)
-        hi = self.number(value[1], key, positive=True)
+        lo = self.number(value[0], key, positive=True, maximum=MAX_ELEMENT_VALUE)
+        hi = self.number(value[1], key, positive=True, maximum=MAX_ELEMENT_VALUE)
         if not lo < hi:
             raise self.fail(key, f"bounds [{lo:g}, {hi:g}] are empty: need 0 < lower < upper")
         return lo, hi
+
+    def count(self, value: list, key: str, limit: int = MAX_LIST) -> list:
+        """``value`` unless it has more than ``limit`` items."""
+        if len(value) > limit:
+            raise self.fail(
+                key, f"{len(value)} items is beyond the limit {limit} (the README lists limits)"
+            )
+        return value
 
 
 def join_key(prefix: str, key: str) -> str:

@@ -20,6 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from lmopt.config.context import Context, join_key
+from lmopt.config.limits import MAX_ELEMENT_VALUE
+from lmopt.config.names import check_file_name, check_name
 from lmopt.config.optimisation import parse_optimisation
 from lmopt.config.schema import (
     AGGREGATES,
@@ -103,7 +105,9 @@ def config_from_mapping(data: Any, text: str, path: Path) -> Config:
         },
         required={"model", "location", "networks"},
     )
-    name = ctx.string(top.get("name", path.stem), "name")
+    name = check_file_name(
+        ctx.string(top.get("name", path.stem), "name"), file=str(path), key="name"
+    )
     model = _model(ctx, top["model"])
     location = _location(ctx, top["location"], model)
     networks = _networks(ctx, top["networks"])
@@ -225,6 +229,7 @@ def _operating_points(ctx: Context, top: Mapping, model: ModelConfig) -> list[Op
         return [OperatingPointConfig(model.name, model, None, 1.0)]
     if not isinstance(raw, list) or not raw:
         raise ctx.fail("operating_points", "expected a list of {name, file, speed_m_s, weight}")
+    ctx.count(raw, "operating_points")
     points, seen = [], set()
     for i, item in enumerate(raw):
         key = f"operating_points[{i}]"
@@ -232,6 +237,7 @@ def _operating_points(ctx: Context, top: Mapping, model: ModelConfig) -> list[Op
             item, key, {"name", "file", "M", "C", "K", "B", "speed_m_s", "weight"}, {"name"}
         )
         name = ctx.string(m["name"], f"{key}.name")
+        check_name(name, "operating point", file=str(ctx.file), key=f"{key}.name")
         if name in seen:
             raise ctx.fail(f"{key}.name", f"operating point '{name}' is named twice")
         seen.add(name)
@@ -347,6 +353,8 @@ def _location(ctx: Context, value: Any, model: ModelConfig) -> LocationConfig:
     names = (
         ctx.string_list(m["device_names"], "location.device_names") if "device_names" in m else None
     )
+    for i, dname in enumerate(names or []):
+        check_name(dname, "device", file=str(ctx.file), key=f"location.device_names[{i}]")
     if kind == "devices":
         raw = m["devices"]
         if not isinstance(raw, list) or not raw:
@@ -361,7 +369,9 @@ def _location(ctx: Context, value: Any, model: ModelConfig) -> LocationConfig:
             if not terms:
                 raise ctx.fail(f"{key}.dofs", "a device needs at least one DOF and coefficient")
             coeffs = {str(k): ctx.number(v, f"{key}.dofs.{k}") for k, v in terms.items()}
-            devices.append((ctx.string(dm.get("name", f"device{i + 1}"), f"{key}.name"), coeffs))
+            dname = ctx.string(dm.get("name", f"device{i + 1}"), f"{key}.name")
+            check_name(dname, "device", file=str(ctx.file), key=f"{key}.name")
+            devices.append((dname, coeffs))
         return LocationConfig(kind="devices", devices=devices)
     source = _source(ctx, m[kind], f"location.{kind}", default)
     return LocationConfig(
@@ -380,6 +390,7 @@ def _networks(ctx: Context, value: Any) -> list[NetworkRef]:
         value = [value]
     if not isinstance(value, list) or not value:
         raise ctx.fail("networks", "expected a list of network names, files or definitions")
+    ctx.count(value, "networks")
     refs = []
     for i, v in enumerate(value):
         key = f"networks[{i}]"
@@ -398,6 +409,7 @@ def _outputs(ctx: Context, value: Any, key: str = "outputs") -> list[OutputConfi
     prefix = key
     if not isinstance(value, list):
         raise ctx.fail(prefix, "expected a list of {name, kind, dofs | device}")
+    ctx.count(value, prefix)
     outs, seen = [], set()
     for i, v in enumerate(value):
         key = f"{prefix}[{i}]"
@@ -408,6 +420,7 @@ def _outputs(ctx: Context, value: Any, key: str = "outputs") -> list[OutputConfi
             required={"name", "kind"},
         )
         name = ctx.string(m["name"], f"{key}.name")
+        check_name(name, "output", file=str(ctx.file), key=f"{key}.name")
         if name in seen:
             raise ctx.fail(f"{key}.name", f"output name '{name}' is used twice")
         seen.add(name)
@@ -471,5 +484,8 @@ def _baseline(ctx: Context, value: Any) -> BaselineConfig:
     vals = ctx.free_mapping(m.get("values"), "baseline.values", "{element_name: value}")
     return BaselineConfig(
         network=ctx.string(m["network"], "baseline.network"),
-        values={k: ctx.number(v, f"baseline.values.{k}", positive=True) for k, v in vals.items()},
+        values={
+            k: ctx.number(v, f"baseline.values.{k}", positive=True, maximum=MAX_ELEMENT_VALUE)
+            for k, v in vals.items()
+        },
     )

@@ -6,6 +6,15 @@ from collections.abc import Mapping
 from typing import Any
 
 from lmopt.config.context import Context
+from lmopt.config.limits import (
+    MAX_ELEMENT_VALUE,
+    MAX_EVALUATIONS,
+    MAX_FREQUENCIES,
+    MAX_POPULATION,
+    MAX_SEED,
+    MAX_TIME_S,
+    MAX_TIME_SAMPLES,
+)
 from lmopt.config.schema import (
     COST_TYPES,
     DEFAULT_GLOBAL,
@@ -29,7 +38,10 @@ def _overrides(ctx: Context, m: Mapping, key: str) -> ElementOverrides:
         fixed = {ctx.string(v, f"{key}.fixed[{i}]"): None for i, v in enumerate(raw)}
     elif raw is not None:
         fm = ctx.free_mapping(raw, f"{key}.fixed", "a list of element names or {element: value}")
-        fixed = {k: ctx.number(v, f"{key}.fixed.{k}", positive=True) for k, v in fm.items()}
+        fixed = {
+            k: ctx.number(v, f"{key}.fixed.{k}", positive=True, maximum=MAX_ELEMENT_VALUE)
+            for k, v in fm.items()
+        }
     braw = m.get("bounds")
     bm = ctx.free_mapping(braw, f"{key}.bounds", "{element_name: [lower, upper]}")
     bounds = {k: ctx.bounds(v, f"{key}.bounds.{k}") for k, v in bm.items()}
@@ -49,14 +61,22 @@ def _stage(ctx: Context, value: Any, key: str, default: StageConfig, choices) ->
     return StageConfig(
         algorithm=algo,
         max_evaluations=ctx.integer(
-            m.get("max_evaluations", default.max_evaluations), f"{key}.max_evaluations", minimum=1
+            m.get("max_evaluations", default.max_evaluations),
+            f"{key}.max_evaluations",
+            minimum=1,
+            maximum=MAX_EVALUATIONS,
         ),
         max_time_s=ctx.number(
-            m.get("max_time_s", default.max_time_s), f"{key}.max_time_s", positive=True
+            m.get("max_time_s", default.max_time_s),
+            f"{key}.max_time_s",
+            positive=True,
+            maximum=MAX_TIME_S,
         ),
         xtol_rel=ctx.number(m.get("xtol_rel", default.xtol_rel), f"{key}.xtol_rel", positive=True),
         ftol_rel=ctx.number(m.get("ftol_rel", default.ftol_rel), f"{key}.ftol_rel", positive=True),
-        population=ctx.integer(m.get("population", default.population), f"{key}.population"),
+        population=ctx.integer(
+            m.get("population", default.population), f"{key}.population", maximum=MAX_POPULATION
+        ),
     )
 
 
@@ -74,7 +94,9 @@ def parse_optimisation(ctx: Context, value: Any, output_names: set[str]) -> Opti
         "frequency_method",
     }
     m = ctx.mapping(value, "optimisation", keys, required={"cost"})
-    raw_costs = m["cost"] if isinstance(m["cost"], list) else [m["cost"]]
+    raw_costs = ctx.count(
+        m["cost"] if isinstance(m["cost"], list) else [m["cost"]], "optimisation.cost"
+    )
     costs = [
         _cost(ctx, c, f"optimisation.cost[{i}]", output_names) for i, c in enumerate(raw_costs)
     ]
@@ -95,7 +117,7 @@ def parse_optimisation(ctx: Context, value: Any, output_names: set[str]) -> Opti
         local_stage=_stage(
             ctx, m.get("local"), "optimisation.local", DEFAULT_LOCAL, LOCAL_ALGORITHMS
         ),
-        seed=ctx.integer(m.get("seed", 0), "optimisation.seed"),
+        seed=ctx.integer(m.get("seed", 0), "optimisation.seed", maximum=MAX_SEED),
         common=_overrides(ctx, m, "optimisation"),
         per_network=per,
         constraints=_constraints(ctx, m.get("constraints"), output_names),
@@ -187,7 +209,10 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
         if params["f_max_hz"] <= params["f_min_hz"]:
             raise ctx.fail(f"{key}.f_max_hz", "f_max_hz must exceed f_min_hz")
         params["n_frequencies"] = ctx.integer(
-            m.get("n_frequencies", 1000), f"{key}.n_frequencies", minimum=16
+            m.get("n_frequencies", 1000),
+            f"{key}.n_frequencies",
+            minimum=16,
+            maximum=MAX_FREQUENCIES,
         )
         params["dt_s"] = ctx.number(m.get("dt_s", 0.002), f"{key}.dt_s", positive=True)
         weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", positive=True)
@@ -210,7 +235,10 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
         if params["f_max_hz"] <= params["f_min_hz"]:
             raise ctx.fail(f"{key}.f_max_hz", "f_max_hz must exceed f_min_hz")
         params["n_frequencies"] = ctx.integer(
-            m.get("n_frequencies", 1000), f"{key}.n_frequencies", minimum=16
+            m.get("n_frequencies", 1000),
+            f"{key}.n_frequencies",
+            minimum=16,
+            maximum=MAX_FREQUENCIES,
         )
     else:
         if len(inputs) != 1:
@@ -223,6 +251,14 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
             m.get("duration_s", 10.0), f"{key}.duration_s", positive=True
         )
         params["dt_s"] = ctx.number(m.get("dt_s", 0.005), f"{key}.dt_s", positive=True)
+        steps = params["duration_s"] / params["dt_s"]
+        if steps > MAX_TIME_SAMPLES:
+            raise ctx.fail(
+                f"{key}.duration_s",
+                f"duration_s / dt_s = {steps:.3g} time steps is beyond the limit "
+                f"{MAX_TIME_SAMPLES} (the README lists limits); shorten the duration or "
+                "lengthen dt_s",
+            )
         params["settling_band"] = ctx.number(
             m.get("settling_band", 0.02), f"{key}.settling_band", positive=True
         )

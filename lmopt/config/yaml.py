@@ -22,7 +22,10 @@ import yaml
 
 from lmopt.errors import InputError, shown
 
-__all__ = ["MAX_YAML_NODES", "read_yaml", "yaml_text"]
+__all__ = ["MAX_YAML_BYTES", "MAX_YAML_NODES", "read_yaml", "yaml_text"]
+
+MAX_YAML_BYTES = 10_000_000
+"""The largest configuration or network file read (bytes)."""
 
 MAX_YAML_NODES = 100_000
 """The most nodes (scalars, lists, mappings) a YAML document may expand to, aliases
@@ -120,6 +123,13 @@ def read_yaml(path: Path, *, what: str = "configuration") -> Any:
     if not path.is_file():
         raise InputError(f"{what} file not found", file=str(path))
     try:
+        size = path.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise InputError(
+                f"the {what} file has {size} bytes, beyond the limit {MAX_YAML_BYTES}; "
+                f"expected a {what} file (YAML) of at most a few kilobytes",
+                file=str(path),
+            )
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read the {what} file: {exc}", file=str(path)) from None

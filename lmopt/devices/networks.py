@@ -50,6 +50,10 @@ from lmopt.errors import InputError, did_you_mean, shown
 ELEMENT_KINDS: dict[str, str] = {"spring": "N/m", "damper": "Ns/m", "inerter": "kg"}
 """Element types and the unit of their value."""
 
+MAX_ELEMENT_VALUE = 1.0e12
+"""Largest element value or bound accepted (N/m, Ns/m or kg): beyond it a device is
+rigid to double precision next to any vehicle's masses and the state space overflows."""
+
 ELEMENT_DEFAULTS: dict[str, tuple[float, float, float]] = {
     "spring": (1.0e5, 1.0e3, 1.0e8),
     "damper": (1.0e4, 1.0e1, 1.0e6),
@@ -401,6 +405,11 @@ def _positive(x: object, key: str, fail) -> float:
         raise fail(f"expected a positive number, got {shown(x)}", key) from None
     if not math.isfinite(v) or v <= 0.0:
         raise fail(f"expected a positive finite number, got {shown(x)}", key)
+    if v > MAX_ELEMENT_VALUE:
+        raise fail(
+            f"{v:g} is beyond the largest element value {MAX_ELEMENT_VALUE:g} (N/m, Ns/m, kg)",
+            key,
+        )
     return v
 
 

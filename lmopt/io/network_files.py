@@ -9,6 +9,7 @@ from lmopt.config import (
     NetworkRef,
     read_yaml,
 )
+from lmopt.config.names import check_name
 from lmopt.devices.networks import Network, network_from_mapping
 from lmopt.errors import InputError, one_of
 
@@ -59,6 +60,10 @@ def resolve_networks(
                     key=ref.key,
                 )
             net = catalogue[ref.name]
+        where = str(cfg_file) if ref.file is None and ref.inline is not None else net.source
+        check_name(net.name, "network", file=where or str(cfg_file), key=ref.key)
+        for el in net.elements:
+            check_name(el.name, f"element (network {net.name})", file=where, key=ref.key)
         if any(n.name == net.name for n in nets):
             raise InputError(
                 f"network '{net.name}' is listed twice", file=str(cfg_file), key=ref.key

@@ -27,6 +27,16 @@ from lmopt.io.arrays import (
     to_matrix,
 )
 
+MAX_DOFS = 5_000
+"""Most degrees of freedom of an exported model (dense eigenvalues of 2n states)."""
+
+MAX_MODEL_ENTRY = 1e15
+"""Largest magnitude of an entry of M, C, K or B: beyond it, products in the state
+space overflow double precision (and overflow would be misread as instability)."""
+
+MASS_SYMMETRY_TOL = 1e-9
+"""Largest ``max|M - M^T| / max|M|`` accepted for a symmetric mass matrix."""
+
 
 @dataclass(frozen=True, eq=False, repr=False)
 class ExportedModel:
@@ -219,6 +229,29 @@ def make_model(
                 f"{role} has {count} non-finite entr{'y' if count == 1 else 'ies'} "
                 f"(NaN or inf); the first is {what} at row {row + 1}, column {col + 1} "
                 "(1-based); expected finite numbers.",
+                file,
+                key,
+            )
+
+    if n > MAX_DOFS:
+        file, key = where("M")
+        fail(
+            f"the model has {n} DOFs, beyond the limit {MAX_DOFS} (dense eigenvalues of "
+            f"{2 * n} states); reduce the model before exporting.",
+            file,
+            key,
+        )
+    for role in ("M", "C", "K", "B"):
+        arr = arrays[role]
+        big = np.abs(arr) > MAX_MODEL_ENTRY
+        if big.any():
+            row, col = (int(i) for i in np.argwhere(big)[0])
+            file, key = where(role)
+            fail(
+                f"{role} has {int(big.sum())} entr{'y' if big.sum() == 1 else 'ies'} beyond "
+                f"{MAX_MODEL_ENTRY:g} in magnitude; the first is {float(arr[row, col]):.3g} at "
+                f"row {row + 1}, column {col + 1} (1-based). Expected SI values (kg, Ns/m, N/m): "
+                "such an entry overflows the state space.",
                 file,
                 key,
             )
