@@ -316,7 +316,7 @@ def _source(ctx: Context, value: Any, key: str, default_file: Path | None) -> Ma
 
 
 def _model(ctx: Context, value: Any, prefix: str = "model") -> ModelConfig:
-    keys = {"name", "file", "M", "C", "K", "B", "dof_names", "input_names"}
+    keys = {"name", "file", "M", "C", "K", "B", "dof_names", "input_names", "mass_matrix"}
     m = ctx.mapping(value, prefix, keys, required={"M", "C", "K", "B"})
     default = ctx.path(m["file"], f"{prefix}.file") if "file" in m else None
     src = {k: _source(ctx, m[k], f"{prefix}.{k}", default) for k in ("M", "C", "K", "B")}
@@ -334,6 +334,9 @@ def _model(ctx: Context, value: Any, prefix: str = "model") -> ModelConfig:
         dof_names=names["dof_names"],
         input_names=names["input_names"],
         file=default,
+        mass_matrix=ctx.string(
+            m.get("mass_matrix", "symmetric"), f"{prefix}.mass_matrix", ("symmetric", "general")
+        ),
         **src,
     )
 

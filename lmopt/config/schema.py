@@ -29,6 +29,7 @@ class ModelConfig:
     dof_names: MatrixSource | list[str] | None = None
     input_names: MatrixSource | list[str] | None = None
     file: Path | None = None  # the default file: where exported output rows are read
+    mass_matrix: str = "symmetric"  # or "general": M need only be non-singular
 
 
 @dataclass(frozen=True)

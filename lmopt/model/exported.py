@@ -143,6 +143,7 @@ def make_model(
     source: str = "",
     files: Mapping[str, str | Path | None] | None = None,
     keys: Mapping[str, str] | None = None,
+    mass_matrix: str = "symmetric",
 ) -> ExportedModel:
     """Check exported matrices and build an :class:`ExportedModel`.
 
@@ -157,6 +158,11 @@ def make_model(
         Unique names; default ``dof1 ... dofn`` and ``u1 ... um``.
     source:
         A description of where the model came from (e.g. the file name).
+    mass_matrix:
+        ``"symmetric"`` (the default): M must be symmetric, to a relative
+        :data:`MASS_SYMMETRY_TOL`, and positive definite, as the kinetic energy of a
+        mechanical model is. ``"general"``: M need only be non-singular (an export whose
+        coordinates make M non-symmetric, e.g. constraint-eliminated DOFs).
     files, keys:
         Map ``"M"``, ``"C"``, ``"K"``, ``"B"``, ``"dof_names"``, ``"input_names"`` to the file
         and configuration key each came from, so errors name them. Keys default to the
@@ -270,6 +276,10 @@ def make_model(
     )
 
     _check_mass(arrays["M"], dofs if dof_names is not None else None, *where("M"))
+    if mass_matrix == "symmetric":
+        _check_mass_spd(arrays["M"], dofs if dof_names is not None else None, *where("M"))
+    elif mass_matrix != "general":
+        raise ValueError(f"mass_matrix must be 'symmetric' or 'general', got {shown(mass_matrix)}")
 
     frozen = {}
     for role, arr in arrays.items():
@@ -325,6 +335,47 @@ def _check_mass(M: np.ndarray, names: tuple[str, ...] | None, file: str | None, 
         "condensation) before exporting."
     )
     fail(message, file, key)
+
+
+def _check_mass_spd(
+    M: np.ndarray, names: tuple[str, ...] | None, file: str | None, key: str
+) -> None:
+    """Raise unless ``M`` (already non-singular) is symmetric and positive definite."""
+
+    def dof(i: int) -> str:
+        return f"DOF {i + 1}" + (f" ({shown(names[i])})" if names is not None else "")
+
+    scale = float(np.max(np.abs(M)))
+    asym = np.abs(M - M.T)
+    worst = float(asym.max()) / scale
+    hint = (
+        " If the export is right as it stands, set 'mass_matrix: general' under 'model' "
+        "(then M need only be non-singular)."
+    )
+    if worst > MASS_SYMMETRY_TOL:
+        i, j = (int(v) for v in np.unravel_index(int(np.argmax(asym)), asym.shape))
+        fail(
+            f"the mass matrix M is not symmetric: M[{i + 1},{j + 1}] = {M[i, j]:.6g} but "
+            f"M[{j + 1},{i + 1}] = {M[j, i]:.6g} ({dof(i)}, {dof(j)}; relative asymmetry "
+            f"{worst:.3g}, tolerance {MASS_SYMMETRY_TOL:g}). Expected a symmetric mass matrix "
+            "(the kinetic energy q'^T M q' / 2)." + hint,
+            file,
+            key,
+        )
+    sym = 0.5 * (M + M.T)
+    w, v = np.linalg.eigh(sym)
+    tol = 1e3 * np.finfo(np.float64).eps * M.shape[0] * float(np.max(np.abs(w)))
+    if w[0] <= tol:
+        main = int(np.argmax(np.abs(v[:, 0])))
+        count = int(np.sum(w <= tol))
+        fail(
+            f"the mass matrix M is not positive definite: its smallest eigenvalue is "
+            f"{w[0]:.6g} ({count} eigenvalue{'s' if count > 1 else ''} <= {tol:.3g}; the "
+            f"eigenvector is largest at {dof(main)}). Expected every mode to carry positive "
+            "mass or inertia: a negative mass gives a model that no damping can stabilise." + hint,
+            file,
+            key,
+        )
 
 
 def _resolve(

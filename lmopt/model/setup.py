@@ -117,6 +117,7 @@ def load_model(config: Config, mc: ModelConfig | None = None) -> ExportedModel:
         dof_names=names["dof_names"],
         input_names=names["input_names"],
         source=mc.name,
+        mass_matrix=mc.mass_matrix,
         files={
             **{k: str(getattr(mc, k).file) for k in ("M", "C", "K", "B")},
             **{

@@ -16,6 +16,8 @@ from lmopt.io.matrices import read_matrix, read_names
 from lmopt.model.exported import ExportedModel, dof_index, input_index, make_model
 
 # Non-symmetric on purpose, so that a missing transpose is caught.
+# M is deliberately non-symmetric (so a transposed read is caught): models built from it
+# pass mass_matrix="general"
 M = np.array([[1000.0, 2.0, 0.5], [3.0, 800.0, 7.0], [11.0, 13.0, 1200.0]])
 C = np.array([[5.0e3, -1.0e3, 0.0], [2.5e2, 4.0e3, -7.0e2], [0.0, 3.0e2, 6.0e3]])
 K = np.array([[1.0e6, -2.0e5, 1.0e4], [-3.0e5, 2.0e6, -4.0e5], [5.0e3, -6.0e5, 3.0e6]])
@@ -414,7 +416,7 @@ def test_pickled_npy_rejected(tmp_path: Path) -> None:
 
 
 def test_make_model_defaults_and_read_only() -> None:
-    model = make_model(M.tolist(), C, K, B, source="bogie.mat")
+    model = make_model(M.tolist(), C, K, B, source="bogie.mat", mass_matrix="general")
     assert isinstance(model, ExportedModel)
     assert model.n == 3 and model.n_inputs == 2
     assert model.dof_names == ("dof1", "dof2", "dof3")
@@ -431,14 +433,14 @@ def test_make_model_defaults_and_read_only() -> None:
 
 def test_make_model_copies_inputs() -> None:
     k = K.copy()
-    model = make_model(M, C, k, B)
+    model = make_model(M, C, k, B, mass_matrix="general")
     k[0, 0] = -1.0
     assert model.K[0, 0] == K[0, 0]
     assert k.flags.writeable
 
 
 def test_vector_b_becomes_column() -> None:
-    model = make_model(M, C, K, np.array([1.0, 0.0, 0.0]))
+    model = make_model(M, C, K, np.array([1.0, 0.0, 0.0]), mass_matrix="general")
     assert model.B.shape == (3, 1)
     assert model.input_names == ("u1",)
 
@@ -447,7 +449,7 @@ def test_nonsymmetric_c_and_singular_k_accepted() -> None:
     k_rigid = np.array([[1.0, -1.0, 0.0], [-1.0, 2.0, -1.0], [0.0, -1.0, 1.0]]) * 1e6
     assert abs(np.linalg.det(k_rigid)) < 1e-3  # rigid-body mode
     assert not np.allclose(C, C.T)
-    model = make_model(M, C, k_rigid, B, dof_names=DOFS, input_names=INPUTS)
+    model = make_model(M, C, k_rigid, B, dof_names=DOFS, input_names=INPUTS, mass_matrix="general")
     assert model.dof_names == tuple(DOFS)
     np.testing.assert_array_equal(model.C, C)
 
@@ -460,7 +462,14 @@ def make(**overrides):
     args = dict(MATRICES)
     args.update(overrides)
     return make_model(
-        args["M"], args["C"], args["K"], args["B"], files=FILES, keys=KEYS, dof_names=DOFS
+        args["M"],
+        args["C"],
+        args["K"],
+        args["B"],
+        files=FILES,
+        keys=KEYS,
+        dof_names=DOFS,
+        mass_matrix="general",
     )
 
 
@@ -546,7 +555,17 @@ def test_names_validated() -> None:
     files = {**FILES, "dof_names": "/data/dofs.txt", "input_names": "/data/inputs.txt"}
 
     def build(dofs, inputs):
-        return make_model(M, C, K, B, dof_names=dofs, input_names=inputs, files=files, keys=keys)
+        return make_model(
+            M,
+            C,
+            K,
+            B,
+            dof_names=dofs,
+            input_names=inputs,
+            files=files,
+            keys=keys,
+            mass_matrix="general",
+        )
 
     with pytest.raises(InputError) as excinfo:
         build(["a", "b"], INPUTS)
@@ -564,7 +583,7 @@ def test_names_validated() -> None:
 
 def test_default_keys() -> None:
     with pytest.raises(InputError) as excinfo:
-        make_model(M, C, np.eye(2), B)
+        make_model(M, C, np.eye(2), B, mass_matrix="general")
     assert excinfo.value.key == "K"
     assert excinfo.value.file is None
 
@@ -581,6 +600,7 @@ def test_model_from_files_end_to_end(tmp_path: Path) -> None:
         source=p.name,
         files={r: str(p) for r in "MCKB"},
         keys=keys,
+        mass_matrix="general",
     )
     np.testing.assert_array_equal(model.B, B)
     assert model.input_names == tuple(INPUTS)
@@ -593,7 +613,7 @@ def test_model_from_files_end_to_end(tmp_path: Path) -> None:
 
 @pytest.fixture
 def model() -> ExportedModel:
-    return make_model(M, C, K, B, dof_names=DOFS, input_names=INPUTS)
+    return make_model(M, C, K, B, dof_names=DOFS, input_names=INPUTS, mass_matrix="general")
 
 
 def test_dof_index(model: ExportedModel) -> None:
@@ -625,7 +645,7 @@ def test_dof_index_errors(model: ExportedModel) -> None:
 
 
 def test_case_insensitive_ambiguity() -> None:
-    model = make_model(M, C, K, B, dof_names=["Yaw", "yaw", "z"])
+    model = make_model(M, C, K, B, dof_names=["Yaw", "yaw", "z"], mass_matrix="general")
     assert dof_index(model, "yaw") == 1
     with pytest.raises(InputError) as excinfo:
         dof_index(model, "YAW", key="k")
