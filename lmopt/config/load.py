@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from lmopt.config.context import Context, join_key
-from lmopt.config.limits import MAX_ELEMENT_VALUE
+from lmopt.config.limits import MAX_DOFS, MAX_ELEMENT_VALUE
 from lmopt.config.names import check_file_name, check_name
 from lmopt.config.optimisation import parse_optimisation
 from lmopt.config.schema import (
@@ -137,11 +137,18 @@ def config_from_mapping(data: Any, text: str, path: Path) -> Config:
                 inputs.append(ctx.string(v, f"inputs[{i}]"))
     outputs = _outputs(ctx, top.get("outputs", []))
     baseline = _baseline(ctx, top.get("baseline"))
-    stab = ctx.mapping(top.get("stability"), "stability", {"min_decay_rate", "min_damping_ratio"})
+    stab = ctx.mapping(
+        top.get("stability"),
+        "stability",
+        {"min_decay_rate", "min_damping_ratio", "rigid_body_poles"},
+    )
     stability = StabilityConfig(
         min_decay_rate=ctx.number(stab.get("min_decay_rate", 0.0), "stability.min_decay_rate"),
         min_damping_ratio=ctx.number(
             stab.get("min_damping_ratio", 0.0), "stability.min_damping_ratio", minimum=0.0
+        ),
+        rigid_body_poles=ctx.integer(
+            stab.get("rigid_body_poles", 0), "stability.rigid_body_poles", maximum=2 * MAX_DOFS
         ),
     )
     opt = None

@@ -78,11 +78,14 @@ class BaselineConfig:
 
 @dataclass(frozen=True)
 class StabilityConfig:
-    """A design is stable when every physical pole p has ``-Re p >= min_decay_rate`` (1/s)
-    and damping ratio ``>= min_damping_ratio``."""
+    """A design is stable when every physical pole p is in the open left half-plane
+    (``Re p < 0``), has ``-Re p >= min_decay_rate`` (1/s) and damping ratio
+    ``>= min_damping_ratio``; ``rigid_body_poles`` poles at the origin (a free rigid-body
+    motion the model legitimately has) are left out of the test."""
 
     min_decay_rate: float = 0.0
     min_damping_ratio: float = 0.0
+    rigid_body_poles: int = 0
 
 
 @dataclass(frozen=True)

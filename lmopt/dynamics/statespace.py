@@ -344,6 +344,38 @@ def physical_poles(
     return ss.poles()
 
 
+RIGID_BODY_TOL = 1e-8
+"""A pole is at the origin (a rigid-body pole) when ``|p| <= RIGID_BODY_TOL * max(1, max|p|)``."""
+
+
+def without_rigid_body(poles: np.ndarray, count: int) -> np.ndarray:
+    """``poles`` less at most ``count`` of them at the origin (rigid-body motion).
+
+    Parameters
+    ----------
+    poles:
+        Poles (rad/s), shape ``(N,)``.
+    count:
+        How many poles at the origin the model legitimately has: 2 for each free,
+        undamped DOF (``M q'' = 0``), 1 for a free DOF with damping.
+
+    Returns
+    -------
+    numpy.ndarray
+        The poles kept for the stability test: only poles within
+        :data:`RIGID_BODY_TOL` of the origin are removed, nearest first, so a pole
+        that a device moves away from the origin is always tested.
+    """
+    poles = np.asarray(poles)
+    if count <= 0 or poles.size == 0:
+        return poles
+    mag = np.abs(poles)
+    tol = RIGID_BODY_TOL * max(1.0, float(np.max(mag)))
+    order = np.argsort(mag, kind="stable")
+    drop = [i for i in order[:count] if mag[i] <= tol]
+    return np.delete(poles, drop)
+
+
 def stability_margin(poles: np.ndarray) -> float:
     """``-max Re(pole)`` in 1/s: positive when every pole is in the open left half-plane."""
     return float(-np.max(poles.real)) if poles.size else float("inf")

@@ -11,17 +11,23 @@ from lmopt.dynamics.statespace import (
     least_damped,
     physical_poles,
     stability_margin,
+    without_rigid_body,
 )
 from lmopt.model.setup import Setup
 
 
 def is_stable(poles: np.ndarray, stability: StabilityConfig) -> bool:
-    """Every pole decays at least at ``min_decay_rate`` with damping >= ``min_damping_ratio``."""
+    """Every pole is in the open left half-plane, decays at least at ``min_decay_rate`` and
+    has damping >= ``min_damping_ratio`` (declared rigid-body poles at 0 left out)."""
+    poles = without_rigid_body(poles, stability.rigid_body_poles)
     if poles.size == 0:
         return True
     _, zeta = least_damped(poles)
-    return stability_margin(poles) >= stability.min_decay_rate and (
-        zeta >= stability.min_damping_ratio
+    margin = stability_margin(poles)
+    return (
+        margin > 0.0
+        and margin >= stability.min_decay_rate
+        and (zeta >= stability.min_damping_ratio)
     )
 
 
@@ -54,7 +60,9 @@ def check_summary(setup: Setup) -> dict:
                 "name": op.name,
                 "speed_m_s": op.speed_m_s,
                 "stable": is_stable(pp, setup.config.stability),
-                "stability_margin_per_s": stability_margin(pp),
+                "stability_margin_per_s": stability_margin(
+                    without_rigid_body(pp, setup.config.stability.rigid_body_poles)
+                ),
                 "least_damped_pole": lp,
                 "min_damping_ratio": lz,
             }
@@ -75,7 +83,9 @@ def check_summary(setup: Setup) -> dict:
             ),
             "poles": poles,
             "least_damped_pole": p,
-            "stability_margin_per_s": stability_margin(poles),
+            "stability_margin_per_s": stability_margin(
+                without_rigid_body(poles, setup.config.stability.rigid_body_poles)
+            ),
             "min_damping_ratio": zeta,
             "stable": all(pt["stable"] for pt in points),
             "operating_points": points,

@@ -20,7 +20,13 @@ import numpy as np
 
 from lmopt.config import StabilityConfig
 from lmopt.devices.networks import Network
-from lmopt.dynamics.statespace import StateSpace, assemble, least_damped, stability_margin
+from lmopt.dynamics.statespace import (
+    StateSpace,
+    assemble,
+    least_damped,
+    stability_margin,
+    without_rigid_body,
+)
 from lmopt.optimisation.costs import CostTerm, DesignModel, WeightedCost
 
 PENALTY = 1e12
@@ -61,7 +67,11 @@ class DesignEvaluator:
         # dynamics.stability.StabilityPrecompute: the certified least-damped pole without dense
         # eigenvalues; only the margin is then known, so a damping-ratio requirement
         # keeps the dense path
-        self.fast_stability = fast_stability if stability.min_damping_ratio == 0.0 else None
+        self.fast_stability = (
+            fast_stability
+            if stability.min_damping_ratio == 0.0 and stability.rigid_body_poles == 0
+            else None
+        )
         terms = [*cost.terms, *(t for t, _ in constraints)]
         self.needs_state_space = any(t.kind in ("h2", "time") for t in terms)
 
@@ -82,8 +92,11 @@ class DesignEvaluator:
         if ss is None:
             ss = self.state_space(None, adm)
         poles = ss.poles()
-        _, zeta = least_damped(poles)
-        return poles, stability_margin(poles), zeta
+        if not np.all(np.isfinite(poles)):
+            raise ValueError("non-finite poles (the state space overflows)")
+        kept = without_rigid_body(poles, self.stability.rigid_body_poles)
+        _, zeta = least_damped(kept)
+        return poles, stability_margin(kept), zeta
 
     def check(self, values: np.ndarray) -> None:
         """Raise InputError when the cost cannot be evaluated for this network at all."""
@@ -116,8 +129,11 @@ class DesignEvaluator:
     def _unstable(self, poles: np.ndarray, margin: float, zeta: float) -> Evaluation | None:
         """The penalised evaluation of a design that misses the stability requirement."""
         st = self.stability
+        if np.isnan(margin) or margin == -np.inf:  # overflow, not instability
+            return Evaluation(PENALTY * 10, False, margin, zeta, poles, "failed: non-finite poles")
         violation = max(st.min_decay_rate - margin, 0.0) + max(st.min_damping_ratio - zeta, 0.0)
-        if margin < st.min_decay_rate or zeta < st.min_damping_ratio or not np.isfinite(margin):
+        # the open left half-plane: a pole at 0 (margin 0) is not stable
+        if margin <= 0.0 or margin < st.min_decay_rate or zeta < st.min_damping_ratio:
             pen = PENALTY * (1.0 + min(violation, 1e6)) if np.isfinite(violation) else PENALTY * 10
             return Evaluation(pen, False, margin, zeta, poles, "unstable")
         return None
