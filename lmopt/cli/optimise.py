@@ -11,6 +11,7 @@ import click
 from lmopt.cli.options import EXIT_FAILED, handle_errors
 from lmopt.errors import InputError
 from lmopt.formatting import json_safe
+from lmopt.io.output_folder import write_failure
 
 
 @click.command()
@@ -70,15 +71,29 @@ def optimise(
 
     if pareto_network is not None and pareto is None:
         raise InputError("--pareto-network needs --pareto N", key="--pareto-network")
-    summaries = optimise_configs(
-        list(configs),
-        output_dir,
-        jobs=jobs or os.cpu_count() or 1,
-        quick=quick,
-        resume=resume,
-        overwrite=overwrite,
-        pareto=None if pareto is None else (pareto_network, pareto),
-    )
+    try:
+        summaries = optimise_configs(
+            list(configs),
+            output_dir,
+            jobs=jobs or os.cpu_count() or 1,
+            quick=quick,
+            resume=resume,
+            overwrite=overwrite,
+            pareto=None if pareto is None else (pareto_network, pareto),
+        )
+    except InputError:
+        raise
+    except Exception as exc:
+        reason = write_failure(exc)
+        if reason is None:
+            raise
+        click.echo(
+            f"lmopt: error: writing the results in {output_dir} failed midway: {reason}. "
+            "The run stopped; the networks finished before are kept in the results file "
+            "(finish it with --resume once there is room or write access).",
+            err=True,
+        )
+        sys.exit(EXIT_FAILED)
     ok = all(s.ok for s in summaries)
     if as_json:
         payload = [

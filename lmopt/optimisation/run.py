@@ -37,6 +37,7 @@ from lmopt.devices.networks import Network
 from lmopt.dynamics.statespace import physical_poles
 from lmopt.errors import InputError
 from lmopt.io import results as res
+from lmopt.io.output_folder import check_output_folder
 from lmopt.model.setup import Setup, prepare
 from lmopt.optimisation.costs import TrackRmsCost
 from lmopt.optimisation.pareto import pareto_request, pareto_sweep
@@ -198,6 +199,7 @@ def optimise_configs(
     }
     for setup in setups:  # every existing results file is checked before anything runs
         check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
+    check_output_folder(output_dir)  # read-only or full: exit 2 before anything is written
     return [
         run(
             setup,
