@@ -950,6 +950,15 @@ def _read_spectrum(g: h5py.Group) -> Spectrum | None:
     )
 
 
+_CORRUPT = (OSError, KeyError, ValueError, RuntimeError, TypeError, IndexError)
+"""What h5py raises on corrupt structures (RuntimeError: e.g. a bad symbol table node)."""
+
+
+def short_h5_error(exc: BaseException) -> str:
+    """An h5py error as one short line."""
+    return " ".join(str(exc).split())[:200]
+
+
 def read_results(path: str | os.PathLike[str]) -> ResultsFile:
     """Read a results file.
 
@@ -979,8 +988,21 @@ def read_results(path: str | os.PathLike[str]) -> ResultsFile:
                 for key in a
                 if key.endswith("_version") and key not in ("format_version", "lmopt_version")
             }
+            if "networks" not in f:  # every results file is created with the group
+                raise KeyError("the 'networks' group is missing")
             complete, incomplete = _complete_names(f)
-            networks = {name: _read_network(name, f["networks"][name]) for name in complete}
+            networks = {}
+            for name in complete:
+                try:
+                    networks[name] = _read_network(name, f["networks"][name])
+                except _CORRUPT as exc:
+                    raise InputError(
+                        f"network {name}: its data is corrupt ({short_h5_error(exc)}); "
+                        "re-run `lmopt optimise` (with --resume after removing the network, "
+                        "or --overwrite) to write it again",
+                        file=path,
+                        key=f"networks/{name}",
+                    ) from None
             config = f["config"].asstr()[()] if "config" in f else ""
             return ResultsFile(
                 path=path,
@@ -995,9 +1017,10 @@ def read_results(path: str | os.PathLike[str]) -> ResultsFile:
                 networks=networks,
                 incomplete=incomplete,
             )
-        except (OSError, KeyError, ValueError) as exc:
+        except _CORRUPT as exc:
             raise InputError(
-                f"is a corrupt or incompletely written lmopt results file ({exc!s}); "
+                f"is a corrupt or incompletely written lmopt results file "
+                f"({short_h5_error(exc)}); "
                 "re-run `lmopt optimise` to write it again",
                 file=path,
             ) from exc
