@@ -8,11 +8,11 @@ from pathlib import Path
 import click
 import numpy as np
 
-from lmopt.cli.options import handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors
 from lmopt.formatting import format_complex, json_safe
 
 
-@click.command()
+@click.command(epilog=EXIT_HELP)
 @click.argument("config", type=click.Path(path_type=Path))
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @handle_errors

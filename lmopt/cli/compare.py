@@ -6,10 +6,10 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors
 
 
-@click.command()
+@click.command(epilog=EXIT_HELP)
 @click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option(
     "--format",
@@ -25,7 +25,8 @@ def compare(files: tuple[Path, ...], fmt: str) -> None:
     from lmopt.optimisation.ranking import format_ranking, rank_records
 
     loaded = [read_results(f) for f in files]
-    click.echo(format_ranking(rank_records(loaded), fmt), nl=False)
+    text = format_ranking(rank_records(loaded), fmt)
+    click.echo(text if text.endswith("\n") else text + "\n", nl=False)
     for r in loaded:
         if r.incomplete:
             click.echo(

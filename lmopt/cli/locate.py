@@ -7,11 +7,12 @@ from pathlib import Path
 import click
 import numpy as np
 
-from lmopt.cli.options import handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors
 from lmopt.errors import InputError
+from lmopt.model.location import DEFAULT_RANK_TOL
 
 
-@click.command()
+@click.command(epilog=EXIT_HELP)
 @click.argument("export_a", type=click.Path(path_type=Path))
 @click.argument("export_b", type=click.Path(path_type=Path))
 @click.option("--value-a", type=float, required=True, help="The element's value in EXPORT_A.")
@@ -23,8 +24,22 @@ from lmopt.errors import InputError
     show_default=True,
     help="Which element changed (spring: K differs, damper: C, inerter: M).",
 )
-@click.option("--rank-tol", type=float, default=1e-6, show_default=True)
-@click.option("--decomposition", type=click.Choice(["eig", "svd"]), default="eig")
+@click.option(
+    "--rank-tol",
+    type=click.FloatRange(min=0.0, min_open=True),
+    default=DEFAULT_RANK_TOL,
+    show_default=True,
+    help="Relative tolerance for the rank of Lm: eigenvalues (or singular values) below "
+    "rank_tol times the largest are taken as zero (as location.rank_tol in a config).",
+)
+@click.option(
+    "--decomposition",
+    type=click.Choice(["eig", "svd"]),
+    default="eig",
+    show_default=True,
+    help="How Lm is split into U U^T: symmetric eigendecomposition (eig) or SVD (svd), "
+    "as location.decomposition in a config.",
+)
 @click.option("--expect-rank", type=int, default=None, help="Fail (exit 2) if the rank differs.")
 @click.option(
     "--output",

@@ -6,11 +6,11 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors
 from lmopt.errors import InputError
 
 
-@click.command()
+@click.command(epilog=EXIT_HELP)
 @click.option(
     "--path",
     "paths",

@@ -8,13 +8,13 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_FAILED, handle_errors
+from lmopt.cli.options import EXIT_FAILED, EXIT_HELP, handle_errors
 from lmopt.errors import InputError
 from lmopt.formatting import json_safe
 from lmopt.io.output_folder import write_failure
 
 
-@click.command()
+@click.command(epilog=EXIT_HELP)
 @click.argument("configs", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option(
     "--output-dir",

@@ -17,6 +17,13 @@ EXIT_INPUT = 2
 
 EXIT_INTERRUPTED = 130
 
+EXIT_HELP = (
+    "Exit status: 0 success; 1 some network failed or found no stable design, or writing "
+    "failed midway (the finished networks are kept); 2 bad input (one paragraph on stderr, "
+    "nothing written); 130 interrupted (finished networks are kept)."
+)
+"""The exit codes, shown at the end of every command's --help."""
+
 
 def handle_errors(fn):
     """Turn InputError into a one-paragraph message and exit 2; Ctrl-C into exit 130."""

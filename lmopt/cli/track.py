@@ -7,11 +7,11 @@ from pathlib import Path
 import click
 import numpy as np
 
-from lmopt.cli.options import handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors
 from lmopt.errors import InputError
 
 
-@click.command()
+@click.command(epilog=EXIT_HELP)
 @click.argument("output", type=click.Path(path_type=Path))
 @click.option(
     "--spectrum",
@@ -43,14 +43,26 @@ from lmopt.errors import InputError
     help="Shortest and longest wavelength carried, m.",
 )
 @click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--overwrite", is_flag=True, help="Replace an existing OUTPUT file.")
 @handle_errors
-def track(output, spectrum, level, track_class, table, length_m, dx_m, wavelengths, seed) -> None:
+def track(
+    output, spectrum, level, track_class, table, length_m, dx_m, wavelengths, seed, overwrite
+) -> None:
     """Write a seeded synthetic track geometry OUTPUT (CSV: distance_m, alignment_m).
 
     The alignment has the chosen one-sided spatial PSD between the given
     wavelengths (random phases, exact band variance); use it as `track.geometry`.
     """
     import math
+
+    if output.exists() and not overwrite:
+        raise InputError(
+            "the file already exists; pass --overwrite to replace it", file=str(output)
+        )
+    if output.is_dir():
+        raise InputError(
+            "is a folder; expected the name of the CSV file to write", file=str(output)
+        )
 
     from lmopt.io.tables import spatial_psd_table, write_track_csv
     from lmopt.railway import track as trk

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -32,13 +33,19 @@ def _read_lines(path: str | os.PathLike[str]) -> list[str]:
 
 
 def _read_two_columns(
-    path: str | os.PathLike[str], columns: tuple[str, str], *, header_required: bool
+    path: str | os.PathLike[str],
+    columns: tuple[str, str],
+    *,
+    header_required: bool,
+    any_names: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, list[int]]:
     """Two finite float columns from a CSV file, with the line number of each row.
 
     Blank lines and lines starting with ``#`` are skipped. The first other
     line is the header ``columns[0],columns[1]`` (names compared after
     stripping, case-insensitively); it may be omitted unless ``header_required``.
+    With ``any_names`` a header of any two names is accepted. Fields are separated
+    by commas or white space.
     """
     file = str(path)
     names = ",".join(columns)
@@ -48,7 +55,7 @@ def _read_two_columns(
         line = raw.strip()
         if not line or line.startswith("#"):
             continue
-        fields = [f.strip() for f in line.split(",")]
+        fields = [f for f in re.split(r"[,\s]+", line) if f]
         if not seen_first:
             seen_first = True
             try:
@@ -57,6 +64,8 @@ def _read_two_columns(
             except ValueError:
                 numeric = False
             if not numeric:
+                if any_names and len(fields) == 2:
+                    continue
                 if [f.lower() for f in fields] != list(columns):
                     raise InputError(
                         f"line {number}: the header is '{line}', expected the columns '{names}'",
@@ -202,10 +211,25 @@ def read_track_csv(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray
     return x, y
 
 
-def frequency_psd_table(path: Path, key: str, f: np.ndarray) -> np.ndarray:
-    from lmopt.io.matrices import read_matrix
+_BINARY = (".npy", ".npz", ".mat")
 
-    tab = read_matrix(path, None, key=key)
+
+def _table(path: Path, key: str, columns: tuple[str, str]) -> np.ndarray:
+    """A two-column table: text (CSV, one optional header line of names) or .npy/.npz/.mat."""
+    if Path(path).suffix.lower() in _BINARY:
+        from lmopt.io.matrices import read_matrix
+
+        return read_matrix(path, None, key=key)
+    try:
+        a, b, _ = _read_two_columns(path, columns, header_required=False, any_names=True)
+    except InputError as exc:
+        raise exc.located(key=key) from None
+    return np.column_stack([a, b])
+
+
+def frequency_psd_table(path: Path, key: str, f: np.ndarray) -> np.ndarray:
+    """A one-sided PSD table (``f_hz, psd``) interpolated log-log at ``f`` (Hz)."""
+    tab = _table(path, key, ("f_hz", "psd"))
     if tab.shape[1] != 2 or tab.shape[0] < 2:
         raise InputError("expected two columns: f_hz, psd", file=str(path), key=key)
     fh, S = tab[:, 0], tab[:, 1]
@@ -225,9 +249,8 @@ def frequency_psd_table(path: Path, key: str, f: np.ndarray) -> np.ndarray:
 
 
 def signal_table(path: Path, key: str) -> tuple[np.ndarray, np.ndarray]:
-    from lmopt.io.matrices import read_matrix
-
-    tab = read_matrix(path, None, key=key)
+    """A signal table (``t_s, u``): times (s) and values."""
+    tab = _table(path, key, ("t_s", "u"))
     if tab.shape[1] != 2 or tab.shape[0] < 2 or np.any(np.diff(tab[:, 0]) <= 0):
         raise InputError(
             "expected two columns t_s, u with increasing times", file=str(path), key=key

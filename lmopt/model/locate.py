@@ -21,7 +21,7 @@ def locate(
     *,
     element: str = "spring",
     variables: dict[str, str] | None = None,
-    rank_tol: float = 1e-6,
+    rank_tol: float = 1e-9,
     method: str = "eig",
 ) -> dict:
     """Recover Lm = (A_b - A_a) / (value_b - value_a) from two exports and decompose it.
