@@ -344,7 +344,7 @@ def physical_poles(
     return ss.poles()
 
 
-RIGID_BODY_TOL = 1e-8
+RIGID_BODY_TOL = 1e-6
 """A pole is at the origin (a rigid-body pole) when ``|p| <= RIGID_BODY_TOL * max(1, max|p|)``."""
 
 
@@ -370,10 +370,23 @@ def without_rigid_body(poles: np.ndarray, count: int) -> np.ndarray:
     if count <= 0 or poles.size == 0:
         return poles
     mag = np.abs(poles)
-    tol = RIGID_BODY_TOL * max(1.0, float(np.max(mag)))
+    near = at_origin(poles)
     order = np.argsort(mag, kind="stable")
-    drop = [i for i in order[:count] if mag[i] <= tol]
+    drop = [i for i in order[:count] if near[i]]
     return np.delete(poles, drop)
+
+
+def at_origin(poles: np.ndarray) -> np.ndarray:
+    """Which poles are at the origin to rounding (``|p| <= RIGID_BODY_TOL * max(1, max|p|)``).
+
+    A double pole at 0 computes as ``±1e-15 ± 1e-7 j``: its margin is rounding, so such a
+    pole fails the stability test (it is not in the open left half-plane) unless declared.
+    """
+    poles = np.asarray(poles)
+    if poles.size == 0:
+        return np.zeros(0, dtype=bool)
+    mag = np.abs(poles)
+    return mag <= RIGID_BODY_TOL * max(1.0, float(np.max(mag)))
 
 
 def stability_margin(poles: np.ndarray) -> float:

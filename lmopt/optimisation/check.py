@@ -8,6 +8,7 @@ from lmopt.config import (
     StabilityConfig,
 )
 from lmopt.dynamics.statespace import (
+    at_origin,
     least_damped,
     physical_poles,
     stability_margin,
@@ -25,7 +26,8 @@ def is_stable(poles: np.ndarray, stability: StabilityConfig) -> bool:
     _, zeta = least_damped(poles)
     margin = stability_margin(poles)
     return (
-        margin > 0.0
+        not at_origin(poles).any()
+        and margin > 0.0
         and margin >= stability.min_decay_rate
         and (zeta >= stability.min_damping_ratio)
     )

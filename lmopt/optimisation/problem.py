@@ -23,6 +23,7 @@ from lmopt.devices.networks import Network
 from lmopt.dynamics.statespace import (
     StateSpace,
     assemble,
+    at_origin,
     least_damped,
     stability_margin,
     without_rigid_body,
@@ -88,7 +89,9 @@ class DesignEvaluator:
         if ss is None and self.fast_stability is not None:
             p = complex(self.fast_stability.least_damped(adm, method="auto")[0])
             zeta = -p.real / abs(p) if abs(p) > 0 else 0.0
-            return np.array([p, p.conjugate()]), -p.real, zeta
+            pair = np.array([p, p.conjugate()])
+            margin = 0.0 if at_origin(pair).any() else -p.real  # a pole at 0: not stable
+            return pair, min(margin, -p.real), zeta
         if ss is None:
             ss = self.state_space(None, adm)
         poles = ss.poles()
@@ -96,7 +99,10 @@ class DesignEvaluator:
             raise ValueError("non-finite poles (the state space overflows)")
         kept = without_rigid_body(poles, self.stability.rigid_body_poles)
         _, zeta = least_damped(kept)
-        return poles, stability_margin(kept), zeta
+        margin = stability_margin(kept)
+        if at_origin(kept).any():  # a pole at 0 to rounding: not the open left half-plane
+            margin = min(margin, 0.0)
+        return poles, margin, zeta
 
     def check(self, values: np.ndarray) -> None:
         """Raise InputError when the cost cannot be evaluated for this network at all."""
