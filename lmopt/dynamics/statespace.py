@@ -344,7 +344,7 @@ def physical_poles(
     return ss.poles()
 
 
-RIGID_BODY_TOL = 1e-6
+RIGID_BODY_TOL = 1e-7
 """A pole is at the origin (a rigid-body pole) when ``|p| <= RIGID_BODY_TOL * max(1, max|p|)``."""
 
 

@@ -402,8 +402,18 @@ def _complete_names(f: h5py.File) -> tuple[list[str], list[str]]:
     networks = f.get("networks")
     if networks is None:
         return complete, incomplete
-    for name, group in networks.items():
-        if isinstance(group, h5py.Group) and bool(group.attrs.get("complete", False)):
+    for name in networks.keys():
+        try:
+            group = networks[name]
+            done = isinstance(group, h5py.Group) and bool(group.attrs.get("complete", False))
+        except _CORRUPT as exc:  # a link to a damaged object: corrupt, not incomplete
+            raise InputError(
+                f"network {name}: its group is corrupt ({short_h5_error(exc)}); re-run "
+                "`lmopt optimise` to write it again",
+                file=f.filename,
+                key=f"networks/{name}",
+            ) from None
+        if done:
             complete.append(name)
         else:
             incomplete.append(name)

@@ -8,9 +8,13 @@ file created or changed outside the output folder (the input files included).
 from __future__ import annotations
 
 import copy
+import errno
+import os
 import shutil
+import subprocess
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 import yaml
@@ -376,3 +380,250 @@ def test_general_mass_matrix_is_an_option(tmp_path: Path) -> None:
     cfg["model"]["mass_matrix"] = "lumped"
     path.write_text(yaml.safe_dump(cfg, sort_keys=False))
     assert_refused(invoke("check", path), "model.mass_matrix", "general")
+
+
+# ---------------------------------------------------------------------------- class 7
+def _mount(target: Path, *options: str) -> bool:
+    """Mount a small tmpfs at ``target`` (root only); False when not permitted."""
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        return False
+    target.mkdir(parents=True, exist_ok=True)
+    done = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", ",".join(options), "tmpfs", str(target)],
+        capture_output=True,
+    )
+    return done.returncode == 0
+
+
+def _umount(target: Path) -> None:
+    subprocess.run(["umount", str(target)], capture_output=True)
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path):
+    """A 320 KiB tmpfs (root only; skipped when mounting is not permitted)."""
+    disk = tmp_path / "disk"
+    if not _mount(disk, "size=320k"):
+        pytest.skip("needs root and tmpfs mounts")
+    yield disk
+    _umount(disk)
+
+
+def _fill(disk: Path, keep_bytes: int) -> None:
+    """Fill ``disk`` until about ``keep_bytes`` are free."""
+    st = os.statvfs(disk)
+    free = st.f_bavail * st.f_frsize
+    with open(disk / "filler", "wb") as f:
+        f.write(b"\0" * max(free - keep_bytes, 0))
+
+
+@pytest.mark.parametrize("fault", ["read-only", "full"])
+def test_output_folder_fault_at_start(tmp_path: Path, small_disk: Path, fault: str) -> None:
+    path = setup_case(tmp_path, base_config())
+    out = small_disk / "out"
+    if fault == "full":
+        _fill(small_disk, 0)
+    else:
+        assert subprocess.run(["mount", "-o", "remount,ro", str(small_disk)]).returncode == 0
+    before = snapshot(tmp_path, small_disk)
+    result = invoke("optimise", path, "-o", out, "-j", "1", "--quick")
+    reason = "read-only" if fault == "read-only" else "disk is full"
+    assert_refused(result, str(out), "--output-dir", reason, "Nothing was written")
+    assert snapshot(tmp_path, small_disk) == before
+    assert not (out / "test.h5").exists()
+
+
+def test_full_disk_midway_keeps_finished_networks(
+    tmp_path: Path, small_disk: Path, monkeypatch
+) -> None:
+    """Room for the file and one network but not two: exit 1, the first network kept."""
+    from lmopt.io import results
+
+    cfg = base_config()
+    path = setup_case(tmp_path, cfg)
+    # the sizes of the file empty (s0), with L1 (s1) and with both (s2), measured off the tmpfs
+    sizes = []
+    real = results.write_network
+
+    def measure(p, r):
+        sizes.append(Path(p).stat().st_size)
+        real(p, r)
+        sizes.append(Path(p).stat().st_size)
+
+    monkeypatch.setattr(results, "write_network", measure)
+    assert invoke("optimise", path, "-o", tmp_path / "ref", "-j", "1", "--quick").exit_code == 0
+    monkeypatch.setattr(results, "write_network", real)
+    s0, s1, s2 = sizes[0], sizes[1], sizes[3]
+    # writing network k copies the file: it needs room for the old and the new file
+    out = small_disk / "out"
+    out.mkdir()
+    _fill(small_disk, s1 + (s0 + s2) // 2)
+    result = invoke("optimise", path, "-o", out, "-j", "1", "--quick")
+    assert "Traceback" not in result.output + result.stderr
+    assert result.exit_code == 1, result.output + result.stderr
+    assert "disk is full" in result.stderr and "kept" in result.stderr
+    (small_disk / "filler").unlink()
+    shown = invoke("compare", out / "test.h5")
+    assert shown.exit_code == 0, shown.stderr
+    assert "L1" in shown.output and "L2" not in shown.output
+
+
+def test_read_only_midway_keeps_finished_networks(tmp_path: Path, monkeypatch) -> None:
+    """A write failing after the first network (EROFS): exit 1, one paragraph, L1 kept."""
+    from lmopt.io import results
+
+    real = results.write_network
+    calls = []
+
+    def flaky(path, result):
+        calls.append(result.name)
+        if len(calls) > 1:
+            raise OSError(errno.EROFS, "Read-only file system", str(path))
+        real(path, result)
+
+    monkeypatch.setattr(results, "write_network", flaky)
+    path = setup_case(tmp_path, base_config())
+    out = tmp_path / "out"
+    result = invoke("optimise", path, "-o", out, "-j", "1", "--quick")
+    assert "Traceback" not in result.output + result.stderr
+    assert result.exit_code == 1, result.output + result.stderr
+    (err,) = [line for line in result.stderr.splitlines() if line.startswith("lmopt: error:")]
+    assert "read-only" in err and "kept" in err and str(out) in err
+    monkeypatch.setattr(results, "write_network", real)
+    kept = results.read_results(out / "test.h5")
+    assert list(kept.networks) == ["L1"]
+
+
+# ---------------------------------------------------------------------------- class 8
+@pytest.fixture(scope="module")
+def results_file(tmp_path_factory) -> Path:
+    tmp = tmp_path_factory.mktemp("results")
+    path = setup_case(tmp, base_config())
+    result = invoke("optimise", path, "-o", tmp / "out", "-j", "1", "--quick")
+    assert result.exit_code == 0, result.stderr
+    return tmp / "out" / "test.h5"
+
+
+def _address(path: Path, name: str) -> int:
+    with h5py.File(path, "r") as f:
+        return int(h5py.h5o.get_info(f[name].id).addr)
+
+
+@pytest.mark.parametrize(
+    "target, phrases",
+    [
+        ("networks/L1", ("network L1", "networks/L1")),
+        ("networks/L2", ("network L2", "networks/L2")),
+        ("networks/L1/history", ("network L1",)),
+        ("networks/L2/stages", ("network L2",)),
+        ("networks", ("corrupt",)),
+        ("middle", ("corrupt",)),
+    ],
+)
+def test_corrupt_results_file(tmp_path: Path, results_file: Path, target: str, phrases) -> None:
+    bad = tmp_path / "bad.h5"
+    shutil.copy(results_file, bad)
+    if target == "middle":  # the first 4 KiB block past the middle that h5py detects
+        size = bad.stat().st_size
+        offsets = [size // 2 + k * 4096 for k in range(-8, 8)]
+    else:
+        offsets = [_address(results_file, target)]
+    found = False
+    for offset in offsets:
+        shutil.copy(results_file, bad)
+        with open(bad, "r+b") as f:
+            f.seek(offset)
+            f.write(np.random.default_rng(offset).bytes(4096))
+        result = invoke("compare", bad)
+        assert "Traceback" not in result.output + result.stderr
+        assert "(no networks)" not in result.output
+        if result.exit_code == 0:
+            continue  # raw data overwritten: no checksum to catch it (see the README)
+        assert_refused(result, "bad.h5", *phrases)
+        found = True
+        break
+    assert found
+
+
+# ---------------------------------------------------------------------------- class 11
+def test_track_refuses_to_overwrite(tmp_path: Path) -> None:
+    out = tmp_path / "track.csv"
+    args = ("track", out, "--length", "200", "--dx", "0.5", "--wavelengths", "2", "50")
+    assert invoke(*args).exit_code == 0
+    first = out.read_bytes()
+    assert_refused(invoke(*args, "--seed", "3"), "track.csv", "--overwrite")
+    assert out.read_bytes() == first
+    again = invoke(*args, "--seed", "3", "--overwrite")
+    assert again.exit_code == 0 and out.read_bytes() != first
+
+
+@pytest.mark.parametrize("header", ["f_hz,psd\n", "f_hz, psd\n", "# comment\nfreq,S\n", ""])
+def test_psd_table_accepts_one_header_line(tmp_path: Path, header: str) -> None:
+    cfg = base_config()
+    cfg["optimisation"]["cost"] = {
+        "type": "psd_rms",
+        "outputs": ["x1"],
+        "inputs": {"Fs1": {"table": "psd.csv"}},
+        "f_min_hz": 0.5,
+        "f_max_hz": 20.0,
+        "n_frequencies": 64,
+    }
+    path = setup_case(tmp_path, cfg)
+    (path.parent / "psd.csv").write_text(header + "0.1,2.0\n1.0,2.0\n100.0,2.0\n")
+    result = invoke("optimise", path, "-o", tmp_path / "out", "-j", "1", "--quick", "--json")
+    assert result.exit_code == 0, result.stderr
+    # a flat 2 N^2/Hz table and the constant 2 give the same cost
+    cfg["optimisation"]["cost"]["inputs"] = {"Fs1": 2.0}
+    path2 = setup_case(tmp_path, cfg, "const.yaml")
+    cfg2 = yaml.safe_load(path2.read_text())
+    cfg2["name"] = "const"
+    path2.write_text(yaml.safe_dump(cfg2))
+    result2 = invoke("optimise", path2, "-o", tmp_path / "out", "-j", "1", "--quick", "--json")
+    assert result2.exit_code == 0, result2.stderr
+    import json
+
+    a = json.loads(result.stdout)["runs"][0]["networks"]
+    b = json.loads(result2.stdout)["runs"][0]["networks"]
+    for x, y in zip(a, b, strict=True):
+        assert x["baseline_cost"] == pytest.approx(y["baseline_cost"], rel=1e-9)
+
+
+def test_two_header_lines_are_refused(tmp_path: Path) -> None:
+    cfg = base_config()
+    cfg["optimisation"]["cost"] = {
+        "type": "psd_rms",
+        "outputs": ["x1"],
+        "inputs": {"Fs1": {"table": "psd.csv"}},
+    }
+    path = setup_case(tmp_path, cfg)
+    (path.parent / "psd.csv").write_text("f_hz,psd\nHz,N2/Hz\n0.1,2\n200,2\n")
+    assert_refused(invoke("check", path), "psd.csv", "line 2")
+
+
+@pytest.mark.parametrize("fmt", ["table", "csv", "markdown", "json"])
+def test_compare_output_ends_in_newline(results_file: Path, fmt: str) -> None:
+    result = invoke("compare", results_file, "--format", fmt)
+    assert result.exit_code == 0
+    assert result.output.endswith("\n") and not result.output.endswith("\n\n")
+
+
+@pytest.mark.parametrize(
+    "command", ["check", "networks", "optimise", "compare", "example", "locate", "track"]
+)
+def test_help_lists_exit_codes(command: str) -> None:
+    result = invoke(command, "--help")
+    assert result.exit_code == 0
+    text = " ".join(result.output.split())
+    for phrase in ("0 success", "1 some network failed", "2 bad input", "130 interrupted"):
+        assert phrase in text, (command, phrase)
+
+
+def test_locate_help_and_default_rank_tol() -> None:
+    from lmopt.config.schema import LocationConfig
+    from lmopt.model.location import DEFAULT_RANK_TOL
+
+    text = " ".join(invoke("locate", "--help").output.split())
+    assert "--rank-tol FLOAT RANGE Relative tolerance for the rank of Lm" in text
+    assert "--decomposition [eig|svd] How Lm is split" in text
+    assert f"default: {DEFAULT_RANK_TOL:g}" in text
+    assert LocationConfig.rank_tol == DEFAULT_RANK_TOL
