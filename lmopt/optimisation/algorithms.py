@@ -272,5 +272,9 @@ def _run_scipy(algo, stage, problem, tr, z0, seed) -> tuple[str, str]:
             opts = {"maxfev": stage.max_evaluations, "xtol": stage.xtol_rel, "ftol": stage.ftol_rel}
     else:
         opts = {"maxfun": stage.max_evaluations, "ftol": stage.ftol_rel}
-    res = optimize.minimize(tr, z0, method=method, bounds=bounds, options=opts)
+    # SciPy's tolerances (L-BFGS-B's gradient norm, Nelder-Mead's fatol) are absolute:
+    # on a cost of 1e-5 m they stop at the start. Minimise the cost relative to its start.
+    f0 = tr(z0)
+    scale = abs(f0) if np.isfinite(f0) and f0 != 0.0 else 1.0
+    res = optimize.minimize(lambda z: tr(z) / scale, z0, method=method, bounds=bounds, options=opts)
     return ("converged" if res.success else "budget"), str(res.message)
