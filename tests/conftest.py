@@ -29,3 +29,17 @@ def shipped_configs(tmp_path: Path) -> Path:
     dst = tmp_path / "configs"
     shutil.copytree(ROOT / "configs", dst)
     return dst
+
+
+@pytest.fixture(autouse=True)
+def _no_cli_log_handler():
+    """In-process CLI runs leave their stderr log handler on the ``lmopt`` logger
+    (one per process, by design); remove it after each test so tests stay independent."""
+    import logging
+
+    yield
+    logger = logging.getLogger("lmopt")
+    for h in list(logger.handlers):
+        if getattr(h, "_lmopt_cli", False):
+            logger.removeHandler(h)
+    logger.setLevel(logging.NOTSET)
