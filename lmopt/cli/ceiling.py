@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_FAILED, handle_errors
+from lmopt.cli.options import EXIT_FAILED, EXIT_HELP, handle_errors
 from lmopt.errors import InputError
 from lmopt.formatting import json_safe
 
@@ -31,7 +31,7 @@ def parse_degrees(text: str) -> list[int]:
     return out
 
 
-@click.command()
+@click.command(epilog=EXIT_HELP)
 @click.argument("config", type=click.Path(path_type=Path))
 @click.option(
     "--degree",

@@ -6,13 +6,13 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors
 from lmopt.errors import InputError
 
 _SUFFIXES = {".yaml": "yaml", ".yml": "yaml", ".mat": "mat", ".json": "json"}
 
 
-@click.command(name="export")
+@click.command(name="export", epilog=EXIT_HELP)
 @click.argument("file", type=click.Path(path_type=Path))
 @click.argument("network")
 @click.option(

@@ -6,12 +6,12 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import check_output_folder, handle_errors
+from lmopt.cli.options import EXIT_HELP, check_output_folder, handle_errors
 from lmopt.errors import InputError
 from lmopt.report import KINDS
 
 
-@click.command()
+@click.command(epilog=EXIT_HELP)
 @click.argument("kind", type=click.Choice(KINDS))
 @click.argument("file", type=click.Path(path_type=Path))
 @click.option("--network", default=None, help="The network (default: the best ranked).")

@@ -6,10 +6,10 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import check_output_folder, handle_errors
+from lmopt.cli.options import EXIT_HELP, check_output_folder, handle_errors
 
 
-@click.command()
+@click.command(epilog=EXIT_HELP)
 @click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option(
     "-o",

@@ -608,7 +608,20 @@ def test_compare_output_ends_in_newline(results_file: Path, fmt: str) -> None:
 
 
 @pytest.mark.parametrize(
-    "command", ["check", "networks", "optimise", "compare", "example", "locate", "track"]
+    "command",
+    [
+        "check",
+        "networks",
+        "optimise",
+        "compare",
+        "ceiling",
+        "example",
+        "locate",
+        "track",
+        "report",
+        "plot",
+        "export",
+    ],
 )
 def test_help_lists_exit_codes(command: str) -> None:
     result = invoke(command, "--help")
