@@ -35,8 +35,9 @@ def main(verbose: int, quiet: int) -> None:
 
     \b
     Exit status: 0 success; 1 some network failed or found no stable design (the
-    others are written), or writing failed midway (finished networks are kept); 2 bad input (one paragraph on stderr, nothing written);
-    130 interrupted (finished networks are kept)."""
+    others are written), or writing failed midway (finished networks are kept);
+    2 bad input (one paragraph on stderr, nothing written); 130 interrupted
+    (finished networks are kept)."""
     handler = configure_logging(verbose - quiet)
     # the library never prints: once the command ends, its log display goes away
     click.get_current_context().call_on_close(

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from lmopt.config.yaml import MAX_YAML_BYTES, MAX_YAML_NODES
 from lmopt.devices.networks import MAX_ELEMENT_VALUE
-from lmopt.model.exported import MAX_DOFS, MAX_MODEL_ENTRY
 
 __all__ = [
     "MAX_CONFIG_NUMBER",
@@ -49,6 +48,13 @@ MAX_POPULATION = 100_000
 
 MAX_SEED = 2**32 - 1
 """Largest random seed (NumPy and NLopt take 32-bit seeds)."""
+
+MAX_DOFS = 5_000
+"""Most degrees of freedom of an exported model (dense eigenvalues of 2n states)."""
+
+MAX_MODEL_ENTRY = 1e15
+"""Largest magnitude of an entry of M, C, K or B: beyond it, products in the state
+space overflow double precision (and overflow would be misread as instability)."""
 
 MAX_LIST = 1_000
 """Most networks, outputs, operating points, devices or cost terms in one configuration."""

@@ -51,8 +51,10 @@ ELEMENT_KINDS: dict[str, str] = {"spring": "N/m", "damper": "Ns/m", "inerter": "
 """Element types and the unit of their value."""
 
 MAX_ELEMENT_VALUE = 1.0e12
-"""Largest element value or bound accepted (N/m, Ns/m or kg): beyond it a device is
-rigid to double precision next to any vehicle's masses and the state space overflows."""
+"""Largest element value or bound accepted from a user (N/m, Ns/m or kg; checked where
+network files and configs are read): beyond it a device is rigid to double precision
+next to any vehicle's masses and the state space overflows. Networks built by lmopt
+itself (e.g. a Bott-Duffin synthesis) may exceed it."""
 
 ELEMENT_DEFAULTS: dict[str, tuple[float, float, float]] = {
     "spring": (1.0e5, 1.0e3, 1.0e8),
@@ -405,11 +407,6 @@ def _positive(x: object, key: str, fail) -> float:
         raise fail(f"expected a positive number, got {shown(x)}", key) from None
     if not math.isfinite(v) or v <= 0.0:
         raise fail(f"expected a positive finite number, got {shown(x)}", key)
-    if v > MAX_ELEMENT_VALUE:
-        raise fail(
-            f"{v:g} is beyond the largest element value {MAX_ELEMENT_VALUE:g} (N/m, Ns/m, kg)",
-            key,
-        )
     return v
 
 

@@ -10,7 +10,7 @@ from lmopt.config import (
     read_yaml,
 )
 from lmopt.config.names import check_name
-from lmopt.devices.networks import Network, network_from_mapping
+from lmopt.devices.networks import MAX_ELEMENT_VALUE, Network, network_from_mapping
 from lmopt.errors import InputError, one_of
 
 
@@ -64,6 +64,14 @@ def resolve_networks(
         check_name(net.name, "network", file=where or str(cfg_file), key=ref.key)
         for el in net.elements:
             check_name(el.name, f"element (network {net.name})", file=where, key=ref.key)
+            big = max(el.value, el.upper)
+            if big > MAX_ELEMENT_VALUE:
+                raise InputError(
+                    f"element {el.name} of network {net.name}: {big:g} (value or upper bound) "
+                    f"is beyond the limit {MAX_ELEMENT_VALUE:g} for element values (N/m, Ns/m, kg)",
+                    file=where,
+                    key=f"{ref.key}.elements.{el.name}" if ref.inline is not None else ref.key,
+                )
         if any(n.name == net.name for n in nets):
             raise InputError(
                 f"network '{net.name}' is listed twice", file=str(cfg_file), key=ref.key

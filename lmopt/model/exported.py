@@ -16,6 +16,7 @@ import numpy as np
 import scipy.io
 import scipy.sparse
 
+from lmopt.config.limits import MAX_DOFS, MAX_MODEL_ENTRY
 from lmopt.errors import did_you_mean, shown
 from lmopt.io.arrays import (
     MAX_LISTED,
@@ -26,13 +27,6 @@ from lmopt.io.arrays import (
     short_error,
     to_matrix,
 )
-
-MAX_DOFS = 5_000
-"""Most degrees of freedom of an exported model (dense eigenvalues of 2n states)."""
-
-MAX_MODEL_ENTRY = 1e15
-"""Largest magnitude of an entry of M, C, K or B: beyond it, products in the state
-space overflow double precision (and overflow would be misread as instability)."""
 
 MASS_SYMMETRY_TOL = 1e-9
 """Largest ``max|M - M^T| / max|M|`` accepted for a symmetric mass matrix."""
