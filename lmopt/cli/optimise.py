@@ -9,6 +9,7 @@ from pathlib import Path
 import click
 
 from lmopt.cli.options import EXIT_FAILED, EXIT_HELP, handle_errors
+from lmopt.config.limits import MAX_JOBS, MAX_PARETO
 from lmopt.errors import InputError
 from lmopt.formatting import json_safe
 from lmopt.io.output_folder import write_failure
@@ -27,9 +28,9 @@ from lmopt.io.output_folder import write_failure
 @click.option(
     "--jobs",
     "-j",
-    type=click.IntRange(min=1),
+    type=click.IntRange(min=1, max=MAX_JOBS),
     default=None,
-    help="Networks optimised in parallel processes [default: the CPU count].",
+    help=f"Networks optimised in parallel processes, at most {MAX_JOBS} [default: the CPU count].",
 )
 @click.option("--quick", is_flag=True, help="Small budgets, for smoke runs.")
 @click.option("--resume", is_flag=True, help="Skip networks already complete in the results file.")
@@ -37,10 +38,10 @@ from lmopt.io.output_folder import write_failure
 @click.option("--json", "as_json", is_flag=True, help="Print a machine-readable summary on stdout.")
 @click.option(
     "--pareto",
-    type=click.IntRange(min=2),
+    type=click.IntRange(min=2, max=MAX_PARETO),
     default=None,
-    help="Also sweep N weights between the config's two cost terms (e.g. comfort and wear) "
-    "for one network; the front is stored with its results.",
+    help=f"Also sweep N weights (2 to {MAX_PARETO}) between the config's two cost terms "
+    "(e.g. comfort and wear) for one network; the front is stored with its results.",
 )
 @click.option(
     "--pareto-network",

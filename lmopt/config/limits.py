@@ -17,8 +17,10 @@ __all__ = [
     "MAX_ELEMENT_VALUE",
     "MAX_EVALUATIONS",
     "MAX_FREQUENCIES",
+    "MAX_JOBS",
     "MAX_LIST",
     "MAX_MODEL_ENTRY",
+    "MAX_PARETO",
     "MAX_POPULATION",
     "MAX_SEED",
     "MAX_TIME_S",
@@ -55,6 +57,12 @@ MAX_DOFS = 5_000
 MAX_MODEL_ENTRY = 1e15
 """Largest magnitude of an entry of M, C, K or B: beyond it, products in the state
 space overflow double precision (and overflow would be misread as instability)."""
+
+MAX_JOBS = 1_024
+"""Most parallel processes of ``lmopt optimise -j``."""
+
+MAX_PARETO = 1_000
+"""Most weights of one ``--pareto N`` sweep."""
 
 MAX_LIST = 1_000
 """Most networks, outputs, operating points, devices or cost terms in one configuration."""

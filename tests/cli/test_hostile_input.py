@@ -640,3 +640,15 @@ def test_locate_help_and_default_rank_tol() -> None:
     assert "--decomposition [eig|svd] How Lm is split" in text
     assert f"default: {DEFAULT_RANK_TOL:g}" in text
     assert LocationConfig.rank_tol == DEFAULT_RANK_TOL
+
+
+@pytest.mark.parametrize(
+    "option, value", [("-j", "5000"), ("--pareto", "1000000"), ("--pareto", "1")]
+)
+def test_command_line_counts_are_limited(tmp_path: Path, option: str, value: str) -> None:
+    path = setup_case(tmp_path, base_config())
+    out = tmp_path / "out"
+    result = invoke("optimise", path, "-o", out, option, value)
+    assert result.exit_code == 2 and "Traceback" not in result.output + result.stderr
+    assert "is not in the range" in result.stderr
+    assert not out.exists()
