@@ -84,25 +84,33 @@ class DesignEvaluator:
             dm.M, dm.C, dm.K, dm.B, dm.location, adm, dm.outputs, input_columns=dm.input_columns
         )
 
-    def _poles(self, adm, ss: StateSpace | None) -> tuple[np.ndarray, float, float]:
-        """Poles (all, or the certified least-damped pair), margin (1/s), min damping ratio."""
-        if ss is None and self.fast_stability is not None:
-            p = complex(self.fast_stability.least_damped(adm, method="auto")[0])
-            zeta = -p.real / abs(p) if abs(p) > 0 else 0.0
-            pair = np.array([p, p.conjugate()])
-            margin = 0.0 if at_origin(pair).any() else -p.real  # a pole at 0: not stable
-            return pair, min(margin, -p.real), zeta
-        if ss is None:
-            ss = self.state_space(None, adm)
-        poles = ss.poles()
+    def _pair(self, p: complex) -> tuple[np.ndarray, float, float]:
+        """The certified least-damped pole ``p`` as (pair, margin, zeta); 0 at the origin."""
+        p = complex(p)
+        zeta = -p.real / abs(p) if abs(p) > 0 else 0.0
+        pair = np.array([p, p.conjugate()])
+        margin = 0.0 if at_origin(pair).any() else -p.real  # a pole at 0: not stable
+        return pair, min(margin, -p.real), zeta
+
+    def _judge(self, poles: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """All poles as (poles, margin, zeta): declared rigid-body poles left out, a pole at
+        the origin to rounding giving margin 0 (not the open left half-plane)."""
         if not np.all(np.isfinite(poles)):
             raise ValueError("non-finite poles (the state space overflows)")
         kept = without_rigid_body(poles, self.stability.rigid_body_poles)
         _, zeta = least_damped(kept)
         margin = stability_margin(kept)
-        if at_origin(kept).any():  # a pole at 0 to rounding: not the open left half-plane
+        if at_origin(kept).any():
             margin = min(margin, 0.0)
         return poles, margin, zeta
+
+    def _poles(self, adm, ss: StateSpace | None) -> tuple[np.ndarray, float, float]:
+        """Poles (all, or the certified least-damped pair), margin (1/s), min damping ratio."""
+        if ss is None and self.fast_stability is not None:
+            return self._pair(self.fast_stability.least_damped(adm, method="auto")[0])
+        if ss is None:
+            ss = self.state_space(None, adm)
+        return self._judge(ss.poles())
 
     def check(self, values: np.ndarray) -> None:
         """Raise InputError when the cost cannot be evaluated for this network at all."""
@@ -197,11 +205,7 @@ class DesignEvaluator:
         if self.fast_stability is not None:
             reps = self.fast_stability.analyse_batch(adms, 0.0, "auto")
             res = []
-            for rep in reps:
-                p = complex(rep.pole)
-                zeta = -p.real / abs(p) if abs(p) > 0 else 0.0
-                res.append((np.array([p, p.conjugate()]), -p.real, zeta))
-            return res
+            return [self._pair(rep.pole) for rep in reps]
         dm = self.dm
         mats = [
             assemble(
@@ -223,8 +227,7 @@ class DesignEvaluator:
             for j, i in enumerate(members):
                 lam = ev[j]
                 poles = lam[np.lexsort((lam.imag, lam.real))]  # as StateSpace.poles
-                _, zeta = least_damped(poles)
-                res[i] = (poles, stability_margin(poles), zeta)
+                res[i] = self._judge(poles)  # ValueError on overflow: rows one by one
         return res  # type: ignore[return-value]
 
     def _finish(
