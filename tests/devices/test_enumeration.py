@@ -1,0 +1,280 @@
+"""Enumeration of series-parallel networks: counts, names, admittances, containment."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from lmopt.devices.enumeration import (
+    DEFAULT_BOUNDS,
+    canonical_key,
+    contained_networks,
+    count_networks,
+    enumerate_networks,
+    reduce_network,
+)
+from lmopt.errors import InputError
+from lmopt.networks import Element
+
+# /work/shared/domain-notes.md section 2 (derived there by two independent methods)
+ALL = [3, 12, 56, 312, 1896, 12412]
+IRREDUCIBLE = [3, 6, 20, 90, 432, 2202]
+A000084 = [1, 2, 4, 10, 24, 66, 180]
+
+
+def test_counts_match_the_published_numbers():
+    assert [count_networks(n, irreducible=False) for n in range(1, 7)] == ALL
+    assert [count_networks(n) for n in range(1, 7)] == IRREDUCIBLE
+    assert [count_networks(n, kinds=1, irreducible=False) for n in range(1, 8)] == A000084
+
+
+def test_enumerate_lists_up_to_n_elements_cumulatively():
+    nets = enumerate_networks(4)
+    assert len(nets) == sum(IRREDUCIBLE[:4])
+    assert len({n.name for n in nets}) == len(nets)
+    sizes = [int(n.name[1 : n.name.index("-")]) for n in nets]
+    assert sizes == sorted(sizes)  # by increasing element count
+    assert len(enumerate_networks(4, irreducible=False)) == sum(ALL[:4])
+    identical = enumerate_networks(
+        7, {"spring": 7, "damper": 0, "inerter": 0}, irreducible=False, min_elements=7
+    )
+    assert len(identical) == A000084[6]
+
+
+def _brute_force(n: int) -> set[str]:
+    """Every network of n typed elements by ordered binary composition, canonicalised
+    by flattening and sorting strings (an implementation independent of the module)."""
+
+    def split_top(s: str) -> list[str]:
+        out, depth, cur = [], 0, ""
+        for ch in s:
+            if ch == "|" and depth == 0:
+                out.append(cur)
+                cur = ""
+                continue
+            depth += ch == "("
+            depth -= ch == ")"
+            cur += ch
+        return [*out, cur]
+
+    def canon2(t) -> str:
+        # as canon, but splits only at the top level of the flattened group
+        if isinstance(t, str):
+            return t
+        op, a, b = t
+        parts: list[str] = []
+        for c in (a, b):
+            s = canon2(c)
+            if not isinstance(c, str) and c[0] == op:
+                parts += split_top(s[2:-1])
+            else:
+                parts.append(s)
+        return f"{op}({'|'.join(sorted(parts))})"
+
+    trees: dict[int, list] = {1: ["k", "c", "b"]}
+    for m in range(2, n + 1):
+        trees[m] = [
+            (op, a, b) for i in range(1, m) for a in trees[i] for b in trees[m - i] for op in "PS"
+        ]
+    return {canon2(t) for t in trees[n]}
+
+
+def _strip_names(net) -> str:
+    """The enumerated network as the brute force's canonical string."""
+
+    def walk(node) -> str:
+        if node.op == "element":
+            return node.name[0]
+        op = "P" if node.op == "parallel" else "S"
+        return f"{op}({'|'.join(sorted(walk(c) for c in node.children))})"
+
+    return walk(net.tree)
+
+
+def _reducible(s: str) -> bool:
+    # a group with two equal leaves among its direct children
+    depth_groups: list[list[str]] = []
+    token = ""
+    for ch in s:
+        if ch == "(":
+            depth_groups.append([])
+            token = ""
+        elif ch in "|)":
+            if token:
+                depth_groups[-1].append(token)
+            token = ""
+            if ch == ")":
+                leaves = [x for x in depth_groups.pop() if len(x) == 1]
+                if len(leaves) != len(set(leaves)):
+                    return True
+        elif ch in "kcb" and token == "":
+            token = ch
+        else:
+            token = ""  # part of P( or S(
+    return False
+
+
+@pytest.mark.parametrize("n", [2, 3, 4])
+def test_the_enumerated_set_equals_a_brute_force_enumeration(n):
+    brute = _brute_force(n)
+    assert len(brute) == ALL[n - 1]
+    listed = {_strip_names(x) for x in enumerate_networks(n, irreducible=False, min_elements=n)}
+    assert listed == brute
+    irreducible = {s for s in brute if not _reducible(s)}
+    assert len(irreducible) == IRREDUCIBLE[n - 1]
+    assert {_strip_names(x) for x in enumerate_networks(n, min_elements=n)} == irreducible
+
+
+def test_names_are_stable_and_readable():
+    nets = {n.name: n for n in enumerate_networks(4)}
+    assert nets["E1-001"].expression == "k1"
+    assert nets["E2-004"].expression == "k1 -- c1"
+    assert nets["E3-014"].expression == "k1 -- (c1 || b1)"
+    # per-type limits and the parallel spring leave gaps, never renumber
+    limited = {n.name: n for n in enumerate_networks(4, {"inerter": 0})}
+    assert limited["E3-012"].expression == "k1 -- (k2 || c1)"
+    assert "E3-014" not in limited
+    for name, net in limited.items():
+        assert nets[name].expression == net.expression
+    with_ky = {n.name: n for n in enumerate_networks(4, parallel_with="k_y")}
+    assert with_ky["E3-014"].expression == "k_y || (k1 -- (c1 || b1))"
+    assert "E1-001" not in with_ky  # k_y || k1 is one spring
+    assert "E2-001" not in with_ky  # k_y || k1 || c1 reduces to k_y || c1
+    for name, net in with_ky.items():
+        assert net.expression.startswith("k_y || ")
+        assert canonical_key(net) != canonical_key(nets[name])
+
+
+def test_per_type_limits_hold_and_every_element_has_the_default_bounds():
+    nets = enumerate_networks(5, {"spring": 2, "damper": 2, "inerter": 1})
+    assert nets
+    for net in nets:
+        kinds = [e.kind for e in net.elements]
+        assert kinds.count("spring") <= 2
+        assert kinds.count("damper") <= 2
+        assert kinds.count("inerter") <= 1
+        for e in net.elements:
+            lo, hi = DEFAULT_BOUNDS[e.kind]
+            assert (e.lower, e.upper) == (lo, hi)
+            assert e.value == pytest.approx(np.sqrt(lo * hi))
+            assert e.name[0] == {"spring": "k", "damper": "c", "inerter": "b"}[e.kind]
+    ky = Element("k_y", "spring", 2.55e5, 1e4, 1e7)
+    for net in enumerate_networks(2, parallel_with=ky):
+        assert net.elements[0] == ky
+
+
+def test_bad_limits_are_input_errors():
+    with pytest.raises(InputError, match="max_elements"):
+        enumerate_networks(0)
+    with pytest.raises(InputError, match="max_elements"):
+        enumerate_networks(9)
+    with pytest.raises(InputError, match="'dampers' is not one of"):
+        enumerate_networks(3, {"dampers": 1})
+    with pytest.raises(InputError, match="whole number"):
+        enumerate_networks(3, {"damper": -1})
+    with pytest.raises(InputError, match="parallel_with"):
+        enumerate_networks(3, parallel_with="k1")
+
+
+# Directly coded admittances Y(s) (Ns/m) of sample networks, element values by name
+HAND = {
+    "E1-003": lambda s, v: v["b1"] * s,
+    "E2-001": lambda s, v: v["k1"] / s + v["c1"],
+    "E2-006": lambda s, v: 1 / (1 / v["c1"] + 1 / (v["b1"] * s)),
+    "E3-004": lambda s, v: v["k1"] / s + 1 / (1 / v["c1"] + 1 / (v["b1"] * s)),
+    "E3-014": lambda s, v: 1 / (s / v["k1"] + 1 / (v["c1"] + v["b1"] * s)),
+    "E3-016": lambda s, v: 1 / (1 / v["c1"] + 1 / (v["k1"] / s + v["b1"] * s)),
+}
+
+
+def test_sample_admittances_equal_hand_built_formulas():
+    nets = {n.name: n for n in enumerate_networks(4)}
+    four = [n for n in nets.values() if n.name.startswith("E4-")]
+    # E4 samples: find them by expression, then check the name-independent formula
+    by_expr = {n.expression: n for n in four}
+    hand4 = {
+        "k1 -- (c1 || (k2 -- b1))": lambda s, v: (
+            1 / (s / v["k1"] + 1 / (v["c1"] + 1 / (s / v["k2"] + 1 / (v["b1"] * s))))
+        ),
+        "(k1 || c1) -- (k2 || b1)": lambda s, v: (
+            1 / (1 / (v["k1"] / s + v["c1"]) + 1 / (v["k2"] / s + v["b1"] * s))
+        ),
+        "k1 || c1 || (k2 -- b1)": lambda s, v: (
+            v["k1"] / s + v["c1"] + 1 / (s / v["k2"] + 1 / (v["b1"] * s))
+        ),
+    }
+    rng = np.random.default_rng(3)
+    s = 1j * np.logspace(-1, 3, 9) + 0.3
+    cases = [(nets[k], f) for k, f in HAND.items()] + [(by_expr[k], f) for k, f in hand4.items()]
+    for net, formula in cases:
+        vals = {e.name: e.lower * (e.upper / e.lower) ** rng.random() for e in net.elements}
+        want = formula(s, vals)
+        np.testing.assert_allclose(net.admittance(s, vals), want, rtol=1e-12)
+        np.testing.assert_allclose(net.rational(vals)(s), want, rtol=1e-7)
+
+
+def test_limits_reduce_to_the_expected_networks():
+    nets = {n.name: n for n in enumerate_networks(3, parallel_with="k_y")}
+    red = reduce_network(nets["E3-014"], {"k1": "infinite"})  # k_y || (k1 -- (c1 || b1))
+    assert red.key == canonical_key(nets["E2-003"])  # k_y || c1 || b1
+    assert red.fate == {"k_y": "kept", "k1": "upper", "c1": "kept", "b1": "kept"}
+    red = reduce_network(nets["E3-012"], {"k1": "infinite"})  # k_y || (k1 -- (k2 || c1))
+    assert red.key == canonical_key(nets["E1-002"])  # k_y || k2 || c1 -> k_y || c1
+    assert red.fate["k2"] == "lower"  # merged into k_y, which keeps its (fixed) value
+    assert reduce_network(nets["E2-004"], {"k1": "zero"}).order == ("k_y",)  # k_y alone
+
+
+def _wide(net, lower=1e-10, upper=1e10):
+    lo = np.array([e.lower for e in net.elements]) * lower
+    hi = np.array([e.upper for e in net.elements]) * upper
+    return lo, hi
+
+
+def test_contained_networks_map_values_to_the_same_admittance_in_the_limit():
+    nets = enumerate_networks(4, parallel_with="k_y")
+    by = {n.name: n for n in nets}
+    found = contained_networks(nets)
+    rng = np.random.default_rng(7)
+    s = 1j * np.logspace(-1, 2.5, 7) + 0.5
+    n_checked = 0
+    for net in nets:
+        for c in found[net.name]:
+            small = by[c.smaller]
+            assert len(small.elements) < len(net.elements)
+            sv = [e.lower * (e.upper / e.lower) ** rng.random() for e in small.elements]
+            lo, hi = _wide(net)
+            big = c.map_values(sv, lo, hi)
+            kept = [i for i, j in enumerate(c.source) if j is not None]
+            np.testing.assert_array_equal(big[kept], np.array(sv)[[c.source[i] for i in kept]])
+            np.testing.assert_allclose(net.admittance(s, big), small.admittance(s, sv), rtol=1e-6)
+            n_checked += 1
+    assert n_checked > 300
+    # every network of 2..4 elements contains at least one smaller listed network
+    for net in nets:
+        if len(net.elements) > 2:
+            assert found[net.name], net.expression
+
+
+def test_map_values_stays_inside_the_bounds():
+    nets = enumerate_networks(3)
+    by = {n.name: n for n in nets}
+    for name, cs in contained_networks(nets).items():
+        net = by[name]
+        lo = np.array([e.lower for e in net.elements])
+        hi = np.array([e.upper for e in net.elements])
+        for c in cs:
+            small = by[c.smaller]
+            big = c.map_values([e.upper * 10 for e in small.elements], lo, hi)
+            assert np.all(big >= lo) and np.all(big <= hi)
+
+
+def test_reducible_networks_collapse_to_irreducible_ones():
+    reducible = [n for n in enumerate_networks(3, irreducible=False) if n.name.startswith("R")]
+    keys = {canonical_key(n): n for n in enumerate_networks(3)}
+    for net in reducible:
+        red = reduce_network(net, {})
+        assert red.n_elements < len(net.elements)
+        small = keys[red.key]
+        assert Counter(e.kind for e in small.elements) <= Counter(e.kind for e in net.elements)
