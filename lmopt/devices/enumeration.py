@@ -387,8 +387,8 @@ class Reduction:
         For every element of the original network: ``"kept"``, or the bound it
         takes to approach the limit, ``"lower"`` or ``"upper"``.
     n_elements:
-        Elements of the reduced network (not counting distinguished ones such
-        as the parallel spring).
+        Elements of the reduced network (distinguished ones such as the
+        parallel spring counted too).
     """
 
     key: tuple | None
@@ -516,8 +516,7 @@ def reduce_network(network: Network, limits: Mapping[str, Limit]) -> Reduction:
     key, order = _canonical(t, kinds, distinguished)
     for nm in order:
         fate[nm] = "kept"
-    n = sum(1 for nm in order if nm not in distinguished)
-    return Reduction(key, tuple(order), fate, n)
+    return Reduction(key, tuple(order), fate, len(order))
 
 
 def canonical_key(network: Network) -> tuple:
@@ -614,10 +613,7 @@ def contained_networks(networks: Sequence[Network]) -> dict[str, list[Containmen
         if net.tree is None:
             out[net.name] = found
             continue
-        distinguished = _distinguished(net)
         for el in net.elements:
-            if el.name in distinguished:
-                continue
             for limit in ("zero", "infinite"):
                 red = reduce_network(net, {el.name: limit})
                 small = by_key.get(red.key) if red.key is not None else None

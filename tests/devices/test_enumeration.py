@@ -278,3 +278,42 @@ def test_reducible_networks_collapse_to_irreducible_ones():
         assert red.n_elements < len(net.elements)
         small = keys[red.key]
         assert Counter(e.kind for e in small.elements) <= Counter(e.kind for e in net.elements)
+
+
+def test_named_networks_contain_each_other_by_element_name():
+    from lmopt.networks import network_from_mapping
+
+    el = {
+        "k_y": {"type": "spring", "value": 2.55e5},
+        "k_s": {"type": "spring", "value": 2.99e5},
+        "c_s": {"type": "damper", "value": 5.2e4},
+        "b_s": {"type": "inerter", "value": 6.67e3},
+        "b_s2": {"type": "inerter", "value": 4e3},
+    }
+    exprs = {
+        "L1": "k_y || c_s",
+        "L2": "k_y || c_s || b_s",
+        "L3": "k_y || (c_s -- b_s)",
+        "L4": "k_y || (k_s -- (c_s || b_s))",
+        "L5": "k_y || (c_s -- (k_s || b_s))",
+        "L6": "k_y || b_s2 || (c_s -- (k_s || b_s))",
+    }
+    nets = []
+    for name, expr in exprs.items():
+        used = {
+            k: v for k, v in el.items() if k in expr.replace("(", " ").replace(")", " ").split()
+        }
+        nets.append(network_from_mapping({"name": name, "expression": expr, "elements": used}))
+    pairs = {
+        (c.larger, c.smaller, c.element, c.limit)
+        for cs in contained_networks(nets).values()
+        for c in cs
+    }
+    assert {
+        ("L2", "L1", "b_s", "zero"),
+        ("L3", "L1", "b_s", "infinite"),
+        ("L4", "L2", "k_s", "infinite"),
+        ("L5", "L1", "k_s", "infinite"),
+        ("L5", "L3", "k_s", "zero"),
+        ("L6", "L5", "b_s2", "zero"),
+    } <= pairs

@@ -1,0 +1,348 @@
+"""Best cost against complexity across the networks of one run, as ``lmopt compare`` prints it.
+
+A larger network contains the smaller ones as limits of its element values (an
+element in series going to infinity is a rigid link, one in parallel going to
+0 is removed), so its best cost can be no worse than theirs. Where a results
+file says otherwise, the larger network's search is under-converged (or its
+bounds keep it too far from the limit): that is flagged, never reported as a
+finding about the network.
+
+* :func:`complexity_table` gives, for each number of elements and of
+  inerters, the best network and its cost, flagging a row that is worse than a
+  row it contains.
+* :func:`under_converged` compares every network with each network of the file
+  it contains (:func:`lmopt.devices.enumeration.contained_networks`).
+* :func:`reduction_groups` groups networks whose optimum reduces to the same
+  simpler network: elements at a bound are taken to their limit (lower bound:
+  removed, 0; upper bound: rigid, infinity) and the network reduced.
+
+Element counts include every element of the device, the parallel spring
+(``k_y``) too. The functions take result objects with the attributes of
+:class:`lmopt.results.NetworkResult` (``name``, ``expression``,
+``element_names``, ``units``, ``lower``, ``upper``, ``best_values``,
+``best_cost``, ``status``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from lmopt.devices.enumeration import Limit, contained_networks, reduce_network
+from lmopt.networks import ELEMENT_KINDS, Element, Network, parse_expression
+
+__all__ = [
+    "BOUND_RTOL",
+    "COST_RTOL",
+    "ComplexityRow",
+    "ReductionGroup",
+    "UnderConverged",
+    "complexity_table",
+    "format_complexity",
+    "network_of",
+    "reduced_at_bounds",
+    "reduction_groups",
+    "under_converged",
+]
+
+COST_RTOL = 1e-3
+"""A larger network is flagged when its cost exceeds a contained one's by more than this
+fraction (0.1 %): the finite bounds let it approach the limit only to about that."""
+
+BOUND_RTOL = 1e-2
+"""An element value within 1 % of a bound is taken to be at it."""
+
+_UNIT_KINDS = {u.replace(" ", ""): k for k, u in ELEMENT_KINDS.items()}
+_UNRANKED = frozenset({"infeasible", "failed"})
+
+
+class _Result(Protocol):
+    name: str
+    expression: str
+    element_names: list[str]
+    units: list[str]
+    lower: np.ndarray
+    upper: np.ndarray
+    best_values: np.ndarray
+    best_cost: float
+    status: str
+
+
+def _cost(r: _Result) -> float:
+    c = float(r.best_cost)
+    return c if r.status not in _UNRANKED and math.isfinite(c) else math.nan
+
+
+def network_of(result: _Result) -> Network | None:
+    """The series-parallel network of a result (bounds and best values from the result).
+
+    Returns ``None`` for a fixed admittance or an expression that does not parse.
+    """
+    if result.expression.startswith("Y(s)"):
+        return None
+    try:
+        tree = parse_expression(result.expression)
+    except ValueError:
+        return None
+    elements = []
+    for name, unit, lo, hi, v in zip(
+        result.element_names,
+        result.units,
+        result.lower,
+        result.upper,
+        result.best_values,
+        strict=True,
+    ):
+        kind = _UNIT_KINDS.get(str(unit).replace(" ", ""))
+        if kind is None:
+            return None
+        elements.append(Element(str(name), kind, float(v), float(lo), float(hi)))
+    by_name = {e.name: e for e in elements}
+    ordered = tuple(by_name[n] for n in tree.element_names())
+    return Network(result.name, result.expression, ordered, tree=tree)
+
+
+def _n_inerters(net: Network) -> int:
+    return sum(e.kind == "inerter" for e in net.elements)
+
+
+@dataclass(frozen=True)
+class UnderConverged:
+    """A network whose best cost is worse than that of a network it contains.
+
+    ``excess_pct`` is ``100 (cost / contained_cost - 1)``.
+    """
+
+    network: str
+    contained: str
+    cost: float
+    contained_cost: float
+    excess_pct: float
+
+
+def under_converged(results: Sequence[_Result], rtol: float = COST_RTOL) -> list[UnderConverged]:
+    """Networks worse than a network of the same file they contain, worst excess first."""
+    nets = {r.name: n for r in results if (n := network_of(r)) is not None}
+    costs = {r.name: _cost(r) for r in results}
+    flags: dict[str, UnderConverged] = {}
+    for name, cs in contained_networks(list(nets.values())).items():
+        for c in cs:
+            big, small = costs[name], costs[c.smaller]
+            if not math.isfinite(small):
+                continue
+            if math.isfinite(big) and big <= small + rtol * abs(small):
+                continue
+            excess = 100.0 * (big / small - 1.0) if math.isfinite(big) and small else math.inf
+            old = flags.get(name)
+            if old is None or excess > old.excess_pct:
+                flags[name] = UnderConverged(name, c.smaller, big, small, excess)
+    return sorted(flags.values(), key=lambda f: (-f.excess_pct, f.network))
+
+
+@dataclass(frozen=True)
+class ComplexityRow:
+    """Best network of a complexity class.
+
+    Attributes
+    ----------
+    n_elements:
+        Elements per network (the parallel spring counted).
+    n_inerters:
+        Inerters per network; ``None`` for all networks of ``n_elements``.
+    n_networks:
+        Networks in the class (with a finite cost or not).
+    best, cost, expression:
+        The best network, its cost (cost units) and expression; ``None``/NaN
+        when no network of the class has a finite cost.
+    worse_than:
+        The best network of a simpler class that this row's best is worse than
+        (by more than ``rtol``), or ``None``: a flagged row is an under-converged
+        search, not a result.
+    """
+
+    n_elements: int
+    n_inerters: int | None
+    n_networks: int
+    best: str | None
+    cost: float
+    expression: str
+    worse_than: str | None = None
+
+
+def _contains_class(n: int, i: int | None, n2: int, i2: int | None) -> bool:
+    """Can a network of class (n, i) contain one of (n2, i2)? (one more element at a time)."""
+    if n2 >= n:
+        return False
+    if i is None or i2 is None:
+        return i is None and i2 is None
+    return i2 <= i and (i - i2) <= (n - n2)
+
+
+def complexity_table(results: Sequence[_Result], rtol: float = COST_RTOL) -> list[ComplexityRow]:
+    """For each number of elements, and of inerters, the best network and its cost.
+
+    Rows by elements, then inerters (``None``, all networks of that size, first).
+    A row is flagged (``worse_than``) when its best cost exceeds the best cost of
+    a class with fewer elements that its networks can contain.
+    """
+    classes: dict[tuple[int, int | None], list[tuple[float, str, str]]] = {}
+    for r in results:
+        net = network_of(r)
+        n = len(r.element_names)
+        i = _n_inerters(net) if net is not None else None
+        item = (_cost(r), r.name, r.expression)
+        classes.setdefault((n, None), []).append(item)
+        if i is not None:
+            classes.setdefault((n, i), []).append(item)
+    rows: list[ComplexityRow] = []
+    best_of: dict[tuple[int, int | None], tuple[float, str]] = {}
+    for (n, i), items in sorted(
+        classes.items(), key=lambda kv: (kv[0][0], -1 if kv[0][1] is None else kv[0][1])
+    ):
+        finite = [it for it in items if math.isfinite(it[0])]
+        if finite:
+            cost, name, expr = min(finite)
+            best_of[(n, i)] = (cost, name)
+        else:
+            cost, name, expr = math.nan, None, ""
+        worse = None
+        if name is not None:
+            simpler = [
+                best_of[k] for k in best_of if _contains_class(n, i, k[0], k[1]) and k != (n, i)
+            ]
+            if simpler:
+                s_cost, s_name = min(simpler)
+                if cost > s_cost + rtol * abs(s_cost):
+                    worse = s_name
+        rows.append(ComplexityRow(n, i, len(items), name, cost, expr, worse))
+    return rows
+
+
+def reduced_at_bounds(result: _Result, rtol: float = BOUND_RTOL) -> tuple[Any, dict[str, Limit]]:
+    """The canonical key of a result's optimum with its elements at a bound taken to the limit.
+
+    Returns ``(key, limits)``: ``limits`` maps each element at a bound to
+    ``"zero"`` (lower bound) or ``"infinite"`` (upper bound); ``key`` is
+    ``None`` for a network that is not series-parallel or that reduces to an
+    open or rigid link.
+    """
+    net = network_of(result)
+    if net is None:
+        return None, {}
+    limits: dict[str, Limit] = {}
+    for e, v in zip(net.elements, (e.value for e in net.elements), strict=True):
+        if abs(v / e.lower - 1.0) <= rtol:
+            limits[e.name] = "zero"
+        elif abs(v / e.upper - 1.0) <= rtol:
+            limits[e.name] = "infinite"
+    red = reduce_network(net, limits)
+    return red.key, limits
+
+
+@dataclass(frozen=True)
+class ReductionGroup:
+    """Networks whose optima reduce to the same simpler network.
+
+    ``reduced`` names a network of the file with that canonical form, or is
+    ``None`` when the file has none; ``n_elements`` counts its elements
+    (the parallel spring too); ``members`` are
+    (name, cost, limits text) by cost.
+    """
+
+    reduced: str | None
+    n_elements: int
+    members: list[tuple[str, float, str]]
+
+
+def reduction_groups(results: Sequence[_Result], rtol: float = BOUND_RTOL) -> list[ReductionGroup]:
+    """Groups of two or more networks whose optima reduce to the same network, best first."""
+    keys: dict[Any, str] = {}
+    sizes: dict[Any, int] = {}
+    for r in results:
+        net = network_of(r)
+        if net is not None:
+            red = reduce_network(net, {})
+            keys.setdefault(red.key, r.name)
+    groups: dict[Any, list[tuple[str, float, str]]] = {}
+    for r in results:
+        if not math.isfinite(_cost(r)):
+            continue
+        key, limits = reduced_at_bounds(r, rtol)
+        if key is None:
+            continue
+        net = network_of(r)
+        assert net is not None
+        sizes[key] = reduce_network(net, limits).n_elements
+        text = ", ".join(f"{k}->{'0' if v == 'zero' else 'inf'}" for k, v in limits.items())
+        groups.setdefault(key, []).append((r.name, _cost(r), text))
+    out = [
+        ReductionGroup(keys.get(k), sizes[k], sorted(m, key=lambda x: (x[1], x[0])))
+        for k, m in groups.items()
+        if len(m) > 1
+    ]
+    return sorted(out, key=lambda g: (g.members[0][1], g.members[0][0]))
+
+
+def _num(x: float) -> str:
+    return "-" if not math.isfinite(x) else f"{x:.4g}"
+
+
+def format_complexity(results: Sequence[_Result], cost_unit: str = "") -> str:
+    """The complexity table, the under-converged flags and the reduction groups as text."""
+    rows = complexity_table(results)
+    unit = f" [{cost_unit}]" if cost_unit else ""
+    table = [["elements", "inerters", "networks", "best", f"cost{unit}", "expression", "note"]]
+    for row in rows:
+        note = f"UNDER-CONVERGED: worse than {row.worse_than}" if row.worse_than else ""
+        table.append(
+            [
+                str(row.n_elements),
+                "any" if row.n_inerters is None else str(row.n_inerters),
+                str(row.n_networks),
+                row.best or "-",
+                _num(row.cost),
+                row.expression,
+                note,
+            ]
+        )
+    widths = [max(len(r[i]) for r in table) for i in range(len(table[0]))]
+    right = {0, 1, 2, 4}
+    lines = ["best cost against complexity (elements include the parallel spring):"]
+    for k, r in enumerate(table):
+        cells = [
+            c.rjust(w) if i in right else c.ljust(w)
+            for i, (c, w) in enumerate(zip(r, widths, strict=True))
+        ]
+        lines.append("  ".join(cells).rstrip())
+        if k == 0:
+            lines.append("  ".join("-" * w for w in widths))
+    flags = under_converged(results)
+    if flags:
+        lines += [
+            "",
+            f"under-converged searches ({len(flags)}): worse than a network they contain as a "
+            "limit; rerun with larger budgets (their cost is not a result):",
+        ]
+        for f in flags:
+            lines.append(
+                f"  {f.network}: {_num(f.cost)} vs {f.contained} {_num(f.contained_cost)} "
+                f"({f.excess_pct:+.3g} %)"
+            )
+    groups = reduction_groups(results)
+    if groups:
+        lines += [
+            "",
+            "networks whose optimum reduces to the same simpler one (elements at a bound"
+            " taken to their limit):",
+        ]
+        for g in groups:
+            target = g.reduced or "(a network not in this file)"
+            members = "; ".join(
+                f"{n} {_num(c)}" + (f" [{t}]" if t else "") for n, c, t in g.members
+            )
+            lines.append(f"  {target} ({g.n_elements} elements): {members}")
+    return "\n".join(lines)
