@@ -32,44 +32,34 @@ Ns/m (c_s 5.2e4), inerters 1e0..1e5 kg (b_s 6.67e3). The default value is the
 geometric mean of the bounds. The wide bounds let an element approach its two
 limits (removed, rigid) closely, which the containment below relies on.
 
-Containment: a network contains a smaller one as a limit of element values. An
-element going to 0 removes it (and opens a series group it is in); going to
-infinity makes it rigid (and shorts a parallel group it is in). After a limit,
-same-type elements now directly in series or parallel merge.
-:func:`contained_networks` finds, for each network, the smaller listed networks
-it reduces to with one element at a limit, and :meth:`Containment.map_values`
-maps the smaller network's element values into the larger one's vector, the
-extra elements at a bound (lower for "0", upper for "infinity"), to warm-start
-the larger network's search. :func:`reduce_network` applies several limits at
-once, e.g. for elements that an optimum left at a bound.
+Limits, containment and the value mapping used to warm-start a search live in
+:mod:`lmopt.devices.containment`.
 """
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
-from typing import Literal, Union
-
-import numpy as np
+from typing import Union
 
 from lmopt.errors import InputError
 from lmopt.networks import Element, Network, Node
 
 __all__ = [
     "DEFAULT_BOUNDS",
+    "ENUMERATED_ELEMENT",
     "KIND_LETTERS",
+    "LEAF_ORDER",
     "MAX_ELEMENTS",
-    "Containment",
-    "Reduction",
-    "canonical_key",
-    "contained_networks",
+    "EnumerationSpec",
     "count_networks",
     "enumerate_networks",
+    "enumeration_spec",
     "is_enumerated_name",
-    "reduce_network",
 ]
 
 DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
@@ -87,7 +77,10 @@ MAX_ELEMENTS = 7
 
 _KINDS = tuple(KIND_LETTERS.values())  # ("k", "c", "b"): the leaf order
 _LETTER_KIND = {v: k for k, v in KIND_LETTERS.items()}
-_ENUMERATED_ELEMENT = re.compile(r"^[kcb][0-9]+$")
+ENUMERATED_ELEMENT = re.compile(r"^[kcb][0-9]+$")
+"""Names of enumerated elements; other names (the parallel spring) are kept by name."""
+LEAF_ORDER = _KINDS
+"""Leaf letters in canonical order: spring, damper, inerter."""
 _ENUMERATED_NAME = re.compile(r"^[ER][0-9]+-[0-9]+$")
 
 # A canonical tree is a leaf letter ("k", "c", "b") or (op, children) with op "P"
@@ -213,7 +206,7 @@ def _parallel_element(parallel_with: str | Element | None) -> Element | None:
     if parallel_with is None:
         return None
     el = _spring(parallel_with) if isinstance(parallel_with, str) else parallel_with
-    if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", el.name) or _ENUMERATED_ELEMENT.match(el.name):
+    if not re.match(r"^[A-Za-z_][A-Za-z0-9_]*$", el.name) or ENUMERATED_ELEMENT.match(el.name):
         raise InputError(
             f"parallel_with: '{el.name}' cannot name the parallel spring: use a name such as "
             "k_y that is not an enumerated element's name (k1, c1, b1, ...)",
@@ -251,6 +244,7 @@ def enumerate_networks(
     *,
     irreducible: bool = True,
     min_elements: int = 1,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
 ) -> list[Network]:
     """Every series-parallel network of ``min_elements``..``max_elements`` elements.
 
@@ -269,6 +263,9 @@ def enumerate_networks(
         too and named ``R<n>-<index>`` (index within this list, not stable).
     min_elements:
         Fewest elements per network.
+    bounds:
+        Type -> ``(lower, upper)`` replacing :data:`DEFAULT_BOUNDS` for that
+        type (SI units); the default value is the geometric mean.
 
     Returns
     -------
@@ -295,6 +292,7 @@ def enumerate_networks(
         )
     limits = _limits(max_per_type, max_elements)
     pel = _parallel_element(parallel_with)
+    type_bounds = _type_bounds(bounds)
     kinds = tuple(KIND_LETTERS[k] for k in KIND_LETTERS if limits[k] > 0)
     out: list[Network] = []
     for n in range(max(1, min_elements), max_elements + 1):
@@ -316,11 +314,151 @@ def enumerate_networks(
             else:
                 n_reducible += 1
                 name = f"R{n}-{n_reducible:0{width}d}"
-            out.append(_network(name, t, pel))
+            out.append(_network(name, t, pel, type_bounds))
     return out
 
 
-def _labelled(t: Tree, pel: Element | None) -> tuple[Node, list[Element]]:
+def _type_bounds(bounds: Mapping[str, tuple[float, float]] | None) -> dict:
+    out = dict(DEFAULT_BOUNDS)
+    for kind, pair in (bounds or {}).items():
+        if kind not in KIND_LETTERS:
+            raise InputError(
+                f"bounds: '{kind}' is not one of spring, damper, inerter", key=f"bounds.{kind}"
+            )
+        try:
+            lo, hi = (float(x) for x in pair)
+        except (TypeError, ValueError):
+            raise InputError(
+                f"bounds: expected [lower, upper] for {kind}, got {pair!r}", key=f"bounds.{kind}"
+            ) from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+            raise InputError(
+                f"bounds: need 0 < lower < upper (finite) for {kind}, got [{lo:g}, {hi:g}]",
+                key=f"bounds.{kind}",
+            )
+        out[kind] = (lo, hi)
+    return out
+
+
+@dataclass(frozen=True)
+class EnumerationSpec:
+    """What to enumerate, as a configuration gives it (see :func:`enumeration_spec`).
+
+    ``parallel_with`` is the parallel spring's name (its value and bounds then
+    come from where the caller finds that element) or a full
+    :class:`~lmopt.networks.Element`.
+    """
+
+    max_elements: int
+    max_per_type: dict[str, int] | None = None
+    parallel_with: str | Element | None = None
+    bounds: dict[str, tuple[float, float]] | None = None
+
+    def networks(self, parallel_element: Element | None = None) -> list[Network]:
+        """The enumerated networks; ``parallel_element`` replaces a ``parallel_with`` name."""
+        pw = self.parallel_with
+        if isinstance(pw, str) and parallel_element is not None:
+            if parallel_element.name != pw:
+                raise ValueError(f"parallel element {parallel_element.name} is not {pw}")
+            pw = parallel_element
+        return enumerate_networks(self.max_elements, self.max_per_type, pw, bounds=self.bounds)
+
+
+_SPEC_KEYS = ("max_elements", "max_per_type", "parallel_with", "bounds")
+
+
+def enumeration_spec(data: object, *, file: str | None = None, key: str = "enumerate"):
+    """Check the plain data of ``{enumerate: {...}}`` and return an :class:`EnumerationSpec`.
+
+    Keys: ``max_elements`` (required, 1..:data:`MAX_ELEMENTS`), ``max_per_type``
+    (``{spring: 2, damper: 2, inerter: 2}``), ``parallel_with`` (a spring's
+    name, or ``{name, value, bounds: [lower, upper]}`` in N/m) and ``bounds``
+    (``{spring: [lower, upper], ...}`` replacing :data:`DEFAULT_BOUNDS`).
+
+    Raises
+    ------
+    InputError
+        Naming ``file`` and the key at fault.
+    """
+
+    def fail(msg: str, sub: str = "") -> InputError:
+        return InputError(msg, file=file, key=f"{key}.{sub}" if sub else key)
+
+    if not isinstance(data, Mapping):
+        raise fail("expected a mapping {max_elements, max_per_type, parallel_with, bounds}")
+    for k in data:
+        if k not in _SPEC_KEYS:
+            near = difflib.get_close_matches(str(k), _SPEC_KEYS, n=1)
+            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            raise fail(f"unknown key '{k}'{hint}; expected one of {list(_SPEC_KEYS)}", str(k))
+    if "max_elements" not in data:
+        raise fail("give 'max_elements', the most elements per network (e.g. 4)", "max_elements")
+    n = data["max_elements"]
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_ELEMENTS:
+        raise fail(f"expected a whole number 1..{MAX_ELEMENTS}, got {n!r}", "max_elements")
+    mpt = data.get("max_per_type")
+    if mpt is not None and not isinstance(mpt, Mapping):
+        raise fail("expected {spring: N, damper: N, inerter: N}", "max_per_type")
+    pw = data.get("parallel_with")
+    if isinstance(pw, Mapping):
+        pw = _parallel_spec(pw, fail)
+    elif pw is not None and not isinstance(pw, str):
+        raise fail(
+            f"expected a spring's name (e.g. k_y) or {{name, value, bounds}}, got {pw!r}",
+            "parallel_with",
+        )
+    bounds = data.get("bounds")
+    if bounds is not None and not isinstance(bounds, Mapping):
+        raise fail("expected {spring: [lower, upper], damper: [...], inerter: [...]}", "bounds")
+    try:
+        _limits(mpt, n)
+        _parallel_element(pw)
+        _type_bounds(bounds)
+    except InputError as exc:
+        raise InputError(exc.message, file=file, key=f"{key}.{exc.key}") from None
+    return EnumerationSpec(
+        n,
+        dict(mpt) if mpt is not None else None,
+        pw,
+        {k: tuple(v) for k, v in bounds.items()} if bounds is not None else None,
+    )
+
+
+def _parallel_spec(data: Mapping, fail) -> Element:
+    allowed = ("name", "value", "bounds")
+    for k in data:
+        if k not in allowed:
+            raise fail(f"unknown key '{k}'; expected {list(allowed)}", f"parallel_with.{k}")
+    name = data.get("name")
+    if not isinstance(name, str):
+        raise fail("give the spring's 'name', e.g. k_y", "parallel_with.name")
+    lo, hi = DEFAULT_BOUNDS["spring"]
+    if "bounds" in data:
+        b = data["bounds"]
+        ok = isinstance(b, Sequence) and not isinstance(b, str) and len(b) == 2
+        try:
+            lo, hi = (float(x) for x in b) if ok else (math.nan, math.nan)
+        except (TypeError, ValueError):
+            lo = hi = math.nan
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+            raise fail(
+                f"expected [lower, upper] with 0 < lower < upper, got {b!r}", "parallel_with.bounds"
+            )
+    value = data.get("value", math.sqrt(lo * hi))
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        value = math.nan
+    if not (math.isfinite(value) and value > 0.0):
+        raise fail(
+            f"expected a positive value in N/m, got {data.get('value')!r}", "parallel_with.value"
+        )
+    return Element(name, "spring", value, lo, hi, "parallel spring")
+
+
+def _labelled(
+    t: Tree, pel: Element | None, bounds: Mapping[str, tuple[float, float]]
+) -> tuple[Node, list[Element]]:
     """Node tree and elements (named k1, c1, b1, ... in order of appearance)."""
     counter = dict.fromkeys(_KINDS, 0)
     elements: list[Element] = []
@@ -329,7 +467,7 @@ def _labelled(t: Tree, pel: Element | None) -> tuple[Node, list[Element]]:
         if isinstance(t, str):
             counter[t] += 1
             kind = _LETTER_KIND[t]
-            lo, hi = DEFAULT_BOUNDS[kind]
+            lo, hi = bounds[kind]
             el = Element(f"{t}{counter[t]}", kind, math.sqrt(lo * hi), lo, hi)
             elements.append(el)
             return Node("element", name=el.name)
@@ -343,8 +481,8 @@ def _labelled(t: Tree, pel: Element | None) -> tuple[Node, list[Element]]:
     return node, elements
 
 
-def _network(name: str, t: Tree, pel: Element | None) -> Network:
-    node, elements = _labelled(t, pel)
+def _network(name: str, t: Tree, pel: Element | None, bounds: Mapping) -> Network:
+    node, elements = _labelled(t, pel, bounds)
     counts = _counts(t)
     parts = [
         f"{counts[KIND_LETTERS[k]]} {k}{'s' if counts[KIND_LETTERS[k]] > 1 else ''}"
@@ -360,277 +498,3 @@ def _network(name: str, t: Tree, pel: Element | None) -> Network:
         description=f"enumerated: {', '.join(parts)}{extra}",
         source="enumerated",
     )
-
-
-# ---------------------------------------------------------------------------
-# Limits, reduction and containment
-# ---------------------------------------------------------------------------
-
-Limit = Literal["zero", "infinite"]
-_ZERO, _INF = "<zero>", "<infinite>"  # sentinels: admittance 0 (open) and infinite (rigid)
-
-
-@dataclass(frozen=True)
-class Reduction:
-    """A network with some elements at limits, reduced to an irreducible tree.
-
-    Attributes
-    ----------
-    key:
-        Canonical key of the reduced tree (:func:`canonical_key`); ``None`` when
-        the whole network is open (Y = 0) or rigid (Y infinite).
-    order:
-        The surviving elements of the original network, in the canonical leaf
-        order of the reduced tree (pair them with another network of the same
-        key in its canonical order).
-    fate:
-        For every element of the original network: ``"kept"``, or the bound it
-        takes to approach the limit, ``"lower"`` or ``"upper"``.
-    n_elements:
-        Elements of the reduced network (distinguished ones such as the
-        parallel spring counted too).
-    """
-
-    key: tuple | None
-    order: tuple[str, ...]
-    fate: dict[str, str]
-    n_elements: int
-
-
-def _to_tree(node: Node) -> Tree | tuple:
-    """A labelled tree: leaves are element names, groups (op, [children])."""
-    if node.op == "element":
-        return node.name
-    return ("P" if node.op == "parallel" else "S", [_to_tree(c) for c in node.children])
-
-
-def _leaf_names(t) -> list[str]:
-    if isinstance(t, str):
-        return [t]
-    return [n for c in t[1] for n in _leaf_names(c)]
-
-
-def _apply_limits(t, limits: Mapping[str, Limit], fate: dict[str, str]):
-    """Replace limit elements by open/rigid sentinels and propagate them up."""
-    if isinstance(t, str):
-        if t in limits:
-            fate[t] = "lower" if limits[t] == "zero" else "upper"
-            return _ZERO if limits[t] == "zero" else _INF
-        return t
-    op, children = t
-    done = [_apply_limits(c, limits, fate) for c in children]
-    kill, drop = (_INF, _ZERO) if op == "P" else (_ZERO, _INF)
-    if kill in done:  # a rigid branch shorts a parallel group; an open one opens a series
-        for c in done:
-            if c not in (_ZERO, _INF):
-                for nm in _leaf_names(c):
-                    fate[nm] = "upper" if kill == _INF else "lower"
-        return kill
-    done = [c for c in done if c != drop]
-    if not done:
-        return drop
-    if len(done) == 1:
-        return done[0]
-    flat = []
-    for c in done:
-        flat += c[1] if not isinstance(c, str) and c[0] == op else [c]
-    return (op, flat)
-
-
-def _merge(t, kinds: Mapping[str, str], distinguished: set[str], fate: dict[str, str]):
-    """Merge same-type leaves directly in one group (repeatedly); returns the new tree."""
-    if isinstance(t, str):
-        return t
-    op, children = t
-    children = [_merge(c, kinds, distinguished, fate) for c in children]
-    flat = []
-    for c in children:
-        flat += c[1] if not isinstance(c, str) and c[0] == op else [c]
-    kept: list = []
-    first: dict[str, int] = {}
-    for c in flat:
-        if isinstance(c, str):
-            kd = kinds[c]
-            if kd in first:
-                j = first[kd]
-                primary, other = (c, kept[j]) if c in distinguished else (kept[j], c)
-                kept[j] = primary
-                # the merged-away element approaches its limit: parallel -> 0, series -> inf
-                fate[other] = "lower" if op == "P" else "upper"
-                continue
-            first[kd] = len(kept)
-        kept.append(c)
-    if len(kept) == 1:
-        return kept[0]
-    return (op, kept)
-
-
-def _canonical(t, kinds: Mapping[str, str], distinguished: set[str]) -> tuple[tuple, list[str]]:
-    """Canonical key and the leaf names in canonical order."""
-    if isinstance(t, str):
-        if t in distinguished:
-            return (1, -1, ("=" + t,)), [t]
-        return (1, _KINDS.index(KIND_LETTERS[kinds[t]]), ()), [t]
-    op, children = t
-    parts = sorted((_canonical(c, kinds, distinguished) for c in children), key=lambda p: p[0])
-    size = sum(p[0][0] for p in parts)
-    key = (size, 3 if op == "P" else 4, tuple(p[0] for p in parts))
-    return key, [nm for p in parts for nm in p[1]]
-
-
-def _distinguished(network: Network) -> set[str]:
-    """Elements kept by name in canonical forms: those not named like k1, c1, b1."""
-    return {e.name for e in network.elements if not _ENUMERATED_ELEMENT.match(e.name)}
-
-
-def reduce_network(network: Network, limits: Mapping[str, Limit]) -> Reduction:
-    """Reduce ``network`` with the elements in ``limits`` at 0 or at infinity.
-
-    Parameters
-    ----------
-    network:
-        A series-parallel network (not a fixed admittance).
-    limits:
-        Element name -> ``"zero"`` (removed: open circuit) or ``"infinite"``
-        (rigid link).
-
-    Returns
-    -------
-    Reduction
-        The reduced canonical form and, per element, whether it is kept or
-        which bound approaches its limit (elements of an opened branch at their
-        lower bound, of a shorted branch at their upper bound, an element
-        merged into another of its type at lower (parallel) or upper (series)).
-    """
-    if network.tree is None:
-        raise ValueError(f"network {network.name} is a fixed admittance: no elements to limit")
-    kinds = {e.name: e.kind for e in network.elements}
-    distinguished = _distinguished(network)
-    fate: dict[str, str] = {}
-    t = _apply_limits(_to_tree(network.tree), limits, fate)
-    if t in (_ZERO, _INF):
-        for nm in kinds:
-            fate.setdefault(nm, "lower" if t == _ZERO else "upper")
-        return Reduction(None, (), fate, 0)
-    t = _merge(t, kinds, distinguished, fate)
-    key, order = _canonical(t, kinds, distinguished)
-    for nm in order:
-        fate[nm] = "kept"
-    return Reduction(key, tuple(order), fate, len(order))
-
-
-def canonical_key(network: Network) -> tuple:
-    """Canonical key of a series-parallel network (series/parallel order ignored).
-
-    Elements not named like enumerated ones (``k1``, ``c1``, ``b1``) are
-    distinguished by name, so ``k_y || c1`` and ``k1 || c1`` differ.
-    """
-    red = reduce_network(network, {})
-    assert red.key is not None
-    return red.key
-
-
-@dataclass(frozen=True)
-class Containment:
-    """A smaller network contained in a larger one as a limit of one element.
-
-    Attributes
-    ----------
-    larger, smaller:
-        Network names.
-    element:
-        The larger network's element that goes to its limit.
-    limit:
-        ``"zero"`` (removed) or ``"infinite"`` (rigid).
-    source:
-        For each element of the larger network (its order), the index of the
-        smaller network's element whose value it takes, or ``None``.
-    fate:
-        For each element of the larger network: ``"kept"``, ``"lower"`` or
-        ``"upper"`` (the bound it takes in :meth:`map_values`).
-    """
-
-    larger: str
-    smaller: str
-    element: str
-    limit: Limit
-    source: tuple[int | None, ...]
-    fate: tuple[str, ...]
-
-    def map_values(
-        self, smaller_values: Sequence[float], lower: Sequence[float], upper: Sequence[float]
-    ) -> np.ndarray:
-        """The larger network's element vector for the smaller one's element values.
-
-        Parameters
-        ----------
-        smaller_values:
-            Element values of the smaller network, its element order, SI units.
-        lower, upper:
-            Bounds of the larger network's elements (its order, SI units).
-
-        Returns
-        -------
-        numpy.ndarray
-            Shape ``(n_larger,)``: kept elements take the smaller network's
-            value (clipped into the larger's bounds), the others the bound
-            that approaches the limit.
-        """
-        sv = np.asarray(smaller_values, dtype=float)
-        lo = np.asarray(lower, dtype=float)
-        hi = np.asarray(upper, dtype=float)
-        out = np.empty(len(self.source))
-        for i, (j, f) in enumerate(zip(self.source, self.fate, strict=True)):
-            if j is not None:
-                out[i] = min(max(sv[j], lo[i]), hi[i])
-            else:
-                out[i] = lo[i] if f == "lower" else hi[i]
-        return out
-
-
-def contained_networks(networks: Sequence[Network]) -> dict[str, list[Containment]]:
-    """For each network, the smaller networks of the list it contains (one element at a limit).
-
-    Parameters
-    ----------
-    networks:
-        Series-parallel networks, e.g. from :func:`enumerate_networks`.
-
-    Returns
-    -------
-    dict
-        Network name -> its containments, one per (smaller network, element,
-        limit), by element order then limit; networks not in the list (e.g.
-        the parallel spring alone) are skipped.
-    """
-    by_key: dict[tuple, Network] = {}
-    for net in networks:
-        if net.tree is not None:
-            by_key.setdefault(canonical_key(net), net)
-    out: dict[str, list[Containment]] = {}
-    for net in networks:
-        found: list[Containment] = []
-        if net.tree is None:
-            out[net.name] = found
-            continue
-        for el in net.elements:
-            for limit in ("zero", "infinite"):
-                red = reduce_network(net, {el.name: limit})
-                small = by_key.get(red.key) if red.key is not None else None
-                if small is None or small.name == net.name:
-                    continue
-                small_red = reduce_network(small, {})
-                pos = {nm: small.element_names.index(nm) for nm in small_red.order}
-                pair = dict(zip(red.order, (pos[nm] for nm in small_red.order), strict=True))
-                found.append(
-                    Containment(
-                        larger=net.name,
-                        smaller=small.name,
-                        element=el.name,
-                        limit=limit,  # type: ignore[arg-type]
-                        source=tuple(pair.get(nm) for nm in net.element_names),
-                        fate=tuple(red.fate[nm] for nm in net.element_names),
-                    )
-                )
-        out[net.name] = found
-    return out

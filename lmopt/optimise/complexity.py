@@ -11,7 +11,7 @@ finding about the network.
   inerters, the best network and its cost, flagging a row that is worse than a
   row it contains.
 * :func:`under_converged` compares every network with each network of the file
-  it contains (:func:`lmopt.devices.enumeration.contained_networks`).
+  it contains (:func:`lmopt.devices.containment.contained_networks`).
 * :func:`reduction_groups` groups networks whose optimum reduces to the same
   simpler network: elements at a bound are taken to their limit (lower bound:
   removed, 0; upper bound: rigid, infinity) and the network reduced.
@@ -32,7 +32,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from lmopt.devices.enumeration import Limit, contained_networks, reduce_network
+from lmopt.devices.containment import Limit, contained_networks, reduce_network
 from lmopt.networks import ELEMENT_KINDS, Element, Network, parse_expression
 
 __all__ = [

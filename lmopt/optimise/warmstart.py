@@ -2,7 +2,7 @@
 
 A larger network contains a smaller one as a limit of element values (an
 element in series going to infinity is a rigid link, one in parallel going to 0
-is removed; see :mod:`lmopt.devices.enumeration`). So the smaller network's
+is removed; see :mod:`lmopt.devices.containment`). So the smaller network's
 optimum, mapped into the larger network's element vector with the extra
 elements at the bound that approaches their limit, is a point of the larger
 search whose cost is close to the smaller optimum's (exactly equal only in the
@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lmopt.devices.enumeration import Containment, contained_networks
+from lmopt.devices.containment import Containment, contained_networks
 from lmopt.networks import Network
 
 __all__ = ["WarmStart", "dependencies", "search_order", "warm_starts"]

@@ -7,14 +7,8 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from lmopt.devices.enumeration import (
-    DEFAULT_BOUNDS,
-    canonical_key,
-    contained_networks,
-    count_networks,
-    enumerate_networks,
-    reduce_network,
-)
+from lmopt.devices.containment import canonical_key, contained_networks, reduce_network
+from lmopt.devices.enumeration import DEFAULT_BOUNDS, count_networks, enumerate_networks
 from lmopt.errors import InputError
 from lmopt.networks import Element
 
@@ -317,3 +311,39 @@ def test_named_networks_contain_each_other_by_element_name():
         ("L5", "L3", "k_s", "zero"),
         ("L6", "L5", "b_s2", "zero"),
     } <= pairs
+
+
+def test_an_enumeration_spec_is_checked_key_by_key():
+    from lmopt.devices.enumeration import enumeration_spec
+
+    spec = enumeration_spec(
+        {
+            "max_elements": 3,
+            "max_per_type": {"spring": 1},
+            "parallel_with": {"name": "k_y", "value": 2.55e5, "bounds": [1e4, 1e7]},
+            "bounds": {"inerter": [1.0, 2e4]},
+        },
+        file="c.yaml",
+        key="networks[1].enumerate",
+    )
+    nets = spec.networks()
+    assert nets and all(n.elements[0].value == 2.55e5 for n in nets)
+    assert all(sum(e.kind == "spring" for e in n.elements) <= 2 for n in nets)
+    b = [e for n in nets for e in n.elements if e.kind == "inerter"]
+    assert b and all((e.lower, e.upper, e.value) == (1.0, 2e4, np.sqrt(2e4)) for e in b)
+    named = enumeration_spec({"max_elements": 2, "parallel_with": "k_y"})
+    ky = Element("k_y", "spring", 7.768e6, 1e5, 1e8)
+    assert named.networks(ky)[0].elements[0] is ky
+    bad = [
+        ({"max_element": 3}, "networks.enumerate.max_element", "did you mean 'max_elements'"),
+        ({}, "networks.enumerate.max_elements", "give 'max_elements'"),
+        ({"max_elements": 30}, "networks.enumerate.max_elements", "1..7"),
+        ({"max_elements": 3, "max_per_type": {"spring": 1.5}}, "max_per_type.spring", "whole"),
+        ({"max_elements": 3, "bounds": {"damper": [10, 1]}}, "bounds.damper", "lower < upper"),
+        ({"max_elements": 3, "parallel_with": 5}, "parallel_with", "spring's name"),
+        ({"max_elements": 3, "parallel_with": {"name": "k_y", "value": -1}}, "value", "positive"),
+    ]
+    for data, key, text in bad:
+        with pytest.raises(InputError, match=text) as exc:
+            enumeration_spec(data, file="c.yaml", key="networks.enumerate")
+        assert exc.value.file == "c.yaml" and exc.value.key.endswith(key), exc.value.key
