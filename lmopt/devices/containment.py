@@ -34,7 +34,8 @@ from typing import Literal
 import numpy as np
 
 from lmopt.devices.enumeration import ENUMERATED_ELEMENT, KIND_LETTERS, LEAF_ORDER
-from lmopt.networks import Network, Node
+from lmopt.devices.grammar import Node
+from lmopt.devices.networks import Network
 
 __all__ = [
     "Containment",

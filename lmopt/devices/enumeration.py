@@ -46,8 +46,9 @@ from dataclasses import dataclass
 from functools import cache
 from typing import Union
 
+from lmopt.devices.grammar import Node
+from lmopt.devices.networks import Element, Network
 from lmopt.errors import InputError
-from lmopt.networks import Element, Network, Node
 
 __all__ = [
     "DEFAULT_BOUNDS",
@@ -257,7 +258,7 @@ def enumerate_networks(
         a type not named is limited by ``max_elements`` only.
     parallel_with:
         A spring placed in parallel with every network: its name (default value
-        and bounds from :data:`DEFAULT_BOUNDS`) or an :class:`~lmopt.networks.Element`.
+        and bounds from :data:`DEFAULT_BOUNDS`) or an :class:`~lmopt.devices.networks.Element`.
     irreducible:
         Leave out reducible networks (the default). With ``False`` they are listed
         too and named ``R<n>-<index>`` (index within this list, not stable).
@@ -346,7 +347,7 @@ class EnumerationSpec:
 
     ``parallel_with`` is the parallel spring's name (its value and bounds then
     come from where the caller finds that element) or a full
-    :class:`~lmopt.networks.Element`.
+    :class:`~lmopt.devices.networks.Element`.
     """
 
     max_elements: int

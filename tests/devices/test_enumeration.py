@@ -9,8 +9,8 @@ import pytest
 
 from lmopt.devices.containment import canonical_key, contained_networks, reduce_network
 from lmopt.devices.enumeration import DEFAULT_BOUNDS, count_networks, enumerate_networks
+from lmopt.devices.networks import Element
 from lmopt.errors import InputError
-from lmopt.networks import Element
 
 # /work/shared/domain-notes.md section 2 (derived there by two independent methods)
 ALL = [3, 12, 56, 312, 1896, 12412]
@@ -275,7 +275,7 @@ def test_reducible_networks_collapse_to_irreducible_ones():
 
 
 def test_named_networks_contain_each_other_by_element_name():
-    from lmopt.networks import network_from_mapping
+    from lmopt.devices.networks import network_from_mapping
 
     el = {
         "k_y": {"type": "spring", "value": 2.55e5},

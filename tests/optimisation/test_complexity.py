@@ -8,13 +8,13 @@ from types import SimpleNamespace
 import numpy as np
 
 from lmopt.devices.enumeration import enumerate_networks
-from lmopt.optimise.complexity import (
+from lmopt.optimisation.complexity import (
     complexity_table,
     format_complexity,
     reduction_groups,
     under_converged,
 )
-from lmopt.optimise.warmstart import dependencies, search_order, warm_starts
+from lmopt.optimisation.warmstart import dependencies, search_order, warm_starts
 
 
 def _result(net, cost, values=None, status="converged"):

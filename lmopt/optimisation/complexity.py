@@ -18,7 +18,7 @@ finding about the network.
 
 Element counts include every element of the device, the parallel spring
 (``k_y``) too. The functions take result objects with the attributes of
-:class:`lmopt.results.NetworkResult` (``name``, ``expression``,
+:class:`lmopt.io.results.NetworkResult` (``name``, ``expression``,
 ``element_names``, ``units``, ``lower``, ``upper``, ``best_values``,
 ``best_cost``, ``status``).
 """
@@ -33,7 +33,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from lmopt.devices.containment import Limit, contained_networks, reduce_network
-from lmopt.networks import ELEMENT_KINDS, Element, Network, parse_expression
+from lmopt.devices.grammar import parse_expression
+from lmopt.devices.networks import ELEMENT_KINDS, Element, Network
 
 __all__ = [
     "BOUND_RTOL",

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lmopt.devices.containment import Containment, contained_networks
-from lmopt.networks import Network
+from lmopt.devices.networks import Network
 
 __all__ = ["WarmStart", "dependencies", "search_order", "warm_starts"]
 
