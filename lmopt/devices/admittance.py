@@ -53,9 +53,11 @@ class Admittance:
         if not np.any(num):
             return Admittance(np.zeros(1), np.ones(1))
         m = min(mn, md)
+        # common roots other than 0 are cancelled on the parts free of s, so that the
+        # remaining powers of s stay exact (a pole at s = 0 is the static stiffness)
+        num, den = cancel_common_roots(num, den, rtol)
         num = np.concatenate([num, np.zeros(mn - m)])
         den = np.concatenate([den, np.zeros(md - m)])
-        num, den = cancel_common_roots(num, den, rtol)
         lead = den[0]
         return Admittance(num / lead, den / lead)
 

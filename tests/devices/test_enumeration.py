@@ -347,3 +347,39 @@ def test_an_enumeration_spec_is_checked_key_by_key():
         with pytest.raises(InputError, match=text) as exc:
             enumeration_spec(data, file="c.yaml", key="networks.enumerate")
         assert exc.value.file == "c.yaml" and exc.value.key.endswith(key), exc.value.key
+
+
+def _static_stiffness(node, values) -> float:
+    """lim s->0 s Y(s) from the tree: springs are stiffnesses, dampers and inerters carry no
+    static force (zero stiffness), parallel stiffnesses add, series ones add reciprocally."""
+    if node.op == "element":
+        name = node.name
+        return values[name] if name.startswith("k") else 0.0
+    parts = [_static_stiffness(c, values) for c in node.children]
+    if node.op == "parallel":
+        return sum(parts)
+    return 0.0 if 0.0 in parts else 1.0 / sum(1.0 / p for p in parts)
+
+
+def test_every_rational_admittance_matches_the_tree_and_keeps_the_static_stiffness():
+    # the rational form must keep an exact pole at s = 0 (the static stiffness): a rounding
+    # residue there once made it a pole at -3e-15 rad/s and turned H2 costs into 0
+    ky = Element("k_y", "spring", 2.55e5, 1e4, 1e7)
+    rng = np.random.default_rng(11)
+    s = 1j * np.logspace(-1, 3, 7) + 0.1
+    exposed = [ky.value, 3.444e7, 6.813, 6813.0, 1.468e5]  # E4-049's values then
+    for net in enumerate_networks(4, parallel_with=ky):
+        draws = [
+            [ky.value] + [e.lower * (e.upper / e.lower) ** rng.random() for e in net.elements[1:]]
+            for _ in range(3)
+        ]
+        if net.expression == "k_y || (k1 -- b1 -- (k2 || c1))":
+            draws.append(exposed)
+        for v in draws:
+            adm = net.rational(v)
+            np.testing.assert_allclose(adm(s), net.admittance(s, v), rtol=1e-6, err_msg=net.name)
+            split = adm.split()
+            want = _static_stiffness(net.tree, dict(zip(net.element_names, v, strict=True)))
+            assert split.k0 == pytest.approx(want, rel=1e-6), (net.name, v)
+            if split.n_states:  # the strictly proper part has no pole at (or next to) 0
+                assert np.min(np.abs(np.roots(split.den_sp))) > 1e-6, (net.name, v)
