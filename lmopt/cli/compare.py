@@ -18,14 +18,36 @@ from lmopt.cli.options import handle_errors
     default="table",
     show_default=True,
 )
+@click.option(
+    "--top",
+    type=click.IntRange(min=0),
+    default=0,
+    metavar="K",
+    help="Show only the K best networks of each file (0: all).",
+)
+@click.option(
+    "--complexity/--no-complexity",
+    default=None,
+    help="After the ranking (table and markdown formats): the best cost against complexity, "
+    "the under-converged searches and the networks that reduce to the same simpler one "
+    "[default: for files that hold enumerated networks].",
+)
 @handle_errors
-def compare(files: tuple[Path, ...], fmt: str) -> None:
+def compare(files: tuple[Path, ...], fmt: str, top: int, complexity: bool | None) -> None:
     """Rank the networks of one or more results FILES by cost."""
     from lmopt.io.results import read_results
-    from lmopt.optimisation.ranking import format_ranking, rank_records
+    from lmopt.optimisation.complexity import complexity_report
+    from lmopt.optimisation.ranking import format_ranking, rank_records, top_records
 
     loaded = [read_results(f) for f in files]
-    click.echo(format_ranking(rank_records(loaded), fmt), nl=False)
+    records = rank_records(loaded)
+    shown = top_records(records, top)
+    click.echo(format_ranking(shown, fmt), nl=False)
+    extra = complexity_report(loaded, fmt, complexity)
+    if extra:
+        click.echo(f"\n\n{extra}")
+    if len(shown) < len(records):
+        click.echo(f"note: top {top} of each file shown ({len(shown)} of {len(records)})", err=True)
     for r in loaded:
         if r.incomplete:
             click.echo(

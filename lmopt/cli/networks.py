@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import click
@@ -18,8 +19,37 @@ from lmopt.errors import InputError
     type=click.Path(path_type=Path),
     help="Folder of network files (repeatable); the shipped networks/ folder is always searched.",
 )
+@click.option(
+    "--enumerate",
+    "enumerate_",
+    is_flag=True,
+    help="List every irreducible series-parallel network of up to --max-elements elements "
+    "instead of the network files.",
+)
+@click.option("--max-elements", type=int, default=None, metavar="N", help="With --enumerate: 1..7.")
+@click.option(
+    "--max-per-type",
+    default=None,
+    metavar="spring=N,damper=N,inerter=N",
+    help="With --enumerate: most elements of each type.",
+)
+@click.option(
+    "--parallel-with",
+    default=None,
+    metavar="NAME",
+    help="With --enumerate: a spring in parallel with every network (value and bounds from "
+    "the first network file with an element of that name, e.g. k_y).",
+)
+@click.option("--json", "as_json", is_flag=True, help="With --enumerate: print JSON.")
 @handle_errors
-def networks(paths: tuple[Path, ...]) -> None:
+def networks(
+    paths: tuple[Path, ...],
+    enumerate_: bool,
+    max_elements: int | None,
+    max_per_type: str | None,
+    parallel_with: str | None,
+    as_json: bool,
+) -> None:
     """List every network found, with its expression, elements and Y(s)."""
     from lmopt.config import shipped_networks_dir
     from lmopt.io.network_files import network_catalogue
@@ -28,6 +58,21 @@ def networks(paths: tuple[Path, ...]) -> None:
         if not p.is_dir():
             raise InputError("not a folder of network files", file=str(p), key="--path")
     cat = network_catalogue([*paths, shipped_networks_dir()])
+    if enumerate_:
+        from lmopt.devices.enumeration import enumeration_listing, enumeration_text, parse_per_type
+        from lmopt.io.network_files import parallel_element
+
+        if max_elements is None:
+            raise InputError("--enumerate needs --max-elements N", key="--max-elements")
+        pel = None if parallel_with is None else parallel_element(parallel_with, cat.values())
+        listing = enumeration_listing(max_elements, parse_per_type(max_per_type), pel)
+        click.echo(json.dumps(listing, indent=2) if as_json else enumeration_text(listing))
+        return
+    if max_elements is not None or max_per_type or parallel_with or as_json:
+        raise InputError(
+            "--max-elements, --max-per-type, --parallel-with and --json go with --enumerate",
+            key="--enumerate",
+        )
     if not cat:
         raise InputError("no network files (*.yaml) found", key="--path")
     for net in cat.values():

@@ -375,14 +375,30 @@ def _location(ctx: Context, value: Any, model: ModelConfig) -> LocationConfig:
 
 
 def _networks(ctx: Context, value: Any) -> list[NetworkRef]:
-    if isinstance(value, str):
+    """Names, files, inline definitions and at most one ``{enumerate: {...}}`` item.
+
+    ``networks: {enumerate: {...}}`` alone is the one-item list.
+    """
+    from lmopt.devices.enumeration import enumeration_spec
+
+    if isinstance(value, str) or (isinstance(value, Mapping) and set(value) == {"enumerate"}):
         value = [value]
     if not isinstance(value, list) or not value:
-        raise ctx.fail("networks", "expected a list of network names, files or definitions")
+        raise ctx.fail(
+            "networks",
+            "expected a list of network names, files, definitions and {enumerate: {...}}",
+        )
     refs = []
     for i, v in enumerate(value):
         key = f"networks[{i}]"
-        if isinstance(v, Mapping):
+        if isinstance(v, Mapping) and "enumerate" in v:
+            if set(v) != {"enumerate"}:
+                raise ctx.fail(key, "an {enumerate: {...}} item takes no other key")
+            if any(r.enumerate is not None for r in refs):
+                raise ctx.fail(key, "give at most one {enumerate: {...}} item")
+            spec = enumeration_spec(v["enumerate"], file=str(ctx.file), key=f"{key}.enumerate")
+            refs.append(NetworkRef(enumerate=spec, key=key))
+        elif isinstance(v, Mapping):
             refs.append(NetworkRef(inline=v, key=key))
         elif isinstance(v, str) and v.endswith((".yaml", ".yml")):
             refs.append(NetworkRef(file=ctx.path(v, key), key=key))

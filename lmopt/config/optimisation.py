@@ -72,8 +72,12 @@ def parse_optimisation(ctx: Context, value: Any, output_names: set[str]) -> Opti
         "constraints",
         "report",
         "frequency_method",
+        "warm_start",
     }
     m = ctx.mapping(value, "optimisation", keys, required={"cost"})
+    warm = m.get("warm_start", True)
+    if not isinstance(warm, bool):
+        raise ctx.fail("optimisation.warm_start", f"expected true or false, got {warm!r}")
     raw_costs = m["cost"] if isinstance(m["cost"], list) else [m["cost"]]
     costs = [
         _cost(ctx, c, f"optimisation.cost[{i}]", output_names) for i, c in enumerate(raw_costs)
@@ -105,6 +109,7 @@ def parse_optimisation(ctx: Context, value: Any, output_names: set[str]) -> Opti
             "optimisation.frequency_method",
             ("auto", "modal", "schur", "direct"),
         ),
+        warm_start=warm,
     )
 
 

@@ -5,7 +5,10 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from lmopt.devices.enumeration import EnumerationSpec
 
 
 @dataclass(frozen=True)
@@ -61,12 +64,15 @@ class OutputConfig:
 
 @dataclass(frozen=True)
 class NetworkRef:
-    """A network named (looked up in the search path), given as a file, or inline."""
+    """A network named (looked up in the search path), given as a file, or inline; or the
+    networks of an ``{enumerate: {...}}`` item
+    (:class:`lmopt.devices.enumeration.EnumerationSpec`)."""
 
     name: str | None = None
     file: Path | None = None
     inline: Mapping | None = None
     key: str = "networks"
+    enumerate: EnumerationSpec | None = None  # ``{enumerate: {...}}``: many networks
 
 
 @dataclass(frozen=True)
@@ -176,6 +182,7 @@ class OptimisationConfig:
     constraints: list[ConstraintConfig] = field(default_factory=list)
     report: list[CostConfig] = field(default_factory=list)
     frequency_method: str = "auto"
+    warm_start: bool = True  # start each search from the optima of the networks it contains
 
 
 @dataclass(frozen=True)

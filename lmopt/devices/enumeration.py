@@ -59,8 +59,11 @@ __all__ = [
     "EnumerationSpec",
     "count_networks",
     "enumerate_networks",
+    "enumeration_listing",
     "enumeration_spec",
+    "enumeration_text",
     "is_enumerated_name",
+    "parse_per_type",
 ]
 
 DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
@@ -499,3 +502,69 @@ def _network(name: str, t: Tree, pel: Element | None, bounds: Mapping) -> Networ
         description=f"enumerated: {', '.join(parts)}{extra}",
         source="enumerated",
     )
+
+
+def parse_per_type(text: str | None) -> dict[str, int] | None:
+    """``"spring=2,damper=2,inerter=2"`` as a mapping (``None`` for ``None`` or empty).
+
+    Raises
+    ------
+    InputError
+        For a part that is not ``type=N`` with a whole N >= 0.
+    """
+    if not text:
+        return None
+    out: dict[str, int] = {}
+    for part in text.split(","):
+        kind, sep, num = part.strip().partition("=")
+        if not sep or not num.strip().isdigit():
+            raise InputError(
+                f"expected type=N pairs such as spring=2,damper=2,inerter=2; got '{part}'",
+                key="--max-per-type",
+            )
+        out[kind.strip()] = int(num)
+    _limits(out, MAX_ELEMENTS)
+    return out
+
+
+def enumeration_listing(
+    max_elements: int,
+    max_per_type: Mapping[str, int] | None = None,
+    parallel_with: str | Element | None = None,
+) -> dict:
+    """The enumerated networks as plain data: ``{count, networks: [{name, expression,
+    description, elements: [{name, type, unit, value, lower, upper}]}]}``."""
+    nets = enumerate_networks(max_elements, max_per_type, parallel_with)
+    return {
+        "count": len(nets),
+        "networks": [
+            {
+                "name": n.name,
+                "expression": n.expression,
+                "description": n.description,
+                "elements": [
+                    {
+                        "name": e.name,
+                        "type": e.kind,
+                        "unit": e.unit,
+                        "value": e.value,
+                        "lower": e.lower,
+                        "upper": e.upper,
+                    }
+                    for e in n.elements
+                ],
+            }
+            for n in nets
+        ],
+    }
+
+
+def enumeration_text(listing: Mapping) -> str:
+    """:func:`enumeration_listing` as lines: the count, then ``name: expression (elements)``."""
+    lines = [f"{listing['count']} networks"]
+    for net in listing["networks"]:
+        elements = ", ".join(
+            f"{e['name']} [{e['lower']:.4g}, {e['upper']:.4g}] {e['unit']}" for e in net["elements"]
+        )
+        lines.append(f"{net['name']}: {net['expression']}    ({elements})")
+    return "\n".join(lines)

@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import math
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from lmopt.config import (
     NetworkRef,
     read_yaml,
 )
-from lmopt.devices.networks import Network, network_from_mapping
+from lmopt.devices.networks import Element, Network, network_from_mapping
 from lmopt.errors import InputError, one_of
 
 
@@ -37,6 +38,8 @@ def resolve_networks(
     catalogue: dict[str, Network] | None = None
     nets: list[Network] = []
     for ref in refs:
+        if ref.enumerate is not None:
+            continue  # expanded below, once the listed networks are known
         if ref.inline is not None:
             try:
                 net = network_from_mapping(ref.inline, source=str(cfg_file))
@@ -64,4 +67,44 @@ def resolve_networks(
                 f"network '{net.name}' is listed twice", file=str(cfg_file), key=ref.key
             )
         nets.append(net)
+    for i, ref in enumerate(refs):
+        if ref.enumerate is None:
+            continue
+        pw = ref.enumerate.parallel_with
+        element = None
+        if isinstance(pw, str):
+            if catalogue is None:
+                catalogue = network_catalogue(paths)
+            element = parallel_element(pw, [*nets, *catalogue.values()])
+        try:
+            found = ref.enumerate.networks(element)
+        except InputError as exc:
+            key = f"{ref.key}.enumerate" + (f".{exc.key}" if exc.key else "")
+            raise InputError(exc.message, file=str(cfg_file), key=key) from None
+        clash = sorted({n.name for n in found} & {n.name for n in nets})
+        if clash:
+            raise InputError(
+                f"networks {clash} are both listed and enumerated: rename the listed ones",
+                file=str(cfg_file),
+                key=ref.key,
+            )
+        at = sum(1 for r in refs[:i] if r.enumerate is None)
+        nets[at:at] = found
     return nets
+
+
+def parallel_element(name: str, networks: Iterable[Network]) -> Element:
+    """The spring ``name`` for ``parallel_with``: from the first network that has it.
+
+    Its value and bounds come from the first of ``networks`` (the listed ones,
+    then the catalogue's) with an element of that name, else the default
+    spring of :data:`lmopt.devices.enumeration.DEFAULT_BOUNDS` (geometric mean).
+    """
+    from lmopt.devices.enumeration import DEFAULT_BOUNDS
+
+    for net in networks:
+        for e in net.elements:
+            if e.name == name:
+                return e
+    lo, hi = DEFAULT_BOUNDS["spring"]
+    return Element(name, "spring", math.sqrt(lo * hi), lo, hi, "parallel spring")

@@ -42,8 +42,10 @@ __all__ = [
     "ComplexityRow",
     "ReductionGroup",
     "UnderConverged",
+    "complexity_report",
     "complexity_table",
     "format_complexity",
+    "key_expression",
     "network_of",
     "reduced_at_bounds",
     "reduction_groups",
@@ -115,7 +117,12 @@ def _n_inerters(net: Network) -> int:
 class UnderConverged:
     """A network whose best cost is worse than that of a network it contains.
 
-    ``excess_pct`` is ``100 (cost / contained_cost - 1)``.
+    ``excess_pct`` is ``100 (cost / contained_cost - 1)``. ``bound_limited`` is
+    True when the network's search was warm-started from the contained
+    network's optimum and that start point itself cost more than the contained
+    optimum by over ``rtol``: the limit lies outside the bounds (e.g. a series
+    damper at its upper bound is not yet rigid), so wider bounds, not a larger
+    budget, would close the gap.
     """
 
     network: str
@@ -123,12 +130,24 @@ class UnderConverged:
     cost: float
     contained_cost: float
     excess_pct: float
+    bound_limited: bool = False
+
+
+def _warm_cost(result: _Result, source: str) -> float:
+    """Lowest cost of the warm starts from ``source`` in ``result`` (NaN if none)."""
+    extra = getattr(result, "extra", None) or {}
+    if "warm_start_from" not in extra or "warm_start_cost" not in extra:
+        return math.nan
+    names = [n.decode() if isinstance(n, bytes) else str(n) for n in extra["warm_start_from"]]
+    costs = [float(c) for n, c in zip(names, extra["warm_start_cost"], strict=True) if n == source]
+    return min(costs) if costs else math.nan
 
 
 def under_converged(results: Sequence[_Result], rtol: float = COST_RTOL) -> list[UnderConverged]:
     """Networks worse than a network of the same file they contain, worst excess first."""
     nets = {r.name: n for r in results if (n := network_of(r)) is not None}
     costs = {r.name: _cost(r) for r in results}
+    by_name = {r.name: r for r in results}
     flags: dict[str, UnderConverged] = {}
     for name, cs in contained_networks(list(nets.values())).items():
         for c in cs:
@@ -140,7 +159,8 @@ def under_converged(results: Sequence[_Result], rtol: float = COST_RTOL) -> list
             excess = 100.0 * (big / small - 1.0) if math.isfinite(big) and small else math.inf
             old = flags.get(name)
             if old is None or excess > old.excess_pct:
-                flags[name] = UnderConverged(name, c.smaller, big, small, excess)
+                bounded = _warm_cost(by_name[name], c.smaller) > small + rtol * abs(small)
+                flags[name] = UnderConverged(name, c.smaller, big, small, excess, bounded)
     return sorted(flags.values(), key=lambda f: (-f.excess_pct, f.network))
 
 
@@ -244,17 +264,29 @@ def reduced_at_bounds(result: _Result, rtol: float = BOUND_RTOL) -> tuple[Any, d
     return red.key, limits
 
 
+def key_expression(key: Any) -> str:
+    """A readable expression of a canonical key (``k``, ``c``, ``b`` for unnamed elements)."""
+    _size, code, children = key
+    if code < 3:
+        return children[0][1:] if code == -1 else "kcb"[code]
+    sep = " || " if code == 3 else " -- "
+    parts = [key_expression(c) if c[1] < 3 else f"({key_expression(c)})" for c in children]
+    return sep.join(parts)
+
+
 @dataclass(frozen=True)
 class ReductionGroup:
     """Networks whose optima reduce to the same simpler network.
 
     ``reduced`` names a network of the file with that canonical form, or is
-    ``None`` when the file has none; ``n_elements`` counts its elements
+    ``None`` when the file has none; ``expression`` is the canonical form
+    (:func:`key_expression`); ``n_elements`` counts its elements
     (the parallel spring too); ``members`` are
     (name, cost, limits text) by cost.
     """
 
     reduced: str | None
+    expression: str
     n_elements: int
     members: list[tuple[str, float, str]]
 
@@ -281,7 +313,9 @@ def reduction_groups(results: Sequence[_Result], rtol: float = BOUND_RTOL) -> li
         text = ", ".join(f"{k}->{'0' if v == 'zero' else 'inf'}" for k, v in limits.items())
         groups.setdefault(key, []).append((r.name, _cost(r), text))
     out = [
-        ReductionGroup(keys.get(k), sizes[k], sorted(m, key=lambda x: (x[1], x[0])))
+        ReductionGroup(
+            keys.get(k), key_expression(k), sizes[k], sorted(m, key=lambda x: (x[1], x[0]))
+        )
         for k, m in groups.items()
         if len(m) > 1
     ]
@@ -292,8 +326,11 @@ def _num(x: float) -> str:
     return "-" if not math.isfinite(x) else f"{x:.4g}"
 
 
-def format_complexity(results: Sequence[_Result], cost_unit: str = "") -> str:
-    """The complexity table, the under-converged flags and the reduction groups as text."""
+def format_complexity(results: Sequence[_Result], cost_unit: str = "", max_members: int = 6) -> str:
+    """The complexity table, the under-converged flags and the reduction groups as text.
+
+    Each reduction group lists its ``max_members`` best networks and counts the rest.
+    """
     rows = complexity_table(results)
     unit = f" [{cost_unit}]" if cost_unit else ""
     table = [["elements", "inerters", "networks", "best", f"cost{unit}", "expression", "note"]]
@@ -312,7 +349,7 @@ def format_complexity(results: Sequence[_Result], cost_unit: str = "") -> str:
         )
     widths = [max(len(r[i]) for r in table) for i in range(len(table[0]))]
     right = {0, 1, 2, 4}
-    lines = ["best cost against complexity (elements include the parallel spring):"]
+    lines = ["best cost against complexity (elements: all of the device's, a parallel k_y too):"]
     for k, r in enumerate(table):
         cells = [
             c.rjust(w) if i in right else c.ljust(w)
@@ -326,12 +363,15 @@ def format_complexity(results: Sequence[_Result], cost_unit: str = "") -> str:
         lines += [
             "",
             f"under-converged searches ({len(flags)}): worse than a network they contain as a "
-            "limit; rerun with larger budgets (their cost is not a result):",
+            "limit (their cost is not a result). 'bounds': the warm start from the contained "
+            "optimum already cost more, the limit lies outside the bounds (widen them); "
+            "'search': rerun with larger budgets:",
         ]
         for f in flags:
+            why = "bounds" if f.bound_limited else "search"
             lines.append(
                 f"  {f.network}: {_num(f.cost)} vs {f.contained} {_num(f.contained_cost)} "
-                f"({f.excess_pct:+.3g} %)"
+                f"({f.excess_pct:+.3g} %, {why})"
             )
     groups = reduction_groups(results)
     if groups:
@@ -341,9 +381,41 @@ def format_complexity(results: Sequence[_Result], cost_unit: str = "") -> str:
             " taken to their limit):",
         ]
         for g in groups:
-            target = g.reduced or "(a network not in this file)"
+            target = f"{g.reduced}: {g.expression}" if g.reduced else f"{g.expression} (not run)"
             members = "; ".join(
-                f"{n} {_num(c)}" + (f" [{t}]" if t else "") for n, c, t in g.members
+                f"{n} {_num(c)}" + (f" [{t}]" if t else "") for n, c, t in g.members[:max_members]
             )
-            lines.append(f"  {target} ({g.n_elements} elements): {members}")
+            more = len(g.members) - max_members
+            tail = f"; and {more} more" if more > 0 else ""
+            lines.append(
+                f"  {target} ({g.n_elements} elements), {len(g.members)} networks: {members}{tail}"
+            )
     return "\n".join(lines)
+
+
+def complexity_report(files: Sequence[Any], fmt: str = "table", show: bool | None = None) -> str:
+    """The complexity text of each results file, as ``lmopt compare`` prints it after the ranking.
+
+    Parameters
+    ----------
+    files:
+        :class:`lmopt.io.results.ResultsFile` objects.
+    fmt:
+        ``"table"`` (plain text) or ``"markdown"`` (each file's text in a code
+        block); other formats get ``""``.
+    show:
+        ``True``: for every file; ``False``: never; ``None``: for files that
+        hold enumerated networks (names such as ``E4-017``).
+    """
+    from lmopt.devices.enumeration import is_enumerated_name
+
+    if fmt not in ("table", "markdown") or show is False:
+        return ""
+    blocks = []
+    for f in files:
+        nets = list(f.networks.values())
+        if not nets or (show is None and not any(is_enumerated_name(n.name) for n in nets)):
+            continue
+        text = format_complexity(nets, nets[0].cost_unit)
+        blocks.append(f"{f.path}: {text}" if fmt == "table" else f"```\n{f.path}: {text}\n```")
+    return "\n\n".join(blocks)

@@ -146,6 +146,13 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
     return records
 
 
+def top_records(records: list[dict[str, Any]], k: int) -> list[dict[str, Any]]:
+    """The records ranked 1..k within each file (all records for ``k <= 0``)."""
+    if k <= 0:
+        return list(records)
+    return [r for r in records if r.get("rank") is not None and r["rank"] <= k]
+
+
 # ----------------------------------------------------------------------------- formatting
 
 

@@ -2,15 +2,19 @@
 
 For each configuration: prepare the setup (:func:`lmopt.model.setup.prepare`),
 build the cost, evaluate the baseline design (it must be stable: an unstable
-baseline is an input error), then optimise each network independently, in
-parallel processes when ``jobs > 1``. Only this (parent) process writes the
-results file, one network at a time, atomically, as each finishes; an
-interrupted run keeps every finished network and ``resume`` skips them.
+baseline is an input error), then optimise each network, in parallel processes
+when ``jobs > 1``: by increasing element count, each warm-started from the
+optima of the networks it contains (:mod:`lmopt.optimisation.warmstart`; a
+network waits for them). Only this (parent) process writes the results file,
+one network at a time, atomically, as each finishes; an interrupted run keeps
+every finished network and ``resume`` skips them (and reads their optima for
+the warm starts).
 
 Seeds are derived per network from the master seed and the network's name,
 so results do not depend on ``jobs`` or on the order of networks (budgets by
 evaluation count are deterministic; ``max_time_s`` is a safety net whose
-cut-off can depend on machine load).
+cut-off can depend on machine load). With warm starts a network's result also
+depends on which of the networks it contains are in the run (never on ``jobs``).
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ from lmopt.optimisation.terms import (
     element_plan,
     make_evaluator,
 )
+from lmopt.optimisation.warmstart import WarmStart, dependencies, search_order, warm_starts
 from lmopt.railway.critical_speed import interpolated_critical_speed
 
 # ---------------------------------------------------------------------------
@@ -74,7 +79,12 @@ def _init_worker(records: Any, level: int) -> None:
 
 
 def _worker(
-    config_text: str, config_path: str, network_name: str, quick: bool, pareto: int = 0
+    config_text: str,
+    config_path: str,
+    network_name: str,
+    quick: bool,
+    pareto: int = 0,
+    warm: Sequence[WarmStart] = (),
 ) -> res.NetworkResult:
     """One network in a worker process, from the configuration text fixed at the start.
 
@@ -88,7 +98,7 @@ def _worker(
         _WORKER_SETUPS[sha] = prepare(config_from_mapping(data, config_text, Path(config_path)))
     setup = _WORKER_SETUPS[sha]
     net = next(n for n in setup.networks if n.name == network_name)
-    return optimise_network(setup, net, quick=quick, pareto=pareto)
+    return optimise_network(setup, net, quick=quick, pareto=pareto, warm=warm)
 
 
 # ---------------------------------------------------------------------------
@@ -271,9 +281,31 @@ def run(
     for name in sorted(skipped):
         LOG.info(f"{config.name} {name}: already complete in {path.name}, skipped")
     done: list[dict] = []
+    # warm starts: each network after the networks it contains, from their optima
+    warm_on = config.optimisation.warm_start
+    deps = dependencies(setup.networks) if warm_on else {}
+    if warm_on:
+        todo = search_order(todo)
+    finished: dict[str, tuple[np.ndarray, float]] = {}
+    if warm_on and skipped:
+        for name, nr in res.read_results(path).networks.items():
+            finished[name] = (np.asarray(nr.best_values, dtype=float), float(nr.best_cost))
+    in_run = {n.name for n in setup.networks}
+
+    def starts_for(net: Network) -> list[WarmStart]:
+        if not warm_on:
+            return []
+        plan = element_plan(config, net)
+        free = {int(i) for i in plan.free}
+        fixed = {i: float(plan.start[i]) for i in range(len(net.elements)) if i not in free}
+        return warm_starts(deps.get(net.name, []), finished, plan.lower, plan.upper, fixed)
+
+    def ready(net: Network) -> bool:
+        return all(c.smaller in finished for c in deps.get(net.name, []) if c.smaller in in_run)
 
     def finish(r: res.NetworkResult) -> None:
         res.write_network(path, r)
+        finished[r.name] = (np.asarray(r.best_values, dtype=float), float(r.best_cost))
         done.append(_record(r))
         imp = (
             ""
@@ -289,7 +321,8 @@ def run(
     if jobs <= 1 or len(todo) <= 1:
         for net in todo:
             LOG.info(f"{config.name} {net.name}: running")
-            finish(optimise_network(setup, net, quick=quick, pareto=sweep(net.name)))
+            warm = starts_for(net)
+            finish(optimise_network(setup, net, quick=quick, pareto=sweep(net.name), warm=warm))
     else:
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
             os.environ.setdefault(var, "1")
@@ -307,18 +340,32 @@ def run(
                 initargs=(records, logging.getLogger("lmopt").getEffectiveLevel()),
             ) as pool:
                 pending = {}
-                for net in todo:
-                    fut = pool.submit(
-                        _worker, config.text, str(config.path), net.name, quick, sweep(net.name)
-                    )
-                    pending[fut] = net.name
-                    LOG.info(f"{config.name} {net.name}: queued")
+                waiting = list(todo)
+
+                def submit_ready() -> None:
+                    # a network waits for the networks it contains (its warm starts)
+                    for net in [n for n in waiting if ready(n)]:
+                        waiting.remove(net)
+                        fut = pool.submit(
+                            _worker,
+                            config.text,
+                            str(config.path),
+                            net.name,
+                            quick,
+                            sweep(net.name),
+                            starts_for(net),
+                        )
+                        pending[fut] = net.name
+                        LOG.info(f"{config.name} {net.name}: queued")
+
                 try:
+                    submit_ready()
                     while pending:
-                        finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                        for fut in finished:
+                        completed, _ = wait(pending, return_when=FIRST_COMPLETED)
+                        for fut in completed:
                             pending.pop(fut)
                             finish(fut.result())
+                        submit_ready()
                 except BaseException:
                     for fut in pending:
                         fut.cancel()
@@ -334,12 +381,21 @@ def run(
 
 
 def optimise_network(
-    setup: Setup, network: Network, *, quick: bool = False, pareto: int = 0
+    setup: Setup,
+    network: Network,
+    *,
+    quick: bool = False,
+    pareto: int = 0,
+    warm: Sequence[WarmStart] = (),
 ) -> res.NetworkResult:
     """Global then local search over one network's free element values (in log10).
 
     With ``pareto > 1`` a sweep of that many weights between the config's two
-    cost terms is run too and stored under ``extra/pareto_*``.
+    cost terms is run too and stored under ``extra/pareto_*``. ``warm`` are
+    start points from contained networks' optima
+    (:func:`lmopt.optimisation.warmstart.warm_starts`), evaluated first and
+    stored under ``extra/warm_start_*`` (source network, element at its limit,
+    cost here, the source's cost).
     """
     config = setup.config
     opt = config.optimisation
@@ -350,7 +406,8 @@ def optimise_network(
     evaluator.check(plan.start)
     seed = network_seed(opt.seed, network.name)
     t0 = time.perf_counter()
-    found = search(setup, evaluator, plan, seed, quick=quick, name=network.name)
+    starts = [w.values for w in warm]
+    found = search(setup, evaluator, plan, seed, quick=quick, name=network.name, starts=starts)
     hist_v, costs, feas = found.values, found.costs, found.feasible
     stages, status, message = found.stages, found.status, found.message
     best = found.best
@@ -375,6 +432,11 @@ def optimise_network(
     # an infeasible network has no cost: its penalty stays in the history only
     best_cost = float(costs[best]) if feas[best] else float("nan")
     extra = {"free": np.isin(np.arange(len(network.elements)), plan.free)}
+    if warm and plan.free.size:
+        extra["warm_start_from"] = np.array([w.source for w in warm])
+        extra["warm_start_element"] = np.array([f"{w.element}->{w.limit}" for w in warm])
+        extra["warm_start_cost"] = np.array(found.start_costs, dtype=float)
+        extra["warm_start_source_cost"] = np.array([w.source_cost for w in warm])
     if opt.report:
         names, base_r, opt_r = [], [], []
         for cc in opt.report:

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import hashlib
 import time
-from dataclasses import dataclass, replace
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -112,6 +113,7 @@ class SearchOutcome:
     stages: list[res.StageResult]
     status: str
     message: str
+    start_costs: list[float] = field(default_factory=list)  # cost at each warm start
 
     @property
     def best(self) -> int:
@@ -126,16 +128,22 @@ def search(
     *,
     quick: bool = False,
     name: str = "",
+    starts: Sequence[np.ndarray] = (),
 ) -> SearchOutcome:
     """The configured global then local stages over ``plan``'s free elements, in log10.
 
     ``name`` (the network's) labels the progress records (:mod:`lmopt.optimisation.progress`).
+    ``starts`` are element vectors (SI units, element order) evaluated first, e.g. the
+    optima of contained networks (:mod:`lmopt.optimisation.warmstart`); the global stage
+    starts from the best of them, the local stage from the best point seen so far. Fixed
+    elements keep their planned values.
     """
     opt = setup.config.optimisation
     started = time.perf_counter()
     hist_v: list[np.ndarray] = []
     hist_c: list[float] = []
     hist_f: list[bool] = []
+    start_costs: list[float] = []
 
     def values_of(z: np.ndarray) -> np.ndarray:
         v = plan.start.copy()
@@ -159,6 +167,14 @@ def search(
         hi = np.log10(plan.upper[plan.free])
         problem = SearchProblem(objective, lo, hi)
         z = np.clip(np.log10(plan.start[plan.free]), lo, hi)
+        best_start = (np.inf, z)
+        for v0 in starts:
+            z0 = np.clip(np.log10(np.asarray(v0, dtype=float)[plan.free]), lo, hi)
+            f0 = objective(z0)
+            start_costs.append(f0)
+            if hist_f[-1] and f0 < best_start[0]:
+                best_start = (f0, z0)
+        z = best_start[1]
         g = opt.global_stage
         loc = opt.local_stage
         if quick:
@@ -175,7 +191,7 @@ def search(
                 started,
             )
             out = run_stage(stage, problem, z, seed, report)
-            z = out.best_z
+            z = out.best_z if out.best_f <= best_start[0] else best_start[1]
             stages.append(
                 res.StageResult(
                     label,
@@ -190,7 +206,13 @@ def search(
             )
             status, message = out.status, f"{label} {out.algorithm}: {out.message}"
     out = SearchOutcome(
-        hist_v, np.array(hist_c), np.array(hist_f, dtype=bool), stages, status, message
+        hist_v,
+        np.array(hist_c),
+        np.array(hist_f, dtype=bool),
+        stages,
+        status,
+        message,
+        start_costs,
     )
     if not out.feasible[out.best]:
         out.status = "infeasible"
