@@ -10,6 +10,7 @@ element values inside a large linear vehicle model (Lewis et al., ISMA 2018)::
     lmopt.read_results("results/two_mass.h5")
     lmopt.evaluate(cfg, "L4", {"c_s": 4e4})             # one design: cost terms, poles
     lmopt.Network.from_expression("k || (c -- b)")
+    lmopt.enumerate_networks(4, {"inerter": 2}, "k_y")  # every network of up to 4 elements
 
 Packages, by concept (imports flow downwards; the numerics import nothing above them):
 
@@ -29,6 +30,7 @@ __version__ = "0.1.0"
 from lmopt.api import DesignEvaluation, OptimisationResult, evaluate, optimise
 from lmopt.config import Config, load_config
 from lmopt.devices.admittance import Admittance
+from lmopt.devices.enumeration import enumerate_networks
 from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.io.results import ResultsFile, read_results
@@ -43,6 +45,7 @@ __all__ = [
     "OptimisationResult",
     "ResultsFile",
     "__version__",
+    "enumerate_networks",
     "evaluate",
     "format_ranking",
     "load_config",

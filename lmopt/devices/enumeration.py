@@ -28,9 +28,14 @@ and index in order of appearance in the canonical expression: ``k1, k2`` springs
 Default bounds (:data:`DEFAULT_BOUNDS`) span the devices of railway suspensions
 and of the two-mass system of Lewis et al. with margin, five decades per type:
 springs 1e3..1e8 N/m (the paper's k_y 2.55e5, k_s 2.99e5), dampers 1e1..1e6
-Ns/m (c_s 5.2e4), inerters 1e0..1e5 kg (b_s 6.67e3). The default value is the
-geometric mean of the bounds. The wide bounds let an element approach its two
-limits (removed, rigid) closely, which the containment below relies on.
+Ns/m (c_s 5.2e4), inerters 1e0..1e5 kg (b_s 6.67e3): the ranges of
+:data:`lmopt.devices.networks.ELEMENT_DEFAULTS`, whose values (1e5 N/m, 1e4
+Ns/m, 1e2 kg) are the default values too (the geometric mean of per-type
+bounds that exclude them). The wide bounds let an element approach its two
+limits (removed, rigid) closely, which the containment relies on; they do so
+only as far as they reach: a spring at 1e8 N/m in series with an inerter of
+b kg is rigid only well below sqrt(1e8 / b) rad/s, a damper at 1e6 Ns/m in
+series with b kg only well below 1e6 / b rad/s.
 
 Limits, containment and the value mapping used to warm-start a search live in
 :mod:`lmopt.devices.containment`.
@@ -47,7 +52,7 @@ from functools import cache
 from typing import Union
 
 from lmopt.devices.grammar import Node
-from lmopt.devices.networks import Element, Network
+from lmopt.devices.networks import ELEMENT_DEFAULTS, Element, Network
 from lmopt.errors import InputError
 
 __all__ = [
@@ -58,6 +63,7 @@ __all__ = [
     "MAX_ELEMENTS",
     "EnumerationSpec",
     "count_networks",
+    "default_value",
     "enumerate_networks",
     "enumeration_listing",
     "enumeration_spec",
@@ -67,11 +73,21 @@ __all__ = [
 ]
 
 DEFAULT_BOUNDS: dict[str, tuple[float, float]] = {
-    "spring": (1.0e3, 1.0e8),  # N/m
-    "damper": (1.0e1, 1.0e6),  # Ns/m
-    "inerter": (1.0e0, 1.0e5),  # kg
+    kind: (lower, upper) for kind, (_value, lower, upper) in ELEMENT_DEFAULTS.items()
 }
-"""Default optimisation bounds of an enumerated element, per type, SI units."""
+"""Default optimisation bounds of an enumerated element, per type, SI units: springs
+1e3..1e8 N/m, dampers 1e1..1e6 Ns/m, inerters 1e0..1e5 kg."""
+
+
+def default_value(kind: str, lower: float, upper: float) -> float:
+    """The default value of an element of ``kind`` with bounds ``[lower, upper]``.
+
+    :data:`lmopt.devices.networks.ELEMENT_DEFAULTS`' value when inside the bounds,
+    else their geometric mean.
+    """
+    value = ELEMENT_DEFAULTS[kind][0]
+    return value if lower <= value <= upper else math.sqrt(lower * upper)
+
 
 KIND_LETTERS: dict[str, str] = {"spring": "k", "damper": "c", "inerter": "b"}
 """The letter that names an enumerated element of each type (``k1``, ``c1``, ``b1``)."""
@@ -203,7 +219,7 @@ def count_networks(n: int, *, kinds: int = 3, irreducible: bool = True) -> int:
 
 def _spring(name: str) -> Element:
     lo, hi = DEFAULT_BOUNDS["spring"]
-    return Element(name, "spring", math.sqrt(lo * hi), lo, hi, "parallel spring")
+    return Element(name, "spring", default_value("spring", lo, hi), lo, hi, "parallel spring")
 
 
 def _parallel_element(parallel_with: str | Element | None) -> Element | None:
@@ -269,7 +285,7 @@ def enumerate_networks(
         Fewest elements per network.
     bounds:
         Type -> ``(lower, upper)`` replacing :data:`DEFAULT_BOUNDS` for that
-        type (SI units); the default value is the geometric mean.
+        type (SI units); default values from :func:`default_value`.
 
     Returns
     -------
@@ -448,7 +464,7 @@ def _parallel_spec(data: Mapping, fail) -> Element:
             raise fail(
                 f"expected [lower, upper] with 0 < lower < upper, got {b!r}", "parallel_with.bounds"
             )
-    value = data.get("value", math.sqrt(lo * hi))
+    value = data.get("value", default_value("spring", lo, hi))
     try:
         value = float(value)
     except (TypeError, ValueError):
@@ -472,7 +488,7 @@ def _labelled(
             counter[t] += 1
             kind = _LETTER_KIND[t]
             lo, hi = bounds[kind]
-            el = Element(f"{t}{counter[t]}", kind, math.sqrt(lo * hi), lo, hi)
+            el = Element(f"{t}{counter[t]}", kind, default_value(kind, lo, hi), lo, hi)
             elements.append(el)
             return Node("element", name=el.name)
         return Node("parallel" if t[0] == "P" else "series", children=tuple(build(c) for c in t[1]))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -10,7 +9,7 @@ from lmopt.config import (
     NetworkRef,
     read_yaml,
 )
-from lmopt.devices.networks import Element, Network, network_from_mapping
+from lmopt.devices.networks import ELEMENT_DEFAULTS, Element, Network, network_from_mapping
 from lmopt.errors import InputError, one_of
 
 
@@ -98,13 +97,11 @@ def parallel_element(name: str, networks: Iterable[Network]) -> Element:
 
     Its value and bounds come from the first of ``networks`` (the listed ones,
     then the catalogue's) with an element of that name, else the default
-    spring of :data:`lmopt.devices.enumeration.DEFAULT_BOUNDS` (geometric mean).
+    spring of :data:`lmopt.devices.networks.ELEMENT_DEFAULTS`.
     """
-    from lmopt.devices.enumeration import DEFAULT_BOUNDS
-
     for net in networks:
         for e in net.elements:
             if e.name == name:
                 return e
-    lo, hi = DEFAULT_BOUNDS["spring"]
-    return Element(name, "spring", math.sqrt(lo * hi), lo, hi, "parallel spring")
+    value, lo, hi = ELEMENT_DEFAULTS["spring"]
+    return Element(name, "spring", value, lo, hi, "parallel spring")

@@ -152,7 +152,7 @@ def test_per_type_limits_hold_and_every_element_has_the_default_bounds():
         for e in net.elements:
             lo, hi = DEFAULT_BOUNDS[e.kind]
             assert (e.lower, e.upper) == (lo, hi)
-            assert e.value == pytest.approx(np.sqrt(lo * hi))
+            assert e.value == {"spring": 1e5, "damper": 1e4, "inerter": 1e2}[e.kind]
             assert e.name[0] == {"spring": "k", "damper": "c", "inerter": "b"}[e.kind]
     ky = Element("k_y", "spring", 2.55e5, 1e4, 1e7)
     for net in enumerate_networks(2, parallel_with=ky):
@@ -321,7 +321,7 @@ def test_an_enumeration_spec_is_checked_key_by_key():
             "max_elements": 3,
             "max_per_type": {"spring": 1},
             "parallel_with": {"name": "k_y", "value": 2.55e5, "bounds": [1e4, 1e7]},
-            "bounds": {"inerter": [1.0, 2e4]},
+            "bounds": {"inerter": [1.0, 2e4], "damper": [1e5, 1e7]},
         },
         file="c.yaml",
         key="networks[1].enumerate",
@@ -330,7 +330,9 @@ def test_an_enumeration_spec_is_checked_key_by_key():
     assert nets and all(n.elements[0].value == 2.55e5 for n in nets)
     assert all(sum(e.kind == "spring" for e in n.elements) <= 2 for n in nets)
     b = [e for n in nets for e in n.elements if e.kind == "inerter"]
-    assert b and all((e.lower, e.upper, e.value) == (1.0, 2e4, np.sqrt(2e4)) for e in b)
+    assert b and all((e.lower, e.upper, e.value) == (1.0, 2e4, 1e2) for e in b)
+    c = [e for n in nets for e in n.elements if e.kind == "damper"]  # 1e4 is outside
+    assert c and all(e.value == pytest.approx(np.sqrt(1e12)) for e in c)
     named = enumeration_spec({"max_elements": 2, "parallel_with": "k_y"})
     ky = Element("k_y", "spring", 7.768e6, 1e5, 1e8)
     assert named.networks(ky)[0].elements[0] is ky
