@@ -134,9 +134,10 @@ def search(
 
     ``name`` (the network's) labels the progress records (:mod:`lmopt.optimisation.progress`).
     ``starts`` are element vectors (SI units, element order) evaluated first, e.g. the
-    optima of contained networks (:mod:`lmopt.optimisation.warmstart`); the global stage
-    starts from the best of them, the local stage from the best point seen so far. Fixed
-    elements keep their planned values.
+    optima of contained networks (:mod:`lmopt.optimisation.warmstart`); fixed elements
+    keep their planned values. The global and local stages then run as without them; when
+    the best start beats their result, a third stage (``"warm"``, the local algorithm and
+    budget) refines that start. The best point seen is the optimum either way.
     """
     opt = setup.config.optimisation
     started = time.perf_counter()
@@ -174,13 +175,14 @@ def search(
             start_costs.append(f0)
             if hist_f[-1] and f0 < best_start[0]:
                 best_start = (f0, z0)
-        z = best_start[1]
         g = opt.global_stage
         loc = opt.local_stage
         if quick:
             g, loc = _quick(g, QUICK_EVALS[0]), _quick(loc, QUICK_EVALS[1])
         status, message = "converged", ""
-        for label, stage in (("global", g), ("local", loc)):
+        runs = [("global", g), ("local", loc)]
+        while runs:
+            label, stage = runs.pop(0)
             if stage is None:
                 continue
             report = stage_reporter(
@@ -191,7 +193,7 @@ def search(
                 started,
             )
             out = run_stage(stage, problem, z, seed, report)
-            z = out.best_z if out.best_f <= best_start[0] else best_start[1]
+            z = out.best_z
             stages.append(
                 res.StageResult(
                     label,
@@ -205,6 +207,10 @@ def search(
                 )
             )
             status, message = out.status, f"{label} {out.algorithm}: {out.message}"
+            if label == "local" and best_start[0] < min(st.best_cost for st in stages):
+                # the best warm start beats the search's own result: refine it too
+                runs.append(("warm", stage))
+                z = best_start[1]
     out = SearchOutcome(
         hist_v,
         np.array(hist_c),
