@@ -359,6 +359,11 @@ def run(
                         LOG.info(f"{config.name} {net.name}: queued")
 
                 try:
+                    # start every worker now, as when all networks are queued at once: a worker
+                    # spawned later, when networks wait for the ones they contain, could be hit
+                    # by a Ctrl-C during its imports, before it ignores SIGINT
+                    for _ in range(jobs):
+                        pool.submit(os.getpid)
                     submit_ready()
                     while pending:
                         completed, _ = wait(pending, return_when=FIRST_COMPLETED)

@@ -175,13 +175,24 @@ def assert_input_error(result, *fragments: str) -> None:
         assert frag in stderr, (frag, stderr)
 
 
-def slow_config(folder: Path, networks=("L1", "L2", "L3"), population: int = 0) -> Path:
-    """Budgets large enough that each network takes one to two seconds."""
+def slow_config(
+    folder: Path, networks=("L1", "L2", "L3"), population: int = 0, warm_start: bool = True
+) -> Path:
+    """Budgets large enough that each network takes one to two seconds.
+
+    With ``warm_start=False`` every network is queued at once (L2 and L3 contain L1:
+    with warm starts they wait for it, then run side by side and finish together).
+    """
+
+    def edit(data):
+        data["optimisation"]["warm_start"] = warm_start
+
     return write_config(
         folder,
         networks=list(networks),
         global_={**stage("GN_CRS2_LM", 3000, 5.0), "population": population},
         local=stage("LN_BOBYQA", 400, 5.0),
+        edit=edit,
     )
 
 
@@ -307,8 +318,16 @@ def test_sigkill_keeps_finished_networks_and_resume_completes(tmp_path):
     assert not tmp.exists()
 
 
-def _interrupt(tmp_path: Path, jobs: int, *, group: bool, after: int = 1, population: int = 0):
-    config = slow_config(tmp_path, population=population)
+def _interrupt(
+    tmp_path: Path,
+    jobs: int,
+    *,
+    group: bool,
+    after: int = 1,
+    population: int = 0,
+    warm_start: bool = True,
+):
+    config = slow_config(tmp_path, population=population, warm_start=warm_start)
     path = tmp_path / "out" / "two_mass.h5"
     proc = start_proc("optimise", config.name, "-o", "out", "-j", str(jobs), cwd=tmp_path)
     try:
@@ -345,8 +364,10 @@ def test_ctrl_c_exits_130_and_keeps_the_file(tmp_path):
 
 def test_ctrl_c_with_worker_processes(tmp_path):
     """Ctrl-C reaches the parent and its workers: a prompt exit 130, one message."""
-    # after two of three networks one worker is busy and the other idle
-    rc, err, elapsed, path = _interrupt(tmp_path, 2, group=True, after=2)
+    # after two of three networks one worker is busy and the other idle (all three queued at
+    # once: with warm starts L2 and L3 would wait for L1 and finish together, and the signal
+    # would land while the parent writes the last one)
+    rc, err, elapsed, path = _interrupt(tmp_path, 2, group=True, after=2, warm_start=False)
     assert rc == 130, err
     assert "interrupted" in err
     assert "Traceback" not in err, err
