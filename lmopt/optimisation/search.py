@@ -133,11 +133,12 @@ def search(
     """The configured global then local stages over ``plan``'s free elements, in log10.
 
     ``name`` (the network's) labels the progress records (:mod:`lmopt.optimisation.progress`).
-    ``starts`` are element vectors (SI units, element order) evaluated first, e.g. the
-    optima of contained networks (:mod:`lmopt.optimisation.warmstart`); fixed elements
-    keep their planned values. The global and local stages then run as without them; when
-    the best start beats their result, a third stage (``"warm"``, the local algorithm and
-    budget) refines that start. The best point seen is the optimum either way.
+    ``starts`` are element vectors (SI units, element order) evaluated first (stage
+    ``"start"``), e.g. the optima of contained networks
+    (:mod:`lmopt.optimisation.warmstart`); fixed elements keep their planned values. The
+    global and local stages then run as without them; when the best start beats their
+    result, a further stage (``"warm"``, the local algorithm and budget) refines that
+    start. The best point seen is the optimum either way.
     """
     opt = setup.config.optimisation
     started = time.perf_counter()
@@ -169,12 +170,27 @@ def search(
         problem = SearchProblem(objective, lo, hi)
         z = np.clip(np.log10(plan.start[plan.free]), lo, hi)
         best_start = (np.inf, z)
+        t_start = time.perf_counter()
         for v0 in starts:
             z0 = np.clip(np.log10(np.asarray(v0, dtype=float)[plan.free]), lo, hi)
             f0 = objective(z0)
             start_costs.append(f0)
             if hist_f[-1] and f0 < best_start[0]:
                 best_start = (f0, z0)
+        if starts:  # the history's first evaluations: a stage of their own
+            k = int(np.argmin(start_costs))
+            stages.append(
+                res.StageResult(
+                    "start",
+                    "warm_start",
+                    "converged",
+                    f"{len(starts)} warm starts from contained networks' optima",
+                    hist_v[-len(starts) + k],
+                    float(start_costs[k]),
+                    len(starts),
+                    time.perf_counter() - t_start,
+                )
+            )
         g = opt.global_stage
         loc = opt.local_stage
         if quick:
@@ -207,7 +223,9 @@ def search(
                 )
             )
             status, message = out.status, f"{label} {out.algorithm}: {out.message}"
-            if label == "local" and best_start[0] < min(st.best_cost for st in stages):
+            if label == "local" and best_start[0] < min(
+                st.best_cost for st in stages if st.name != "start"
+            ):
                 # the best warm start beats the search's own result: refine it too
                 runs.append(("warm", stage))
                 z = best_start[1]

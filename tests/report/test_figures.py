@@ -111,9 +111,13 @@ def test_convergence_draws_the_best_feasible_cost_so_far_per_stage(results):
     np.testing.assert_array_equal(x, np.arange(1, len(expect) + 1))
     np.testing.assert_array_equal(y, expect)
     assert y[-1] == net.best_cost
+    # the stages cover the history in order: L4 contains L2, so its warm start from L2's
+    # optimum ("start") comes first, then the global and local stages
     n = [s.n_evaluations for s in net.stages]
-    assert [(a, b) for _, a, b in d.stages] == [(1, n[0]), (n[0] + 1, n[0] + n[1])]
-    assert [lab.split()[0] for lab, _, _ in d.stages] == ["global", "local"]
+    ends = np.cumsum(n)
+    assert [(a, b) for _, a, b in d.stages] == list(zip(ends - n + 1, ends, strict=True))
+    assert ends[-1] == len(net.history_cost)
+    assert [lab.split()[0] for lab, _, _ in d.stages] == ["start", "global", "local"]
 
 
 def _two_mass_poles(num: np.ndarray, den: np.ndarray) -> np.ndarray:
