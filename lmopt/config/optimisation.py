@@ -28,7 +28,7 @@ from lmopt.config.schema import (
     OptimisationConfig,
     StageConfig,
 )
-from lmopt.errors import did_you_mean
+from lmopt.errors import did_you_mean, shown
 
 
 def _overrides(ctx: Context, m: Mapping, key: str) -> ElementOverrides:
@@ -92,8 +92,12 @@ def parse_optimisation(ctx: Context, value: Any, output_names: set[str]) -> Opti
         "constraints",
         "report",
         "frequency_method",
+        "warm_start",
     }
     m = ctx.mapping(value, "optimisation", keys, required={"cost"})
+    warm = m.get("warm_start", True)
+    if not isinstance(warm, bool):
+        raise ctx.fail("optimisation.warm_start", f"expected true or false, got {shown(warm)}")
     raw_costs = ctx.count(
         m["cost"] if isinstance(m["cost"], list) else [m["cost"]], "optimisation.cost"
     )
@@ -127,6 +131,7 @@ def parse_optimisation(ctx: Context, value: Any, output_names: set[str]) -> Opti
             "optimisation.frequency_method",
             ("auto", "modal", "schur", "direct"),
         ),
+        warm_start=warm,
     )
 
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import hashlib
 import time
-from dataclasses import dataclass, replace
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -117,6 +118,7 @@ class SearchOutcome:
     stages: list[res.StageResult]
     status: str
     message: str
+    start_costs: list[float] = field(default_factory=list)  # cost at each warm start
 
     @property
     def best(self) -> int:
@@ -131,16 +133,24 @@ def search(
     *,
     quick: bool = False,
     name: str = "",
+    starts: Sequence[np.ndarray] = (),
 ) -> SearchOutcome:
     """The configured global then local stages over ``plan``'s free elements, in log10.
 
     ``name`` (the network's) labels the progress records (:mod:`lmopt.optimisation.progress`).
+    ``starts`` are element vectors (SI units, element order) evaluated first (stage
+    ``"start"``), e.g. the optima of contained networks
+    (:mod:`lmopt.optimisation.warmstart`); fixed elements keep their planned values. The
+    global and local stages then run as without them; when the best start beats their
+    result, a further stage (``"warm"``, the local algorithm and budget) refines that
+    start. The best point seen is the optimum either way.
     """
     opt = setup.config.optimisation
     started = time.perf_counter()
     hist_v: list[np.ndarray] = []
     hist_c: list[float] = []
     hist_f: list[bool] = []
+    start_costs: list[float] = []
 
     def values_of(z: np.ndarray) -> np.ndarray:
         v = plan.start.copy()
@@ -173,12 +183,36 @@ def search(
         hi = np.log10(plan.upper[plan.free])
         problem = SearchProblem(objective, lo, hi, objective_batch)
         z = np.clip(np.log10(plan.start[plan.free]), lo, hi)
+        best_start = (np.inf, z)
+        t_start = time.perf_counter()
+        for v0 in starts:
+            z0 = np.clip(np.log10(np.asarray(v0, dtype=float)[plan.free]), lo, hi)
+            f0 = objective(z0)
+            start_costs.append(f0)
+            if hist_f[-1] and f0 < best_start[0]:
+                best_start = (f0, z0)
+        if starts:  # the history's first evaluations: a stage of their own
+            k = int(np.argmin(start_costs))
+            stages.append(
+                res.StageResult(
+                    "start",
+                    "warm_start",
+                    "converged",
+                    f"{len(starts)} warm starts from contained networks' optima",
+                    hist_v[-len(starts) + k],
+                    float(start_costs[k]),
+                    len(starts),
+                    time.perf_counter() - t_start,
+                )
+            )
         g = opt.global_stage
         loc = opt.local_stage
         if quick:
             g, loc = _quick(g, QUICK_EVALS[0]), _quick(loc, QUICK_EVALS[1])
         status, message = "converged", ""
-        for label, stage in (("global", g), ("local", loc)):
+        runs = [("global", g), ("local", loc)]
+        while runs:
+            label, stage = runs.pop(0)
             if stage is None:
                 continue
             report = stage_reporter(
@@ -203,8 +237,20 @@ def search(
                 )
             )
             status, message = out.status, f"{label} {out.algorithm}: {out.message}"
+            if label == "local" and best_start[0] < min(
+                st.best_cost for st in stages if st.name != "start"
+            ):
+                # the best warm start beats the search's own result: refine it too
+                runs.append(("warm", stage))
+                z = best_start[1]
     out = SearchOutcome(
-        hist_v, np.array(hist_c), np.array(hist_f, dtype=bool), stages, status, message
+        hist_v,
+        np.array(hist_c),
+        np.array(hist_f, dtype=bool),
+        stages,
+        status,
+        message,
+        start_costs,
     )
     if not out.feasible[out.best]:
         out.status = "infeasible"
