@@ -45,16 +45,17 @@ class Admittance:
         return cls(trim(np.asarray(num, float)), trim(np.asarray(den, float))).cancelled(rtol)
 
     def cancelled(self, rtol: float = 1e-8) -> Admittance:
-        """Cancel common powers of s exactly and other common roots to ``rtol``."""
-        num, mn = strip_s_power(self.num)
-        den, md = strip_s_power(self.den)
+        """Cancel common powers of s exactly and other common roots to ``rtol`` (relative).
+
+        See :func:`~lmopt.devices.polynomials.cancel_common_factors`: a pole and
+        a zero cancel when ``|z - p| <= rtol max(|z|, |p|)``, and an exact pole at
+        s = 0 stays exactly at 0.
+        """
+        num, den = trim(self.num), trim(self.den)
         if not np.any(den):
             raise ValueError("admittance denominator is zero")
         if not np.any(num):
             return Admittance(np.zeros(1), np.ones(1))
-        m = min(mn, md)
-        num = np.concatenate([num, np.zeros(mn - m)])
-        den = np.concatenate([den, np.zeros(md - m)])
         num, den = cancel_common_roots(num, den, rtol)
         lead = den[0]
         return Admittance(num / lead, den / lead)

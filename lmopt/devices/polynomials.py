@@ -41,31 +41,8 @@ def strip_s_power(p: np.ndarray) -> tuple[np.ndarray, int]:
 
 
 def cancel_common_roots(num: np.ndarray, den: np.ndarray, rtol: float) -> tuple[np.ndarray, ...]:
-    """Divide out roots (other than 0) that num and den share to within ``rtol``."""
-    if num.size < 2 or den.size < 2:
-        return num, den
-    rn = list(np.roots(num))
-    rd = list(np.roots(den))
-    common: list[complex] = []
-    for z in list(rn):
-        if not rd:
-            break
-        dist = [abs(z - p) for p in rd]
-        j = int(np.argmin(dist))
-        if dist[j] <= rtol * max(1.0, abs(z)):
-            common.append(0.5 * (z + rd[j]))
-            rd.pop(j)
-    if not common:
-        return num, den
-    g = np.real_if_close(np.poly(common), tol=1e6).real
-    qn, rem_n = np.polydiv(num, g)
-    qd, rem_d = np.polydiv(den, g)
-    scale_n = np.max(np.abs(num))
-    scale_d = np.max(np.abs(den))
-    if np.max(np.abs(rem_n), initial=0.0) > 1e-6 * scale_n or (
-        np.max(np.abs(rem_d), initial=0.0) > 1e-6 * scale_d
-    ):
-        return num, den  # not a clean common factor after all
+    """Divide out the common factors of ``num`` and ``den`` (see :func:`cancel_common_factors`)."""
+    qn, qd, _ = cancel_common_factors(num, den, rtol)
     return trim(qn), trim(qd)
 
 
@@ -126,15 +103,30 @@ def cancel_common_factors(
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Cancel exact common roots at 0 and numerically coinciding other roots.
 
-    A zero ``z`` and pole ``p`` coincide when ``|z - p| <= rtol * max(|z|, |p|)``.
-    Each polynomial is divided by the product over its own matched roots, so the
-    remainders are at rounding level.
+    A zero ``z`` and a pole ``p`` (neither exactly 0) coincide when
+    ``|z - p| <= rtol * max(|z|, |p|)``: the tolerance is relative to the roots'
+    own scale, so a pair 3e-9 apart at |s| = 0.01 (relative 2.4e-7, a real
+    lightly damped zero-pole pair of a damper in series with an inerter) stays.
+    Each polynomial is divided by the product over its OWN matched roots, with
+    its exact roots at 0 taken off first and put back afterwards, so neither the
+    remaining roots nor a pole at s = 0 move (dividing by an averaged factor would
+    shift a pole at 0 into the right half-plane by the pair's distance).
+
+    Returns
+    -------
+    (num, den, count):
+        The reduced coefficients (highest power first) and the number of pole-zero
+        pairs cancelled (exact ones at 0 included).
     """
-    k = min(trailing_zeros(num), trailing_zeros(den))
-    if k:
-        num, den = num[:-k], den[:-k]
-    zeros = nonzero_roots(num)
-    poles = nonzero_roots(den)
+    num = trim(num)
+    den = trim(den)
+    if not np.any(num) or not np.any(den):
+        return num, den, 0
+    mz, mp = trailing_zeros(num), trailing_zeros(den)
+    k = min(mz, mp)
+    qn, qd = num[: num.size - mz], den[: den.size - mp]
+    zeros = np.roots(qn) if qn.size > 1 else np.zeros(0, dtype=complex)
+    poles = np.roots(qd) if qd.size > 1 else np.zeros(0, dtype=complex)
     used = np.zeros(poles.size, dtype=bool)
     matched_z: list[complex] = []
     matched_p: list[complex] = []
@@ -148,8 +140,10 @@ def cancel_common_factors(
             matched_z.append(z)
             matched_p.append(poles[j])
     if matched_z:
-        num = np.polydiv(num, np.real(np.poly(matched_z)))[0]
-        den = np.polydiv(den, np.real(np.poly(matched_p)))[0]
+        qn = np.polydiv(qn, np.real(np.poly(matched_z)))[0]
+        qd = np.polydiv(qd, np.real(np.poly(matched_p)))[0]
+    num = np.concatenate([qn, np.zeros(mz - k)])
+    den = np.concatenate([qd, np.zeros(mp - k)])
     return num, den, k + len(matched_z)
 
 
