@@ -16,9 +16,8 @@ Nothing here prints: progress goes to the ``lmopt`` logger
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,13 +25,13 @@ import numpy as np
 
 from lmopt.config import Config, load_config
 from lmopt.devices.networks import Network
-from lmopt.dynamics.statespace import least_damped, physical_poles
 from lmopt.errors import InputError, one_of
 from lmopt.io.results import ResultsFile, read_results
 from lmopt.model.setup import Setup, prepare
+from lmopt.optimisation.check import DesignEvaluation, evaluate_design
 from lmopt.optimisation.ranking import rank_records
 from lmopt.optimisation.run import RunSummary, optimise_configs
-from lmopt.optimisation.terms import element_plan, make_evaluator
+from lmopt.optimisation.terms import element_plan
 
 __all__ = ["DesignEvaluation", "OptimisationResult", "evaluate", "optimise"]
 
@@ -132,44 +131,6 @@ def _result(summary: RunSummary) -> OptimisationResult:
     )
 
 
-@dataclass(frozen=True)
-class DesignEvaluation:
-    """One design evaluated exactly as the optimiser evaluates it.
-
-    Attributes
-    ----------
-    network: the network's name.
-    values: element values by name, in their units (N/m, Ns/m, kg), with the
-        configuration's fixed values applied where ``values`` was silent.
-    cost: the aggregated weighted cost over the operating points, in
-        ``cost_unit``; for an infeasible design the optimiser's penalty (> 1e11).
-    cost_unit: the cost's unit (e.g. ``m`` or ``m/s^2``).
-    feasible: stable by the configured margin and within every constraint.
-    message: why not, when infeasible.
-    terms: each configured cost term's value (unweighted, aggregated over
-        the points), by term label.
-    point_costs: the weighted cost at each operating point.
-    constraint_values: each constraint's value (worst point).
-    least_damped_pole: the pole with the largest real part at the worst
-        operating point, rad/s.
-    stability_margin: ``-max Re(pole)`` over the operating points, 1/s.
-    poles: every physical pole at each operating point, rad/s.
-    """
-
-    network: str
-    values: dict[str, float]
-    cost: float
-    cost_unit: str
-    feasible: bool
-    message: str
-    terms: dict[str, float]
-    point_costs: dict[str, float]
-    constraint_values: dict[str, float]
-    least_damped_pole: complex
-    stability_margin: float
-    poles: dict[str, np.ndarray] = field(repr=False)
-
-
 def _network(setup: Setup, network: str | Network) -> Network:
     if isinstance(network, Network):
         return network
@@ -238,37 +199,4 @@ def evaluate(
     setup = prepare(_config(config))
     net = _network(setup, network)
     vec = _values(setup, net, values)
-    evaluator = make_evaluator(setup, net)
-    evaluator.check(vec)
-    ev = evaluator.evaluate(vec)
-    opt = setup.config.optimisation
-    terms: dict[str, float] = {}
-    for cc in opt.costs:
-        term_ev = make_evaluator(setup, net, constraints=False, cost_terms=[cc])
-        term = term_ev.evaluate(vec)
-        terms[term_ev.points[0][2].cost.name] = term.cost if term.feasible else math.nan
-    poles: dict[str, np.ndarray] = {}
-    worst_pole, worst_re = complex(math.nan, math.nan), -math.inf
-    adm = net.rational(vec)
-    for point in setup.points:
-        m = point.model
-        p = physical_poles(m.M, m.C, m.K, setup.location, adm)
-        poles[point.name] = p
-        pole, _zeta = least_damped(p)
-        if pole.real > worst_re:
-            worst_pole, worst_re = pole, pole.real
-    unit = evaluator.points[0][2].cost.unit
-    return DesignEvaluation(
-        network=net.name,
-        values=dict(zip(net.element_names, map(float, vec), strict=True)),
-        cost=float(ev.cost),
-        cost_unit=unit,
-        feasible=bool(ev.feasible),
-        message=ev.message,
-        terms=terms,
-        point_costs=dict(ev.point_costs),
-        constraint_values=dict(ev.constraint_values),
-        least_damped_pole=complex(worst_pole),
-        stability_margin=float(-worst_re),
-        poles=poles,
-    )
+    return evaluate_design(setup, net, vec)

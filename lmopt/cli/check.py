@@ -17,14 +17,21 @@ from lmopt.formatting import format_complex, json_safe
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 @handle_errors
 def check(config: Path, as_json: bool) -> None:
-    """Validate CONFIG, load its models and print a summary."""
+    """The dry run of ``lmopt optimise CONFIG``: every check it makes, then a summary.
+
+    Whatever ``optimise`` would reject, ``check`` rejects (exit status 2). The
+    summary shows each network's Y(s) with the configuration's fixed values, and
+    each cost, report and constraint term at the baseline, evaluated exactly as
+    ``optimise`` evaluates it.
+    """
     from lmopt.config import load_config
     from lmopt.model.setup import prepare
     from lmopt.optimisation.check import check_summary
-    from lmopt.optimisation.terms import build_all_terms
+    from lmopt.optimisation.run import validate_setup
 
     setup = prepare(load_config(config))
-    build_all_terms(setup)
+    if setup.config.optimisation is not None:
+        validate_setup(setup)
     summary = check_summary(setup)
     if as_json:
         click.echo(json.dumps(json_safe(summary), indent=2))
@@ -45,9 +52,22 @@ def check(config: Path, as_json: bool) -> None:
             f"  {n['name']:<8} {n['expression']:<40} states/device {n['states_per_device']}, "
             f"total {n['total_states']}"
         )
+        vals = ", ".join(
+            f"{k}={v:.4g}" + ("" if k in n["free"] else " (fixed)") for k, v in n["values"].items()
+        )
+        lines.append(f"  {'':<8} at {vals}:")
         lines.append(f"  {'':<8} Y(s) = {n['admittance']}")
     vals = ", ".join(f"{k}={v:.4g}" for k, v in b["values"].items())
     lines.append(f"baseline    {b['network']} ({vals})")
+    if b["cost"] is not None:
+        lines.append(f"  cost (as optimise evaluates it): {b['cost']:.6g} {b['cost_unit']}")
+        for label, what in (
+            ("cost term", "cost_terms"),
+            ("report", "report_terms"),
+            ("constraint", "constraint_values"),
+        ):
+            for name, v in b[what].items():
+                lines.append(f"    {label:<10} {name}: {v:.6g}")
     lines.append(
         f"  stable: {'yes' if b['stable'] else 'NO'}; stability margin "
         f"{b['stability_margin_per_s']:.6g} 1/s; least damped pole "

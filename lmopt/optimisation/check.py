@@ -1,18 +1,30 @@
-"""The dry run behind ``lmopt check``: stability of the baseline and a summary of the setup."""
+"""The dry run behind ``lmopt check``: stability of the baseline and a summary of the setup.
+
+:func:`evaluate_design` evaluates one design exactly as the optimiser does (it is
+:func:`lmopt.evaluate` on a prepared setup); :func:`check_summary` prints the
+baseline's cost terms through it.
+"""
 
 from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from lmopt.config import (
     StabilityConfig,
 )
+from lmopt.devices.networks import Network
 from lmopt.dynamics.statespace import (
     least_damped,
     physical_poles,
     stability_margin,
 )
 from lmopt.model.setup import Setup
+from lmopt.optimisation.terms import element_plan, make_evaluator
+
+__all__ = ["DesignEvaluation", "check_summary", "evaluate_design", "is_stable"]
 
 
 def is_stable(poles: np.ndarray, stability: StabilityConfig) -> bool:
@@ -25,12 +37,111 @@ def is_stable(poles: np.ndarray, stability: StabilityConfig) -> bool:
     )
 
 
+@dataclass(frozen=True)
+class DesignEvaluation:
+    """One design evaluated exactly as the optimiser evaluates it.
+
+    Attributes
+    ----------
+    network: the network's name.
+    values: element values by name, in their units (N/m, Ns/m, kg), with the
+        configuration's fixed values applied where ``values`` was silent.
+    cost: the aggregated weighted cost over the operating points, in
+        ``cost_unit``; for an infeasible design the optimiser's penalty (> 1e11).
+    cost_unit: the cost's unit (e.g. ``m`` or ``m/s^2``).
+    feasible: stable by the configured margin and within every constraint.
+    message: why not, when infeasible.
+    terms: each configured cost term's value (unweighted, aggregated over
+        the points), by term label.
+    reports: each ``optimisation.report`` term's value likewise (e.g. T-gamma on
+        random track, N), by term label.
+    point_costs: the weighted cost at each operating point.
+    constraint_values: each constraint's value (worst point).
+    least_damped_pole: the pole with the largest real part at the worst
+        operating point, rad/s.
+    stability_margin: ``-max Re(pole)`` over the operating points, 1/s.
+    poles: every physical pole at each operating point, rad/s.
+    """
+
+    network: str
+    values: dict[str, float]
+    cost: float
+    cost_unit: str
+    feasible: bool
+    message: str
+    terms: dict[str, float]
+    reports: dict[str, float]
+    point_costs: dict[str, float]
+    constraint_values: dict[str, float]
+    least_damped_pole: complex
+    stability_margin: float
+    poles: dict[str, np.ndarray] = field(repr=False)
+
+
+def _term_values(setup: Setup, net: Network, vec: np.ndarray, terms) -> dict[str, float]:
+    out: dict[str, float] = {}
+    for cc in terms:
+        term_ev = make_evaluator(setup, net, constraints=False, cost_terms=[cc])
+        term = term_ev.evaluate(vec)
+        out[term_ev.points[0][2].cost.name] = term.cost if term.feasible else math.nan
+    return out
+
+
+def evaluate_design(setup: Setup, net: Network, vec: np.ndarray) -> DesignEvaluation:
+    """Cost terms, report terms, constraints and stability of one design.
+
+    Parameters
+    ----------
+    setup:
+        The prepared configuration.
+    net:
+        The network; ``vec`` its element values in element order (N/m, Ns/m, kg).
+    """
+    evaluator = make_evaluator(setup, net)
+    evaluator.check(vec)
+    ev = evaluator.evaluate(vec)
+    opt = setup.config.optimisation
+    terms = _term_values(setup, net, vec, opt.costs)
+    reports = _term_values(setup, net, vec, opt.report)
+    poles: dict[str, np.ndarray] = {}
+    worst_pole, worst_re = complex(math.nan, math.nan), -math.inf
+    adm = net.rational(vec)
+    for point in setup.points:
+        m = point.model
+        p = physical_poles(m.M, m.C, m.K, setup.location, adm)
+        poles[point.name] = p
+        pole, _zeta = least_damped(p)
+        if pole.real > worst_re:
+            worst_pole, worst_re = pole, pole.real
+    unit = evaluator.points[0][2].cost.unit
+    return DesignEvaluation(
+        network=net.name,
+        values=dict(zip(net.element_names, map(float, vec), strict=True)),
+        cost=float(ev.cost),
+        cost_unit=unit,
+        feasible=bool(ev.feasible),
+        message=ev.message,
+        terms=terms,
+        reports=reports,
+        point_costs=dict(ev.point_costs),
+        constraint_values=dict(ev.constraint_values),
+        least_damped_pole=complex(worst_pole),
+        stability_margin=float(-worst_re),
+        poles=poles,
+    )
+
+
 def check_summary(setup: Setup) -> dict:
     """What ``lmopt check`` reports, as plain data."""
     m, loc = setup.model, setup.location
     nets = []
     for net in setup.networks:
-        adm = net.rational()
+        if setup.config.optimisation is not None:
+            plan = element_plan(setup.config, net)
+            start, free = plan.start, [net.element_names[i] for i in plan.free]
+        else:
+            start, free = net.defaults, list(net.element_names)
+        adm = net.rational(start)
         nets.append(
             {
                 "name": net.name,
@@ -40,6 +151,8 @@ def check_summary(setup: Setup) -> dict:
                 "total_states": 2 * m.n + loc.r * adm.split().n_states,
                 "static_stiffness_N_per_m": adm.static_stiffness,
                 "admittance": str(adm),
+                "values": dict(zip(net.element_names, map(float, start), strict=True)),
+                "free": free,
             }
         )
     adm = setup.baseline.rational(setup.baseline_values)
@@ -59,6 +172,11 @@ def check_summary(setup: Setup) -> dict:
                 "min_damping_ratio": lz,
             }
         )
+    base = (
+        evaluate_design(setup, setup.baseline, setup.baseline_values)
+        if setup.config.optimisation is not None
+        else None
+    )
     return {
         "config": str(setup.config.path),
         "n_dofs": m.n,
@@ -79,5 +197,11 @@ def check_summary(setup: Setup) -> dict:
             "min_damping_ratio": zeta,
             "stable": all(pt["stable"] for pt in points),
             "operating_points": points,
+            "cost": None if base is None else base.cost,
+            "cost_unit": None if base is None else base.cost_unit,
+            "cost_terms": {} if base is None else base.terms,
+            "report_terms": {} if base is None else base.reports,
+            "constraint_values": {} if base is None else base.constraint_values,
+            "point_costs": {} if base is None else base.point_costs,
         },
     }

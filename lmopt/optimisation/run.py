@@ -45,6 +45,7 @@ from lmopt.optimisation.reports import curving_report, point_report
 from lmopt.optimisation.search import baseline_cost, network_seed, response_of, search
 from lmopt.optimisation.spectrum import spectrum_of
 from lmopt.optimisation.terms import (
+    build_all_terms,
     build_cost,
     build_term,
     element_plan,
@@ -142,18 +143,40 @@ def _record(r: res.NetworkResult) -> dict:
     }
 
 
+def validate_setup(setup: Setup) -> None:
+    """Every check ``optimise`` makes before it runs, on one prepared setup.
+
+    ``lmopt check`` runs exactly this (its dry run), so whatever ``optimise``
+    rejects, ``check`` rejects: every cost, constraint and report term built at
+    every operating point, the baseline stable and its cost finite, and for each
+    network its element plan (``fixed`` / ``bounds`` naming elements it has) and
+    every term's applicability (e.g. an h2 cost on an output with a direct
+    feedthrough).
+
+    Raises
+    ------
+    InputError
+        Naming the configuration file and the key.
+    """
+    try:
+        build_all_terms(setup)
+        baseline_cost(setup)
+        for net in setup.networks:
+            plan = element_plan(setup.config, net)
+            make_evaluator(setup, net).check(plan.start)
+            if setup.config.optimisation.report:  # a report that cannot be evaluated is bad input
+                report = list(setup.config.optimisation.report)
+                make_evaluator(setup, net, constraints=False, cost_terms=report).check(plan.start)
+    except InputError as exc:  # e.g. feedthrough: name the config it came from
+        raise exc.located(file=str(setup.config.path)) from None
+
+
 def validate(configs: Sequence[Config | Path]) -> list[Setup]:
     """Load and check every configuration before anything runs (bad input: exit 2)."""
     setups = []
     for p in configs:
         setup = prepare(p if isinstance(p, Config) else load_config(p))
-        try:
-            baseline_cost(setup)
-            for net in setup.networks:
-                plan = element_plan(setup.config, net)
-                make_evaluator(setup, net).check(plan.start)
-        except InputError as exc:  # e.g. feedthrough: name the config it came from
-            raise exc.located(file=str(setup.config.path)) from None
+        validate_setup(setup)
         setups.append(setup)
     names = [s.config.name for s in setups]
     dup = {n for n in names if names.count(n) > 1}
