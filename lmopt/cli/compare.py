@@ -18,14 +18,29 @@ from lmopt.cli.options import handle_errors
     default="table",
     show_default=True,
 )
+@click.option(
+    "--columns",
+    default=None,
+    help="Comma-separated columns to show [default: all]: rank, network, cost, baseline, "
+    "improvement, status, evaluations, report:<term>, curving:<output>, tgamma_curve, "
+    "critical_speed, baseline_critical_speed, constraint:<term>, flags, expression, values "
+    "(an unknown name lists those the files hold).",
+)
 @handle_errors
-def compare(files: tuple[Path, ...], fmt: str) -> None:
-    """Rank the networks of one or more results FILES by cost."""
+def compare(files: tuple[Path, ...], fmt: str, columns: str | None) -> None:
+    """Rank the networks of one or more results FILES by cost.
+
+    Shows everything computed: the cost, every report term (e.g. T-gamma on random
+    track), steady curving (T-gamma and angle of attack, the worst export), critical
+    speeds, constraint values, flags (with their advice under the table) and the
+    evaluations. Costs within 0.1 % share a rank and carry a ``tie`` flag.
+    """
     from lmopt.io.results import read_results
     from lmopt.optimisation.ranking import format_ranking, rank_records
 
     loaded = [read_results(f) for f in files]
-    click.echo(format_ranking(rank_records(loaded), fmt), nl=False)
+    chosen = None if columns is None else [c.strip() for c in columns.split(",") if c.strip()]
+    click.echo(format_ranking(rank_records(loaded), fmt, chosen), nl=False)
     for r in loaded:
         if r.incomplete:
             click.echo(

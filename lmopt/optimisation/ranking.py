@@ -51,8 +51,11 @@ import re
 from collections.abc import Callable, Iterable
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from lmopt.errors import InputError
 from lmopt.formatting import json_safe
+from lmopt.optimisation.flags import TIE_RTOL
 
 if TYPE_CHECKING:
     from lmopt.io.results import ResultsFile
@@ -76,8 +79,10 @@ CSV_COLUMNS = (
     "n_evaluations",
     "values",
     "units",
+    "flags",
 )
-"""The columns of the ``csv`` format, in order."""
+"""The fixed columns of the ``csv`` format, in order; the quantities of
+:func:`available_columns` (reports, curving, critical speed, constraints) follow."""
 
 
 def _natural_key(name: str) -> list[Any]:
@@ -114,13 +119,39 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
             return (not ranked, cost if ranked else 0.0, _natural_key(net.name))
 
         rank = 0
-        for net in sorted(networks, key=key):
+        ordered = sorted(networks, key=key)
+        ranked_costs = [
+            (net.name, float(net.best_cost))
+            for net in ordered
+            if _is_ranked(net.status, float(net.best_cost))
+        ]
+        previous: float | None = None
+        for position, net in enumerate(ordered, start=1):
             cost = float(net.best_cost)
             if _is_ranked(net.status, cost):
-                rank += 1
+                # a cost within TIE_RTOL of the previous one shares its rank (1, 1, 3)
+                if previous is None or cost > previous * (1.0 + TIE_RTOL):
+                    rank = position
+                previous = cost
                 this_rank: int | None = rank
             else:
                 this_rank = None
+            flags = _stored_flags(net)
+            if this_rank is not None:
+                tied = [
+                    n
+                    for n, c in ranked_costs
+                    if n != net.name and abs(c - cost) <= TIE_RTOL * max(abs(c), abs(cost))
+                ]
+                if tied:
+                    flags.append(
+                        {
+                            "flag": "tie",
+                            "message": f"cost within {100 * TIE_RTOL:g} % of "
+                            + ", ".join(tied)
+                            + ": tied, not ranked on noise",
+                        }
+                    )
             records.append(
                 {
                     "rank": this_rank,
@@ -140,10 +171,61 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
                     },
                     "status": net.status,
                     "n_evaluations": int(net.n_evaluations),
+                    "flags": flags,
                     "file": str(results.path),
+                    **quantities(net),
                 }
             )
     return records
+
+
+def _stored_flags(net: Any) -> list[dict[str, str]]:
+    kinds = net.extra.get("flags", ())
+    messages = net.extra.get("flag_messages", ())
+    return [{"flag": str(k), "message": str(m)} for k, m in zip(kinds, messages, strict=True)]
+
+
+def quantities(net: Any) -> dict[str, Any]:
+    """Everything else the results hold for one network, at the baseline and the optimum.
+
+    Keys (present when computed): ``reports`` and ``baseline_reports`` (report term
+    label -> value, e.g. T-gamma on random track in N), ``curving`` and
+    ``baseline_curving`` (steady-curving output -> value at each export, e.g. angle of
+    attack in rad), ``curving_tgamma`` and ``baseline_curving_tgamma`` (N, per export),
+    ``critical_speed_m_s`` and ``baseline_critical_speed_m_s`` (m/s, None when not
+    found), ``critical_speed_method``, ``constraints`` (constraint label -> value at
+    the optimum, worst export) and ``point_names``.
+    """
+    ex = net.extra
+    out: dict[str, Any] = {}
+    if "report_names" in ex:
+        names = [str(n) for n in ex["report_names"]]
+        out["reports"] = dict(zip(names, map(float, ex["report_optimum"]), strict=True))
+        out["baseline_reports"] = dict(zip(names, map(float, ex["report_baseline"]), strict=True))
+    if "curving_names" in ex:
+        names = [str(n) for n in ex["curving_names"]]
+        for key, arr in (("curving", "curving_optimum"), ("baseline_curving", "curving_baseline")):
+            vals = np.atleast_2d(np.asarray(ex[arr], dtype=float))
+            out[key] = {n: vals[:, j].tolist() for j, n in enumerate(names)}
+        tg = np.atleast_2d(np.asarray(ex["curving_tgamma"], dtype=float))
+        out["baseline_curving_tgamma"] = tg[0].tolist()
+        out["curving_tgamma"] = tg[1].tolist()
+    if "point_names" in ex:
+        out["point_names"] = [str(n) for n in ex["point_names"]]
+    if "critical_speed_m_s" in ex:
+        cs = np.asarray(ex["critical_speed_m_s"], dtype=float)
+        out["baseline_critical_speed_m_s"] = float(cs[0])
+        out["critical_speed_m_s"] = float(cs[1])
+        if "critical_speed_method" in ex:
+            out["critical_speed_method"] = str(ex["critical_speed_method"])
+    if "constraint_names" in ex:
+        names = [str(n) for n in ex["constraint_names"]]
+        out["constraints"] = dict(zip(names, map(float, ex["constraint_values"]), strict=True))
+        if "constraint_limits" in ex:
+            out["constraint_limits"] = dict(
+                zip(names, map(float, ex["constraint_limits"]), strict=True)
+            )
+    return out
 
 
 # ----------------------------------------------------------------------------- formatting
@@ -174,7 +256,90 @@ def _groups(records: Iterable[dict[str, Any]]) -> list[tuple[str, list[dict[str,
     return list(groups.items())
 
 
-def _columns(group: list[dict[str, Any]]) -> list[tuple[str, bool, Callable[[dict], str]]]:
+def _worst(values: list[float]) -> float:
+    """The value of largest magnitude over the exports (signed); NaN when none."""
+    vals = [float(v) for v in values if v is not None and math.isfinite(float(v))]
+    return max(vals, key=abs) if vals else math.nan
+
+
+def _flag_text(r: dict) -> str:
+    kinds = [f["flag"] for f in r.get("flags", [])]
+    return ", ".join(dict.fromkeys(kinds)) or "-"
+
+
+def _quantity_columns(records: list[dict[str, Any]]) -> list[tuple[str, str, Callable]]:
+    """(key, header, value of a record) for every quantity some record holds."""
+    out: list[tuple[str, str, Callable]] = []
+    seen: dict[str, None] = {}
+    for r in records:
+        for name in r.get("reports", {}):
+            seen.setdefault(f"report:{name}")
+        for name in r.get("curving", {}):
+            seen.setdefault(f"curving:{name}")
+        if "curving_tgamma" in r:
+            seen.setdefault("tgamma_curve")
+        if "critical_speed_m_s" in r:
+            seen.setdefault("critical_speed")
+            seen.setdefault("baseline_critical_speed")
+        for name in r.get("constraints", {}):
+            seen.setdefault(f"constraint:{name}")
+    for key in seen:
+        kind, _, name = key.partition(":")
+        if kind == "report":
+            out.append((key, name, lambda r, n=name: r.get("reports", {}).get(n)))
+        elif kind == "curving":
+            out.append(
+                (key, f"curve {name}", lambda r, n=name: _worst(r.get("curving", {}).get(n, [])))
+            )
+        elif key == "tgamma_curve":
+            out.append((key, "T-gamma curve [N]", lambda r: _worst(r.get("curving_tgamma", []))))
+        elif key == "critical_speed":
+            out.append((key, "critical speed [m/s]", lambda r: r.get("critical_speed_m_s")))
+        elif key == "baseline_critical_speed":
+            out.append(
+                (key, "baseline crit. [m/s]", lambda r: r.get("baseline_critical_speed_m_s"))
+            )
+        else:
+            out.append(
+                (
+                    key,
+                    f"{name} (max {{}})",
+                    lambda r, n=name: r.get("constraints", {}).get(n),
+                )
+            )
+    return out
+
+
+def available_columns(records: list[dict[str, Any]]) -> list[str]:
+    """The column keys ``--columns`` accepts for these records, in their default order."""
+    return [
+        *_BASE_COLUMNS,
+        *(k for k, _, _ in _quantity_columns(records)),
+        "flags",
+        "expression",
+        "values",
+    ]
+
+
+_BASE_COLUMNS = ("rank", "network", "cost", "baseline", "improvement", "status", "evaluations")
+
+
+def _select(records: list[dict[str, Any]], columns: list[str] | None) -> list[str]:
+    keys = available_columns(records)
+    if columns is None:
+        return keys
+    bad = [c for c in columns if c not in keys]
+    if bad:
+        raise InputError(
+            f"unknown column(s) {', '.join(bad)}; expected some of {', '.join(keys)}",
+            key="--columns",
+        )
+    return list(columns)
+
+
+def _columns(
+    group: list[dict[str, Any]], columns: list[str] | None = None
+) -> list[tuple[str, bool, Callable[[dict], str]]]:
     """(header, right aligned, cell) for the table and markdown formats."""
     units = {r.get("cost_unit", "") for r in group}
     shared = units.pop() if len(units) == 1 else None
@@ -188,16 +353,35 @@ def _columns(group: list[dict[str, Any]]) -> list[tuple[str, bool, Callable[[dic
         return cell
 
     unit_suffix = f" [{shared}]" if shared else ""
+    limits: dict[str, float] = {}
+    for r in group:
+        limits.update(r.get("constraint_limits", {}))
+    spec: dict[str, tuple[str, bool, Callable[[dict], str]]] = {
+        "rank": ("rank", True, lambda r: "-" if r.get("rank") is None else str(r["rank"])),
+        "network": ("network", False, lambda r: str(r.get("network", ""))),
+        "cost": (f"cost{unit_suffix}", True, cost_cell("cost")),
+        "baseline": (f"baseline{unit_suffix}", True, cost_cell("baseline_cost")),
+        "improvement": ("improvement %", True, lambda r: _num(r.get("improvement_pct"))),
+        "status": ("status", False, lambda r: str(r.get("status", ""))),
+        "evaluations": ("evaluations", True, lambda r: str(r.get("n_evaluations", ""))),
+        "flags": ("flags", False, _flag_text),
+        "expression": ("expression", False, lambda r: str(r.get("expression", ""))),
+        "values": ("values", False, _values_text),
+    }
+    for key, header, value in _quantity_columns(group):
+        if key.startswith("constraint:"):
+            lim = limits.get(key.partition(":")[2])
+            header = header.format(_num(lim)) if lim is not None else header[: -len(" (max {})")]
+        spec[key] = (header, True, lambda r, v=value: _num(v(r)))
+    return [spec[k] for k in _select(group, columns)]
+
+
+def _notes(group: list[dict[str, Any]]) -> list[str]:
+    """One line per flag, under the table: the advice the flag column only names."""
     return [
-        ("rank", True, lambda r: "-" if r.get("rank") is None else str(r["rank"])),
-        ("network", False, lambda r: str(r.get("network", ""))),
-        (f"cost{unit_suffix}", True, cost_cell("cost")),
-        (f"baseline{unit_suffix}", True, cost_cell("baseline_cost")),
-        ("improvement %", True, lambda r: _num(r.get("improvement_pct"))),
-        ("status", False, lambda r: str(r.get("status", ""))),
-        ("evaluations", True, lambda r: str(r.get("n_evaluations", ""))),
-        ("expression", False, lambda r: str(r.get("expression", ""))),
-        ("values", False, _values_text),
+        f"  {r.get('network', '')}: {f['flag']}: {f['message']}"
+        for r in group
+        for f in r.get("flags", [])
     ]
 
 
@@ -208,22 +392,25 @@ def _group_title(file: str, group: list[dict[str, Any]]) -> str:
     return f"{file} ({count}" + (f", {cost})" if cost else ")")
 
 
-def _format_table(records: list[dict[str, Any]]) -> str:
+def _format_table(records: list[dict[str, Any]], columns: list[str] | None = None) -> str:
     blocks = []
     for file, group in _groups(records):
-        columns = _columns(group)
-        rows = [[header for header, _, _ in columns]]
-        rows += [[cell(r) for _, _, cell in columns] for r in group]
-        widths = [max(len(row[i]) for row in rows) for i in range(len(columns))]
+        columns_ = _columns(group, columns)
+        rows = [[header for header, _, _ in columns_]]
+        rows += [[cell(r) for _, _, cell in columns_] for r in group]
+        widths = [max(len(row[i]) for row in rows) for i in range(len(columns_))]
         lines = [_group_title(file, group)]
         for index, row in enumerate(rows):
             cells = [
                 text.rjust(width) if right else text.ljust(width)
-                for text, width, (_, right, _) in zip(row, widths, columns, strict=True)
+                for text, width, (_, right, _) in zip(row, widths, columns_, strict=True)
             ]
             lines.append("  ".join(cells).rstrip())
             if index == 0:
                 lines.append("  ".join("-" * w for w in widths))
+        if columns is None or "flags" in columns:
+            notes = _notes(group)
+            lines += ["flags:", *notes] if notes else []
         blocks.append("\n".join(lines))
     return "\n\n".join(blocks) if blocks else "(no networks)"
 
@@ -232,15 +419,19 @@ def _md_cell(text: str) -> str:
     return text.replace("\\", "\\\\").replace("|", "\\|").replace("\n", " ")
 
 
-def _format_markdown(records: list[dict[str, Any]]) -> str:
+def _format_markdown(records: list[dict[str, Any]], columns: list[str] | None = None) -> str:
     blocks = []
     for file, group in _groups(records):
-        columns = _columns(group)
+        columns_ = _columns(group, columns)
         lines = [f"### {_md_cell(_group_title(file, group))}", ""]
-        lines.append("| " + " | ".join(_md_cell(h) for h, _, _ in columns) + " |")
-        lines.append("|" + "|".join("---:" if right else ":---" for _, right, _ in columns) + "|")
+        lines.append("| " + " | ".join(_md_cell(h) for h, _, _ in columns_) + " |")
+        lines.append("|" + "|".join("---:" if right else ":---" for _, right, _ in columns_) + "|")
         for r in group:
-            lines.append("| " + " | ".join(_md_cell(cell(r)) for _, _, cell in columns) + " |")
+            lines.append("| " + " | ".join(_md_cell(cell(r)) for _, _, cell in columns_) + " |")
+        if columns is None or "flags" in columns:
+            notes = _notes(group)
+            if notes:
+                lines += ["", "Flags:", ""] + [f"* {_md_cell(n.strip())}" for n in notes]
         blocks.append("\n".join(lines))
     return "\n\n".join(blocks) if blocks else "(no networks)"
 
@@ -252,38 +443,60 @@ def _csv_number(value: Any) -> str:
     return "" if math.isnan(x) else repr(x)
 
 
-def _format_csv(records: list[dict[str, Any]]) -> str:
+def _format_csv(records: list[dict[str, Any]], columns: list[str] | None = None) -> str:
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(CSV_COLUMNS)
+    quantities = _quantity_columns(records)
+    chosen = None if columns is None else set(_select(records, columns))
+    base = [
+        c
+        for c in CSV_COLUMNS
+        if chosen is None or c in chosen | {"file"} or (_CSV_KEY.get(c) in chosen)
+    ]
+    extra = [(k, v) for k, _, v in quantities if chosen is None or k in chosen]
+    writer.writerow(base + [k for k, _ in extra])
     for r in records:
         values = ";".join(f"{n}={_csv_number(v)}" for n, v in r.get("values", {}).items())
         units = ";".join(f"{n}={u}" for n, u in r.get("units", {}).items())
-        writer.writerow(
-            [
-                r.get("file", ""),
-                "" if r.get("rank") is None else r["rank"],
-                r.get("network", ""),
-                r.get("expression", ""),
-                r.get("cost_name", ""),
-                _csv_number(r.get("cost")),
-                r.get("cost_unit", ""),
-                _csv_number(r.get("baseline_cost")),
-                _csv_number(r.get("improvement_pct")),
-                r.get("status", ""),
-                r.get("n_evaluations", ""),
-                values,
-                units,
-            ]
-        )
+        cells = {
+            "file": r.get("file", ""),
+            "rank": "" if r.get("rank") is None else r["rank"],
+            "network": r.get("network", ""),
+            "expression": r.get("expression", ""),
+            "cost_name": r.get("cost_name", ""),
+            "cost": _csv_number(r.get("cost")),
+            "cost_unit": r.get("cost_unit", ""),
+            "baseline_cost": _csv_number(r.get("baseline_cost")),
+            "improvement_pct": _csv_number(r.get("improvement_pct")),
+            "status": r.get("status", ""),
+            "n_evaluations": r.get("n_evaluations", ""),
+            "values": values,
+            "units": units,
+            "flags": ";".join(f["flag"] for f in r.get("flags", [])),
+        }
+        writer.writerow([cells[c] for c in base] + [_csv_number(v(r)) for _, v in extra])
     return buffer.getvalue()
 
 
-def _format_json(records: list[dict[str, Any]]) -> str:
+_CSV_KEY = {
+    "cost_name": "cost",
+    "cost_unit": "cost",
+    "baseline_cost": "baseline",
+    "improvement_pct": "improvement",
+    "n_evaluations": "evaluations",
+    "units": "values",
+}
+
+
+def _format_json(records: list[dict[str, Any]], columns: list[str] | None = None) -> str:
+    if columns is not None:
+        _select(records, columns)  # the same names are accepted; JSON keeps every key
     return json.dumps(json_safe(records), indent=2, allow_nan=False)
 
 
-def format_ranking(records: list[dict[str, Any]], fmt: str) -> str:
+def format_ranking(
+    records: list[dict[str, Any]], fmt: str, columns: list[str] | None = None
+) -> str:
     """Print ranked records.
 
     Parameters
@@ -293,6 +506,9 @@ def format_ranking(records: list[dict[str, Any]], fmt: str) -> str:
     fmt:
         ``"table"``, ``"csv"``, ``"markdown"`` or ``"json"`` (see the module
         docstring).
+    columns:
+        Column keys to show (:func:`available_columns`); default all of them.
+        JSON always holds every key of every record.
 
     Returns
     -------
@@ -314,4 +530,4 @@ def format_ranking(records: list[dict[str, Any]], fmt: str) -> str:
         raise InputError(
             f"unknown output format {fmt!r}; expected one of {', '.join(FORMATS)}", key="format"
         )
-    return formatters[fmt](list(records))
+    return formatters[fmt](list(records), columns)

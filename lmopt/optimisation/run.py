@@ -39,6 +39,12 @@ from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.model.setup import Setup, prepare
 from lmopt.optimisation.costs import TrackRmsCost
+from lmopt.optimisation.flags import (
+    Flag,
+    at_bound_flags,
+    reduces_to_flag,
+    worse_than_baseline_flag,
+)
 from lmopt.optimisation.pareto import pareto_request, pareto_sweep
 from lmopt.optimisation.progress import forward_worker_records, worker_logging
 from lmopt.optimisation.reports import curving_report, point_report
@@ -140,7 +146,15 @@ def _record(r: res.NetworkResult) -> dict:
         "units": dict(zip(r.element_names, r.units, strict=True)),
         "n_evaluations": r.n_evaluations,
         "wall_s": r.wall_s,
+        "flags": flag_records(r),
     }
+
+
+def flag_records(r: res.NetworkResult) -> list[dict[str, str]]:
+    """The flags stored with a network's optimum, as ``{"flag": kind, "message": text}``."""
+    kinds = r.extra.get("flags", np.zeros(0, dtype=str))
+    messages = r.extra.get("flag_messages", np.zeros(0, dtype=str))
+    return [{"flag": str(k), "message": str(m)} for k, m in zip(kinds, messages, strict=True)]
 
 
 def validate_setup(setup: Setup) -> None:
@@ -309,6 +323,11 @@ def run(
             extra={"finished": f"{config.name}/{r.name}"},
         )
 
+    def warn_flags() -> None:
+        for rec in done:
+            for fl in rec["flags"]:
+                LOG.warning(f"{config.name} {rec['network']}: {fl['flag']}: {fl['message']}")
+
     if jobs <= 1 or len(todo) <= 1:
         for net in todo:
             LOG.info(f"{config.name} {net.name}: running")
@@ -353,7 +372,45 @@ def run(
             listener.stop()
     order = {n.name: i for i, n in enumerate(setup.networks)}
     done.sort(key=lambda d: order[d["network"]])
+    warn_flags()  # at the end of the run, where the engineer reads
     return RunSummary(str(config.path), str(path), done, sorted(skipped))
+
+
+def baseline_start(setup: Setup, network: Network, plan) -> np.ndarray | None:
+    """The baseline's values as a start for its own network (None for the others, or when
+    the baseline lies outside the bounds or differs in a fixed element)."""
+    if network.name != setup.baseline.name or network.element_names != (
+        setup.baseline.element_names
+    ):
+        return None
+    v = np.asarray(setup.baseline_values, dtype=float)
+    fixed = np.setdiff1d(np.arange(v.size), plan.free)
+    inside = np.all(v[plan.free] >= plan.lower[plan.free]) and np.all(
+        v[plan.free] <= plan.upper[plan.free]
+    )
+    if not inside or not np.allclose(v[fixed], plan.start[fixed], rtol=1e-12, atol=0.0):
+        return None
+    return v
+
+
+def optimum_flags(
+    setup: Setup, network: Network, plan, values: np.ndarray, cost: float, base_cost: float
+) -> list[Flag]:
+    """``at_bound``, ``reduces_to`` and ``worse_than_baseline`` at one optimum
+    (:mod:`lmopt.optimisation.flags`)."""
+    if not np.isfinite(cost):
+        return []
+
+    def cost_of(net: Network, v: np.ndarray) -> float:
+        out = make_evaluator(setup, net).evaluate(v)
+        return out.cost if out.feasible else float("nan")
+
+    flags = at_bound_flags(network, values, plan.lower, plan.upper, plan.free)
+    red = reduces_to_flag(
+        network, values, plan.lower, plan.upper, plan.free, cost, cost_of, setup.networks
+    )
+    worse = worse_than_baseline_flag(cost, base_cost, network.name == setup.baseline.name)
+    return flags + [f for f in (red, worse) if f is not None]
 
 
 def optimise_network(
@@ -373,7 +430,15 @@ def optimise_network(
     evaluator.check(plan.start)
     seed = network_seed(opt.seed, network.name)
     t0 = time.perf_counter()
-    found = search(setup, evaluator, plan, seed, quick=quick, name=network.name)
+    found = search(
+        setup,
+        evaluator,
+        plan,
+        seed,
+        quick=quick,
+        name=network.name,
+        baseline_start=baseline_start(setup, network, plan),
+    )
     hist_v, costs, feas = found.values, found.costs, found.feasible
     stages, status, message = found.stages, found.status, found.message
     best = found.best
@@ -448,6 +513,21 @@ def optimise_network(
         extra_units["pareto_values"] = "per element, see units"
         if len(pu) == 1:
             extra_units["pareto_cost"] = extra_units["pareto_baseline_cost"] = pu.pop()
+    if opt.constraints:  # each constraint's value at the optimum, at its worst export
+        at_opt = evaluator.evaluate(best_values).constraint_values
+        cnames, cvals = [], []
+        for k in opt.constraints:
+            label = build_term(setup, setup.points[0], k.cost).name
+            vals = [v for key, v in at_opt.items() if key.partition(":")[2] == label]
+            cnames.append(label)
+            cvals.append(max(vals) if vals else np.nan)
+        extra["constraint_names"] = np.array(cnames, dtype=str)
+        extra["constraint_values"] = np.array(cvals, dtype=float)
+        extra["constraint_limits"] = np.array([k.max for k in opt.constraints], dtype=float)
+    improvement = 100.0 * (base_cost - best_cost) / base_cost if feas[best] else float("nan")
+    flags = optimum_flags(setup, network, plan, best_values, best_cost, base_cost)
+    extra["flags"] = np.array([f.kind for f in flags], dtype=str)
+    extra["flag_messages"] = np.array([f.message for f in flags], dtype=str)
     return res.NetworkResult(
         name=network.name,
         expression=network.expression,
@@ -465,7 +545,7 @@ def optimise_network(
         baseline_element_names=setup.baseline.element_names,
         baseline_network=setup.baseline.name,
         baseline_cost=base_cost,
-        improvement_pct=100.0 * (base_cost - best_cost) / base_cost if feas[best] else float("nan"),
+        improvement_pct=improvement,
         n_evaluations=len(costs),
         wall_s=time.perf_counter() - t0,
         seed=seed,

@@ -126,9 +126,14 @@ def search(
     *,
     quick: bool = False,
     name: str = "",
+    baseline_start: np.ndarray | None = None,
 ) -> SearchOutcome:
     """The configured global then local stages over ``plan``'s free elements, in log10.
 
+    The start values (``plan.start``, and ``baseline_start`` when given: the baseline's
+    values for the baseline's own network) are evaluated before any stage, and every
+    stage starts from the best point seen so far; the reported optimum
+    (:attr:`SearchOutcome.best`) is the best feasible point of the whole history.
     ``name`` (the network's) labels the progress records (:mod:`lmopt.optimisation.progress`).
     """
     opt = setup.config.optimisation
@@ -158,7 +163,19 @@ def search(
         lo = np.log10(plan.lower[plan.free])
         hi = np.log10(plan.upper[plan.free])
         problem = SearchProblem(objective, lo, hi)
-        z = np.clip(np.log10(plan.start[plan.free]), lo, hi)
+        # the search's own starts, evaluated first: the default / fixed values and, for
+        # the baseline's own network, the baseline (so the optimum is never worse than a
+        # point the search was given); later stages start from the best point seen
+        starts = [np.clip(np.log10(plan.start[plan.free]), lo, hi)]
+        if baseline_start is not None:
+            starts.append(np.clip(np.log10(baseline_start[plan.free]), lo, hi))
+        for z0 in starts:
+            objective(z0)
+
+        def best_z() -> np.ndarray:
+            return np.log10(hist_v[int(np.argmin(hist_c))][plan.free])
+
+        z = best_z()
         g = opt.global_stage
         loc = opt.local_stage
         if quick:
@@ -175,7 +192,7 @@ def search(
                 started,
             )
             out = run_stage(stage, problem, z, seed, report)
-            z = out.best_z
+            z = np.clip(best_z(), lo, hi)
             stages.append(
                 res.StageResult(
                     label,
