@@ -128,4 +128,6 @@ def test_cli_prints_plain_progress_lines_and_quiet_silences_them(tmp_path):
     )
     assert any("evaluations, best" in x for x in lines)
     r = invoke("-q", "optimise", cfg, "-o", tmp_path / "b", "--quick", "-j", "1")
-    assert r.exit_code == 0 and r.stderr == ""
+    # -q leaves only warnings: the flags at the optimum (issue 11), at the end of the run
+    assert r.exit_code == 0
+    assert all(" lmopt: warning: two_mass L" in x for x in r.stderr.splitlines())

@@ -192,9 +192,7 @@ def reduces_to_flag(
         and _shape(n.tree, {e.name: e.kind for e in n.elements}) == shape
     ]
     target = same[0] if same else f"'{expr}'"
-    gone = ", ".join(
-        f"{n} -> {'0' if lim == _ZERO else 'infinity'}" for n, lim in limits.items()
-    )
+    gone = ", ".join(f"{n} -> {'0' if lim == _ZERO else 'infinity'}" for n, lim in limits.items())
     return Flag(
         "reduces_to",
         f"{network.name} reduces to {target} ({expr}): with {gone} the cost is "
