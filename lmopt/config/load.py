@@ -132,12 +132,21 @@ def config_from_mapping(data: Any, text: str, path: Path) -> Config:
                 inputs.append(ctx.string(v, f"inputs[{i}]"))
     outputs = _outputs(ctx, top.get("outputs", []))
     baseline = _baseline(ctx, top.get("baseline"))
-    stab = ctx.mapping(top.get("stability"), "stability", {"min_decay_rate", "min_damping_ratio"})
+    stab = ctx.mapping(
+        top.get("stability"),
+        "stability",
+        {"min_decay_rate", "min_damping_ratio", "exports", "critical_speed_min"},
+    )
+    cs_min = stab.get("critical_speed_min")
     stability = StabilityConfig(
         min_decay_rate=ctx.number(stab.get("min_decay_rate", 0.0), "stability.min_decay_rate"),
         min_damping_ratio=ctx.number(
             stab.get("min_damping_ratio", 0.0), "stability.min_damping_ratio", minimum=0.0
         ),
+        exports=tuple(_stability_exports(ctx, top, model, stab.get("exports"))),
+        critical_speed_min=None
+        if cs_min is None
+        else ctx.number(cs_min, "stability.critical_speed_min", positive=True),
     )
     opt = None
     if top.get("optimisation") is not None:
@@ -246,6 +255,32 @@ def _operating_points(ctx: Context, top: Mapping, model: ModelConfig) -> list[Op
         weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", positive=True)
         points.append(OperatingPointConfig(name, mc, speed, weight))
     return points
+
+
+def _stability_exports(
+    ctx: Context, top: Mapping, model: ModelConfig, raw: Any
+) -> list[OperatingPointConfig]:
+    """``stability.exports``: ``{name, file, M, C, K, B, speed_m_s}`` each, speed required."""
+    if raw is None:
+        return []
+    if not isinstance(raw, list) or not raw:
+        raise ctx.fail("stability.exports", "expected a list of {name, file, speed_m_s}")
+    out, seen = [], set()
+    for i, item in enumerate(raw):
+        key = f"stability.exports[{i}]"
+        m = ctx.mapping(
+            item, key, {"name", "file", "M", "C", "K", "B", "speed_m_s"}, {"name", "speed_m_s"}
+        )
+        name = ctx.string(m["name"], f"{key}.name")
+        if name in seen:
+            raise ctx.fail(f"{key}.name", f"stability export '{name}' is named twice")
+        seen.add(name)
+        merged = dict(top["model"])
+        merged.update({k: v for k, v in m.items() if k in {"file", "M", "C", "K", "B"}})
+        merged["name"] = name
+        speed = ctx.number(m["speed_m_s"], f"{key}.speed_m_s", positive=True)
+        out.append(OperatingPointConfig(name, _model(ctx, merged, key), speed, 0.0))
+    return out
 
 
 def _track(ctx: Context, value: Any) -> TrackConfig:

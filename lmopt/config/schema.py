@@ -76,15 +76,6 @@ class BaselineConfig:
 
 
 @dataclass(frozen=True)
-class StabilityConfig:
-    """A design is stable when every physical pole p has ``-Re p >= min_decay_rate`` (1/s)
-    and damping ratio ``>= min_damping_ratio``."""
-
-    min_decay_rate: float = 0.0
-    min_damping_ratio: float = 0.0
-
-
-@dataclass(frozen=True)
 class CostConfig:
     """One cost term: ``type`` is h2, psd_rms or time; ``params`` its validated keys."""
 
@@ -128,6 +119,24 @@ class OperatingPointConfig:
     model: ModelConfig
     speed_m_s: float | None
     weight: float
+
+
+@dataclass(frozen=True)
+class StabilityConfig:
+    """A design is stable when every physical pole p has ``-Re p >= min_decay_rate`` (1/s)
+    and damping ratio ``>= min_damping_ratio``, at every operating point.
+
+    ``exports``: further exports used only for stability and the critical speed (no
+    cost there; the baseline may be unstable at them). ``critical_speed_min`` (m/s):
+    every candidate must be stable (``max Re p < 0``) at that speed on the
+    speed-parametric model (:mod:`lmopt.model.speed_fit`); with the exports' margins
+    falling monotonically with speed this is "critical speed >= critical_speed_min".
+    """
+
+    min_decay_rate: float = 0.0
+    min_damping_ratio: float = 0.0
+    exports: tuple[OperatingPointConfig, ...] = ()
+    critical_speed_min: float | None = None
 
 
 @dataclass(frozen=True)

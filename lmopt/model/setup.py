@@ -17,6 +17,7 @@ from lmopt.config import (
     Config,
     MatrixSource,
     ModelConfig,
+    OperatingPointConfig,
 )
 from lmopt.devices.networks import Network
 from lmopt.dynamics.statespace import (
@@ -73,6 +74,8 @@ class Setup:
     track_velocity_inputs: tuple[int, ...] | None = None
     # network-independent precomputes (cost terms, stability), built once per setup
     cache: dict = field(default_factory=dict, compare=False, repr=False)
+    # exports used only for stability and the critical speed (``stability.exports``)
+    stability_points: tuple[OperatingPoint, ...] = ()
 
     @property
     def B(self) -> np.ndarray:
@@ -377,6 +380,7 @@ def prepare(config: Config) -> Setup:
         if config.curving is not None
         else ()
     )
+    stability_points = load_operating_points(config, config.stability.exports, first=points[0])
     return Setup(
         config,
         model,
@@ -391,6 +395,7 @@ def prepare(config: Config) -> Setup:
         curving,
         track,
         track_vel,
+        stability_points=tuple(stability_points),
     )
 
 
@@ -431,24 +436,30 @@ def build_curving(config: Config, model: ExportedModel, mc: ModelConfig) -> Curv
     return CurvingData(F, tuple(outs), np.array(terms))
 
 
-def load_operating_points(config: Config) -> list[OperatingPoint]:
-    """Every export; all must have the DOFs and inputs of the first."""
-    points = []
-    for op in config.operating_points:
+def load_operating_points(
+    config: Config,
+    exports: Sequence[OperatingPointConfig] | None = None,
+    *,
+    first: OperatingPoint | None = None,
+) -> list[OperatingPoint]:
+    """Every export (default: the operating points); all must have the DOFs and inputs of
+    ``first`` (default: the first of them)."""
+    points: list[OperatingPoint] = []
+    for op in config.operating_points if exports is None else exports:
         m = load_model(config, op.model)
-        if points:
-            first = points[0].model
-            if m.n != first.n or m.dof_names != first.dof_names:
+        ref = first if first is not None else (points[0] if points else None)
+        if ref is not None:
+            if m.n != ref.model.n or m.dof_names != ref.model.dof_names:
                 raise InputError(
-                    f"operating point '{op.name}' has {m.n} DOFs {list(m.dof_names)[:4]}...; "
-                    f"expected the {first.n} DOFs of '{points[0].name}' in the same order",
+                    f"export '{op.name}' has {m.n} DOFs {list(m.dof_names)[:4]}...; "
+                    f"expected the {ref.model.n} DOFs of '{ref.name}' in the same order",
                     file=str(op.model.M.file),
                     key=op.model.M.key,
                 )
-            if m.input_names != first.input_names:
+            if m.input_names != ref.model.input_names:
                 raise InputError(
-                    f"operating point '{op.name}' has inputs {list(m.input_names)}; expected "
-                    f"{list(first.input_names)} as in '{points[0].name}'",
+                    f"export '{op.name}' has inputs {list(m.input_names)}; expected "
+                    f"{list(ref.model.input_names)} as in '{ref.name}'",
                     file=str(op.model.B.file),
                     key=op.model.B.key,
                 )

@@ -130,6 +130,31 @@ class DesignEvaluator:
         return Evaluation(value, True, margin, zeta, poles, constraint_values=cvals)
 
 
+class StabilityRequirement:
+    """Stable (``max Re p < 0``) on one more model, with no cost there: e.g. the
+    speed-parametric model at ``stability.critical_speed_min``.
+
+    ``M, C, K`` (n x n) and the device ``location``; ``fast`` an optional
+    :class:`~lmopt.dynamics.stability.StabilityPrecompute` of the same model.
+    """
+
+    def __init__(self, name: str, M, C, K, location, network: Network, fast=None):
+        self.name = name
+        self.M, self.C, self.K = M, C, K
+        self.location = location
+        self.network = network
+        self.fast = fast
+
+    def max_real(self, values: np.ndarray) -> float:
+        """Largest real part (1/s) of the physical poles at ``values``."""
+        from lmopt.dynamics.statespace import physical_poles
+
+        adm = self.network.rational(values)
+        if self.fast is not None:
+            return float(complex(self.fast.least_damped(adm, method="auto")[0]).real)
+        return float(np.max(physical_poles(self.M, self.C, self.K, self.location, adm).real))
+
+
 class OperatingPointsEvaluator:
     """One design at several operating points (exports at several speeds or load cases).
 
@@ -141,9 +166,11 @@ class OperatingPointsEvaluator:
         self,
         points: Sequence[tuple[str, float, DesignEvaluator]],
         aggregate: str = "max",
+        requirements: Sequence[StabilityRequirement] = (),
     ):
         self.points = tuple(points)
         self.aggregate = aggregate
+        self.requirements = tuple(requirements)
 
     @property
     def network(self) -> Network:
@@ -170,6 +197,20 @@ class OperatingPointsEvaluator:
             wsum = sum(w for _, w, _ in outs)
             value = sum(w * o.cost for _, w, o in outs) / wsum
         cons = {f"{name}:{k}": v for name, _, o in outs for k, v in o.constraint_values.items()}
+        for req in self.requirements:
+            re = req.max_real(values)
+            cons[req.name] = re
+            if not re < 0.0:
+                return Evaluation(
+                    PENALTY * (1.0 + min(re, 1e6)) if np.isfinite(re) else PENALTY * 10,
+                    False,
+                    worst.margin,
+                    worst.min_damping_ratio,
+                    worst.poles,
+                    f"{req.name}: unstable (max Re p = {re:.4g} 1/s)",
+                    costs,
+                    cons,
+                )
         return Evaluation(
             value, True, worst.margin, worst.min_damping_ratio, worst.poles, "", costs, cons
         )

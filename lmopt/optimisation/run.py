@@ -47,7 +47,7 @@ from lmopt.optimisation.flags import (
 )
 from lmopt.optimisation.pareto import pareto_request, pareto_sweep
 from lmopt.optimisation.progress import forward_worker_records, worker_logging
-from lmopt.optimisation.reports import curving_report, point_report
+from lmopt.optimisation.reports import curving_report, network_critical_speed, point_report
 from lmopt.optimisation.search import baseline_cost, network_seed, response_of, search
 from lmopt.optimisation.spectrum import spectrum_of
 from lmopt.optimisation.terms import (
@@ -57,7 +57,6 @@ from lmopt.optimisation.terms import (
     element_plan,
     make_evaluator,
 )
-from lmopt.railway.critical_speed import interpolated_critical_speed
 
 # ---------------------------------------------------------------------------
 # Building the problem
@@ -499,14 +498,13 @@ def optimise_network(
         extra["baseline_point_max_real_per_s"] = rep_base["point_max_real_per_s"]
         extra["baseline_point_cost"] = rep_base["point_cost"]
         extra["point_names"] = np.array([p.name for p in setup.points])
-        sp = rep_opt["point_speed_m_s"]
-        if np.all(np.isfinite(sp)):
-            extra["critical_speed_m_s"] = np.array(
-                [
-                    interpolated_critical_speed(sp, rep_base["point_max_real_per_s"]),
-                    interpolated_critical_speed(sp, rep_opt["point_max_real_per_s"]),
-                ]
-            )
+    cs_base = network_critical_speed(setup, setup.baseline, setup.baseline_values)
+    if cs_base is not None:
+        cs_opt = network_critical_speed(setup, network, best_values)
+        extra["critical_speed_m_s"] = np.array([cs_base.speed_m_s, cs_opt.speed_m_s])
+        extra["critical_speed_error_m_s"] = np.array([cs_base.error_m_s, cs_opt.error_m_s])
+        extra["critical_speed_method"] = np.array(cs_opt.method, dtype=str)
+        extra["critical_speed_note"] = np.array(cs_opt.note, dtype=str)
     pareto_extra = pareto_sweep(setup, network, pareto, quick=quick) if pareto > 1 else {}
     if pareto_extra:
         pu = {t.unit for t in cost.terms}

@@ -21,7 +21,11 @@ from lmopt.optimisation.costs import (
     TrackWearCost,
     WeightedCost,
 )
-from lmopt.optimisation.problem import DesignEvaluator, OperatingPointsEvaluator
+from lmopt.optimisation.problem import (
+    DesignEvaluator,
+    OperatingPointsEvaluator,
+    StabilityRequirement,
+)
 
 RESPONSE_F_HZ = np.logspace(-1, 2, 300)
 
@@ -250,7 +254,54 @@ def make_evaluator(
             fast_stability(setup, point),
         )
         points.append((point.name, point.weight, ev))
-    return OperatingPointsEvaluator(points, setup.config.aggregate)
+    reqs = [critical_speed_requirement(setup, network)] if constraints else []
+    return OperatingPointsEvaluator(
+        points, setup.config.aggregate, [r for r in reqs if r is not None]
+    )
+
+
+def critical_speed_requirement(setup: Setup, network: Network) -> StabilityRequirement | None:
+    """Stable at ``stability.critical_speed_min`` on the speed-parametric model (None when
+    not configured).
+
+    Raises
+    ------
+    InputError
+        The exports do not give a speed-parametric model (the hold-out check failed or
+        fewer than three speeds) and none is at that speed.
+    """
+    v_min = setup.config.stability.critical_speed_min
+    if v_min is None:
+        return None
+    key = ("critical_speed_model", v_min)
+    if key not in setup.cache:
+        from lmopt.optimisation.reports import speed_exports, speed_model
+
+        exact = [p for p in speed_exports(setup) if p.speed_m_s == v_min]
+        sm = speed_model(setup)
+        if exact:
+            m = exact[0].model
+            M, C, K = m.M, m.C, m.K
+        elif sm is not None and sm.ok:
+            M, C, K = sm.matrices(v_min)
+        else:
+            why = "fewer than two exports give a speed" if sm is None else sm.describe()
+            raise InputError(
+                f"stability.critical_speed_min = {v_min:g} m/s needs a speed-parametric model "
+                f"from the exports or an export at that speed; the exports are: {why}. Add "
+                "exports (operating_points or stability.exports) at more speeds, or one at "
+                f"{v_min:g} m/s",
+                file=str(setup.config.path),
+                key="stability.critical_speed_min",
+            )
+        fast = None
+        if M.shape[0] >= FAST_STABILITY_MIN_DOFS:
+            from lmopt.dynamics.stability import StabilityPrecompute
+
+            fast = StabilityPrecompute(M, C, K, setup.location)
+        setup.cache[key] = (M, C, K, fast)
+    M, C, K, fast = setup.cache[key]
+    return StabilityRequirement(f"stable at {v_min:g} m/s", M, C, K, setup.location, network, fast)
 
 
 @dataclass(frozen=True)
