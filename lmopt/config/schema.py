@@ -259,6 +259,7 @@ LOCAL_ALGORITHMS = (
     "scipy.minimize.Nelder-Mead",
     "scipy.minimize.Powell",
     "scipy.minimize.L-BFGS-B",
+    "scipy.minimize.trust-constr",
     "none",
 )
 

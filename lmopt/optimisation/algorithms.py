@@ -33,17 +33,37 @@ class _BudgetSpentError(Exception):
     """Raised inside the objective when the stage's evaluation or time budget is spent."""
 
 
+CONSTRAINED_ALGORITHMS = frozenset({"LN_COBYLA", "GN_ISRES", "scipy.minimize.trust-constr"})
+"""Algorithms that take the inequality constraints themselves (NLopt's COBYLA and ISRES,
+SciPy's trust-constr); every other algorithm sees them as a penalty in the objective."""
+
+
 @dataclass
 class SearchProblem:
-    """Minimise ``objective(z)`` over ``lower <= z <= upper`` (z = log10 of values)."""
+    """Minimise ``objective(z)`` over ``lower <= z <= upper`` (z = log10 of values).
+
+    ``objective`` is the penalised cost (a design that breaks a constraint or is not
+    stable costs more than any feasible one), the one every algorithm can use. With
+    ``n_constraints > 0``, ``raw_objective(z)`` is the cost without the constraint
+    penalty at a point just evaluated (NaN where there is no cost: not stable) and
+    ``constraints(z)`` the ``n_constraints`` values ``g(z) <= 0``; the algorithms of
+    :data:`CONSTRAINED_ALGORITHMS` use these.
+    """
 
     objective: Callable[[np.ndarray], float]
     lower: np.ndarray
     upper: np.ndarray
+    n_constraints: int = 0
+    raw_objective: Callable[[np.ndarray], float] | None = None
+    constraints: Callable[[np.ndarray], np.ndarray] | None = None
 
     @property
     def dim(self) -> int:
         return int(self.lower.size)
+
+    def constrained(self, algorithm: str) -> bool:
+        """Whether ``algorithm`` takes the constraints itself (else: the penalty)."""
+        return self.n_constraints > 0 and algorithm in CONSTRAINED_ALGORITHMS
 
 
 @dataclass
@@ -137,19 +157,38 @@ def _run_nlopt(algo, stage, problem, tr, z0, seed) -> tuple[str, str]:
     opt.set_upper_bounds(problem.upper.tolist())
     raised: list[BaseException] = []
 
+    constrained = problem.constrained(algo)
+
     def objective(z, grad):
         # An exception escaping into NLopt's C code is lost or mangled (a Ctrl-C
         # arrives as SystemError): keep it, stop NLopt cleanly, re-raise afterwards.
         if raised:
             return float(tr.best_f) if np.isfinite(tr.best_f) else 0.0
         try:
-            return tr(np.asarray(z))
+            f = tr(np.asarray(z))
+            if constrained:  # the constraints go to NLopt, not into the objective
+                raw = problem.raw_objective(_clip(problem, z))
+                return float(raw) if np.isfinite(raw) else f
+            return f
         except BaseException as exc:
             raised.append(exc)
             opt.force_stop()
             return float(tr.best_f) if np.isfinite(tr.best_f) else 0.0
 
+    def constraint(result, z, grad):
+        if raised:
+            result[:] = 0.0
+            return
+        try:
+            result[:] = problem.constraints(_clip(problem, z))
+        except BaseException as exc:
+            raised.append(exc)
+            opt.force_stop()
+            result[:] = 0.0
+
     opt.set_min_objective(objective)
+    if constrained:
+        opt.add_inequality_mconstraint(constraint, [0.0] * problem.n_constraints)
     opt.set_maxeval(int(stage.max_evaluations))
     opt.set_maxtime(float(stage.max_time_s))
     if algo.startswith("LN_"):
@@ -182,6 +221,10 @@ def _run_nlopt(algo, stage, problem, tr, z0, seed) -> tuple[str, str]:
     if code in NLOPT_BUDGET:
         return "budget", f"NLopt result {_nlopt_result_name(code)}"
     return "failed", f"NLopt result {_nlopt_result_name(code)}"
+
+
+def _clip(problem: SearchProblem, z) -> np.ndarray:
+    return np.clip(np.asarray(z, dtype=float), problem.lower, problem.upper)
 
 
 def _nlopt_result_name(code: int) -> str:
@@ -221,7 +264,23 @@ def _run_scipy(algo, stage, problem, tr, z0, seed) -> tuple[str, str]:
         opts.update(maxfev=stage.max_evaluations, xatol=stage.xtol_rel, fatol=stage.ftol_rel)
         if method == "Powell":
             opts = {"maxfev": stage.max_evaluations, "xtol": stage.xtol_rel, "ftol": stage.ftol_rel}
+    elif method == "trust-constr":
+        opts = {"maxiter": stage.max_evaluations, "xtol": stage.xtol_rel}
     else:
         opts = {"maxfun": stage.max_evaluations, "ftol": stage.ftol_rel}
+    if problem.constrained(algo):
+
+        def fun(z):
+            f = tr(z)
+            raw = problem.raw_objective(_clip(problem, z))
+            return float(raw) if np.isfinite(raw) else f
+
+        cons = optimize.NonlinearConstraint(
+            lambda z: problem.constraints(_clip(problem, z)), -np.inf, 0.0
+        )
+        res = optimize.minimize(
+            fun, z0, method=method, bounds=bounds, options=opts, constraints=[cons]
+        )
+        return ("converged" if res.success else "budget"), str(res.message)
     res = optimize.minimize(tr, z0, method=method, bounds=bounds, options=opts)
     return ("converged" if res.success else "budget"), str(res.message)

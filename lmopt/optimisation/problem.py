@@ -39,6 +39,11 @@ class Evaluation:
     message: str = ""
     point_costs: dict[str, float] = field(default_factory=dict)
     constraint_values: dict[str, float] = field(default_factory=dict)
+    # for constrained search methods: the cost without the constraint penalty (NaN when
+    # not stable, where there is no cost) and each constraint as g <= 0 (value / limit - 1;
+    # max Re p in 1/s for a stability requirement)
+    objective: float = float("nan")
+    violations: tuple[float, ...] = ()
 
 
 class DesignEvaluator:
@@ -115,7 +120,8 @@ class DesignEvaluator:
             return Evaluation(PENALTY * 10, False, margin, zeta, poles, f"failed: {exc}")
         if not np.isfinite(value) or not all(np.isfinite(v) for v in cvals.values()):
             return Evaluation(PENALTY * 10, False, margin, zeta, poles, "non-finite cost")
-        excess = sum(max(cvals[t.name] / limit - 1.0, 0.0) for t, limit in self.constraints)
+        g = tuple(cvals[t.name] / limit - 1.0 for t, limit in self.constraints)
+        excess = sum(max(x, 0.0) for x in g)
         if excess > 0:
             broken = [t.name for t, lim in self.constraints if cvals[t.name] > lim]
             return Evaluation(
@@ -126,8 +132,12 @@ class DesignEvaluator:
                 poles,
                 "constraint exceeded: " + ", ".join(broken),
                 constraint_values=cvals,
+                objective=value,
+                violations=g,
             )
-        return Evaluation(value, True, margin, zeta, poles, constraint_values=cvals)
+        return Evaluation(
+            value, True, margin, zeta, poles, constraint_values=cvals, objective=value, violations=g
+        )
 
 
 class StabilityRequirement:
@@ -185,21 +195,34 @@ class OperatingPointsEvaluator:
         worst = min(outs, key=lambda o: o[2].margin)[2]
         bad = [(name, o) for name, _, o in outs if not o.feasible]
         costs = {name: o.cost for name, _, o in outs}
+        cons = {f"{name}:{k}": v for name, _, o in outs for k, v in o.constraint_values.items()}
+        raw = self._aggregate([(w, o.objective) for _, w, o in outs])
+        stable = all(np.isfinite(o.objective) for _, _, o in outs)
+        g = ()
+        if stable and self.points[0][2].constraints:
+            g = tuple(np.max([o.violations for _, _, o in outs], axis=0))
         if bad:
             total = sum(o.cost for _, o in bad)
             msg = "; ".join(f"{name}: {o.message}" for name, o in bad)
+            reqs = tuple(r.max_real(values) for r in self.requirements) if stable else ()
             return Evaluation(
-                total, False, worst.margin, worst.min_damping_ratio, worst.poles, msg, costs
+                total,
+                False,
+                worst.margin,
+                worst.min_damping_ratio,
+                worst.poles,
+                msg,
+                costs,
+                cons,
+                objective=raw if stable else float("nan"),
+                violations=(*g, *reqs) if stable else (),
             )
-        if self.aggregate == "max":
-            value = max(costs.values())
-        else:
-            wsum = sum(w for _, w, _ in outs)
-            value = sum(w * o.cost for _, w, o in outs) / wsum
-        cons = {f"{name}:{k}": v for name, _, o in outs for k, v in o.constraint_values.items()}
+        value = self._aggregate([(w, o.cost) for _, w, o in outs])
+        reqs = []
         for req in self.requirements:
             re = req.max_real(values)
             cons[req.name] = re
+            reqs.append(re)
             if not re < 0.0:
                 return Evaluation(
                     PENALTY * (1.0 + min(re, 1e6)) if np.isfinite(re) else PENALTY * 10,
@@ -210,7 +233,34 @@ class OperatingPointsEvaluator:
                     f"{req.name}: unstable (max Re p = {re:.4g} 1/s)",
                     costs,
                     cons,
+                    objective=value,
+                    violations=(
+                        *g,
+                        *reqs,
+                        *(r.max_real(values) for r in self.requirements[len(reqs) :]),
+                    ),
                 )
         return Evaluation(
-            value, True, worst.margin, worst.min_damping_ratio, worst.poles, "", costs, cons
+            value,
+            True,
+            worst.margin,
+            worst.min_damping_ratio,
+            worst.poles,
+            "",
+            costs,
+            cons,
+            objective=value,
+            violations=(*g, *reqs),
         )
+
+    def _aggregate(self, weighted: list[tuple[float, float]]) -> float:
+        """The configured aggregate (max or weighted mean) of per-point costs."""
+        if self.aggregate == "max":
+            return max(c for _, c in weighted)
+        wsum = sum(w for w, _ in weighted)
+        return sum(w * c for w, c in weighted) / wsum
+
+    @property
+    def n_constraints(self) -> int:
+        """Inequality constraints a constrained search method sees (g <= 0 each)."""
+        return len(self.points[0][2].constraints) + len(self.requirements)

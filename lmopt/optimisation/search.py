@@ -147,13 +147,33 @@ def search(
         v[plan.free] = 10.0 ** np.asarray(z)
         return v
 
+    recent: dict[bytes, object] = {}  # evaluations by z, for the constraint callbacks
+    n_cons = evaluator.n_constraints
+
     def objective(z: np.ndarray) -> float:
         v = values_of(z)
         ev = evaluator.evaluate(v)
         hist_v.append(v)
         hist_c.append(ev.cost)
         hist_f.append(ev.feasible)
+        if len(recent) > 16:
+            recent.clear()
+        recent[np.asarray(z, dtype=float).tobytes()] = ev
         return ev.cost
+
+    def evaluated(z: np.ndarray):
+        key = np.asarray(z, dtype=float).tobytes()
+        if key not in recent:
+            objective(z)
+        return recent[key]
+
+    def raw_objective(z: np.ndarray) -> float:
+        return float(evaluated(z).objective)
+
+    def constraints(z: np.ndarray) -> np.ndarray:
+        g = evaluated(z).violations
+        # not stable: no constraint value; every constraint counts as broken
+        return np.asarray(g, dtype=float) if len(g) == n_cons else np.ones(n_cons)
 
     stages: list[res.StageResult] = []
     if plan.free.size == 0:
@@ -162,7 +182,7 @@ def search(
     else:
         lo = np.log10(plan.lower[plan.free])
         hi = np.log10(plan.upper[plan.free])
-        problem = SearchProblem(objective, lo, hi)
+        problem = SearchProblem(objective, lo, hi, n_cons, raw_objective, constraints)
         # the search's own starts, evaluated first: the default / fixed values and, for
         # the baseline's own network, the baseline (so the optimum is never worse than a
         # point the search was given); later stages start from the best point seen
