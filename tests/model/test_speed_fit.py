@@ -63,6 +63,7 @@ def test_fit_finds_creep_damping_over_speed():
     # extrapolated far outside the exports, still the vehicle's own matrices to rounding
     ref = build_vehicle(120.0, include_primary_lateral=False)
     M, C, K = fit.matrices(120.0)
+    np.testing.assert_allclose(M, ref.M0, rtol=0, atol=1e-12 * np.abs(ref.M0).max())
     np.testing.assert_allclose(C, ref.C0, rtol=0, atol=1e-12 * np.abs(ref.C0).max())
     np.testing.assert_allclose(K, ref.K0, rtol=0, atol=1e-12 * np.abs(ref.K0).max())
 

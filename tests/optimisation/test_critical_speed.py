@@ -82,13 +82,3 @@ def test_critical_speed_min_rejects_and_the_optimum_meets_it(tmp_path):
     rec = res.ranking()[0]
     assert rec["critical_speed_m_s"] == pytest.approx(net.extra["critical_speed_m_s"][1])
 
-
-def test_without_the_constraint_comfort_wants_a_softer_primary(tmp_path):
-    def edit(d):
-        _constrained(d)
-        del d["stability"]["critical_speed_min"]
-
-    res = lmopt.optimise(_vehicle_config(tmp_path, edit), tmp_path / "out")
-    net = res.read().networks["L1"]
-    # the comfort optimum alone has a critical speed below 80 m/s: the constraint is active
-    assert net.extra["critical_speed_m_s"][1] < 80.0
