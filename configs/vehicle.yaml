@@ -47,37 +47,48 @@ outputs:
 
 # The conventional primary lateral: the benchmark's stiffness (2 x 3.884e6 N/m per
 # wheelset) with a small bush damping (an assumption; the benchmark gives none).
+# Its critical speed is about 85 m/s (87 m/s without the bush damping).
 baseline:
   network: L1
   values: {k_y: 7.768e+06, c_s: 1.0e4}
 
+# Stable by a margin at every operating speed, and stable (the critical speed) up to
+# 1.1 x the top operating speed. A softer primary lateral spring lowers the critical
+# speed steeply: about 50 m/s at k_y = 2e6 N/m. The export at 60 m/s carries no
+# cost: it is used for stability and, with the others, for the speed-parametric model
+# (C(V) = C_a + C_b/V) on which every critical speed is computed.
 stability:
-  min_decay_rate: 0.05      # 1/s, at every speed
+  min_decay_rate: 0.05      # 1/s, at every operating speed
+  critical_speed_min: 44  # m/s = 1.1 x 40 m/s
+  exports:
+    - {name: V60, file: vehicle/vehicle_V60.mat, speed_m_s: 60}
 
 optimisation:
   seed: 2026
-  fixed: {k_y: 7.768e+06}   # keep the static (curving) stiffness of the primary
-  bounds:
+  pareto_points: 5          # every network's front between the two cost terms
+  bounds:                   # k_y is free: the static (curving) stiffness of the primary
+    k_y: [1.0e6, 2.0e7]
     c_s: [1.0e2, 1.0e6]
     k_s: [1.0e5, 1.0e8]
     b_s: [1.0, 2.0e4]
     b_s2: [1.0, 2.0e4]
   cost:
-    type: track_rms
-    outputs: [floor_front]
-    weighting: wd           # EN 12299 Wd (lateral comfort)
-    f_min_hz: 0.1
-    f_max_hz: 20.0
-    n_frequencies: 400
+    # ride comfort: Wd-weighted RMS lateral floor acceleration over the leading bogie
+    - {type: track_rms, outputs: [floor_front], weighting: wd, f_min_hz: 0.1,
+        f_max_hz: 20.0, n_frequencies: 400, weight: 1.0}
+    # wear: T-gamma of the leading wheelset on random track (N), 2 f11 gamma_x^2 +
+    # 2 f22 gamma_y^2 averaged under the track; weight 0 here, swept by pareto_points
+    - {type: track_wear, outputs: [gamma_x1, gamma_y1], coefficients: [2e+07, 2e+07],
+        f_min_hz: 0.1, f_max_hz: 20.0, n_frequencies: 400, weight: 0.0}
   constraints:
     - {type: track_rms, outputs: [deflection1], weighting: none, f_min_hz: 0.1,
         f_max_hz: 20.0, n_frequencies: 400, max: 3.5e-4}   # m RMS, leading wheelset
   report:                   # evaluated for the baseline and each optimum, not optimised
-    # T-gamma of the leading wheelset (N): 2 f11 gamma_x^2 + 2 f22 gamma_y^2, mean under the track
-    - {type: track_wear, outputs: [gamma_x1, gamma_y1], coefficients: [2e+07, 2e+07],
-        f_min_hz: 0.1, f_max_hz: 20.0, n_frequencies: 400}
-  global: {algorithm: GN_DIRECT_L, max_evaluations: 150, max_time_s: 60}
-  local: {algorithm: LN_BOBYQA, max_evaluations: 150, max_time_s: 60, xtol_rel: 1.0e-4}
+    - {type: track_rms, outputs: [floor_centre], weighting: wd, f_min_hz: 0.1,
+        f_max_hz: 20.0, n_frequencies: 400}
+  global: {algorithm: GN_DIRECT_L, max_evaluations: 60, max_time_s: 60}
+  # COBYLA takes the deflection limit and the critical speed as constraints itself
+  local: {algorithm: LN_COBYLA, max_evaluations: 80, max_time_s: 60, xtol_rel: 1.0e-4}
 
 # Steady curving (static solve with each network's static stiffness): leading wheelset
 curving:

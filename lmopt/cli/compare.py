@@ -26,8 +26,13 @@ from lmopt.cli.options import handle_errors
     "critical_speed, baseline_critical_speed, constraint:<term>, flags, expression, values "
     "(an unknown name lists those the files hold).",
 )
+@click.option(
+    "--fronts",
+    is_flag=True,
+    help="Print every network's Pareto front (comfort against wear) on one table instead.",
+)
 @handle_errors
-def compare(files: tuple[Path, ...], fmt: str, columns: str | None) -> None:
+def compare(files: tuple[Path, ...], fmt: str, columns: str | None, fronts: bool) -> None:
     """Rank the networks of one or more results FILES by cost.
 
     Shows everything computed: the cost, every report term (e.g. T-gamma on random
@@ -36,9 +41,12 @@ def compare(files: tuple[Path, ...], fmt: str, columns: str | None) -> None:
     evaluations. Costs within 0.1 % share a rank and carry a ``tie`` flag.
     """
     from lmopt.io.results import read_results
-    from lmopt.optimisation.ranking import format_ranking, rank_records
+    from lmopt.optimisation.ranking import format_fronts, format_ranking, rank_records
 
     loaded = [read_results(f) for f in files]
+    if fronts:
+        click.echo(format_fronts(rank_records(loaded), fmt))
+        return
     chosen = None if columns is None else [c.strip() for c in columns.split(",") if c.strip()]
     click.echo(format_ranking(rank_records(loaded), fmt, chosen), nl=False)
     for r in loaded:

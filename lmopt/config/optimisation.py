@@ -72,6 +72,7 @@ def parse_optimisation(ctx: Context, value: Any, output_names: set[str]) -> Opti
         "constraints",
         "report",
         "frequency_method",
+        "pareto_points",
     }
     m = ctx.mapping(value, "optimisation", keys, required={"cost"})
     raw_costs = m["cost"] if isinstance(m["cost"], list) else [m["cost"]]
@@ -80,6 +81,12 @@ def parse_optimisation(ctx: Context, value: Any, output_names: set[str]) -> Opti
     ]
     if not costs:
         raise ctx.fail("optimisation.cost", "give at least one cost")
+    if all(c.weight == 0.0 for c in costs):
+        raise ctx.fail(
+            "optimisation.cost",
+            "every cost term has weight 0; give one a positive weight (a weight-0 term is "
+            "only swept by optimisation.pareto_points)",
+        )
     per = {}
     pn = m.get("per_network") or {}
     if not isinstance(pn, Mapping):
@@ -100,6 +107,9 @@ def parse_optimisation(ctx: Context, value: Any, output_names: set[str]) -> Opti
         per_network=per,
         constraints=_constraints(ctx, m.get("constraints"), output_names),
         report=_report(ctx, m.get("report"), output_names),
+        pareto_points=ctx.integer(
+            m.get("pareto_points", 0), "optimisation.pareto_points", minimum=0
+        ),
         frequency_method=ctx.string(
             m.get("frequency_method", "auto"),
             "optimisation.frequency_method",
@@ -190,7 +200,7 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
             m.get("n_frequencies", 1000), f"{key}.n_frequencies", minimum=16
         )
         params["dt_s"] = ctx.number(m.get("dt_s", 0.002), f"{key}.dt_s", positive=True)
-        weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", positive=True)
+        weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", minimum=0.0)
         return CostConfig(type=ctype, weight=weight, params=params, key=key)
     inputs = m["inputs"]
     if isinstance(inputs, str):
@@ -226,7 +236,7 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
         params["settling_band"] = ctx.number(
             m.get("settling_band", 0.02), f"{key}.settling_band", positive=True
         )
-    weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", positive=True)
+    weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", minimum=0.0)
     return CostConfig(type=ctype, weight=weight, params=params, key=key)
 
 

@@ -185,6 +185,8 @@ class OptimisationConfig:
     constraints: list[ConstraintConfig] = field(default_factory=list)
     report: list[CostConfig] = field(default_factory=list)
     frequency_method: str = "auto"
+    # Pareto sweep of every network between the two cost terms: number of weights (0: none)
+    pareto_points: int = 0
 
 
 @dataclass(frozen=True)

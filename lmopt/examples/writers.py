@@ -3,10 +3,13 @@
 ``vehicle``
     The reference four-axle vehicle (:mod:`lmopt.railway.vehicle`, Manchester
     Benchmark Vehicle 1 parameters) exported as numbers at 20, 30 and 40 m/s
-    with the primary lateral suspension removed, and ``vehicle.yaml``: L1..L6
-    in the primary lateral position, ERRI B176 low track, Wd-weighted RMS
-    carbody lateral acceleration over the leading bogie, the worst of the
-    three speeds, with an RMS primary-deflection constraint.
+    (and at 60 m/s for stability only) with the primary lateral suspension
+    removed, and ``vehicle.yaml``: L1..L6 in the primary lateral position with
+    k_y free, ERRI B176 low track, ride comfort (Wd-weighted RMS carbody lateral
+    acceleration over the leading bogie, the worst of the three speeds) against
+    wear (T-gamma of the leading wheelset on random track) as a Pareto sweep of
+    every network, an RMS primary-deflection constraint and stability up to
+    44 m/s (1.1 x the top speed).
 ``two_mass``
     The paper's two-mass system and ``two_mass.yaml``.
 
@@ -24,6 +27,8 @@ from lmopt.railway.vehicle import VehicleParameters
 
 EXAMPLES = ("vehicle", "two_mass")
 VEHICLE_SPEEDS = (20.0, 30.0, 40.0)
+STABILITY_SPEEDS = (60.0,)
+"""Exports used only for stability and the critical speed (``stability.exports``)."""
 
 _VEHICLE_YAML = """\
 # Primary lateral suspension of a four-axle passenger vehicle (lmopt reference
@@ -73,37 +78,48 @@ outputs:
 
 # The conventional primary lateral: the benchmark's stiffness (2 x 3.884e6 N/m per
 # wheelset) with a small bush damping (an assumption; the benchmark gives none).
+# Its critical speed is about 85 m/s (87 m/s without the bush damping).
 baseline:
   network: L1
   values: {{k_y: {kpy:.6g}, c_s: 1.0e4}}
 
+# Stable by a margin at every operating speed, and stable (the critical speed) up to
+# 1.1 x the top operating speed. A softer primary lateral spring lowers the critical
+# speed steeply: about 50 m/s at k_y = 2e6 N/m. The export at {vstab:g} m/s carries no
+# cost: it is used for stability and, with the others, for the speed-parametric model
+# (C(V) = C_a + C_b/V) on which every critical speed is computed.
 stability:
-  min_decay_rate: 0.05      # 1/s, at every speed
+  min_decay_rate: 0.05      # 1/s, at every operating speed
+  critical_speed_min: {vmin:.4g}  # m/s = 1.1 x {vtop:g} m/s
+  exports:
+{stab_points}
 
 optimisation:
   seed: 2026
-  fixed: {{k_y: {kpy:.6g}}}   # keep the static (curving) stiffness of the primary
-  bounds:
+  pareto_points: 5          # every network's front between the two cost terms
+  bounds:                   # k_y is free: the static (curving) stiffness of the primary
+    k_y: [1.0e6, 2.0e7]
     c_s: [1.0e2, 1.0e6]
     k_s: [1.0e5, 1.0e8]
     b_s: [1.0, 2.0e4]
     b_s2: [1.0, 2.0e4]
   cost:
-    type: track_rms
-    outputs: [floor_front]
-    weighting: wd           # EN 12299 Wd (lateral comfort)
-    f_min_hz: 0.1
-    f_max_hz: 20.0
-    n_frequencies: 400
+    # ride comfort: Wd-weighted RMS lateral floor acceleration over the leading bogie
+    - {{type: track_rms, outputs: [floor_front], weighting: wd, f_min_hz: 0.1,
+        f_max_hz: 20.0, n_frequencies: 400, weight: 1.0}}
+    # wear: T-gamma of the leading wheelset on random track (N), 2 f11 gamma_x^2 +
+    # 2 f22 gamma_y^2 averaged under the track; weight 0 here, swept by pareto_points
+    - {{type: track_wear, outputs: [gamma_x1, gamma_y1], coefficients: [{w11:.6g}, {w22:.6g}],
+        f_min_hz: 0.1, f_max_hz: 20.0, n_frequencies: 400, weight: 0.0}}
   constraints:
     - {{type: track_rms, outputs: [deflection1], weighting: none, f_min_hz: 0.1,
         f_max_hz: 20.0, n_frequencies: 400, max: 3.5e-4}}   # m RMS, leading wheelset
   report:                   # evaluated for the baseline and each optimum, not optimised
-    # T-gamma of the leading wheelset (N): 2 f11 gamma_x^2 + 2 f22 gamma_y^2, mean under the track
-    - {{type: track_wear, outputs: [gamma_x1, gamma_y1], coefficients: [{w11:.6g}, {w22:.6g}],
-        f_min_hz: 0.1, f_max_hz: 20.0, n_frequencies: 400}}
-  global: {{algorithm: GN_DIRECT_L, max_evaluations: 150, max_time_s: 60}}
-  local: {{algorithm: LN_BOBYQA, max_evaluations: 150, max_time_s: 60, xtol_rel: 1.0e-4}}
+    - {{type: track_rms, outputs: [floor_centre], weighting: wd, f_min_hz: 0.1,
+        f_max_hz: 20.0, n_frequencies: 400}}
+  global: {{algorithm: GN_DIRECT_L, max_evaluations: 60, max_time_s: 60}}
+  # COBYLA takes the deflection limit and the critical speed as constraints itself
+  local: {{algorithm: LN_COBYLA, max_evaluations: 80, max_time_s: 60, xtol_rel: 1.0e-4}}
 
 # Steady curving (static solve with each network's static stiffness): leading wheelset
 curving:
@@ -175,14 +191,22 @@ def write_vehicle(directory: str | Path, *, overwrite: bool = False) -> Path:
     if cfg.exists() and not overwrite:
         raise FileExistsError(cfg)
     params = VehicleParameters()
-    write_exports(directory / "vehicle", VEHICLE_SPEEDS, params)
+    write_exports(directory / "vehicle", VEHICLE_SPEEDS + STABILITY_SPEEDS, params)
     b, lc = params.b, params.l_c
     points = "\n".join(
         f"  - {{name: V{v:g}, file: vehicle/{export_filename(v)}, speed_m_s: {v:g}}}"
         for v in VEHICLE_SPEEDS
     )
+    stab_points = "\n".join(
+        f"    - {{name: V{v:g}, file: vehicle/{export_filename(v)}, speed_m_s: {v:g}}}"
+        for v in STABILITY_SPEEDS
+    )
     cfg.write_text(
         _VEHICLE_YAML.format(
+            stab_points=stab_points,
+            vstab=STABILITY_SPEEDS[0],
+            vtop=max(VEHICLE_SPEEDS),
+            vmin=1.1 * max(VEHICLE_SPEEDS),
             conicity=params.conicity,
             f11=params.f11,
             first=export_filename(VEHICLE_SPEEDS[0]),

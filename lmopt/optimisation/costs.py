@@ -507,15 +507,21 @@ class WeightedCost:
     terms: tuple[CostTerm, ...]
     weights: tuple[float, ...]
 
+    def _active(self) -> list[tuple[float, CostTerm]]:
+        """The terms with a non-zero weight (a zero-weight term is there for a Pareto sweep)."""
+        active = [(w, t) for w, t in zip(self.weights, self.terms, strict=True) if w != 0.0]
+        return active or list(zip(self.weights, self.terms, strict=True))
+
     @property
     def name(self) -> str:
-        if len(self.terms) == 1 and self.weights[0] == 1.0:
-            return self.terms[0].name
-        return " + ".join(f"{w:g}*{t.name}" for w, t in zip(self.weights, self.terms, strict=True))
+        active = self._active()
+        if len(active) == 1 and active[0][0] == 1.0:
+            return active[0][1].name
+        return " + ".join(f"{w:g}*{t.name}" for w, t in active)
 
     @property
     def unit(self) -> str:
-        units = {t.unit for t in self.terms}
+        units = {t.unit for _, t in self._active()}
         return units.pop() if len(units) == 1 else "weighted"
 
     def needs_state_space(self) -> bool:

@@ -63,12 +63,13 @@ def pareto_sweep(
 def pareto_request(setup: Setup, network: str | None, n_points: int) -> tuple[str, int]:
     """Check a Pareto sweep request against a setup; returns ``(network name, N)``.
 
-    The network defaults to the configuration's first; the configuration must
+    The network defaults to the configuration's first (``"all"``: every network); the
+    configuration must
     have exactly two cost terms (e.g. comfort and wear).
     """
     names = [n.name for n in setup.networks]
     target = network or names[0]
-    if target not in names:
+    if target not in [*names, "all"]:
         raise InputError(
             f"network '{target}' is not among the config's networks {names}",
             file=str(setup.config.path),

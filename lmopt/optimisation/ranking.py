@@ -218,6 +218,27 @@ def quantities(net: Any) -> dict[str, Any]:
         out["critical_speed_m_s"] = float(cs[1])
         if "critical_speed_method" in ex:
             out["critical_speed_method"] = str(ex["critical_speed_method"])
+    if "pareto_weight" in ex:
+        terms = [str(t) for t in ex["pareto_terms"]]
+        names = [str(n) for n in net.element_names]
+        out["pareto"] = [
+            {
+                "weight": float(w),
+                "terms": dict(zip(terms, map(float, cost), strict=True)),
+                "values": dict(zip(names, map(float, vals), strict=True)),
+                "feasible": bool(ok),
+            }
+            for w, cost, vals, ok in zip(
+                ex["pareto_weight"],
+                np.atleast_2d(ex["pareto_cost"]),
+                np.atleast_2d(ex["pareto_values"]),
+                ex["pareto_feasible"],
+                strict=True,
+            )
+        ]
+        out["pareto_baseline"] = dict(
+            zip(terms, map(float, ex["pareto_baseline_cost"]), strict=True)
+        )
     if "constraint_names" in ex:
         names = [str(n) for n in ex["constraint_names"]]
         out["constraints"] = dict(zip(names, map(float, ex["constraint_values"]), strict=True))
@@ -531,3 +552,62 @@ def format_ranking(
             f"unknown output format {fmt!r}; expected one of {', '.join(FORMATS)}", key="format"
         )
     return formatters[fmt](list(records), columns)
+
+
+def format_fronts(records: list[dict[str, Any]], fmt: str) -> str:
+    """Every network's Pareto front on one table per results file.
+
+    One row per network per weight ``w`` of the sweep (``(1 - w) J1 / J1_base +
+    w J2 / J2_base``): the two cost terms at that optimum, in their units, its element
+    values and whether it is feasible; the baseline's two terms head the table.
+    ``fmt`` as for :func:`format_ranking` (csv: ``file, network, weight, <term1>,
+    <term2>, feasible, values``).
+    """
+    rows: list[dict[str, Any]] = []
+    for r in records:
+        for pt in r.get("pareto", []):
+            rows.append({"file": r.get("file", ""), "network": r["network"], **pt})
+    if fmt == "json":
+        return json.dumps(json_safe(rows), indent=2, allow_nan=False)
+    if not rows:
+        return "(no Pareto fronts in these files: run with optimisation.pareto_points or --pareto)"
+    terms = list(rows[0]["terms"])
+    if fmt == "csv":
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerow(["file", "network", "weight", *terms, "feasible", "values"])
+        for row in rows:
+            values = ";".join(f"{n}={_csv_number(v)}" for n, v in row["values"].items())
+            writer.writerow(
+                [row["file"], row["network"], repr(row["weight"])]
+                + [_csv_number(row["terms"].get(t)) for t in terms]
+                + [row["feasible"], values]
+            )
+        return buffer.getvalue()
+    header = ["network", "weight", *terms, "feasible", "values"]
+    base = next((r.get("pareto_baseline") for r in records if r.get("pareto_baseline")), {})
+    body = [
+        [
+            row["network"],
+            f"{row['weight']:.3g}",
+            *(_num(row["terms"].get(t)) for t in terms),
+            "yes" if row["feasible"] else "NO",
+            ", ".join(f"{n}={_num(v)}" for n, v in row["values"].items()),
+        ]
+        for row in rows
+    ]
+    if base:
+        body.insert(0, ["baseline", "-", *(_num(base.get(t)) for t in terms), "-", ""])
+    if fmt == "markdown":
+        lines = ["| " + " | ".join(_md_cell(h) for h in header) + " |"]
+        lines.append("|:---|---:|" + "---:|" * len(terms) + ":---|:---|")
+        lines += ["| " + " | ".join(_md_cell(c) for c in row) + " |" for row in body]
+        return "\n".join(lines)
+    widths = [max(len(str(x[i])) for x in [header, *body]) for i in range(len(header))]
+    lines = ["  ".join(str(h).ljust(w) for h, w in zip(header, widths, strict=True)).rstrip()]
+    lines.append("  ".join("-" * w for w in widths))
+    lines += [
+        "  ".join(str(c).ljust(w) for c, w in zip(row, widths, strict=True)).rstrip()
+        for row in body
+    ]
+    return "\n".join(lines)

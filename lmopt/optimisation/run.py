@@ -174,6 +174,15 @@ def validate_setup(setup: Setup) -> None:
     try:
         build_all_terms(setup)
         baseline_cost(setup)
+        points = setup.config.optimisation.pareto_points
+        if points:
+            if points < 2:
+                raise InputError(
+                    f"is {points}; expected 0 (no sweep) or at least 2 weights",
+                    file=str(setup.config.path),
+                    key="optimisation.pareto_points",
+                )
+            pareto_request(setup, "all", points)
         for net in setup.networks:
             plan = element_plan(setup.config, net)
             make_evaluator(setup, net).check(plan.start)
@@ -283,7 +292,9 @@ def run(
     """
 
     def sweep(name: str) -> int:
-        return pareto[1] if pareto is not None and pareto[0] == name else 0
+        if pareto is not None:
+            return pareto[1] if pareto[0] in (name, "all") else 0
+        return setup.config.optimisation.pareto_points  # every network, from the config
 
     config = setup.config
     path = results_path(config, output_dir)

@@ -585,6 +585,16 @@ def test_bad_input_from_the_console_script_has_no_traceback(tmp_path):
 # ---------------------------------------------------------------------------------------------
 
 
+def _assert_competition_ranks(ranks: list[int], flags: list[str]) -> None:
+    """1, 2, ... by cost, except that networks tied within 0.1 % share a rank (1, 1, 3)."""
+    assert ranks[0] == 1
+    for i in range(1, len(ranks)):
+        if ranks[i] == ranks[i - 1]:
+            assert "tie" in flags[i] and "tie" in flags[i - 1]
+        else:
+            assert ranks[i] == i + 1
+
+
 def test_compare_table(quick_run):
     _, path, _ = quick_run
     r = cli("compare", path)
@@ -603,7 +613,7 @@ def test_compare_csv_ranks_by_cost(quick_run):
     assert r.exit_code == 0, (r.output, r.exception)
     rows = list(csv.DictReader(io.StringIO(r.stdout)))
     assert sorted(row["network"] for row in rows) == ALL
-    assert [int(row["rank"]) for row in rows] == [1, 2, 3, 4, 5, 6]
+    _assert_competition_ranks([int(row["rank"]) for row in rows], [row["flags"] for row in rows])
     costs = [float(row["cost"]) for row in rows]
     assert costs == sorted(costs)
     stored = read_results(path)
@@ -647,7 +657,10 @@ def test_compare_json(quick_run):
         assert rec["status"] in FINISHED
         assert rec["file"] == str(path)
         assert set(rec["values"]) == set(rec["units"])
-    assert [rec["rank"] for rec in records] == [1, 2, 3, 4, 5, 6]
+    _assert_competition_ranks(
+        [rec["rank"] for rec in records],
+        [";".join(f["flag"] for f in rec["flags"]) for rec in records],
+    )
     assert [rec["cost"] for rec in records] == sorted(rec["cost"] for rec in records)
 
 

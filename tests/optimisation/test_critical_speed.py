@@ -81,4 +81,3 @@ def test_critical_speed_min_rejects_and_the_optimum_meets_it(tmp_path):
     assert _dense_critical_speed(k, c, lo=60.0) >= 80.0 - 0.1
     rec = res.ranking()[0]
     assert rec["critical_speed_m_s"] == pytest.approx(net.extra["critical_speed_m_s"][1])
-

@@ -261,7 +261,8 @@ def test_constraint_is_enforced_and_critical_speed_stored(tmp_path):
             assert all(v <= limit * (1 + 1e-12) for v in out.constraint_values.values())
         assert "critical_speed_m_s" in nr.extra  # stable at all exports: beyond 40 m/s
         assert np.all(nr.extra["point_max_real_per_s"] < 0)
-        assert np.isnan(nr.extra["critical_speed_m_s"]).all()
+        # a number, by bisection on the speed-parametric model (issue 11)
+        assert np.all(nr.extra["critical_speed_m_s"] > 44.0)
     # infeasible points were recorded in the history, never NaN
     assert all(np.all(np.isfinite(nr.history_cost)) for nr in res.networks.values())
 
@@ -354,11 +355,11 @@ def test_track_wear_frequency_domain_equals_time_domain():
             lambda c: c["track"].update(spectrum={"type": "table", "file": "nope.csv"}),
             "track.spectrum.file",
         ),
-        (lambda c: c["optimisation"]["cost"].update(domain="time"), "needs 'track.geometry'"),
+        (lambda c: c["optimisation"]["cost"][0].update(domain="time"), "needs 'track.geometry'"),
         (
             lambda c: (
                 c["track"].update(geometry="nope.csv"),
-                c["optimisation"]["cost"].update(domain="time"),
+                c["optimisation"]["cost"][0].update(domain="time"),
             ),
             "track.geometry",
         ),
