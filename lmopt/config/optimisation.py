@@ -150,10 +150,12 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
     common = {"type", "weight", "outputs", "inputs"}
     extra = {
         "h2": set(),
-        "psd_rms": {"f_min_hz", "f_max_hz", "n_frequencies"},
+        "psd_rms": {"f_min_hz", "f_max_hz", "n_frequencies", "grid", "quadrature"},
         "time": {"signal", "metric", "duration_s", "dt_s", "settling_band"},
-        "track_rms": {"f_min_hz", "f_max_hz", "n_frequencies", "weighting", "domain", "dt_s"},
-        "track_wear": {"f_min_hz", "f_max_hz", "n_frequencies", "coefficients", "domain", "dt_s"},
+        "track_rms": {"f_min_hz", "f_max_hz", "n_frequencies", "weighting", "domain", "dt_s"}
+        | {"grid", "quadrature"},
+        "track_wear": {"f_min_hz", "f_max_hz", "n_frequencies", "coefficients", "domain", "dt_s"}
+        | {"grid", "quadrature"},
     }[ctype]
     track = ctype in ("track_rms", "track_wear")
     if track:
@@ -200,6 +202,7 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
             m.get("n_frequencies", 1000), f"{key}.n_frequencies", minimum=16
         )
         params["dt_s"] = ctx.number(m.get("dt_s", 0.002), f"{key}.dt_s", positive=True)
+        params.update(_grid(ctx, m, key))
         weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", minimum=0.0)
         return CostConfig(type=ctype, weight=weight, params=params, key=key)
     inputs = m["inputs"]
@@ -222,6 +225,7 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
         params["n_frequencies"] = ctx.integer(
             m.get("n_frequencies", 1000), f"{key}.n_frequencies", minimum=16
         )
+        params.update(_grid(ctx, m, key))
     else:
         if len(inputs) != 1:
             raise ctx.fail(f"{key}.inputs", "a time cost takes one input: {input_name: amplitude}")
@@ -238,6 +242,26 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
         )
     weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", minimum=0.0)
     return CostConfig(type=ctype, weight=weight, params=params, key=key)
+
+
+GRIDS = ("log", "linear")
+QUADRATURES = ("trapezoid_ln_f", "trapezoid_f")
+
+
+def _grid(ctx: Context, m: Mapping, key: str) -> dict[str, Any]:
+    """``grid``: ``log`` (default) | ``linear`` spacing of ``n_frequencies`` points from
+    ``f_min_hz`` to ``f_max_hz``, or ``{file: grid.csv}`` (one column ``f_hz``, increasing);
+    ``quadrature``: ``trapezoid_ln_f`` (default) | ``trapezoid_f``."""
+    grid = m.get("grid", "log")
+    if isinstance(grid, Mapping):
+        g = ctx.mapping(grid, f"{key}.grid", {"file"}, required={"file"})
+        out: dict[str, Any] = {"grid": "file", "grid_file": ctx.path(g["file"], f"{key}.grid.file")}
+    else:
+        out = {"grid": ctx.string(grid, f"{key}.grid", GRIDS)}
+    out["quadrature"] = ctx.string(
+        m.get("quadrature", "trapezoid_ln_f"), f"{key}.quadrature", QUADRATURES
+    )
+    return out
 
 
 def _spectrum(ctx: Context, value: Any, key: str) -> dict[str, Any]:

@@ -88,6 +88,29 @@ class CostTerm:
         """Raise InputError if this term cannot be evaluated for ``network`` (e.g. feedthrough)."""
 
 
+def quadrature_weights(f: np.ndarray, rule: str = "trapezoid_ln_f") -> np.ndarray:
+    """Weights ``w`` (Hz) with ``sum(w * g(f)) ~ integral g df`` over the grid ``f`` (Hz).
+
+    ``trapezoid_ln_f`` (the default): the trapezoidal rule in ln f, natural on a log grid.
+    Its known bias: for an integrand that is a power law ``g f ~ f^a`` between grid
+    points (spacing ``h`` in ln f) it returns ``(a h / 2) coth(a h / 2)`` times the exact
+    integral, always an overestimate, ``1 + (a h)^2 / 12`` for small ``a h``: 400
+    points over 0.1-20 Hz (h = 0.0133) and a flank falling as ``f^-4`` (``a = -3``) give
+    +0.013 %. Lightly damped resonances narrower than the spacing are not resolved by
+    either rule. ``trapezoid_f``: the trapezoidal rule in f (exact for piecewise-linear
+    ``g``), natural on a linear grid.
+    """
+    f = np.asarray(f, dtype=float)
+    if rule == "trapezoid_ln_f":
+        return log_trapezoid_weights(f)
+    if rule != "trapezoid_f":
+        raise ValueError(f"unknown quadrature {rule!r}")
+    w = np.zeros_like(f)
+    w[1:] += 0.5 * np.diff(f)
+    w[:-1] += 0.5 * np.diff(f)
+    return w
+
+
 def log_trapezoid_weights(f: np.ndarray) -> np.ndarray:
     """Weights ``w`` with ``sum(w * g(f)) ~ integral g df``: the trapezoidal rule in ln f
     (``integral g df = integral g f dln f``) on a log-spaced (or any increasing) grid."""
@@ -257,6 +280,7 @@ class PsdRmsCost(CostTerm):
         *,
         method: str = "auto",
         Y_ref=None,
+        quadrature: str = "trapezoid_ln_f",
     ):
         self.outputs = tuple(outputs)
         self.inputs = tuple(spectra)
@@ -265,7 +289,7 @@ class PsdRmsCost(CostTerm):
         self.S = np.array([spectra[i] for i in self.inputs])  # (n_in, n_f), unit^2/Hz
         self.unit = _unit_of(dm, self.outputs)
         self.name = "psd_rms(" + ",".join(dm.outputs[o].name for o in self.outputs) + ")"
-        self.weights = log_trapezoid_weights(self.f_hz)
+        self.weights = quadrature_weights(self.f_hz, quadrature)
         self._outs = [dm.outputs[o] for o in self.outputs]
         self.engine = FrequencyEngine(
             dm,
@@ -373,6 +397,7 @@ class TrackRmsCost(CostTerm):
         dt_s: float = 0.002,
         method: str = "auto",
         Y_ref=None,
+        quadrature: str = "trapezoid_ln_f",
     ):
         from lmopt.railway.comfort import wd_weighting
 
@@ -402,7 +427,7 @@ class TrackRmsCost(CostTerm):
             S_t = spectrum(w / self.V) / self.V  # m^2/(rad/s)
             weight2 = np.abs(wd_weighting(self.s)) ** 2 if weighting == "wd" else 1.0
             # integral g(w) dw = 2 pi integral g df
-            self.weights = S_t * weight2 * 2 * np.pi * log_trapezoid_weights(self.f_hz)
+            self.weights = S_t * weight2 * 2 * np.pi * quadrature_weights(self.f_hz, quadrature)
             self.engine = FrequencyEngine(
                 dm,
                 self._outs,

@@ -123,7 +123,7 @@ def _build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm
         W = {_input(setup, k, cc): v for k, v in p["inputs"].items()}
         return H2Cost(dm, outs, W)
     if cc.type == "psd_rms":
-        f = np.logspace(np.log10(p["f_min_hz"]), np.log10(p["f_max_hz"]), p["n_frequencies"])
+        f = frequency_grid(cc)
         spectra = {}
         for k, spec in p["inputs"].items():
             j = _input(setup, k, cc)
@@ -131,10 +131,12 @@ def _build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm
                 spectra[j] = np.full(f.size, spec["constant"])
             else:
                 spectra[j] = frequency_psd_table(spec["table"], f"{cc.key}.inputs.{k}.table", f)
-        return PsdRmsCost(dm, outs, spectra, f, **_engine(setup))
+        return PsdRmsCost(
+            dm, outs, spectra, f, quadrature=p.get("quadrature", "trapezoid_ln_f"), **_engine(setup)
+        )
     if cc.type in ("track_rms", "track_wear"):
         tc = setup.config.track
-        f = np.logspace(np.log10(p["f_min_hz"]), np.log10(p["f_max_hz"]), p["n_frequencies"])
+        f = frequency_grid(cc)
         geometry = None
         if p["domain"] == "time":
             if tc.geometry is None:
@@ -169,6 +171,7 @@ def _build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm
             f_hz=f,
             geometry=geometry,
             dt_s=p["dt_s"],
+            quadrature=p.get("quadrature", "trapezoid_ln_f"),
             **_engine(setup),
         )
     ((k, amp),) = p["inputs"].items()
@@ -187,6 +190,40 @@ def _build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm
         p["settling_band"],
         samples,
     )
+
+
+def frequency_grid(cc: CostConfig) -> np.ndarray:
+    """The cost term's frequency grid (Hz): ``log`` or ``linear`` spacing of
+    ``n_frequencies`` points over ``[f_min_hz, f_max_hz]``, or the grid file's ``f_hz``
+    column (strictly increasing, positive)."""
+    p = cc.params
+    if p.get("grid") == "file":
+        path = p["grid_file"]
+        key = f"{cc.key}.grid.file"
+        try:
+            f = np.loadtxt(path, delimiter=",", ndmin=2, comments="#")
+        except ValueError:
+            try:  # a header line such as "f_hz"
+                f = np.loadtxt(path, delimiter=",", ndmin=2, comments="#", skiprows=1)
+            except ValueError as exc:
+                raise InputError(
+                    f"cannot read a frequency grid: {exc}; expected one column f_hz (Hz)",
+                    file=str(path),
+                    key=key,
+                ) from None
+        except OSError as exc:
+            raise InputError(f"cannot read: {exc}", file=str(path), key=key) from None
+        f = f[:, 0]
+        if f.size < 2 or not np.all(np.isfinite(f)) or np.any(f <= 0) or np.any(np.diff(f) <= 0):
+            raise InputError(
+                "expected at least two positive, strictly increasing frequencies (Hz)",
+                file=str(path),
+                key=key,
+            )
+        return f
+    if p.get("grid") == "linear":
+        return np.linspace(p["f_min_hz"], p["f_max_hz"], p["n_frequencies"])
+    return np.logspace(np.log10(p["f_min_hz"]), np.log10(p["f_max_hz"]), p["n_frequencies"])
 
 
 def build_cost(
