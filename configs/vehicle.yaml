@@ -84,6 +84,9 @@ optimisation:
     - {type: track_rms, outputs: [deflection1], weighting: none, f_min_hz: 0.1,
         f_max_hz: 20.0, n_frequencies: 400, max: 3.5e-4}   # m RMS, leading wheelset
   report:                   # evaluated for the baseline and each optimum, not optimised
+    # T-gamma on random track at each optimum (the weight-0 cost term above)
+    - {type: track_wear, outputs: [gamma_x1, gamma_y1], coefficients: [2e+07, 2e+07],
+        f_min_hz: 0.1, f_max_hz: 20.0, n_frequencies: 400}
     - {type: track_rms, outputs: [floor_centre], weighting: wd, f_min_hz: 0.1,
         f_max_hz: 20.0, n_frequencies: 400}
   global: {algorithm: GN_DIRECT_L, max_evaluations: 60, max_time_s: 60}

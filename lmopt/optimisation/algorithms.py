@@ -18,7 +18,7 @@ before each stage (it is per thread).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -111,8 +111,12 @@ def run_stage(
     z0: np.ndarray,
     seed: int,
     progress: Callable[[int, float, bool], None] | None = None,
+    starts: Sequence[np.ndarray] = (),
 ) -> StageOutcome:
     """Run one stage from ``z0`` with the stage's algorithm and budgets.
+
+    ``starts``: points evaluated first, within this stage's budget; the algorithm then
+    starts from the best of them (and ``z0``'s place is taken by it).
 
     ``progress(n_evaluations, best_f, final)``, when given, is called after every
     evaluation and once at the end (``final=True``); it must be cheap (see
@@ -122,6 +126,10 @@ def run_stage(
     z0 = np.clip(np.asarray(z0, dtype=float), problem.lower, problem.upper)
     algo = stage.algorithm
     try:
+        for z in starts:
+            tr(np.asarray(z, dtype=float))
+        if tr.best_z is not None:
+            z0 = tr.best_z.copy()
         if algo.startswith("scipy."):
             status, msg = _run_scipy(algo, stage, problem, tr, z0, seed)
         else:

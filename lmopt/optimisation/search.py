@@ -189,13 +189,11 @@ def search(
         starts = [np.clip(np.log10(plan.start[plan.free]), lo, hi)]
         if baseline_start is not None:
             starts.append(np.clip(np.log10(baseline_start[plan.free]), lo, hi))
-        for z0 in starts:
-            objective(z0)
 
         def best_z() -> np.ndarray:
             return np.log10(hist_v[int(np.argmin(hist_c))][plan.free])
 
-        z = best_z()
+        z = starts[0]
         g = opt.global_stage
         loc = opt.local_stage
         if quick:
@@ -211,7 +209,9 @@ def search(
                 stage.max_evaluations,
                 started,
             )
-            out = run_stage(stage, problem, z, seed, report)
+            # the first stage evaluates the starts before its algorithm runs (they count
+            # in its budget) and starts from the best of them
+            out = run_stage(stage, problem, z, seed, report, starts=starts if not stages else ())
             z = np.clip(best_z(), lo, hi)
             stages.append(
                 res.StageResult(
@@ -226,6 +226,9 @@ def search(
                 )
             )
             status, message = out.status, f"{label} {out.algorithm}: {out.message}"
+        if not stages:  # no stage configured: the starts are the search
+            for z0 in starts:
+                objective(z0)
     out = SearchOutcome(
         hist_v, np.array(hist_c), np.array(hist_f, dtype=bool), stages, status, message
     )

@@ -165,7 +165,10 @@ def test_speed_plot_shows_the_baseline_least_damped_real_part_of_each_export(res
         Mi = np.linalg.inv(M)
         A = np.block([[np.zeros((n, n)), np.eye(n)], [-Mi @ K, -Mi @ C]])
         assert drawn_real == pytest.approx(np.linalg.eigvals(A).real.max(), rel=1e-6)
-    assert "stable at every export" in ax.get_legend().get_texts()[0].get_text()
+    # the baseline's critical speed is a number now (bisection on the speed-parametric
+    # model, checked against a dense bisection in tests/optimisation/test_critical_speed.py)
+    crit = next(iter(res.networks.values())).extra["critical_speed_m_s"][0]
+    assert f"critical speed {crit:.1f} m/s" in ax.get_legend().get_texts()[0].get_text()
 
 
 def test_report_terms_plot_draws_the_change_of_t_gamma_against_the_baseline(results):
@@ -179,8 +182,10 @@ def test_report_terms_plot_draws_the_change_of_t_gamma_against_the_baseline(resu
     assert bars[0] == pytest.approx(
         100 * (x["report_optimum"][0] - x["report_baseline"][0]) / x["report_baseline"][0]
     )
-    # the curve sees only the static stiffness k_y, which every layout keeps (fixed)
-    np.testing.assert_allclose(bars[1:], 0.0, atol=1e-9)
+    # the curve sees only the static stiffness k_y (free in the example): its T-gamma change
+    base, opt = np.asarray(x["curving_tgamma"], dtype=float)
+    n_terms = len(x["report_names"])
+    np.testing.assert_allclose(bars[n_terms:], 100 * (opt - base) / base, rtol=1e-9)
 
 
 def test_pareto_plot_draws_the_stored_front_and_the_baseline_h2_values(results):

@@ -41,7 +41,9 @@ def test_report_holds_every_figure_the_data_supports(report_html, results):
     assert kinds.count("spectrum") == 3
     assert kinds.count("convergence-all") == 3
     assert kinds.count("speed") == 1 and kinds.count("report-terms") == 1  # vehicle only
-    assert kinds.count("pareto") == 1 and kinds.count("complexity") == 1  # enum only
+    # enum's swept network, and every vehicle network (optimisation.pareto_points)
+    assert kinds.count("pareto") == 1 + len(results["vehicle"].networks)
+    assert kinds.count("complexity") == 1  # enum only
     assert text.count("<svg") == len(kinds)
     # the ranking as compare prints it, one table per file
     assert text.count('<table class="ranking">') == 3
