@@ -41,13 +41,18 @@ def compare(files: tuple[Path, ...], fmt: str, columns: str | None, fronts: bool
     evaluations. Costs within 0.1 % share a rank and carry a ``tie`` flag.
     """
     from lmopt.io.results import read_results
-    from lmopt.optimisation.ranking import format_fronts, format_ranking, rank_records
+    from lmopt.optimisation.ranking import (
+        format_fronts,
+        format_ranking,
+        rank_records,
+        split_columns,
+    )
 
     loaded = [read_results(f) for f in files]
     if fronts:
         click.echo(format_fronts(rank_records(loaded), fmt))
         return
-    chosen = None if columns is None else [c.strip() for c in columns.split(",") if c.strip()]
+    chosen = None if columns is None else split_columns(columns)
     click.echo(format_ranking(rank_records(loaded), fmt, chosen), nl=False)
     for r in loaded:
         if r.incomplete:

@@ -611,3 +611,18 @@ def format_fronts(records: list[dict[str, Any]], fmt: str) -> str:
         for row in body
     ]
     return "\n".join(lines)
+
+
+def split_columns(text: str) -> list[str]:
+    """``"rank,report:track_wear(gamma_x1,gamma_y1),flags"`` -> the three column keys:
+    commas inside parentheses belong to a term's label."""
+    out, depth, cur = [], 0, ""
+    for ch in text:
+        depth += (ch == "(") - (ch == ")")
+        if ch == "," and depth == 0:
+            out.append(cur.strip())
+            cur = ""
+        else:
+            cur += ch
+    out.append(cur.strip())
+    return [c for c in out if c]

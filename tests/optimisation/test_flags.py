@@ -204,3 +204,13 @@ def test_ties_share_a_rank_and_are_flagged():
     table = format_ranking(records, "table")
     assert "A: tie: cost within 0.1 % of B" in table
     assert format_ranking(records, "csv", ["network", "flags"]).splitlines()[1] == "t.h5,A,tie"
+
+
+def test_columns_split_at_top_level_commas():
+    from lmopt.optimisation.ranking import split_columns
+
+    assert split_columns("rank, report:track_wear(gamma_x1,gamma_y1),flags") == [
+        "rank",
+        "report:track_wear(gamma_x1,gamma_y1)",
+        "flags",
+    ]
