@@ -117,6 +117,7 @@ input unit (e.g. m/s^2 per m of track alignment).
 from __future__ import annotations
 
 import math
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -129,7 +130,9 @@ from lmopt.dynamics.statespace import OUTPUT_KINDS, Output
 
 __all__ = [
     "METHODS",
+    "DiagonalForm",
     "FrequencyPrecompute",
+    "ModalBasis",
     "delay_mix",
     "delayed_input",
     "reference_polynomial",
@@ -139,6 +142,47 @@ METHODS: tuple[str, ...] = ("auto", "modal", "schur", "direct")
 """Precompute methods (see the module docstring)."""
 
 _DOF_KINDS = {"displacement": 0, "velocity": 1, "acceleration": 2}
+
+
+_KERNEL: list = []  # [compiled function or None], filled on first use
+
+
+def _numba_kernel():
+    """The compiled mean-square loop of :meth:`FrequencyPrecompute.mean_square_batch`, or
+    None (numba not installed, or ``LMOPT_NUMBA=0``: the numpy path)."""
+    if os.environ.get("LMOPT_NUMBA", "1") == "0":
+        return None
+    if not _KERNEL:
+        try:
+            import numba
+        except ImportError:
+            _KERNEL.append(None)
+            return None
+
+        @numba.njit(cache=True)
+        def mean_square_kernel(dl, lam, Ke, geb, coef):  # pragma: no cover - compiled
+            n_f, nq = dl.shape
+            r = lam.shape[1]
+            R = Ke.shape[1]
+            out = np.zeros(nq)
+            w = np.empty(r, np.complex128)
+            for f in range(n_f):
+                for q in range(nq):
+                    d = dl[f, q]
+                    for i in range(r):
+                        w[i] = 1.0 / (1.0 + d * lam[f, i])
+                    acc = 0.0
+                    for j in range(R):
+                        x = 0j
+                        for i in range(r):
+                            x += Ke[f, j, i] * w[i]
+                        h = geb[f, j] - d * x
+                        acc += coef[f, j] * (h.real * h.real + h.imag * h.imag)
+                    out[q] += acc
+            return out
+
+        _KERNEL.append(mean_square_kernel)
+    return _KERNEL[0]
 
 
 def delayed_input(B: np.ndarray, delays: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -250,6 +294,146 @@ class _OutputPlan:
     row: int  # row of E (DOF signals) or column of U (devices)
 
 
+@dataclass(frozen=True)
+class ModalBasis:
+    """The eigendecomposition of a reference system's balanced shift-invert matrix.
+
+    Independent of the outputs, inputs and frequency grid of a precompute, so that several
+    :class:`FrequencyPrecompute` of one model (one operating point: cost, constraint and
+    report terms) and :class:`lmopt.dynamics.stability.StabilityPrecompute` (:meth:`modes`)
+    share one ``O(n^3)`` step. ``sigma`` the real shift (rad/s), ``lu_sigma`` the equilibrated LU of
+    ``D_ref(sigma)``, ``T`` (N,) the balancing scale, ``mu`` (N,) and ``V`` (N, N) the
+    eigenvalues and eigenvectors of the balanced ``S``, ``lu_v`` the real LU of its real
+    storage, ``pair`` the first index of each conjugate pair, ``cond_modal`` the condition
+    estimate; ``n`` and ``reference`` ``(b_inf, d, k0)`` identify the model it belongs to.
+    """
+
+    n: int
+    reference: tuple[float, float, float]
+    sigma: float
+    lu_sigma: tuple
+    T: np.ndarray
+    mu: np.ndarray
+    V: np.ndarray
+    lu_v: tuple
+    pair: np.ndarray
+    cond_modal: float
+
+    @classmethod
+    def compute(
+        cls,
+        M: np.ndarray,
+        C: np.ndarray,
+        K: np.ndarray,
+        U: np.ndarray,
+        s: np.ndarray,
+        Y_ref: Admittance | AdmittanceSplit | Sequence[float] | None = None,
+    ) -> ModalBasis | None:
+        """The basis of one model and reference, its shift chosen for the grid ``s`` (rad/s;
+        e.g. every grid of an operating point together); None when the modal form is not
+        usable (then each precompute decides on its own)."""
+        n = np.asarray(M).shape[0]
+        try:
+            fp = FrequencyPrecompute(
+                M, C, K, U, [], s, B=np.zeros((n, 1)), Y_ref=Y_ref, method="modal",
+                n_check=0, max_border=0, keep_basis=True,
+            )  # fmt: skip
+        except (ValueError, np.linalg.LinAlgError):
+            return None
+        return fp.basis
+
+    def fits(self, n: int, reference: tuple[float, float, float], s: np.ndarray) -> bool:
+        """Same model size and reference, and no grid point at the shift."""
+        return (
+            n == self.n
+            and tuple(reference) == tuple(self.reference)
+            and not np.any(s == self.sigma)
+        )
+
+    def modes(self, U: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """``(lambda, Vx, R)`` with ``D_ref(s)^-1 U = Vx diag(1 / (s - lambda)) R`` (the
+        ``modes=`` of :class:`lmopt.dynamics.stability.StabilityPrecompute`); None with an infinite
+        eigenvalue (``mu = 0``)."""
+        mu, V, n = self.mu, self.V, self.n
+        if not np.all(mu != 0):
+            return None
+        lu, row, col = self.lu_sigma
+        x = col[:, None] * sla.lu_solve(lu, row[:, None] * np.asarray(U, float), check_finite=False)
+        z = np.vstack([x, self.sigma * x]) / self.T[:, None]
+        Yr = sla.lu_solve(self.lu_v, z, check_finite=False).astype(complex)
+        a, b = Yr[self.pair].copy(), Yr[self.pair + 1].copy()
+        Yr[self.pair] = 0.5 * (a - 1j * b)
+        Yr[self.pair + 1] = 0.5 * (a + 1j * b)
+        return self.sigma - 1.0 / mu, self.T[:n, None] * V[:n], Yr / mu[:, None]
+
+
+@dataclass(frozen=True)
+class DiagonalForm:
+    """``G_UU(s_f) = Q diag(lam) Q^-1`` per frequency, for batches of candidates.
+
+    See :meth:`FrequencyPrecompute.diagonal_form`. Arrays at the ``k`` frequencies ``ok``
+    (indices into the grid): ``lam`` (k, r), ``Q`` (k, r, r) with unit columns, ``beta =
+    G_EU Q`` (k, n_e, r), ``gamma = Q^-1 G_UB`` (k, r, m), ``G_EB`` (k, n_e, m), the
+    kernels ``kernel_e[f, (o, j), i] = beta_oi gamma_ij`` (k, n_e m, r) and ``kernel_z`` (the
+    same with ``Q`` for ``beta``, (k, r m, r)); ``solve``
+    the frequencies kept on the direct ``r x r`` solve, ``cond`` (n_f,) the 2-norm condition
+    number of ``Q`` at every frequency (inf where ``G_UU`` is not finite), ``cond_max`` the
+    largest accepted.
+    """
+
+    lam: np.ndarray
+    Q: np.ndarray
+    beta: np.ndarray
+    gamma: np.ndarray
+    G_EB: np.ndarray
+    kernel_e: np.ndarray
+    kernel_z: np.ndarray
+    ok: np.ndarray
+    solve: np.ndarray
+    cond: np.ndarray
+    cond_max: float
+
+    @classmethod
+    def build(cls, fp: FrequencyPrecompute, cond_max: float = 1e5) -> DiagonalForm:
+        """The diagonal form of a precompute's (full) blocks; see the class docstring."""
+        G_EB, G_EU, G_UU, G_UB = fp.full_blocks()
+        n_f, r = G_UU.shape[0], G_UU.shape[1]
+        fin = np.all(np.isfinite(G_UU), axis=(1, 2))
+        lam = np.zeros((n_f, r), dtype=complex)
+        Q = np.zeros((n_f, r, r), dtype=complex)
+        cond = np.full(n_f, np.inf)
+        if np.any(fin):
+            lam[fin], Q[fin] = np.linalg.eig(G_UU[fin])
+            sv = np.linalg.svd(Q[fin], compute_uv=False)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                cond[fin] = sv[:, 0] / sv[:, -1]
+        bad = ~(cond <= cond_max)
+        bd = fp._border
+        if bd is not None:  # near a bordered pole the full blocks are large: keep the solve
+            dA = np.abs(np.diagonal(bd.A, axis1=1, axis2=2))
+            bad |= np.min(dA, axis=1) < fp._border_tol
+        ok, solve = np.flatnonzero(~bad), np.flatnonzero(bad)
+        Qo = Q[ok]
+        beta = G_EU[ok] @ Qo
+        gamma = np.linalg.solve(Qo, G_UB[ok]) if ok.size else G_UB[ok]
+        k, ne, m = ok.size, G_EB.shape[1], G_EB.shape[2]
+        # per frequency, output row (o, j) = sum_i beta_oi gamma_ij w_i: kernels (k, rows, r)
+        gT = gamma.transpose(0, 2, 1)[:, None]  # (k, 1, m, r)
+        return cls(
+            lam=np.ascontiguousarray(lam[ok]),
+            Q=np.ascontiguousarray(Qo),
+            beta=beta,
+            gamma=gamma,
+            G_EB=np.ascontiguousarray(G_EB[ok]),
+            kernel_e=np.ascontiguousarray((beta[:, :, None, :] * gT).reshape(k, ne * m, r)),
+            kernel_z=np.ascontiguousarray((Qo[:, :, None, :] * gT).reshape(k, r * m, r)),
+            ok=ok,
+            solve=solve,
+            cond=cond,
+            cond_max=float(cond_max),
+        )
+
+
 class FrequencyPrecompute:
     """Precomputed rank-r update structure for fast per-candidate frequency responses.
 
@@ -302,6 +486,15 @@ class FrequencyPrecompute:
         N x r), so that :class:`lmopt.dynamics.stability.StabilityPrecompute` can reuse this one
         eigendecomposition (``modes=``) instead of its own (n x N complex: 128 MB at n =
         2000). None for the Schur and direct methods.
+    keep_basis:
+        Keep the eigendecomposition itself as :attr:`basis` (a :class:`ModalBasis`, about
+        ``N^2`` complex numbers: 256 MB at n = 2000) for further precomputes of the same model
+        and reference (other outputs, inputs or grids).
+    basis:
+        A :class:`ModalBasis` of the same model and reference (e.g. another precompute's
+        :attr:`basis`): its shift and eigendecomposition are used instead of computing them
+        (the O(n^3) step); the blocks are then checked like the precompute's own and, in
+        ``"auto"``, a failed check falls back to this precompute's own computation.
 
     Attributes
     ----------
@@ -309,6 +502,8 @@ class FrequencyPrecompute:
         The method actually used.
     fallback_reason:
         Why ``"auto"`` left the modal form (empty if it did not).
+    shared_basis:
+        Whether the blocks came from a given :class:`ModalBasis`.
     cond_modal:
         Estimated condition number of the modal matrix (nan if not computed).
     check_error:
@@ -348,9 +543,14 @@ class FrequencyPrecompute:
         border_tol: float = 1e-2,
         max_border: int = 12,
         keep_modes: bool = False,
+        keep_basis: bool = False,
+        basis: ModalBasis | None = None,
     ) -> None:
         t0 = time.perf_counter()
         self._keep_modes = bool(keep_modes)
+        self._keep_basis = bool(keep_basis)
+        self.basis: ModalBasis | None = None
+        self.shared_basis = False
         self.modes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         if method not in METHODS:
             raise ValueError(f"method {method!r} is not one of {METHODS}")
@@ -421,7 +621,31 @@ class FrequencyPrecompute:
         self._border: _Border | None = None
         reasons: list[str] = []
         blocks = None
-        if method != "direct":
+        use_basis = (
+            basis is not None
+            and method in ("auto", "modal")
+            and basis.fits(n, (self.b_inf, self.d, self.k0), self.s)
+        )
+        if method != "direct" and use_basis:
+            # the shared eigendecomposition (ModalBasis); a failed check makes this term
+            # compute its own shift-invert matrix and fall back exactly as without it
+            self._lu_sigma, self.sigma = basis.lu_sigma, basis.sigma
+            blocks, why = self._modal(None, basis.T, basis)
+            if blocks is None:
+                reasons.append(f"shared basis: {why}")
+            elif n_check > 0:
+                err = self._check(blocks, n_check)
+                if not err <= check_tol:
+                    reasons.append(f"shared basis: check error {err:.2e} > {check_tol:.1e}")
+                    blocks = None
+            if blocks is not None:
+                self.method = "modal"
+                self.shared_basis = True
+            else:
+                self._border = None
+                self.modes = None
+                self.basis = None
+        if method != "direct" and blocks is None:
             S, T = self._shift_invert()
             if S is None:
                 if method != "auto":
@@ -448,6 +672,7 @@ class FrequencyPrecompute:
                     # conditioning of the problem itself; recorded, never a reason to fall back
                     self._border = None  # drop a rejected modal attempt's bordered part
                     self.modes = None
+                    self.basis = None
                     blocks = self._schur(S, T)
                     self.method = "schur"
                     if n_check > 0:
@@ -468,6 +693,8 @@ class FrequencyPrecompute:
         self.n_border = 0 if self._border is None else self._border.A.shape[1]
         self._lu_sigma = None  # n x n, only needed while precomputing
         self._eye_r = np.eye(self.r)
+        self._diag: DiagonalForm | None = None
+        self._workspace: dict[str, np.ndarray] = {}
         self.precompute_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ set-up
@@ -626,25 +853,47 @@ class FrequencyPrecompute:
         self._mu_blocks = mu[keep]
 
     # ------------------------------------------------------------------ methods
-    def _modal(self, S: np.ndarray, T: np.ndarray) -> tuple[_Blocks | None, str]:
+    def _modal(
+        self, S: np.ndarray | None, T: np.ndarray, basis: ModalBasis | None = None
+    ) -> tuple[_Blocks | None, str]:
         """Blocks from the eigendecomposition of the balanced shift-invert matrix (or a reason).
 
         ``(sE - A)^-1 [0; F] = T V diag(1 / (1 + (s - sigma) mu)) V^-1 T^-1 [x; sigma x]``.
+        With ``basis`` (same model, reference and shift) its eigendecomposition is used.
         """
-        mu, V = np.linalg.eig(S)
-        N = mu.size
-        # S is real: V = Vr P with the real matrix Vr = [.., Re v, Im v, ..] (LAPACK's own
-        # storage) and P = [[1, 1], [i, -i]] per conjugate pair, so V^-1 = P^-1 Vr^-1 needs
-        # only a real LU (4x cheaper than a complex one)
-        pair = np.flatnonzero(mu.imag > 0)
-        if pair.size and (pair[-1] + 1 >= N or np.any(mu[pair + 1] != mu[pair].conj())):
-            return None, "eigenvalues not in conjugate pairs"
-        Vr = V.real.copy()
-        Vr[:, pair + 1] = V[:, pair].imag
-        lu_V = sla.lu_factor(Vr, check_finite=False)
-        anorm = float(np.max(np.sum(np.abs(Vr), axis=0)))
-        rcond, _info = sla.lapack.dgecon(lu_V[0], anorm)
-        self.cond_modal = float("inf") if rcond == 0 else 1.0 / float(rcond)
+        if basis is None:
+            mu, V = np.linalg.eig(S)
+            N = mu.size
+            # S is real: V = Vr P with the real matrix Vr = [.., Re v, Im v, ..] (LAPACK's own
+            # storage) and P = [[1, 1], [i, -i]] per conjugate pair, so V^-1 = P^-1 Vr^-1
+            # needs only a real LU (4x cheaper than a complex one)
+            pair = np.flatnonzero(mu.imag > 0)
+            if pair.size and (pair[-1] + 1 >= N or np.any(mu[pair + 1] != mu[pair].conj())):
+                return None, "eigenvalues not in conjugate pairs"
+            Vr = V.real.copy()
+            Vr[:, pair + 1] = V[:, pair].imag
+            lu_V = sla.lu_factor(Vr, check_finite=False)
+            anorm = float(np.max(np.sum(np.abs(Vr), axis=0)))
+            rcond, _info = sla.lapack.dgecon(lu_V[0], anorm)
+            del Vr
+            self.cond_modal = float("inf") if rcond == 0 else 1.0 / float(rcond)
+        else:
+            mu, V, lu_V, pair = basis.mu, basis.V, basis.lu_v, basis.pair
+            N = mu.size
+            self.cond_modal = basis.cond_modal
+        if self._keep_basis and basis is None:
+            self.basis = ModalBasis(
+                n=self.n,
+                reference=(self.b_inf, self.d, self.k0),
+                sigma=self.sigma,
+                lu_sigma=self._lu_sigma,
+                T=T,
+                mu=mu,
+                V=V,
+                lu_v=lu_V,
+                pair=pair,
+                cond_modal=self.cond_modal,
+            )
 
         def v_inv(X: np.ndarray) -> np.ndarray:
             Yr = sla.lu_solve(lu_V, X, check_finite=False).astype(complex)
@@ -920,6 +1169,220 @@ class FrequencyPrecompute:
         )
         Zd, yJ = X[:, :r], X[:, r:]
         return Zd, self.G_EB - d3 * (self.G_EU @ Zd) + bd.LE @ yJ
+
+    def _solve_at(self, dl: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_solve` for a batch: ``dl`` (Q, k) at the frequencies ``idx`` (k,).
+
+        Returns ``Z`` (Q, k, r, m) and ``H_E`` (Q, k, n_e, m).
+        """
+        d4 = dl[:, :, None, None]
+        G_EB, G_EU, G_UU, G_UB = (g[idx] for g in (self.G_EB, self.G_EU, self.G_UU, self.G_UB))
+        bd = self._border
+        nq = dl.shape[0]
+        if bd is None:
+            Zd = np.linalg.solve(self._eye_r + d4 * G_UU, np.broadcast_to(G_UB, (nq, *G_UB.shape)))
+            return Zd, G_EB - d4 * (G_EU @ Zd)
+        r = self.r
+        LU, A, RU, RB, LE = bd.LU[idx], bd.A[idx], bd.RU[idx], bd.RB[idx], bd.LE[idx]
+        shape = (nq, idx.size)
+        top = np.concatenate(
+            [self._eye_r + d4 * G_UU, np.broadcast_to(-LU, (*shape, *LU.shape[1:]))], axis=3
+        )
+        bot = np.concatenate([d4 * RU, np.broadcast_to(A, (*shape, *A.shape[1:]))], axis=3)
+        rhs = np.concatenate([G_UB, RB], axis=1)
+        X = np.linalg.solve(
+            np.concatenate([top, bot], axis=2), np.broadcast_to(rhs, (*shape, *rhs.shape[1:]))
+        )
+        Zd, yJ = X[:, :, :r], X[:, :, r:]
+        return Zd, G_EB - d4 * (G_EU @ Zd) + LE @ yJ
+
+    # ------------------------------------------------------------ batches of candidates
+    def diagonal_form(self) -> DiagonalForm:
+        """The per-frequency eigendecomposition of ``G_UU`` (built on first use, then kept).
+
+        Every device carries the same admittance, so ``I + delta(s) G_UU(s)`` diagonalises
+        in the eigenvectors of ``G_UU(s)``, independent of the candidate:
+        ``G_UU = Q diag(lam) Q^-1`` and
+
+            Z = U^T X = (Q) diag(1 / (1 + delta lam)) (Q^-1 G_UB),
+            H_E = G_EB - delta (G_EU Q) diag(1 / (1 + delta lam)) (Q^-1 G_UB),
+
+        no linear solve per candidate. The blocks include the bordered poles
+        (:meth:`full_blocks`). Frequencies where this is not accurate are kept on the
+        per-frequency ``r x r`` (bordered ``r + J``) solve: where the 2-norm condition
+        number of ``Q`` (unit columns) exceeds :attr:`DiagonalForm.cond_max` (eigenvalues of
+        ``G_UU`` coalescing: a defective or nearly defective ``G_UU``; the error of the
+        diagonal form grows like ``eps cond(Q)``) and, with bordered poles, where the grid is
+        within ``border_tol`` (relative) of one of them (the full blocks are large there and
+        the difference cancels, which the bordered solve avoids).
+        """
+        if self._diag is None:
+            self._diag = DiagonalForm.build(self)
+        return self._diag
+
+    def transfer_batch(self, Y: np.ndarray) -> np.ndarray:
+        """Transfer matrices of a batch of candidates: the diagonal form, no solve per candidate.
+
+        Parameters
+        ----------
+        Y:
+            (Q, n_f) complex admittances (Ns/m) of Q candidates on the grid ``s``.
+
+        Returns
+        -------
+        numpy.ndarray
+            H, (Q, n_f, n_outputs, m) complex (a view), equal to :meth:`transfer` of each
+            row to rounding (see :meth:`diagonal_form` for the frequencies solved directly).
+        """
+        return np.moveaxis(self._transfer_fq(Y), 3, 0)
+
+    def _transfer_fq(self, Y: np.ndarray) -> np.ndarray:
+        """:meth:`transfer_batch` frequency-major: H (n_f, n_outputs, m, Q).
+
+        Per frequency, every output row is ``alpha + K w``: ``K`` (rows x r) fixed, ``w``
+        (r x Q) the candidates' ``1 / (1 + delta lam_i)`` (times ``-delta`` for DOF
+        signals), so the whole batch is one stacked product over the frequencies.
+        """
+        Yb = np.asarray(Y, dtype=complex)
+        if Yb.ndim == 1:
+            Yb = Yb[None]
+        nq = Yb.shape[0]
+        YT = np.ascontiguousarray(np.broadcast_to(Yb, (nq, self.n_f)).T)  # (n_f, Q)
+        dg = self.diagonal_form()
+        dl = self.s[:, None] * (YT - self.Y_ref_poly[:, None])  # (n_f, Q)
+        r, m, ne = self.r, self.m, self.n_e
+        need_z = any(p.kind not in _DOF_KINDS for p in self._plan)
+        ok = dg.ok
+        if ok.size < self.n_f:
+            Zd = np.empty((self.n_f, r, m, nq), dtype=complex) if need_z else None
+            HE = np.empty((self.n_f, ne, m, nq), dtype=complex)
+        if ok.size:
+            dlo = dl if ok.size == self.n_f else dl[ok]
+            # w = 1 / (1 + delta lam), (k, r, Q), in place in a kept work array (a fresh
+            # multi-MB temporary per call costs more in page faults than the arithmetic)
+            w = self._work("w", (ok.size, r, nq))
+            np.multiply(dlo[:, None, :], dg.lam[:, :, None], out=w)
+            w += 1.0
+            np.reciprocal(w, out=w)
+            full = ok.size == self.n_f  # no frequency on the solve: no scatter
+            if ne:
+                X = dg.kernel_e @ w  # (k, n_e m, Q)
+                X *= dlo[:, None, :]
+                X = np.subtract(dg.G_EB.reshape(ok.size, ne * m, 1), X, out=X)
+                X = X.reshape(ok.size, ne, m, nq)
+                if full:
+                    HE = X
+                else:
+                    HE[ok] = X
+            if need_z:
+                X = (dg.kernel_z @ w).reshape(ok.size, r, m, nq)
+                if full:
+                    Zd = X
+                else:
+                    Zd[ok] = X
+        if dg.solve.size:
+            zs, hs = self._solve_at(dl[dg.solve].T, dg.solve)  # (Q, k, ., m)
+            HE[dg.solve] = np.moveaxis(hs, 0, 3)
+            if need_z:
+                Zd[dg.solve] = np.moveaxis(zs, 0, 3)
+        rows = [p.row for p in self._plan]
+        if not need_z and rows == list(range(ne)):
+            return HE  # DOF signals only, in output order
+        H = np.empty((self.n_f, len(self._plan), m, nq), dtype=complex)
+        for j, p in enumerate(self._plan):
+            if p.kind in _DOF_KINDS:
+                H[:, j] = HE[:, p.row]
+            elif p.kind == "device_deflection":
+                H[:, j] = Zd[:, p.row]
+            else:
+                H[:, j] = (self.s[:, None] * YT)[:, None, :] * Zd[:, p.row]
+        return H
+
+    def _work(self, key: str, shape: tuple[int, ...]) -> np.ndarray:
+        """A complex work array of ``shape`` kept between calls (temporaries only)."""
+        buf = self._workspace.get(key)
+        if buf is None or buf.shape != shape:
+            buf = self._workspace[key] = np.empty(shape, dtype=complex)
+        return buf
+
+    def mean_square_batch(
+        self,
+        Y: np.ndarray,
+        spectra: np.ndarray,
+        weights: np.ndarray,
+        output_weights: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """:meth:`mean_square` of a batch: ``Y`` (Q, n_f); returns (Q,) in output unit^2.
+
+        With numba installed (and ``LMOPT_NUMBA`` not ``0``) and DOF-signal outputs only,
+        one compiled loop over frequencies and candidates forms ``1 / (1 + delta lam)``, the
+        outputs and the weighted ``|H|^2`` without temporaries (about 4x faster than the
+        numpy path on the 17-DOF vehicle, batches of 64; equal to rounding); otherwise, and
+        at the frequencies kept on the solve, the numpy path.
+        """
+        kernel = _numba_kernel()
+        dofs_only = all(p.kind in _DOF_KINDS for p in self._plan) and [
+            p.row for p in self._plan
+        ] == list(range(self.n_e))
+        if kernel is not None and dofs_only and self.n_e:
+            return self._mean_square_compiled(kernel, Y, spectra, weights, output_weights)
+        return self._mean_square_numpy(Y, spectra, weights, output_weights)
+
+    def _coefficients(
+        self, spectra: np.ndarray, weights: np.ndarray, output_weights: np.ndarray | None
+    ) -> np.ndarray:
+        """``weights_f ow_fo S_fi`` per frequency and output row (o, i): (n_f, n_e m)."""
+        S = np.broadcast_to(np.asarray(spectra, dtype=float), (self.n_f, self.m))
+        ow = (
+            np.ones((self.n_f, self.n_e))
+            if output_weights is None
+            else np.broadcast_to(np.asarray(output_weights, dtype=float), (self.n_f, self.n_e))
+        )
+        w = np.asarray(weights, dtype=float)
+        return np.ascontiguousarray(
+            (w[:, None, None] * ow[:, :, None] * S[:, None, :]).reshape(self.n_f, -1)
+        )
+
+    def _mean_square_compiled(self, kernel, Y, spectra, weights, output_weights) -> np.ndarray:
+        Yb = np.atleast_2d(np.asarray(Y, dtype=complex))
+        nq = Yb.shape[0]
+        YT = np.ascontiguousarray(np.broadcast_to(Yb, (nq, self.n_f)).T)
+        dl = self.s[:, None] * (YT - self.Y_ref_poly[:, None])  # (n_f, Q)
+        dg = self.diagonal_form()
+        coef = self._coefficients(spectra, weights, output_weights)
+        ok = dg.ok
+        k, R = ok.size, self.n_e * self.m
+        out = np.zeros(nq)
+        if k:
+            out += kernel(
+                np.ascontiguousarray(dl[ok]),
+                dg.lam,
+                dg.kernel_e,
+                np.ascontiguousarray(dg.G_EB.reshape(k, R)),
+                np.ascontiguousarray(coef[ok]),
+            )
+        if dg.solve.size:
+            _zs, hs = self._solve_at(dl[dg.solve].T, dg.solve)  # (Q, k, n_e, m)
+            P = (hs.real**2 + hs.imag**2).reshape(nq, dg.solve.size, R)
+            out += np.einsum("qfj,fj->q", P, coef[dg.solve])
+        return out
+
+    def _mean_square_numpy(
+        self,
+        Y: np.ndarray,
+        spectra: np.ndarray,
+        weights: np.ndarray,
+        output_weights: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """:meth:`mean_square_batch` with numpy only (the fallback without numba)."""
+        H = self._transfer_fq(Y)  # (n_f, n_out, m, Q)
+        P = H.real**2 + H.imag**2
+        S = np.broadcast_to(np.asarray(spectra, dtype=float), (self.n_f, self.m))
+        per_out = np.einsum("foiq,fi->foq", P, S)
+        if output_weights is not None:
+            ow = np.broadcast_to(np.asarray(output_weights, dtype=float), per_out.shape[:2])
+            per_out = per_out * ow[:, :, None]
+        return np.asarray(weights, dtype=float) @ np.sum(per_out, axis=1)
 
     def device_deflections(self, Y: np.ndarray) -> np.ndarray:
         """``U^T X`` per input: (n_f, r, m) (m per input unit), by one batched small solve."""

@@ -56,6 +56,11 @@ def response_of(setup: Setup, cost: WeightedCost, network: Network, values: np.n
     term = cost.terms[0]
     f = getattr(term, "f_hz", None)
     f = RESPONSE_F_HZ if f is None or isinstance(term, TimeCost) else f
+    if getattr(term, "engine", None) is not None and f is term.f_hz:
+        # the term's own grid: its frequency engine (equal to the direct solve to 1e-9,
+        # tests/optimisation/test_fast_costs.py), not n x n solves per frequency (minutes
+        # at n = 2000)
+        return f, term.response(design_model(setup), network, values)[:, 0, 0]
     if isinstance(term, TrackRmsCost):
         H = term.response_on(design_model(setup), network, values, f)
         return f, H[:, 0, 0]
@@ -175,6 +180,15 @@ def search(
         # not stable: no constraint value; every constraint counts as broken
         return np.asarray(g, dtype=float) if len(g) == n_cons else np.ones(n_cons)
 
+    def objective_batch(Z: np.ndarray) -> np.ndarray:
+        # a generation of a population method at once (DesignEvaluator.evaluate_batch)
+        V = np.array([values_of(z) for z in np.atleast_2d(Z)])
+        evs = evaluator.evaluate_batch(V)
+        hist_v.extend(V)
+        hist_c.extend(e.cost for e in evs)
+        hist_f.extend(e.feasible for e in evs)
+        return np.array([e.cost for e in evs], dtype=float)
+
     stages: list[res.StageResult] = []
     if plan.free.size == 0:
         objective(np.zeros(0))
@@ -182,7 +196,15 @@ def search(
     else:
         lo = np.log10(plan.lower[plan.free])
         hi = np.log10(plan.upper[plan.free])
-        problem = SearchProblem(objective, lo, hi, n_cons, raw_objective, constraints)
+        problem = SearchProblem(
+            objective,
+            lo,
+            hi,
+            n_constraints=n_cons,
+            raw_objective=raw_objective,
+            constraints=constraints,
+            objective_batch=objective_batch,
+        )
         # the search's own starts, evaluated first: the default / fixed values and, for
         # the baseline's own network, the baseline (so the optimum is never worse than a
         # point the search was given); later stages start from the best point seen
