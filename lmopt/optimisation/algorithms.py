@@ -56,10 +56,10 @@ class SearchProblem:
     objective: Callable[[np.ndarray], float]
     lower: np.ndarray
     upper: np.ndarray
+    objective_batch: Callable[[np.ndarray], np.ndarray] | None = None
     n_constraints: int = 0
     raw_objective: Callable[[np.ndarray], float] | None = None
     constraints: Callable[[np.ndarray], np.ndarray] | None = None
-    objective_batch: Callable[[np.ndarray], np.ndarray] | None = None
 
     @property
     def dim(self) -> int:

@@ -75,7 +75,7 @@ def speed_exports(setup: Setup) -> list[OperatingPoint]:
 def speed_model(setup: Setup) -> SpeedModel | None:
     """The speed-parametric fit of every export with a speed (None: fewer than two
     distinct speeds)."""
-    key = ("speed_model",)
+    key = ("speed_model", "exports")
     if key not in setup.cache:
         pts = speed_exports(setup)
         speeds = [p.speed_m_s for p in pts]

@@ -226,7 +226,10 @@ def test_one_eigendecomposition_per_operating_point(monkeypatch):
     for net in setup.networks:
         make_evaluator(setup, net)
     n = setup.points[0].model.n
-    assert calls == [2 * n] * len(setup.points)  # one per point, none in the stability engine
+    # one per point, none in the stability engine; plus the stability engine's own of the
+    # speed-parametric model at stability.critical_speed_min (stability only, no cost terms)
+    extra = [-2 * n] if setup.config.stability.critical_speed_min is not None else []
+    assert calls == [2 * n] * len(setup.points) + extra
     for point in setup.points:
         sp = oj.fast_stability(setup, point)
         assert sp.available and sp.shared_modes
