@@ -32,17 +32,54 @@ from lmopt.cli.options import EXIT_HELP, handle_errors
     "the under-converged searches and the networks that reduce to the same simpler one "
     "[default: for files that hold enumerated networks].",
 )
+@click.option(
+    "--columns",
+    default=None,
+    help="Comma-separated columns to show [default: all]: rank, network, cost, baseline, "
+    "improvement, status, evaluations, report:<term>, curving:<output>, tgamma_curve, "
+    "critical_speed, baseline_critical_speed, constraint:<term>, flags, expression, values "
+    "(an unknown name lists those the files hold).",
+)
+@click.option(
+    "--fronts",
+    is_flag=True,
+    help="Print every network's Pareto front (comfort against wear) on one table instead.",
+)
 @handle_errors
-def compare(files: tuple[Path, ...], fmt: str, top: int, complexity: bool | None) -> None:
-    """Rank the networks of one or more results FILES by cost."""
+def compare(
+    files: tuple[Path, ...],
+    fmt: str,
+    top: int,
+    complexity: bool | None,
+    columns: str | None,
+    fronts: bool,
+) -> None:
+    """Rank the networks of one or more results FILES by cost.
+
+    Shows everything computed: the cost, every report term (e.g. T-gamma on random
+    track), steady curving (T-gamma and angle of attack, the worst export), critical
+    speeds, constraint values, flags (with their advice under the table) and the
+    evaluations. Costs within 0.1 % share a rank and carry a ``tie`` flag.
+    """
     from lmopt.io.results import read_results
     from lmopt.optimisation.complexity import complexity_report
-    from lmopt.optimisation.ranking import format_ranking, rank_records, top_records
+    from lmopt.optimisation.ranking import (
+        format_fronts,
+        format_ranking,
+        rank_records,
+        split_columns,
+        top_records,
+    )
 
     loaded = [read_results(f) for f in files]
     records = rank_records(loaded)
+    if fronts:
+        text = format_fronts(records, fmt)
+        click.echo(text if text.endswith("\n") else text + "\n", nl=False)
+        return
+    chosen = None if columns is None else split_columns(columns)
     shown = top_records(records, top)
-    text = format_ranking(shown, fmt)
+    text = format_ranking(shown, fmt, chosen)
     click.echo(text if text.endswith("\n") else text + "\n", nl=False)
     extra = complexity_report(loaded, fmt, complexity)
     if extra:

@@ -93,6 +93,7 @@ def parse_optimisation(ctx: Context, value: Any, output_names: set[str]) -> Opti
         "report",
         "frequency_method",
         "warm_start",
+        "pareto_points",
     }
     m = ctx.mapping(value, "optimisation", keys, required={"cost"})
     warm = m.get("warm_start", True)
@@ -106,6 +107,12 @@ def parse_optimisation(ctx: Context, value: Any, output_names: set[str]) -> Opti
     ]
     if not costs:
         raise ctx.fail("optimisation.cost", "give at least one cost")
+    if all(c.weight == 0.0 for c in costs):
+        raise ctx.fail(
+            "optimisation.cost",
+            "every cost term has weight 0; give one a positive weight (a weight-0 term is "
+            "only swept by optimisation.pareto_points)",
+        )
     per = {}
     pn = m.get("per_network") or {}
     if not isinstance(pn, Mapping):
@@ -126,6 +133,9 @@ def parse_optimisation(ctx: Context, value: Any, output_names: set[str]) -> Opti
         per_network=per,
         constraints=_constraints(ctx, m.get("constraints"), output_names),
         report=_report(ctx, m.get("report"), output_names),
+        pareto_points=ctx.integer(
+            m.get("pareto_points", 0), "optimisation.pareto_points", minimum=0
+        ),
         frequency_method=ctx.string(
             m.get("frequency_method", "auto"),
             "optimisation.frequency_method",
@@ -167,10 +177,12 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
     common = {"type", "weight", "outputs", "inputs"}
     extra = {
         "h2": set(),
-        "psd_rms": {"f_min_hz", "f_max_hz", "n_frequencies"},
+        "psd_rms": {"f_min_hz", "f_max_hz", "n_frequencies", "grid", "quadrature"},
         "time": {"signal", "metric", "duration_s", "dt_s", "settling_band"},
-        "track_rms": {"f_min_hz", "f_max_hz", "n_frequencies", "weighting", "domain", "dt_s"},
-        "track_wear": {"f_min_hz", "f_max_hz", "n_frequencies", "coefficients", "domain", "dt_s"},
+        "track_rms": {"f_min_hz", "f_max_hz", "n_frequencies", "weighting", "domain", "dt_s"}
+        | {"grid", "quadrature"},
+        "track_wear": {"f_min_hz", "f_max_hz", "n_frequencies", "coefficients", "domain", "dt_s"}
+        | {"grid", "quadrature"},
     }[ctype]
     track = ctype in ("track_rms", "track_wear")
     if track:
@@ -220,7 +232,8 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
             maximum=MAX_FREQUENCIES,
         )
         params["dt_s"] = ctx.number(m.get("dt_s", 0.002), f"{key}.dt_s", positive=True)
-        weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", positive=True)
+        params.update(_grid(ctx, m, key))
+        weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", minimum=0.0)
         return CostConfig(type=ctype, weight=weight, params=params, key=key)
     inputs = m["inputs"]
     if isinstance(inputs, str):
@@ -245,6 +258,7 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
             minimum=16,
             maximum=MAX_FREQUENCIES,
         )
+        params.update(_grid(ctx, m, key))
     else:
         if len(inputs) != 1:
             raise ctx.fail(f"{key}.inputs", "a time cost takes one input: {input_name: amplitude}")
@@ -267,8 +281,28 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
         params["settling_band"] = ctx.number(
             m.get("settling_band", 0.02), f"{key}.settling_band", positive=True
         )
-    weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", positive=True)
+    weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", minimum=0.0)
     return CostConfig(type=ctype, weight=weight, params=params, key=key)
+
+
+GRIDS = ("log", "linear")
+QUADRATURES = ("trapezoid_ln_f", "trapezoid_f")
+
+
+def _grid(ctx: Context, m: Mapping, key: str) -> dict[str, Any]:
+    """``grid``: ``log`` (default) | ``linear`` spacing of ``n_frequencies`` points from
+    ``f_min_hz`` to ``f_max_hz``, or ``{file: grid.csv}`` (one column ``f_hz``, increasing);
+    ``quadrature``: ``trapezoid_ln_f`` (default) | ``trapezoid_f``."""
+    grid = m.get("grid", "log")
+    if isinstance(grid, Mapping):
+        g = ctx.mapping(grid, f"{key}.grid", {"file"}, required={"file"})
+        out: dict[str, Any] = {"grid": "file", "grid_file": ctx.path(g["file"], f"{key}.grid.file")}
+    else:
+        out = {"grid": ctx.string(grid, f"{key}.grid", GRIDS)}
+    out["quadrature"] = ctx.string(
+        m.get("quadrature", "trapezoid_ln_f"), f"{key}.quadrature", QUADRATURES
+    )
+    return out
 
 
 def _spectrum(ctx: Context, value: Any, key: str) -> dict[str, Any]:

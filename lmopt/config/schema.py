@@ -83,18 +83,6 @@ class BaselineConfig:
 
 
 @dataclass(frozen=True)
-class StabilityConfig:
-    """A design is stable when every physical pole p is in the open left half-plane
-    (``Re p < 0``), has ``-Re p >= min_decay_rate`` (1/s) and damping ratio
-    ``>= min_damping_ratio``; ``rigid_body_poles`` poles at the origin (a free rigid-body
-    motion the model legitimately has) are left out of the test."""
-
-    min_decay_rate: float = 0.0
-    min_damping_ratio: float = 0.0
-    rigid_body_poles: int = 0
-
-
-@dataclass(frozen=True)
 class CostConfig:
     """One cost term: ``type`` is h2, psd_rms or time; ``params`` its validated keys."""
 
@@ -138,6 +126,27 @@ class OperatingPointConfig:
     model: ModelConfig
     speed_m_s: float | None
     weight: float
+
+
+@dataclass(frozen=True)
+class StabilityConfig:
+    """A design is stable when every physical pole p is in the open left half-plane
+    (``Re p < 0``), has ``-Re p >= min_decay_rate`` (1/s) and damping ratio
+    ``>= min_damping_ratio``, at every operating point; ``rigid_body_poles`` poles at
+    the origin (a free rigid-body motion the model legitimately has) are left out.
+
+    ``exports``: further exports used only for stability and the critical speed (no
+    cost there; the baseline may be unstable at them). ``critical_speed_min`` (m/s):
+    every candidate must be stable (``max Re p < 0``) at that speed on the
+    speed-parametric model (:mod:`lmopt.model.speed_fit`); with the exports' margins
+    falling monotonically with speed this is "critical speed >= critical_speed_min".
+    """
+
+    min_decay_rate: float = 0.0
+    min_damping_ratio: float = 0.0
+    exports: tuple[OperatingPointConfig, ...] = ()
+    critical_speed_min: float | None = None
+    rigid_body_poles: int = 0
 
 
 @dataclass(frozen=True)
@@ -187,6 +196,8 @@ class OptimisationConfig:
     report: list[CostConfig] = field(default_factory=list)
     frequency_method: str = "auto"
     warm_start: bool = True  # start each search from the optima of the networks it contains
+    # Pareto sweep of every network between the two cost terms: number of weights (0: none)
+    pareto_points: int = 0
 
 
 @dataclass(frozen=True)
@@ -261,6 +272,7 @@ LOCAL_ALGORITHMS = (
     "scipy.minimize.Nelder-Mead",
     "scipy.minimize.Powell",
     "scipy.minimize.L-BFGS-B",
+    "scipy.minimize.trust-constr",
     "none",
 )
 

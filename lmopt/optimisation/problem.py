@@ -46,6 +46,11 @@ class Evaluation:
     message: str = ""
     point_costs: dict[str, float] = field(default_factory=dict)
     constraint_values: dict[str, float] = field(default_factory=dict)
+    # for constrained search methods: the cost without the constraint penalty (NaN when
+    # not stable, where there is no cost) and each constraint as g <= 0 (value / limit - 1;
+    # max Re p in 1/s for a stability requirement)
+    objective: float = float("nan")
+    violations: tuple[float, ...] = ()
 
 
 class DesignEvaluator:
@@ -241,7 +246,8 @@ class DesignEvaluator:
         """The evaluation of a stable design from its cost and constraint values."""
         if not np.isfinite(value) or not all(np.isfinite(v) for v in cvals.values()):
             return Evaluation(PENALTY * 10, False, margin, zeta, poles, "non-finite cost")
-        excess = sum(max(cvals[t.name] / limit - 1.0, 0.0) for t, limit in self.constraints)
+        g = tuple(cvals[t.name] / limit - 1.0 for t, limit in self.constraints)
+        excess = sum(max(x, 0.0) for x in g)
         if excess > 0:
             broken = [t.name for t, lim in self.constraints if cvals[t.name] > lim]
             return Evaluation(
@@ -252,8 +258,37 @@ class DesignEvaluator:
                 poles,
                 "constraint exceeded: " + ", ".join(broken),
                 constraint_values=cvals,
+                objective=value,
+                violations=g,
             )
-        return Evaluation(value, True, margin, zeta, poles, constraint_values=cvals)
+        return Evaluation(
+            value, True, margin, zeta, poles, constraint_values=cvals, objective=value, violations=g
+        )
+
+
+class StabilityRequirement:
+    """Stable (``max Re p < 0``) on one more model, with no cost there: e.g. the
+    speed-parametric model at ``stability.critical_speed_min``.
+
+    ``M, C, K`` (n x n) and the device ``location``; ``fast`` an optional
+    :class:`~lmopt.dynamics.stability.StabilityPrecompute` of the same model.
+    """
+
+    def __init__(self, name: str, M, C, K, location, network: Network, fast=None):
+        self.name = name
+        self.M, self.C, self.K = M, C, K
+        self.location = location
+        self.network = network
+        self.fast = fast
+
+    def max_real(self, values: np.ndarray) -> float:
+        """Largest real part (1/s) of the physical poles at ``values``."""
+        from lmopt.dynamics.statespace import physical_poles
+
+        adm = self.network.rational(values)
+        if self.fast is not None:
+            return float(complex(self.fast.least_damped(adm, method="auto")[0]).real)
+        return float(np.max(physical_poles(self.M, self.C, self.K, self.location, adm).real))
 
 
 class OperatingPointsEvaluator:
@@ -267,9 +302,11 @@ class OperatingPointsEvaluator:
         self,
         points: Sequence[tuple[str, float, DesignEvaluator]],
         aggregate: str = "max",
+        requirements: Sequence[StabilityRequirement] = (),
     ):
         self.points = tuple(points)
         self.aggregate = aggregate
+        self.requirements = tuple(requirements)
 
     @property
     def network(self) -> Network:
@@ -280,7 +317,8 @@ class OperatingPointsEvaluator:
             ev.check(values)
 
     def evaluate(self, values: np.ndarray) -> Evaluation:
-        return self._combine([(name, w, ev.evaluate(values)) for name, w, ev in self.points])
+        outs = [(name, w, ev.evaluate(values)) for name, w, ev in self.points]
+        return self._combine(outs, values)
 
     def evaluate_batch(self, values: np.ndarray) -> list[Evaluation]:
         """:meth:`evaluate` of a batch of element values (Q, p); see
@@ -288,27 +326,82 @@ class OperatingPointsEvaluator:
         V = np.atleast_2d(np.asarray(values, dtype=float))
         per_point = [(name, w, ev.evaluate_batch(V)) for name, w, ev in self.points]
         return [
-            self._combine([(name, w, outs[q]) for name, w, outs in per_point])
+            self._combine([(name, w, outs[q]) for name, w, outs in per_point], V[q])
             for q in range(V.shape[0])
         ]
 
-    def _combine(self, outs: list[tuple[str, float, Evaluation]]) -> Evaluation:
-        """One design's evaluation from its evaluations at every operating point."""
+    def _combine(self, outs: list[tuple[str, float, Evaluation]], values: np.ndarray) -> Evaluation:
+        """One design's evaluation (element values ``values``) from its evaluations at every
+        operating point, with the stability requirements checked."""
         worst = min(outs, key=lambda o: o[2].margin)[2]
         bad = [(name, o) for name, _, o in outs if not o.feasible]
         costs = {name: o.cost for name, _, o in outs}
+        cons = {f"{name}:{k}": v for name, _, o in outs for k, v in o.constraint_values.items()}
+        raw = self._aggregate([(w, o.objective) for _, w, o in outs])
+        stable = all(np.isfinite(o.objective) for _, _, o in outs)
+        g = ()
+        if stable and self.points[0][2].constraints:
+            g = tuple(np.max([o.violations for _, _, o in outs], axis=0))
         if bad:
             total = sum(o.cost for _, o in bad)
             msg = "; ".join(f"{name}: {o.message}" for name, o in bad)
+            reqs = tuple(r.max_real(values) for r in self.requirements) if stable else ()
             return Evaluation(
-                total, False, worst.margin, worst.min_damping_ratio, worst.poles, msg, costs
+                total,
+                False,
+                worst.margin,
+                worst.min_damping_ratio,
+                worst.poles,
+                msg,
+                costs,
+                cons,
+                objective=raw if stable else float("nan"),
+                violations=(*g, *reqs) if stable else (),
             )
-        if self.aggregate == "max":
-            value = max(costs.values())
-        else:
-            wsum = sum(w for _, w, _ in outs)
-            value = sum(w * o.cost for _, w, o in outs) / wsum
-        cons = {f"{name}:{k}": v for name, _, o in outs for k, v in o.constraint_values.items()}
+        value = self._aggregate([(w, o.cost) for _, w, o in outs])
+        reqs = []
+        for req in self.requirements:
+            re = req.max_real(values)
+            cons[req.name] = re
+            reqs.append(re)
+            if not re < 0.0:
+                return Evaluation(
+                    PENALTY * (1.0 + min(re, 1e6)) if np.isfinite(re) else PENALTY * 10,
+                    False,
+                    worst.margin,
+                    worst.min_damping_ratio,
+                    worst.poles,
+                    f"{req.name}: unstable (max Re p = {re:.4g} 1/s)",
+                    costs,
+                    cons,
+                    objective=value,
+                    violations=(
+                        *g,
+                        *reqs,
+                        *(r.max_real(values) for r in self.requirements[len(reqs) :]),
+                    ),
+                )
         return Evaluation(
-            value, True, worst.margin, worst.min_damping_ratio, worst.poles, "", costs, cons
+            value,
+            True,
+            worst.margin,
+            worst.min_damping_ratio,
+            worst.poles,
+            "",
+            costs,
+            cons,
+            objective=value,
+            violations=(*g, *reqs),
         )
+
+    def _aggregate(self, weighted: list[tuple[float, float]]) -> float:
+        """The configured aggregate (max or weighted mean) of per-point costs."""
+        if self.aggregate == "max":
+            return max(c for _, c in weighted)
+        wsum = sum(w for w, _ in weighted)
+        return sum(w * c for w, c in weighted) / wsum
+
+    @property
+    def n_constraints(self) -> int:
+        """Inequality constraints a constrained search method sees (g <= 0 each)."""
+        return len(self.points[0][2].constraints) + len(self.requirements)

@@ -44,19 +44,25 @@ from lmopt.io import results as res
 from lmopt.io.output_folder import check_output_folder
 from lmopt.model.setup import Setup, prepare
 from lmopt.optimisation.costs import TrackRmsCost
+from lmopt.optimisation.flags import (
+    Flag,
+    at_bound_flags,
+    reduces_to_flag,
+    worse_than_baseline_flag,
+)
 from lmopt.optimisation.pareto import pareto_request, pareto_sweep
 from lmopt.optimisation.progress import forward_worker_records, worker_logging
-from lmopt.optimisation.reports import curving_report, point_report
+from lmopt.optimisation.reports import curving_report, network_critical_speed, point_report
 from lmopt.optimisation.search import baseline_cost, network_seed, response_of, search
 from lmopt.optimisation.spectrum import spectrum_of
 from lmopt.optimisation.terms import (
+    build_all_terms,
     build_cost,
     build_term,
     element_plan,
     make_evaluator,
 )
 from lmopt.optimisation.warmstart import WarmStart, dependencies, search_order, warm_starts
-from lmopt.railway.critical_speed import interpolated_critical_speed
 
 # ---------------------------------------------------------------------------
 # Building the problem
@@ -150,7 +156,52 @@ def _record(r: res.NetworkResult) -> dict:
         "units": dict(zip(r.element_names, r.units, strict=True)),
         "n_evaluations": r.n_evaluations,
         "wall_s": r.wall_s,
+        "flags": flag_records(r),
     }
+
+
+def flag_records(r: res.NetworkResult) -> list[dict[str, str]]:
+    """The flags stored with a network's optimum, as ``{"flag": kind, "message": text}``."""
+    kinds = r.extra.get("flags", np.zeros(0, dtype=str))
+    messages = r.extra.get("flag_messages", np.zeros(0, dtype=str))
+    return [{"flag": str(k), "message": str(m)} for k, m in zip(kinds, messages, strict=True)]
+
+
+def validate_setup(setup: Setup) -> None:
+    """Every check ``optimise`` makes before it runs, on one prepared setup.
+
+    ``lmopt check`` runs exactly this (its dry run), so whatever ``optimise``
+    rejects, ``check`` rejects: every cost, constraint and report term built at
+    every operating point, the baseline stable and its cost finite, and for each
+    network its element plan (``fixed`` / ``bounds`` naming elements it has) and
+    every term's applicability (e.g. an h2 cost on an output with a direct
+    feedthrough).
+
+    Raises
+    ------
+    InputError
+        Naming the configuration file and the key.
+    """
+    try:
+        build_all_terms(setup)
+        baseline_cost(setup)
+        points = setup.config.optimisation.pareto_points
+        if points:
+            if points < 2:
+                raise InputError(
+                    f"is {points}; expected 0 (no sweep) or at least 2 weights",
+                    file=str(setup.config.path),
+                    key="optimisation.pareto_points",
+                )
+            pareto_request(setup, "all", points)
+        for net in setup.networks:
+            plan = element_plan(setup.config, net)
+            make_evaluator(setup, net).check(plan.start)
+            if setup.config.optimisation.report:  # a report that cannot be evaluated is bad input
+                report = list(setup.config.optimisation.report)
+                make_evaluator(setup, net, constraints=False, cost_terms=report).check(plan.start)
+    except InputError as exc:  # e.g. feedthrough: name the config it came from
+        raise exc.located(file=str(setup.config.path)) from None
 
 
 def validate(configs: Sequence[Config | Path]) -> list[Setup]:
@@ -158,13 +209,7 @@ def validate(configs: Sequence[Config | Path]) -> list[Setup]:
     setups = []
     for p in configs:
         setup = prepare(p if isinstance(p, Config) else load_config(p))
-        try:
-            baseline_cost(setup)
-            for net in setup.networks:
-                plan = element_plan(setup.config, net)
-                make_evaluator(setup, net).check(plan.start)
-        except InputError as exc:  # e.g. feedthrough: name the config it came from
-            raise exc.located(file=str(setup.config.path)) from None
+        validate_setup(setup)
         setups.append(setup)
     names = [s.config.name for s in setups]
     dup = {n for n in names if names.count(n) > 1}
@@ -259,7 +304,9 @@ def run(
     """
 
     def sweep(name: str) -> int:
-        return pareto[1] if pareto is not None and pareto[0] == name else 0
+        if pareto is not None:
+            return pareto[1] if pareto[0] in (name, "all") else 0
+        return setup.config.optimisation.pareto_points  # every network, from the config
 
     config = setup.config
     path = results_path(config, output_dir)
@@ -319,6 +366,11 @@ def run(
             f"{r.n_evaluations} evaluations, {r.wall_s:.1f} s",
             extra={"finished": f"{config.name}/{r.name}"},
         )
+
+    def warn_flags() -> None:
+        for rec in done:
+            for fl in rec["flags"]:
+                LOG.warning(f"{config.name} {rec['network']}: {fl['flag']}: {fl['message']}")
 
     if jobs <= 1 or len(todo) <= 1:
         for net in todo:
@@ -384,7 +436,45 @@ def run(
             listener.stop()
     order = {n.name: i for i, n in enumerate(setup.networks)}
     done.sort(key=lambda d: order[d["network"]])
+    warn_flags()  # at the end of the run, where the engineer reads
     return RunSummary(str(config.path), str(path), done, sorted(skipped))
+
+
+def baseline_start(setup: Setup, network: Network, plan) -> np.ndarray | None:
+    """The baseline's values as a start for its own network (None for the others, or when
+    the baseline lies outside the bounds or differs in a fixed element)."""
+    if network.name != setup.baseline.name or network.element_names != (
+        setup.baseline.element_names
+    ):
+        return None
+    v = np.asarray(setup.baseline_values, dtype=float)
+    fixed = np.setdiff1d(np.arange(v.size), plan.free)
+    inside = np.all(v[plan.free] >= plan.lower[plan.free]) and np.all(
+        v[plan.free] <= plan.upper[plan.free]
+    )
+    if not inside or not np.allclose(v[fixed], plan.start[fixed], rtol=1e-12, atol=0.0):
+        return None
+    return v
+
+
+def optimum_flags(
+    setup: Setup, network: Network, plan, values: np.ndarray, cost: float, base_cost: float
+) -> list[Flag]:
+    """``at_bound``, ``reduces_to`` and ``worse_than_baseline`` at one optimum
+    (:mod:`lmopt.optimisation.flags`)."""
+    if not np.isfinite(cost):
+        return []
+
+    def cost_of(net: Network, v: np.ndarray) -> float:
+        out = make_evaluator(setup, net).evaluate(v)
+        return out.cost if out.feasible else float("nan")
+
+    flags = at_bound_flags(network, values, plan.lower, plan.upper, plan.free)
+    red = reduces_to_flag(
+        network, values, plan.lower, plan.upper, plan.free, cost, cost_of, setup.networks
+    )
+    worse = worse_than_baseline_flag(cost, base_cost, network.name == setup.baseline.name)
+    return flags + [f for f in (red, worse) if f is not None]
 
 
 def optimise_network(
@@ -414,7 +504,16 @@ def optimise_network(
     seed = network_seed(opt.seed, network.name)
     t0 = time.perf_counter()
     starts = [w.values for w in warm]
-    found = search(setup, evaluator, plan, seed, quick=quick, name=network.name, starts=starts)
+    found = search(
+        setup,
+        evaluator,
+        plan,
+        seed,
+        quick=quick,
+        name=network.name,
+        starts=starts,
+        baseline_start=baseline_start(setup, network, plan),
+    )
     hist_v, costs, feas = found.values, found.costs, found.feasible
     stages, status, message = found.stages, found.status, found.message
     best = found.best
@@ -480,20 +579,34 @@ def optimise_network(
         extra["baseline_point_max_real_per_s"] = rep_base["point_max_real_per_s"]
         extra["baseline_point_cost"] = rep_base["point_cost"]
         extra["point_names"] = np.array([p.name for p in setup.points])
-        sp = rep_opt["point_speed_m_s"]
-        if np.all(np.isfinite(sp)):
-            extra["critical_speed_m_s"] = np.array(
-                [
-                    interpolated_critical_speed(sp, rep_base["point_max_real_per_s"]),
-                    interpolated_critical_speed(sp, rep_opt["point_max_real_per_s"]),
-                ]
-            )
+    cs_base = network_critical_speed(setup, setup.baseline, setup.baseline_values)
+    if cs_base is not None:
+        cs_opt = network_critical_speed(setup, network, best_values)
+        extra["critical_speed_m_s"] = np.array([cs_base.speed_m_s, cs_opt.speed_m_s])
+        extra["critical_speed_error_m_s"] = np.array([cs_base.error_m_s, cs_opt.error_m_s])
+        extra["critical_speed_method"] = np.array(cs_opt.method, dtype=str)
+        extra["critical_speed_note"] = np.array(cs_opt.note, dtype=str)
     pareto_extra = pareto_sweep(setup, network, pareto, quick=quick) if pareto > 1 else {}
     if pareto_extra:
         pu = {t.unit for t in cost.terms}
         extra_units["pareto_values"] = "per element, see units"
         if len(pu) == 1:
             extra_units["pareto_cost"] = extra_units["pareto_baseline_cost"] = pu.pop()
+    if opt.constraints:  # each constraint's value at the optimum, at its worst export
+        at_opt = evaluator.evaluate(best_values).constraint_values
+        cnames, cvals = [], []
+        for k in opt.constraints:
+            label = build_term(setup, setup.points[0], k.cost).name
+            vals = [v for key, v in at_opt.items() if key.partition(":")[2] == label]
+            cnames.append(label)
+            cvals.append(max(vals) if vals else np.nan)
+        extra["constraint_names"] = np.array(cnames, dtype=str)
+        extra["constraint_values"] = np.array(cvals, dtype=float)
+        extra["constraint_limits"] = np.array([k.max for k in opt.constraints], dtype=float)
+    improvement = 100.0 * (base_cost - best_cost) / base_cost if feas[best] else float("nan")
+    flags = optimum_flags(setup, network, plan, best_values, best_cost, base_cost)
+    extra["flags"] = np.array([f.kind for f in flags], dtype=str)
+    extra["flag_messages"] = np.array([f.message for f in flags], dtype=str)
     return res.NetworkResult(
         name=network.name,
         expression=network.expression,
@@ -511,7 +624,7 @@ def optimise_network(
         baseline_element_names=setup.baseline.element_names,
         baseline_network=setup.baseline.name,
         baseline_cost=base_cost,
-        improvement_pct=100.0 * (base_cost - best_cost) / base_cost if feas[best] else float("nan"),
+        improvement_pct=improvement,
         n_evaluations=len(costs),
         wall_s=time.perf_counter() - t0,
         seed=seed,

@@ -134,9 +134,14 @@ def search(
     quick: bool = False,
     name: str = "",
     starts: Sequence[np.ndarray] = (),
+    baseline_start: np.ndarray | None = None,
 ) -> SearchOutcome:
     """The configured global then local stages over ``plan``'s free elements, in log10.
 
+    The start values (``plan.start``, and ``baseline_start`` when given: the baseline's
+    values for the baseline's own network) are evaluated before any stage, and every
+    stage starts from the best point seen so far; the reported optimum
+    (:attr:`SearchOutcome.best`) is the best feasible point of the whole history.
     ``name`` (the network's) labels the progress records (:mod:`lmopt.optimisation.progress`).
     ``starts`` are element vectors (SI units, element order) evaluated first (stage
     ``"start"``), e.g. the optima of contained networks
@@ -157,13 +162,33 @@ def search(
         v[plan.free] = 10.0 ** np.asarray(z)
         return v
 
+    recent: dict[bytes, object] = {}  # evaluations by z, for the constraint callbacks
+    n_cons = evaluator.n_constraints
+
     def objective(z: np.ndarray) -> float:
         v = values_of(z)
         ev = evaluator.evaluate(v)
         hist_v.append(v)
         hist_c.append(ev.cost)
         hist_f.append(ev.feasible)
+        if len(recent) > 16:
+            recent.clear()
+        recent[np.asarray(z, dtype=float).tobytes()] = ev
         return ev.cost
+
+    def evaluated(z: np.ndarray):
+        key = np.asarray(z, dtype=float).tobytes()
+        if key not in recent:
+            objective(z)
+        return recent[key]
+
+    def raw_objective(z: np.ndarray) -> float:
+        return float(evaluated(z).objective)
+
+    def constraints(z: np.ndarray) -> np.ndarray:
+        g = evaluated(z).violations
+        # not stable: no constraint value; every constraint counts as broken
+        return np.asarray(g, dtype=float) if len(g) == n_cons else np.ones(n_cons)
 
     def objective_batch(Z: np.ndarray) -> np.ndarray:
         # a generation of a population method at once (DesignEvaluator.evaluate_batch)
@@ -181,30 +206,49 @@ def search(
     else:
         lo = np.log10(plan.lower[plan.free])
         hi = np.log10(plan.upper[plan.free])
-        problem = SearchProblem(objective, lo, hi, objective_batch)
-        z = np.clip(np.log10(plan.start[plan.free]), lo, hi)
-        best_start = (np.inf, z)
+        problem = SearchProblem(
+            objective,
+            lo,
+            hi,
+            n_constraints=n_cons,
+            raw_objective=raw_objective,
+            constraints=constraints,
+            objective_batch=objective_batch,
+        )
+        warm = list(starts)  # the contained networks' optima (warmstart), first of all
+        best_start = (np.inf, np.clip(np.log10(plan.start[plan.free]), lo, hi))
         t_start = time.perf_counter()
-        for v0 in starts:
+        for v0 in warm:
             z0 = np.clip(np.log10(np.asarray(v0, dtype=float)[plan.free]), lo, hi)
             f0 = objective(z0)
             start_costs.append(f0)
             if hist_f[-1] and f0 < best_start[0]:
                 best_start = (f0, z0)
-        if starts:  # the history's first evaluations: a stage of their own
+        if warm:  # the history's first evaluations: a stage of their own
             k = int(np.argmin(start_costs))
             stages.append(
                 res.StageResult(
                     "start",
                     "warm_start",
                     "converged",
-                    f"{len(starts)} warm starts from contained networks' optima",
-                    hist_v[-len(starts) + k],
+                    f"{len(warm)} warm starts from contained networks' optima",
+                    hist_v[-len(warm) + k],
                     float(start_costs[k]),
-                    len(starts),
+                    len(warm),
                     time.perf_counter() - t_start,
                 )
             )
+        # the search's own starts, evaluated first: the default / fixed values and, for
+        # the baseline's own network, the baseline (so the optimum is never worse than a
+        # point the search was given); later stages start from the best point seen
+        own = [np.clip(np.log10(plan.start[plan.free]), lo, hi)]
+        if baseline_start is not None:
+            own.append(np.clip(np.log10(baseline_start[plan.free]), lo, hi))
+
+        def best_z() -> np.ndarray:
+            return np.log10(hist_v[int(np.argmin(hist_c))][plan.free])
+
+        z = own[0]
         g = opt.global_stage
         loc = opt.local_stage
         if quick:
@@ -222,8 +266,11 @@ def search(
                 stage.max_evaluations,
                 started,
             )
-            out = run_stage(stage, problem, z, seed, report)
-            z = out.best_z
+            # the first stage evaluates the starts before its algorithm runs (they count
+            # in its budget) and starts from the best of them
+            first = not any(st.name in ("global", "local") for st in stages)
+            out = run_stage(stage, problem, z, seed, report, starts=own if first else ())
+            z = np.clip(best_z(), lo, hi)
             stages.append(
                 res.StageResult(
                     label,
@@ -243,6 +290,11 @@ def search(
                 # the best warm start beats the search's own result: refine it too
                 runs.append(("warm", stage))
                 z = best_start[1]
+        if not any(
+            st.name in ("global", "local") for st in stages
+        ):  # no stage: the starts are the search
+            for z0 in own:
+                objective(z0)
     out = SearchOutcome(
         hist_v,
         np.array(hist_c),

@@ -21,7 +21,11 @@ from lmopt.optimisation.costs import (
     TrackWearCost,
     WeightedCost,
 )
-from lmopt.optimisation.problem import DesignEvaluator, OperatingPointsEvaluator
+from lmopt.optimisation.problem import (
+    DesignEvaluator,
+    OperatingPointsEvaluator,
+    StabilityRequirement,
+)
 
 RESPONSE_F_HZ = np.logspace(-1, 2, 300)
 
@@ -171,7 +175,7 @@ def _build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm
         W = {_input(setup, k, cc): v for k, v in p["inputs"].items()}
         return H2Cost(dm, outs, W)
     if cc.type == "psd_rms":
-        f = np.logspace(np.log10(p["f_min_hz"]), np.log10(p["f_max_hz"]), p["n_frequencies"])
+        f = frequency_grid(cc)
         spectra = {}
         for k, spec in p["inputs"].items():
             j = _input(setup, k, cc)
@@ -179,10 +183,12 @@ def _build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm
                 spectra[j] = np.full(f.size, spec["constant"])
             else:
                 spectra[j] = frequency_psd_table(spec["table"], f"{cc.key}.inputs.{k}.table", f)
-        return PsdRmsCost(dm, outs, spectra, f, **_engine(setup))
+        return PsdRmsCost(
+            dm, outs, spectra, f, quadrature=p.get("quadrature", "trapezoid_ln_f"), **_engine(setup)
+        )
     if cc.type in ("track_rms", "track_wear"):
         tc = setup.config.track
-        f = np.logspace(np.log10(p["f_min_hz"]), np.log10(p["f_max_hz"]), p["n_frequencies"])
+        f = frequency_grid(cc)
         geometry = None
         if p["domain"] == "time":
             if tc.geometry is None:
@@ -217,6 +223,7 @@ def _build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm
             f_hz=f,
             geometry=geometry,
             dt_s=p["dt_s"],
+            quadrature=p.get("quadrature", "trapezoid_ln_f"),
             **_engine(setup),
         )
     ((k, amp),) = p["inputs"].items()
@@ -235,6 +242,40 @@ def _build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm
         p["settling_band"],
         samples,
     )
+
+
+def frequency_grid(cc: CostConfig) -> np.ndarray:
+    """The cost term's frequency grid (Hz): ``log`` or ``linear`` spacing of
+    ``n_frequencies`` points over ``[f_min_hz, f_max_hz]``, or the grid file's ``f_hz``
+    column (strictly increasing, positive)."""
+    p = cc.params
+    if p.get("grid") == "file":
+        path = p["grid_file"]
+        key = f"{cc.key}.grid.file"
+        try:
+            f = np.loadtxt(path, delimiter=",", ndmin=2, comments="#")
+        except ValueError:
+            try:  # a header line such as "f_hz"
+                f = np.loadtxt(path, delimiter=",", ndmin=2, comments="#", skiprows=1)
+            except ValueError as exc:
+                raise InputError(
+                    f"cannot read a frequency grid: {exc}; expected one column f_hz (Hz)",
+                    file=str(path),
+                    key=key,
+                ) from None
+        except OSError as exc:
+            raise InputError(f"cannot read: {exc}", file=str(path), key=key) from None
+        f = f[:, 0]
+        if f.size < 2 or not np.all(np.isfinite(f)) or np.any(f <= 0) or np.any(np.diff(f) <= 0):
+            raise InputError(
+                "expected at least two positive, strictly increasing frequencies (Hz)",
+                file=str(path),
+                key=key,
+            )
+        return f
+    if p.get("grid") == "linear":
+        return np.linspace(p["f_min_hz"], p["f_max_hz"], p["n_frequencies"])
+    return np.logspace(np.log10(p["f_min_hz"]), np.log10(p["f_max_hz"]), p["n_frequencies"])
 
 
 def build_cost(
@@ -303,7 +344,54 @@ def make_evaluator(
             fast_stability(setup, point),
         )
         points.append((point.name, point.weight, ev))
-    return OperatingPointsEvaluator(points, setup.config.aggregate)
+    reqs = [critical_speed_requirement(setup, network)] if constraints else []
+    return OperatingPointsEvaluator(
+        points, setup.config.aggregate, [r for r in reqs if r is not None]
+    )
+
+
+def critical_speed_requirement(setup: Setup, network: Network) -> StabilityRequirement | None:
+    """Stable at ``stability.critical_speed_min`` on the speed-parametric model (None when
+    not configured).
+
+    Raises
+    ------
+    InputError
+        The exports do not give a speed-parametric model (the hold-out check failed or
+        fewer than three speeds) and none is at that speed.
+    """
+    v_min = setup.config.stability.critical_speed_min
+    if v_min is None:
+        return None
+    key = ("critical_speed_model", v_min)
+    if key not in setup.cache:
+        from lmopt.optimisation.reports import speed_exports, speed_model
+
+        exact = [p for p in speed_exports(setup) if p.speed_m_s == v_min]
+        sm = speed_model(setup)
+        if exact:
+            m = exact[0].model
+            M, C, K = m.M, m.C, m.K
+        elif sm is not None and sm.ok:
+            M, C, K = sm.matrices(v_min)
+        else:
+            why = "fewer than two exports give a speed" if sm is None else sm.describe()
+            raise InputError(
+                f"stability.critical_speed_min = {v_min:g} m/s needs a speed-parametric model "
+                f"from the exports or an export at that speed; the exports are: {why}. Add "
+                "exports (operating_points or stability.exports) at more speeds, or one at "
+                f"{v_min:g} m/s",
+                file=str(setup.config.path),
+                key="stability.critical_speed_min",
+            )
+        fast = None
+        if M.shape[0] >= FAST_STABILITY_MIN_DOFS:
+            from lmopt.dynamics.stability import StabilityPrecompute
+
+            fast = StabilityPrecompute(M, C, K, setup.location)
+        setup.cache[key] = (M, C, K, fast)
+    M, C, K, fast = setup.cache[key]
+    return StabilityRequirement(f"stable at {v_min:g} m/s", M, C, K, setup.location, network, fast)
 
 
 @dataclass(frozen=True)
