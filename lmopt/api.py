@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -82,6 +83,7 @@ def optimise(
     resume: bool = False,
     overwrite: bool = False,
     pareto: tuple[str | None, int] | None = None,
+    executor: Executor | None = None,
 ) -> OptimisationResult:
     """Optimise every network of a configuration and write its results file.
 
@@ -93,6 +95,11 @@ def optimise(
         Folder of the results file ``<name>.h5``; created if missing.
     jobs:
         Worker processes (networks run in parallel; results do not depend on it).
+    executor:
+        Run the searches on this :class:`concurrent.futures.Executor` instead of
+        ``jobs`` local processes, e.g. a Dask client's ``client.get_executor()``
+        (the prepared model is then scattered to every worker once). Results do not
+        depend on it; only this process writes the results file.
     quick:
         Small budgets, for smoke runs.
     resume, overwrite:
@@ -119,6 +126,7 @@ def optimise(
         resume=resume,
         overwrite=overwrite,
         pareto=pareto,
+        executor=executor,
     )
     return _result(summary)
 

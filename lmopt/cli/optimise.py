@@ -30,6 +30,21 @@ from lmopt.formatting import json_safe
     default=None,
     help="Networks optimised in parallel processes [default: the CPU count].",
 )
+@click.option(
+    "--dask-local",
+    type=click.IntRange(min=1),
+    default=None,
+    metavar="N",
+    help="Run the searches on a Dask LocalCluster of N worker processes started for this run "
+    "(needs the extra: pip install 'lmopt[dask]').",
+)
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="ADDRESS",
+    help="Run the searches on the running Dask cluster at ADDRESS, e.g. tcp://host:8786 "
+    "(needs the extra: pip install 'lmopt[dask]').",
+)
 @click.option("--quick", is_flag=True, help="Small budgets, for smoke runs.")
 @click.option("--resume", is_flag=True, help="Skip networks already complete in the results file.")
 @click.option("--overwrite", is_flag=True, help="Replace an existing results file.")
@@ -57,17 +72,28 @@ def optimise(
     as_json: bool,
     pareto: int | None,
     pareto_network: str | None,
+    dask_local: int | None,
+    scheduler: str | None,
 ) -> None:
     """Optimise every network of each CONFIG and write one HDF5 results file per config.
 
     Exit status: 0 when every network finished (converged or budget spent), 1 when
     some network failed or found no stable design (the others are written), 2 for
-    bad input.
+    bad input, 130 interrupted. Searches run in local processes (--jobs), on a Dask
+    LocalCluster (--dask-local N) or on a running Dask cluster (--scheduler); the
+    results are the same. Only this process writes the results file, which it locks
+    for the whole run.
     """
     import os
 
     from lmopt.optimisation.run import optimise_configs
 
+    if jobs is not None and (dask_local is not None or scheduler is not None):
+        raise InputError(
+            "--jobs sets local worker processes; with Dask give the workers by --dask-local N "
+            "or by the cluster at --scheduler",
+            key="--jobs",
+        )
     if pareto_network is not None and pareto is None:
         raise InputError("--pareto-network needs --pareto N", key="--pareto-network")
     summaries = optimise_configs(
@@ -78,6 +104,8 @@ def optimise(
         resume=resume,
         overwrite=overwrite,
         pareto=None if pareto is None else (pareto_network, pareto),
+        dask_local=dask_local,
+        scheduler=scheduler,
     )
     ok = all(s.ok for s in summaries)
     if as_json:

@@ -84,11 +84,17 @@ Root attributes
     (``maxshape = None``). Optional datasets (baseline values, response, poles)
     are absent when the value is ``None``.
 
-Writing is crash safe: :func:`create_results_file` writes ``<path>.tmp`` and renames
-it onto ``<path>``; :func:`write_network` copies the file to ``<path>.tmp``, writes
-the group into the copy, syncs it to disk and renames it onto the original. An
-interruption at any point leaves either the old or the new file. Only one process
-may write a results file at a time.
+Writing is crash safe and scales (:mod:`lmopt.io.results_store`): each finished
+network is first written as its own small *part file* in the sidecar folder
+``<path>.parts/`` (``<sha>.h5``: root attributes ``format = "lmopt-results-part"``,
+``format_version``, ``config_sha256``, ``sequence`` (the order written) and one
+``/networks/<name>`` group as above), through a temporary file renamed into place.
+At the end of a run the parts are merged into the main file, which is replaced
+whole (``os.replace``), and deleted. :func:`read_results` reads the main file and
+then the part files (a part replaces a network of the same name), so a run's
+results are complete at every instant, before and after the merge. An
+interruption at any point leaves readable files. Only one process writes a
+results file at a time: a run holds an exclusive lock on ``<path>.lock``.
 
 Files are opened with HDF5's default file locking (which honours the environment
 variable ``HDF5_USE_FILE_LOCKING``); when locking fails, e.g. on a network file
@@ -97,11 +103,7 @@ system without lock support, the open is retried without locking.
 
 from __future__ import annotations
 
-import contextlib
-import datetime
-import importlib.metadata
 import os
-import shutil
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -120,8 +122,12 @@ FORMAT_VERSION = 1
 SUPPORTED_FORMAT_VERSIONS = (1,)
 """The ``format_version`` values this module reads."""
 
-_VERSION_KEYS = ("numpy", "scipy", "nlopt", "h5py")
-_STR = h5py.string_dtype("utf-8")
+PART_FORMAT = "lmopt-results-part"
+"""Value of the root attribute ``format`` of a part file."""
+
+PARTS_SUFFIX = ".parts"
+"""The sidecar folder of part files is ``<path>.parts``."""
+
 _EXPECTED = "expected an lmopt results file written by `lmopt optimise`"
 
 
@@ -410,294 +416,7 @@ def _complete_names(f: h5py.File) -> tuple[list[str], list[str]]:
     return complete, incomplete
 
 
-# ----------------------------------------------------------------------------- writing
-
-
-def _fsync(path: str) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def _fsync_dir(folder: str) -> None:
-    """Make a rename durable (POSIX); ignored where folders cannot be opened."""
-    try:
-        fd = os.open(folder or ".", os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def _remove(path: str) -> None:
-    with contextlib.suppress(OSError):
-        os.unlink(path)
-
-
-def _library_versions(versions: dict[str, str]) -> dict[str, str]:
-    """Versions by library name; missing ones are looked up without importing."""
-    out: dict[str, str] = {}
-    for key, value in versions.items():
-        name = key.removesuffix("_version")
-        if name != "lmopt":
-            out[name] = str(value)
-    for name in _VERSION_KEYS:
-        if name not in out:
-            try:
-                out[name] = importlib.metadata.version(name)
-            except importlib.metadata.PackageNotFoundError:
-                out[name] = "not installed"
-    return out
-
-
-def create_results_file(
-    path: str | os.PathLike[str],
-    *,
-    config_text: str,
-    config_sha256: str,
-    seed: int,
-    command_line: str,
-    versions: dict[str, str],
-    overwrite: bool = False,
-) -> None:
-    """Create an empty results file, or check an existing one for resuming.
-
-    Parameters
-    ----------
-    path:
-        The results file.
-    config_text:
-        The YAML configuration text, stored as the dataset ``/config``.
-    config_sha256:
-        SHA-256 (hex) of the configuration, stored as a root attribute and compared
-        when the file exists.
-    seed:
-        The run's random seed.
-    command_line:
-        The command line of the run.
-    versions:
-        Library versions by name, e.g. ``{"numpy": "2.0.1", "nlopt": "2.7.1"}``
-        (keys may also be spelt ``"numpy_version"``); ``lmopt`` is taken from the
-        package. Missing entries among numpy, scipy, nlopt and h5py are read from
-        the installed package metadata.
-    overwrite:
-        Replace an existing file. When ``False`` an existing file is left unchanged
-        (the resume case) after checking it is a results file of the same
-        configuration.
-
-    Raises
-    ------
-    InputError
-        The folder does not exist, or (``overwrite=False``) the existing file is
-        not a readable lmopt results file or has a different ``config_sha256``.
-    """
-    path = os.fspath(path)
-    if os.path.exists(path) and not overwrite:
-        with _open_results(path) as f:
-            _check_config(f, path, config_sha256)
-        return
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise InputError(f"cannot create the results file: no folder {folder}", file=path)
-    if os.path.isdir(path):
-        raise InputError("cannot create the results file: a folder of that name exists", file=path)
-    tmp = path + ".tmp"
-    try:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["format"] = FORMAT
-            f.attrs["format_version"] = np.int64(FORMAT_VERSION)
-            f.attrs["lmopt_version"] = _lmopt_version
-            f.attrs["created_utc"] = datetime.datetime.now(datetime.UTC).isoformat(
-                timespec="seconds"
-            )
-            f.attrs["command_line"] = str(command_line)
-            f.attrs["config_sha256"] = str(config_sha256)
-            f.attrs["seed"] = np.int64(seed)
-            for name, version in _library_versions(versions).items():
-                f.attrs[f"{name}_version"] = version
-            f.create_dataset("config", data=str(config_text), dtype=_STR)
-            f.create_group("networks", track_order=True)
-        _fsync(tmp)
-        os.replace(tmp, path)
-        _fsync_dir(folder)
-    except BaseException:
-        _remove(tmp)
-        raise
-
-
-def open_for_resume(path: str | os.PathLike[str], config_sha256: str) -> set[str]:
-    """Names of the networks already completely written to an existing results file.
-
-    Parameters
-    ----------
-    path:
-        The results file.
-    config_sha256:
-        SHA-256 (hex) of the current configuration; it must match the file's.
-
-    Returns
-    -------
-    set of str
-        Names of the complete networks (to be skipped when resuming).
-
-    Raises
-    ------
-    InputError
-        The file is missing, not a readable lmopt results file, or was written
-        for a different configuration.
-    """
-    path = os.fspath(path)
-    with _open_results(path) as f:
-        _check_config(f, path, config_sha256)
-        complete, _ = _complete_names(f)
-    return set(complete)
-
-
-def _check_link_name(name: str, what: str) -> None:
-    if not name or "/" in name or name in (".", ".."):
-        raise ValueError(f"{what} {name!r} cannot be an HDF5 group name (empty, '/', '.')")
-
-
-def _validate(result: NetworkResult) -> None:
-    """Catch inconsistent results before touching the file (driver bugs)."""
-    _check_link_name(result.name, "network name")
-    n = len(result.element_names)
-    for label in ("units", "lower", "upper", "best_values"):
-        if len(getattr(result, label)) != n:
-            raise ValueError(
-                f"network {result.name}: {label} has {len(getattr(result, label))} entries, "
-                f"element_names has {n}"
-            )
-    if result.baseline_values is not None and len(result.baseline_values) != len(
-        result.baseline_element_names
-    ):
-        raise ValueError(
-            f"network {result.name}: baseline_values and baseline_element_names differ in length"
-        )
-    n_eval = len(result.history_cost)
-    if len(result.history_feasible) != n_eval or len(result.history_values) != n_eval:
-        raise ValueError(
-            f"network {result.name}: history_values, history_cost and history_feasible "
-            "differ in length"
-        )
-    for stage in result.stages:
-        _check_link_name(stage.name, "stage name")
-    for key in result.extra:
-        _check_link_name(key, "extra dataset name")
-
-
-def _write_strings(group: h5py.Group, name: str, values: list[str]) -> None:
-    group.create_dataset(name, data=np.array([str(v) for v in values], dtype=object), dtype=_STR)
-
-
-def _write_array(group: h5py.Group, name: str, value: Any) -> None:
-    array = np.asarray(value)
-    if array.dtype.kind in "USO":
-        group.create_dataset(name, data=array.astype(str).astype(object), dtype=_STR)
-    else:
-        group.create_dataset(name, data=array)
-
-
-def _write_history(group: h5py.Group, result: NetworkResult) -> None:
-    history = group.create_group("history")
-    n_el = len(result.element_names)
-    cost = np.asarray(result.history_cost, dtype=np.float64).reshape(-1)
-    values = np.asarray(result.history_values, dtype=np.float64).reshape(len(cost), n_el)
-    feasible = np.asarray(result.history_feasible, dtype=bool).reshape(-1)
-    rows = max(1, min(len(cost), max(1, 65536 // max(1, n_el))))
-    for name, data, chunks in (
-        ("values", values, (rows, max(1, n_el))),
-        ("cost", cost, (rows,)),
-        ("feasible", feasible, (rows,)),
-    ):
-        history.create_dataset(
-            name,
-            data=data,
-            maxshape=(None,) * data.ndim,
-            chunks=chunks,
-            compression="gzip",
-            shuffle=True,
-        )
-
-
-def _write_stages(group: h5py.Group, result: NetworkResult) -> None:
-    stages = group.create_group("stages", track_order=True)
-    for index, stage in enumerate(result.stages):
-        g = stages.create_group(f"{index}_{stage.name}")
-        g.create_dataset("best_values", data=np.asarray(stage.best_values, dtype=np.float64))
-        g.attrs["algorithm"] = str(stage.algorithm)
-        g.attrs["status"] = str(stage.status)
-        g.attrs["message"] = str(stage.message)
-        g.attrs["best_cost"] = float(stage.best_cost)
-        g.attrs["n_evaluations"] = np.int64(stage.n_evaluations)
-        g.attrs["wall_s"] = float(stage.wall_s)
-
-
-def _write_network_group(group: h5py.Group, result: NetworkResult) -> None:
-    """Write all of a network except the ``complete`` attribute."""
-    _write_strings(group, "element_names", result.element_names)
-    _write_strings(group, "units", result.units)
-    for name in ("lower", "upper", "best_values"):
-        group.create_dataset(name, data=np.asarray(getattr(result, name), dtype=np.float64))
-    if result.baseline_values is not None:
-        group.create_dataset(
-            "baseline_values", data=np.asarray(result.baseline_values, dtype=np.float64)
-        )
-    _write_strings(group, "baseline_element_names", result.baseline_element_names)
-    _write_stages(group, result)
-    _write_history(group, result)
-    response = group.create_group("response")
-    if result.frequency_hz is not None:
-        response.create_dataset(
-            "frequency_hz", data=np.asarray(result.frequency_hz, dtype=np.float64)
-        )
-    for name, value in (
-        ("baseline", result.response_baseline),
-        ("optimum", result.response_optimum),
-    ):
-        if value is not None:
-            response.create_dataset(name, data=np.asarray(value, dtype=np.complex128))
-    if result.poles is not None:
-        group.create_dataset("poles", data=np.asarray(result.poles, dtype=np.complex128))
-    if result.baseline_poles is not None:
-        group.create_dataset(
-            "baseline_poles", data=np.asarray(result.baseline_poles, dtype=np.complex128)
-        )
-    if result.admittance_num is not None:
-        adm = group.create_group("admittance")
-        adm.attrs["description"] = (
-            "Y(s) = num(s) / den(s): force (N) / relative velocity (m/s), s in rad/s, "
-            "coefficients highest power first"
-        )
-        for name in ("num", "den", "baseline_num", "baseline_den"):
-            attr = ("baseline_" if name.startswith("baseline") else "") + "admittance_"
-            value = getattr(result, attr + name.removeprefix("baseline_"))
-            if value is not None:
-                adm.create_dataset(name, data=np.asarray(value, dtype=np.float64))
-    if result.spectrum is not None:
-        sp = result.spectrum
-        g = group.create_group("spectrum")
-        for name in ("unit", "rms_unit", "operating_point", "description"):
-            g.attrs[name] = str(getattr(sp, name))
-        g.create_dataset("frequency_hz", data=np.asarray(sp.frequency_hz, dtype=np.float64))
-        g.create_dataset("psd_baseline", data=np.asarray(sp.psd_baseline, dtype=np.float64))
-        g.create_dataset("psd_optimum", data=np.asarray(sp.psd_optimum, dtype=np.float64))
-    extra = group.create_group("extra", track_order=True)
-    for key, value in result.extra.items():
-        _write_array(extra, key, value)
-    _write_units(group, result)
-    for name in ("expression", "status", "message", "cost_name", "cost_unit", "baseline_network"):
-        group.attrs[name] = str(getattr(result, name))
-    for name in ("best_cost", "baseline_cost", "improvement_pct", "wall_s"):
-        group.attrs[name] = float(getattr(result, name))
-    group.attrs["n_evaluations"] = np.int64(result.n_evaluations)
-    group.attrs["seed"] = np.int64(result.seed)
+# ----------------------------------------------------------------------------- reading
 
 
 _EXTRA_SUFFIX_UNITS = (
@@ -711,13 +430,6 @@ _EXTRA_SUFFIX_UNITS = (
 )
 
 
-def _extra_unit(result: NetworkResult, key: str, dataset: h5py.Dataset) -> str:
-    """The unit of ``extra/<key>``: given by the result, else from the name's suffix."""
-    if key in result.extra_units:
-        return result.extra_units[key]
-    return _derived_extra_unit(key, dataset, result.cost_unit)
-
-
 def _derived_extra_unit(key: str, dataset: h5py.Dataset, cost_unit: str) -> str:
     if h5py.check_string_dtype(dataset.dtype) is not None:
         return ""
@@ -727,111 +439,6 @@ def _derived_extra_unit(key: str, dataset: h5py.Dataset, cost_unit: str) -> str:
         if key.endswith(suffix):
             return unit
     return "see the key's description in the README"
-
-
-def _write_units(group: h5py.Group, result: NetworkResult) -> None:
-    """A ``units`` attribute on every dataset of a network group."""
-    per_element = np.array([str(u) for u in result.units], dtype=object)
-    baseline_units = np.array(
-        [_unit_of_name(result, n) for n in result.baseline_element_names], dtype=object
-    )
-    fixed = {
-        "element_names": "",
-        "units": "",
-        "baseline_element_names": "",
-        "history/cost": result.cost_unit,
-        "history/feasible": "1",
-        "response/frequency_hz": "Hz",
-        "poles": "rad/s",
-        "baseline_poles": "rad/s",
-        "admittance/num": "Ns/m (Y = num/den, s in rad/s)",
-        "admittance/den": "1 (Y = num/den, s in rad/s)",
-        "admittance/baseline_num": "Ns/m (Y = num/den, s in rad/s)",
-        "admittance/baseline_den": "1 (Y = num/den, s in rad/s)",
-        "spectrum/frequency_hz": "Hz",
-    }
-    if result.spectrum is not None:
-        fixed["spectrum/psd_baseline"] = result.spectrum.unit
-        fixed["spectrum/psd_optimum"] = result.spectrum.unit
-    response_unit = result.extra_units.get("response", f"{result.cost_unit} per unit input")
-    fixed["response/baseline"] = response_unit
-    fixed["response/optimum"] = response_unit
-
-    def visit(name: str, obj: Any) -> None:
-        if not isinstance(obj, h5py.Dataset):
-            return
-        _str_dt = h5py.string_dtype("utf-8")
-        if name in fixed:
-            obj.attrs.create("units", fixed[name], dtype=_str_dt)
-        elif name in ("lower", "upper", "best_values", "history/values") or (
-            name.startswith("stages/") and name.endswith("/best_values")
-        ):
-            obj.attrs.create("units", per_element, dtype=_str_dt)
-        elif name == "baseline_values":
-            obj.attrs.create("units", baseline_units, dtype=_str_dt)
-        elif name.startswith("extra/"):
-            obj.attrs.create("units", _extra_unit(result, name[6:], obj), dtype=_str_dt)
-        else:
-            obj.attrs.create("units", "", dtype=_str_dt)
-
-    group.visititems(visit)
-
-
-def _unit_of_name(result: NetworkResult, name: str) -> str:
-    """SI unit of a baseline element from its name's type letter (k, c, b)."""
-    if name in result.element_names:
-        return str(result.units[result.element_names.index(name)])
-    return {"k": "N/m", "c": "Ns/m", "b": "kg"}.get(name[:1], "")
-
-
-def write_network(path: str | os.PathLike[str], result: NetworkResult) -> None:
-    """Add one network to a results file, replacing a network of the same name.
-
-    The file is copied to ``<path>.tmp``, the group is written into the copy with
-    ``complete = True`` last, the copy is synced to disk and renamed onto ``path``.
-    An exception or interruption at any point leaves the original file as it was
-    and removes the copy.
-
-    Parameters
-    ----------
-    path:
-        An existing results file (see :func:`create_results_file`).
-    result:
-        The network's results.
-
-    Raises
-    ------
-    InputError
-        ``path`` is not a readable lmopt results file.
-    ValueError
-        ``result`` is inconsistent (lengths differ, a name cannot be a group name).
-    """
-    path = os.fspath(path)
-    _validate(result)
-    with _open_results(path):
-        pass
-    tmp = path + ".tmp"
-    try:
-        shutil.copyfile(path, tmp)
-        with _open_h5(tmp, "r+") as f:
-            networks = f.get("networks")
-            if networks is None:
-                networks = f.create_group("networks", track_order=True)
-            if result.name in networks:
-                del networks[result.name]
-            group = networks.create_group(result.name)
-            _write_network_group(group, result)
-            group.attrs["complete"] = True
-            f.flush()
-        _fsync(tmp)
-        os.replace(tmp, path)
-        _fsync_dir(os.path.dirname(os.path.abspath(path)))
-    except BaseException:
-        _remove(tmp)
-        raise
-
-
-# ----------------------------------------------------------------------------- reading
 
 
 def _to_str(value: Any) -> str:
@@ -950,6 +557,74 @@ def _read_spectrum(g: h5py.Group) -> Spectrum | None:
     )
 
 
+def parts_folder(path: str | os.PathLike[str]) -> str:
+    """The sidecar folder of a results file's part files: ``<path>.parts``."""
+    return os.fspath(path) + PARTS_SUFFIX
+
+
+def list_parts(path: str | os.PathLike[str]) -> list[tuple[int, str]]:
+    """The complete part files of a results file as ``(sequence, path)``, in the order written.
+
+    A part that is not a readable part file (none is ever renamed into place
+    half written; this is a foreign or damaged file) is skipped.
+    """
+    folder = parts_folder(path)
+    try:
+        entries = [e for e in os.listdir(folder) if e.endswith(".h5") and not e.startswith(".")]
+    except (FileNotFoundError, NotADirectoryError):
+        return []
+    if os.path.islink(folder):
+        return []
+    out = []
+    for entry in entries:
+        part = os.path.join(folder, entry)
+        try:
+            with _open_h5(part, "r") as f:
+                if _to_str(f.attrs.get("format", "")) != PART_FORMAT:
+                    continue
+                out.append((int(f.attrs.get("sequence", 0)), part))
+        except (OSError, KeyError, ValueError):  # vanished (merged) or foreign
+            continue
+    out.sort()
+    return out
+
+
+class _PartVanishedError(Exception):
+    """A part file listed was merged and deleted while being read: read again."""
+
+
+def _read_parts(
+    path: str, config_sha256: str, networks: dict[str, NetworkResult], incomplete: list[str]
+) -> None:
+    folder = parts_folder(path)
+    if os.path.islink(folder) or not os.path.isdir(folder):
+        return
+    found = []
+    for entry in os.listdir(folder):
+        if not entry.endswith(".h5") or entry.startswith("."):
+            continue
+        part = os.path.join(folder, entry)
+        try:
+            f = _open_h5(part, "r")
+        except FileNotFoundError:
+            raise _PartVanishedError from None
+        except OSError:
+            continue  # not HDF5: not lmopt's
+        with f:
+            if _to_str(f.attrs.get("format", "")) != PART_FORMAT:
+                continue
+            if _to_str(f.attrs.get("config_sha256", "")) != config_sha256:
+                continue  # left over from another configuration's file of that name
+            seq = int(f.attrs.get("sequence", 0))
+            for name, group in f.get("networks", {}).items():
+                if bool(group.attrs.get("complete", False)):
+                    found.append((seq, name, _read_network(name, group)))
+    for _seq, name, net in sorted(found, key=lambda t: t[0]):
+        networks[name] = net
+        if name in incomplete:
+            incomplete.remove(name)
+
+
 def read_results(path: str | os.PathLike[str]) -> ResultsFile:
     """Read a results file.
 
@@ -971,7 +646,16 @@ def read_results(path: str | os.PathLike[str]) -> ResultsFile:
         or an unsupported ``format_version``; the message names the file.
     """
     path = os.fspath(path)
-    with _open_results(path) as f:
+    for _attempt in range(10):
+        try:
+            return _read_once(path)
+        except _PartVanishedError:
+            continue  # a merge replaced the main file meanwhile: it now holds that part
+    return _read_once(path)
+
+
+def _read_once(path: str) -> ResultsFile:
+    with _open_results(path) as f:  # opened first: a merge after this point keeps the parts
         try:
             a = f.attrs
             versions = {
@@ -981,6 +665,7 @@ def read_results(path: str | os.PathLike[str]) -> ResultsFile:
             }
             complete, incomplete = _complete_names(f)
             networks = {name: _read_network(name, f["networks"][name]) for name in complete}
+            _read_parts(path, _to_str(a.get("config_sha256", "")), networks, incomplete)
             config = f["config"].asstr()[()] if "config" in f else ""
             return ResultsFile(
                 path=path,
@@ -1001,3 +686,31 @@ def read_results(path: str | os.PathLike[str]) -> ResultsFile:
                 "re-run `lmopt optimise` to write it again",
                 file=path,
             ) from exc
+
+
+# the writing side, kept importable from here (lmopt.io.results.write_network, ...)
+from lmopt.io.results_store import (  # noqa: E402
+    ResultsLock,
+    ResultsWriter,
+    create_results_file,
+    open_for_resume,
+    write_network,
+)
+
+__all__ = [
+    "FORMAT",
+    "FORMAT_VERSION",
+    "PART_FORMAT",
+    "SUPPORTED_FORMAT_VERSIONS",
+    "NetworkResult",
+    "ResultsFile",
+    "ResultsLock",
+    "ResultsWriter",
+    "StageResult",
+    "create_results_file",
+    "list_parts",
+    "open_for_resume",
+    "parts_folder",
+    "read_results",
+    "write_network",
+]

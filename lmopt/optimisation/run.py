@@ -15,15 +15,13 @@ cut-off can depend on machine load).
 
 from __future__ import annotations
 
-import hashlib
+import contextlib
 import logging
-import os
 import shlex
-import signal
 import sys
 import time
 from collections.abc import Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,16 +29,20 @@ from typing import Any
 import numpy as np
 
 from lmopt.config import Config, load_config
-from lmopt.config.load import config_from_mapping
-from lmopt.config.yaml import yaml_text
 from lmopt.devices.networks import Network
 from lmopt.dynamics.statespace import physical_poles
 from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.model.setup import Setup, prepare
 from lmopt.optimisation.costs import TrackRmsCost
+from lmopt.optimisation.executors import (
+    InlineBackend,
+    Task,
+    TaskFailure,
+    make_backend,
+    run_tasks,
+)
 from lmopt.optimisation.pareto import pareto_request, pareto_sweep
-from lmopt.optimisation.progress import forward_worker_records, worker_logging
 from lmopt.optimisation.reports import curving_report, point_report
 from lmopt.optimisation.search import baseline_cost, network_seed, response_of, search
 from lmopt.optimisation.spectrum import spectrum_of
@@ -64,31 +66,45 @@ LOG = logging.getLogger("lmopt")
 # ---------------------------------------------------------------------------
 
 
-_WORKER_SETUPS: dict[str, Setup] = {}
-
-
-def _init_worker(records: Any, level: int) -> None:
-    """Worker start: ignore Ctrl-C (the parent handles it), log through the parent."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    worker_logging(records, level)
-
-
-def _worker(
-    config_text: str, config_path: str, network_name: str, quick: bool, pareto: int = 0
-) -> res.NetworkResult:
-    """One network in a worker process, from the configuration text fixed at the start.
-
-    The worker parses the text the parent validated (so a config file edited during
-    the run changes nothing) and prepares the setup once per configuration.
-    """
-    sha = hashlib.sha256(config_text.encode("utf-8")).hexdigest()
-    if sha not in _WORKER_SETUPS:  # tasks in one worker share the precomputes
-        _WORKER_SETUPS.clear()
-        data, _ = yaml_text(config_text, Path(config_path))
-        _WORKER_SETUPS[sha] = prepare(config_from_mapping(data, config_text, Path(config_path)))
-    setup = _WORKER_SETUPS[sha]
-    net = next(n for n in setup.networks if n.name == network_name)
-    return optimise_network(setup, net, quick=quick, pareto=pareto)
+def failed_result(setup: Setup, network: Network, reason: str) -> res.NetworkResult:
+    """The record of a network whose search raised or whose worker was lost: status ``failed``."""
+    n = len(network.elements)
+    plan = element_plan(setup.config, network)
+    cost = build_cost(setup)
+    try:
+        base = float(baseline_cost(setup))
+    except Exception:
+        base = float("nan")
+    return res.NetworkResult(
+        name=network.name,
+        expression=network.expression,
+        cost_name=cost.name,
+        cost_unit=cost.unit,
+        status="failed",
+        message=reason,
+        element_names=network.element_names,
+        units=[e.unit for e in network.elements],
+        lower=plan.lower,
+        upper=plan.upper,
+        best_values=np.full(n, np.nan),
+        best_cost=float("nan"),
+        baseline_values=setup.baseline_values,
+        baseline_element_names=setup.baseline.element_names,
+        baseline_network=setup.baseline.name,
+        baseline_cost=base,
+        improvement_pct=float("nan"),
+        n_evaluations=0,
+        wall_s=float("nan"),
+        seed=network_seed(setup.config.optimisation.seed, network.name),
+        stages=[],
+        history_values=np.zeros((0, n)),
+        history_cost=np.zeros(0),
+        history_feasible=np.zeros(0, dtype=bool),
+        frequency_hz=None,
+        response_baseline=None,
+        response_optimum=None,
+        poles=None,
+    )
 
 
 # ---------------------------------------------------------------------------
@@ -175,16 +191,39 @@ def optimise_configs(
     resume: bool = False,
     overwrite: bool = False,
     pareto: tuple[str | None, int] | None = None,
+    executor: Executor | None = None,
+    dask_local: int | None = None,
+    scheduler: str | None = None,
 ) -> list[RunSummary]:
     """Check every configuration and results file, then optimise each configuration.
 
     Nothing is written until every configuration, model and existing results
-    file has been checked (bad input: :class:`InputError`, nothing written).
-    ``pareto = (network or None, N)`` sweeps N weights for that network (default:
-    each configuration's first) between its two cost terms.
+    file has been checked (bad input: :class:`InputError`, nothing written but
+    the output folder and the lock files). ``pareto = (network or None, N)``
+    sweeps N weights for that network (default: each configuration's first)
+    between its two cost terms.
+
+    The searches run on ``executor`` (any :class:`concurrent.futures.Executor`,
+    e.g. a Dask client's ``client.get_executor()``), else on a new Dask
+    ``LocalCluster`` of ``dask_local`` processes, else on the Dask scheduler at
+    ``scheduler``, else in ``jobs`` local processes. Results do not depend on it.
+    Each results file is locked for the whole call (a second writer: InputError).
     """
     if resume and overwrite:
         raise InputError("--resume and --overwrite exclude each other", key="--resume")
+    chosen = [
+        k
+        for k, v in (
+            ("executor", executor),
+            ("--dask-local", dask_local),
+            ("--scheduler", scheduler),
+        )
+        if v is not None
+    ]
+    if len(chosen) > 1:
+        raise InputError(f"{' and '.join(chosen)} exclude each other", key=chosen[1])
+    if dask_local is not None and dask_local < 1:
+        raise InputError(f"expected at least 1 worker, got {dask_local}", key="--dask-local")
     output_dir = Path(output_dir)
     if output_dir.exists() and not output_dir.is_dir():
         raise InputError(
@@ -196,20 +235,60 @@ def optimise_configs(
     sweeps = {
         s.config.name: pareto_request(s, pareto[0], pareto[1]) for s in setups if pareto is not None
     }
-    for setup in setups:  # every existing results file is checked before anything runs
-        check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
-    return [
-        run(
-            setup,
-            output_dir,
-            jobs=jobs,
-            quick=quick,
-            resume=resume,
-            overwrite=overwrite,
-            pareto=sweeps.get(setup.config.name),
-        )
-        for setup in setups
-    ]
+    if dask_local is not None or scheduler is not None:
+        _require_dask(scheduler)  # Dask missing: an input error before anything is written
+    try:
+        output_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(
+            f"cannot create the output folder ({exc.strerror}); expected a folder lmopt may "
+            "write to",
+            file=str(output_dir),
+            key="--output-dir",
+        ) from None
+    with contextlib.ExitStack() as stack:
+        command = shlex.join(sys.argv)
+        locks = {
+            s.config.name: stack.enter_context(
+                res.ResultsLock(results_path(s.config, output_dir), command)
+            )
+            for s in setups
+        }
+        for setup in setups:  # every existing results file is checked before anything runs
+            check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
+        if dask_local is not None or scheduler is not None:
+            from lmopt.optimisation.executors import dask_executor
+
+            executor = stack.enter_context(
+                dask_executor(local_workers=dask_local, scheduler=scheduler)
+            )
+        return [
+            run(
+                setup,
+                output_dir,
+                jobs=jobs,
+                quick=quick,
+                resume=resume,
+                overwrite=overwrite,
+                pareto=sweeps.get(setup.config.name),
+                executor=executor,
+                lock=locks[setup.config.name],
+            )
+            for setup in setups
+        ]
+
+
+def _require_dask(scheduler: str | None) -> None:
+    from lmopt.optimisation.executors import DASK_EXTRA
+
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise InputError(
+            "needs Dask, which is not installed; install the optional extra with "
+            f"`{DASK_EXTRA}` (dask[distributed] and dask-jobqueue)",
+            key="--scheduler" if scheduler else "--dask-local",
+        ) from None
 
 
 def check_results_file(
@@ -240,10 +319,16 @@ def run(
     resume: bool = False,
     overwrite: bool = False,
     pareto: tuple[str, int] | None = None,
+    executor: Executor | None = None,
+    lock: res.ResultsLock | None = None,
 ) -> RunSummary:
     """Optimise every network of one configuration and write the results file.
 
-    ``pareto = (network name, N)`` adds an N-point comfort/wear sweep for that network.
+    ``pareto = (network name, N)`` adds an N-point comfort/wear sweep for that
+    network. The searches run on ``executor`` if given, else in ``jobs`` local
+    processes (see :mod:`lmopt.optimisation.executors`); only this process writes.
+    ``lock`` is the results file's lock if the caller holds it; otherwise it is
+    taken here for the run.
     """
 
     def sweep(name: str) -> int:
@@ -252,82 +337,88 @@ def run(
     config = setup.config
     path = results_path(config, output_dir)
     Path(output_dir).mkdir(parents=True, exist_ok=True)
-    skipped = check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
-    if path.exists() and resume:
-        # a crash can leave the copy being written; only this process writes the file
-        Path(str(path) + ".tmp").unlink(missing_ok=True)
-    else:
-        res.create_results_file(
-            path,
-            config_text=config.text,
-            config_sha256=config.sha256,
-            seed=config.optimisation.seed,
-            command_line=shlex.join(sys.argv),
-            versions=_versions(),
-            overwrite=True,
-        )
+    with contextlib.ExitStack() as stack:
+        if lock is None:
+            lock = stack.enter_context(res.ResultsLock(path, shlex.join(sys.argv)))
+        skipped = check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
+        if path.exists() and resume:
+            legacy = Path(str(path) + ".tmp")  # the fixed temporary name of older versions
+            if legacy.is_file() and not legacy.is_symlink():
+                legacy.unlink()
+        else:
+            res.create_results_file(
+                path,
+                config_text=config.text,
+                config_sha256=config.sha256,
+                seed=config.optimisation.seed,
+                command_line=shlex.join(sys.argv),
+                versions=_versions(),
+                overwrite=True,
+            )
+        writer = res.ResultsWriter(path, config.sha256)
+        stack.callback(_merge, writer)  # on every exit: the main file alone holds the run
+        return _run_networks(setup, writer, skipped, quick, sweep, jobs, executor)
+    raise AssertionError("unreachable")  # pragma: no cover
+
+
+def _merge(writer: res.ResultsWriter) -> None:
+    try:
+        writer.merge()
+    except (OSError, InputError) as exc:  # the parts stay: readers and --resume use them
+        LOG.warning(f"{writer.path}: finished networks kept as part files (merge failed: {exc})")
+
+
+def _run_networks(
+    setup: Setup,
+    writer: res.ResultsWriter,
+    skipped: set[str],
+    quick: bool,
+    sweep: Any,
+    jobs: int,
+    executor: Executor | None,
+) -> RunSummary:
+    config = setup.config
+    path = Path(writer.path)
     todo = [n for n in setup.networks if n.name not in skipped]
-    LOG.info(f"{config.name}: {len(setup.networks)} networks, jobs {jobs}")
+    by_name = {n.name: n for n in setup.networks}
     for name in sorted(skipped):
         LOG.info(f"{config.name} {name}: already complete in {path.name}, skipped")
     done: list[dict] = []
 
-    def finish(r: res.NetworkResult) -> None:
-        res.write_network(path, r)
+    def finish(task: Task, outcome: Any) -> None:
+        if isinstance(outcome, TaskFailure):
+            LOG.error(f"{config.name} {task.network}: failed: {outcome.reason}")
+            LOG.debug(outcome.details)
+            r = failed_result(setup, by_name[task.network], outcome.reason)
+        else:
+            r = outcome
+        writer.add(r)
         done.append(_record(r))
         imp = (
             ""
             if not np.isfinite(r.improvement_pct)
             else f" ({r.improvement_pct:+.2f}% vs baseline)"
         )
-        LOG.info(
-            f"{config.name} {r.name}: {r.status}, cost {r.best_cost:.6g} {r.cost_unit}{imp}, "
-            f"{r.n_evaluations} evaluations, {r.wall_s:.1f} s",
-            extra={"finished": f"{config.name}/{r.name}"},
-        )
+        if r.status != "failed":
+            LOG.info(
+                f"{config.name} {r.name}: {r.status}, cost {r.best_cost:.6g} {r.cost_unit}{imp}, "
+                f"{r.n_evaluations} evaluations, {r.wall_s:.1f} s",
+                extra={"finished": f"{config.name}/{r.name}"},
+            )
 
-    if jobs <= 1 or len(todo) <= 1:
-        for net in todo:
-            LOG.info(f"{config.name} {net.name}: running")
-            finish(optimise_network(setup, net, quick=quick, pareto=sweep(net.name)))
-    else:
-        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-            os.environ.setdefault(var, "1")
-        import multiprocessing as mp
-
-        # workers ignore Ctrl-C (it reaches the whole process group): the parent handles it
-        # and ends them, so they neither print tracebacks nor finish their networks first
-        records = mp.get_context("spawn").Queue()
-        listener = forward_worker_records(records)
+    if todo:
+        backend = make_backend(setup, jobs=jobs if len(todo) > 1 else 1, executor=executor)
+        LOG.info(f"{config.name}: {len(setup.networks)} networks on {backend.description}")
+        tasks = [Task(n.name, quick=quick, pareto=sweep(n.name)) for n in todo]
+        if not isinstance(backend, InlineBackend):
+            for t in tasks:
+                LOG.info(f"{config.name} {t.network}: queued")
         try:
-            with ProcessPoolExecutor(
-                max_workers=jobs,
-                mp_context=mp.get_context("spawn"),
-                initializer=_init_worker,
-                initargs=(records, logging.getLogger("lmopt").getEffectiveLevel()),
-            ) as pool:
-                pending = {}
-                for net in todo:
-                    fut = pool.submit(
-                        _worker, config.text, str(config.path), net.name, quick, sweep(net.name)
-                    )
-                    pending[fut] = net.name
-                    LOG.info(f"{config.name} {net.name}: queued")
-                try:
-                    while pending:
-                        finished, _ = wait(pending, return_when=FIRST_COMPLETED)
-                        for fut in finished:
-                            pending.pop(fut)
-                            finish(fut.result())
-                except BaseException:
-                    for fut in pending:
-                        fut.cancel()
-                    for proc in list((getattr(pool, "_processes", None) or {}).values()):
-                        proc.terminate()  # the results of running networks are not wanted
-                    pool.shutdown(wait=False, cancel_futures=True)
-                    raise
-        finally:
-            listener.stop()
+            run_tasks(backend, tasks, finish, done=sorted(skipped))
+        except BaseException:
+            backend.close(cancel=True)
+            raise
+        backend.close()
     order = {n.name: i for i, n in enumerate(setup.networks)}
     done.sort(key=lambda d: order[d["network"]])
     return RunSummary(str(config.path), str(path), done, sorted(skipped))

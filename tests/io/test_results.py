@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from lmopt.errors import InputError
-from lmopt.io import results
+from lmopt.io import results, results_store
 from lmopt.io.results import (
     NetworkResult,
     ResultsFile,
@@ -207,14 +207,14 @@ def test_crash_midway_keeps_old_file(h5, monkeypatch, error):
     first = make_network("L1", 0.9)
     write_network(h5, first)
     before = h5.read_bytes()
-    real = results._write_history
+    real = results_store._write_history
 
     def crash(group, result):
         real(group, result)  # the group is partly written in the temporary copy
         group.create_dataset("half", data=np.zeros(3))
         raise error("simulated crash")
 
-    monkeypatch.setattr(results, "_write_history", crash)
+    monkeypatch.setattr(results_store, "_write_history", crash)
     with pytest.raises(error):
         write_network(h5, make_network("L2", 0.4))
     with pytest.raises(error):

@@ -1,0 +1,446 @@
+"""Where the searches of a run execute: in this process, in local worker processes, or on Dask.
+
+A run is a set of independent :class:`Task` objects (one network, with its
+Pareto sweep, of one prepared setup). They go to a :class:`Backend`:
+
+* :class:`InlineBackend`: in this process, one after the other (``jobs = 1``);
+* :class:`ProcessBackend`: a pool of local spawn processes (``--jobs N``); the
+  prepared setup is sent to each worker once, when it starts;
+* :class:`ExecutorBackend`: any :class:`concurrent.futures.Executor` the caller
+  gives (``executor=``), among them a Dask client's ``client.get_executor()``,
+  for which the setup is scattered to every worker once (``broadcast=True``).
+
+Workers never read the model from a path: the parent's prepared
+:class:`~lmopt.model.setup.Setup` (arrays, networks, cost-term and stability
+precomputes) is what they run on, so they need not share the parent's file
+system and every executor computes on the same bits. Only the parent writes
+results.
+
+:func:`run_tasks` submits tasks in order with a bounded window, never before
+the tasks named in ``Task.needs`` have finished (a dependency order, e.g. warm
+starts of larger networks from smaller ones), and hands each outcome back.
+
+Local worker processes exit when their parent dies, however it dies
+(``PR_SET_PDEATHSIG`` on Linux and a watchdog thread comparing
+``os.getppid()``, everywhere). Dask worker processes of a ``LocalCluster``
+started here exit with it (Dask's nanny pipe), and :func:`dask_executor`
+closes the cluster it started on every exit path.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import pickle
+import signal
+import sys
+import threading
+import time
+import traceback
+import uuid
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from typing import Any
+
+from lmopt.errors import InputError
+from lmopt.model.setup import Setup
+
+__all__ = [
+    "DASK_EXTRA",
+    "Backend",
+    "ExecutorBackend",
+    "InlineBackend",
+    "ProcessBackend",
+    "Task",
+    "TaskFailure",
+    "dask_executor",
+    "exit_with_parent",
+    "make_backend",
+    "run_task",
+    "run_tasks",
+]
+
+LOG = logging.getLogger("lmopt")
+
+DASK_EXTRA = "pip install 'lmopt[dask]'"
+"""How to install the optional Dask support."""
+
+WATCHDOG_INTERVAL_S = 0.5
+"""How often a local worker checks that its parent is alive, s."""
+
+
+@dataclass(frozen=True)
+class Task:
+    """One independent search of a run.
+
+    Attributes
+    ----------
+    network: the network's name in the setup.
+    quick: small budgets.
+    pareto: points of a Pareto sweep to add (0: none).
+    needs: networks whose results must be finished before this task is submitted.
+    """
+
+    network: str
+    quick: bool = False
+    pareto: int = 0
+    needs: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class TaskFailure:
+    """A task that raised: the network, the reason (one line) and the traceback text."""
+
+    network: str
+    reason: str
+    details: str = ""
+
+
+# ----------------------------------------------------------------------------- in the worker
+
+_SETUPS: dict[str, Setup] = {}
+
+
+def _setup_of(payload: Setup | tuple[str, bytes] | str) -> Setup:
+    """The setup a task runs on: the object itself, pickled bytes (cached), or a cache key."""
+    if isinstance(payload, Setup):
+        return payload
+    if isinstance(payload, str):
+        return _SETUPS[payload]
+    key, blob = payload
+    if key not in _SETUPS:
+        _SETUPS.clear()
+        _SETUPS[key] = pickle.loads(blob)
+    return _SETUPS[key]
+
+
+def run_task(payload: Setup | tuple[str, bytes] | str, task: Task) -> Any:
+    """Run one task where it lands; a raised error comes back as a :class:`TaskFailure`.
+
+    Returns the :class:`~lmopt.io.results.NetworkResult` or a :class:`TaskFailure`.
+    KeyboardInterrupt is not caught.
+    """
+    from lmopt.optimisation.run import optimise_network
+
+    setup = _setup_of(payload)
+    try:
+        net = next(n for n in setup.networks if n.name == task.network)
+        return optimise_network(setup, net, quick=task.quick, pareto=task.pareto)
+    except Exception as exc:
+        reason = " ".join(f"{type(exc).__name__}: {exc}".split())[:500]
+        return TaskFailure(task.network, reason, traceback.format_exc())
+
+
+def exit_with_parent(parent_pid: int) -> None:
+    """Make this process exit when ``parent_pid`` (its parent) dies, even by SIGKILL.
+
+    On Linux the kernel sends SIGKILL at the parent's death (``prctl(PR_SET_PDEATHSIG)``);
+    on every system a daemon thread checks ``os.getppid()`` every
+    :data:`WATCHDOG_INTERVAL_S` and ends the process when the parent has changed.
+    """
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(Exception):
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    if os.getppid() != parent_pid:  # died before the prctl
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(WATCHDOG_INTERVAL_S)
+            if os.getppid() != parent_pid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="lmopt-parent-watch", daemon=True).start()
+
+
+def _init_local_worker(
+    parent_pid: int, records: Any, level: int, key: str, blob: bytes | None
+) -> None:
+    """Local worker start: die with the parent, ignore Ctrl-C, log through the parent, load."""
+    from lmopt.optimisation.progress import worker_logging
+
+    exit_with_parent(parent_pid)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles it and ends us
+    worker_logging(records, level)
+    if blob is not None:
+        _SETUPS.clear()
+        _SETUPS[key] = pickle.loads(blob)
+
+
+# ----------------------------------------------------------------------------- backends
+
+
+class Backend:
+    """Where tasks run. ``submit`` returns a future of ``run_task``'s outcome."""
+
+    workers: int = 1
+    description: str = "this process"
+
+    def submit(self, task: Task) -> Future:
+        raise NotImplementedError
+
+    def recover(self, exc: BaseException) -> bool:
+        """After a lost worker: can tasks be submitted again (True) or is that final?"""
+        return False
+
+    def close(self, *, cancel: bool = False) -> None:
+        """Release workers; with ``cancel`` stop running tasks at once."""
+
+
+class InlineBackend(Backend):
+    """Tasks run in this process, when submitted (no parallelism)."""
+
+    def __init__(self, setup: Setup) -> None:
+        self.setup = setup
+
+    def submit(self, task: Task) -> Future:
+        fut: Future = Future()
+        LOG.info(f"{self.setup.config.name} {task.network}: running")
+        fut.set_result(run_task(self.setup, task))
+        return fut
+
+
+class ProcessBackend(Backend):
+    """A pool of ``jobs`` local spawn processes, each sent the pickled setup once."""
+
+    def __init__(self, setup: Setup, jobs: int) -> None:
+        import multiprocessing as mp
+
+        from lmopt.optimisation.progress import forward_worker_records
+
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
+        self.workers = jobs
+        self.description = f"{jobs} local processes"
+        self._ctx = mp.get_context("spawn")
+        self._key = setup.config.sha256
+        self._blob = pickle.dumps(setup, protocol=pickle.HIGHEST_PROTOCOL)
+        self._records = self._ctx.Queue()
+        self._listener = forward_worker_records(self._records)
+        self._restarts = 0
+        self._pool = self._new_pool()
+
+    def _new_pool(self) -> Any:
+        from concurrent.futures import ProcessPoolExecutor
+
+        return ProcessPoolExecutor(
+            max_workers=self.workers,
+            mp_context=self._ctx,
+            initializer=_init_local_worker,
+            initargs=(
+                os.getpid(),
+                self._records,
+                logging.getLogger("lmopt").getEffectiveLevel(),
+                self._key,
+                self._blob,
+            ),
+        )
+
+    def submit(self, task: Task) -> Future:
+        return self._pool.submit(run_task, self._key, task)
+
+    def recover(self, exc: BaseException) -> bool:
+        if not isinstance(exc, BrokenProcessPool) or self._restarts >= 3:
+            return False
+        self._restarts += 1
+        LOG.warning("a worker process died; starting a new pool and running its tasks again")
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._new_pool()
+        return True
+
+    def close(self, *, cancel: bool = False) -> None:
+        try:
+            if cancel:
+                for proc in list((getattr(self._pool, "_processes", None) or {}).values()):
+                    with contextlib.suppress(Exception):
+                        proc.terminate()  # the results of running networks are not wanted
+                self._pool.shutdown(wait=False, cancel_futures=True)
+            else:
+                self._pool.shutdown(wait=True)
+        finally:
+            self._listener.stop()
+
+
+class ExecutorBackend(Backend):
+    """Any :class:`concurrent.futures.Executor`; a Dask client's gets the setup scattered once."""
+
+    def __init__(self, setup: Setup, executor: Executor) -> None:
+        self.executor = executor
+        self._payload: Any = setup
+        client = _dask_client_of(executor)
+        if client is not None:
+            workers = client.scheduler_info().get("workers", {})
+            self.workers = max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
+            self.description = f"Dask scheduler {client.scheduler.address}, {self.workers} threads"
+            # sent to every worker once; tasks refer to it by its future
+            self._payload = client.scatter(setup, broadcast=True, hash=False)
+        else:
+            self.workers = int(getattr(executor, "_max_workers", 0) or os.cpu_count() or 1)
+            self.description = type(executor).__name__
+
+    def submit(self, task: Task) -> Future:
+        return self.executor.submit(run_task, self._payload, task)
+
+    def close(self, *, cancel: bool = False) -> None:
+        if cancel:
+            with contextlib.suppress(Exception):
+                self.executor.shutdown(wait=False, cancel_futures=True)  # type: ignore[call-arg]
+        self._payload = None  # releases the scattered setup
+
+
+def _dask_client_of(executor: Executor) -> Any:
+    try:
+        from distributed.cfexecutor import ClientExecutor
+    except ImportError:
+        return None
+    return executor._client if isinstance(executor, ClientExecutor) else None
+
+
+def make_backend(setup: Setup, *, jobs: int = 1, executor: Executor | None = None) -> Backend:
+    """The backend of a run: ``executor``, else local processes (``jobs > 1``), else inline."""
+    if executor is not None:
+        return ExecutorBackend(setup, executor)
+    if jobs > 1:
+        return ProcessBackend(setup, jobs)
+    return InlineBackend(setup)
+
+
+# ----------------------------------------------------------------------------- the loop
+
+
+def run_tasks(
+    backend: Backend,
+    tasks: Sequence[Task],
+    on_done: Callable[[Task, Any], None],
+    *,
+    done: Sequence[str] = (),
+    window: int | None = None,
+) -> None:
+    """Run ``tasks`` on ``backend``; ``on_done(task, outcome)`` in this thread as each ends.
+
+    ``outcome`` is the task's result or a :class:`TaskFailure` (a task that raised,
+    or whose worker was lost for good). At most ``window`` tasks (default: twice
+    the workers) are submitted ahead; a task waits for its ``needs`` (among
+    ``done``, the names already complete, or tasks of this call). On any exception
+    (Ctrl-C) the backend's running tasks are cancelled and it is re-raised.
+    """
+    window = window or (1 if isinstance(backend, InlineBackend) else max(2, 2 * backend.workers))
+    finished = set(done)
+    queue = list(tasks)
+    pending: dict[Future, Task] = {}
+    names = {t.network for t in tasks} | finished
+    for t in tasks:
+        missing = [n for n in t.needs if n not in names]
+        if missing:
+            raise ValueError(f"task {t.network} needs {missing}, which no task provides")
+
+    def fill() -> None:
+        i = 0
+        while i < len(queue) and len(pending) < window:
+            t = queue[i]
+            if all(n in finished for n in t.needs):
+                queue.pop(i)
+                pending[backend.submit(t)] = t
+            else:
+                i += 1
+
+    fill()
+    while pending or queue:
+        if not pending:
+            raise ValueError(f"tasks {[t.network for t in queue]} wait on each other")
+        ready, _ = wait(pending, return_when=FIRST_COMPLETED)
+        lost: list[Task] = []
+        for fut in ready:
+            task = pending.pop(fut)
+            try:
+                outcome = fut.result()
+            except (KeyboardInterrupt, SystemExit):
+                raise
+            except Exception as exc:
+                if lost or backend.recover(exc):  # one recovery for all tasks lost together
+                    lost.append(task)
+                    continue
+                outcome = TaskFailure(task.network, _lost_reason(exc), traceback.format_exc())
+            finished.add(task.network)
+            on_done(task, outcome)
+        if lost:  # the pool was replaced: every task still pending went with it
+            lost.extend(pending.values())
+            pending.clear()
+            queue[:0] = sorted(lost, key=lambda t: tasks.index(t))
+        fill()
+
+
+def _lost_reason(exc: BaseException) -> str:
+    name = type(exc).__name__
+    if name == "KilledWorker":
+        return f"the Dask workers running it died repeatedly ({exc})"
+    if isinstance(exc, BrokenProcessPool):
+        return "its worker process died (killed, or out of memory) several times"
+    return " ".join(f"{name}: {exc}".split())[:500]
+
+
+# ----------------------------------------------------------------------------- Dask
+
+
+@contextlib.contextmanager
+def dask_executor(
+    *, local_workers: int | None = None, scheduler: str | None = None
+) -> Iterator[Executor]:
+    """A Dask client's executor: a new ``LocalCluster`` of processes, or a running scheduler.
+
+    Parameters
+    ----------
+    local_workers:
+        Start a ``LocalCluster`` of this many single-threaded worker processes on
+        the loopback interface; it is shut down when the block ends, whatever ends it.
+    scheduler:
+        The address of a running scheduler, e.g. ``tcp://host:8786``.
+
+    Raises
+    ------
+    InputError
+        Dask is not installed (names the extra), or the scheduler cannot be reached.
+    """
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise InputError(
+            "needs Dask, which is not installed; install the optional extra with "
+            f"`{DASK_EXTRA}` (dask[distributed] and dask-jobqueue)",
+            key="--scheduler" if scheduler else "--dask-local",
+        ) from None
+    cluster = None
+    if local_workers is not None:
+        cluster = LocalCluster(
+            n_workers=local_workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+            name=f"lmopt-{uuid.uuid4().hex[:8]}",
+        )
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(scheduler, timeout="20s")
+        except (OSError, TimeoutError) as exc:
+            raise InputError(
+                f"cannot reach the Dask scheduler at {scheduler} ({exc}); expected the address "
+                "a running `dask scheduler` prints, e.g. tcp://host:8786",
+                key="--scheduler",
+            ) from None
+    try:
+        yield client.get_executor()
+    finally:
+        with contextlib.suppress(Exception):
+            client.close(timeout=10)
+        if cluster is not None:
+            with contextlib.suppress(Exception):
+                cluster.close(timeout=10)
