@@ -590,7 +590,15 @@ def list_parts(path: str | os.PathLike[str]) -> list[tuple[int, str]]:
 
 
 class _PartVanishedError(Exception):
-    """A part file listed was merged and deleted while being read: read again."""
+    """A merge replaced the main file and deleted parts while they were read: read again."""
+
+
+def _still_current(f: h5py.File, path: str) -> bool:
+    """Whether ``path`` still names the file ``f`` holds open (no merge replaced it)."""
+    try:
+        return os.path.samestat(os.fstat(int(f.id.get_vfd_handle())), os.stat(path))
+    except (OSError, ValueError, TypeError):
+        return True  # cannot tell (another file driver): the parts read are still valid
 
 
 def _read_parts(
@@ -666,6 +674,8 @@ def _read_once(path: str) -> ResultsFile:
             complete, incomplete = _complete_names(f)
             networks = {name: _read_network(name, f["networks"][name]) for name in complete}
             _read_parts(path, _to_str(a.get("config_sha256", "")), networks, incomplete)
+            if not _still_current(f, path):  # a merge replaced the file and removed parts
+                raise _PartVanishedError
             config = f["config"].asstr()[()] if "config" in f else ""
             return ResultsFile(
                 path=path,

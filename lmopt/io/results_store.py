@@ -34,7 +34,7 @@ where part files are plain HDF5 that h5py and MATLAB open.
 Safety of the names
 -------------------
 Temporary files are created by :func:`tempfile.mkstemp` (exclusive create,
-random name, mode 0600, never through a symbolic link) in the folder of their
+random name, never through a symbolic link) in the folder of their
 target, and h5py's handle is checked to be that very file. The sidecar folder
 must be a real folder (not a link). A run holds :class:`ResultsLock`, an
 exclusive ``flock`` on ``<path>.lock`` that names the run (pid, host, start,
@@ -128,15 +128,18 @@ def safe_temporary(target: str) -> Iterator[tuple[str, int]]:
 
     The name is random (``.<target name>.<random>.lmopt-tmp``), created exclusively
     (``O_CREAT | O_EXCL``, so never through an existing file or symbolic link),
-    mode 0600, in ``target``'s folder (so the final ``os.replace`` is a rename
-    within one file system). The caller renames it onto ``target`` or it is
-    removed when the block raises.
+    with the permissions open() gives (0666 less the umask), in ``target``'s folder (so the
+    final ``os.replace`` is a rename within one file system). The caller renames it onto
+    ``target`` or it is removed when the block raises.
     """
     folder = os.path.dirname(os.path.abspath(target))
     fd, tmp = tempfile.mkstemp(
         prefix=f".{os.path.basename(target)}.", suffix=_TMP_SUFFIX, dir=folder
     )
     try:
+        mask = os.umask(0o022)  # read and restored at once: a file as open() would create it
+        os.umask(mask)
+        os.fchmod(fd, 0o666 & ~mask)
         yield tmp, fd
     except BaseException:
         _remove(tmp)
