@@ -389,6 +389,19 @@ def _lost_reason(exc: BaseException) -> str:
 
 
 @contextlib.contextmanager
+def _interrupts_ignored() -> Iterator[None]:
+    """SIGINT ignored meanwhile (inherited by processes started now), in the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+@contextlib.contextmanager
 def dask_executor(
     *, local_workers: int | None = None, scheduler: str | None = None
 ) -> Iterator[Executor]:
@@ -417,16 +430,20 @@ def dask_executor(
         ) from None
     cluster = None
     if local_workers is not None:
-        cluster = LocalCluster(
-            n_workers=local_workers,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            silence_logs=logging.ERROR,
-            name=f"lmopt-{uuid.uuid4().hex[:8]}",
-        )
+        with _interrupts_ignored():  # the worker processes start with Ctrl-C ignored
+            cluster = LocalCluster(
+                n_workers=local_workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+                name=f"lmopt-{uuid.uuid4().hex[:8]}",
+            )
         client = Client(cluster)
+        from lmopt.optimisation.dask_plugins import IgnoreInterrupt
+
+        client.register_plugin(IgnoreInterrupt())  # and so do workers the nannies restart
     else:
         try:
             client = Client(scheduler, timeout="20s")
