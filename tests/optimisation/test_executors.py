@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import signal
 import subprocess
@@ -163,3 +164,67 @@ def test_a_worker_exits_when_its_parent_is_killed(mode):
         assert not _alive(child), "the worker outlived its parent"
     finally:
         parent.kill()
+
+
+def _pool_workers() -> list[int]:
+    """This process's spawn workers (not the resource tracker), from /proc."""
+    me, out = os.getpid(), []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as f:
+                ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+            with open(f"/proc/{entry}/cmdline", "rb") as f:
+                cmd = f.read()
+        except (FileNotFoundError, ProcessLookupError, ValueError, IndexError):
+            continue
+        if ppid == me and b"spawn_main" in cmd:
+            out.append(int(entry))
+    return out
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_local_worker_killed_mid_run_is_replaced_and_results_unchanged(tmp_path, caplog):
+    import threading
+
+    import yaml
+
+    data = yaml.safe_load((ROOT / "configs" / "two_mass.yaml").read_text())
+    data["model"]["file"] = str(ROOT / "configs" / "two_mass" / "model.npz")
+    data["networks"] = ["L2", "L3"]
+    data["optimisation"]["global"] = {
+        "algorithm": "GN_CRS2_LM",
+        "max_evaluations": 1500,
+        "max_time_s": 600,
+    }
+    data["optimisation"]["local"] = {"algorithm": "LN_BOBYQA", "max_evaluations": 100}
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(data))
+    cfg = lmopt.load_config(tmp_path / "c.yaml")
+    ref = lmopt.optimise(cfg, tmp_path / "ref", jobs=1).read()
+    killed: list[int] = []
+
+    def kill_one() -> None:
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < 30:
+            workers = _pool_workers()
+            if len(workers) == 2:
+                time.sleep(1.0)  # both are searching (start-up takes longer)
+                os.kill(workers[0], signal.SIGKILL)
+                killed.append(workers[0])
+                return
+            time.sleep(0.05)
+
+    t = threading.Thread(target=kill_one)
+    t.start()
+    with caplog.at_level(logging.WARNING, logger="lmopt"):
+        res = lmopt.optimise(cfg, tmp_path / "j2", jobs=2)
+    t.join()
+    assert killed
+    assert "a worker process died" in caplog.text  # killed mid-search, not after
+    assert res.ok, res.networks
+    got = res.read()
+    assert set(got.networks) == set(ref.networks)
+    for name, net in ref.networks.items():
+        assert (got.networks[name].best_values == net.best_values).all(), name
+        assert got.networks[name].n_evaluations == net.n_evaluations, name
