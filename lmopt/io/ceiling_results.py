@@ -18,8 +18,9 @@ the group). Written by ``lmopt ceiling``, read by :func:`read_ceilings`.
     ``element_names``, ``element_types`` (spring, damper, inerter) and
     ``element_values`` (N/m, Ns/m, kg) of the realisation.
 
-Writing copies the file, writes the group into the copy and renames it over the
-original (as :func:`lmopt.io.results.write_network` does).
+Writing copies the file to a safe temporary file (:func:`lmopt.io.results_store.safe_temporary`),
+writes the group into the copy and renames it over the original; ``lmopt ceiling`` holds
+the results file's lock (:class:`lmopt.io.results_store.ResultsLock`) meanwhile.
 """
 
 from __future__ import annotations
@@ -31,7 +32,8 @@ from dataclasses import dataclass
 import h5py
 import numpy as np
 
-from lmopt.io.results import _fsync, _fsync_dir, _open_h5, _open_results, _remove, _to_str
+from lmopt.io.results import _open_results, _to_str
+from lmopt.io.results_store import _open_own, _publish, safe_temporary
 
 __all__ = ["CeilingRecord", "read_ceilings", "write_ceiling"]
 
@@ -98,10 +100,10 @@ def write_ceiling(path: str | os.PathLike[str], rec: CeilingRecord) -> None:
     path = os.fspath(path)
     with _open_results(path):
         pass
-    tmp = path + ".tmp"
-    try:
-        shutil.copyfile(path, tmp)
-        with _open_h5(tmp, "r+") as f:
+    with safe_temporary(path) as (tmp, fd):
+        with open(path, "rb") as src, os.fdopen(os.dup(fd), "wb") as dst:
+            shutil.copyfileobj(src, dst, 1 << 20)
+        with _open_own(tmp, fd, "r+") as f:
             top = f.require_group("ceiling")
             name = f"d{int(rec.degree)}"
             if name in top:
@@ -116,13 +118,7 @@ def write_ceiling(path: str | os.PathLike[str], rec: CeilingRecord) -> None:
                 g.attrs[key] = v if isinstance(v, bool | int | float) else str(v)
             g.attrs["n_elements"] = rec.n_elements
             g.attrs["complete"] = True
-            f.flush()
-        _fsync(tmp)
-        os.replace(tmp, path)
-        _fsync_dir(os.path.dirname(os.path.abspath(path)))
-    except BaseException:
-        _remove(tmp)
-        raise
+        _publish(tmp, fd, path)
 
 
 def read_ceilings(path: str | os.PathLike[str]) -> dict[int, CeilingRecord]:

@@ -35,6 +35,7 @@ from lmopt.devices.admittance import Admittance
 from lmopt.devices.polynomials import format_polynomial
 from lmopt.devices.realisation import EQUATIONS, INPUT, OUTPUT, realise_admittance
 from lmopt.errors import InputError
+from lmopt.io.results_store import safe_temporary
 
 __all__ = ["FORMATS", "device_record", "export_network"]
 
@@ -197,8 +198,8 @@ def export_network(
     if not path.parent.is_dir():
         raise InputError(f"cannot write: no folder {path.parent}", file=str(path))
     record = device_record(results, network)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
+    with safe_temporary(str(path)) as (tmp_name, _fd):
+        tmp = Path(tmp_name)
         if fmt == "yaml":
             tmp.write_text(_yaml_text(results, network, record))
         elif fmt == "json":
@@ -214,7 +215,4 @@ def export_network(
             with open(tmp, "wb") as fh:
                 savemat(fh, {"device": struct}, format="5", oned_as="row")
         os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return record

@@ -185,41 +185,42 @@ def run(
     config = setup.config
     path = results_path(config, Path(output_dir))
     Path(output_dir).mkdir(parents=True, exist_ok=True)
-    networks: dict = {}
-    if path.exists():
-        rf = res.read_results(path)
-        if rf.config_sha256 != config.sha256:
-            raise InputError(
-                "the results file was written for another version of the configuration; "
-                "the ceiling is compared with its networks, so run `lmopt optimise "
-                "--overwrite` first or choose another output folder",
-                file=str(path),
+    with res.ResultsLock(path, shlex.join(sys.argv)):  # one writer of the file at a time
+        networks: dict = {}
+        if path.exists():
+            rf = res.read_results(path)
+            if rf.config_sha256 != config.sha256:
+                raise InputError(
+                    "the results file was written for another version of the configuration; "
+                    "the ceiling is compared with its networks, so run `lmopt optimise "
+                    "--overwrite` first or choose another output folder",
+                    file=str(path),
+                )
+            networks = rf.networks
+        else:
+            res.create_results_file(
+                path,
+                config_text=config.text,
+                config_sha256=config.sha256,
+                seed=config.optimisation.seed,
+                command_line=shlex.join(sys.argv),
+                versions=_versions(),
             )
-        networks = rf.networks
-    else:
-        res.create_results_file(
-            path,
-            config_text=config.text,
-            config_sha256=config.sha256,
-            seed=config.optimisation.seed,
-            command_line=shlex.join(sys.argv),
-            versions=_versions(),
-        )
-    by_name = {n.name: n for n in setup.networks}
-    warm = [
-        (name, by_name[name].rational(r.best_values))
-        for name, r in networks.items()
-        if name in by_name and np.isfinite(r.best_cost)
-    ]
-    for result in ceilings(setup, degrees, warm_starts=warm, quick=quick, log=log):
-        rec = record_of(result)
-        write_ceiling(path, rec)
-        same = "" if rec.device_order == rec.degree else f"the device of d={rec.device_order}, "
-        log(
-            f"{config.name} ceiling d={rec.degree}: cost {rec.cost:.6g} {rec.cost_unit}, {same}"
-            f"Y of degree {rec.total_degree}, realised with {rec.n_elements} elements "
-            f"(max rel. error {rec.realisation_error:.1e})"
-        )
+        by_name = {n.name: n for n in setup.networks}
+        warm = [
+            (name, by_name[name].rational(r.best_values))
+            for name, r in networks.items()
+            if name in by_name and np.isfinite(r.best_cost)
+        ]
+        for result in ceilings(setup, degrees, warm_starts=warm, quick=quick, log=log):
+            rec = record_of(result)
+            write_ceiling(path, rec)
+            same = "" if rec.device_order == rec.degree else f"the device of d={rec.device_order}, "
+            log(
+                f"{config.name} ceiling d={rec.degree}: cost {rec.cost:.6g} {rec.cost_unit}, {same}"
+                f"Y of degree {rec.total_degree}, realised with {rec.n_elements} elements "
+                f"(max rel. error {rec.realisation_error:.1e})"
+            )
     records = read_ceilings(path)
     static = static_stiffness(setup)
     rows = compare_with_networks(records, networks, k_y=static.value, k_y_fixed=static.fixed)

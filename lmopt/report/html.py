@@ -321,12 +321,9 @@ def write_report(results_list: list[Any], path: str | os.PathLike[str], **kw: An
     """Write :func:`build_report` to ``path`` (through a temporary file and a rename)."""
     text = build_report(results_list, **kw)
     path = os.fspath(path)
-    tmp = path + ".tmp"
-    try:
-        with open(tmp, "w", encoding="utf-8") as fh:
+    from lmopt.io.results_store import safe_temporary
+
+    with safe_temporary(path) as (tmp, fd):  # a random name, never through a link
+        with os.fdopen(os.dup(fd), "w", encoding="utf-8") as fh:
             fh.write(text)
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
