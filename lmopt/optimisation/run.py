@@ -356,6 +356,8 @@ def run(
                 overwrite=True,
             )
         writer = res.ResultsWriter(path, config.sha256)
+        if resume:
+            _merge(writer)  # the parts a killed run left: the main file holds them again
         stack.callback(_merge, writer)  # on every exit: the main file alone holds the run
         return _run_networks(setup, writer, skipped, quick, sweep, jobs, executor)
     raise AssertionError("unreachable")  # pragma: no cover

@@ -19,7 +19,6 @@ import h5py
 import pytest
 from support import cli_runner
 from test_optimise import (
-    ALL,
     _assert_same_results,
     assert_intact,
     lmopt_proc,
@@ -218,7 +217,7 @@ def cluster():
     distributed = pytest.importorskip("distributed")
     with (
         distributed.LocalCluster(
-            n_workers=2,
+            n_workers=4,
             threads_per_worker=1,
             processes=True,
             host="127.0.0.1",
@@ -239,27 +238,14 @@ def reference(tmp_path_factory):
 
 
 def test_dask_cluster_gives_the_same_results_as_local_processes(reference, cluster, tmp_path):
+    """Four Dask worker processes against ``-j 1`` (``-j 2``: test_optimise; a
+    ``--dask-local 2`` run from the command line: the client-killed test below)."""
     config, ref = reference
     res = lmopt.optimise(
         lmopt.load_config(config), tmp_path / "dask", executor=cluster.get_executor()
     )
     assert res.ok
     _assert_same_results(ref, res.read())
-
-
-def test_dask_local_4_from_the_command_line_same_as_j_1(tmp_path):
-    """A LocalCluster of four workers that lmopt starts and stops, against ``-j 1``."""
-    pytest.importorskip("distributed")
-    config = write_config(tmp_path)
-    p1 = lmopt_proc("optimise", config.name, "-o", "j1", "-j", "1", "--quick", cwd=tmp_path)
-    p4 = lmopt_proc(
-        "optimise", config.name, "-o", "d4", "--dask-local", "4", "--quick", cwd=tmp_path
-    )
-    assert p1.returncode == 0 and p4.returncode == 0, p4.stderr
-    assert "Traceback" not in p4.stderr
-    a, b = (read_results(tmp_path / d / "two_mass.h5") for d in ("j1", "d4"))
-    assert set(a.networks) == set(ALL)
-    _assert_same_results(a, b)
 
 
 def test_a_worker_killed_mid_run_changes_nothing(reference, cluster, tmp_path):
@@ -287,7 +273,7 @@ def test_a_worker_killed_mid_run_changes_nothing(reference, cluster, tmp_path):
     assert killed, "no worker was busy"
     assert res.ok
     _assert_same_results(ref, res.read())
-    cluster.wait_for_workers(2, timeout=30)  # the nanny replaced it
+    cluster.wait_for_workers(4, timeout=30)  # the nanny replaced it
 
 
 def test_client_killed_then_resumed_on_the_cluster(reference, cluster, tmp_path):
