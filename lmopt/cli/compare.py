@@ -24,7 +24,7 @@ def compare(files: tuple[Path, ...], fmt: str) -> None:
     from lmopt.io.results import read_results
     from lmopt.optimisation.ranking import format_ranking, rank_records
 
-    loaded = [read_results(f) for f in files]
+    loaded = [read_results(f, summary=True) for f in files]  # what the ranking needs
     click.echo(format_ranking(rank_records(loaded), fmt), nl=False)
     for r in loaded:
         if r.incomplete:

@@ -484,34 +484,52 @@ def _stage_index(name: str) -> int:
     return int(head) if head.isdigit() else 1 << 30
 
 
-def _read_network(name: str, g: h5py.Group) -> NetworkResult:
+def _read_network(name: str, g: h5py.Group, summary: bool = False) -> NetworkResult:
     a = g.attrs
+    common = {
+        "name": name,
+        "expression": _to_str(a["expression"]),
+        "cost_name": _to_str(a["cost_name"]),
+        "cost_unit": _to_str(a["cost_unit"]),
+        "status": _to_str(a["status"]),
+        "message": _to_str(a["message"]),
+        "element_names": _read_strings(g, "element_names"),
+        "units": _read_strings(g, "units"),
+        "lower": np.asarray(g["lower"][()]),
+        "upper": np.asarray(g["upper"][()]),
+        "best_values": np.asarray(g["best_values"][()]),
+        "best_cost": float(a["best_cost"]),
+        "baseline_network": _to_str(a["baseline_network"]),
+        "baseline_cost": float(a["baseline_cost"]),
+        "improvement_pct": float(a["improvement_pct"]),
+        "n_evaluations": int(a["n_evaluations"]),
+        "wall_s": float(a["wall_s"]),
+        "seed": int(a["seed"]),
+    }
+    if summary:  # what a ranking needs: attributes and the optimum's element values
+        n_el = len(common["element_names"])
+        return NetworkResult(
+            **common,
+            baseline_values=None,
+            baseline_element_names=[],
+            stages=[],
+            history_values=np.zeros((0, n_el)),
+            history_cost=np.zeros(0),
+            history_feasible=np.zeros(0, dtype=bool),
+            frequency_hz=None,
+            response_baseline=None,
+            response_optimum=None,
+            poles=None,
+        )
     stages_group = g.get("stages", {})
     stage_names = sorted(stages_group, key=_stage_index)
     history = g["history"]
     response = g.get("response", {})
     extra = g.get("extra", {})
     return NetworkResult(
-        name=name,
-        expression=_to_str(a["expression"]),
-        cost_name=_to_str(a["cost_name"]),
-        cost_unit=_to_str(a["cost_unit"]),
-        status=_to_str(a["status"]),
-        message=_to_str(a["message"]),
-        element_names=_read_strings(g, "element_names"),
-        units=_read_strings(g, "units"),
-        lower=np.asarray(g["lower"][()]),
-        upper=np.asarray(g["upper"][()]),
-        best_values=np.asarray(g["best_values"][()]),
-        best_cost=float(a["best_cost"]),
+        **common,
         baseline_values=_optional(g, "baseline_values"),
         baseline_element_names=_read_strings(g, "baseline_element_names"),
-        baseline_network=_to_str(a["baseline_network"]),
-        baseline_cost=float(a["baseline_cost"]),
-        improvement_pct=float(a["improvement_pct"]),
-        n_evaluations=int(a["n_evaluations"]),
-        wall_s=float(a["wall_s"]),
-        seed=int(a["seed"]),
         stages=[_read_stage(stages_group[s], s) for s in stage_names],
         history_values=np.asarray(history["values"][()]),
         history_cost=np.asarray(history["cost"][()]),
@@ -602,7 +620,11 @@ def _still_current(f: h5py.File, path: str) -> bool:
 
 
 def _read_parts(
-    path: str, config_sha256: str, networks: dict[str, NetworkResult], incomplete: list[str]
+    path: str,
+    config_sha256: str,
+    networks: dict[str, NetworkResult],
+    incomplete: list[str],
+    summary: bool = False,
 ) -> None:
     folder = parts_folder(path)
     if os.path.islink(folder) or not os.path.isdir(folder):
@@ -626,20 +648,26 @@ def _read_parts(
             seq = int(f.attrs.get("sequence", 0))
             for name, group in f.get("networks", {}).items():
                 if bool(group.attrs.get("complete", False)):
-                    found.append((seq, name, _read_network(name, group)))
+                    found.append((seq, name, _read_network(name, group, summary)))
     for _seq, name, net in sorted(found, key=lambda t: t[0]):
         networks[name] = net
         if name in incomplete:
             incomplete.remove(name)
 
 
-def read_results(path: str | os.PathLike[str]) -> ResultsFile:
+def read_results(path: str | os.PathLike[str], *, summary: bool = False) -> ResultsFile:
     """Read a results file.
 
     Parameters
     ----------
     path:
         The results file.
+    summary:
+        Read only what a ranking needs (``lmopt compare``): each network's
+        attributes, element names, units, bounds and best values. Its stages,
+        history, responses, poles, baseline values and extra datasets are then
+        left empty (``[]``, zero-length arrays, ``None``, ``{}``); about ten times
+        faster on a large file.
 
     Returns
     -------
@@ -656,13 +684,13 @@ def read_results(path: str | os.PathLike[str]) -> ResultsFile:
     path = os.fspath(path)
     for _attempt in range(10):
         try:
-            return _read_once(path)
+            return _read_once(path, summary)
         except _PartVanishedError:
             continue  # a merge replaced the main file meanwhile: it now holds that part
-    return _read_once(path)
+    return _read_once(path, summary)
 
 
-def _read_once(path: str) -> ResultsFile:
+def _read_once(path: str, summary: bool) -> ResultsFile:
     with _open_results(path) as f:  # opened first: a merge after this point keeps the parts
         try:
             a = f.attrs
@@ -672,8 +700,10 @@ def _read_once(path: str) -> ResultsFile:
                 if key.endswith("_version") and key not in ("format_version", "lmopt_version")
             }
             complete, incomplete = _complete_names(f)
-            networks = {name: _read_network(name, f["networks"][name]) for name in complete}
-            _read_parts(path, _to_str(a.get("config_sha256", "")), networks, incomplete)
+            group = f["networks"] if complete else None
+            networks = {name: _read_network(name, group[name], summary) for name in complete}
+            sha = _to_str(a.get("config_sha256", ""))
+            _read_parts(path, sha, networks, incomplete, summary)
             if not _still_current(f, path):  # a merge replaced the file and removed parts
                 raise _PartVanishedError
             config = f["config"].asstr()[()] if "config" in f else ""

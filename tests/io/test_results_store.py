@@ -230,3 +230,19 @@ def test_lock_file_that_is_a_link_is_refused(tmp_path):
 def test_empty_results_have_no_parts(h5):
     assert ResultsWriter(h5, SHA).merge() == 0
     assert np.asarray(list(read_results(h5).networks)).size == 0
+
+
+def test_summary_read_has_what_the_ranking_needs(h5):
+    from lmopt.optimisation.ranking import rank_records
+
+    writer = ResultsWriter(h5, SHA)
+    for i in range(1, 4):
+        writer.add(make_network(f"L{i}", 1.0 / i, seed=i))
+    for merged in (False, True):
+        full, summ = read_results(h5), read_results(h5, summary=True)
+        assert rank_records([full]) == rank_records([summ])
+        for name, net in summ.networks.items():
+            assert net.history_cost.size == 0 and net.stages == [] and net.extra == {}
+            assert (net.best_values == full.networks[name].best_values).all()
+        if not merged:
+            writer.merge()
