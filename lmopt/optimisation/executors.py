@@ -82,12 +82,15 @@ class Task:
     quick: small budgets.
     pareto: points of a Pareto sweep to add (0: none).
     needs: networks whose results must be finished before this task is submitted.
+    warm: start points passed to the search (e.g. warm starts from the optima of
+        ``needs``), filled in just before submission by ``run_tasks(before_submit=...)``.
     """
 
     network: str
     quick: bool = False
     pareto: int = 0
     needs: tuple[str, ...] = ()
+    warm: tuple[Any, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -128,7 +131,8 @@ def run_task(payload: Setup | tuple[str, bytes] | str, task: Task) -> Any:
     setup = _setup_of(payload)
     try:
         net = next(n for n in setup.networks if n.name == task.network)
-        return optimise_network(setup, net, quick=task.quick, pareto=task.pareto)
+        kw = {"warm": task.warm} if task.warm else {}
+        return optimise_network(setup, net, quick=task.quick, pareto=task.pareto, **kw)
     except Exception as exc:
         reason = " ".join(f"{type(exc).__name__}: {exc}".split())[:500]
         return TaskFailure(task.network, reason, traceback.format_exc())
@@ -321,13 +325,16 @@ def run_tasks(
     *,
     done: Sequence[str] = (),
     window: int | None = None,
+    before_submit: Callable[[Task], Task] | None = None,
 ) -> None:
     """Run ``tasks`` on ``backend``; ``on_done(task, outcome)`` in this thread as each ends.
 
     ``outcome`` is the task's result or a :class:`TaskFailure` (a task that raised,
     or whose worker was lost for good). At most ``window`` tasks (default: twice
     the workers) are submitted ahead; a task waits for its ``needs`` (among
-    ``done``, the names already complete, or tasks of this call). On any exception
+    ``done``, the names already complete, or tasks of this call);
+    ``before_submit(task)`` may return it completed (e.g. ``warm`` from the
+    results of its ``needs``) at that moment. On any exception
     (Ctrl-C) the backend's running tasks are cancelled and it is re-raised.
     """
     window = window or (1 if isinstance(backend, InlineBackend) else max(2, 2 * backend.workers))
@@ -335,6 +342,7 @@ def run_tasks(
     queue = list(tasks)
     pending: dict[Future, Task] = {}
     names = {t.network for t in tasks} | finished
+    order = {t.network: i for i, t in enumerate(tasks)}
     for t in tasks:
         missing = [n for n in t.needs if n not in names]
         if missing:
@@ -346,6 +354,8 @@ def run_tasks(
             t = queue[i]
             if all(n in finished for n in t.needs):
                 queue.pop(i)
+                if before_submit is not None:
+                    t = before_submit(t)
                 pending[backend.submit(t)] = t
             else:
                 i += 1
@@ -372,7 +382,7 @@ def run_tasks(
         if lost:  # the pool was replaced: every task still pending went with it
             lost.extend(pending.values())
             pending.clear()
-            queue[:0] = sorted(lost, key=lambda t: tasks.index(t))
+            queue[:0] = sorted(lost, key=lambda t: order[t.network])
         fill()
 
 

@@ -67,6 +67,28 @@ def test_tasks_wait_for_their_needs_and_the_window():
     assert dict(seen)["big"] == "BIG"
 
 
+def test_before_submit_completes_a_task_from_the_results_of_its_needs():
+    backend = RecordingBackend()
+    results: dict[str, object] = {}
+    submitted: list[Task] = []
+
+    def complete(task: Task) -> Task:
+        out = Task(task.network, needs=task.needs, warm=tuple(results[n] for n in task.needs))
+        submitted.append(out)
+        return out
+
+    tasks = [Task("big", needs=("a", "b")), Task("a"), Task("b")]
+    run_tasks(
+        backend,
+        tasks,
+        lambda t, o: results.__setitem__(t.network, o),
+        before_submit=complete,
+    )
+    by = {t.network: t for t in submitted}
+    assert by["big"].warm == ("A", "B") and by["a"].warm == ()
+    assert backend.submitted.index("big") == 2
+
+
 def test_tasks_with_missing_or_circular_needs_are_refused():
     with pytest.raises(ValueError, match="no task provides"):
         run_tasks(RecordingBackend(), [Task("a", needs=("zz",))], lambda t, o: None)
