@@ -71,7 +71,7 @@ def compare(
         top_records,
     )
 
-    loaded = [read_results(f) for f in files]
+    loaded = [read_results(f, summary=True) for f in files]  # what the ranking needs
     records = rank_records(loaded)
     if fronts:
         text = format_fronts(records, fmt)
