@@ -338,11 +338,20 @@ def test_free_body_needs_rigid_body_poles(tmp_path: Path) -> None:
     # the whole system translates freely: a double pole at 0 (M q'' = 0 for the sum)
     w = np.linalg.eigvals(np.linalg.solve(M, K))
     assert np.allclose(w, 0.0)
-    result = invoke("check", path)
-    assert "stable: NO" in result.output
+    # check is the dry run of optimise: both refuse the unstable baseline
+    assert_refused(invoke("check", path), "baseline", "unstable")
     out = tmp_path / "work" / "out"
     assert_refused(invoke("optimise", path, "-o", out, "-j", "1"), "baseline", "unstable")
     cfg["stability"] = {"rigid_body_poles": 2}
+    # a free body's displacement has no finite variance, and the Lyapunov solve of an h2
+    # cost needs A without poles at 0: the cost is the frequency-domain RMS of the device
+    # deflection, which the rigid-body translation does not reach
+    cfg["outputs"].append({"name": "deflection", "kind": "device_deflection", "device": 1})
+    cfg["optimisation"]["cost"] = {
+        "type": "psd_rms",
+        "outputs": ["deflection"],
+        "inputs": {"Fs1": 1.0},
+    }
     path.write_text(yaml.safe_dump(cfg, sort_keys=False))
     result = invoke("check", path)
     assert result.exit_code == 0, result.output + result.stderr
