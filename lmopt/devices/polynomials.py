@@ -140,11 +140,56 @@ def cancel_common_factors(
             matched_z.append(z)
             matched_p.append(poles[j])
     if matched_z:
-        qn = np.polydiv(qn, np.real(np.poly(matched_z)))[0]
-        qd = np.polydiv(qd, np.real(np.poly(matched_p)))[0]
+        rn, rd = deflate(qn, matched_z, zeros), deflate(qd, matched_p, poles)
+        if rn is None or rd is None:  # not a clean common factor after all: keep the pair
+            matched_z = []
+        else:
+            qn, qd = rn, rd
     num = np.concatenate([qn, np.zeros(mz - k)])
     den = np.concatenate([qd, np.zeros(mp - k)])
     return num, den, k + len(matched_z)
+
+
+def deflate(
+    p: np.ndarray, roots: list[complex], all_roots: np.ndarray, rtol: float = 1e-9
+) -> np.ndarray | None:
+    """``p`` divided by the factors of ``roots`` (closed under conjugation), or None.
+
+    Each real root or conjugate pair is divided out in the direction that is
+    numerically stable: forwards (``numpy.polydiv``) for roots no larger than the
+    median root magnitude of ``p``, backwards (on the reversed coefficients, i.e.
+    dividing out ``1/r``) for the larger ones; forward division by a large root
+    loses the small coefficients. None when a root is unpaired or a remainder is
+    not at rounding level (``rtol`` of the coefficients' scale).
+    """
+    roots = list(roots)
+    if any(
+        abs(r.imag) > 0 and not any(abs(q - np.conj(r)) <= 1e-12 * abs(r) for q in roots)
+        for r in roots
+    ):
+        return None
+    mid = float(np.median(np.abs(all_roots))) if all_roots.size else 1.0
+    q = np.asarray(p, dtype=float)
+    done: list[complex] = []
+    for r in sorted(roots, key=lambda x: (abs(x), x.imag)):
+        if any(abs(r - d) <= 1e-12 * abs(r) for d in done):
+            continue
+        if abs(r.imag) > 0:
+            factor = np.array([1.0, -2.0 * r.real, abs(r) ** 2])
+            done += [r, np.conj(r)]
+        else:
+            factor = np.array([1.0, -r.real])
+            done.append(r)
+        scale = np.max(np.abs(q))
+        if abs(r) <= mid:
+            quot, rem = np.polydiv(q, factor)
+        else:  # backwards: the reversed polynomial has the root 1/r
+            rq, rem = np.polydiv(q[::-1], factor[::-1] / factor[-1])
+            quot = rq[::-1] / factor[-1]
+        if np.max(np.abs(rem), initial=0.0) > rtol * scale:
+            return None
+        q = trim(quot)
+    return q
 
 
 def nonzero_roots(p: np.ndarray) -> np.ndarray:

@@ -534,8 +534,10 @@ def _read_network(name: str, g: h5py.Group, summary: bool = False) -> NetworkRes
             response_optimum=None,
             poles=None,
         )
-    stages_group = g.get("stages", {})
+    stages_group = g["stages"]  # always written: missing or unreadable is corruption
     stage_names = sorted(stages_group, key=_stage_index)
+    if not stage_names and int(a["n_evaluations"]) > 1:  # a search with free elements
+        raise KeyError("the 'stages' group lists no stage although the search evaluated designs")
     history = g["history"]
     response = g.get("response", {})
     extra = g.get("extra", {})

@@ -47,13 +47,16 @@ from __future__ import annotations
 import contextlib
 import datetime
 import errno
+import gc
 import hashlib
 import importlib.metadata
+import io
 import json
 import os
 import shutil
 import socket
 import stat
+import sys
 import tempfile
 from collections.abc import Iterator
 from typing import Any
@@ -671,6 +674,38 @@ def _drop_parts(path: str) -> None:
     _fsync_dir(os.path.dirname(os.path.abspath(path)))
 
 
+@contextlib.contextmanager
+def _quiet_failed_close() -> Iterator[None]:
+    """Silence h5py's destructor tracebacks when a write failed (e.g. a full disk).
+
+    After a failed write, h5py's object destructors fail again while the file's
+    identifiers are released and print their own tracebacks to stderr, after the one
+    clear error lmopt reports. Stderr is held for the write; when the write fails,
+    what h5py printed is dropped (anything else is passed on), and the identifiers
+    are collected before leaving so that none prints later.
+    """
+    held, previous_err = io.StringIO(), sys.stderr
+    previous_hook = sys.unraisablehook
+
+    def hook(unraisable: Any) -> None:
+        if not isinstance(unraisable.exc_value, RuntimeError | OSError):
+            previous_hook(unraisable)
+
+    sys.stderr, sys.unraisablehook = held, hook
+    failed = False
+    try:
+        yield
+    except BaseException:
+        failed = True
+        gc.collect()
+        raise
+    finally:
+        sys.stderr, sys.unraisablehook = previous_err, previous_hook
+        text = held.getvalue()
+        if text and not (failed and "h5py/_objects.pyx" in text):
+            previous_err.write(text)
+
+
 class ResultsWriter:
     """Adds finished networks to a results file at a cost independent of its size.
 
@@ -702,7 +737,8 @@ class ResultsWriter:
         folder = _ensure_parts_folder(self.path)
         target = os.path.join(folder, part_name(result.name))
         try:
-            self._write_part(target, result)
+            with _quiet_failed_close():
+                self._write_part(target, result)
         except BaseException:
             with contextlib.suppress(OSError):
                 os.rmdir(folder)  # only when empty: nothing else was written

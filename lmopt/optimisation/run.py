@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import shlex
 import sys
 import time
@@ -288,15 +289,7 @@ def optimise_configs(
     }
     if dask_local is not None or scheduler is not None:
         _require_dask(scheduler)  # Dask missing: an input error before anything is written
-    try:
-        output_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(
-            f"cannot create the output folder ({exc.strerror}); expected a folder lmopt may "
-            "write to",
-            file=str(output_dir),
-            key="--output-dir",
-        ) from None
+    check_output_folder(output_dir)  # read-only or full: exit 2 before anything is written
     with contextlib.ExitStack() as stack:
         command = shlex.join(sys.argv)
         locks = {
@@ -307,7 +300,6 @@ def optimise_configs(
         }
         for setup in setups:  # every existing results file is checked before anything runs
             check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
-        check_output_folder(output_dir)  # read-only or full: exit 2 before anything is written
         if dask_local is not None or scheduler is not None:
             from lmopt.optimisation.executors import dask_executor
 
@@ -418,6 +410,17 @@ def run(
 
 
 def _merge(writer: res.ResultsWriter) -> None:
+    parts = [p for _, p in res.list_parts(writer.path)]
+    if not parts:
+        return
+    need = os.path.getsize(writer.path) + sum(os.path.getsize(p) for p in parts)
+    st = os.statvfs(os.path.dirname(os.path.abspath(writer.path)))
+    if st.f_bavail * st.f_frsize < 1.2 * need + 2**20:  # a merge writes a whole new copy
+        LOG.warning(
+            f"{writer.path}: finished networks kept as part files (no room to merge them: "
+            f"{need / 2**20:.1f} MiB needed); readers and --resume use them"
+        )
+        return
     try:
         writer.merge()
     except (OSError, InputError) as exc:  # the parts stay: readers and --resume use them

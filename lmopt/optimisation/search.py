@@ -97,7 +97,8 @@ def baseline_cost(setup: Setup) -> float:
             for n, v in zip(setup.baseline.element_names, setup.baseline_values, strict=True)
         )
         raise InputError(
-            f"the baseline design {setup.baseline.name} ({vals}) is {out.message}: stability "
+            f"the baseline design {setup.baseline.name} ({vals}) is not usable "
+            f"({out.message}): stability "
             f"margin {out.margin:.4g} 1/s, min damping ratio {out.min_damping_ratio:.4g} "
             f"(required {setup.config.stability.min_decay_rate:g} 1/s and "
             f"{setup.config.stability.min_damping_ratio:g}); improvements cannot be measured "

@@ -446,29 +446,32 @@ def test_full_disk_midway_keeps_finished_networks(
     tmp_path: Path, small_disk: Path, monkeypatch
 ) -> None:
     """Room for the file and one network but not two: exit 1, the first network kept."""
-    from lmopt.io import results
+    from lmopt.io import results_store
 
     cfg = base_config()
     path = setup_case(tmp_path, cfg)
-    # the sizes of the file empty (s0), with L1 (s1) and with both (s2), measured off the tmpfs
-    sizes = []
-    real = results.write_network
+    # the sizes of the empty file (s0) and of each network's part file, measured off the tmpfs
+    sizes: list[int] = []
+    real = results_store.ResultsWriter.add
 
-    def measure(p, r):
-        sizes.append(Path(p).stat().st_size)
-        real(p, r)
-        sizes.append(Path(p).stat().st_size)
+    def measure(self, r):
+        if not sizes:
+            sizes.append(Path(self.path).stat().st_size)
+        target = real(self, r)
+        sizes.append(Path(target).stat().st_size)
+        return target
 
-    monkeypatch.setattr(results, "write_network", measure)
+    monkeypatch.setattr(results_store.ResultsWriter, "add", measure)
     assert invoke("optimise", path, "-o", tmp_path / "ref", "-j", "1", "--quick").exit_code == 0
-    monkeypatch.setattr(results, "write_network", real)
-    s0, s1, s2 = sizes[0], sizes[1], sizes[3]
-    # writing network k copies the file: it needs room for the old and the new file
+    monkeypatch.setattr(results_store.ResultsWriter, "add", real)
+    s0, p1, p2 = sizes[0], sizes[1], sizes[2]
+    # each finished network is one part file beside the results file: room for the
+    # file, the first part and half of the second
     out = small_disk / "out"
     out.mkdir()
-    _fill(small_disk, s1 + (s0 + s2) // 2)
+    _fill(small_disk, max(s0 + p1 + p2 // 2, 2 * 65536))
     result = invoke("optimise", path, "-o", out, "-j", "1", "--quick")
-    assert "Traceback" not in result.output + result.stderr
+    assert "Traceback" not in result.output + result.stderr, result.stderr
     assert result.exit_code == 1, result.output + result.stderr
     assert "disk is full" in result.stderr and "kept" in result.stderr
     (small_disk / "filler").unlink()
@@ -479,18 +482,18 @@ def test_full_disk_midway_keeps_finished_networks(
 
 def test_read_only_midway_keeps_finished_networks(tmp_path: Path, monkeypatch) -> None:
     """A write failing after the first network (EROFS): exit 1, one paragraph, L1 kept."""
-    from lmopt.io import results
+    from lmopt.io import results, results_store
 
-    real = results.write_network
+    real = results_store.ResultsWriter.add
     calls = []
 
-    def flaky(path, result):
+    def flaky(self, result):
         calls.append(result.name)
         if len(calls) > 1:
-            raise OSError(errno.EROFS, "Read-only file system", str(path))
-        real(path, result)
+            raise OSError(errno.EROFS, "Read-only file system", str(self.path))
+        return real(self, result)
 
-    monkeypatch.setattr(results, "write_network", flaky)
+    monkeypatch.setattr(results_store.ResultsWriter, "add", flaky)
     path = setup_case(tmp_path, base_config())
     out = tmp_path / "out"
     result = invoke("optimise", path, "-o", out, "-j", "1", "--quick")
@@ -498,7 +501,7 @@ def test_read_only_midway_keeps_finished_networks(tmp_path: Path, monkeypatch) -
     assert result.exit_code == 1, result.output + result.stderr
     (err,) = [line for line in result.stderr.splitlines() if line.startswith("lmopt: error:")]
     assert "read-only" in err and "kept" in err and str(out) in err
-    monkeypatch.setattr(results, "write_network", real)
+    monkeypatch.setattr(results_store.ResultsWriter, "add", real)
     kept = results.read_results(out / "test.h5")
     assert list(kept.networks) == ["L1"]
 
@@ -546,6 +549,19 @@ def test_corrupt_results_file(tmp_path: Path, results_file: Path, target: str, p
         result = invoke("compare", bad)
         assert "Traceback" not in result.output + result.stderr
         assert "(no networks)" not in result.output
+        if result.exit_code == 0 and target.endswith(("/history", "/stages")):
+            # compare reads what the ranking needs, not the histories and stages: the
+            # full read (report, export, lmopt.read_results) is the one that must refuse
+            from lmopt.errors import InputError
+            from lmopt.io.results import read_results
+
+            try:
+                read_results(bad)
+            except InputError as exc:
+                assert all(ph in str(exc) for ph in ("bad.h5", *phrases)), str(exc)
+                found = True
+                break
+            continue
         if result.exit_code == 0:
             continue  # raw data overwritten: no checksum to catch it (see the README)
         assert_refused(result, "bad.h5", *phrases)

@@ -242,7 +242,8 @@ def test_summary_read_has_what_the_ranking_needs(h5):
         full, summ = read_results(h5), read_results(h5, summary=True)
         assert rank_records([full]) == rank_records([summ])
         for name, net in summ.networks.items():
-            assert net.history_cost.size == 0 and net.stages == [] and net.extra == {}
+            assert net.history_cost.size == 0 and net.stages == []
+            assert sorted(net.extra) == sorted(full.networks[name].extra)  # flags, reports
             assert (net.best_values == full.networks[name].best_values).all()
         if not merged:
             writer.merge()

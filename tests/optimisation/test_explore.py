@@ -157,10 +157,16 @@ def test_compare_ranks_the_top_k_and_prints_cost_against_complexity(tmp_path):
     res = read_results(path)
     r = invoke("compare", path, "--top", "2")
     assert r.exit_code == 0, r.output
-    ranked = sorted(res.networks.values(), key=lambda n: n.best_cost)
-    table = r.stdout.split("best cost against complexity")[0]
-    assert ranked[0].name in table and ranked[1].name in table and ranked[2].name not in table
-    assert "top 2 of each file shown (2 of 6)" in r.stderr
+    # ranks come from compare's own ranking: costs within 0.1 % share a rank (tie), so
+    # the top 2 are the networks ranked 1 or 2, ties included
+    from lmopt.optimisation.ranking import rank_records
+
+    records = rank_records([res])
+    want = {d["network"] for d in records if d["rank"] is not None and d["rank"] <= 2}
+    table = r.stdout.split("best cost against complexity")[0].split("\nflags:")[0]
+    rows = {line.split()[1] for line in table.splitlines() if line[:6].strip().isdigit()}
+    assert rows == want and len(want) < len(records)
+    assert f"top 2 of each file shown ({len(want)} of 6)" in r.stderr
     assert "best cost against complexity" in r.stdout
     by_n = {}
     for n in res.networks.values():
@@ -172,7 +178,7 @@ def test_compare_ranks_the_top_k_and_prints_cost_against_complexity(tmp_path):
             for line in r.stdout.splitlines()
         )
     plain = invoke("compare", path, "--no-complexity")
-    assert "complexity" not in plain.stdout and len(plain.stdout.splitlines()) == 6 + 3
+    assert plain.exit_code == 0 and "best cost against complexity" not in plain.stdout
 
 
 def test_networks_enumerate_prints_the_count_and_the_list():
