@@ -560,17 +560,6 @@ def _write_network_group(group: h5py.Group, result: NetworkResult) -> None:
     group.attrs["seed"] = np.int64(result.seed)
 
 
-_EXTRA_SUFFIX_UNITS = (
-    ("_m_s", "m/s"),
-    ("_per_s", "1/s"),
-    ("_hz", "Hz"),
-    ("_pct", "%"),
-    ("_weight", "1"),
-    ("_feasible", "1"),
-    ("free", "1"),
-)
-
-
 def _extra_unit(result: NetworkResult, key: str, dataset: h5py.Dataset) -> str:
     """The unit of ``extra/<key>``: given by the result, else from the name's suffix."""
     if key in result.extra_units:

@@ -24,7 +24,7 @@ from lmopt.io import results as res
 from lmopt.io.ceiling_results import CeilingRecord, read_ceilings, write_ceiling
 from lmopt.model.setup import Setup
 from lmopt.optimisation.ceiling import CeilingResult, ceilings, static_stiffness
-from lmopt.optimisation.run import _versions, results_path
+from lmopt.optimisation.run import new_results_file, results_path
 
 LOG = logging.getLogger("lmopt")
 
@@ -198,14 +198,7 @@ def run(
                 )
             networks = rf.networks
         else:
-            res.create_results_file(
-                path,
-                config_text=config.text,
-                config_sha256=config.sha256,
-                seed=config.optimisation.seed,
-                command_line=shlex.join(sys.argv),
-                versions=_versions(),
-            )
+            new_results_file(path, config)
         by_name = {n.name: n for n in setup.networks}
         warm = [
             (name, by_name[name].rational(r.best_values))

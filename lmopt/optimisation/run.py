@@ -392,21 +392,26 @@ def run(
             if legacy.is_file() and not legacy.is_symlink():
                 legacy.unlink()
         else:
-            res.create_results_file(
-                path,
-                config_text=config.text,
-                config_sha256=config.sha256,
-                seed=config.optimisation.seed,
-                command_line=shlex.join(sys.argv),
-                versions=_versions(),
-                overwrite=True,
-            )
+            new_results_file(path, config, overwrite=True)
         writer = res.ResultsWriter(path, config.sha256)
         if resume:
             _merge(writer)  # the parts a killed run left: the main file holds them again
         stack.callback(_merge, writer)  # on every exit: the main file alone holds the run
         return _run_networks(setup, writer, skipped, quick, sweep, jobs, executor)
     raise AssertionError("unreachable")  # pragma: no cover
+
+
+def new_results_file(path: Path, config: Config, *, overwrite: bool = False) -> None:
+    """Create the results file of ``config`` (root attributes, the config text)."""
+    res.create_results_file(
+        path,
+        config_text=config.text,
+        config_sha256=config.sha256,
+        seed=config.optimisation.seed,
+        command_line=shlex.join(sys.argv),
+        versions=_versions(),
+        overwrite=overwrite,
+    )
 
 
 def _merge(writer: res.ResultsWriter) -> None:
