@@ -288,12 +288,28 @@ class ExecutorBackend(Backend):
             self.description = f"Dask scheduler {client.scheduler.address}, {self.workers} threads"
             # sent to every worker once; tasks refer to it by its future
             self._payload = client.scatter(setup, broadcast=True, hash=False)
-        else:
+        self._setup, self._client, self._restarts = setup, client, 0
+        if client is None:
             self.workers = int(getattr(executor, "_max_workers", 0) or os.cpu_count() or 1)
             self.description = type(executor).__name__
 
     def submit(self, task: Task) -> Future:
         return self.executor.submit(run_task, self._payload, task)
+
+    def recover(self, exc: BaseException) -> bool:
+        """A worker that held the scattered setup died with it: scatter it again.
+
+        Dask reschedules a task whose worker died, but a setup lost with every worker
+        that held it (a worker that joined after the scatter has none) cancels the
+        tasks that need it. The setup is scattered anew, at most three times.
+        """
+        cancelled = "CancelledError" in type(exc).__name__  # concurrent, asyncio or Dask's
+        if self._client is None or self._restarts >= 3 or not cancelled:
+            return False
+        self._restarts += 1
+        LOG.warning("the Dask workers lost the scattered setup; scattering it again")
+        self._payload = self._client.scatter(self._setup, broadcast=True, hash=False)
+        return True
 
     def close(self, *, cancel: bool = False) -> None:
         if cancel:

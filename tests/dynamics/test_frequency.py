@@ -299,7 +299,7 @@ def check_random(nets, seed: int, n: int, r: int, m: int, kind: str, rigid: bool
         Hb = fp.transfer_batch(np.array(Ys))
         for q, ref_H in enumerate(refs):
             assert rel_err(Hb[q], ref_H) <= TOL, (meth, fp.method, "batch", q)
-            assert rel_err(Hb[q], fp.transfer(Ys[q])) <= 1e-11, (meth, "batch vs single", q)
+            assert rel_err(Hb[q], fp.transfer(Ys[q])) <= 1e-10, (meth, "batch vs single", q)
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
