@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_FAILED, EXIT_HELP, handle_errors
+from lmopt.cli.options import EXIT_FAILED, EXIT_HELP, handle_errors, output_dir_option
 from lmopt.errors import InputError
 from lmopt.formatting import json_safe
 
@@ -40,14 +40,7 @@ def parse_degrees(text: str) -> list[int]:
     show_default=True,
     help="Orders d: the McMillan degree bound of the positive-real part beside k_y.",
 )
-@click.option(
-    "--output-dir",
-    "-o",
-    type=click.Path(path_type=Path),
-    default=Path("results"),
-    show_default=True,
-    help="Folder of the results file (<config name>.h5); its networks are compared.",
-)
+@output_dir_option("Folder of the results file (<config name>.h5); its networks are compared.")
 @click.option("--quick", is_flag=True, help="Small budgets, for smoke runs.")
 @click.option("--json", "as_json", is_flag=True, help="Print a machine-readable summary.")
 @handle_errors

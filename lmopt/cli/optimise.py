@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_FAILED, EXIT_HELP, handle_errors
+from lmopt.cli.options import EXIT_FAILED, EXIT_HELP, handle_errors, output_dir_option
 from lmopt.config.limits import MAX_JOBS, MAX_PARETO
 from lmopt.errors import InputError
 from lmopt.formatting import json_safe
@@ -17,14 +17,7 @@ from lmopt.io.output_folder import write_failure
 
 @click.command(epilog=EXIT_HELP)
 @click.argument("configs", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option(
-    "--output-dir",
-    "-o",
-    type=click.Path(path_type=Path),
-    default=Path("results"),
-    show_default=True,
-    help="Folder for the results files (<config name>.h5).",
-)
+@output_dir_option("Folder for the results files (<config name>.h5).")
 @click.option(
     "--jobs",
     "-j",

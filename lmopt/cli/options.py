@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import functools
 import sys
+from collections.abc import Callable
+from pathlib import Path
 
 import click
 
@@ -65,3 +67,15 @@ def check_output_folder(output) -> None:
     folder = Path(output).resolve().parent
     if not folder.is_dir():
         raise InputError(f"cannot write: no folder {folder}", file=str(output))
+
+
+def output_dir_option(help_text: str) -> Callable[[Callable], Callable]:
+    """``-o/--output-dir`` (default ``results``), shared by the commands that write results."""
+    return click.option(
+        "--output-dir",
+        "-o",
+        type=click.Path(path_type=Path),
+        default=Path("results"),
+        show_default=True,
+        help=help_text,
+    )

@@ -221,18 +221,8 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
         params["domain"] = ctx.string(
             m.get("domain", "frequency"), f"{key}.domain", ("frequency", "time")
         )
-        params["f_min_hz"] = ctx.number(m.get("f_min_hz", 0.1), f"{key}.f_min_hz", positive=True)
-        params["f_max_hz"] = ctx.number(m.get("f_max_hz", 30.0), f"{key}.f_max_hz", positive=True)
-        if params["f_max_hz"] <= params["f_min_hz"]:
-            raise ctx.fail(f"{key}.f_max_hz", "f_max_hz must exceed f_min_hz")
-        params["n_frequencies"] = ctx.integer(
-            m.get("n_frequencies", 1000),
-            f"{key}.n_frequencies",
-            minimum=16,
-            maximum=MAX_FREQUENCIES,
-        )
+        params.update(_band(ctx, m, key, f_max_default=30.0))
         params["dt_s"] = ctx.number(m.get("dt_s", 0.002), f"{key}.dt_s", positive=True)
-        params.update(_grid(ctx, m, key))
         weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", minimum=0.0)
         return CostConfig(type=ctype, weight=weight, params=params, key=key)
     inputs = m["inputs"]
@@ -248,17 +238,7 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
         params["inputs"] = {
             str(k): _spectrum(ctx, v, f"{key}.inputs.{k}") for k, v in inputs.items()
         }
-        params["f_min_hz"] = ctx.number(m.get("f_min_hz", 0.1), f"{key}.f_min_hz", positive=True)
-        params["f_max_hz"] = ctx.number(m.get("f_max_hz", 100.0), f"{key}.f_max_hz", positive=True)
-        if params["f_max_hz"] <= params["f_min_hz"]:
-            raise ctx.fail(f"{key}.f_max_hz", "f_max_hz must exceed f_min_hz")
-        params["n_frequencies"] = ctx.integer(
-            m.get("n_frequencies", 1000),
-            f"{key}.n_frequencies",
-            minimum=16,
-            maximum=MAX_FREQUENCIES,
-        )
-        params.update(_grid(ctx, m, key))
+        params.update(_band(ctx, m, key, f_max_default=100.0))
     else:
         if len(inputs) != 1:
             raise ctx.fail(f"{key}.inputs", "a time cost takes one input: {input_name: amplitude}")
@@ -287,6 +267,24 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
 
 GRIDS = ("log", "linear")
 QUADRATURES = ("trapezoid_ln_f", "trapezoid_f")
+
+
+def _band(ctx: Context, m: Mapping, key: str, *, f_max_default: float) -> dict[str, Any]:
+    """A frequency-domain term's band: f_min_hz, f_max_hz (Hz), n_frequencies and its grid."""
+    band = {
+        "f_min_hz": ctx.number(m.get("f_min_hz", 0.1), f"{key}.f_min_hz", positive=True),
+        "f_max_hz": ctx.number(m.get("f_max_hz", f_max_default), f"{key}.f_max_hz", positive=True),
+    }
+    if band["f_max_hz"] <= band["f_min_hz"]:
+        raise ctx.fail(f"{key}.f_max_hz", "f_max_hz must exceed f_min_hz")
+    band["n_frequencies"] = ctx.integer(
+        m.get("n_frequencies", 1000),
+        f"{key}.n_frequencies",
+        minimum=16,
+        maximum=MAX_FREQUENCIES,
+    )
+    band.update(_grid(ctx, m, key))
+    return band
 
 
 def _grid(ctx: Context, m: Mapping, key: str) -> dict[str, Any]:

@@ -285,15 +285,19 @@ class FrequencyEngine:
         )
         self._plan = plan
 
-    def transfer(self, network: Network, values: np.ndarray) -> np.ndarray:
-        """H (n_f, n_outputs, n_inputs or n_input_vectors) for one candidate."""
-        Y = network.admittance(self.s, values)
-        dm = self.dm
+    def _ensure_built(self) -> None:
+        """Build the fast path once; a failed build falls back to the direct solve."""
         if self.method != "direct" and self._fast is None and not self.fallback:
             try:
                 self._build()
             except (ValueError, np.linalg.LinAlgError) as exc:
                 self.fallback = f"direct solve used: {exc}"
+
+    def transfer(self, network: Network, values: np.ndarray) -> np.ndarray:
+        """H (n_f, n_outputs, n_inputs or n_input_vectors) for one candidate."""
+        Y = network.admittance(self.s, values)
+        dm = self.dm
+        self._ensure_built()
         if self._fast is None:
             return transfer(
                 dm.M,
@@ -350,11 +354,7 @@ class FrequencyEngine:
         (:meth:`lmopt.dynamics.frequency.FrequencyPrecompute.transfer_batch`), or :meth:`transfer`
         per candidate where there is no fast path."""
         V = np.atleast_2d(np.asarray(values, dtype=float))
-        if self.method != "direct" and self._fast is None and not self.fallback:
-            try:
-                self._build()
-            except (ValueError, np.linalg.LinAlgError) as exc:
-                self.fallback = f"direct solve used: {exc}"
+        self._ensure_built()
         if self._fast is None:
             return np.stack([self.transfer(network, v) for v in V], axis=-1)
         Haux = self._fast._transfer_fq(admittance_batch(network, self.s, V))
