@@ -83,14 +83,16 @@ optimisation:
 """
 
 
-def write_case(directory: Path, n_flex: int, g_evals: int, l_evals: int) -> Path:
+def write_case(
+    directory: Path, n_flex: int, g_evals: int, l_evals: int, f_max_hz: float = 2000.0
+) -> Path:
     """The exports and the configuration; returns the configuration's path."""
     from lmopt.examples.testmodels import flexible_vehicle
 
     (directory / "exports").mkdir(parents=True, exist_ok=True)
     model = None
     for v in SPEEDS:
-        model = flexible_vehicle(n_flex, v)
+        model = flexible_vehicle(n_flex, v, f_max_hz=f_max_hz)
         scipy.io.savemat(
             directory / "exports" / f"flex_V{v:g}.mat",
             {
@@ -129,12 +131,18 @@ def main() -> None:
     ap.add_argument("--local-evals", type=int, default=100)
     ap.add_argument("--keep", type=Path, default=None, help="write the case here and keep it")
     ap.add_argument("--blas-threads", type=int, default=1)
+    ap.add_argument(
+        "--f-max-hz",
+        type=float,
+        default=2000.0,
+        help="highest bending frequency of the export, Hz (spread geometrically from 9.5 Hz)",
+    )
     args = ap.parse_args()
     set_blas_threads(args.blas_threads)
     with tempfile.TemporaryDirectory() as tmp:
         base = args.keep or Path(tmp)
         t0 = time.perf_counter()
-        cfg = write_case(base, args.n_flex, args.global_evals, args.local_evals)
+        cfg = write_case(base, args.n_flex, args.global_evals, args.local_evals, args.f_max_hz)
         t_write = time.perf_counter() - t0
         env = dict(os.environ, PYTHONPATH=str(ROOT))
         cmd = [sys.executable, "-m", "lmopt.cli", "optimise", str(cfg), "-o", str(base / "out"),
@@ -142,7 +150,8 @@ def main() -> None:
         t0 = time.perf_counter()
         proc = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
         wall = time.perf_counter() - t0
-        print(f"exports and config written in {t_write:.1f} s (n = {17 + args.n_flex})")
+        print(f"exports and config written in {t_write:.1f} s (n = {17 + args.n_flex}, bending "
+              f"modes 9.5 Hz .. {args.f_max_hz:g} Hz)")  # fmt: skip
         print(proc.stdout[-4000:])
         print(proc.stderr[-4000:])  # the per-network log
         print(f"load average {os.getloadavg()[0]:.1f} (shared machine)")

@@ -278,7 +278,12 @@ def _carbody_weights(
 
 
 def _one_vehicle(
-    n_flex: int, V: float, params: VehicleParameters, f1_hz: float, zeta: float
+    n_flex: int,
+    V: float,
+    params: VehicleParameters,
+    f1_hz: float,
+    zeta: float,
+    f_max_hz: float | None = None,
 ) -> tuple[np.ndarray, ...]:
     """M, C, K, B, Vp, roots, flex_hz of one (flexible) vehicle without primary lateral."""
     if n_flex < 0:
@@ -294,6 +299,8 @@ def _one_vehicle(
     K[:_N_RIGID, :_N_RIGID] = veh.K0
     roots = beam_roots(n_flex)
     flex_hz = f1_hz * (roots / roots[0]) ** 2 if n_flex else np.zeros(0)
+    if f_max_hz is not None and n_flex > 1:  # an export's spread, not a free beam's
+        flex_hz = np.geomspace(f1_hz, f_max_hz, n_flex)
     if n_flex:
         w = 2.0 * math.pi * flex_hz
         f = slice(_N_RIGID, n)
@@ -332,6 +339,7 @@ def flexible_vehicle(
     *,
     f1_hz: float = FIRST_BENDING_HZ,
     zeta: float = MODAL_DAMPING,
+    f_max_hz: float | None = None,
 ) -> ScalableModel:
     """The reference vehicle with ``n_flex`` lateral bending modes of its carbody.
 
@@ -347,6 +355,11 @@ def flexible_vehicle(
         First bending frequency of the free carbody, Hz.
     zeta:
         Modal damping ratio of the bending modes.
+    f_max_hz:
+        None: the free beam's frequencies, ``f1 (beta_k / beta_1)^2`` (mode 1983 is at
+        37 GHz, its modal stiffness ~1e24 N/m, beyond what lmopt accepts from an export).
+        A value: frequencies spread geometrically from ``f1_hz`` to ``f_max_hz`` (Hz), as
+        in a reduced FE export, with the same beam shapes.
 
     Returns
     -------
@@ -354,7 +367,7 @@ def flexible_vehicle(
         Base model without primary lateral springs, ``r = 4``, 4 delayed track inputs.
     """
     p = VehicleParameters() if params is None else params
-    M, C, K, B, Vp, roots, flex_hz, p = _one_vehicle(n_flex, V, p, f1_hz, zeta)
+    M, C, K, B, Vp, roots, flex_hz, p = _one_vehicle(n_flex, V, p, f1_hz, zeta, f_max_hz)
     x = wheelset_positions(p)
     pos = x[0] - x
     return ScalableModel(

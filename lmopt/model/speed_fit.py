@@ -220,6 +220,7 @@ def critical_speed(
     v_range: tuple[float, float] | None = None,
     tol: float = 0.01,
     export_max_real: Sequence[float] | None = None,
+    interpolate: str | None = None,
 ) -> CriticalSpeed:
     """The lowest speed (m/s) where ``max Re p`` of the model with ``adm`` reaches 0.
 
@@ -239,12 +240,17 @@ def critical_speed(
     export_max_real:
         ``max Re p`` (1/s) at each export, for the interpolation fallback when the model
         is not speed-parametric (computed by the caller, who has the exports).
+    interpolate:
+        Interpolate between the exports (``export_max_real``) even though the model is
+        speed-parametric, for this reason (recorded in the note), e.g. a model too large
+        for a dense eigenvalue problem per bisection step.
     """
     v = model.speeds
     lo, hi = v_range if v_range is not None else (0.5 * float(v.min()), 3.0 * float(v.max()))
-    if not model.ok:
+    if not model.ok or interpolate:
+        why = interpolate or model.describe()
         if export_max_real is None:
-            return CriticalSpeed(np.nan, "interpolation", np.nan, model.describe())
+            return CriticalSpeed(np.nan, "interpolation", np.nan, why)
         order = np.argsort(v)
         vs, rs = v[order], np.asarray(export_max_real, dtype=float)[order]
         for i in range(vs.size - 1):
@@ -256,13 +262,14 @@ def critical_speed(
                     float(vs[i + 1] - vs[i]),
                     f"linear interpolation of max Re p between the exports at {vs[i]:g} and "
                     f"{vs[i + 1]:g} m/s; the crossing is only known to lie between them "
-                    f"({model.describe()})",
+                    f"({why})",
                 )
         return CriticalSpeed(
             np.nan,
             "interpolation",
             np.nan,
-            "no crossing between the exports, and the exports are " + model.describe(),
+            "no crossing between the exports; "
+            + (why if interpolate else "the exports are " + why),
         )
 
     def unstable(speed: float) -> bool:

@@ -1,13 +1,27 @@
 """Quantities reported, not optimised, for the baseline and each optimum.
 
-Steady curving, per-operating-point stability and cost, and the critical speed.
+Steady curving, per-operating-point stability and cost, the critical speed and the
+stored poles. The baseline's are the same for every network of a run: computed once
+per setup (:func:`for_baseline`).
+
+Large models: every physical pole, and every step of the critical speed's bisection,
+is a dense eigenvalue problem of the whole state space (about 2 s at 1,000 states and
+60 s at 4,000 on this project's machine), so above :data:`DENSE_POLES_MAX_STATES` the
+stored poles are the certified least-damped pair of each operating point, and above
+:data:`BISECTION_MAX_STATES` the critical speed is interpolated between the exports'
+certified least-damped real parts; both say so in the results.
 """
 
 from __future__ import annotations
 
+import copy
+from collections.abc import Callable
+from typing import Any, TypeVar
+
 import numpy as np
 
 from lmopt.devices.networks import Network
+from lmopt.dynamics.statespace import physical_poles
 from lmopt.model.setup import OperatingPoint, Setup
 from lmopt.model.speed_fit import (
     CriticalSpeed,
@@ -16,7 +30,58 @@ from lmopt.model.speed_fit import (
     fit_speed_model,
     max_real_part,
 )
-from lmopt.optimisation.terms import make_evaluator
+from lmopt.optimisation.terms import fast_stability, make_evaluator
+
+T = TypeVar("T")
+
+DENSE_POLES_MAX_STATES = 1200
+"""Most states for which the results store every physical pole (dense eigenvalues)."""
+
+BISECTION_MAX_STATES = 400
+"""Most states for which the critical speed is found by bisection on the speed-parametric
+model (30 to 90 dense eigenvalue problems per design); above, by interpolation."""
+
+
+def for_baseline(setup: Setup, key: str, compute: Callable[[], T]) -> T:
+    """``compute()`` of the baseline design, once per setup (a copy each call)."""
+    k = ("baseline_report", key)
+    if k not in setup.cache:
+        setup.cache[k] = compute()
+    return copy.deepcopy(setup.cache[k])
+
+
+def n_states(setup: Setup, network: Network, values: np.ndarray) -> int:
+    """States of the physical realisation of ``network`` at ``values`` in the model."""
+    adm = network.rational(values)
+    return 2 * setup.model.n + setup.location.r * adm.split().n_states
+
+
+def stored_poles(setup: Setup, network: Network, values: np.ndarray) -> tuple[np.ndarray, str]:
+    """The poles stored with a design (rad/s) and a note on what they are.
+
+    Every physical pole of the first operating point by dense eigenvalues, up to
+    :data:`DENSE_POLES_MAX_STATES` states (note ``""``); above, the certified
+    least-damped pole pair of every operating point (the stability engine's).
+    """
+    m0 = setup.points[0].model
+    adm = network.rational(values)
+    n = 2 * m0.n + setup.location.r * adm.split().n_states
+    if n <= DENSE_POLES_MAX_STATES:
+        return physical_poles(m0.M, m0.C, m0.K, setup.location, adm), ""
+    pairs = []
+    for point in setup.points:
+        sp = fast_stability(setup, point)
+        if sp is None:  # no fast engine for this export: its dense poles after all
+            p = physical_poles(point.model.M, point.model.C, point.model.K, setup.location, adm)
+            p = p[int(np.argmax(p.real))]
+        else:
+            p = complex(sp.least_damped(adm, method="auto")[0])
+        pairs.extend([p, np.conj(p)] if p.imag else [p])
+    note = (
+        f"the certified least-damped pole of each operating point only: {n} states is "
+        f"beyond {DENSE_POLES_MAX_STATES}, where every pole is a dense eigenvalue problem"
+    )
+    return np.array(pairs, dtype=complex), note
 
 
 def curving_report(setup: Setup, network: Network, values: np.ndarray) -> dict[str, np.ndarray]:
@@ -96,11 +161,15 @@ def network_critical_speed(
         return None
     adm = network.rational(values)
     export_max_real = None
-    if not sm.ok:
-        export_max_real = [
-            max_real_part(p.model.M, p.model.C, p.model.K, setup.location, adm)
-            for p in speed_exports(setup)
-        ]
+    states = 2 * setup.model.n + setup.location.r * adm.split().n_states
+    why = None
+    if sm.ok and states > BISECTION_MAX_STATES:
+        why = (
+            f"bisection skipped: {states} states is beyond {BISECTION_MAX_STATES}, where "
+            "each step is a dense eigenvalue problem"
+        )
+    if not sm.ok or why:
+        export_max_real = [_max_real(setup, p, adm) for p in speed_exports(setup)]
     hi = 3.0 * float(sm.speeds.max())
     if setup.config.stability.critical_speed_min is not None:
         hi = max(hi, 1.5 * setup.config.stability.critical_speed_min)
@@ -110,4 +179,14 @@ def network_critical_speed(
         adm,
         v_range=(0.5 * float(sm.speeds.min()), hi),
         export_max_real=export_max_real,
+        interpolate=why,
     )
+
+
+def _max_real(setup: Setup, point: OperatingPoint, adm: Any) -> float:
+    """Largest real part (1/s) at one export: certified fast engine, else dense."""
+    sp = fast_stability(setup, point)
+    if sp is not None:
+        return float(complex(sp.least_damped(adm, method="auto")[0]).real)
+    m = point.model
+    return max_real_part(m.M, m.C, m.K, setup.location, adm)

@@ -35,7 +35,6 @@ import numpy as np
 
 from lmopt.config import Config, load_config
 from lmopt.devices.networks import Network
-from lmopt.dynamics.statespace import physical_poles
 from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.io.output_folder import check_output_folder
@@ -55,7 +54,13 @@ from lmopt.optimisation.flags import (
     worse_than_baseline_flag,
 )
 from lmopt.optimisation.pareto import pareto_request, pareto_sweep
-from lmopt.optimisation.reports import curving_report, network_critical_speed, point_report
+from lmopt.optimisation.reports import (
+    curving_report,
+    for_baseline,
+    network_critical_speed,
+    point_report,
+    stored_poles,
+)
 from lmopt.optimisation.search import baseline_cost, network_seed, response_of, search
 from lmopt.optimisation.spectrum import spectrum_of
 from lmopt.optimisation.terms import (
@@ -616,14 +621,15 @@ def optimise_network(
     stages, status, message = found.stages, found.status, found.message
     best = found.best
     best_values = hist_v[best]
-    f, r_base = response_of(setup, cost, setup.baseline, setup.baseline_values)
+    base, base_values = setup.baseline, setup.baseline_values
+    f, r_base = for_baseline(setup, "response", lambda: response_of(setup, cost, base, base_values))
     _, r_opt = response_of(setup, cost, network, best_values)
-    # every physical pole at the optimum (first export), by dense eigenvalues once: the
-    # evaluator of a large model only certifies the least damped one
-    m0 = setup.points[0].model
-    best_poles = physical_poles(m0.M, m0.C, m0.K, setup.location, network.rational(best_values))
+    # every physical pole at the optimum (first export), by dense eigenvalues once (the
+    # evaluator of a large model only certifies the least damped one); for a large model
+    # the certified least-damped pair of each export (reports.stored_poles)
+    best_poles, poles_note = stored_poles(setup, network, best_values)
+    base_poles, _ = for_baseline(setup, "poles", lambda: stored_poles(setup, base, base_values))
     base_adm = setup.baseline.rational(setup.baseline_values)
-    base_poles = physical_poles(m0.M, m0.C, m0.K, setup.location, base_adm)
     best_adm = network.rational(best_values)
     term0 = cost.terms[0]
     extra_units = {
@@ -642,15 +648,17 @@ def optimise_network(
         extra["warm_start_cost"] = np.array(found.start_costs, dtype=float)
         extra["warm_start_source_cost"] = np.array([w.source_cost for w in warm])
     if opt.report:
-        names, base_r, opt_r = [], [], []
-        for cc in opt.report:
-            names.append(build_term(setup, setup.points[0], cc).name)
-            for who, v, acc in (
-                (setup.baseline, setup.baseline_values, base_r),
-                (network, best_values, opt_r),
-            ):
-                out = make_evaluator(setup, who, constraints=False, cost_terms=[cc]).evaluate(v)
-                acc.append(out.cost if out.feasible else np.nan)
+
+        def report_values(who: Network, v: np.ndarray) -> list[float]:
+            outs = [
+                make_evaluator(setup, who, constraints=False, cost_terms=[cc]).evaluate(v)
+                for cc in opt.report
+            ]
+            return [out.cost if out.feasible else np.nan for out in outs]
+
+        names = [build_term(setup, setup.points[0], cc).name for cc in opt.report]
+        base_r = for_baseline(setup, "report", lambda: report_values(base, base_values))
+        opt_r = report_values(network, best_values)
         extra["report_names"] = np.array(names)
         extra["report_baseline"] = np.array(base_r)
         extra["report_optimum"] = np.array(opt_r)
@@ -659,7 +667,7 @@ def optimise_network(
         if len(set(units)) == 1:
             extra_units["report_baseline"] = extra_units["report_optimum"] = units[0]
     if setup.curving:
-        cb = curving_report(setup, setup.baseline, setup.baseline_values)
+        cb = for_baseline(setup, "curving", lambda: curving_report(setup, base, base_values))
         co = curving_report(setup, network, best_values)
         extra["curving_names"] = np.array([o.name for o in setup.curving[0].outputs])
         extra["curving_baseline"] = cb["values"]  # (n_points, n_outputs)
@@ -672,12 +680,14 @@ def optimise_network(
         )
     if len(setup.points) > 1:
         rep_opt = point_report(setup, network, best_values)
-        rep_base = point_report(setup, setup.baseline, setup.baseline_values)
+        rep_base = for_baseline(setup, "points", lambda: point_report(setup, base, base_values))
         extra.update(rep_opt)
         extra["baseline_point_max_real_per_s"] = rep_base["point_max_real_per_s"]
         extra["baseline_point_cost"] = rep_base["point_cost"]
         extra["point_names"] = np.array([p.name for p in setup.points])
-    cs_base = network_critical_speed(setup, setup.baseline, setup.baseline_values)
+    cs_base = for_baseline(
+        setup, "critical_speed", lambda: network_critical_speed(setup, base, base_values)
+    )
     if cs_base is not None:
         cs_opt = network_critical_speed(setup, network, best_values)
         extra["critical_speed_m_s"] = np.array([cs_base.speed_m_s, cs_opt.speed_m_s])
@@ -703,6 +713,8 @@ def optimise_network(
         extra["constraint_limits"] = np.array([k.max for k in opt.constraints], dtype=float)
     improvement = 100.0 * (base_cost - best_cost) / base_cost if feas[best] else float("nan")
     flags = optimum_flags(setup, network, plan, best_values, best_cost, base_cost)
+    if poles_note:
+        extra["poles_note"] = np.array(poles_note, dtype=str)
     extra["flags"] = np.array([f.kind for f in flags], dtype=str)
     extra["flag_messages"] = np.array([f.message for f in flags], dtype=str)
     return res.NetworkResult(

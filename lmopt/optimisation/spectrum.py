@@ -19,9 +19,16 @@ from lmopt.dynamics.laplace import transfer
 from lmopt.io import results as res
 from lmopt.model.setup import OperatingPoint, Setup
 from lmopt.optimisation.costs import H2Cost, PsdRmsCost, TrackRmsCost, log_trapezoid_weights
+from lmopt.optimisation.reports import for_baseline
 from lmopt.optimisation.terms import build_cost, design_model
 
-__all__ = ["H2_SPECTRUM_F_HZ", "output_spectrum", "spectrum_of"]
+__all__ = ["DIRECT_SPECTRUM_MAX_DOFS", "H2_SPECTRUM_F_HZ", "output_spectrum", "spectrum_of"]
+
+DIRECT_SPECTRUM_MAX_DOFS = 200
+"""Largest model (DOFs) whose stored ``track_rms`` spectrum is the direct Laplace solve,
+independent of the cost's frequency engine; above it, an n x n solve per frequency costs
+minutes (n = 2000), and the spectrum is the engine's (equal to the direct solve to 1e-9,
+``tests/optimisation/test_fast_costs.py``)."""
 
 H2_SPECTRUM_F_HZ = np.logspace(-2, 3, 1500)
 """Grid (Hz) of the stored output PSD of an ``h2`` cost: wide and fine enough that its
@@ -43,7 +50,8 @@ def output_spectrum(
     ``2 W`` per Hz (``h2``, on the grid :data:`H2_SPECTRUM_F_HZ`, so its
     integral is the band-limited part of the H2 mean square). The transfer is
     the direct Laplace solve (:func:`lmopt.dynamics.laplace.transfer`), independent of the
-    fast engine the cost uses.
+    fast engine the cost uses, up to :data:`DIRECT_SPECTRUM_MAX_DOFS` DOFs (a
+    ``track_rms`` term of a larger model uses its own engine).
 
     Returns
     -------
@@ -56,7 +64,10 @@ def output_spectrum(
     term = build_cost(setup, point).terms[0]
     dm = design_model(setup, point)
     if type(term) is TrackRmsCost and term.geometry is None:
-        H = term.response_on(dm, network, values, term.f_hz)[:, :, 0]
+        if dm.M.shape[0] > DIRECT_SPECTRUM_MAX_DOFS and term.engine is not None:
+            H = term.response(dm, network, values)[:, :, 0]  # the cost's own engine
+        else:
+            H = term.response_on(dm, network, values, term.f_hz)[:, :, 0]
         density = term.weights / log_trapezoid_weights(term.f_hz)  # per Hz
         psd = (np.abs(H) ** 2).sum(axis=1) * density
         what = ", Wd-weighted" if term.weighting == "wd" else ""
@@ -94,7 +105,11 @@ def spectrum_of(setup: Setup, network: Network, values: np.ndarray, point_costs=
         if np.any(np.isfinite(pc)):
             point = setup.points[int(np.nanargmax(pc))]
     opt = output_spectrum(setup, network, values, point)
-    base = output_spectrum(setup, setup.baseline, setup.baseline_values, point)
+    base = for_baseline(
+        setup,
+        f"spectrum {point.name}",
+        lambda: output_spectrum(setup, setup.baseline, setup.baseline_values, point),
+    )
     if opt is None or base is None:
         return None
     unit = build_cost(setup, point).terms[0].unit

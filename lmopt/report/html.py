@@ -178,12 +178,17 @@ def _network_section(results: Any, name: str) -> str:
         )
     poles = rd.pole_data(net)
     if poles is not None:
+        note = net.extra.get("poles_note")
+        what = (
+            f"Poles of the whole system with {name} at its optimum (first operating point); "
+            if note is None
+            else f"Poles with {name} at its optimum: {np.asarray(note).reshape(-1)[0]!s}; "
+        )
         parts.append(
             _figure(
                 lambda: rf.pole_map(poles),
                 "poles",
-                f"Poles of the whole system with {name} at its optimum (first operating point); "
-                "the least damped pole is circled.",
+                what + "the least damped pole is circled.",
                 name,
             )
         )

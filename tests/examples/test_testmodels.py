@@ -178,3 +178,20 @@ def test_bad_sizes():
         flexible_vehicle(-1, V)
     with pytest.raises(ValueError):
         train(0, V)
+
+
+def test_flexible_vehicle_with_an_export_spread_of_frequencies():
+    """``f_max_hz``: bending frequencies geometric from f1 to f_max, modal stiffness
+    ``(2 pi f)^2 m_c`` on the diagonal, the same beam shapes."""
+    from lmopt.examples.testmodels import FIRST_BENDING_HZ, flexible_vehicle
+
+    free = flexible_vehicle(6, 30.0)
+    spread = flexible_vehicle(6, 30.0, f_max_hz=2000.0)
+    f = np.geomspace(FIRST_BENDING_HZ, 2000.0, 6)
+    np.testing.assert_allclose(spread.flex_hz, f, rtol=1e-15)
+    m_c = spread.params.m_c
+    k = np.diag(spread.K0)[17:]
+    coupling = np.diag(free.K0)[17:] - (2 * np.pi * free.flex_hz) ** 2 * m_c
+    np.testing.assert_allclose(k, (2 * np.pi * f) ** 2 * m_c + coupling, rtol=1e-12)
+    np.testing.assert_array_equal(spread.M0, free.M0)
+    assert np.abs(spread.K0).max() < 1e15  # what lmopt accepts from an export
