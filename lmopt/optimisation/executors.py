@@ -288,10 +288,22 @@ class ExecutorBackend(Backend):
             self.description = f"Dask scheduler {client.scheduler.address}, {self.workers} threads"
             # sent to every worker once; tasks refer to it by its future
             self._payload = client.scatter(setup, broadcast=True, hash=False)
+            self._forward_logging(client)
         self._setup, self._client, self._restarts = setup, client, 0
         if client is None:
             self.workers = int(getattr(executor, "_max_workers", 0) or os.cpu_count() or 1)
             self.description = type(executor).__name__
+
+    @staticmethod
+    def _forward_logging(client: Any) -> None:
+        """The workers' ``lmopt`` records (progress lines, warnings) to this process's
+        ``lmopt`` logger, at its level (:mod:`lmopt.optimisation.dask_plugins`)."""
+        from lmopt.optimisation.dask_plugins import forward_records
+
+        try:
+            forward_records(client, LOG.getEffectiveLevel())
+        except Exception as exc:  # the run goes on without the lines
+            LOG.warning(f"the Dask workers' progress lines are not forwarded ({exc})")
 
     def submit(self, task: Task) -> Future:
         return self.executor.submit(run_task, self._payload, task)
@@ -316,6 +328,11 @@ class ExecutorBackend(Backend):
             with contextlib.suppress(Exception):
                 self.executor.shutdown(wait=False, cancel_futures=True)  # type: ignore[call-arg]
         self._payload = None  # releases the scattered setup
+        if self._client is not None:  # leave a cluster lmopt did not start as it was
+            from lmopt.optimisation.dask_plugins import stop_forwarding
+
+            with contextlib.suppress(Exception):
+                stop_forwarding(self._client)
 
 
 def _dask_client_of(executor: Executor) -> Any:

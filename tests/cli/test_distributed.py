@@ -320,3 +320,32 @@ def test_ctrl_c_with_a_local_dask_cluster_exits_130_and_stops_it(tmp_path):
     assert "interrupted" in err and "Traceback" not in err, err
     assert not wait_gone(kids, timeout=10)
     assert read_results(path).networks
+
+
+def test_worker_progress_lines_reach_the_client_once(reference, cluster, tmp_path, caplog):
+    """The search's progress lines, logged in the Dask workers, are forwarded to the
+    client's ``lmopt`` logger (each once), and not at a level the client did not ask for."""
+    import logging
+
+    config, _ref = reference
+    cfg = lmopt.load_config(config)
+    with caplog.at_level(logging.INFO, logger="lmopt"):
+        res = lmopt.optimise(cfg, tmp_path / "a", executor=cluster.get_executor())
+        t0 = time.monotonic()  # forwarded records arrive on the client's event loop
+        while time.monotonic() - t0 < 10 and not any(
+            "L3: local" in r.getMessage() for r in caplog.records
+        ):
+            time.sleep(0.1)
+    assert res.ok
+    lines = [r.getMessage() for r in caplog.records if r.name.startswith("lmopt")]
+    for net in ("L1", "L2", "L3"):
+        done = [m for m in lines if f"two_mass {net}: local" in m and "evaluations" in m]
+        assert done, (net, lines)
+        assert len(done) == len(set(done)), done  # each line once
+    workers = {getattr(r, "worker", None) for r in caplog.records if "local" in r.getMessage()}
+    assert workers - {None}, "no record came from a worker"
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="lmopt"):
+        lmopt.optimise(cfg, tmp_path / "b", executor=cluster.get_executor())
+        time.sleep(1.0)
+    assert not [r for r in caplog.records if r.levelno < logging.WARNING]
