@@ -80,10 +80,13 @@ class Task:
     ----------
     network: the network's name in the setup.
     quick: small budgets.
-    pareto: points of a Pareto sweep to add (0: none).
-    needs: networks whose results must be finished before this task is submitted.
+    pareto: points of a Pareto sweep (0: none); with ``weight < 0`` the network's
+        search adds the whole sweep, with ``weight >= 0`` the task is that one weight.
+    needs: keys of tasks that must be finished before this task is submitted.
     warm: start points passed to the search (e.g. warm starts from the optima of
         ``needs``), filled in just before submission by ``run_tasks(before_submit=...)``.
+    weight: the index of the one Pareto weight this task searches (-1: the network's
+        own search).
     """
 
     network: str
@@ -91,6 +94,12 @@ class Task:
     pareto: int = 0
     needs: tuple[str, ...] = ()
     warm: tuple[Any, ...] = ()
+    weight: int = -1
+
+    @property
+    def key(self) -> str:
+        """The task's name in a run: the network's, or ``"<network> pareto <k>"``."""
+        return self.network if self.weight < 0 else f"{self.network} pareto {self.weight}"
 
 
 @dataclass(frozen=True)
@@ -131,6 +140,10 @@ def run_task(payload: Setup | tuple[str, bytes] | str, task: Task) -> Any:
     setup = _setup_of(payload)
     try:
         net = next(n for n in setup.networks if n.name == task.network)
+        if task.weight >= 0:
+            from lmopt.optimisation.pareto import pareto_point
+
+            return pareto_point(setup, net, task.weight, task.pareto, quick=task.quick)
         kw = {"warm": task.warm} if task.warm else {}
         return optimise_network(setup, net, quick=task.quick, pareto=task.pareto, **kw)
     except Exception as exc:
@@ -205,7 +218,7 @@ class InlineBackend(Backend):
 
     def submit(self, task: Task) -> Future:
         fut: Future = Future()
-        LOG.info(f"{self.setup.config.name} {task.network}: running")
+        LOG.info(f"{self.setup.config.name} {task.key}: running")
         fut.set_result(run_task(self.setup, task))
         return fut
 
@@ -378,12 +391,12 @@ def run_tasks(
     finished = set(done)
     queue = list(tasks)
     pending: dict[Future, Task] = {}
-    names = {t.network for t in tasks} | finished
-    order = {t.network: i for i, t in enumerate(tasks)}
+    names = {t.key for t in tasks} | finished
+    order = {t.key: i for i, t in enumerate(tasks)}
     for t in tasks:
         missing = [n for n in t.needs if n not in names]
         if missing:
-            raise ValueError(f"task {t.network} needs {missing}, which no task provides")
+            raise ValueError(f"task {t.key} needs {missing}, which no task provides")
 
     def fill() -> None:
         i = 0
@@ -400,7 +413,7 @@ def run_tasks(
     fill()
     while pending or queue:
         if not pending:
-            raise ValueError(f"tasks {[t.network for t in queue]} wait on each other")
+            raise ValueError(f"tasks {[t.key for t in queue]} wait on each other")
         ready, _ = wait(pending, return_when=FIRST_COMPLETED)
         lost: list[Task] = []
         for fut in ready:
@@ -414,12 +427,12 @@ def run_tasks(
                     lost.append(task)
                     continue
                 outcome = TaskFailure(task.network, _lost_reason(exc), traceback.format_exc())
-            finished.add(task.network)
+            finished.add(task.key)
             on_done(task, outcome)
         if lost:  # the pool was replaced: every task still pending went with it
             lost.extend(pending.values())
             pending.clear()
-            queue[:0] = sorted(lost, key=lambda t: order[t.network])
+            queue[:0] = sorted(lost, key=lambda t: order[t.key])
         fill()
 
 

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
+
 import numpy as np
 
 from lmopt.devices.networks import Network
@@ -14,6 +17,94 @@ from lmopt.optimisation.terms import (
     make_evaluator,
 )
 
+__all__ = [
+    "ParetoPoint",
+    "pareto_baseline",
+    "pareto_front",
+    "pareto_point",
+    "pareto_request",
+    "pareto_sweep",
+    "pareto_units",
+    "pareto_weights",
+]
+
+
+@dataclass(frozen=True)
+class ParetoPoint:
+    """One weight of a sweep: its search's optimum.
+
+    Attributes
+    ----------
+    index: the weight's position in the sweep.
+    weight: w in [0, 1], the second term's share.
+    costs: the two terms at the optimum, in their units, shape (2,).
+    values: the optimum's element values, shape (p,).
+    feasible: whether the optimum is feasible.
+    """
+
+    index: int
+    weight: float
+    costs: np.ndarray
+    values: np.ndarray
+    feasible: bool
+
+
+def pareto_weights(n_points: int) -> np.ndarray:
+    """The sweep's weights w: ``n_points`` evenly from 0 to 1."""
+    return np.linspace(0.0, 1.0, n_points)
+
+
+def _term_evaluators(setup: Setup, network: Network) -> list:
+    return [
+        make_evaluator(setup, network, term_weights=w, constraints=False)
+        for w in ((1.0, 0.0), (0.0, 1.0))
+    ]
+
+
+def pareto_baseline(setup: Setup) -> list[float]:
+    """The two cost terms of the baseline design (the sweep's normalisation)."""
+    return [
+        te.evaluate(setup.baseline_values).cost for te in _term_evaluators(setup, setup.baseline)
+    ]
+
+
+def pareto_point(
+    setup: Setup, network: Network, index: int, n_points: int, *, quick: bool = False
+) -> ParetoPoint:
+    """The search of one weight of an ``n_points`` sweep (an independent task of a run)."""
+    opt = setup.config.optimisation
+    base_terms = pareto_baseline(setup)
+    w = float(pareto_weights(n_points)[index])
+    plan = element_plan(setup.config, network)
+    seed = network_seed(opt.seed, network.name)
+    ev = make_evaluator(setup, network, term_weights=((1 - w) / base_terms[0], w / base_terms[1]))
+    out = search(setup, ev, plan, seed, quick=quick, name=f"{network.name} pareto w={w:.3g}")
+    best = out.values[out.best]
+    costs = np.array([te.evaluate(best).cost for te in _term_evaluators(setup, network)])
+    return ParetoPoint(index, w, costs, np.asarray(best), bool(out.feasible[out.best]))
+
+
+def pareto_front(setup: Setup, points: Sequence[ParetoPoint]) -> dict[str, np.ndarray]:
+    """The ``extra/pareto_*`` datasets of a sweep from its points (in any order)."""
+    pts = sorted(points, key=lambda p: p.index)
+    return {
+        "pareto_weight": np.array([p.weight for p in pts]),
+        "pareto_terms": np.array([t.name for t in build_cost(setup).terms]),
+        "pareto_cost": np.array([p.costs for p in pts]),
+        "pareto_baseline_cost": np.array(pareto_baseline(setup)),
+        "pareto_values": np.array([p.values for p in pts]),
+        "pareto_feasible": np.array([p.feasible for p in pts]),
+    }
+
+
+def pareto_units(setup: Setup) -> dict[str, str]:
+    """The units of the ``extra/pareto_*`` datasets the results file cannot derive."""
+    units = {"pareto_values": "per element, see units"}
+    pu = {t.unit for t in build_cost(setup).terms}
+    if len(pu) == 1:
+        units["pareto_cost"] = units["pareto_baseline_cost"] = pu.pop()
+    return units
+
 
 def pareto_sweep(
     setup: Setup, network: Network, n_points: int, *, quick: bool = False
@@ -23,41 +114,14 @@ def pareto_sweep(
     ``J1``, ``J2`` are the config's two cost terms (e.g. comfort and wear),
     each aggregated over the operating points and normalised by its value for
     the baseline design. Returns the front: weights, the two term values (in
-    their units) and the element values of each optimum, and feasibility.
+    their units) and the element values of each optimum, and feasibility. One
+    weight after the other; a run sends each weight as a task of its own
+    (:func:`pareto_point`), with the same results.
     """
-    opt = setup.config.optimisation
     pareto_request(setup, network.name, n_points)
-    term_evals = [
-        make_evaluator(setup, network, term_weights=w, constraints=False)
-        for w in ((1.0, 0.0), (0.0, 1.0))
-    ]
-    base_terms = [
-        make_evaluator(setup, setup.baseline, term_weights=w, constraints=False)
-        .evaluate(setup.baseline_values)
-        .cost
-        for w in ((1.0, 0.0), (0.0, 1.0))
-    ]
-    plan = element_plan(setup.config, network)
-    seed = network_seed(opt.seed, network.name)
-    weights = np.linspace(0.0, 1.0, n_points)
-    front, vals, feas = [], [], []
-    for w in weights:
-        ev = make_evaluator(
-            setup, network, term_weights=((1 - w) / base_terms[0], w / base_terms[1])
-        )
-        out = search(setup, ev, plan, seed, quick=quick, name=f"{network.name} pareto w={w:.3g}")
-        best = out.values[out.best]
-        front.append([te.evaluate(best).cost for te in term_evals])
-        vals.append(best)
-        feas.append(bool(out.feasible[out.best]))
-    return {
-        "pareto_weight": weights,
-        "pareto_terms": np.array([t.name for t in build_cost(setup).terms]),
-        "pareto_cost": np.array(front),
-        "pareto_baseline_cost": np.array(base_terms),
-        "pareto_values": np.array(vals),
-        "pareto_feasible": np.array(feas),
-    }
+    return pareto_front(
+        setup, [pareto_point(setup, network, k, n_points, quick=quick) for k in range(n_points)]
+    )
 
 
 def pareto_request(setup: Setup, network: str | None, n_points: int) -> tuple[str, int]:

@@ -53,7 +53,13 @@ from lmopt.optimisation.flags import (
     reduces_to_flag,
     worse_than_baseline_flag,
 )
-from lmopt.optimisation.pareto import pareto_request, pareto_sweep
+from lmopt.optimisation.pareto import (
+    ParetoPoint,
+    pareto_front,
+    pareto_request,
+    pareto_sweep,
+    pareto_units,
+)
 from lmopt.optimisation.reports import (
     curving_report,
     for_baseline,
@@ -475,7 +481,24 @@ def _run_networks(
     def ready(net: Network) -> bool:
         return all(c.smaller in finished for c in deps.get(net.name, []) if c.smaller in in_run)
 
+    sweeps: dict[str, int] = {}  # network -> points of its sweep, sent as separate tasks
+    parts: dict[str, dict[int, Any]] = {}  # network -> its finished tasks (-1: the search)
+
     def finish(task: Task, outcome: Any) -> None:
+        if task.network in sweeps:  # a network with a sweep: written when all its tasks are
+            got = parts.setdefault(task.network, {})
+            got[task.weight] = outcome
+            if task.weight < 0 and not isinstance(outcome, TaskFailure):
+                finished[task.network] = (
+                    np.asarray(outcome.best_values, dtype=float),
+                    float(outcome.best_cost),
+                )  # the warm starts of the networks that contain it need not wait
+            if len(got) < 1 + sweeps[task.network]:
+                return
+            outcome = _with_sweep(setup, parts.pop(task.network))
+        write(task, outcome)
+
+    def write(task: Task, outcome: Any) -> None:
         if isinstance(outcome, TaskFailure):
             LOG.error(f"{config.name} {task.network}: failed: {outcome.reason}")
             LOG.debug(outcome.details)
@@ -506,25 +529,31 @@ def _run_networks(
     if todo:
         backend = make_backend(setup, jobs=jobs if len(todo) > 1 else 1, executor=executor)
         LOG.info(f"{config.name}: {len(setup.networks)} networks on {backend.description}")
-        tasks = [
-            Task(
-                n.name,
-                quick=quick,
-                pareto=sweep(n.name),
-                # a network waits for the networks it contains (its warm starts)
-                needs=tuple(
-                    dict.fromkeys(
-                        c.smaller
-                        for c in deps.get(n.name, [])
-                        if c.smaller in in_run and c.smaller != n.name
-                    )
-                ),
+        tasks = []
+        for n in todo:
+            tasks.append(
+                Task(
+                    n.name,
+                    quick=quick,
+                    # a network waits for the networks it contains (its warm starts)
+                    needs=tuple(
+                        dict.fromkeys(
+                            c.smaller
+                            for c in deps.get(n.name, [])
+                            if c.smaller in in_run and c.smaller != n.name
+                        )
+                    ),
+                )
             )
-            for n in todo
-        ]
+            # each weight of its Pareto sweep: a task of its own
+            points = sweep(n.name)
+            if points > 1:
+                sweeps[n.name] = points
+                tasks += [Task(n.name, quick=quick, pareto=points, weight=k) for k in range(points)]
         if not isinstance(backend, InlineBackend):
             for t in tasks:
-                LOG.info(f"{config.name} {t.network}: queued")
+                if t.weight < 0:
+                    LOG.info(f"{config.name} {t.network}: queued")
         try:
             run_tasks(
                 backend,
@@ -541,6 +570,23 @@ def _run_networks(
     done.sort(key=lambda d: order[d["network"]])
     warn_flags()  # at the end of the run, where the engineer reads
     return RunSummary(str(config.path), str(path), done, sorted(skipped))
+
+
+def _with_sweep(setup: Setup, outcomes: dict[int, Any]) -> Any:
+    """A network's result with its Pareto front, from its search (key -1) and its sweep's
+    points (keys 0..N-1); the first failure among them, when one failed."""
+    for k in sorted(outcomes):
+        if isinstance(outcomes[k], TaskFailure):
+            failure = outcomes[k]
+            where = "" if k < 0 else f"Pareto weight {k + 1} of {len(outcomes) - 1}: "
+            return replace(failure, reason=where + failure.reason)
+    r = outcomes[-1]
+    points: list[ParetoPoint] = [outcomes[k] for k in sorted(outcomes) if k >= 0]
+    return replace(
+        r,
+        extra={**r.extra, **pareto_front(setup, points)},
+        extra_units={**r.extra_units, **pareto_units(setup)},
+    )
 
 
 def baseline_start(setup: Setup, network: Network, plan) -> np.ndarray | None:
@@ -696,10 +742,7 @@ def optimise_network(
         extra["critical_speed_note"] = np.array(cs_opt.note, dtype=str)
     pareto_extra = pareto_sweep(setup, network, pareto, quick=quick) if pareto > 1 else {}
     if pareto_extra:
-        pu = {t.unit for t in cost.terms}
-        extra_units["pareto_values"] = "per element, see units"
-        if len(pu) == 1:
-            extra_units["pareto_cost"] = extra_units["pareto_baseline_cost"] = pu.pop()
+        extra_units.update(pareto_units(setup))
     if opt.constraints:  # each constraint's value at the optimum, at its worst export
         at_opt = evaluator.evaluate(best_values).constraint_values
         cnames, cvals = [], []

@@ -104,3 +104,48 @@ def test_pareto_needs_two_terms(tmp_path):
         ],
     )
     assert r.exit_code == 2
+
+
+def test_each_weight_is_a_task_with_the_sequential_sweeps_results(tmp_path):
+    """A run sends each weight as a task of its own; ``-j 2`` (worker processes) gives the
+    front of the one-after-the-other ``pareto_sweep`` bit for bit."""
+    from lmopt.optimisation.pareto import pareto_sweep
+
+    cfg = _config(tmp_path)
+    r = CliRunner().invoke(
+        main,
+        ["optimise", str(cfg), "-o", str(tmp_path / "o"), "-j", "2", "--pareto", "3",
+         "--pareto-network", "all"],
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    got = read_results(tmp_path / "o" / "p.h5").networks
+    setup = prepare(load_config(cfg))
+    for net in setup.networks:
+        ref = pareto_sweep(setup, net, 3)
+        for key, value in ref.items():
+            np.testing.assert_array_equal(got[net.name].extra[key], value, err_msg=key)
+        assert got[net.name].extra_units["pareto_values"] == "per element, see units"
+
+
+def test_a_failed_weight_fails_its_network_only(tmp_path, monkeypatch):
+    import lmopt.optimisation.pareto as pareto
+
+    real = pareto.pareto_point
+
+    def failing(setup, network, index, n_points, **kw):
+        if network.name == "L3" and index == 1:
+            raise RuntimeError("the search broke")
+        return real(setup, network, index, n_points, **kw)
+
+    monkeypatch.setattr(pareto, "pareto_point", failing)
+    cfg = _config(tmp_path)
+    r = CliRunner().invoke(
+        main,
+        ["optimise", str(cfg), "-o", str(tmp_path / "o"), "-j", "1", "--pareto", "3",
+         "--pareto-network", "all"],
+    )  # fmt: skip
+    assert r.exit_code == 1, r.output
+    assert "L3: failed: Pareto weight 2 of 3: RuntimeError: the search broke" in r.stderr
+    nets = read_results(tmp_path / "o" / "p.h5").networks
+    assert nets["L3"].status == "failed" and nets["L1"].status != "failed"
+    assert nets["L1"].extra["pareto_cost"].shape == (3, 2)
