@@ -75,6 +75,7 @@ from lmopt.optimisation.terms import (
     build_term,
     element_plan,
     make_evaluator,
+    prepare_points,
 )
 from lmopt.optimisation.warmstart import WarmStart, dependencies, search_order, warm_starts
 
@@ -207,6 +208,7 @@ def validate_setup(setup: Setup) -> None:
     """
     try:
         build_all_terms(setup)
+        prepare_points(setup)  # every point's precompute, in parallel for a large model
         baseline_cost(setup)
         points = setup.config.optimisation.pareto_points
         if points:

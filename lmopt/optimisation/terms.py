@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -155,6 +157,29 @@ def prepare_point(setup: Setup, point: OperatingPoint) -> None:
     finally:
         del setup.cache[("basis", point.name)]
     setup.cache[key] = True
+
+
+PARALLEL_PREPARE_MIN_DOFS = 200
+"""Models with at least this many DOFs prepare their operating points in parallel threads
+(:func:`prepare_points`); below, one after the other (each takes milliseconds)."""
+
+
+def prepare_points(setup: Setup, threads: int | None = None) -> None:
+    """:func:`prepare_point` of every operating point, up to ``threads`` at once.
+
+    Each point's precompute is one eigendecomposition (LAPACK, which releases the GIL)
+    and what is built from it, independent of the other points', so threads overlap
+    them: at n = 2000 each takes about 40 s on one core. The results are those of
+    one point after the other (``threads`` default: the CPU count).
+    """
+    todo = [p for p in setup.points if ("prepared", p.name) not in setup.cache]
+    n = min(len(todo), threads or os.cpu_count() or 1)
+    if n <= 1 or setup.model.n < PARALLEL_PREPARE_MIN_DOFS:
+        for point in todo:
+            prepare_point(setup, point)
+        return
+    with ThreadPoolExecutor(n, thread_name_prefix="lmopt-prepare") as pool:
+        list(pool.map(lambda point: prepare_point(setup, point), todo))
 
 
 def build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm:

@@ -240,3 +240,34 @@ def test_one_eigendecomposition_per_operating_point(monkeypatch):
         ]
         assert engines and all(e._fast.shared_basis for e in engines)
         assert ("basis", point.name) not in setup.cache  # dropped after use
+
+
+def test_points_prepared_in_parallel_threads_equal_one_after_the_other(monkeypatch):
+    """prepare_points with threads (as for a large model) builds the same precomputes:
+    every network's evaluation is bit-identical to the sequential preparation's."""
+    import lmopt.optimisation.terms as terms
+
+    monkeypatch.setattr(terms, "FAST_STABILITY_MIN_DOFS", 1)
+    seq = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    terms.prepare_points(seq, threads=1)
+    monkeypatch.setattr(terms, "PARALLEL_PREPARE_MIN_DOFS", 1)
+    par = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    threads: set[str] = set()
+    real = terms.prepare_point
+
+    def recording(setup, point):
+        import threading
+
+        threads.add(threading.current_thread().name)
+        return real(setup, point)
+
+    monkeypatch.setattr(terms, "prepare_point", recording)
+    terms.prepare_points(par, threads=3)
+    assert len(par.points) == 3 and all(t.startswith("lmopt-prepare") for t in threads)
+    rng = np.random.default_rng(7)
+    for a, b in zip(seq.networks, par.networks, strict=True):
+        V = _random_values(a, rng, 3, None)
+        ea, eb = make_evaluator(seq, a), make_evaluator(par, b)
+        for v in V:
+            x, y = ea.evaluate(v), eb.evaluate(v)
+            assert (x.cost, x.margin, x.feasible) == (y.cost, y.margin, y.feasible)
