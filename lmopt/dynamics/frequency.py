@@ -126,6 +126,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from lmopt.devices.admittance import Admittance, AdmittanceSplit
+from lmopt.devices.batch import rational_values
 from lmopt.dynamics.statespace import OUTPUT_KINDS, Output
 
 __all__ = [
@@ -135,6 +136,7 @@ __all__ = [
     "ModalBasis",
     "delay_mix",
     "delayed_input",
+    "rational_values",
     "reference_polynomial",
 ]
 
@@ -181,8 +183,76 @@ def _numba_kernel():
                     out[q] += acc
             return out
 
+        @numba.njit(cache=True, error_model="numpy")
+        def rational_kernel(s, numT, denT, yref, lam, Ke, geb, coef):  # pragma: no cover
+            # as mean_square_kernel, with delta = s (N(s) / D(s) - Y_ref,poly(s)) formed here by
+            # Horner's rule from the candidates' coefficients (numT (Ln, Q), denT (Ld, Q)); real
+            # arithmetic on work rows over the candidates, so that the inner loops vectorise
+            n_f = s.shape[0]
+            ln, nq = numT.shape
+            ld = denT.shape[0]
+            r = lam.shape[1]
+            R = Ke.shape[1]
+            out = np.zeros(nq)
+            ar, ai = np.empty(nq), np.empty(nq)
+            br, bi = np.empty(nq), np.empty(nq)
+            dr, di = np.empty(nq), np.empty(nq)
+            wr, wi = np.empty((r, nq)), np.empty((r, nq))
+            for f in range(n_f):
+                sr, si = s[f].real, s[f].imag
+                for q in range(nq):
+                    ar[q] = numT[0, q]
+                    ai[q] = 0.0
+                    br[q] = denT[0, q]
+                    bi[q] = 0.0
+                for j in range(1, ln):
+                    for q in range(nq):
+                        x = ar[q] * sr - ai[q] * si + numT[j, q]
+                        ai[q] = ar[q] * si + ai[q] * sr
+                        ar[q] = x
+                for j in range(1, ld):
+                    for q in range(nq):
+                        x = br[q] * sr - bi[q] * si + denT[j, q]
+                        bi[q] = br[q] * si + bi[q] * sr
+                        br[q] = x
+                yr, yi = yref[f].real, yref[f].imag
+                for q in range(nq):
+                    inv = 1.0 / (br[q] * br[q] + bi[q] * bi[q])
+                    er = (ar[q] * br[q] + ai[q] * bi[q]) * inv - yr
+                    ei = (ai[q] * br[q] - ar[q] * bi[q]) * inv - yi
+                    dr[q] = sr * er - si * ei
+                    di[q] = sr * ei + si * er
+                for i in range(r):
+                    lr, li = lam[f, i].real, lam[f, i].imag
+                    for q in range(nq):
+                        zr = 1.0 + dr[q] * lr - di[q] * li
+                        zi = dr[q] * li + di[q] * lr
+                        inv = 1.0 / (zr * zr + zi * zi)
+                        wr[i, q] = zr * inv
+                        wi[i, q] = -zi * inv
+                for j in range(R):
+                    gr, gi = geb[f, j].real, geb[f, j].imag
+                    c = coef[f, j]
+                    for q in range(nq):
+                        xr = 0.0
+                        xi = 0.0
+                        for i in range(r):
+                            kr, ki = Ke[f, j, i].real, Ke[f, j, i].imag
+                            xr += kr * wr[i, q] - ki * wi[i, q]
+                            xi += kr * wi[i, q] + ki * wr[i, q]
+                        hr = gr - (dr[q] * xr - di[q] * xi)
+                        hi = gi - (dr[q] * xi + di[q] * xr)
+                        out[q] += c * (hr * hr + hi * hi)
+            return out
+
         _KERNEL.append(mean_square_kernel)
+        _KERNEL.append(rational_kernel)
     return _KERNEL[0]
+
+
+def _rational_kernel():
+    """The compiled loop of :meth:`FrequencyPrecompute.mean_square_rational_batch`, or None."""
+    return _KERNEL[1] if _numba_kernel() is not None else None
 
 
 def delayed_input(B: np.ndarray, delays: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -1327,6 +1397,58 @@ class FrequencyPrecompute:
         if kernel is not None and dofs_only and self.n_e:
             return self._mean_square_compiled(kernel, Y, spectra, weights, output_weights)
         return self._mean_square_numpy(Y, spectra, weights, output_weights)
+
+    def mean_square_rational_batch(
+        self,
+        num: np.ndarray,
+        den: np.ndarray,
+        spectra: np.ndarray,
+        weights: np.ndarray,
+        output_weights: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """:meth:`mean_square_batch` of candidates given by the coefficients of
+        ``Y(s) = num(s) / den(s)`` (Ns/m): ``num`` (Q, Ln), ``den`` (Q, Ld), highest power
+        first (e.g. :class:`lmopt.devices.batch.RationalBatch`); returns (Q,).
+
+        With numba (and DOF-signal outputs only) one compiled loop forms ``Y`` by Horner's
+        rule, ``1 / (1 + delta lam)`` (as ``conj(z) / |z|^2``), the outputs and the weighted
+        ``|H|^2``, without an (n_f, Q) array of ``Y``; otherwise ``Y`` by
+        :func:`rational_values` and :meth:`mean_square_batch`. Equal to
+        :meth:`mean_square_batch` of ``num(s) / den(s)`` to rounding.
+        """
+        num = np.ascontiguousarray(np.atleast_2d(num), dtype=float)
+        den = np.ascontiguousarray(np.atleast_2d(den), dtype=float)
+        kernel = _rational_kernel()
+        dofs_only = all(p.kind in _DOF_KINDS for p in self._plan) and [
+            p.row for p in self._plan
+        ] == list(range(self.n_e))
+        if kernel is None or not dofs_only or not self.n_e:
+            return self.mean_square_batch(
+                rational_values(num, den, self.s), spectra, weights, output_weights
+            )
+        dg = self.diagonal_form()
+        coef = self._coefficients(spectra, weights, output_weights)
+        ok = dg.ok
+        k, R = ok.size, self.n_e * self.m
+        out = np.zeros(num.shape[0])
+        if k:
+            out += kernel(
+                np.ascontiguousarray(self.s[ok]),
+                np.ascontiguousarray(num.T),
+                np.ascontiguousarray(den.T),
+                np.ascontiguousarray(self.Y_ref_poly[ok]),
+                dg.lam,
+                dg.kernel_e,
+                np.ascontiguousarray(dg.G_EB.reshape(k, R)),
+                np.ascontiguousarray(coef[ok]),
+            )
+        if dg.solve.size:
+            sv = self.s[dg.solve]
+            dl = sv[None] * (rational_values(num, den, sv) - self.Y_ref_poly[dg.solve][None])
+            _zs, hs = self._solve_at(dl, dg.solve)  # (Q, k, n_e, m)
+            P = (hs.real**2 + hs.imag**2).reshape(num.shape[0], dg.solve.size, R)
+            out += np.einsum("qfj,fj->q", P, coef[dg.solve])
+        return out
 
     def _coefficients(
         self, spectra: np.ndarray, weights: np.ndarray, output_weights: np.ndarray | None

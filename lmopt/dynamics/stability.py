@@ -123,6 +123,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from lmopt.devices.admittance import Admittance
+from lmopt.devices.batch import RationalBatch, SplitBatch
 from lmopt.dynamics.polesum import PoleSum
 from lmopt.dynamics.statespace import physical_poles
 from lmopt.model.location import LocationMatrix
@@ -255,49 +256,107 @@ def dense_least_damped_batch(
     C: np.ndarray,
     K: np.ndarray,
     U: np.ndarray | LocationMatrix,
-    admittances: list[Admittance],
+    admittances: list[Admittance] | RationalBatch,
     margin: float = 0.0,
 ) -> list[StabilityReport]:
-    """:func:`dense_least_damped` of many candidates: one stacked eigenvalue call per size."""
+    """:func:`dense_least_damped` of many candidates: one stacked eigenvalue call per size.
+
+    ``admittances`` is a list of admittances or a
+    :class:`~lmopt.devices.batch.RationalBatch` (element values of one network: split and
+    realised for the whole batch at once, no per-candidate polynomial work).
+    """
+    split = _batch_split(admittances)
+    return _dense_rows(M, C, K, U, admittances, split, list(range(len(admittances))), margin)
+
+
+def _batch_split(admittances: list[Admittance] | RationalBatch) -> SplitBatch | list:
+    """The splits of every candidate: a SplitBatch, or a list of AdmittanceSplit."""
+    if isinstance(admittances, RationalBatch):
+        return admittances.split()
+    return [adm.split() for adm in admittances]
+
+
+def _dense_rows(
+    M: np.ndarray,
+    C: np.ndarray,
+    K: np.ndarray,
+    U: np.ndarray | LocationMatrix,
+    admittances: list[Admittance] | RationalBatch,
+    split: SplitBatch | list,
+    rows: list[int],
+    margin: float,
+) -> list[StabilityReport]:
+    """Dense least-damped poles of the candidates ``rows`` (reports in that order)."""
     Um = _as_u(U)
     loc = _location(Um)
     M, C, K = (np.asarray(a, float) for a in (M, C, K))
-    out: list[StabilityReport | None] = [None] * len(admittances)
-    splits = [adm.split() for adm in admittances]
+    if isinstance(split, SplitBatch):
+        n_states = split.n_states
+        b, d, k = split.b_inf, split.d, split.k0
+        realise = split.realisation
+    else:
+        n_states = np.array([sp.n_states for sp in split], dtype=int)
+        b = np.array([sp.b_inf for sp in split])
+        d = np.array([sp.d for sp in split])
+        k = np.array([sp.k0 for sp in split])
+
+        def realise(idx: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            reals = [split[i].realisation() for i in idx]
+            q = int(n_states[idx[0]])
+            return (
+                np.stack([re[0] for re in reals]).reshape(len(idx), q, q),
+                np.stack([re[1][:, 0] for re in reals]).reshape(len(idx), q),
+                np.stack([re[2][0] for re in reals]).reshape(len(idx), q),
+            )
+
+    pos = {i: j for j, i in enumerate(rows)}
+    out: list[StabilityReport | None] = [None] * len(rows)
     groups: dict[int, list[int]] = {}
-    for i, sp in enumerate(splits):
-        groups.setdefault(sp.n_states, []).append(i)
+    for i in rows:
+        groups.setdefault(int(n_states[i]), []).append(i)
     for idx in groups.values():
-        A = _physical_matrices(M, C, K, Um, [splits[i] for i in idx])
+        A = _physical_matrices(M, C, K, Um, b[idx], d[idx], k[idx], realise(idx))
         if A is None:  # singular mass with the inerters: one at a time, as the reference
             for i in idx:
-                out[i] = dense_least_damped(M, C, K, loc, admittances[i], margin)
+                adm = admittances[i] if isinstance(admittances, list) else admittances.admittance(i)
+                out[pos[i]] = dense_least_damped(M, C, K, loc, adm, margin)
             continue
         ev = np.linalg.eigvals(A)
+        top = ev[np.arange(len(idx)), np.argmax(ev.real, axis=1)] if A.shape[1] else None
         for j, i in enumerate(idx):
-            p = _upper(ev[j][int(np.argmax(ev[j].real))])
-            out[i] = StabilityReport(p, bool(p.real < -margin), "dense", float(margin))
+            if top is None:
+                out[pos[i]] = StabilityReport(complex("nan"), True, "dense", float(margin))
+                continue
+            p = _upper(top[j])
+            out[pos[i]] = StabilityReport(p, bool(p.real < -margin), "dense", float(margin))
     return out  # type: ignore[return-value]
 
 
 def _physical_matrices(
-    M: np.ndarray, C: np.ndarray, K: np.ndarray, U: np.ndarray, splits: list
+    M: np.ndarray,
+    C: np.ndarray,
+    K: np.ndarray,
+    U: np.ndarray,
+    b: np.ndarray,
+    d: np.ndarray,
+    k: np.ndarray,
+    realisation: tuple[np.ndarray, np.ndarray, np.ndarray],
 ) -> np.ndarray | None:
     """State matrices (G, N, N) of the physical realisation (:mod:`lmopt.dynamics.statespace`,
-    ``[x, v, w_1 .. w_r]``) for admittance splits with the same number of internal states,
-    by one stacked solve; None when a mass matrix with the inerters is singular."""
+    ``[x, v, w_1 .. w_r]``) for G candidates with the same number of internal states q, by
+    one stacked solve; None when a mass matrix with the inerters is singular.
+
+    ``b``, ``d``, ``k`` (G,): inertance (kg), damping (Ns/m) and static stiffness (N/m) of
+    each split; ``realisation`` the stacked ``(A (G, q, q), b (G, q), c (G, q))`` of the
+    strictly proper parts."""
     n, r = U.shape
-    G = len(splits)
-    q = splits[0].n_states
+    A1, b1, c1 = realisation
+    G, q = A1.shape[0], A1.shape[1]
     N = 2 * n + r * q
     Lm = U @ U.T
-    b = np.array([sp.b_inf for sp in splits])[:, None, None]
-    d = np.array([sp.d for sp in splits])[:, None, None]
-    k = np.array([sp.k0 for sp in splits])[:, None, None]
-    reals = [sp.realisation() for sp in splits]
+    b, d, k = (np.asarray(x, dtype=float)[:, None, None] for x in (b, d, k))
     rhs = [K[None] + k * Lm[None], C[None] + d * Lm[None]]
     if q:
-        c1 = np.stack([re[2][0] for re in reals])  # (G, q)
         rhs.append((U[None, :, :, None] * c1[:, None, None, :]).reshape(G, n, r * q))
     try:
         Mi = np.linalg.solve(M[None] + b * Lm[None], np.concatenate(rhs, axis=2))
@@ -309,8 +368,6 @@ def _physical_matrices(
     A[:, n : 2 * n, n : 2 * n] = -Mi[:, :, n : 2 * n]
     if q:
         A[:, n : 2 * n, 2 * n :] = -Mi[:, :, 2 * n :]
-        A1 = np.stack([re[0] for re in reals])  # (G, q, q)
-        b1 = np.stack([re[1][:, 0] for re in reals])  # (G, q)
         for i in range(r):
             rows = slice(2 * n + i * q, 2 * n + (i + 1) * q)
             A[:, rows, n : 2 * n] = b1[:, :, None] * U[None, :, i][:, None, :]
@@ -1650,7 +1707,10 @@ class StabilityPrecompute:
         return up, extra
 
     def analyse_batch(
-        self, admittances: list[Admittance], margin: float = 0.0, method: str = "fast"
+        self,
+        admittances: list[Admittance] | RationalBatch,
+        margin: float = 0.0,
+        method: str = "fast",
     ) -> list[StabilityReport]:
         """:meth:`analyse` of many candidates, each round vectorised across the batch.
 
@@ -1664,7 +1724,9 @@ class StabilityPrecompute:
         Parameters
         ----------
         admittances:
-            The candidate devices ``Y(s)``, Ns/m.
+            The candidate devices ``Y(s)``, Ns/m: a list, or a
+            :class:`~lmopt.devices.batch.RationalBatch` (element values of one network; the
+            dense path then splits and realises the whole batch at once).
         margin, method:
             As for :meth:`analyse`, except that ``"auto"`` switches at
             :attr:`auto_dense_below_batch` states (the crossover in batches).
@@ -1676,24 +1738,36 @@ class StabilityPrecompute:
         """
         if method not in ("fast", "dense", "auto"):
             raise ValueError(f"method '{method}' is not one of fast, dense, auto")
-        adms = list(admittances)
-        out: list[StabilityReport | None] = [None] * len(adms)
-        dense, fast = [], []
-        for i, adm in enumerate(adms):
-            m = method
-            if m == "auto":
-                n_states = 2 * self.n + self.r * adm.split().n_states
-                m = "dense" if n_states <= self.auto_dense_below_batch else "fast"
-            (dense if m == "dense" else fast).append(i)
-        for i, rep in zip(dense, dense_least_damped_batch(
-            self.M, self.C, self.K, self.U, [adms[i] for i in dense], margin
-        ), strict=True):  # fmt: skip
-            out[i] = rep
+        batch = admittances if isinstance(admittances, RationalBatch) else None
+        adms = list(admittances) if batch is None else None
+        nq = len(batch) if batch is not None else len(adms)  # type: ignore[arg-type]
+
+        def adm_of(i: int) -> Admittance:
+            return batch.admittance(i) if batch is not None else adms[i]  # type: ignore[index]
+
+        out: list[StabilityReport | None] = [None] * nq
+        split = None
+        if method == "auto" or method == "dense":
+            split = _batch_split(batch if batch is not None else adms)  # type: ignore[arg-type]
+        if method == "auto":
+            q = split.n_states if isinstance(split, SplitBatch) else [sp.n_states for sp in split]
+            small = 2 * self.n + self.r * np.asarray(q, dtype=int) <= self.auto_dense_below_batch
+            dense = [int(i) for i in np.flatnonzero(small)]
+            fast = [int(i) for i in np.flatnonzero(~small)]
+        else:
+            dense, fast = (list(range(nq)), []) if method == "dense" else ([], list(range(nq)))
+        if dense:
+            reps = _dense_rows(
+                self.M, self.C, self.K, self.U, batch if batch is not None else adms,
+                split, dense, margin,
+            )  # fmt: skip
+            for i, rep in zip(dense, reps, strict=True):
+                out[i] = rep
         if fast and not self.available:
             for i in fast:
-                out[i] = self._fallback(adms[i], margin, self.reason)
+                out[i] = self._fallback(adm_of(i), margin, self.reason)
         elif fast:
-            for i, rep in zip(fast, self._fast_batch([adms[i] for i in fast], margin),
+            for i, rep in zip(fast, self._fast_batch([adm_of(i) for i in fast], margin),
                               strict=True):  # fmt: skip
                 out[i] = rep
         return out  # type: ignore[return-value]

@@ -50,6 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
+from lmopt.devices.batch import RationalBatch
 from lmopt.devices.networks import Network
 from lmopt.dynamics.laplace import transfer
 from lmopt.dynamics.statespace import Output, StateSpace
@@ -87,9 +88,18 @@ class CostTerm:
     def check_design(self, dm: DesignModel, ss: StateSpace, network: Network) -> None:
         """Raise InputError if this term cannot be evaluated for ``network`` (e.g. feedthrough)."""
 
-    def values_batch(self, dm: DesignModel, network: Network, values: np.ndarray) -> np.ndarray:
+    def values_batch(
+        self,
+        dm: DesignModel,
+        network: Network,
+        values: np.ndarray,
+        *,
+        rational: RationalBatch | None = None,
+    ) -> np.ndarray:
         """:meth:`value` of a batch of element values (Q, p) for terms that need no state
-        space (the frequency-domain terms override it with one vectorised evaluation)."""
+        space (the frequency-domain terms override it with one vectorised evaluation;
+        ``rational``, when given, is :func:`lmopt.devices.batch.rational_batch` of ``values``,
+        whose coefficients they then use instead of evaluating the network tree)."""
         return np.array([self.value(dm, None, network, v) for v in np.atleast_2d(values)])
 
 
@@ -326,10 +336,14 @@ class FrequencyEngine:
         spectra: np.ndarray,
         weights: np.ndarray,
         output_weights: np.ndarray | None = None,
+        rational: RationalBatch | None = None,
     ) -> np.ndarray:
         """``sum_f weights_f sum_o ow_o sum_i |H_foi|^2 S_fi`` of a batch (Q, p) -> (Q,):
         :meth:`lmopt.dynamics.frequency.FrequencyPrecompute.mean_square_batch` when the outputs are
-        the precompute's own, else from :meth:`transfer_batch`."""
+        the precompute's own (:meth:`~lmopt.dynamics.frequency.FrequencyPrecompute.
+        mean_square_rational_batch` from the coefficients of ``rational``, the
+        :func:`lmopt.devices.batch.rational_batch` of ``values``, when given), else from
+        :meth:`transfer_batch`."""
         V = np.atleast_2d(np.asarray(values, dtype=float))
         H = None
         if self.method != "direct" and self._fast is None and not self.fallback:
@@ -337,6 +351,10 @@ class FrequencyEngine:
         trivial = self._fast is not None and all(
             parts == [j] and g is None for j, (parts, g) in enumerate(self._plan)
         )
+        if trivial and rational is not None:
+            return self._fast.mean_square_rational_batch(
+                rational.num, rational.den, spectra, weights, output_weights
+            )
         if trivial:
             Y = admittance_batch(network, self.s, V)
             return self._fast.mean_square_batch(Y, spectra, weights, output_weights)
@@ -417,8 +435,8 @@ class PsdRmsCost(CostTerm):
         power = np.einsum("foi,if->f", np.abs(H) ** 2, self.S)
         return float(np.sqrt(max(power @ self.weights, 0.0)))
 
-    def values_batch(self, dm, network, values) -> np.ndarray:
-        ms = self.engine.mean_square_batch(network, values, self.S.T, self.weights)
+    def values_batch(self, dm, network, values, *, rational=None) -> np.ndarray:
+        ms = self.engine.mean_square_batch(network, values, self.S.T, self.weights, None, rational)
         return np.sqrt(np.maximum(ms, 0.0))
 
 
@@ -599,10 +617,10 @@ class TrackRmsCost(CostTerm):
         H = self.engine.transfer_batch(network, V)[:, :, 0]  # (n_f, o, Q)
         return np.maximum(np.einsum("foq,f->qo", H.real**2 + H.imag**2, self.weights), 0.0)
 
-    def values_batch(self, dm, network, values) -> np.ndarray:
+    def values_batch(self, dm, network, values, *, rational=None) -> np.ndarray:
         if self.geometry is not None:
             return np.sqrt(np.sum(self.mean_squares_batch(dm, network, values), axis=1))
-        ms = self.engine.mean_square_batch(network, values, 1.0, self.weights)
+        ms = self.engine.mean_square_batch(network, values, 1.0, self.weights, None, rational)
         return np.sqrt(np.maximum(ms, 0.0))
 
     def track_signals(self) -> tuple[np.ndarray, np.ndarray]:
@@ -647,10 +665,12 @@ class TrackWearCost(TrackRmsCost):
     def value(self, dm, ss, network, values) -> float:
         return float(self.coefficients @ self.mean_squares(dm, network, values))
 
-    def values_batch(self, dm, network, values) -> np.ndarray:
+    def values_batch(self, dm, network, values, *, rational=None) -> np.ndarray:
         if self.geometry is not None:
             return self.mean_squares_batch(dm, network, values) @ self.coefficients
-        return self.engine.mean_square_batch(network, values, 1.0, self.weights, self.coefficients)
+        return self.engine.mean_square_batch(
+            network, values, 1.0, self.weights, self.coefficients, rational
+        )
 
 
 @dataclass(frozen=True)
@@ -690,9 +710,17 @@ class WeightedCost:
         for t in self.terms:
             t.check_design(dm, ss, network)
 
-    def values_batch(self, dm: DesignModel, network: Network, values: np.ndarray) -> np.ndarray:
-        """:meth:`value` of a batch of element values (Q, p), for terms without a state space."""
+    def values_batch(
+        self,
+        dm: DesignModel,
+        network: Network,
+        values: np.ndarray,
+        *,
+        rational: RationalBatch | None = None,
+    ) -> np.ndarray:
+        """:meth:`value` of a batch of element values (Q, p), for terms without a state space
+        (``rational``: see :meth:`CostTerm.values_batch`)."""
         return sum(
-            w * t.values_batch(dm, network, values)
+            w * t.values_batch(dm, network, values, rational=rational)
             for w, t in zip(self.weights, self.terms, strict=True)
         )

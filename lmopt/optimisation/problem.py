@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lmopt.config import StabilityConfig
+from lmopt.devices.admittance import Admittance
+from lmopt.devices.batch import RationalBatch, rational_batch
 from lmopt.devices.networks import Network
 from lmopt.dynamics.statespace import (
     StateSpace,
@@ -124,10 +126,13 @@ class DesignEvaluator:
         for term, _limit in self.constraints:
             term.check_design(self.dm, ss, self.network)
 
-    def evaluate(self, values: np.ndarray) -> Evaluation:
+    def evaluate(self, values: np.ndarray, adm: Admittance | None = None) -> Evaluation:
+        """The evaluation of element values ``values`` (p,); ``adm``, when given, is
+        ``network.rational(values)`` computed by the caller (e.g. once for several operating
+        points)."""
         values = np.asarray(values, dtype=float)
         try:
-            adm = self.network.rational(values)
+            adm = self.network.rational(values) if adm is None else adm
             ss = self.state_space(values, adm) if self.needs_state_space else None
             poles, margin, zeta = self._poles(adm, ss)
         except (np.linalg.LinAlgError, ValueError) as exc:
@@ -157,10 +162,14 @@ class DesignEvaluator:
             return Evaluation(pen, False, margin, zeta, poles, "unstable")
         return None
 
-    def evaluate_batch(self, values: np.ndarray) -> list[Evaluation]:
+    def evaluate_batch(
+        self, values: np.ndarray, rational: RationalBatch | None = None
+    ) -> list[Evaluation]:
         """:meth:`evaluate` of a batch of element values (Q, p), vectorised across the batch.
 
-        Stability by :meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse_batch` (or
+        The admittances by :func:`lmopt.devices.batch.rational_batch` (``rational``, when
+        given, is that of ``values``, e.g. shared by several operating points), stability by
+        :meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse_batch` (or
         stacked dense eigenvalues), the frequency-domain cost and constraint terms by one
         diagonal-form evaluation of the whole batch
         (:meth:`lmopt.optimisation.costs.CostTerm.values_batch`). Terms that need a state
@@ -170,16 +179,14 @@ class DesignEvaluator:
         V = np.atleast_2d(np.asarray(values, dtype=float))
         if self.needs_state_space or V.shape[0] == 0:
             return [self.evaluate(v) for v in V]
+        rb = rational if rational is not None else rational_batch(self.network, V)
         out: list[Evaluation | None] = [None] * V.shape[0]
-        adms: dict[int, object] = {}
-        for q, v in enumerate(V):
-            try:
-                adms[q] = self.network.rational(v)
-            except (np.linalg.LinAlgError, ValueError):
-                out[q] = self.evaluate(v)  # the same failure, reported the same way
-        idx = list(adms)
+        failed = rb.failed()
+        for q in failed:
+            out[q] = self.evaluate(V[q])  # the same failure, reported the same way
+        idx = [q for q in range(V.shape[0]) if out[q] is None]
         try:
-            stab = self._poles_batch([adms[q] for q in idx])
+            stab = self._poles_batch(rb.take(idx) if failed else rb)
         except (np.linalg.LinAlgError, ValueError):
             return [o if o is not None else self.evaluate(V[q]) for q, o in enumerate(out)]
         stable = []
@@ -190,12 +197,14 @@ class DesignEvaluator:
             else:
                 stable.append((q, poles, margin, zeta))
         if stable:
-            Vs = V[[q for q, *_ in stable]]
+            rows = [q for q, *_ in stable]
+            Vs, rs = V[rows], rb.take(rows)
             try:
                 cv = {
-                    t.name: t.values_batch(self.dm, self.network, Vs) for t, _ in self.constraints
+                    t.name: t.values_batch(self.dm, self.network, Vs, rational=rs)
+                    for t, _ in self.constraints
                 }
-                costs = self.cost.values_batch(self.dm, self.network, Vs)
+                costs = self.cost.values_batch(self.dm, self.network, Vs, rational=rs)
             except (np.linalg.LinAlgError, ValueError):
                 for q, *_ in stable:
                     out[q] = self.evaluate(V[q])
@@ -205,11 +214,10 @@ class DesignEvaluator:
                 out[q] = self._finish(float(costs[j]), cvals, poles, margin, zeta)
         return out  # type: ignore[return-value]
 
-    def _poles_batch(self, adms: list) -> list[tuple[np.ndarray, float, float]]:
-        """:meth:`_poles` (without a state space) of many admittances at once."""
+    def _poles_batch(self, rb: RationalBatch) -> list[tuple[np.ndarray, float, float]]:
+        """:meth:`_poles` (without a state space) of every row of a batch of admittances."""
         if self.fast_stability is not None:
-            reps = self.fast_stability.analyse_batch(adms, 0.0, "auto")
-            res = []
+            reps = self.fast_stability.analyse_batch(rb, 0.0, "auto")
             return [self._pair(rep.pole) for rep in reps]
         dm = self.dm
         mats = [
@@ -217,7 +225,7 @@ class DesignEvaluator:
                 dm.M, dm.C, dm.K, dm.B, dm.location, adm, dm.outputs,
                 input_columns=dm.input_columns,
             ).A
-            for adm in adms
+            for adm in rb.admittances()
         ]  # fmt: skip
         res: list[tuple[np.ndarray, float, float] | None] = [None] * len(mats)
         by_size: dict[int, list[int]] = {}
@@ -317,14 +325,28 @@ class OperatingPointsEvaluator:
             ev.check(values)
 
     def evaluate(self, values: np.ndarray) -> Evaluation:
-        outs = [(name, w, ev.evaluate(values)) for name, w, ev in self.points]
+        """The evaluation at every point; the admittance is formed once for all of them."""
+        adm = None
+        try:
+            adm = self.network.rational(values)
+        except (np.linalg.LinAlgError, ValueError):
+            pass  # each point reports the failure itself
+        outs = [
+            (name, w, ev.evaluate(values, adm if ev.network is self.network else None))
+            for name, w, ev in self.points
+        ]
         return self._combine(outs, values)
 
     def evaluate_batch(self, values: np.ndarray) -> list[Evaluation]:
         """:meth:`evaluate` of a batch of element values (Q, p); see
-        :meth:`DesignEvaluator.evaluate_batch`."""
+        :meth:`DesignEvaluator.evaluate_batch`. The admittances are formed once for every
+        point (:func:`lmopt.devices.batch.rational_batch`)."""
         V = np.atleast_2d(np.asarray(values, dtype=float))
-        per_point = [(name, w, ev.evaluate_batch(V)) for name, w, ev in self.points]
+        rb = rational_batch(self.network, V) if V.shape[0] else None
+        per_point = [
+            (name, w, ev.evaluate_batch(V, rb if ev.network is self.network else None))
+            for name, w, ev in self.points
+        ]
         return [
             self._combine([(name, w, outs[q]) for name, w, outs in per_point], V[q])
             for q in range(V.shape[0])
