@@ -26,12 +26,17 @@ Paths, per candidate:
     state space per candidate, ``A = X diag(lam) X^-1``, the modal frequency response
     ``H(jw) = C X diag(1 / (jw - lam)) X^-1 B + D`` on every frequency, and the poles from
     the same eigenvalues.
-(v) lmopt in batches (``--batch`` candidates of one network per call): the diagonal form
-    of the frequency engine (:meth:`lmopt.dynamics.frequency.FrequencyPrecompute.mean_square_batch`,
-    element values through :func:`lmopt.optimisation.costs.admittance_batch`) and
-    :meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse_batch` (``method="auto"``: dense
-    eigenvalues below the crossover state size, the certified fast path above it), one batch
-    per network L1..L6; per candidate = batch time / batch size.
+(v) lmopt in batches (``--batch`` candidates of one network per call), as
+    :meth:`lmopt.optimisation.problem.DesignEvaluator.evaluate_batch` does it: the admittance
+    coefficients of the whole batch (:func:`lmopt.devices.batch.rational_batch`), the diagonal
+    form of the frequency engine from them
+    (:meth:`lmopt.dynamics.frequency.FrequencyPrecompute.mean_square_rational_batch`; both
+    timed as the frequency part) and
+    :meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse_batch` of the same batch
+    (``method="auto"``: dense eigenvalues below the crossover state size, the certified fast
+    path above it), one batch per network L1..L6; per candidate = batch time / batch size.
+    The share of the stacked dense eigenvalue call itself (``numpy.linalg.eigvals``) is
+    printed too.
 
 Every path's cost is compared in the same run (reference: the dense path; for the batch
 candidates, which are too many for it, the one-at-a-time fast path for every candidate and
@@ -58,12 +63,13 @@ from pathlib import Path
 import numpy as np
 from _common import RANGES, random_candidates, set_blas_threads, trapezoid_weights
 
+from lmopt.devices.batch import rational_batch
 from lmopt.dynamics.frequency import FrequencyPrecompute, delay_mix
+from lmopt.dynamics.stability import _physical_matrices
 from lmopt.dynamics.statespace import Output, assemble, physical_poles
 from lmopt.examples.testmodels import flexible_vehicle
 from lmopt.io.network_files import network_catalogue
 from lmopt.model.location import from_v
-from lmopt.optimisation.costs import admittance_batch
 from lmopt.railway.comfort import wd_weighting
 from lmopt.railway.track import erri_b176, temporal_psd
 
@@ -244,8 +250,29 @@ def main() -> None:
         peer_s.append(te)
 
     # ---- (v) lmopt in batches: one batch of --batch candidates per network
+    def eigvals_share(rb) -> float:
+        """Median time (s) of the stacked ``numpy.linalg.eigvals`` calls alone that the dense
+        batch path makes for ``rb`` (0 where the batch takes the fast path)."""
+        if stab_pre is None or stab_pre.auto_dense_below_batch < 2 * n:
+            return 0.0
+        sb = rb.split()
+        t_all = 0.0
+        for q in sorted(set(sb.n_states.tolist())):
+            idx = [int(i) for i in np.flatnonzero(sb.n_states == q)]
+            if 2 * n + r * q > stab_pre.auto_dense_below_batch:
+                continue
+            A = _physical_matrices(model.M0, model.C0, model.K0, model.V, sb.b_inf[idx],
+                                   sb.d[idx], sb.k0[idx], sb.realisation(idx))  # fmt: skip
+            te = []
+            for _ in range(args.batch_repeats):
+                t0 = time.perf_counter()
+                np.linalg.eigvals(A)
+                te.append(time.perf_counter() - t0)
+            t_all += statistics.median(te)
+        return t_all
+
     rng = np.random.default_rng(args.seed + 1)
-    bat_f, bat_s, bat_methods = [], [], []
+    bat_f, bat_s, bat_methods, bat_eig = [], [], [], []
     bat_cost_err, bat_pole_err, bat_dense_err, bat_peer_err = [], [], [], []
     for name in ("L1", "L2", "L3", "L4", "L5", "L6"):
         net = nets[name]
@@ -254,16 +281,16 @@ def main() -> None:
         tf, ts = [], []
         for _ in range(args.batch_repeats):
             t0 = time.perf_counter()
-            Yb = admittance_batch(net, s, V)
-            Jb = np.sqrt(fp.mean_square_batch(Yb, ones, weight, None))
+            rb = rational_batch(net, V)
+            Jb = np.sqrt(fp.mean_square_rational_batch(rb.num, rb.den, ones, weight, None))
             tf.append(time.perf_counter() - t0)
             if stab_pre is not None:
                 t0 = time.perf_counter()
-                adms = [net.rational(v) for v in V]
-                reps = stab_pre.analyse_batch(adms, 0.0, "auto")
+                reps = stab_pre.analyse_batch(rb, 0.0, "auto")
                 ts.append(time.perf_counter() - t0)
         bat_f.append(statistics.median(tf) / args.batch)
         bat_s.append(statistics.median(ts) / args.batch if ts else float("nan"))
+        bat_eig.append(eigvals_share(rb) / args.batch)
         bat_methods += [rp.method for rp in reps] if stab_pre is not None else []
         for q, v in enumerate(V):
             # every candidate against the one-at-a-time fast path (itself checked against
@@ -352,6 +379,12 @@ def main() -> None:
         f"peer {median_ms(peer_tot):.3f} ms (eig {median_ms(peer_s):.3f}, FRF "
         f"{median_ms(peer_f):.3f}): {sp_modal:.1f}x"
     )
+    if max(bat_eig) > 0:
+        print(
+            f"of which the stacked dense eigenvalues (numpy.linalg.eigvals of the physical "
+            f"state matrices): {1e3 * median_ms(bat_eig):.1f} us per candidate "
+            f"({median_ms(bat_eig) / med_bat:.0%} of the total)"
+        )
     errs += bat_cost_err + bat_dense_err
     sp_dense = median_ms(dense_tot) / med_fast
     sp_ctl = median_ms(ctl_tot) / med_fast if control is not None else float("nan")

@@ -289,11 +289,12 @@ class StabilityRequirement:
         self.network = network
         self.fast = fast
 
-    def max_real(self, values: np.ndarray) -> float:
-        """Largest real part (1/s) of the physical poles at ``values``."""
+    def max_real(self, values: np.ndarray, adm: Admittance | None = None) -> float:
+        """Largest real part (1/s) of the physical poles at ``values`` (``adm``: their
+        ``network.rational(values)`` when the caller has it)."""
         from lmopt.dynamics.statespace import physical_poles
 
-        adm = self.network.rational(values)
+        adm = self.network.rational(values) if adm is None else adm
         if self.fast is not None:
             return float(complex(self.fast.least_damped(adm, method="auto")[0]).real)
         return float(np.max(physical_poles(self.M, self.C, self.K, self.location, adm).real))
@@ -335,7 +336,7 @@ class OperatingPointsEvaluator:
             (name, w, ev.evaluate(values, adm if ev.network is self.network else None))
             for name, w, ev in self.points
         ]
-        return self._combine(outs, values)
+        return self._combine(outs, values, adm)
 
     def evaluate_batch(self, values: np.ndarray) -> list[Evaluation]:
         """:meth:`evaluate` of a batch of element values (Q, p); see
@@ -347,14 +348,25 @@ class OperatingPointsEvaluator:
             (name, w, ev.evaluate_batch(V, rb if ev.network is self.network else None))
             for name, w, ev in self.points
         ]
+        failed = set(rb.failed()) if rb is not None else set()
         return [
-            self._combine([(name, w, outs[q]) for name, w, outs in per_point], V[q])
+            self._combine(
+                [(name, w, outs[q]) for name, w, outs in per_point],
+                V[q],
+                None if q in failed or rb is None else rb.admittance(q),
+            )
             for q in range(V.shape[0])
         ]
 
-    def _combine(self, outs: list[tuple[str, float, Evaluation]], values: np.ndarray) -> Evaluation:
-        """One design's evaluation (element values ``values``) from its evaluations at every
-        operating point, with the stability requirements checked."""
+    def _combine(
+        self,
+        outs: list[tuple[str, float, Evaluation]],
+        values: np.ndarray,
+        adm: Admittance | None = None,
+    ) -> Evaluation:
+        """One design's evaluation (element values ``values``, admittance ``adm`` if known)
+        from its evaluations at every operating point, with the stability requirements
+        checked."""
         worst = min(outs, key=lambda o: o[2].margin)[2]
         bad = [(name, o) for name, _, o in outs if not o.feasible]
         costs = {name: o.cost for name, _, o in outs}
@@ -367,7 +379,9 @@ class OperatingPointsEvaluator:
         if bad:
             total = sum(o.cost for _, o in bad)
             msg = "; ".join(f"{name}: {o.message}" for name, o in bad)
-            reqs = tuple(r.max_real(values) for r in self.requirements) if stable else ()
+            reqs = (
+                tuple(self._max_real(r, values, adm) for r in self.requirements) if stable else ()
+            )
             return Evaluation(
                 total,
                 False,
@@ -383,7 +397,7 @@ class OperatingPointsEvaluator:
         value = self._aggregate([(w, o.cost) for _, w, o in outs])
         reqs = []
         for req in self.requirements:
-            re = req.max_real(values)
+            re = self._max_real(req, values, adm)
             cons[req.name] = re
             reqs.append(re)
             if not re < 0.0:
@@ -400,7 +414,7 @@ class OperatingPointsEvaluator:
                     violations=(
                         *g,
                         *reqs,
-                        *(r.max_real(values) for r in self.requirements[len(reqs) :]),
+                        *(self._max_real(r, values, adm) for r in self.requirements[len(reqs) :]),
                     ),
                 )
         return Evaluation(
@@ -415,6 +429,12 @@ class OperatingPointsEvaluator:
             objective=value,
             violations=(*g, *reqs),
         )
+
+    def _max_real(
+        self, req: StabilityRequirement, values: np.ndarray, adm: Admittance | None
+    ) -> float:
+        """``req.max_real`` with the admittance shared when it is of the same network."""
+        return req.max_real(values, adm if req.network is self.network else None)
 
     def _aggregate(self, weighted: list[tuple[float, float]]) -> float:
         """The configured aggregate (max or weighted mean) of per-point costs."""

@@ -525,4 +525,15 @@ def test_mean_square_batch_compiled_and_numpy_paths(nets, monkeypatch, numba_on)
     for q, Y in enumerate(Ys):
         assert got[q] == pytest.approx(fp.mean_square(Y, S, w, ow), rel=1e-11)
     if numba_on == "0":
-        assert ff._numba_kernel() is None
+        assert ff._numba_kernel() is None and ff._rational_kernel() is None
+    # from the coefficients of Y = N / D (compiled: Y formed inside the loop)
+    from lmopt.devices.batch import rational_batch
+
+    for name in ("L1", "L2", "L4", "L6"):
+        net = nets[name]
+        V = net.defaults * 10 ** rng.uniform(-1, 1, (5, len(net.elements)))
+        rb = rational_batch(net, V)
+        got = fp.mean_square_rational_batch(rb.num, rb.den, S, w, ow)
+        for q, v in enumerate(V):
+            one = fp.mean_square(net.admittance(s, v), S, w, ow)
+            assert got[q] == pytest.approx(one, rel=1e-11)

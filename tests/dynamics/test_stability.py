@@ -465,6 +465,39 @@ def test_dense_batch_equals_dense():
         assert abs(b.pole - one.pole) <= 1e-13 * abs(one.pole)
 
 
+@pytest.mark.parametrize("n_flex", [0, 33])
+def test_batch_of_element_values_equals_the_list_of_admittances(n_flex):
+    """analyse_batch (and dense_least_damped_batch) of a RationalBatch, split and realised for
+    the whole batch, equal the same of the list of Network.rational admittances and the
+    dense eigenvalues of each candidate (17-DOF vehicle: dense batches; n = 50: fast path)."""
+    from lmopt.devices.batch import rational_batch
+    from lmopt.dynamics.stability import dense_least_damped_batch
+    from lmopt.examples.testmodels import flexible_vehicle
+
+    m = flexible_vehicle(n_flex, 30.0)
+    ref = CATALOGUE["L1"].rational({"k_y": m.k_primary, "c_s": 1e4})
+    pre = StabilityPrecompute(m.M0, m.C0, m.K0, m.V, ref)
+    rng = np.random.default_rng(5)
+    for name in ("L1", "L3", "L6"):
+        net = CATALOGUE[name]
+        V = net.defaults * 10 ** rng.uniform(-0.5, 0.5, (6, len(net.elements)))
+        rb = rational_batch(net, V)
+        adms = [net.rational(v) for v in V]
+        reps = pre.analyse_batch(rb, 0.1, "auto")
+        assert {r.method for r in reps} == {"dense" if n_flex == 0 else "fast"}
+        for got, one, adm in zip(reps, pre.analyse_batch(adms, 0.1, "auto"), adms, strict=True):
+            assert got.method == one.method and got.stable == one.stable
+            assert abs(got.pole - one.pole) <= 1e-10 * abs(one.pole)
+            p = _dense(m.M0, m.C0, m.K0, m.V, adm)
+            p = p[np.argmax(p.real)]
+            assert abs(got.pole - complex(p.real, abs(p.imag))) <= 1e-6 * abs(p)
+        if n_flex == 0:
+            lst = dense_least_damped_batch(m.M0, m.C0, m.K0, m.V, adms, 0.1)
+            for a, b in zip(dense_least_damped_batch(m.M0, m.C0, m.K0, m.V, rb, 0.1), lst,
+                            strict=True):  # fmt: skip
+                assert abs(a.pole - b.pole) <= 1e-12 * abs(b.pole) and a.stable == b.stable
+
+
 @pytest.mark.parametrize(("n_flex", "expect"), [(23, "dense"), (33, "fast")])
 def test_batch_engine_choice_at_the_crossover(n_flex, expect):
     """analyse_batch(method="auto") on either side of the measured crossover (BATCH_DENSE_BELOW

@@ -161,6 +161,55 @@ def test_evaluate_batch_equals_evaluate_on_shipped_model():
     assert n_feasible >= 6 and n_infeasible >= 1  # both branches exercised
 
 
+def test_admittance_formed_once_for_every_operating_point(monkeypatch):
+    """The vehicle config (three operating points and a stability requirement): one
+    Network.rational per candidate one at a time, one rational_batch per batch and no
+    Network.rational for its exact rows; the results equal those of points that form the
+    admittance themselves."""
+    import lmopt.devices.batch as batch_mod
+    import lmopt.optimisation.problem as problem
+    from lmopt.devices.networks import Network
+
+    fast, _ = _both("vehicle.yaml")
+    net = fast.networks[3]  # L4
+    ev = make_evaluator(fast, net)
+    assert len(ev.points) == 3 and len(ev.requirements) == 1
+    V = _random_values(net, np.random.default_rng(9), 8)
+    V[:, net.element_names.index("k_y")] = 7.768e6
+    alone = []
+    for v in V:  # each point (and the requirement) on its own, as before the sharing
+        outs = [(name, w, e.evaluate(v)) for name, w, e in ev.points]
+        alone.append(ev._combine(outs, v))
+    calls = {"rational": 0, "batch": 0}
+    orig_rational, orig_batch = Network.rational, batch_mod.rational_batch
+
+    def counting_rational(self, values=None):
+        calls["rational"] += 1
+        return orig_rational(self, values)
+
+    def counting_batch(network, values):
+        calls["batch"] += 1
+        return orig_batch(network, values)
+
+    monkeypatch.setattr(Network, "rational", counting_rational)
+    monkeypatch.setattr(problem, "rational_batch", counting_batch)
+    for q, v in enumerate(V):
+        calls["rational"] = 0
+        one = ev.evaluate(v)
+        assert calls["rational"] == 1
+        _assert_same(one, alone[q], q)
+        assert one.violations == pytest.approx(alone[q].violations, rel=1e-12)
+    calls["rational"] = 0
+    rb = orig_batch(net, V)
+    batch = ev.evaluate_batch(V)
+    assert calls["batch"] == 1 and calls["rational"] == int((~rb.exact).sum())
+    n_feasible = 0
+    for q, v in enumerate(V):
+        _assert_same(batch[q], alone[q], q)
+        n_feasible += batch[q].feasible
+    assert 0 < n_feasible < len(V)
+
+
 def test_evaluate_batch_with_fast_stability_on_a_flexible_vehicle():
     """Fast certified stability in batches plus the diagonal-form cost (n = 57)."""
     from lmopt.config import StabilityConfig
