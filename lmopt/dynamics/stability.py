@@ -355,11 +355,25 @@ def _physical_matrices(
     N = 2 * n + r * q
     Lm = U @ U.T
     b, d, k = (np.asarray(x, dtype=float)[:, None, None] for x in (b, d, k))
-    rhs = [K[None] + k * Lm[None], C[None] + d * Lm[None]]
-    if q:
-        rhs.append((U[None, :, :, None] * c1[:, None, None, :]).reshape(G, n, r * q))
+    Mi = np.empty((G, n, 2 * n + r * q))
+    plain = b[:, 0, 0] == 0.0  # no inerter at high frequency: the mass matrix is M for all
     try:
-        Mi = np.linalg.solve(M[None] + b * Lm[None], np.concatenate(rhs, axis=2))
+        if np.any(plain):
+            # M^-1 (K + k Lm) = M^-1 K + k (M^-1 U) U^T: one solve for every such candidate
+            X = np.linalg.solve(M, np.concatenate([K, C, U], axis=1))
+            XL = X[:, 2 * n :] @ U.T
+            kp, dp = k[plain], d[plain]
+            Mi[plain, :, :n] = X[None, :, :n] + kp * XL[None]
+            Mi[plain, :, n : 2 * n] = X[None, :, n : 2 * n] + dp * XL[None]
+            if q:
+                XU = X[None, :, 2 * n :, None] * c1[plain][:, None, None, :]
+                Mi[plain, :, 2 * n :] = XU.reshape(-1, n, r * q)
+        if not np.all(plain):
+            o = ~plain
+            rhs = [K[None] + k[o] * Lm[None], C[None] + d[o] * Lm[None]]
+            if q:
+                rhs.append((U[None, :, :, None] * c1[o][:, None, None, :]).reshape(-1, n, r * q))
+            Mi[o] = np.linalg.solve(M[None] + b[o] * Lm[None], np.concatenate(rhs, axis=2))
     except np.linalg.LinAlgError:
         return None
     A = np.zeros((G, N, N))

@@ -204,7 +204,7 @@ def test_admittance_formed_once_for_every_operating_point(monkeypatch):
     batch = ev.evaluate_batch(V)
     assert calls["batch"] == 1 and calls["rational"] == int((~rb.exact).sum())
     n_feasible = 0
-    for q, v in enumerate(V):
+    for q in range(len(V)):
         _assert_same(batch[q], alone[q], q)
         n_feasible += batch[q].feasible
     assert 0 < n_feasible < len(V)
