@@ -44,10 +44,11 @@ CANCEL_RTOL = 1e-8
 """Relative distance at which ``Network.rational`` cancels a zero against a pole."""
 
 MARGIN = 10.0
-"""Safety factor on the value-dependent thresholds (see the module docstring): the roots and
-coefficients here differ from the one-candidate path's by rounding, far less than 9x the
-threshold unless a polynomial has a root of multiplicity two to 1e-8 (then a row may be
-taken as exact where ``Network.rational`` would cancel a pair; both are then rounding)."""
+"""Safety factor on the value-dependent thresholds (see the module docstring): rows within
+``MARGIN`` times a threshold take the one-candidate path. The roots and coefficients here
+differ from the one-candidate path's by rounding; only a (nearly) double root, whose
+computed position is uncertain to about 1e-8, could move a pair across that factor, and the
+pair is then within rounding of cancelling either way."""
 
 _POLYDIV_ATOL = 1e-8  # numpy.polydiv drops leading remainder coefficients with |r| <= 1e-8
 
