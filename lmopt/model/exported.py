@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +76,16 @@ class ExportedModel:
     def n_inputs(self) -> int:
         """The number of inputs (columns of ``B``)."""
         return int(self.B.shape[1])
+
+    @cached_property
+    def dof_index(self) -> dict[str, int]:
+        """DOF name -> index (built once: outputs of thousands of weights look names up)."""
+        return {name: i for i, name in enumerate(self.dof_names)}
+
+    @cached_property
+    def dof_index_lower(self) -> dict[str, int]:
+        """Lower-case DOF name -> index."""
+        return {name.lower(): i for i, name in enumerate(self.dof_names)}
 
     def __repr__(self) -> str:
         return f"ExportedModel(n={self.n}, n_inputs={self.n_inputs}, source={self.source!r})"

@@ -158,8 +158,7 @@ def build_location(config: Config, model: ExportedModel) -> LocationMatrix:
 
 
 def _dof(model: ExportedModel, name: str, file: str, key: str) -> int:
-    idx = {n: i for i, n in enumerate(model.dof_names)}
-    low = {n.lower(): i for i, n in enumerate(model.dof_names)}
+    idx, low = model.dof_index, model.dof_index_lower
     if name in idx:
         return idx[name]
     if name.lower() in low:

@@ -55,6 +55,11 @@ class Evaluation:
     violations: tuple[float, ...] = ()
 
 
+CHECK_ASSEMBLY_MAX_DOFS = 500
+"""Largest model whose design check assembles the dense realisation even when no term
+needs it (it also surfaces a realisation that cannot be formed, at once)."""
+
+
 class DesignEvaluator:
     """Cost and stability of element values of one network in one model."""
 
@@ -120,8 +125,15 @@ class DesignEvaluator:
         return self._judge(ss.poles())
 
     def check(self, values: np.ndarray) -> None:
-        """Raise InputError when the cost cannot be evaluated for this network at all."""
-        ss = self.state_space(values)
+        """Raise InputError when the cost cannot be evaluated for this network at all.
+
+        Only terms that need a state space check it (an h2 cost's feedthrough); for a
+        large model without them (:data:`CHECK_ASSEMBLY_MAX_DOFS`) the dense realisation,
+        seconds at n = 2000, is not assembled for the check.
+        """
+        ss = None
+        if self.needs_state_space or self.dm.M.shape[0] <= CHECK_ASSEMBLY_MAX_DOFS:
+            ss = self.state_space(values)
         self.cost.check_design(self.dm, ss, self.network)
         for term, _limit in self.constraints:
             term.check_design(self.dm, ss, self.network)

@@ -164,16 +164,23 @@ PARALLEL_PREPARE_MIN_DOFS = 200
 (:func:`prepare_points`); below, one after the other (each takes milliseconds)."""
 
 
+PARALLEL_PREPARE_THREADS = 4
+"""Points prepared at once by default, even on fewer cores: three points on two cores
+finish in about 1.5 eigendecompositions' time instead of two (each holds about 1 GB at
+n = 2000 meanwhile)."""
+
+
 def prepare_points(setup: Setup, threads: int | None = None) -> None:
     """:func:`prepare_point` of every operating point, up to ``threads`` at once.
 
     Each point's precompute is one eigendecomposition (LAPACK, which releases the GIL)
     and what is built from it, independent of the other points', so threads overlap
     them: at n = 2000 each takes about 40 s on one core. The results are those of
-    one point after the other (``threads`` default: the CPU count).
+    one point after the other (``threads`` default: the CPU count, at least
+    :data:`PARALLEL_PREPARE_THREADS`).
     """
     todo = [p for p in setup.points if ("prepared", p.name) not in setup.cache]
-    n = min(len(todo), threads or os.cpu_count() or 1)
+    n = min(len(todo), threads or max(os.cpu_count() or 1, PARALLEL_PREPARE_THREADS))
     if n <= 1 or setup.model.n < PARALLEL_PREPARE_MIN_DOFS:
         for point in todo:
             prepare_point(setup, point)
