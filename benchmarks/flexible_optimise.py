@@ -153,7 +153,9 @@ def main() -> None:
         print(f"exports and config written in {t_write:.1f} s (n = {17 + args.n_flex}, bending "
               f"modes 9.5 Hz .. {args.f_max_hz:g} Hz)")  # fmt: skip
         print(proc.stdout[-4000:])
-        print(proc.stderr[-4000:])  # the per-network log
+        lines = proc.stderr.splitlines()  # the per-network log, without the flags' warnings
+        print("\n".join(line for line in lines if ": warning: " not in line))
+        print(f"({sum(': warning: ' in line for line in lines)} warning lines not shown)")
         print(f"load average {os.getloadavg()[0]:.1f} (shared machine)")
         print(f"wall_s={wall:.1f} target_s=180 n={17 + args.n_flex} rc={proc.returncode}")
 
