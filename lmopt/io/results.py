@@ -403,7 +403,13 @@ def _check_config(f: h5py.File, path: str, config_sha256: str) -> None:
 
 def _complete_names(f: h5py.File) -> tuple[list[str], list[str]]:
     """Names of the complete and the incomplete network groups, in file order."""
-    complete: list[str] = []
+    complete, incomplete = _network_groups(f)
+    return [name for name, _ in complete], incomplete
+
+
+def _network_groups(f: h5py.File) -> tuple[list[tuple[str, h5py.Group]], list[str]]:
+    """The complete network groups as ``(name, group)`` and the incomplete names, in file order."""
+    complete: list[tuple[str, h5py.Group]] = []
     incomplete: list[str] = []
     networks = f.get("networks")
     if networks is None:
@@ -420,7 +426,7 @@ def _complete_names(f: h5py.File) -> tuple[list[str], list[str]]:
                 key=f"networks/{name}",
             ) from None
         if done:
-            complete.append(name)
+            complete.append((name, group))
         else:
             incomplete.append(name)
     return complete, incomplete
@@ -650,9 +656,12 @@ def _read_parts(
     incomplete: list[str],
     summary: bool = False,
 ) -> None:
+    from lmopt.io.results_summary import read_summary
+
     folder = parts_folder(path)
     if os.path.islink(folder) or not os.path.isdir(folder):
         return
+    read = read_summary if summary else _read_network
     found = []
     for entry in os.listdir(folder):
         if not entry.endswith(".h5") or entry.startswith("."):
@@ -672,7 +681,7 @@ def _read_parts(
             seq = int(f.attrs.get("sequence", 0))
             for name, group in f.get("networks", {}).items():
                 if bool(group.attrs.get("complete", False)):
-                    found.append((seq, name, _read_network(name, group, summary)))
+                    found.append((seq, name, read(name, group)))
     for _seq, name, net in sorted(found, key=lambda t: t[0]):
         networks[name] = net
         if name in incomplete:
@@ -725,19 +734,7 @@ def _read_once(path: str, summary: bool) -> ResultsFile:
             }
             if "networks" not in f:  # every results file is created with the group
                 raise KeyError("the 'networks' group is missing")
-            complete, incomplete = _complete_names(f)
-            networks = {}
-            for name in complete:
-                try:
-                    networks[name] = _read_network(name, f["networks"][name], summary)
-                except _CORRUPT as exc:
-                    raise InputError(
-                        f"network {name}: its data is corrupt ({short_h5_error(exc)}); "
-                        "re-run `lmopt optimise` (with --resume after removing the network, "
-                        "or --overwrite) to write it again",
-                        file=path,
-                        key=f"networks/{name}",
-                    ) from None
+            networks, incomplete = _read_main(f, path, summary)
             sha = _to_str(a.get("config_sha256", ""))
             _read_parts(path, sha, networks, incomplete, summary)
             if not _still_current(f, path):  # a merge replaced the file and removed parts
@@ -763,6 +760,38 @@ def _read_once(path: str, summary: bool) -> ResultsFile:
                 "re-run `lmopt optimise` to write it again",
                 file=path,
             ) from exc
+
+
+def _read_main(
+    f: h5py.File, path: str, summary: bool
+) -> tuple[dict[str, NetworkResult], list[str]]:
+    """The complete networks of the main file by name and the incomplete names, in file order.
+
+    A summary read takes the merge's ``/summary_index`` when it matches the groups,
+    else each group's ``summary`` attribute, else its datasets
+    (:mod:`lmopt.io.results_summary`).
+    """
+    from lmopt.io.results_summary import read_index, read_summary
+
+    if summary:
+        indexed = read_index(f)
+        if indexed is not None:
+            return indexed
+    read = read_summary if summary else _read_network
+    complete, incomplete = _network_groups(f)
+    networks = {}
+    for name, group in complete:
+        try:
+            networks[name] = read(name, group)
+        except _CORRUPT as exc:
+            raise InputError(
+                f"network {name}: its data is corrupt ({short_h5_error(exc)}); "
+                "re-run `lmopt optimise` (with --resume after removing the network, "
+                "or --overwrite) to write it again",
+                file=path,
+                key=f"networks/{name}",
+            ) from None
+    return networks, incomplete
 
 
 # the writing side, kept importable from here (lmopt.io.results.write_network, ...)

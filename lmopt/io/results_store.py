@@ -79,6 +79,7 @@ from lmopt.io.results import (
     list_parts,
     parts_folder,
 )
+from lmopt.io.results_summary import SUMMARY_ATTR, SUMMARY_INDEX, summary_text, write_index
 
 try:  # POSIX; elsewhere the lock is advisory only through the lock file's content
     import fcntl
@@ -558,6 +559,9 @@ def _write_network_group(group: h5py.Group, result: NetworkResult) -> None:
         group.attrs[name] = float(getattr(result, name))
     group.attrs["n_evaluations"] = np.int64(result.n_evaluations)
     group.attrs["seed"] = np.int64(result.seed)
+    text = summary_text(result.name, group)  # read back: exactly what a summary read gives
+    if text is not None:
+        group.attrs.create(SUMMARY_ATTR, text, dtype=_STR)
 
 
 def _extra_unit(result: NetworkResult, key: str, dataset: h5py.Dataset) -> str:
@@ -771,9 +775,24 @@ class ResultsWriter:
                             if name in networks:
                                 del networks[name]
                             p.copy(p["networks"][name], networks, name=name)
+                _write_index(f)
             _publish(tmp, fd, self.path)
         _drop_parts(self.path)
         return len(parts)
+
+
+def _write_index(f: h5py.File) -> None:
+    """The merged file's ``/summary_index``; none when a group cannot be summarised.
+
+    A group the index cannot read (a damaged group of an older run) leaves the
+    file without an index: the merge still succeeds and readers read the groups
+    one by one, where the damage is reported.
+    """
+    try:
+        write_index(f)
+    except (OSError, KeyError, ValueError, RuntimeError, TypeError, IndexError):
+        if SUMMARY_INDEX in f:
+            del f[SUMMARY_INDEX]
 
 
 def write_network(path: str | os.PathLike[str], result: NetworkResult) -> None:

@@ -43,6 +43,7 @@ Each record is a dict with the keys
 
 from __future__ import annotations
 
+import bisect
 import csv
 import io
 import json
@@ -120,11 +121,10 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
 
         rank = 0
         ordered = sorted(networks, key=key)
-        ranked_costs = [
-            (net.name, float(net.best_cost))
-            for net in ordered
-            if _is_ranked(net.status, float(net.best_cost))
-        ]
+        ranked = [net for net in ordered if _is_ranked(net.status, float(net.best_cost))]
+        ranked_names = [net.name for net in ranked]
+        ranked_costs = [float(net.best_cost) for net in ranked]  # ascending
+        n_ranked = 0  # the ranked networks come first in `ordered`
         previous: float | None = None
         for position, net in enumerate(ordered, start=1):
             cost = float(net.best_cost)
@@ -138,17 +138,16 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
                 this_rank = None
             flags = _stored_flags(net)
             if this_rank is not None:
-                tied = [
-                    n
-                    for n, c in ranked_costs
-                    if n != net.name and abs(c - cost) <= TIE_RTOL * max(abs(c), abs(cost))
-                ]
-                if tied:
+                first, n_tied = _tied(ranked_costs, n_ranked)
+                n_ranked += 1
+                if n_tied:
+                    more = n_tied - len(first)
                     flags.append(
                         {
                             "flag": "tie",
                             "message": f"cost within {100 * TIE_RTOL:g} % of "
-                            + ", ".join(tied)
+                            + ", ".join(ranked_names[i] for i in first)
+                            + (f" and {more} more" if more > 0 else "")
                             + ": tied, not ranked on noise",
                         }
                     )
@@ -177,6 +176,48 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
                 }
             )
     return records
+
+
+_TIE_NAMES = 5
+"""A tie flag names at most this many networks and counts the rest."""
+
+
+_TIE_MARGIN = 1e-9
+"""Relative width of the band around the exact tie bounds where the tie test is evaluated."""
+
+
+def _tied(costs: list[float], index: int) -> tuple[list[int], int]:
+    """The networks tied with ``costs[index]``: the first positions and how many there are.
+
+    ``costs`` are the ranked networks' (finite) costs in ranking order (ascending).
+    Another cost ``c`` ties with ``x`` when ``|c - x| <= TIE_RTOL max(|c|, |x|)``, that
+    is (exactly) for ``c`` between ``x (1 - TIE_RTOL)`` and ``x / (1 - TIE_RTOL)``.
+    Bisection finds that interval; only the costs within a relative ``1e-9`` of its
+    ends are tested with the rounded formula. O(log n) per network however large the
+    tie, where testing every pair is O(n^2) (5,000 equal costs: 25 million pairs).
+
+    Returns
+    -------
+    positions, count:
+        Up to :data:`_TIE_NAMES` positions in ``costs`` in ranking order, and the
+        number of networks tied (``index`` itself excluded from both).
+    """
+    x = costs[index]
+    m = abs(x)
+    near, far = m * (1.0 - TIE_RTOL), m / (1.0 - TIE_RTOL)
+    lo_c, hi_c = (near, far) if x >= 0.0 else (-far, -near)
+    d = _TIE_MARGIN * m + 1e-300  # subnormal costs: the whole tiny range is tested
+    lo, a = bisect.bisect_left(costs, lo_c - d), bisect.bisect_left(costs, lo_c + d)
+    b, hi = bisect.bisect_right(costs, hi_c - d), bisect.bisect_right(costs, hi_c + d)
+
+    def ties(i: int) -> bool:
+        return abs(costs[i] - x) <= TIE_RTOL * max(abs(costs[i]), m)
+
+    left = [i for i in range(lo, a) if ties(i)]
+    right = [i for i in range(b, hi) if ties(i)]
+    middle = [i for i in range(a, min(b, a + _TIE_NAMES + 1)) if i != index]
+    first = (left + middle + right)[:_TIE_NAMES]
+    return first, len(left) + (b - a - 1) + len(right)
 
 
 def top_records(records: list[dict[str, Any]], k: int) -> list[dict[str, Any]]:

@@ -1,0 +1,313 @@
+"""The summary of a network as one JSON text, and the merged file's index of them.
+
+``lmopt compare`` needs, per network, its attributes, element names, units,
+bounds, best values and the ``extra`` datasets: about 13 attribute and 5 + n_extra
+dataset reads through h5py, ~2 ms per network (20 s for 5,000). Two redundant
+copies of exactly what :func:`lmopt.io.results.read_results` returns with
+``summary=True`` make that one read:
+
+``/networks/<name>`` attribute ``summary``
+    a JSON text (UTF-8 string attribute), written with the group (in its part
+    file) and copied with it by the merge. One attribute read per network.
+``/summary_index`` (main file only, written by :meth:`ResultsWriter.merge
+<lmopt.io.results_store.ResultsWriter.merge>`)
+    one row per group of ``/networks``, in the group's order: a compound of
+    ``name`` (string), ``creation_order`` (the link's creation order in
+    ``/networks``, int64; -1 when the group does not track it) and ``summary``
+    (the JSON text; ``""`` for an incomplete group). Built from the groups the file
+    holds after the merge, inside the copy that replaces the main file, so it is
+    never published half written. One dataset read per file.
+
+The index is used only when its names and creation orders equal the links of
+``/networks`` (one pass over the links, no group opened): a network added,
+removed or replaced by anything else (every replacement of a link gets a new
+creation order) makes it stale, and it is ignored. A missing, stale or unreadable
+index, or a summary attribute that is missing or does not decode, falls back to the
+next source (index, then attribute, then the datasets themselves): the summary is a
+copy of data the group holds, so nothing is lost and a real corruption of the
+data is still reported by the dataset read. The copies are not checked against
+the datasets: a group edited in place with another tool (a dataset or attribute
+overwritten, not the group replaced) must have its ``summary`` attribute deleted.
+
+JSON layout (``"v": 1``): the string attributes, ``element_names`` and ``units``
+(lists of strings), ``lower``, ``upper``, ``best_values`` (arrays), ``best_cost``,
+``baseline_cost``, ``improvement_pct``, ``wall_s`` (numbers; ``"nan"``, ``"inf"``,
+``"-inf"`` for non-finite ones, so the text is strict JSON), ``n_evaluations``,
+``seed`` (integers), ``extra`` (key -> array, in the group's order) and
+``extra_units`` (key -> unit, as :class:`~lmopt.io.results.NetworkResult` holds
+them). An array is ``{"dtype": <numpy dtype string>, "shape": [...], "data":
+...}``: base64 of the raw bytes for numbers (every dtype and NaN bit pattern back
+exactly), a list of strings for text (``dtype`` ``"<U<n>"``).
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import json
+import math
+from typing import Any
+
+import h5py
+import numpy as np
+
+from lmopt.io.results import NetworkResult, _read_network, _to_str
+
+__all__ = [
+    "SUMMARY_ATTR",
+    "SUMMARY_INDEX",
+    "SUMMARY_VERSION",
+    "decode_summary",
+    "encode_summary",
+    "group_summary",
+    "link_orders",
+    "read_index",
+    "read_summary",
+    "summary_text",
+    "write_index",
+]
+
+SUMMARY_ATTR = "summary"
+"""The attribute of a network group holding its summary JSON."""
+
+SUMMARY_INDEX = "summary_index"
+"""The root dataset of a merged main file holding every group's summary."""
+
+SUMMARY_VERSION = 1
+"""The ``"v"`` of the summary JSON this module writes and reads."""
+
+_STRING_ATTRS = ("expression", "cost_name", "cost_unit", "status", "message", "baseline_network")
+_FLOAT_ATTRS = ("best_cost", "baseline_cost", "improvement_pct", "wall_s")
+_INT_ATTRS = ("n_evaluations", "seed")
+_ARRAYS = ("lower", "upper", "best_values")
+_STR = h5py.string_dtype("utf-8")
+_INDEX_DTYPE = np.dtype([("name", _STR), ("creation_order", np.int64), ("summary", _STR)])
+_BAD = (ValueError, KeyError, TypeError, IndexError, AttributeError, binascii.Error)
+"""What a summary text that does not decode raises (json.JSONDecodeError is a ValueError)."""
+
+
+# ----------------------------------------------------------------------------- the JSON text
+
+
+def _float_out(x: float) -> float | str:
+    x = float(x)
+    return x if math.isfinite(x) else repr(x)  # "nan", "inf", "-inf": float() reads them
+
+
+def _array_out(a: np.ndarray) -> dict[str, Any]:
+    a = np.asarray(a)
+    if a.dtype.kind == "U":
+        return {"dtype": a.dtype.str, "shape": list(a.shape), "data": a.reshape(-1).tolist()}
+    if a.dtype.kind not in "biufc" or a.dtype.fields is not None:
+        raise ValueError(f"no summary for an array of dtype {a.dtype}")
+    data = base64.b64encode(np.ascontiguousarray(a).tobytes()).decode("ascii")
+    return {"dtype": a.dtype.str, "shape": list(a.shape), "data": data}
+
+
+def _array_in(d: dict[str, Any]) -> np.ndarray:
+    dtype = np.dtype(str(d["dtype"]))
+    shape = tuple(int(n) for n in d["shape"])
+    if dtype.kind == "U":
+        return np.array([str(s) for s in d["data"]], dtype=dtype).reshape(shape)
+    if dtype.kind not in "biufc":
+        raise ValueError(f"dtype {dtype} in a summary")
+    raw = base64.b64decode(d["data"].encode("ascii"), validate=True)
+    return np.frombuffer(raw, dtype=dtype).reshape(shape).copy()
+
+
+def encode_summary(net: NetworkResult) -> str:
+    """The summary JSON of a network (what a summary read returns; the name excluded).
+
+    Raises
+    ------
+    ValueError
+        An extra dataset of a dtype the summary cannot hold exactly (compound,
+        object, raw bytes).
+    """
+    doc: dict[str, Any] = {"v": SUMMARY_VERSION}
+    for key in _STRING_ATTRS:
+        doc[key] = str(getattr(net, key))
+    doc["element_names"] = [str(n) for n in net.element_names]
+    doc["units"] = [str(u) for u in net.units]
+    for key in _ARRAYS:
+        doc[key] = _array_out(getattr(net, key))
+    for key in _FLOAT_ATTRS:
+        doc[key] = _float_out(getattr(net, key))
+    for key in _INT_ATTRS:
+        doc[key] = int(getattr(net, key))
+    doc["extra"] = {str(k): _array_out(v) for k, v in net.extra.items()}
+    doc["extra_units"] = {str(k): str(v) for k, v in net.extra_units.items()}
+    return json.dumps(doc, allow_nan=False, separators=(",", ":"), ensure_ascii=False)
+
+
+def decode_summary(name: str, text: str) -> NetworkResult:
+    """The :class:`~lmopt.io.results.NetworkResult` of a summary JSON (stages, history... empty).
+
+    Raises
+    ------
+    ValueError, KeyError, TypeError
+        The text is not a summary of version :data:`SUMMARY_VERSION`.
+    """
+    doc = json.loads(text)
+    if not isinstance(doc, dict) or doc.get("v") != SUMMARY_VERSION:
+        raise ValueError("not a summary of version 1")
+    names = [str(n) for n in doc["element_names"]]
+    units = [str(u) for u in doc["units"]]
+    arrays = {key: _array_in(doc[key]) for key in _ARRAYS}
+    if len(units) != len(names) or any(a.shape != (len(names),) for a in arrays.values()):
+        raise ValueError("the element arrays of a summary differ in length")
+    return NetworkResult(
+        name=name,
+        **{key: str(doc[key]) for key in _STRING_ATTRS},
+        element_names=names,
+        units=units,
+        **arrays,
+        **{key: float(doc[key]) for key in _FLOAT_ATTRS},
+        **{key: int(doc[key]) for key in _INT_ATTRS},
+        extra={str(k): _array_in(v) for k, v in doc["extra"].items()},
+        extra_units={str(k): str(v) for k, v in doc["extra_units"].items()},
+        baseline_values=None,
+        baseline_element_names=[],
+        stages=[],
+        history_values=np.zeros((0, len(names))),
+        history_cost=np.zeros(0),
+        history_feasible=np.zeros(0, dtype=bool),
+        frequency_hz=None,
+        response_baseline=None,
+        response_optimum=None,
+        poles=None,
+    )
+
+
+def summary_text(name: str, group: h5py.Group) -> str | None:
+    """The summary JSON of a written network group, read back from its datasets.
+
+    ``None`` when the summary could not hold the group exactly (its text does not
+    come back unchanged through :func:`decode_summary`); readers then read the
+    datasets.
+    """
+    net = _read_network(name, group, summary=True)
+    try:
+        text = encode_summary(net)
+        if encode_summary(decode_summary(name, text)) != text:
+            return None
+    except _BAD:
+        return None
+    return text
+
+
+# ----------------------------------------------------------------------------- reading
+
+
+def group_summary(name: str, group: h5py.Group) -> NetworkResult | None:
+    """The network of a group's ``summary`` attribute; ``None`` when missing or undecodable."""
+    try:
+        text = group.attrs[SUMMARY_ATTR]
+    except KeyError:
+        return None
+    try:
+        return decode_summary(name, _to_str(text))
+    except _BAD:
+        return None
+
+
+def read_summary(name: str, group: h5py.Group) -> NetworkResult:
+    """A network's summary: from its ``summary`` attribute, else from its datasets."""
+    net = group_summary(name, group)
+    return net if net is not None else _read_network(name, group, summary=True)
+
+
+def link_orders(networks: h5py.Group) -> list[tuple[str, int]]:
+    """``(name, creation order)`` of every link of ``networks``, in the group's order.
+
+    The creation order is -1 for a group that does not track it. One pass over the
+    links; no group is opened.
+    """
+    tracked = bool(networks.id.get_create_plist().get_link_creation_order())
+    out: list[tuple[str, int]] = []
+
+    def visit(name: bytes, info: Any) -> None:
+        out.append((name.decode("utf-8"), int(info.corder) if info.corder_valid else -1))
+
+    index = h5py.h5.INDEX_CRT_ORDER if tracked else h5py.h5.INDEX_NAME
+    networks.id.links.iterate(visit, idx_type=index, order=h5py.h5.ITER_INC, info=True)
+    return out
+
+
+def read_index(f: h5py.File) -> tuple[dict[str, NetworkResult], list[str]] | None:
+    """The complete networks and the incomplete names from ``/summary_index``.
+
+    ``None`` when the file has no index, or it is unreadable, does not decode or does
+    not name exactly the links of ``/networks`` (see the module docstring).
+    """
+    try:
+        ds = f.get(SUMMARY_INDEX)
+        networks = f.get("networks")
+        if not isinstance(ds, h5py.Dataset) or not isinstance(networks, h5py.Group):
+            return None
+        rows = ds[()]
+        if rows.dtype.names is None or set(rows.dtype.names) < {
+            "name",
+            "creation_order",
+            "summary",
+        }:
+            return None
+        names = [_to_str(n) for n in rows["name"]]
+        orders = [int(o) for o in rows["creation_order"]]
+        if list(zip(names, orders, strict=True)) != link_orders(networks):
+            return None
+        out: dict[str, NetworkResult] = {}
+        incomplete: list[str] = []
+        for name, text in zip(names, rows["summary"], strict=True):
+            text = _to_str(text)
+            if text:
+                out[name] = decode_summary(name, text)
+            else:
+                incomplete.append(name)
+    except (*_BAD, OSError, RuntimeError):
+        return None
+    return out, incomplete
+
+
+# ----------------------------------------------------------------------------- writing
+
+
+def write_index(f: h5py.File) -> bool:
+    """Write (or replace) ``/summary_index`` from the groups of ``/networks``.
+
+    Returns ``False`` (and leaves no index) when some complete group has no exact
+    summary: readers then read the groups one by one.
+    """
+    if SUMMARY_INDEX in f:
+        del f[SUMMARY_INDEX]
+    networks = f.get("networks")
+    if not isinstance(networks, h5py.Group):
+        return False
+    rows = []
+    for name, order in link_orders(networks):
+        group = networks[name]
+        if not isinstance(group, h5py.Group) or not bool(group.attrs.get("complete", False)):
+            rows.append((name, order, ""))
+            continue
+        text = group.attrs.get(SUMMARY_ATTR)
+        text = _to_str(text) if text is not None else summary_text(name, group)
+        if text is None:
+            return False
+        try:  # an attribute copied from a part is trusted only when it decodes
+            decode_summary(name, text)
+        except _BAD:
+            text = summary_text(name, group)
+            if text is None:
+                return False
+        rows.append((name, order, text))
+    data = np.empty(len(rows), dtype=_INDEX_DTYPE)
+    for i, row in enumerate(rows):
+        data[i] = row
+    ds = f.create_dataset(SUMMARY_INDEX, data=data)
+    ds.attrs["description"] = (
+        "per network group of /networks, in its order: name, link creation order and the "
+        "JSON summary that `lmopt compare` reads ('' for an incomplete group); ignored "
+        "when it no longer names exactly the links of /networks"
+    )
+    ds.attrs["summary_version"] = np.int64(SUMMARY_VERSION)
+    return True
