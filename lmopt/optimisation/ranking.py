@@ -207,17 +207,20 @@ def _tied(costs: list[float], index: int) -> tuple[list[int], int]:
     near, far = m * (1.0 - TIE_RTOL), m / (1.0 - TIE_RTOL)
     lo_c, hi_c = (near, far) if x >= 0.0 else (-far, -near)
     d = _TIE_MARGIN * m + 1e-300  # subnormal costs: the whole tiny range is tested
-    lo, a = bisect.bisect_left(costs, lo_c - d), bisect.bisect_left(costs, lo_c + d)
-    b, hi = bisect.bisect_right(costs, hi_c - d), bisect.bisect_right(costs, hi_c + d)
+    lo, hi = bisect.bisect_left(costs, lo_c - d), bisect.bisect_right(costs, hi_c + d)
+    if lo_c + d <= hi_c - d:  # surely tied in [a, b)
+        a, b = bisect.bisect_left(costs, lo_c + d), bisect.bisect_right(costs, hi_c - d)
+    else:  # a tiny cost: every candidate is tested
+        a = b = lo
 
     def ties(i: int) -> bool:
-        return abs(costs[i] - x) <= TIE_RTOL * max(abs(costs[i]), m)
+        return i != index and abs(costs[i] - x) <= TIE_RTOL * max(abs(costs[i]), m)
 
     left = [i for i in range(lo, a) if ties(i)]
     right = [i for i in range(b, hi) if ties(i)]
     middle = [i for i in range(a, min(b, a + _TIE_NAMES + 1)) if i != index]
     first = (left + middle + right)[:_TIE_NAMES]
-    return first, len(left) + (b - a - 1) + len(right)
+    return first, len(left) + (b - a) - (a <= index < b) + len(right)
 
 
 def top_records(records: list[dict[str, Any]], k: int) -> list[dict[str, Any]]:
