@@ -29,8 +29,10 @@ Root attributes
     attributes ``expression``, ``status``, ``message``, ``cost_name``, ``cost_unit``
     (strings); ``best_cost``, ``baseline_cost`` (cost units), ``improvement_pct`` (%),
     ``wall_s`` (s) (floats, NaN when unknown); ``baseline_network`` (string);
-    ``n_evaluations``, ``seed`` (integers); ``complete`` (bool, written last:
-    a group without ``complete = True`` is ignored by readers).
+    ``n_evaluations``, ``seed`` (integers); ``summary`` (a JSON copy of what a
+    summary read returns, :mod:`lmopt.io.results_summary`; absent in older files);
+    ``complete`` (bool, written last: a group without ``complete = True`` is
+    ignored by readers).
 
     datasets
 
@@ -83,6 +85,11 @@ Root attributes
     The history datasets are chunked, gzip compressed and resizable
     (``maxshape = None``). Optional datasets (baseline values, response, poles)
     are absent when the value is ``None``.
+
+``/summary_index`` (written by the merge; absent in older files)
+    one row per group of ``/networks``: its name, link creation order and
+    ``summary`` JSON (see :mod:`lmopt.io.results_summary`); ignored when it no
+    longer names exactly the links of ``/networks``.
 
 Writing is crash safe and scales (:mod:`lmopt.io.results_store`): each finished
 network is first written as its own small *part file* in the sidecar folder
@@ -417,7 +424,7 @@ def _network_groups(f: h5py.File) -> tuple[list[tuple[str, h5py.Group]], list[st
     for name in networks.keys():
         try:
             group = networks[name]
-            done = isinstance(group, h5py.Group) and bool(group.attrs.get("complete", False))
+            done = isinstance(group, h5py.Group) and bool(_attr(group, "complete", False))
         except _CORRUPT as exc:  # a link to a damaged object: corrupt, not incomplete
             raise InputError(
                 f"network {name}: its group is corrupt ({short_h5_error(exc)}); re-run "
@@ -463,6 +470,25 @@ def _to_str(value: Any) -> str:
     if isinstance(value, np.ndarray) and value.shape == ():
         return _to_str(value[()])
     return str(value)
+
+
+def _attr(obj: h5py.Group | h5py.File, name: str, default: Any = None) -> Any:
+    """``obj.attrs.get(name, default)`` through h5py's low-level calls.
+
+    Two to three times faster than the attribute manager's ``get`` (an existence
+    test and a read with its checks): reading the five attributes of each of
+    5,000 part files is most of what a summary read of an unmerged run costs.
+    Strings come back as bytes (:func:`_to_str` decodes them).
+    """
+    key = name.encode("utf-8")
+    if not h5py.h5a.exists(obj.id, key):
+        return default
+    attr = h5py.h5a.open(obj.id, key)
+    if attr.shape is None:  # an empty dataspace: as h5py gives it
+        return obj.attrs[name]
+    out = np.empty(attr.shape, dtype=attr.dtype)
+    attr.read(out)
+    return out[()]
 
 
 def _read_strings(group: h5py.Group, name: str) -> list[str]:
@@ -674,13 +700,13 @@ def _read_parts(
         except OSError:
             continue  # not HDF5: not lmopt's
         with f:
-            if _to_str(f.attrs.get("format", "")) != PART_FORMAT:
+            if _to_str(_attr(f, "format", "")) != PART_FORMAT:
                 continue
-            if _to_str(f.attrs.get("config_sha256", "")) != config_sha256:
+            if _to_str(_attr(f, "config_sha256", "")) != config_sha256:
                 continue  # left over from another configuration's file of that name
-            seq = int(f.attrs.get("sequence", 0))
+            seq = int(_attr(f, "sequence", 0))
             for name, group in f.get("networks", {}).items():
-                if bool(group.attrs.get("complete", False)):
+                if bool(_attr(group, "complete", False)):
                     found.append((seq, name, read(name, group)))
     for _seq, name, net in sorted(found, key=lambda t: t[0]):
         networks[name] = net
@@ -697,10 +723,12 @@ def read_results(path: str | os.PathLike[str], *, summary: bool = False) -> Resu
         The results file.
     summary:
         Read only what a ranking needs (``lmopt compare``): each network's
-        attributes, element names, units, bounds and best values. Its stages,
-        history, responses, poles, baseline values and extra datasets are then
-        left empty (``[]``, zero-length arrays, ``None``, ``{}``); about ten times
-        faster on a large file.
+        attributes, element names, units, bounds, best values and extra
+        datasets. Its stages, history, responses, poles and baseline values are
+        then left empty (``[]``, zero-length arrays, ``None``). From the merged
+        file's ``/summary_index`` when it matches the groups (one read), else
+        from each group's ``summary`` attribute, else from its datasets
+        (:mod:`lmopt.io.results_summary`); the same result from each.
 
     Returns
     -------

@@ -51,7 +51,7 @@ from typing import Any
 import h5py
 import numpy as np
 
-from lmopt.io.results import NetworkResult, _read_network, _to_str
+from lmopt.io.results import NetworkResult, _attr, _read_network, _to_str
 
 __all__ = [
     "SUMMARY_ATTR",
@@ -202,12 +202,9 @@ def summary_text(name: str, group: h5py.Group) -> str | None:
 def group_summary(name: str, group: h5py.Group) -> NetworkResult | None:
     """The network of a group's ``summary`` attribute; ``None`` when missing or undecodable."""
     try:
-        text = group.attrs[SUMMARY_ATTR]
-    except KeyError:
-        return None
-    try:
-        return decode_summary(name, _to_str(text))
-    except _BAD:
+        text = _attr(group, SUMMARY_ATTR)
+        return None if text is None else decode_summary(name, _to_str(text))
+    except (*_BAD, OSError, RuntimeError):  # unreadable or undecodable: the datasets decide
         return None
 
 
@@ -286,10 +283,10 @@ def write_index(f: h5py.File) -> bool:
     rows = []
     for name, order in link_orders(networks):
         group = networks[name]
-        if not isinstance(group, h5py.Group) or not bool(group.attrs.get("complete", False)):
+        if not isinstance(group, h5py.Group) or not bool(_attr(group, "complete", False)):
             rows.append((name, order, ""))
             continue
-        text = group.attrs.get(SUMMARY_ATTR)
+        text = _attr(group, SUMMARY_ATTR)
         text = _to_str(text) if text is not None else summary_text(name, group)
         if text is None:
             return False

@@ -143,9 +143,25 @@ def _warm_cost(result: _Result, source: str) -> float:
     return min(costs) if costs else math.nan
 
 
-def under_converged(results: Sequence[_Result], rtol: float = COST_RTOL) -> list[UnderConverged]:
-    """Networks worse than a network of the same file they contain, worst excess first."""
-    nets = {r.name: n for r in results if (n := network_of(r)) is not None}
+def _parsed(
+    results: Sequence[_Result], networks: Sequence[Network | None] | None
+) -> Sequence[Network | None]:
+    """:func:`network_of` of each result, unless the caller parsed them already."""
+    return [network_of(r) for r in results] if networks is None else networks
+
+
+def under_converged(
+    results: Sequence[_Result],
+    rtol: float = COST_RTOL,
+    *,
+    networks: Sequence[Network | None] | None = None,
+) -> list[UnderConverged]:
+    """Networks worse than a network of the same file they contain, worst excess first.
+
+    ``networks``: :func:`network_of` of each result, when the caller has them.
+    """
+    parsed = _parsed(results, networks)
+    nets = {r.name: n for r, n in zip(results, parsed, strict=True) if n is not None}
     costs = {r.name: _cost(r) for r in results}
     by_name = {r.name: r for r in results}
     flags: dict[str, UnderConverged] = {}
@@ -203,16 +219,21 @@ def _contains_class(n: int, i: int | None, n2: int, i2: int | None) -> bool:
     return i2 <= i and (i - i2) <= (n - n2)
 
 
-def complexity_table(results: Sequence[_Result], rtol: float = COST_RTOL) -> list[ComplexityRow]:
+def complexity_table(
+    results: Sequence[_Result],
+    rtol: float = COST_RTOL,
+    *,
+    networks: Sequence[Network | None] | None = None,
+) -> list[ComplexityRow]:
     """For each number of elements, and of inerters, the best network and its cost.
 
     Rows by elements, then inerters (``None``, all networks of that size, first).
     A row is flagged (``worse_than``) when its best cost exceeds the best cost of
-    a class with fewer elements that its networks can contain.
+    a class with fewer elements that its networks can contain. ``networks``:
+    :func:`network_of` of each result, when the caller has them.
     """
     classes: dict[tuple[int, int | None], list[tuple[float, str, str]]] = {}
-    for r in results:
-        net = network_of(r)
+    for r, net in zip(results, _parsed(results, networks), strict=True):
         n = len(r.element_names)
         i = _n_inerters(net) if net is not None else None
         item = (_cost(r), r.name, r.expression)
@@ -254,14 +275,19 @@ def reduced_at_bounds(result: _Result, rtol: float = BOUND_RTOL) -> tuple[Any, d
     net = network_of(result)
     if net is None:
         return None, {}
-    limits: dict[str, Limit] = {}
-    for e, v in zip(net.elements, (e.value for e in net.elements), strict=True):
-        if abs(v / e.lower - 1.0) <= rtol:
-            limits[e.name] = "zero"
-        elif abs(v / e.upper - 1.0) <= rtol:
-            limits[e.name] = "infinite"
-    red = reduce_network(net, limits)
+    red, limits = _at_bounds(net, rtol)
     return red.key, limits
+
+
+def _at_bounds(net: Network, rtol: float) -> tuple[Any, dict[str, Limit]]:
+    """The reduced network with the elements at a bound at their limit, and the limits."""
+    limits: dict[str, Limit] = {}
+    for e in net.elements:
+        if abs(e.value / e.lower - 1.0) <= rtol:
+            limits[e.name] = "zero"
+        elif abs(e.value / e.upper - 1.0) <= rtol:
+            limits[e.name] = "infinite"
+    return reduce_network(net, limits), limits
 
 
 def key_expression(key: Any) -> str:
@@ -291,25 +317,31 @@ class ReductionGroup:
     members: list[tuple[str, float, str]]
 
 
-def reduction_groups(results: Sequence[_Result], rtol: float = BOUND_RTOL) -> list[ReductionGroup]:
-    """Groups of two or more networks whose optima reduce to the same network, best first."""
+def reduction_groups(
+    results: Sequence[_Result],
+    rtol: float = BOUND_RTOL,
+    *,
+    networks: Sequence[Network | None] | None = None,
+) -> list[ReductionGroup]:
+    """Groups of two or more networks whose optima reduce to the same network, best first.
+
+    ``networks``: :func:`network_of` of each result, when the caller has them.
+    """
+    parsed = _parsed(results, networks)
     keys: dict[Any, str] = {}
     sizes: dict[Any, int] = {}
-    for r in results:
-        net = network_of(r)
+    for r, net in zip(results, parsed, strict=True):
         if net is not None:
-            red = reduce_network(net, {})
-            keys.setdefault(red.key, r.name)
+            keys.setdefault(reduce_network(net, {}).key, r.name)
     groups: dict[Any, list[tuple[str, float, str]]] = {}
-    for r in results:
-        if not math.isfinite(_cost(r)):
+    for r, net in zip(results, parsed, strict=True):
+        if net is None or not math.isfinite(_cost(r)):
             continue
-        key, limits = reduced_at_bounds(r, rtol)
+        red, limits = _at_bounds(net, rtol)
+        key = red.key
         if key is None:
             continue
-        net = network_of(r)
-        assert net is not None
-        sizes[key] = reduce_network(net, limits).n_elements
+        sizes[key] = red.n_elements
         text = ", ".join(f"{k}->{'0' if v == 'zero' else 'inf'}" for k, v in limits.items())
         groups.setdefault(key, []).append((r.name, _cost(r), text))
     out = [
@@ -331,7 +363,8 @@ def format_complexity(results: Sequence[_Result], cost_unit: str = "", max_membe
 
     Each reduction group lists its ``max_members`` best networks and counts the rest.
     """
-    rows = complexity_table(results)
+    networks = [network_of(r) for r in results]  # parsed once for the three parts
+    rows = complexity_table(results, networks=networks)
     unit = f" [{cost_unit}]" if cost_unit else ""
     table = [["elements", "inerters", "networks", "best", f"cost{unit}", "expression", "note"]]
     for row in rows:
@@ -358,7 +391,7 @@ def format_complexity(results: Sequence[_Result], cost_unit: str = "", max_membe
         lines.append("  ".join(cells).rstrip())
         if k == 0:
             lines.append("  ".join("-" * w for w in widths))
-    flags = under_converged(results)
+    flags = under_converged(results, networks=networks)
     if flags:
         lines += [
             "",
@@ -373,7 +406,7 @@ def format_complexity(results: Sequence[_Result], cost_unit: str = "", max_membe
                 f"  {f.network}: {_num(f.cost)} vs {f.contained} {_num(f.contained_cost)} "
                 f"({f.excess_pct:+.3g} %, {why})"
             )
-    groups = reduction_groups(results)
+    groups = reduction_groups(results, networks=networks)
     if groups:
         lines += [
             "",
