@@ -13,7 +13,9 @@
 3. Write cost per network at 6, 500 and 5,000 networks (part files), against the
    previous design's cost (a copy of the whole file per network: ``write_network``,
    which still merges at once), and ``lmopt compare`` on the 5,000-network file before
-   and after the merge. Target: flat, the last within 1.5x of the first.
+   and after the merge (wall of the command; its summary read and ranking in-process;
+   the interpreter's ``import lmopt`` alone). Target: flat, the last within 1.5x of
+   the first; compare a few seconds.
 4. A paper estimate, from the measured per-network durations of the vehicle config
    (three speeds) and the overheads above, of the wall time of every network of up to
    5 elements on 64 workers.
@@ -178,12 +180,17 @@ def write_cost(sizes: list[int]) -> dict:
                 t0 = time.perf_counter()
                 subprocess.run(cmd, check=True, capture_output=True)
                 out["compare"]["before_merge"] = time.perf_counter() - t0
+                out["compare"]["before_parts"] = compare_parts(path)
                 t0 = time.perf_counter()
                 writer.merge()
                 out["merge_s"] = time.perf_counter() - t0
                 t0 = time.perf_counter()
                 subprocess.run(cmd, check=True, capture_output=True)
                 out["compare"]["after_merge"] = time.perf_counter() - t0
+                out["compare"]["after_parts"] = compare_parts(path)
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-c", "import lmopt"], check=True)
+                out["compare"]["import_s"] = time.perf_counter() - t0
                 out["file_mb"] = path.stat().st_size / 1e6
             else:
                 writer.merge()
@@ -196,6 +203,18 @@ def write_cost(sizes: list[int]) -> dict:
                 out["copy"][n] = statistics.median(times)
             path.unlink()
     return out
+
+
+def compare_parts(path: Path) -> tuple[float, float]:
+    """``lmopt compare``'s own work in this process: (summary read s, ranking and table s)."""
+    from lmopt.io.results import read_results
+    from lmopt.optimisation.ranking import format_ranking, rank_records
+
+    t0 = time.perf_counter()
+    loaded = read_results(path, summary=True)
+    t1 = time.perf_counter()
+    format_ranking(rank_records([loaded]), "table")
+    return t1 - t0, time.perf_counter() - t1
 
 
 def vehicle_tasks() -> list[tuple[int, float]]:
@@ -244,6 +263,11 @@ def main() -> None:
     cmp = w["compare"]
     print(f"lmopt compare on {sizes[-1]} networks: before the merge "
           f"{cmp['before_merge']:.2f} s, after {cmp['after_merge']:.2f} s")  # fmt: skip
+    for when in ("before", "after"):
+        read_s, rank_s = cmp[f"{when}_parts"]
+        print(f"  in-process, {when} the merge: summary read {read_s:.2f} s, "
+              f"ranking + table {rank_s:.2f} s")  # fmt: skip
+    print(f"  `python -c 'import lmopt'` alone: {cmp['import_s']:.2f} s")
     veh = vehicle_tasks()
     print(f"vehicle config (three speeds), -j 1, per network (elements, s): {veh}")
     by_n: dict[int, list[float]] = {}

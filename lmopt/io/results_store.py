@@ -79,7 +79,13 @@ from lmopt.io.results import (
     list_parts,
     parts_folder,
 )
-from lmopt.io.results_summary import SUMMARY_ATTR, SUMMARY_INDEX, summary_text, write_index
+from lmopt.io.results_summary import (
+    SUMMARY_ATTR,
+    SUMMARY_INDEX,
+    result_summary_text,
+    summary_text,
+    write_index,
+)
 
 try:  # POSIX; elsewhere the lock is advisory only through the lock file's content
     import fcntl
@@ -559,7 +565,8 @@ def _write_network_group(group: h5py.Group, result: NetworkResult) -> None:
         group.attrs[name] = float(getattr(result, name))
     group.attrs["n_evaluations"] = np.int64(result.n_evaluations)
     group.attrs["seed"] = np.int64(result.seed)
-    text = summary_text(result.name, group)  # read back: exactly what a summary read gives
+    # what a summary read of the group gives: from memory, else read back (an unusual dtype)
+    text = result_summary_text(result) or summary_text(result.name, group)
     if text is not None:
         group.attrs.create(SUMMARY_ATTR, text, dtype=_STR)
 

@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import base64
 import binascii
+import dataclasses
 import json
 import math
 from typing import Any
@@ -63,6 +64,7 @@ __all__ = [
     "link_orders",
     "read_index",
     "read_summary",
+    "result_summary_text",
     "summary_text",
     "write_index",
 ]
@@ -179,6 +181,61 @@ def decode_summary(name: str, text: str) -> NetworkResult:
     )
 
 
+def result_summary_text(result: NetworkResult) -> str | None:
+    """The summary JSON of a network about to be written, without reading it back.
+
+    The writer's conversions are applied in memory: float64 bounds and values,
+    strings as ``str``, text extras as the ``"<U<n>"`` array a read gives, numeric
+    extras in their own (native) dtype, and the extras' units a reader reports
+    (those that differ from the unit derived from the key). ``None`` when an
+    extra is of another dtype or a text holds a NUL character: the writer then reads
+    the group back (:func:`summary_text`).
+    """
+    from lmopt.io.results import _derived_extra_unit
+
+    texts = [str(getattr(result, key)) for key in _STRING_ATTRS]
+    texts += [str(n) for n in result.element_names] + [str(u) for u in result.units]
+    extra: dict[str, np.ndarray] = {}
+    units: dict[str, str] = {}
+    for key, value in result.extra.items():
+        a = np.asarray(value)
+        if a.dtype.kind in "USO":
+            strings = a.astype(str).reshape(-1).tolist()
+            texts += strings
+            a = np.array(strings, dtype=str).reshape(a.shape)
+            stored = _STR
+        elif a.dtype.kind in "biufc" and a.dtype.isnative and a.dtype.fields is None:
+            stored = a.dtype
+        else:
+            return None
+        extra[str(key)] = a
+        derived = _derived_extra_unit(key, _Typed(stored), result.cost_unit)
+        unit = str(result.extra_units[key]) if key in result.extra_units else derived
+        if unit != derived:
+            units[str(key)] = unit
+    if any("\x00" in t for t in texts):
+        return None
+    net = dataclasses.replace(
+        result,
+        element_names=[str(n) for n in result.element_names],
+        units=[str(u) for u in result.units],
+        **{k: np.asarray(getattr(result, k), dtype=np.float64) for k in _ARRAYS},
+        extra=extra,
+        extra_units=units,
+    )
+    try:
+        return encode_summary(net)
+    except _BAD:
+        return None
+
+
+@dataclasses.dataclass
+class _Typed:
+    """Stands for a dataset of this dtype where only the dtype is looked at."""
+
+    dtype: np.dtype
+
+
 def summary_text(name: str, group: h5py.Group) -> str | None:
     """The summary JSON of a written network group, read back from its datasets.
 
@@ -243,11 +300,7 @@ def read_index(f: h5py.File) -> tuple[dict[str, NetworkResult], list[str]] | Non
         if not isinstance(ds, h5py.Dataset) or not isinstance(networks, h5py.Group):
             return None
         rows = ds[()]
-        if rows.dtype.names is None or set(rows.dtype.names) < {
-            "name",
-            "creation_order",
-            "summary",
-        }:
+        if not set(_INDEX_DTYPE.names) <= set(rows.dtype.names or ()):
             return None
         names = [_to_str(n) for n in rows["name"]]
         orders = [int(o) for o in rows["creation_order"]]

@@ -149,7 +149,7 @@ def test_reader_during_writes_and_merges_always_sees_every_finished_network(h5):
     reads = 0
     while not stop.is_set() or reads == 0:
         done_before = list(written)
-        seen = read_results(h5).networks
+        seen = read_results(h5, summary=reads % 2 == 1).networks  # compare's read too
         assert set(done_before) <= set(seen)  # nothing finished is ever missing
         reads += 1
     t.join()

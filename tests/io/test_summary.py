@@ -175,6 +175,16 @@ def test_index_attribute_and_datasets_give_the_full_read(merged, monkeypatch):
         assert_same(summ.networks[name], summ_ds.networks[name], name)
 
 
+def test_attribute_written_from_memory_equals_the_group_read_back(merged):
+    path, nets = merged
+    with h5py.File(path, "r") as f:
+        for name, net in nets.items():
+            group = f["networks"][name]
+            stored = results_summary._to_str(group.attrs[SUMMARY_ATTR])
+            assert stored == results_summary.result_summary_text(net)
+            assert stored == results_summary.summary_text(name, group)  # the datasets' own
+
+
 def _forbid_call(*_a, **_k):
     raise AssertionError("the index should have served this read")
 
@@ -268,10 +278,11 @@ def test_corrupt_summaries_fall_back_to_the_datasets(merged):
         del f[SUMMARY_INDEX]
         f.create_dataset(SUMMARY_INDEX, data=rows)
     _check_summary(path)
-    with h5py.File(path, "r+") as f:  # an index of another shape altogether
-        del f[SUMMARY_INDEX]
-        f.create_dataset(SUMMARY_INDEX, data=np.arange(3))
-    _check_summary(path)
+    for other in (np.arange(3), np.array([(b"E4-000",)], dtype=[("name", "S8")])):
+        with h5py.File(path, "r+") as f:  # an index of another shape altogether
+            del f[SUMMARY_INDEX]
+            f.create_dataset(SUMMARY_INDEX, data=other)
+        _check_summary(path)
 
 
 def test_corrupt_data_behind_a_corrupt_summary_is_an_input_error(merged):
@@ -293,17 +304,24 @@ def test_an_extra_the_summary_cannot_hold_leaves_no_summary(tmp_path):
     )
     odd = _network("L1", 0.5, 1)
     odd.extra["pairs"] = np.array([(1, 2.0)], dtype=[("a", "i4"), ("b", "f8")])
+    swapped = _network("L3", 0.3, 3)  # not native: summarised from the group read back
+    swapped.extra["big_endian"] = np.array([1, -2], dtype=">i4")
+    assert results_summary.result_summary_text(swapped) is None
     writer = ResultsWriter(path, SHA)
-    writer.add(odd)
-    writer.add(_network("L2", 0.4, 2))
+    for net in (odd, _network("L2", 0.4, 2), swapped):
+        writer.add(net)
     writer.merge()
     with h5py.File(path, "r") as f:
         assert SUMMARY_ATTR not in f["networks"]["L1"].attrs
         assert SUMMARY_ATTR in f["networks"]["L2"].attrs
+        assert SUMMARY_ATTR in f["networks"]["L3"].attrs
         assert SUMMARY_INDEX not in f  # one group without a summary: no index
     full, summ = read_results(path), read_results(path, summary=True)
     assert np.array_equal(summ.networks["L1"].extra["pairs"], full.networks["L1"].extra["pairs"])
-    assert_same(summ.networks["L2"], _expected(full)["L2"])
+    for name in ("L2", "L3"):
+        assert_same(summ.networks[name], _expected(full)[name])
+    _drop(path, attrs=True)
+    assert_same(read_results(path, summary=True).networks["L3"], summ.networks["L3"])
 
 
 # ----------------------------------------------------------------------------- compare
