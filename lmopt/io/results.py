@@ -472,20 +472,23 @@ def _to_str(value: Any) -> str:
     return str(value)
 
 
-def _attr(obj: h5py.Group | h5py.File, name: str, default: Any = None) -> Any:
-    """``obj.attrs.get(name, default)`` through h5py's low-level calls.
+def _attr(obj: Any, name: str, default: Any = None) -> Any:
+    """``obj.attrs.get(name, default)`` through h5py's low-level calls (``obj``: a group,
+    file or dataset, or its low-level identifier).
 
     Two to three times faster than the attribute manager's ``get`` (an existence
     test and a read with its checks): reading the five attributes of each of
     5,000 part files is most of what a summary read of an unmerged run costs.
     Strings come back as bytes (:func:`_to_str` decodes them).
     """
+    high_level = isinstance(obj, h5py.HLObject)
+    oid = obj.id if high_level else obj  # a high-level object or its low-level identifier
     key = name.encode("utf-8")
-    if not h5py.h5a.exists(obj.id, key):
+    if not h5py.h5a.exists(oid, key):
         return default
-    attr = h5py.h5a.open(obj.id, key)
+    attr = h5py.h5a.open(oid, key)
     if attr.shape is None:  # an empty dataspace: as h5py gives it
-        return obj.attrs[name]
+        return h5py.AttributeManager(obj if high_level else h5py.Group(oid))[name]
     out = np.empty(attr.shape, dtype=attr.dtype)
     attr.read(out)
     return out[()]

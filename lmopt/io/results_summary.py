@@ -19,7 +19,8 @@ copies of exactly what :func:`lmopt.io.results.read_results` returns with
     never published half written. One dataset read per file.
 
 The index is used only when its names and creation orders equal the links of
-``/networks`` (one pass over the links, no group opened): a network added,
+``/networks`` (one pass over the links; each group's header is then opened, not
+read, so that a damaged group is still refused naming the network): a network added,
 removed or replaced by anything else (every replacement of a link gets a new
 creation order) makes it stale, and it is ignored. A missing, stale or unreadable
 index, or a summary attribute that is missing or does not decode, falls back to the
@@ -52,7 +53,15 @@ from typing import Any
 import h5py
 import numpy as np
 
-from lmopt.io.results import NetworkResult, _attr, _read_network, _to_str
+from lmopt.errors import InputError
+from lmopt.io.results import (
+    _CORRUPT,
+    NetworkResult,
+    _attr,
+    _read_network,
+    _to_str,
+    short_h5_error,
+)
 
 __all__ = [
     "SUMMARY_ATTR",
@@ -293,6 +302,11 @@ def read_index(f: h5py.File) -> tuple[dict[str, NetworkResult], list[str]] | Non
 
     ``None`` when the file has no index, or it is unreadable, does not decode or does
     not name exactly the links of ``/networks`` (see the module docstring).
+
+    Raises
+    ------
+    InputError
+        A group's header is damaged (each group is opened, not read).
     """
     try:
         ds = f.get(SUMMARY_INDEX)
@@ -304,19 +318,41 @@ def read_index(f: h5py.File) -> tuple[dict[str, NetworkResult], list[str]] | Non
             return None
         names = [_to_str(n) for n in rows["name"]]
         orders = [int(o) for o in rows["creation_order"]]
+        texts = [_to_str(t) for t in rows["summary"]]
         if list(zip(names, orders, strict=True)) != link_orders(networks):
             return None
-        out: dict[str, NetworkResult] = {}
-        incomplete: list[str] = []
-        for name, text in zip(names, rows["summary"], strict=True):
-            text = _to_str(text)
-            if text:
-                out[name] = decode_summary(name, text)
-            else:
-                incomplete.append(name)
     except (*_BAD, OSError, RuntimeError):
         return None
-    return out, incomplete
+    _open_groups(f, networks, names)
+    try:
+        out = {n: decode_summary(n, t) for n, t in zip(names, texts, strict=True) if t}
+    except _BAD:
+        return None
+    return out, [n for n, t in zip(names, texts, strict=True) if not t]
+
+
+def _open_groups(f: h5py.File, networks: h5py.Group, names: list[str]) -> None:
+    """Open (not read) every group's object header.
+
+    That open is what detects a damaged group, as the reads without the index do:
+    ``lmopt compare`` refuses such a file, naming the network, rather than print the
+    index's copy. ~50 us a group through the low-level call.
+
+    Raises
+    ------
+    InputError
+        A group's object header is unreadable.
+    """
+    for name in names:
+        try:
+            h5py.h5o.open(networks.id, name.encode("utf-8"))
+        except _CORRUPT as exc:
+            raise InputError(
+                f"network {name}: its group is corrupt ({short_h5_error(exc)}); re-run "
+                "`lmopt optimise` to write it again",
+                file=f.filename,
+                key=f"networks/{name}",
+            ) from None
 
 
 # ----------------------------------------------------------------------------- writing
