@@ -11,12 +11,15 @@ copies of exactly what :func:`lmopt.io.results.read_results` returns with
     file) and copied with it by the merge. One attribute read per network.
 ``/summary_index`` (main file only, written by :meth:`ResultsWriter.merge
 <lmopt.io.results_store.ResultsWriter.merge>`)
-    one row per group of ``/networks``, in the group's order: a compound of
-    ``name`` (string), ``creation_order`` (the link's creation order in
-    ``/networks``, int64; -1 when the group does not track it) and ``summary``
-    (the JSON text; ``""`` for an incomplete group). Built from the groups the file
-    holds after the merge, inside the copy that replaces the main file, so it is
-    never published half written. One dataset read per file.
+    the UTF-8 bytes (uint8 dataset) of one JSON text ``{"v": 1, "rows": [[name,
+    creation order, summary], ...]}``: one row per group of ``/networks``, in the
+    group's order, with the link's creation order in ``/networks`` (-1 when the
+    group does not track it) and the summary JSON text (``""`` for an incomplete
+    group). Built from the groups the file holds after the merge, inside the copy
+    that replaces the main file, so it is never published half written. One
+    dataset read per file. Plain bytes rather than variable-length strings: deleting
+    a variable-length dataset (each merge replaces the index) crashed HDF5 2.0 in
+    this test suite.
 
 The index is used only when its names and creation orders equal the links of
 ``/networks`` (one pass over the links; each group's header is then opened, not
@@ -92,7 +95,6 @@ _FLOAT_ATTRS = ("best_cost", "baseline_cost", "improvement_pct", "wall_s")
 _INT_ATTRS = ("n_evaluations", "seed")
 _ARRAYS = ("lower", "upper", "best_values")
 _STR = h5py.string_dtype("utf-8")
-_INDEX_DTYPE = np.dtype([("name", _STR), ("creation_order", np.int64), ("summary", _STR)])
 _BAD = (ValueError, KeyError, TypeError, IndexError, AttributeError, binascii.Error)
 """What a summary text that does not decode raises (json.JSONDecodeError is a ValueError)."""
 
@@ -313,12 +315,14 @@ def read_index(f: h5py.File) -> tuple[dict[str, NetworkResult], list[str]] | Non
         networks = f.get("networks")
         if not isinstance(ds, h5py.Dataset) or not isinstance(networks, h5py.Group):
             return None
-        rows = ds[()]
-        if not set(_INDEX_DTYPE.names) <= set(rows.dtype.names or ()):
+        if ds.dtype != np.uint8 or ds.ndim != 1:
             return None
-        names = [_to_str(n) for n in rows["name"]]
-        orders = [int(o) for o in rows["creation_order"]]
-        texts = [_to_str(t) for t in rows["summary"]]
+        doc = json.loads(ds[()].tobytes().decode("utf-8"))
+        if not isinstance(doc, dict) or doc.get("v") != SUMMARY_VERSION:
+            return None
+        names = [str(n) for n, _, _ in doc["rows"]]
+        orders = [int(o) for _, o, _ in doc["rows"]]
+        texts = [str(t) for _, _, t in doc["rows"]]
         if list(zip(names, orders, strict=True)) != link_orders(networks):
             return None
     except (*_BAD, OSError, RuntimeError):
@@ -386,14 +390,14 @@ def write_index(f: h5py.File) -> bool:
             if text is None:
                 return False
         rows.append((name, order, text))
-    data = np.empty(len(rows), dtype=_INDEX_DTYPE)
-    for i, row in enumerate(rows):
-        data[i] = row
+    text = json.dumps({"v": SUMMARY_VERSION, "rows": rows}, ensure_ascii=False)
+    data = np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
     ds = f.create_dataset(SUMMARY_INDEX, data=data)
     ds.attrs["description"] = (
-        "per network group of /networks, in its order: name, link creation order and the "
-        "JSON summary that `lmopt compare` reads ('' for an incomplete group); ignored "
-        "when it no longer names exactly the links of /networks"
+        "UTF-8 bytes of a JSON text {'v': 1, 'rows': [[name, link creation order, summary "
+        "JSON text ('' for an incomplete group)], ...]}, one row per group of /networks in "
+        "its order, that `lmopt compare` reads; ignored when it no longer names exactly "
+        "the links of /networks"
     )
     ds.attrs["summary_version"] = np.int64(SUMMARY_VERSION)
     return True

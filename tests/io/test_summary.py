@@ -123,6 +123,10 @@ def _check_summary(path, written=None) -> results.ResultsFile:
     return summ
 
 
+def _index_rows(f: h5py.File) -> list:
+    return json.loads(f[SUMMARY_INDEX][()].tobytes().decode())["rows"]
+
+
 def _forbid(monkeypatch, *what: str) -> None:
     """Make a summary source fail, to prove another one is used."""
 
@@ -153,9 +157,9 @@ def _drop(path, *, index: bool = False, attrs: bool = False) -> None:
 def test_index_attribute_and_datasets_give_the_full_read(merged, monkeypatch):
     path, nets = merged
     with h5py.File(path, "r") as f:
-        rows = f[SUMMARY_INDEX][()]
-        assert [n.decode() for n in rows["name"]] == ["E4-009", *nets]  # the groups' order
-        assert [t.decode() == "" for t in rows["summary"]] == [True] + [False] * len(nets)
+        rows = _index_rows(f)
+        assert [n for n, _, _ in rows] == ["E4-009", *nets]  # the groups' order
+        assert [t == "" for _, _, t in rows] == [True] + [False] * len(nets)
         assert all(SUMMARY_ATTR in f["networks"][n].attrs for n in nets)
     with monkeypatch.context() as m:  # the index alone: no group attribute, no dataset read
         _forbid(m, "attribute")
@@ -273,12 +277,18 @@ def test_corrupt_summaries_fall_back_to_the_datasets(merged):
     with h5py.File(path, "r+") as f:
         f["networks"]["E4-000"].attrs[SUMMARY_ATTR] = '{"v": 1, "expression": '  # truncated
         f["networks"]["E4-002"].attrs[SUMMARY_ATTR] = '{"v": 99}'  # a later version
-        rows = f[SUMMARY_INDEX][()]
-        rows["summary"][0] = b"not json"
+        rows = _index_rows(f)
+        rows[1][2] = "not json"
         del f[SUMMARY_INDEX]
-        f.create_dataset(SUMMARY_INDEX, data=rows)
+        text = json.dumps({"v": 1, "rows": rows}).encode()
+        f.create_dataset(SUMMARY_INDEX, data=np.frombuffer(text, dtype=np.uint8))
     _check_summary(path)
-    for other in (np.arange(3), np.array([(b"E4-000",)], dtype=[("name", "S8")])):
+    others = (
+        np.frombuffer(b'{"v": 1, "rows": [["E4-0', dtype=np.uint8),  # truncated
+        np.arange(3),
+        np.array([(b"E4-000",)], dtype=[("name", "S8")]),
+    )
+    for other in others:
         with h5py.File(path, "r+") as f:  # an index of another shape altogether
             del f[SUMMARY_INDEX]
             f.create_dataset(SUMMARY_INDEX, data=other)
