@@ -17,9 +17,9 @@ copies of exactly what :func:`lmopt.io.results.read_results` returns with
     group does not track it) and the summary JSON text (``""`` for an incomplete
     group). Built from the groups the file holds after the merge, inside the copy
     that replaces the main file, so it is never published half written. One
-    dataset read per file. Plain bytes rather than variable-length strings: deleting
-    a variable-length dataset (each merge replaces the index) crashed HDF5 2.0 in
-    this test suite.
+    dataset read per file. A resizable dataset, rewritten in place by the next
+    merge: unlinking it at every merge (``del``) segfaulted HDF5 2.0 late in the
+    test suite (after earlier tests' failed writes), whatever its type.
 
 The index is used only when its names and creation orders equal the links of
 ``/networks`` (one pass over the links; each group's header is then opened, not
@@ -362,16 +362,20 @@ def _open_groups(f: h5py.File, networks: h5py.Group, names: list[str]) -> None:
 # ----------------------------------------------------------------------------- writing
 
 
+def _drop_index(f: h5py.File) -> None:
+    if SUMMARY_INDEX in f:
+        del f[SUMMARY_INDEX]
+
+
 def write_index(f: h5py.File) -> bool:
     """Write (or replace) ``/summary_index`` from the groups of ``/networks``.
 
     Returns ``False`` (and leaves no index) when some complete group has no exact
     summary: readers then read the groups one by one.
     """
-    if SUMMARY_INDEX in f:
-        del f[SUMMARY_INDEX]
     networks = f.get("networks")
     if not isinstance(networks, h5py.Group):
+        _drop_index(f)
         return False
     rows = []
     for name, order in link_orders(networks):
@@ -382,17 +386,25 @@ def write_index(f: h5py.File) -> bool:
         text = _attr(group, SUMMARY_ATTR)
         text = _to_str(text) if text is not None else summary_text(name, group)
         if text is None:
+            _drop_index(f)
             return False
         try:  # an attribute copied from a part is trusted only when it decodes
             decode_summary(name, text)
         except _BAD:
             text = summary_text(name, group)
             if text is None:
+                _drop_index(f)
                 return False
         rows.append((name, order, text))
     text = json.dumps({"v": SUMMARY_VERSION, "rows": rows}, ensure_ascii=False)
     data = np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
-    ds = f.create_dataset(SUMMARY_INDEX, data=data)
+    ds = f.get(SUMMARY_INDEX)
+    if isinstance(ds, h5py.Dataset) and ds.dtype == np.uint8 and ds.maxshape == (None,):
+        ds.resize(data.shape)  # the previous merge's index, rewritten in place
+        ds[...] = data
+    else:
+        _drop_index(f)
+        ds = f.create_dataset(SUMMARY_INDEX, data=data, maxshape=(None,), chunks=(1 << 16,))
     ds.attrs["description"] = (
         "UTF-8 bytes of a JSON text {'v': 1, 'rows': [[name, link creation order, summary "
         "JSON text ('' for an incomplete group)], ...]}, one row per group of /networks in "

@@ -12,6 +12,8 @@ import dataclasses
 import json
 import math
 import random
+import subprocess
+import sys
 
 import h5py
 import numpy as np
@@ -141,14 +143,31 @@ def _forbid(monkeypatch, *what: str) -> None:
             monkeypatch.setattr(results_summary, "group_summary", boom)
 
 
+def _edit(path, code: str) -> None:
+    """Edit the file with h5py as another tool would, in a process of its own.
+
+    In the process of the whole test suite an unlink (``del``) segfaults HDF5 2.0 once
+    tests/cli/test_hostile_input.py::test_full_disk_midway_keeps_finished_networks has
+    run (a failed write leaves identifiers open; reproducible on main with that test and
+    any ``del``): the edits run apart so that these tests check lmopt, not that.
+    """
+    script = (
+        "import json, sys\nimport h5py, numpy as np\n"
+        f"f = h5py.File(sys.argv[1], 'r+')\n{code}\nf.close()\n"
+    )
+    subprocess.run([sys.executable, "-c", script, str(path)], check=True)
+
+
 def _drop(path, *, index: bool = False, attrs: bool = False) -> None:
-    with h5py.File(path, "r+") as f:
-        if index:
-            del f[SUMMARY_INDEX]
-        if attrs:
-            for g in f["networks"].values():
-                if SUMMARY_ATTR in g.attrs:
-                    del g.attrs[SUMMARY_ATTR]
+    code = "pass"
+    if index:
+        code += f"\ndel f[{SUMMARY_INDEX!r}]"
+    if attrs:
+        code += (
+            "\nfor g in f['networks'].values():\n"
+            f"    if {SUMMARY_ATTR!r} in g.attrs:\n        del g.attrs[{SUMMARY_ATTR!r}]"
+        )
+    _edit(path, code)
 
 
 # ----------------------------------------------------------------------------- three sources
@@ -235,28 +254,30 @@ def test_index_follows_write_network_and_is_ignored_when_stale(merged, monkeypat
     assert list(summ.networks) == [*nets, "E4-005"]
     _check_summary(path)
     # a group removed by another tool: the index names a network that is gone
-    with h5py.File(path, "r+") as f:
-        del f["networks"]["E4-001"]
+    _edit(path, "del f['networks']['E4-001']")
     assert results_summary.read_index(h5py.File(path, "r")) is None
     summ = _check_summary(path)
     assert "E4-001" not in summ.networks
     # a group replaced under the same name (as an older lmopt's merge does): new data
     with h5py.File(path, "r+") as f:
         results_summary.write_index(f)  # an index that matches again
-        g = f["networks"]
-        f.copy(g["E4-005"], g, name="tmp")
-        del g["E4-002"]
-        g.move("tmp", "E4-002")
+    _edit(
+        path,
+        "g = f['networks']; f.copy(g['E4-005'], g, name='t'); del g['E4-002']; "
+        "g.move('t', 'E4-002')",
+    )
     summ = _check_summary(path)
     assert summ.networks["E4-002"].best_cost == 0.05  # the copy's, not the index's 0.7
     with h5py.File(path, "r+") as f:  # the last group replaced: same names in the same order
         results_summary.write_index(f)
-        g = f["networks"]
-        names = list(g)
-        f.copy(g["E4-000"], g, name="tmp")
-        del g[names[-1]]
-        g.move("tmp", names[-1])
-        assert list(g) == names
+        names = list(f["networks"])
+    _edit(
+        path,
+        f"g = f['networks']; f.copy(g['E4-000'], g, name='t'); del g[{names[-1]!r}]; "
+        f"g.move('t', {names[-1]!r})",
+    )
+    with h5py.File(path, "r") as f:
+        assert list(f["networks"]) == names
     summ = _check_summary(path)
     assert summ.networks[names[-1]].best_cost == 0.5  # E4-000's
 
@@ -274,34 +295,32 @@ def test_added_group_without_index_row_is_read(merged):
 
 def test_corrupt_summaries_fall_back_to_the_datasets(merged):
     path, _ = merged
-    with h5py.File(path, "r+") as f:
-        f["networks"]["E4-000"].attrs[SUMMARY_ATTR] = '{"v": 1, "expression": '  # truncated
-        f["networks"]["E4-002"].attrs[SUMMARY_ATTR] = '{"v": 99}'  # a later version
+    with h5py.File(path, "r") as f:
         rows = _index_rows(f)
-        rows[1][2] = "not json"
-        del f[SUMMARY_INDEX]
-        text = json.dumps({"v": 1, "rows": rows}).encode()
-        f.create_dataset(SUMMARY_INDEX, data=np.frombuffer(text, dtype=np.uint8))
+    rows[1][2] = "not json"
+    text = json.dumps({"v": 1, "rows": rows})
+    _edit(
+        path,
+        f"g = f['networks']; g['E4-000'].attrs[{SUMMARY_ATTR!r}] = '{{\"v\": 1, \"expr'\n"
+        f"g['E4-002'].attrs[{SUMMARY_ATTR!r}] = '{{\"v\": 99}}'\n"  # a later version
+        f"del f[{SUMMARY_INDEX!r}]\n"
+        f"f.create_dataset({SUMMARY_INDEX!r}, data=np.frombuffer({text.encode()!r}, np.uint8))",
+    )
     _check_summary(path)
     others = (
-        np.frombuffer(b'{"v": 1, "rows": [["E4-0', dtype=np.uint8),  # truncated
-        np.arange(3),
-        np.array([(b"E4-000",)], dtype=[("name", "S8")]),
+        """np.frombuffer(b'{"v": 1, "rows": [["E4-0', dtype=np.uint8)""",  # truncated
+        "np.arange(3)",  # an index of another type altogether
+        "np.array([(b'E4-000',)], dtype=[('name', 'S8')])",
     )
     for other in others:
-        with h5py.File(path, "r+") as f:  # an index of another shape altogether
-            del f[SUMMARY_INDEX]
-            f.create_dataset(SUMMARY_INDEX, data=other)
+        _edit(path, f"del f[{SUMMARY_INDEX!r}]; f.create_dataset({SUMMARY_INDEX!r}, data={other})")
         _check_summary(path)
 
 
 def test_corrupt_data_behind_a_corrupt_summary_is_an_input_error(merged):
     path, _ = merged
     _drop(path, index=True)
-    with h5py.File(path, "r+") as f:
-        g = f["networks"]["E4-003"]
-        g.attrs[SUMMARY_ATTR] = "garbage"
-        del g["lower"]
+    _edit(path, f"g = f['networks']['E4-003']; g.attrs[{SUMMARY_ATTR!r}] = 'x'; del g['lower']")
     with pytest.raises(InputError, match="network E4-003: its data is corrupt") as err:
         read_results(path, summary=True)
     assert str(path) in str(err.value)
