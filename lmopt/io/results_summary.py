@@ -18,8 +18,9 @@ copies of exactly what :func:`lmopt.io.results.read_results` returns with
     group). Built from the groups the file holds after the merge, inside the copy
     that replaces the main file, so it is never published half written. One
     dataset read per file. A resizable dataset, rewritten in place by the next
-    merge: unlinking it at every merge (``del``) segfaulted HDF5 2.0 late in the
-    test suite (after earlier tests' failed writes), whatever its type.
+    merge rather than unlinked (``del``) and created again: in a process where a
+    write failed (a full disk), any later unlink segfaults HDF5 2.0 (on main too),
+    and the merge runs after such a failure.
 
 The index is used only when its names and creation orders equal the links of
 ``/networks`` (one pass over the links; each group's header is then opened, not
