@@ -29,8 +29,10 @@ Root attributes
     attributes ``expression``, ``status``, ``message``, ``cost_name``, ``cost_unit``
     (strings); ``best_cost``, ``baseline_cost`` (cost units), ``improvement_pct`` (%),
     ``wall_s`` (s) (floats, NaN when unknown); ``baseline_network`` (string);
-    ``n_evaluations``, ``seed`` (integers); ``complete`` (bool, written last:
-    a group without ``complete = True`` is ignored by readers).
+    ``n_evaluations``, ``seed`` (integers); ``summary`` (a JSON copy of what a
+    summary read returns, :mod:`lmopt.io.results_summary`; absent in older files);
+    ``complete`` (bool, written last: a group without ``complete = True`` is
+    ignored by readers).
 
     datasets
 
@@ -83,6 +85,11 @@ Root attributes
     The history datasets are chunked, gzip compressed and resizable
     (``maxshape = None``). Optional datasets (baseline values, response, poles)
     are absent when the value is ``None``.
+
+``/summary_index`` (written by the merge; absent in older files)
+    one row per group of ``/networks``: its name, link creation order and
+    ``summary`` JSON (see :mod:`lmopt.io.results_summary`); ignored when it no
+    longer names exactly the links of ``/networks``.
 
 Writing is crash safe and scales (:mod:`lmopt.io.results_store`): each finished
 network is first written as its own small *part file* in the sidecar folder
@@ -403,7 +410,13 @@ def _check_config(f: h5py.File, path: str, config_sha256: str) -> None:
 
 def _complete_names(f: h5py.File) -> tuple[list[str], list[str]]:
     """Names of the complete and the incomplete network groups, in file order."""
-    complete: list[str] = []
+    complete, incomplete = _network_groups(f)
+    return [name for name, _ in complete], incomplete
+
+
+def _network_groups(f: h5py.File) -> tuple[list[tuple[str, h5py.Group]], list[str]]:
+    """The complete network groups as ``(name, group)`` and the incomplete names, in file order."""
+    complete: list[tuple[str, h5py.Group]] = []
     incomplete: list[str] = []
     networks = f.get("networks")
     if networks is None:
@@ -411,7 +424,7 @@ def _complete_names(f: h5py.File) -> tuple[list[str], list[str]]:
     for name in networks.keys():
         try:
             group = networks[name]
-            done = isinstance(group, h5py.Group) and bool(group.attrs.get("complete", False))
+            done = isinstance(group, h5py.Group) and bool(_attr(group, "complete", False))
         except _CORRUPT as exc:  # a link to a damaged object: corrupt, not incomplete
             raise InputError(
                 f"network {name}: its group is corrupt ({short_h5_error(exc)}); re-run "
@@ -420,7 +433,7 @@ def _complete_names(f: h5py.File) -> tuple[list[str], list[str]]:
                 key=f"networks/{name}",
             ) from None
         if done:
-            complete.append(name)
+            complete.append((name, group))
         else:
             incomplete.append(name)
     return complete, incomplete
@@ -457,6 +470,28 @@ def _to_str(value: Any) -> str:
     if isinstance(value, np.ndarray) and value.shape == ():
         return _to_str(value[()])
     return str(value)
+
+
+def _attr(obj: Any, name: str, default: Any = None) -> Any:
+    """``obj.attrs.get(name, default)`` through h5py's low-level calls (``obj``: a group,
+    file or dataset, or its low-level identifier).
+
+    Two to three times faster than the attribute manager's ``get`` (an existence
+    test and a read with its checks): reading the five attributes of each of
+    5,000 part files is most of what a summary read of an unmerged run costs.
+    Strings come back as bytes (:func:`_to_str` decodes them).
+    """
+    high_level = isinstance(obj, h5py.HLObject)
+    oid = obj.id if high_level else obj  # a high-level object or its low-level identifier
+    key = name.encode("utf-8")
+    if not h5py.h5a.exists(oid, key):
+        return default
+    attr = h5py.h5a.open(oid, key)
+    if attr.shape is None:  # an empty dataspace: as h5py gives it
+        return h5py.AttributeManager(obj if high_level else h5py.Group(oid))[name]
+    out = np.empty(attr.shape, dtype=attr.dtype)
+    attr.read(out)
+    return out[()]
 
 
 def _read_strings(group: h5py.Group, name: str) -> list[str]:
@@ -650,9 +685,12 @@ def _read_parts(
     incomplete: list[str],
     summary: bool = False,
 ) -> None:
+    from lmopt.io.results_summary import read_summary
+
     folder = parts_folder(path)
     if os.path.islink(folder) or not os.path.isdir(folder):
         return
+    read = read_summary if summary else _read_network
     found = []
     for entry in os.listdir(folder):
         if not entry.endswith(".h5") or entry.startswith("."):
@@ -665,14 +703,14 @@ def _read_parts(
         except OSError:
             continue  # not HDF5: not lmopt's
         with f:
-            if _to_str(f.attrs.get("format", "")) != PART_FORMAT:
+            if _to_str(_attr(f, "format", "")) != PART_FORMAT:
                 continue
-            if _to_str(f.attrs.get("config_sha256", "")) != config_sha256:
+            if _to_str(_attr(f, "config_sha256", "")) != config_sha256:
                 continue  # left over from another configuration's file of that name
-            seq = int(f.attrs.get("sequence", 0))
+            seq = int(_attr(f, "sequence", 0))
             for name, group in f.get("networks", {}).items():
-                if bool(group.attrs.get("complete", False)):
-                    found.append((seq, name, _read_network(name, group, summary)))
+                if bool(_attr(group, "complete", False)):
+                    found.append((seq, name, read(name, group)))
     for _seq, name, net in sorted(found, key=lambda t: t[0]):
         networks[name] = net
         if name in incomplete:
@@ -688,10 +726,12 @@ def read_results(path: str | os.PathLike[str], *, summary: bool = False) -> Resu
         The results file.
     summary:
         Read only what a ranking needs (``lmopt compare``): each network's
-        attributes, element names, units, bounds and best values. Its stages,
-        history, responses, poles, baseline values and extra datasets are then
-        left empty (``[]``, zero-length arrays, ``None``, ``{}``); about ten times
-        faster on a large file.
+        attributes, element names, units, bounds, best values and extra
+        datasets. Its stages, history, responses, poles and baseline values are
+        then left empty (``[]``, zero-length arrays, ``None``). From the merged
+        file's ``/summary_index`` when it matches the groups (one read), else
+        from each group's ``summary`` attribute, else from its datasets
+        (:mod:`lmopt.io.results_summary`); the same result from each.
 
     Returns
     -------
@@ -725,19 +765,7 @@ def _read_once(path: str, summary: bool) -> ResultsFile:
             }
             if "networks" not in f:  # every results file is created with the group
                 raise KeyError("the 'networks' group is missing")
-            complete, incomplete = _complete_names(f)
-            networks = {}
-            for name in complete:
-                try:
-                    networks[name] = _read_network(name, f["networks"][name], summary)
-                except _CORRUPT as exc:
-                    raise InputError(
-                        f"network {name}: its data is corrupt ({short_h5_error(exc)}); "
-                        "re-run `lmopt optimise` (with --resume after removing the network, "
-                        "or --overwrite) to write it again",
-                        file=path,
-                        key=f"networks/{name}",
-                    ) from None
+            networks, incomplete = _read_main(f, path, summary)
             sha = _to_str(a.get("config_sha256", ""))
             _read_parts(path, sha, networks, incomplete, summary)
             if not _still_current(f, path):  # a merge replaced the file and removed parts
@@ -763,6 +791,38 @@ def _read_once(path: str, summary: bool) -> ResultsFile:
                 "re-run `lmopt optimise` to write it again",
                 file=path,
             ) from exc
+
+
+def _read_main(
+    f: h5py.File, path: str, summary: bool
+) -> tuple[dict[str, NetworkResult], list[str]]:
+    """The complete networks of the main file by name and the incomplete names, in file order.
+
+    A summary read takes the merge's ``/summary_index`` when it matches the groups,
+    else each group's ``summary`` attribute, else its datasets
+    (:mod:`lmopt.io.results_summary`).
+    """
+    from lmopt.io.results_summary import read_index, read_summary
+
+    if summary:
+        indexed = read_index(f)
+        if indexed is not None:
+            return indexed
+    read = read_summary if summary else _read_network
+    complete, incomplete = _network_groups(f)
+    networks = {}
+    for name, group in complete:
+        try:
+            networks[name] = read(name, group)
+        except _CORRUPT as exc:
+            raise InputError(
+                f"network {name}: its data is corrupt ({short_h5_error(exc)}); "
+                "re-run `lmopt optimise` (with --resume after removing the network, "
+                "or --overwrite) to write it again",
+                file=path,
+                key=f"networks/{name}",
+            ) from None
+    return networks, incomplete
 
 
 # the writing side, kept importable from here (lmopt.io.results.write_network, ...)
