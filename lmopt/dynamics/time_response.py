@@ -36,13 +36,22 @@ the units of each :class:`~lmopt.dynamics.statespace.Output`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.signal import lfilter
 
 from lmopt.dynamics.responses import _uniform_step, discretise
 from lmopt.dynamics.statespace import StateSpace
+
+
+def lfilter(*args: Any, **kwargs: Any) -> Any:
+    """:func:`scipy.signal.lfilter`, imported when first used (``scipy.signal`` takes
+    about half of ``import lmopt``)."""
+    from scipy.signal import lfilter as _lfilter
+
+    return _lfilter(*args, **kwargs)
+
 
 _SLOW = 2e-3
 """Modes with ``|lambda dt|`` below this are filtered as complex first-order recursions."""

@@ -23,14 +23,22 @@ realisation.
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.signal import lfilter
 
 from lmopt.dynamics.responses import discretise
 from lmopt.errors import InputError
+
+
+def lfilter(*args: Any, **kwargs: Any) -> Any:
+    """:func:`scipy.signal.lfilter`, imported when first used (``scipy.signal`` takes
+    about half of ``import lmopt``)."""
+    from scipy.signal import lfilter as _lfilter
+
+    return _lfilter(*args, **kwargs)
+
 
 __all__ = [
     "F1_HZ",
