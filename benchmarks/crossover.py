@@ -26,6 +26,7 @@ import time
 import numpy as np
 from _common import RANGES, ROOT, set_blas_threads
 
+from lmopt.devices.batch import rational_batch
 from lmopt.dynamics.stability import StabilityPrecompute, dense_least_damped_batch
 from lmopt.examples.testmodels import flexible_vehicle
 from lmopt.io.network_files import network_catalogue
@@ -56,17 +57,20 @@ def main() -> None:
         td, tf, diff, sizes = [], [], 0.0, []
         for name in ("L1", "L2", "L3", "L4", "L5", "L6"):
             net = nets[name]
-            adms = [
-                net.rational({e.name: 10 ** rng.uniform(*RANGES[e.name]) for e in net.elements})
-                for _ in range(args.batch)
-            ]
-            sizes.append(2 * m.n + m.r * adms[0].split().n_states)
+            V = np.array(
+                [
+                    [10 ** rng.uniform(*RANGES[e.name]) for e in net.elements]
+                    for _ in range(args.batch)
+                ]
+            )
+            sizes.append(2 * m.n + m.r * net.rational(V[0]).split().n_states)
             for _ in range(args.repeats):
+                # as the evaluator does: one batched admittance, both engines from it
                 t0 = time.perf_counter()
-                d = dense_least_damped_batch(m.M0, m.C0, m.K0, m.V, adms)
+                d = dense_least_damped_batch(m.M0, m.C0, m.K0, m.V, rational_batch(net, V))
                 td.append((time.perf_counter() - t0) / args.batch)
                 t0 = time.perf_counter()
-                f = sp.analyse_batch(adms, 0.0, "fast")
+                f = sp.analyse_batch(rational_batch(net, V), 0.0, "fast")
                 tf.append((time.perf_counter() - t0) / args.batch)
             rel = [abs(a.pole - b.pole) / abs(b.pole) for a, b in zip(f, d, strict=True)]
             diff = max(diff, *rel)
