@@ -10,6 +10,7 @@ import numpy as np
 from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.model.setup import Setup
+from lmopt.optimisation.reports import for_baseline
 from lmopt.optimisation.search import network_seed, search
 from lmopt.optimisation.terms import (
     build_cost,
@@ -62,10 +63,16 @@ def _term_evaluators(setup: Setup, network: Network) -> list:
 
 
 def pareto_baseline(setup: Setup) -> list[float]:
-    """The two cost terms of the baseline design (the sweep's normalisation)."""
-    return [
-        te.evaluate(setup.baseline_values).cost for te in _term_evaluators(setup, setup.baseline)
-    ]
+    """The two cost terms of the baseline design (the sweep's normalisation; once per
+    setup, not per weight)."""
+    return for_baseline(
+        setup,
+        "pareto terms",
+        lambda: [
+            te.evaluate(setup.baseline_values).cost
+            for te in _term_evaluators(setup, setup.baseline)
+        ],
+    )
 
 
 def pareto_point(

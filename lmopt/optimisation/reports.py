@@ -50,9 +50,9 @@ def for_baseline(setup: Setup, key: str, compute: Callable[[], T]) -> T:
     return copy.deepcopy(setup.cache[k])
 
 
-def n_states(setup: Setup, network: Network, values: np.ndarray) -> int:
-    """States of the physical realisation of ``network`` at ``values`` in the model."""
-    adm = network.rational(values)
+def n_states(setup: Setup, adm: Any) -> int:
+    """States of the physical realisation of the model with admittance ``adm`` at the
+    devices (``2 n + r q``, ``q`` the states of one device)."""
     return 2 * setup.model.n + setup.location.r * adm.split().n_states
 
 
@@ -65,7 +65,7 @@ def stored_poles(setup: Setup, network: Network, values: np.ndarray) -> tuple[np
     """
     m0 = setup.points[0].model
     adm = network.rational(values)
-    n = 2 * m0.n + setup.location.r * adm.split().n_states
+    n = n_states(setup, adm)
     if n <= DENSE_POLES_MAX_STATES:
         return physical_poles(m0.M, m0.C, m0.K, setup.location, adm), ""
     pairs = []
@@ -161,7 +161,7 @@ def network_critical_speed(
         return None
     adm = network.rational(values)
     export_max_real = None
-    states = 2 * setup.model.n + setup.location.r * adm.split().n_states
+    states = n_states(setup, adm)
     why = None
     if sm.ok and states > BISECTION_MAX_STATES:
         why = (
