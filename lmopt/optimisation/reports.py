@@ -28,7 +28,6 @@ from lmopt.model.speed_fit import (
     SpeedModel,
     critical_speed,
     fit_speed_model,
-    max_real_part,
 )
 from lmopt.optimisation.terms import fast_stability, make_evaluator
 
@@ -70,12 +69,7 @@ def stored_poles(setup: Setup, network: Network, values: np.ndarray) -> tuple[np
         return physical_poles(m0.M, m0.C, m0.K, setup.location, adm), ""
     pairs = []
     for point in setup.points:
-        sp = fast_stability(setup, point)
-        if sp is None:  # no fast engine for this export: its dense poles after all
-            p = physical_poles(point.model.M, point.model.C, point.model.K, setup.location, adm)
-            p = p[int(np.argmax(p.real))]
-        else:
-            p = complex(sp.least_damped(adm, method="auto")[0])
+        p = _least_damped(setup, point, adm)
         pairs.extend([p, np.conj(p)] if p.imag else [p])
     note = (
         f"the certified least-damped pole of each operating point only: {n} states is "
@@ -183,10 +177,17 @@ def network_critical_speed(
     )
 
 
-def _max_real(setup: Setup, point: OperatingPoint, adm: Any) -> float:
-    """Largest real part (1/s) at one export: certified fast engine, else dense."""
+def _least_damped(setup: Setup, point: OperatingPoint, adm: Any) -> complex:
+    """The least-damped pole (rad/s) at one export: the certified fast engine's, else from
+    dense eigenvalues (an export without the fast engine)."""
     sp = fast_stability(setup, point)
     if sp is not None:
-        return float(complex(sp.least_damped(adm, method="auto")[0]).real)
+        return complex(sp.least_damped(adm, method="auto")[0])
     m = point.model
-    return max_real_part(m.M, m.C, m.K, setup.location, adm)
+    p = physical_poles(m.M, m.C, m.K, setup.location, adm)
+    return complex(p[int(np.argmax(p.real))])
+
+
+def _max_real(setup: Setup, point: OperatingPoint, adm: Any) -> float:
+    """Largest real part (1/s) at one export (:func:`_least_damped`)."""
+    return _least_damped(setup, point, adm).real

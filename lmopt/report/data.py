@@ -382,7 +382,10 @@ def pole_data(net: Any) -> PoleData | None:
     osc = p[np.abs(p.imag) > 1e-9 * np.maximum(np.abs(p), 1.0)]
     base = None if net.baseline_poles is None else np.asarray(net.baseline_poles, dtype=complex)
     reach = max(10.0 * abs(ld.real), 1.0)
-    left = max(float(p.real.min()) * 1.05, -reach)
+    # half again beyond the leftmost pole shown (a map of few poles, e.g. the certified
+    # pairs of a large model, clipped them at its left edge with 5 %)
+    low = float(p.real.min())
+    left = max(min(low * 1.05, 1.5 * low), -reach)
     right = max(0.05 * reach, 1.2 * ld.real if ld.real > 0 else 0.05 * reach)
     upper = p[p.imag >= 0]
     return PoleData(
