@@ -1167,7 +1167,12 @@ class StabilityPrecompute:
         spread of the model (about 1e-14 for the 17-DOF vehicle, 1e-9 to 1e-8 for the
         flexible carbody with 600 to 2000 DOFs and modes up to 1e8 rad/s), so it is a check
         against gross errors (a point that is no pole at all); the local argument-principle
-        count of :meth:`_local_count` certifies the pole itself.
+        count of :meth:`_local_count` certifies the pole itself. The scale also holds the
+        first-order change of ``D(s) x`` over the certified radius (:meth:`_radius`):
+        within about that distance of a device pole ``s Y(s)`` turns so fast that a pole
+        exact to rounding in ``s`` would otherwise fail (relative residual 1e-6 for four
+        relaxation poles 3e-10 from ``-c/b`` of a series damper-inerter, 1e-8 relative
+        away from them after the change).
         """
         p = np.asarray(p, dtype=complex).ravel()
         P, r = p.size, self.r
@@ -1175,7 +1180,7 @@ class StabilityPrecompute:
             return np.zeros(0)
         cb = _Batch.of(list(cands))
         k = np.arange(P)
-        hs, _ = cb.h(p, k)
+        hs, hp = cb.h(p, k)
         Gp = np.empty((P, r * r), dtype=complex)
         cheap = (
             self._cut_errors(np.abs(p)) <= 1e-12
@@ -1207,8 +1212,24 @@ class StabilityPrecompute:
         terms = (p * p * yM, p * yC, yK, pY * yU)
         Dx = terms[0] + terms[1] + terms[2] + terms[3]
         scale = sum(np.linalg.norm(t, axis=0) for t in terms)
+        # what D(s) x changes by (first order) as s moves within the radius that the local
+        # count certifies the pole to: next to a device pole, s Y(s) turns over that
+        # distance, and a pole accurate to rounding in s would fail a test on s Y alone
+        b_ref, d_ref, _ = self.reference
+        dpY = hp + 2.0 * b_ref * p + d_ref  # d(s Y)/ds = h' + d(s Y_ref,poly)/ds
+        rho = self._radius(p)
+        scale = scale + rho * (
+            2.0 * np.abs(p) * np.linalg.norm(yM, axis=0)
+            + np.linalg.norm(yC, axis=0)
+            + np.abs(dpY) * np.linalg.norm(yU, axis=0)
+        )
         with np.errstate(all="ignore"):
             return np.where(scale > 0, np.linalg.norm(Dx, axis=0) / scale, np.inf)
+
+    def _radius(self, p: np.ndarray | complex) -> np.ndarray:
+        """The radius ``rho = 1e-8 (|p| + omega_lo)`` (rad/s) that a pole at ``p`` is
+        certified to (the local circle) and the line's offset from it."""
+        return 1e-8 * (np.abs(p) + self.omega_lo)
 
     def _build_sketch(self, rows: int) -> None:
         """Random projections ``W M0 V_x``, ``W C0 V_x``, ``W K0 V_x``, ``W U`` for the residual.
@@ -1334,7 +1355,7 @@ class StabilityPrecompute:
         ci: int,
     ) -> _CertifyJob:
         """The paths of :meth:`_certify` (candidate index ``ci`` in its batch)."""
-        rho = 1e-8 * (abs(p) + self.omega_lo)
+        rho = float(self._radius(p))
         sigma = p.real + rho
         if seeds.size:
             # a seed nearly cancelled by a reference mode (distance under a tenth of its

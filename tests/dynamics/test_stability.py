@@ -23,6 +23,7 @@ from lmopt.dynamics.stability import (
     least_damped_pole,
 )
 from lmopt.dynamics.statespace import physical_poles
+from lmopt.examples.testmodels import flexible_vehicle
 from lmopt.io.network_files import network_catalogue
 from lmopt.model.location import from_v
 from lmopt.railway.vehicle import build_vehicle
@@ -79,7 +80,11 @@ def _check_against_dense(
     if require_fast:
         assert rep.method == "fast", f"{label}: {rep.method}: {rep.reason}"
         assert rep.count_right == 0
-        assert np.isnan(rep.residual) or rep.residual <= 1e-8
+        # next to a device pole the residual's scale holds its first-order change over the
+        # certified radius (s Y(s) turns there), so its floor is higher
+        dev = pre._candidate(adm).device_poles
+        near_device = dev.size and np.min(np.abs(dev - rep.pole)) <= 1e-6 * abs(rep.pole)
+        assert np.isnan(rep.residual) or rep.residual <= (1e-6 if near_device else 1e-8)
     return rep.method
 
 
@@ -520,3 +525,31 @@ def test_batch_engine_choice_at_the_crossover(n_flex, expect):
         p = _dense(m.M0, m.C0, m.K0, m.V, adm)
         p = p[np.argmax(p.real)]
         assert abs(rep.pole - complex(p.real, abs(p.imag))) <= 1e-6 * abs(p)
+
+
+def test_relaxation_poles_next_to_the_device_pole_are_certified():
+    """L3 with a weak damper and a large inerter (c_s = 100 Ns/m, b_s = 2e4 kg): each of the
+    four devices leaves a relaxation pole about 3e-10 1/s from its own pole -c/b = -0.005
+    1/s, the least-damped poles of the vehicle. Newton's method finds them to rounding in
+    s, but there s Y(s) turns over 1e-10 1/s, and the residual test on s Y alone rejected
+    them (1.3e-6 against 1e-6): the fast path fell back to dense eigenvalues (seconds at
+    n = 2000). The residual's scale now holds the first-order change over the certified
+    radius; a point 1e-5 1/s from the poles must still fail it."""
+    nets = network_catalogue([ROOT / "networks"])
+    model = flexible_vehicle(23, 20.0, f_max_hz=2000.0)
+    M, C, K, U = model.M0, model.C0, model.K0, model.V
+    pre = StabilityPrecompute(M, C, K, U, nets["L1"].rational({"k_y": model.k_primary,
+                                                              "c_s": 1e4}))  # fmt: skip
+    adm = nets["L3"].rational({"k_y": model.k_primary, "c_s": 100.0, "b_s": 2e4})
+    rep = pre.analyse(adm)
+    poles = _dense(M, C, K, U, adm)
+    p_ref = poles[np.argmax(poles.real)]
+    assert rep.method == "fast", rep.reason
+    assert abs(rep.pole - complex(p_ref.real, abs(p_ref.imag))) <= 1e-6 * abs(p_ref)
+    assert abs(rep.pole.real + 0.005) < 1e-9  # next to -c/b, not the device pole itself
+    assert rep.pole != -0.005
+    cand = pre._candidate(adm)
+    assert pre._residual(cand, rep.pole) <= pre.residual_tol
+    assert pre._residual(cand, complex(-0.005 + 1e-5)) > 1e3 * pre.residual_tol
+    (batch,) = pre.analyse_batch([adm])
+    assert batch.method == "fast" and abs(batch.pole - rep.pole) <= 1e-9 * abs(rep.pole)
