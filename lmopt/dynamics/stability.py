@@ -76,8 +76,11 @@ Per candidate
    of ``f`` at the new points of both.
 
    So the largest real part is certified to within ``rho + delta`` (about 2e-8 relative)
-   and the returned pole is within ``rho`` of a true pole. If the count fails, all Ritz
-   values are refined and the count repeated; if it still fails (or no refined zero
+   and the returned pole is within ``rho`` of a true pole. If the count fails, the
+   leading Ritz values are refined again with the zeros found so far deflated (two pole
+   pairs closer than the Ritz values resolve, e.g. next to a lightly damped device
+   resonance, converge to one zero from both starts), then all Ritz values are refined,
+   the count repeated after each; if it still fails (or no refined zero
    passes, or the precompute could not be verified), the dense eigenvalues are computed.
    :attr:`StabilityReport.method` says which path gave the answer and
    :attr:`StabilityReport.reason` why a fallback happened.
@@ -1085,10 +1088,17 @@ class StabilityPrecompute:
             A[rows, rows] = A1
         return A
 
-    def _newton(self, cand: _Candidate, s0: np.ndarray) -> tuple[np.ndarray, int]:
-        """Refine zeros of ``f`` from ``s0``; returns the converged ones and the evaluations."""
+    def _newton(
+        self, cand: _Candidate, s0: np.ndarray, known: np.ndarray | None = None
+    ) -> tuple[np.ndarray, int]:
+        """Refine zeros of ``f`` from ``s0``; returns the converged ones and the evaluations.
+
+        ``known`` zeros (and their conjugates) are deflated: Newton's method then runs on
+        ``f(s) / prod (s - z_j)``, so that starts which converged to a known zero reach the
+        next one (e.g. two pole pairs 6e-8 apart, relative, of which the plain iteration
+        found one from both starts)."""
         zs, ne = self._newton_batch(_Batch.of([cand]), np.asarray(s0, dtype=complex),
-                                    np.zeros(np.size(s0), dtype=int))  # fmt: skip
+                                    np.zeros(np.size(s0), dtype=int), known)  # fmt: skip
         return zs[0], int(ne[0])
 
     def _eval_auto(
@@ -1110,12 +1120,17 @@ class StabilityPrecompute:
         return lf, g
 
     def _newton_batch(
-        self, cb: _Batch, s0: np.ndarray, k: np.ndarray
+        self, cb: _Batch, s0: np.ndarray, k: np.ndarray, known: np.ndarray | None = None
     ) -> tuple[list[np.ndarray], np.ndarray]:
         """:meth:`_newton` for starting points ``s0`` of candidates ``k``: per candidate the
-        converged zeros (deduplicated, by decreasing real part) and the evaluations."""
+        converged zeros (deduplicated, by decreasing real part) and the evaluations.
+        ``known`` zeros are deflated for every point (see :meth:`_newton`)."""
         nq = len(cb.cands)
         s = np.asarray(s0, dtype=complex).copy()
+        defl = np.zeros(0, dtype=complex)
+        if known is not None and np.size(known):
+            kz = np.asarray(known, dtype=complex).ravel()
+            defl = np.concatenate([kz, kz[kz.imag != 0].conj()])
         done = np.zeros(s.size, dtype=bool)
         good = np.zeros(s.size, dtype=bool)
         n_eval = np.zeros(nq, dtype=int)
@@ -1128,6 +1143,8 @@ class StabilityPrecompute:
             _, g = self._eval_auto(cb, s[act], k[act])
             n_eval += np.bincount(k[act], minlength=nq)
             with np.errstate(all="ignore"):
+                if defl.size:
+                    g = g - np.sum(1.0 / (s[act, None] - defl[None, :]), axis=1)
                 step = 1.0 / g
             bad = ~np.isfinite(step)
             step[bad] = 0.0
@@ -1667,11 +1684,15 @@ class StabilityPrecompute:
         up, extra = self._starts(cand, ritz)
         n_eval = 0
         why = ""
-        tried_all = False
-        starts = up[: self.n_refine]
+        # attempts: the leading Ritz values; the same with the zeros found so far deflated
+        # (a pole next to a refined one that both starts converged to); every Ritz value
+        top, rest = up[: self.n_refine], up[self.n_refine :]
+        stages = [(top, False), (top, True)] + ([(rest, False)] if rest.size else [])
         zeros = np.zeros(0, dtype=complex)
-        while True:
-            z, ne = self._newton(cand, starts)
+        for starts, deflated in stages:
+            if deflated and zeros.size == 0:
+                continue
+            z, ne = self._newton(cand, starts, zeros if deflated else None)
             n_eval += ne
             zeros = _merge(zeros, z, self.omega_lo)
             excluded: set[int] = set()
@@ -1710,10 +1731,6 @@ class StabilityPrecompute:
                     else f"{cnt} pole(s) right of the line Re s = {sigma:.6g} not found"
                 )
                 break
-            if tried_all or up.size <= self.n_refine:
-                break
-            tried_all = True
-            starts = up[self.n_refine :]
         return self._fallback(admittance, margin, why, n_eval)
 
     @staticmethod

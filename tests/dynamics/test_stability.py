@@ -425,7 +425,11 @@ def _assert_batch_equals_single(pre: StabilityPrecompute, adms: list, label: str
             one = pre.analyse(adm, 0.0, method)
             b = batch[q]
             assert b.method == one.method and b.stable == one.stable, (label, q, method)
-            assert abs(b.pole - one.pole) <= 1e-12 * abs(one.pole), (label, q, b, one)
+            # dense: the batch builds its state matrices by one shared solve, the single path
+            # per candidate; an ill-conditioned eigenvalue (a random system with a rigid mode
+            # and creep) turns that rounding into 2e-12
+            tol = 1e-9 if one.method == "dense" else 1e-12
+            assert abs(b.pole - one.pole) <= tol * abs(one.pole), (label, q, b, one)
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -553,3 +557,33 @@ def test_relaxation_poles_next_to_the_device_pole_are_certified():
     assert pre._residual(cand, complex(-0.005 + 1e-5)) > 1e3 * pre.residual_tol
     (batch,) = pre.analyse_batch([adm])
     assert batch.method == "fast" and abs(batch.pole - rep.pole) <= 1e-9 * abs(rep.pole)
+
+
+def test_starts_that_converge_to_one_pole_find_its_neighbour_by_deflation():
+    """Two lightly damped pole pairs 3.6e-4 rad/s apart next to a device resonance (L5 on
+    the 200-DOF flexible vehicle; at n = 2000 they are 7e-6 apart and the plain iteration
+    found one of them from both leading starts, so the line counted the other and the fast
+    path fell back to dense eigenvalues, 20 s a time). Here both starts are put on the
+    second pair: the deflated iteration must reach the first and certify it."""
+    model = flexible_vehicle(183, 20.0, f_max_hz=2000.0)
+    M, C, K, U = model.M0, model.C0, model.K0, model.V
+    nets = network_catalogue([ROOT / "networks"])
+    pre = StabilityPrecompute(M, C, K, U, nets["L1"].rational({"k_y": model.k_primary,
+                                                              "c_s": 1e4}))  # fmt: skip
+    adm = Admittance(
+        np.array([205.25215945558105, 7768000.0, 6714291.765499477, 62256457033.213005]),
+        np.array([1.0, 0.652587932845374, 8014.476961021241, 0.0]),
+    )
+    poles = _dense(M, C, K, U, adm)
+    up = np.sort_complex(poles[poles.imag > 0])[::-1]
+    up = up[np.argsort(-up.real)]
+    p1, p2 = up[0], up[1]
+    assert abs(p1 - p2) < 1e-3 and abs(p1 - p2) > 1e-6 * abs(p1)
+    z, _ = pre._newton(pre._candidate(adm), np.array([p2 * (1 + 1e-9), p2 * (1 - 1e-9)]))
+    assert z.size == 1 and abs(z[0] - p2) <= 1e-9 * abs(p2)  # both starts: the same pole
+    zd, _ = pre._newton(pre._candidate(adm), np.array([p2 * (1 + 1e-9)]), known=z)
+    assert zd.size == 1 and abs(zd[0] - p1) <= 1e-9 * abs(p1)
+    pre._starts = lambda cand, ritz: (np.array([p2 * (1 + 1e-9), p2 * (1 - 1e-9)]), [])
+    rep = pre.analyse(adm)
+    assert rep.method == "fast", rep.reason
+    assert abs(rep.pole - p1) <= 1e-6 * abs(p1)
