@@ -25,9 +25,12 @@ per-candidate time (``network.rational`` plus ``analyse``), the per-candidate to
 candidates against dense eigenvalues of the physical realisation.
 
 A third table: lmopt in batches (``--batch`` random candidates of each network L1..L6 per
-call: :meth:`lmopt.dynamics.frequency.FrequencyPrecompute.mean_square_batch` through the
-diagonal form, :meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse_batch` with
-``method="auto"``), per candidate = batch time / batch size (median over the networks),
+call, as :meth:`lmopt.optimisation.problem.DesignEvaluator.evaluate_batch` does it: the
+coefficients of the batch by :func:`lmopt.devices.batch.rational_batch`, the cost by
+:meth:`lmopt.dynamics.frequency.FrequencyPrecompute.mean_square_rational_batch` through the
+diagonal form, :meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse_batch` of the same
+batch with ``method="auto"``; the frequency part includes the coefficients), per
+candidate = batch time / batch size (median over the networks),
 checked against the one-at-a-time path (cost of every candidate, pole of the first two of
 each batch), and the modal peer (one dense eigendecomposition of the physical state space
 per candidate, the modal frequency response and the poles from it; timed on one candidate
@@ -142,8 +145,10 @@ def row(n: int, r: int, n_candidates: int, batch: int = 64) -> dict:
     Bs = delayed_input(model.B, model.delays, s[idx])
     Hd = transfer(model.M0, model.C0, model.K0, Bs, model.V, Y[idx], s[idx], outputs)
     err = float(np.max(np.abs(H - Hd) / np.max(np.abs(Hd), axis=0)))
-    # lmopt in batches, per network, against the one-at-a-time path
-    from lmopt.optimisation.costs import admittance_batch
+    # lmopt in batches, per network, against the one-at-a-time path, as the evaluator
+    # (DesignEvaluator.evaluate_batch) does it: the batch's admittance coefficients once,
+    # the compiled diagonal-form cost, the stability engine given the same RationalBatch
+    from lmopt.devices.batch import rational_batch
 
     rng = np.random.default_rng(11)
     bf, bs, b_cost_err, b_pole_err, b_methods = [], [], 0.0, 0.0, set()
@@ -152,10 +157,11 @@ def row(n: int, r: int, n_candidates: int, batch: int = 64) -> dict:
         V = np.array([[10 ** rng.uniform(*RANGES[e.name]) for e in bnet.elements]
                       for _ in range(batch)])  # fmt: skip
         t0 = time.perf_counter()
-        Jb = fp.mean_square_batch(admittance_batch(bnet, s, V), ones, weight)
+        rb = rational_batch(bnet, V)
+        Jb = fp.mean_square_rational_batch(rb.num, rb.den, ones, weight)
         bf.append((time.perf_counter() - t0) / batch)
         t0 = time.perf_counter()
-        reps_b = sp.analyse_batch([bnet.rational(v) for v in V], 0.0, "auto")
+        reps_b = sp.analyse_batch(rb, 0.0, "auto")
         bs.append((time.perf_counter() - t0) / batch)
         b_methods |= {rp.method for rp in reps_b}
         for q in range(batch):
