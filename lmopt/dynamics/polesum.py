@@ -34,6 +34,7 @@ Units: whatever ``s`` and ``Z`` carry (here rad/s and m/N rad/s).
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 import scipy.sparse as sparse
@@ -184,8 +185,14 @@ class PoleSum:
         b_lo, b_hi, j_lo, j_hi = self._split(s)
         B = self.radii.size
         kk = np.arange(K)
+        series = _series_kernel()
         with np.errstate(all="ignore"):
-            sel = np.flatnonzero(b_hi < B)
+            if series is not None:  # both series in one compiled loop
+                series(
+                    s, self.radii, self._T, self._L, b_lo, b_hi, G,
+                    Gp if Gp is not None else np.zeros((0, m), dtype=complex),
+                )  # fmt: skip
+            sel = np.flatnonzero(b_hi < B) if series is None else np.zeros(0, dtype=int)
             if sel.size:  # far above: -(1/a) sum_k (s/a)^k T[b, k]
                 a = self.radii[b_hi[sel]]
                 pw = _powers(s[sel] / a, K)
@@ -198,7 +205,7 @@ class PoleSum:
                 G[sel] += out[:, 0]
                 if Gp is not None:
                     Gp[sel] += out[:, 1]
-            sel = np.flatnonzero(b_lo >= 0)
+            sel = np.flatnonzero(b_lo >= 0) if series is None else np.zeros(0, dtype=int)
             if sel.size:  # far below: (1/s) sum_k (a/s)^k L[b, k]
                 a = self.radii[b_lo[sel]]
                 ss = s[sel]
@@ -211,10 +218,17 @@ class PoleSum:
                 if Gp is not None:
                     Gp[sel] += out[:, 1]
             # near: exact over the poles eligible for it, as one sparse (points x N) times Z
+            # (or one compiled loop over each point's near range, with numba)
             e_lo, e_hi = self._cum_near[j_lo], self._cum_near[j_hi]
             counts = e_hi - e_lo
             tot = int(counts.sum())
-            if tot:
+            kernel = _near_kernel() if tot else None
+            if kernel is not None:
+                kernel(
+                    s, self.poles, self.residues, self._near_idx, e_lo, e_hi, G,
+                    Gp if Gp is not None else np.zeros((0, m), dtype=complex),
+                )  # fmt: skip
+            elif tot:
                 first = np.cumsum(counts) - counts
                 idx = self._near_idx[np.arange(tot) - np.repeat(first - e_lo, counts)]
                 d = 1.0 / (np.repeat(s, counts) - self.poles[idx])
@@ -261,6 +275,91 @@ class PoleSum:
         """Poles summed exactly at each point (the per-point cost, in poles)."""
         _, _, j_lo, j_hi = self._split(np.asarray(s, dtype=complex).ravel())
         return self._cum_near[j_hi] - self._cum_near[j_lo]
+
+
+_KERNEL: list = []  # [compiled near-sum loop or None], filled on first use
+
+
+def _near_kernel():
+    """The compiled near sums of :meth:`PoleSum.evaluate`, or None (numba not installed,
+    or ``LMOPT_NUMBA=0``: the sparse product and the stacked series products).
+
+    ``kernel(s, poles, residues, near_idx, e_lo, e_hi, G, Gp)`` adds, for every point
+    ``p``, ``Z_i / (s_p - lambda_i)`` to ``G[p]`` and ``-Z_i / (s_p - lambda_i)^2`` to
+    ``Gp[p]`` (when ``Gp`` has rows) over ``i = near_idx[e_lo[p]:e_hi[p]]``: the same
+    terms as the sparse product, without building its index arrays (the bulk of the time
+    for a spectrum dense in the band, where each point has hundreds of near poles).
+    """
+    if os.environ.get("LMOPT_NUMBA", "1") == "0":
+        return None
+    if not _KERNEL:
+        try:
+            import numba
+        except ImportError:
+            _KERNEL.append(None)
+            return None
+
+        @numba.njit(cache=True, error_model="numpy")
+        def near_sums(s, poles, residues, near_idx, e_lo, e_hi, G, Gp):  # pragma: no cover
+            m = residues.shape[1]
+            deriv = Gp.shape[0] > 0
+            for p in range(s.shape[0]):
+                sr, si = s[p].real, s[p].imag
+                for e in range(e_lo[p], e_hi[p]):
+                    i = near_idx[e]
+                    xr = sr - poles[i].real
+                    xi = si - poles[i].imag
+                    inv = 1.0 / (xr * xr + xi * xi)
+                    dr, di = xr * inv, -xi * inv  # 1 / (s - lambda)
+                    d2r, d2i = di * di - dr * dr, -2.0 * dr * di  # -1 / (s - lambda)^2
+                    for c in range(m):
+                        zr, zi = residues[i, c].real, residues[i, c].imag
+                        G[p, c] += complex(dr * zr - di * zi, dr * zi + di * zr)
+                        if deriv:
+                            Gp[p, c] += complex(d2r * zr - d2i * zi, d2r * zi + d2i * zr)
+
+        @numba.njit(cache=True, error_model="numpy")
+        def series_sums(s, radii, T, L, b_lo, b_hi, G, Gp):  # pragma: no cover - compiled
+            B, K, m = T.shape
+            deriv = Gp.shape[0] > 0
+            for p in range(s.shape[0]):
+                sp = s[p]
+                b = b_hi[p]
+                if b < B:  # far above: -(1/a) sum_k (s/a)^k T[b, k]
+                    a = radii[b]
+                    x = sp / a
+                    pw = 1.0 + 0j  # (s/a)^k
+                    pm = 0j  # k (s/a)^(k-1)
+                    for k in range(K):
+                        w, wd = -pw / a, -pm / (a * a)
+                        for c in range(m):
+                            G[p, c] += w * T[b, k, c]
+                            if deriv:
+                                Gp[p, c] += wd * T[b, k, c]
+                        pm = (k + 1) * pw
+                        pw = pw * x
+                b = b_lo[p]
+                if b >= 0:  # far below: (1/s) sum_k (a/s)^k L[b, k]
+                    a = radii[b]
+                    x = a / sp
+                    pw = 1.0 + 0j
+                    for k in range(K):
+                        w, wd = pw / sp, -(k + 1) * pw / (sp * sp)
+                        for c in range(m):
+                            G[p, c] += w * L[b, k, c]
+                            if deriv:
+                                Gp[p, c] += wd * L[b, k, c]
+                        pw = pw * x
+
+        _KERNEL.append(near_sums)
+        _KERNEL.append(series_sums)
+    return _KERNEL[0]
+
+
+def _series_kernel():
+    """The compiled far series of :meth:`PoleSum.evaluate` (the same sums as its numpy
+    products, per point), or None; see :func:`_near_kernel`."""
+    return _KERNEL[1] if _near_kernel() is not None else None
 
 
 def _powers(x: np.ndarray, K: int) -> np.ndarray:

@@ -116,3 +116,36 @@ def test_small_sets_and_degenerate_spectra():
 def test_bad_parameters(kw, msg):
     with pytest.raises(ValueError, match=msg):
         PoleSum(np.array([-1.0]), np.ones((1, 1)), **kw)
+
+
+@pytest.mark.parametrize("with_mask", [False, True])
+def test_compiled_near_sums_equal_the_sparse_product(monkeypatch, with_mask):
+    """With numba the near sums and the far series are compiled loops per point; without
+    (``LMOPT_NUMBA=0``) the sparse product and the stacked series products. Both against
+    each other and the direct sum, for a spectrum dense in the band (hundreds of near poles
+    per point) and a near mask."""
+    pytest.importorskip("numba")
+    import lmopt.dynamics.polesum as polesum
+
+    rng = np.random.default_rng(5)
+    lam = _spectrum(rng, 700, 2.5, 0.02)
+    Z = rng.standard_normal((lam.size, 16)) + 1j * rng.standard_normal((lam.size, 16))
+    near = rng.uniform(size=lam.size) > 0.1 if with_mask else None
+    ps = PoleSum(lam, Z, exact_below=0, near=near)
+    assert ps.use_series and polesum._near_kernel() is not None
+    s = _points(rng, 2.5)
+    assert np.max(ps.near_count(s)) > 300
+    out = {}
+    for flag in ("1", "0"):
+        monkeypatch.setenv("LMOPT_NUMBA", flag)
+        out[flag] = ps.evaluate(s) + ps.evaluate(s, derivative=False)[:1]
+    for a, b in zip(out["1"], out["0"], strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=0)
+    if near is None:
+        Ge, Gpe = ps.exact(s)
+        assert np.max(_rel(out["1"][0], Ge)) <= 1e-11
+        assert np.max(_rel(out["1"][1], Gpe)) <= 1e-11
+    # a point on a pole: not finite either way
+    monkeypatch.setenv("LMOPT_NUMBA", "1")
+    on = ps.evaluate(ps.poles[ps.poles.size // 2 : ps.poles.size // 2 + 1])[0]
+    assert not np.all(np.isfinite(on))
