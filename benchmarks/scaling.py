@@ -65,22 +65,27 @@ N_FREQ = 1000
 DENSE_LIMIT_S = 60.0
 
 
-def build(n: int, r: int):
-    """The test model with n DOFs and r devices, or None if the size does not fit."""
+def build(n: int, r: int, f_max_hz: float | None = None):
+    """The test model with n DOFs and r devices, or None if the size does not fit;
+    ``f_max_hz``: one vehicle's bending modes spread geometrically up to it (as a reduced FE
+    export has them, and as ``flexible_optimise.py`` exports them) instead of the free
+    beam's (up to 37 GHz at 1983 modes, most of them far above every point)."""
     from lmopt.examples.testmodels import flexible_vehicle, train
 
     N = r // 4
-    if n % N or n // N < 17:
+    if n % N or n // N < 17 or (f_max_hz and N != 1):
         return None
     n_flex = n // N - 17
-    return flexible_vehicle(n_flex, 30.0) if N == 1 else train(N, 30.0, n_flex=n_flex)
+    if N == 1:
+        return flexible_vehicle(n_flex, 30.0, **({"f_max_hz": f_max_hz} if f_max_hz else {}))
+    return train(N, 30.0, n_flex=n_flex)
 
 
 def rss_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
 
 
-def row(n: int, r: int, n_candidates: int, batch: int = 64) -> dict:
+def row(n: int, r: int, n_candidates: int, batch: int = 64, f_max_hz: float = 0.0) -> dict:
     """One row, run in its own process (clean peak-memory figure)."""
     from lmopt.dynamics.frequency import FrequencyPrecompute, delay_mix, delayed_input
     from lmopt.dynamics.laplace import transfer
@@ -91,7 +96,7 @@ def row(n: int, r: int, n_candidates: int, batch: int = 64) -> dict:
     from lmopt.railway.comfort import wd_weighting
     from lmopt.railway.track import erri_b176, temporal_psd
 
-    model = build(n, r)
+    model = build(n, r, f_max_hz or None)
     if model is None:
         return {"n": n, "r": r, "skip": "size does not fit 17 DOFs per vehicle"}
     f_hz = np.logspace(np.log10(0.1), np.log10(30.0), N_FREQ)
@@ -214,7 +219,8 @@ def row(n: int, r: int, n_candidates: int, batch: int = 64) -> dict:
     return {
         "n": model.n,
         "r": model.r,
-        "model": "vehicle" if model.n_vehicles == 1 else f"train x{model.n_vehicles}",
+        "model": ("vehicle" if model.n_vehicles == 1 else f"train x{model.n_vehicles}")
+        + (f", bending to {f_max_hz:g} Hz" if f_max_hz else ""),
         "n_flex": model.n_flex,
         "method": fp.method,
         "border": fp.n_border,
@@ -254,6 +260,11 @@ def main() -> None:
     ap.add_argument("--batch", type=int, default=64, help="candidates per batch")
     ap.add_argument("--row", type=int, nargs=2, metavar=("N", "R"), help=argparse.SUPPRESS)
     ap.add_argument(
+        "--f-max-hz", type=float, default=0.0,
+        help="bending modes spread geometrically up to this frequency (one vehicle, r = 4; "
+        "default 0: the free beam's, far above the band at large n)",
+    )  # fmt: skip
+    ap.add_argument(
         "--blas-threads", type=int, default=1,
         help="BLAS threads (default 1; 0 leaves the environment alone): on a busy 2-core "
         "machine OpenBLAS's thread hand-off on small matrices makes timings vary 10x",
@@ -261,7 +272,8 @@ def main() -> None:
     args = ap.parse_args()
     set_blas_threads(args.blas_threads)
     if args.row:
-        print(json.dumps(row(args.row[0], args.row[1], args.candidates, args.batch)))
+        print(json.dumps(row(args.row[0], args.row[1], args.candidates, args.batch,
+                             args.f_max_hz)))  # fmt: skip
         return
     load0 = os.getloadavg()[0]
     results = []
@@ -269,7 +281,8 @@ def main() -> None:
         for n in args.sizes:
             proc = subprocess.run(
                 [sys.executable, __file__, "--row", str(n), str(r), "--candidates",
-                 str(args.candidates), "--batch", str(args.batch)],
+                 str(args.candidates), "--batch", str(args.batch),
+                 "--f-max-hz", str(args.f_max_hz)],
                 capture_output=True, text=True, check=False,
             )  # fmt: skip
             if proc.returncode != 0:
