@@ -64,8 +64,8 @@ import numpy as np
 from _common import RANGES, random_candidates, set_blas_threads, trapezoid_weights
 
 from lmopt.devices.batch import rational_batch
+from lmopt.dynamics.dense_poles import _physical_matrices
 from lmopt.dynamics.frequency import FrequencyPrecompute, delay_mix
-from lmopt.dynamics.stability import _physical_matrices
 from lmopt.dynamics.statespace import Output, assemble, physical_poles
 from lmopt.examples.testmodels import flexible_vehicle
 from lmopt.io.network_files import network_catalogue

@@ -339,7 +339,7 @@ def test_flexible_vehicle_series_path_and_sketched_residual():
 
 def test_reduced_eigenproblem_equals_physical_realisation():
     """The lean Ritz step equals the dense poles of the reduced physical realisation."""
-    from lmopt.dynamics.stability import _location
+    from lmopt.dynamics.dense_poles import _location
 
     veh = build_vehicle(40.0, include_primary_lateral=False)
     pre = StabilityPrecompute(veh.M0, veh.C0, veh.K0, veh.V_primary, n_modes=6, n_least_damped=2)

@@ -1,0 +1,307 @@
+"""Pieces of the argument-principle count of :mod:`lmopt.dynamics.stability`.
+
+A candidate relative to the reference (:class:`_Candidate`, stacked in a :class:`_Batch`:
+``h(s) = s (Y(s) - Y_ref,poly(s))`` and ``h'(s)``), the paths along which the phase of
+``f = det(I + h G)`` is tracked (:class:`_Path`, :class:`_PathTable`, the jobs of one
+certification :class:`_CertifyJob`), the acceptance test of one bisection sub-interval
+(:func:`_accept`) and the deflation factors ``prod (s - a_j) / (s - p_j)`` that remove
+known zeros from ``f`` without changing the count (:func:`_deflation`).
+
+Units: s and poles in rad/s, ``h`` in N/m, ``h'`` in Ns/m.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from lmopt.devices.admittance import Admittance
+
+__all__ = [
+    "_NEUTRAL",
+    "_Batch",
+    "_Candidate",
+    "_CertifyJob",
+    "_Path",
+    "_PathTable",
+    "_accept",
+    "_deflation",
+    "_deflation_rows",
+    "_deflation_terms",
+    "_merge",
+    "_nearest_distance",
+    "_polyval_rows",
+    "_wrap",
+]
+
+
+# ---------------------------------------------------------------------------
+# One candidate: h(s) = s (Y(s) - Y_ref,poly(s)) and its derivative
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Candidate:
+    """One candidate device relative to the reference: ``h(s) = db s^2 + dd s + dk + s Y_sp``.
+
+    ``db`` (kg), ``dd`` (Ns/m), ``dk`` (N/m) are the candidate's polynomial part minus the
+    reference's; ``num``/``den`` the strictly proper part ``Y_sp`` (Ns/m) with derivatives
+    ``dnum``/``dden``; ``device_poles`` the roots of ``den`` (rad/s).
+    """
+
+    adm: Admittance
+    db: float
+    dd: float
+    dk: float
+    num: np.ndarray
+    den: np.ndarray
+    dnum: np.ndarray
+    dden: np.ndarray
+    q: int
+    device_poles: np.ndarray
+    b_inf: float
+    d: float
+    k0: float
+    realisation: tuple[np.ndarray, np.ndarray, np.ndarray]
+
+    def h(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``h(s)`` (N/m) and ``h'(s)`` (Ns/m) at complex ``s``."""
+        hs = (self.db * s + self.dd) * s + self.dk
+        hp = 2.0 * self.db * s + self.dd
+        if self.q:
+            nu = np.polyval(self.num, s)
+            de = np.polyval(self.den, s)
+            ysp = nu / de
+            dysp = (np.polyval(self.dnum, s) * de - nu * np.polyval(self.dden, s)) / de**2
+            hs = hs + s * ysp
+            hp = hp + ysp + s * dysp
+        return hs, hp
+
+
+@dataclass(frozen=True)
+class _Path:
+    """A path ``t -> s(t)`` for the argument principle, of one candidate (``cand``, an index
+    into a :class:`_Batch`): the line ``s = centre + 1j scale sinh(t)`` (``circle`` False) or
+    the circle ``s = centre + scale exp(1j t)``; starting grid ``t0`` (increasing), optional
+    deflation rows ``(p_j, a_j)`` applied on this path only, and whether the line's cheaper
+    ``G`` is used on it (``line``)."""
+
+    centre: complex
+    scale: float
+    circle: bool
+    t0: np.ndarray
+    deflate: np.ndarray | None = None
+    line: bool = False
+    cand: int = 0
+
+
+@dataclass(frozen=True)
+class _PathTable:
+    """The paths of one :meth:`StabilityPrecompute._track` call as arrays (n_p,): centre,
+    scale, circle, line, cand; ``deflate`` (n_p, J, 2) padded with neutral pairs (None
+    when no path deflates) and ``has_deflate``."""
+
+    centre: np.ndarray
+    scale: np.ndarray
+    circle: np.ndarray
+    line: np.ndarray
+    cand: np.ndarray
+    deflate: np.ndarray | None
+    has_deflate: np.ndarray
+
+    @classmethod
+    def of(cls, paths: list[_Path]) -> _PathTable:
+        J = max((pa.deflate.shape[0] for pa in paths if pa.deflate is not None), default=0)
+        has = np.array([pa.deflate is not None and pa.deflate.size > 0 for pa in paths])
+        dfl = None
+        if J and np.any(has):
+            dfl = np.full((len(paths), J, 2), _NEUTRAL, dtype=complex)
+            for i, pa in enumerate(paths):
+                if has[i]:
+                    dfl[i, : pa.deflate.shape[0]] = pa.deflate
+        return cls(
+            np.array([pa.centre for pa in paths], dtype=complex),
+            np.array([pa.scale for pa in paths], dtype=float),
+            np.array([pa.circle for pa in paths], dtype=bool),
+            np.array([pa.line for pa in paths], dtype=bool),
+            np.array([pa.cand for pa in paths], dtype=int),
+            dfl,
+            has.astype(bool).reshape(len(paths)),
+        )
+
+
+@dataclass(frozen=True)
+class _CertifyJob:
+    """The paths certifying one pole ``p``: the line ``Re s = sigma`` (first, if there is
+    one: ``c = f(i inf)`` not None) and the circle of radius ``rho`` (if ``refined``)."""
+
+    p: complex
+    rho: float
+    sigma: float
+    refined: bool
+    paths: list[_Path]
+    c: complex | None
+
+
+@dataclass(frozen=True)
+class _Batch:
+    """Candidates stacked for a vectorised ``h(s)``: per-point candidate indices ``k``.
+
+    ``db``, ``dd``, ``dk`` (Q,) as in :class:`_Candidate`; ``num``, ``den``, ``dnum``,
+    ``dden`` (Q, L) the strictly proper parts' polynomials padded with leading zeros (Horner
+    with leading zeros gives the same values); ``has_sp`` (Q,) whether ``q > 0``.
+    """
+
+    cands: tuple[_Candidate, ...]
+    db: np.ndarray
+    dd: np.ndarray
+    dk: np.ndarray
+    num: np.ndarray
+    den: np.ndarray
+    dnum: np.ndarray
+    dden: np.ndarray
+    has_sp: np.ndarray
+
+    @classmethod
+    def of(cls, cands: list[_Candidate]) -> _Batch:
+        def pad(key: str) -> np.ndarray:
+            polys = [np.atleast_1d(getattr(c, key)) for c in cands]
+            L = max(p.size for p in polys)
+            out = np.zeros((len(polys), L))
+            for i, p in enumerate(polys):
+                out[i, L - p.size :] = p
+            return out
+
+        return cls(
+            tuple(cands),
+            np.array([c.db for c in cands], dtype=float),
+            np.array([c.dd for c in cands], dtype=float),
+            np.array([c.dk for c in cands], dtype=float),
+            pad("num"),
+            pad("den"),
+            pad("dnum"),
+            pad("dden"),
+            np.array([c.q > 0 for c in cands], dtype=bool),
+        )
+
+    def h(self, s: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``h(s)`` (N/m) and ``h'(s)`` (Ns/m) at points ``s`` of candidates ``k``."""
+        db, dd, dk = self.db[k], self.dd[k], self.dk[k]
+        hs = (db * s + dd) * s + dk
+        hp = 2.0 * db * s + dd
+        sel = self.has_sp[k]
+        if np.any(sel):
+            ss, kk = s[sel], k[sel]
+            nu = _polyval_rows(self.num, kk, ss)
+            de = _polyval_rows(self.den, kk, ss)
+            ysp = nu / de
+            dysp = (
+                _polyval_rows(self.dnum, kk, ss) * de - nu * _polyval_rows(self.dden, kk, ss)
+            ) / de**2
+            hs[sel] = hs[sel] + ss * ysp
+            hp[sel] = hp[sel] + ysp + ss * dysp
+        return hs, hp
+
+
+def _polyval_rows(P: np.ndarray, k: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``polyval(P[k_i], s_i)`` for every point (Horner, like :func:`numpy.polyval`)."""
+    y = np.zeros(s.shape, dtype=complex)
+    for j in range(P.shape[1]):
+        y = y * s + P[k, j]
+    return y
+
+
+def _accept(
+    Fa: np.ndarray,
+    Fm: np.ndarray,
+    Fb: np.ndarray,
+    Da: np.ndarray,
+    Dm: np.ndarray,
+    Db: np.ndarray,
+    h: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Acceptance of sub-intervals ``[a, b]`` with midpoint ``m`` and their phase change.
+
+    ``F`` is ``log f`` and ``D`` its derivative along the path at ``a``, ``m``, ``b``; ``h``
+    the parameter length. Accepted when both half-steps turn by less than pi/4 and the
+    Simpson and trapezoid integrals of ``D`` agree with the sampled changes of ``log f``
+    (0.05 and 0.2), every value being finite.
+    """
+    d1 = (Fm.real - Fa.real) + 1j * _wrap(Fm.imag - Fa.imag)
+    d2 = (Fb.real - Fm.real) + 1j * _wrap(Fb.imag - Fm.imag)
+    simpson = h / 6.0 * (Da + 4.0 * Dm + Db)
+    t1 = h / 4.0 * (Da + Dm)
+    t2 = h / 4.0 * (Dm + Db)
+    q4 = math.pi / 4
+    with np.errstate(invalid="ignore"):
+        ok = (
+            (np.abs(d1.imag) < q4)
+            & (np.abs(d2.imag) < q4)
+            & (np.abs(simpson - (d1 + d2)) < 0.05)
+            & (np.abs(t1 - d1) < 0.2)
+            & (np.abs(t2 - d2) < 0.2)
+            & np.isfinite(Fm)
+            & np.isfinite(Dm)
+        )
+    return ok, d1.imag + d2.imag
+
+
+def _wrap(x: np.ndarray | float) -> np.ndarray | float:
+    """Angle wrapped to ``(-pi, pi]``."""
+    return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
+
+
+def _merge(a: np.ndarray, b: np.ndarray, floor: float) -> np.ndarray:
+    out = list(a)
+    for z in b:
+        if all(abs(z - y) > 1e-9 * (abs(z) + floor) for y in out):
+            out.append(complex(z))
+    return np.array(out, dtype=complex)
+
+
+def _nearest_distance(z: np.ndarray, by_imag: np.ndarray, k: int = 8) -> np.ndarray:
+    """Distance from each ``z`` to the nearest of ``by_imag`` (sorted by imaginary part),
+    searched among the ``k`` neighbours in imaginary part on each side: an upper bound on
+    the true distance, exact unless more than ``k`` points crowd one imaginary part."""
+    if by_imag.size == 0:
+        return np.full(z.size, np.inf)
+    j = np.searchsorted(by_imag.imag, z.imag)
+    idx = np.clip(j[:, None] + np.arange(-k, k)[None, :], 0, by_imag.size - 1)
+    return np.min(np.abs(z[:, None] - by_imag[idx]), axis=1)
+
+
+def _deflation_terms(s: np.ndarray, deflate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``log prod (s - a_j) / (s - p_j)`` and its derivative, rows ``(p_j, a_j)``."""
+    pj, aj = deflate[:, 0], deflate[:, 1]
+    with np.errstate(all="ignore"):
+        dl = np.sum(np.log((s[:, None] - aj[None]) / (s[:, None] - pj[None])), axis=1)
+        dg = np.sum(1.0 / (s[:, None] - aj[None]) - 1.0 / (s[:, None] - pj[None]), axis=1)
+    return dl, dg
+
+
+def _deflation_rows(s: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_deflation_terms` with rows per point: ``rows`` (points, J, 2)."""
+    pj, aj = rows[:, :, 0], rows[:, :, 1]
+    with np.errstate(all="ignore"):
+        dl = np.sum(np.log((s[:, None] - aj) / (s[:, None] - pj)), axis=1)
+        dg = np.sum(1.0 / (s[:, None] - aj) - 1.0 / (s[:, None] - pj), axis=1)
+    return dl, dg
+
+
+_NEUTRAL = complex(-1e300, 0.0)
+"""A deflation pair ``(p, a) = (_NEUTRAL, _NEUTRAL)`` contributes exactly 0 (padding)."""
+
+
+def _deflation(zeros: np.ndarray, sigma: float, floor: float) -> np.ndarray:
+    """Rows ``(p, a)`` deflating the refined zeros (and conjugates) left of ``sigma``."""
+    rows: list[tuple[complex, complex]] = []
+    for z in zeros:
+        if z.real >= sigma:
+            continue
+        a = complex(z.real - (abs(z) + floor), z.imag)
+        rows.append((complex(z), a))
+        if z.imag != 0.0:
+            rows.append((complex(z).conjugate(), a.conjugate()))
+    return np.array(rows, dtype=complex).reshape(-1, 2)

@@ -1,0 +1,352 @@
+"""Step 3 of the fast least-damped pole (:mod:`lmopt.dynamics.stability`): certification.
+
+The argument principle on the circle ``|s - p| = rho`` around a refined pole (at least
+one candidate pole inside) and along the line ``Re s = Re p + delta`` (no candidate pole
+to its right), the phase of ``f`` tracked by adaptive bisection with every path of every
+candidate of a batch advancing together.
+
+Units: s and poles in rad/s (1/s for real parts).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from lmopt.dynamics.argument_principle import (
+    _accept,
+    _Batch,
+    _Candidate,
+    _CertifyJob,
+    _deflation,
+    _deflation_rows,
+    _nearest_distance,
+    _Path,
+    _PathTable,
+    _wrap,
+)
+
+__all__ = ["PoleCertification"]
+
+
+class PoleCertification:
+    """The argument-principle counts of
+    :class:`~lmopt.dynamics.stability.StabilityPrecompute` (a mixin of it).
+
+    The host supplies ``r``, ``lam`` (reference modes), ``omega_lo``, ``omega_big``,
+    ``_Gm``, ``_gm_norm``, ``_lam_by_imag``, ``_ps``, ``_ps_line``, ``grid_density``,
+    ``max_evaluations`` and the methods ``_eval``, ``_radius`` and ``_cut_error_at``.
+    """
+
+    def _circle(self, p: complex, rho: float, cand: int = 0) -> _Path:
+        """The circle ``|s - p| = rho`` as a tracked path (9 starting samples)."""
+        # the line's G is used on the circle too where its error is below 1e-11 (the circle's
+        # radius is 1e-8 |p|: |f| on it is about 1e-8 of its size, far above that change)
+        use_cut = self._cut_error_at(np.array([abs(p) + rho])) <= 1e-11
+        return _Path(
+            complex(p), float(rho), True, np.linspace(0.0, 2.0 * math.pi, 9), None, use_cut, cand
+        )
+
+    def _circle_count(
+        self, cand: _Candidate, p: complex, rho: float, out: tuple[float, complex, complex] | None
+    ) -> int | None:
+        """Candidate poles in ``|s - p| < rho`` from the tracked circle (None: unresolved)."""
+        if out is None:
+            return None
+        w = out[0] / (2.0 * math.pi)
+        if abs(w - round(w)) > 0.1:
+            return None
+        inside_ref = int(np.sum(np.abs(self.lam - p) < rho))
+        inside_dev = int(np.sum(np.abs(cand.device_poles - p) < rho))
+        return int(round(w) + inside_ref + self.r * inside_dev)
+
+    def _local_count(self, cand: _Candidate, p: complex, rho: float) -> tuple[int | None, int]:
+        """Certified number of candidate poles in the disc ``|s - p| < rho`` (argument principle).
+
+        ``rho`` in rad/s; the circle is tracked as in :meth:`_track`.
+        """
+        (out,), n_eval = self._track(_Batch.of([cand]), [self._circle(p, rho)])
+        return self._circle_count(cand, p, rho, out), int(n_eval[0])
+
+    def _certify(
+        self,
+        cand: _Candidate,
+        p: complex,
+        refined: bool,
+        zeros: np.ndarray,
+        seeds: np.ndarray,
+    ) -> tuple[int | None, int | None, float, int]:
+        """Local count around ``p`` (if ``refined``) and the count right of ``Re p + delta``.
+
+        Both paths are tracked together (:meth:`_track`). Returns ``(local count or None,
+        count right or None, sigma, evaluations)``; the local count is 1 by construction for
+        a pole known exactly (``refined`` False).
+        """
+        job = self._certify_paths(cand, p, refined, zeros, seeds, 0)
+        if not job.paths:
+            return (None if refined else 1), None, job.sigma, 0
+        outs, n_eval = self._track(_Batch.of([cand]), job.paths)
+        local, cnt = self._certify_counts(cand, job, outs)
+        return local, cnt, job.sigma, int(n_eval[0])
+
+    def _certify_paths(
+        self,
+        cand: _Candidate,
+        p: complex,
+        refined: bool,
+        zeros: np.ndarray,
+        seeds: np.ndarray,
+        ci: int,
+    ) -> _CertifyJob:
+        """The paths of :meth:`_certify` (candidate index ``ci`` in its batch)."""
+        rho = float(self._radius(p))
+        sigma = p.real + rho
+        if seeds.size:
+            # a seed nearly cancelled by a reference mode (distance under a tenth of its
+            # distance to the line) marks a pole-zero pair on one side of the line: its phase
+            # feature is small and cannot change the count, so no sample is placed there
+            near = _nearest_distance(seeds, self._lam_by_imag)
+            seeds = seeds[near >= 0.1 * np.maximum(sigma - seeds.real, 0.0)]
+        line = self._line(cand, sigma, _deflation(zeros, sigma, self.omega_lo), seeds, ci)
+        paths = [] if line is None else [line[0]]
+        if refined:
+            paths.append(self._circle(p, rho, ci))
+        return _CertifyJob(p, rho, sigma, refined, paths, None if line is None else line[1])
+
+    def _certify_counts(
+        self, cand: _Candidate, job: _CertifyJob, outs: list
+    ) -> tuple[int | None, int | None]:
+        """``(local count, count right)`` of a tracked :class:`_CertifyJob`."""
+        if not job.paths:
+            return (None if job.refined else 1), None
+        cnt = None if job.c is None else self._line_count(cand, job.sigma, job.c, outs[0])
+        local = self._circle_count(cand, job.p, job.rho, outs[-1]) if job.refined else 1
+        return local, cnt
+
+    def _track(
+        self, cb: _Batch, paths: list[_Path]
+    ) -> tuple[list[tuple[float, complex, complex] | None], np.ndarray]:
+        """Continuous change of ``arg f`` along paths ``t -> s(t)`` by adaptive bisection.
+
+        All paths advance together, so each round of bisection is one evaluation of ``f``
+        at the midpoints of every pending sub-interval of every path (from the second round
+        on also at their quarter points, so that a failed sub-interval's halves are tested
+        in the same round: fewer rounds, the same acceptance tests). A sub-interval
+        ``[a, b]`` with midpoint ``m`` is accepted when both half-steps turn by less than
+        pi/4 and the Simpson and trapezoid integrals of ``d log f / dt`` agree with the
+        sampled changes of ``log f`` (0.05 and 0.2); otherwise it is bisected. Returns, per
+        path, ``(total phase change, log f(t0[0]), log f(t0[-1]))`` or None when values are
+        not finite or an interval cannot be resolved (all pending paths of a candidate: None
+        when its budget is exhausted), and the number of evaluations per candidate of ``cb``
+        (the paths of several candidates advance together, each candidate with its own
+        budget :attr:`max_evaluations`).
+        """
+        n_p = len(paths)
+        nq = len(cb.cands)
+        pc = np.array([pa.cand for pa in paths], dtype=int)
+        sizes = [pa.t0.size for pa in paths]
+        offs = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        t = np.concatenate([pa.t0 for pa in paths])
+        k = np.repeat(np.arange(n_p), sizes)
+        tab = _PathTable.of(paths)
+        F, D = self._eval_paths(cb, tab, t, k)
+        n_eval = np.bincount(pc[k], minlength=nq)
+        alive = np.ones(n_p, dtype=bool)
+        for i in range(n_p):
+            seg = slice(offs[i], offs[i + 1])
+            if not (np.all(np.isfinite(F[seg])) and np.all(np.isfinite(D[seg]))):
+                alive[i] = False
+        ia = np.concatenate([np.arange(offs[i], offs[i + 1] - 1) for i in range(n_p)])
+        ia = ia.astype(int)
+        ua, ub, ka = t[ia], t[ia + 1], k[ia]
+        Fa, Fb, Da, Db = F[ia], F[ia + 1], D[ia], D[ia + 1]
+        keep = alive[ka]
+        ua, ub, ka, Fa, Fb, Da, Db = (x[keep] for x in (ua, ub, ka, Fa, Fb, Da, Db))
+        total = np.zeros(n_p)
+        min_width = np.array([1e-14 * max(float(pa.t0[-1] - pa.t0[0]), 1e-300) for pa in paths])
+
+        def settle(test: tuple[np.ndarray, np.ndarray], k: np.ndarray, width: np.ndarray):
+            """Add the accepted phase changes; mask of the failed intervals still alive (a
+            path whose failed interval is already too narrow is given up)."""
+            ok, inc = test
+            total[:] += np.bincount(k[ok], weights=inc[ok], minlength=n_p)
+            narrow = ~ok & (width < min_width[k])
+            if np.any(narrow):
+                alive[np.unique(k[narrow])] = False
+            return ~ok & alive[k]
+
+        first = True
+        while ua.size:
+            # after the first round an interval that failed is likely to fail again: its
+            # quarter points are evaluated with its midpoint, so one round tests two levels
+            spec = not first
+            new_c = np.bincount(pc[ka], minlength=nq) * (3 if spec else 1)
+            over = n_eval + new_c > self.max_evaluations
+            if np.any(over):  # those candidates' pending paths are given up
+                dead = over[pc[ka]]
+                alive[np.unique(ka[dead])] = False
+                new_c[over] = 0
+                live = ~dead
+                ua, ub, ka, Fa, Fb, Da, Db = (x[live] for x in (ua, ub, ka, Fa, Fb, Da, Db))
+                if not ua.size:
+                    break
+            um = 0.5 * (ua + ub)
+            if spec:
+                ul, ur = 0.5 * (ua + um), 0.5 * (um + ub)
+                P = ua.size
+                Fx, Dx = self._eval_paths(
+                    cb, tab, np.concatenate([um, ul, ur]), np.concatenate([ka, ka, ka])
+                )
+                Fm, Fl, Fr = Fx[:P], Fx[P : 2 * P], Fx[2 * P :]
+                Dm, Dl, Dr = Dx[:P], Dx[P : 2 * P], Dx[2 * P :]
+            else:
+                Fm, Dm = self._eval_paths(cb, tab, um, ka)
+            n_eval += new_c
+            first = False
+            new_k = np.concatenate([ka, ka, ka]) if spec else ka
+            new_F = np.concatenate([Fm, Fl, Fr]) if spec else Fm
+            new_D = np.concatenate([Dm, Dl, Dr]) if spec else Dm
+            fin = np.isfinite(new_F) & np.isfinite(new_D)
+            if not np.all(fin):  # a path through a pole (or an overflow): unresolved
+                alive[np.unique(new_k[~fin])] = False
+            sel = settle(_accept(Fa, Fm, Fb, Da, Dm, Db, ub - ua), ka, ub - ua)
+            # the two halves of every failed interval
+            ka2 = np.concatenate([ka[sel], ka[sel]])
+            ua2 = np.concatenate([ua[sel], um[sel]])
+            ub2 = np.concatenate([um[sel], ub[sel]])
+            Fa2 = np.concatenate([Fa[sel], Fm[sel]])
+            Fb2 = np.concatenate([Fm[sel], Fb[sel]])
+            Da2 = np.concatenate([Da[sel], Dm[sel]])
+            Db2 = np.concatenate([Dm[sel], Db[sel]])
+            if spec:  # test the halves now, with the quarter points as their midpoints
+                Fq = np.concatenate([Fl[sel], Fr[sel]])
+                Dq = np.concatenate([Dl[sel], Dr[sel]])
+                keep = settle(_accept(Fa2, Fq, Fb2, Da2, Dq, Db2, ub2 - ua2), ka2, ub2 - ua2)
+                # failed halves split again at their (known) quarter points
+                uq = np.concatenate([ul[sel], ur[sel]])[keep]
+                kk = ka2[keep]
+                ua = np.concatenate([ua2[keep], uq])
+                ub = np.concatenate([uq, ub2[keep]])
+                ka = np.concatenate([kk, kk])
+                Fa = np.concatenate([Fa2[keep], Fq[keep]])
+                Fb = np.concatenate([Fq[keep], Fb2[keep]])
+                Da = np.concatenate([Da2[keep], Dq[keep]])
+                Db = np.concatenate([Dq[keep], Db2[keep]])
+            else:
+                keep = alive[ka2]
+                ua, ub, ka = ua2[keep], ub2[keep], ka2[keep]
+                Fa, Fb, Da, Db = Fa2[keep], Fb2[keep], Da2[keep], Db2[keep]
+        out: list[tuple[float, complex, complex] | None] = []
+        for i in range(n_p):
+            out.append(
+                (float(total[i]), complex(F[offs[i]]), complex(F[offs[i + 1] - 1]))
+                if alive[i]
+                else None
+            )
+        return out, n_eval
+
+    def _eval_paths(
+        self, cb: _Batch, paths: list[_Path] | _PathTable, t: np.ndarray, k: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``log f`` and ``d log f / dt`` at parameters ``t`` of paths ``k`` (one ``f`` call)."""
+        tab = paths if isinstance(paths, _PathTable) else _PathTable.of(paths)
+        circ = tab.circle[k]
+        c0, a = tab.centre[k], tab.scale[k]
+        s = np.empty(t.size, dtype=complex)
+        ds = np.empty(t.size, dtype=complex)
+        if np.any(circ):
+            e = np.exp(1j * t[circ])
+            s[circ] = c0[circ] + a[circ] * e
+            ds[circ] = 1j * a[circ] * e
+        ln = ~circ
+        if np.any(ln):
+            s[ln] = c0[ln] + 1j * a[ln] * np.sinh(t[ln])
+            ds[ln] = 1j * a[ln] * np.cosh(t[ln])
+        kc = tab.cand[k]
+        if self._ps_line is self._ps:
+            lf, g = self._eval(cb, s, kc)
+        else:  # the line with the near-sum cut, the rest (circles) with every mode
+            on_line = tab.line[k]
+            lf = np.empty(t.size, dtype=complex)
+            g = np.empty(t.size, dtype=complex)
+            for sel, ps in ((on_line, self._ps_line), (~on_line, self._ps)):
+                if np.any(sel):
+                    lf[sel], g[sel] = self._eval(cb, s[sel], kc[sel], ps=ps)
+        if tab.deflate is not None:
+            dfl = tab.has_deflate[k]
+            if np.any(dfl):
+                dl, dg = _deflation_rows(s[dfl], tab.deflate[k[dfl]])
+                lf[dfl] += dl
+                g[dfl] += dg
+        return lf, g * ds
+
+    def _line(
+        self,
+        cand: _Candidate,
+        sigma: float,
+        deflate: np.ndarray | None,
+        seeds: np.ndarray,
+        ci: int = 0,
+    ) -> tuple[_Path, complex] | None:
+        """The line ``Re s = sigma`` as a tracked path, and ``c = f(i inf)`` (None: c = 0)."""
+        w_lo = self.omega_lo
+        gm = self._gm_norm
+        w_big = max(
+            self.omega_big,
+            float(np.max(np.abs(cand.device_poles))) if cand.device_poles.size else 0.0,
+            math.sqrt(abs(cand.dk) * gm),
+            abs(cand.dd) * gm,
+            abs(sigma),
+        )
+        if deflate is not None and deflate.size:
+            w_big = max(w_big, float(np.max(np.abs(deflate))))
+        c = complex(np.linalg.det(np.eye(self.r) + cand.db * self._Gm))
+        if not np.isfinite(c) or c == 0:
+            return None
+        w_max = 1e5 * w_big
+        u_max = math.asinh(w_max / w_lo)
+
+        n0 = max(16, math.ceil(self.grid_density * u_max))
+        u0 = np.linspace(0.0, u_max, n0)
+        if seeds.size:
+            ws = np.abs(seeds.imag)
+            ws = ws[(ws > 0) & (ws < w_max)]
+            us = np.arcsinh(ws / w_lo)
+            u0 = np.unique(np.concatenate([u0, us]))
+        return _Path(complex(sigma), float(w_lo), False, u0, deflate, True, ci), c
+
+    def _line_count(
+        self, cand: _Candidate, sigma: float, c: complex, out: tuple[float, complex, complex] | None
+    ) -> int | None:
+        """Candidate poles right of ``Re s = sigma`` from the tracked line (None: unresolved)."""
+        if out is None:
+            return None
+        total, F0, F_end = out
+        # far end: f -> c
+        f_end = np.exp(F_end - np.log(c))
+        if abs(f_end - 1.0) > 0.05:
+            return None
+        total += _wrap(float(np.angle(1.0 / f_end)))
+        # start on the real axis: f(sigma) real, so its phase is 0 or pi; end at arg c
+        end_phase = float(F0.imag) + total
+        if abs(_wrap(end_phase - float(np.angle(c)))) > 0.1:
+            return None
+        w = -total / math.pi
+        wi = round(w)
+        if abs(w - wi) > 0.1:
+            return None
+        p_ref = int(np.sum(self.lam.real > sigma))
+        z_dev = int(np.sum(cand.device_poles.real > sigma))
+        return int(wi + p_ref + self.r * z_dev)
+
+    def _count(
+        self, cand: _Candidate, sigma: float, deflate: np.ndarray | None, seeds: np.ndarray
+    ) -> tuple[int | None, int]:
+        """Certified number of candidate poles with ``Re s > sigma`` (None: unresolved)."""
+        line = self._line(cand, sigma, deflate, seeds)
+        if line is None:
+            return None, 0
+        path, c = line
+        (out,), n_eval = self._track(_Batch.of([cand]), [path])
+        return self._line_count(cand, sigma, c, out), int(n_eval[0])
