@@ -643,6 +643,45 @@ class StabilityPrecompute(PoleRefinement, PoleCertification):
             sp.realisation(),
         )
 
+    def _candidates(self, batch: RationalBatch, idx: list[int]) -> list[_Candidate]:
+        """:meth:`_candidate` of rows ``idx`` of a batch from its :class:`~lmopt.devices.
+        batch.SplitBatch`: one stacked realisation and one stacked eigenvalue call for the
+        device poles per number of internal states, instead of a polynomial split, a
+        balanced realisation and a companion eigenproblem per candidate (110-280 us each
+        for L1..L6). Rows the batch splits one at a time keep :meth:`_candidate`."""
+        sb = batch.split()
+        b_ref, d_ref, k_ref = self.reference
+        out: dict[int, _Candidate] = {}
+        groups: dict[int, list[int]] = {}
+        for i in idx:
+            if i in sb.rows:
+                out[i] = self._candidate(batch.admittance(i))
+            else:
+                groups.setdefault(int(sb.n_states[i]), []).append(i)
+        zero = np.zeros(1)
+        for q, rows in groups.items():
+            A, bv, cv = sb.realisation(rows)
+            if q:
+                num, den = sb.num_sp[rows], sb.den_sp[rows]
+                comp = np.zeros((len(rows), q, q))
+                comp[:, 1:, :-1] = np.eye(q - 1)
+                comp[:, 0, :] = -den[:, 1:] / den[:, :1]
+                poles = np.linalg.eigvals(comp).astype(complex)  # as numpy.roots does
+            for j, i in enumerate(rows):
+                if q:
+                    nu, de = num[j], den[j]
+                    polys = (nu, de, np.polyder(nu), np.polyder(de))
+                    dp = poles[j]
+                else:
+                    polys = (zero, zero, zero, zero)
+                    dp = np.zeros(0, dtype=complex)
+                b, d, k = float(sb.b_inf[i]), float(sb.d[i]), float(sb.k0[i])
+                out[i] = _Candidate(
+                    batch.admittance(i), b - b_ref, d - d_ref, k - k_ref, *polys, q, dp,
+                    b, d, k, (A[j], bv[j][:, None], cv[j][None, :]),
+                )  # fmt: skip
+        return [out[i] for i in idx]
+
     # -- pieces of the fast path -------------------------------------------------
     def _radius(self, p: np.ndarray | complex) -> np.ndarray:
         """The radius ``rho = 1e-8 (|p| + omega_lo)`` (rad/s) that a pole at ``p`` is
@@ -890,16 +929,20 @@ class StabilityPrecompute(PoleRefinement, PoleCertification):
             for i in fast:
                 out[i] = self._fallback(adm_of(i), margin, self.reason)
         elif fast:
-            for i, rep in zip(fast, self._fast_batch([adm_of(i) for i in fast], margin),
-                              strict=True):  # fmt: skip
+            cands = (
+                self._candidates(batch, fast)
+                if batch is not None
+                else [self._candidate(adm_of(i)) for i in fast]
+            )
+            for i, rep in zip(fast, self._fast_batch(cands, margin), strict=True):
                 out[i] = rep
         return out  # type: ignore[return-value]
 
-    def _fast_batch(self, adms: list[Admittance], margin: float) -> list[StabilityReport]:
+    def _fast_batch(self, cands: list[_Candidate], margin: float) -> list[StabilityReport]:
         """The first attempt of the fast path for every candidate at once (see
         :meth:`analyse_batch`); the others are finished one at a time."""
-        nq = len(adms)
-        cands = [self._candidate(a) for a in adms]
+        nq = len(cands)
+        adms = [c.adm for c in cands]
         out: list[StabilityReport | None] = [None] * nq
         todo = [i for i in range(nq) if not self._is_reference(cands[i])]
         for i in range(nq):

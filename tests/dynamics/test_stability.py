@@ -587,3 +587,44 @@ def test_starts_that_converge_to_one_pole_find_its_neighbour_by_deflation():
     rep = pre.analyse(adm)
     assert rep.method == "fast", rep.reason
     assert abs(rep.pole - p1) <= 1e-6 * abs(p1)
+
+
+def test_candidates_of_a_batch_equal_one_at_a_time():
+    """The batch's candidates (one stacked split, realisation and device-pole call per
+    number of states) against :meth:`_candidate` of each row's admittance, for every shipped
+    network over its whole bounds (some rows are split one at a time by the batch)."""
+    from lmopt.devices.batch import rational_batch
+
+    model = flexible_vehicle(0, 30.0)
+    pre = StabilityPrecompute(model.M0, model.C0, model.K0, model.V, CATALOGUE["L1"].rational(
+        {"k_y": model.k_primary, "c_s": 1e4}))  # fmt: skip
+    rng = np.random.default_rng(3)
+    s = np.array([0.3 + 2.0j, -1.0 + 40.0j, 5.0 + 700.0j])
+    one_by_one = 0
+    for name in ("L1", "L2", "L3", "L4", "L5", "L6"):
+        net = CATALOGUE[name]
+        lo = np.log10([e.lower for e in net.elements])
+        hi = np.log10([e.upper for e in net.elements])
+        V = 10 ** rng.uniform(lo, hi, (40, len(net.elements)))
+        rb = rational_batch(net, V)
+        idx = [q for q in range(len(rb)) if q not in rb.failed()]
+        one_by_one += len(set(idx) & set(rb.split().rows))
+        for i, got in zip(idx, pre._candidates(rb, idx), strict=True):
+            ref = pre._candidate(rb.admittance(i))
+            assert got.q == ref.q, name
+            for a, b in ((got.db, ref.db), (got.dd, ref.dd), (got.dk, ref.dk)):
+                assert abs(a - b) <= 1e-12 * max(abs(b), 1.0), name
+            hg, hpg = got.h(s)
+            hr, hpr = ref.h(s)
+            np.testing.assert_allclose(hg, hr, rtol=1e-10)
+            np.testing.assert_allclose(hpg, hpr, rtol=1e-10)
+            np.testing.assert_allclose(np.sort_complex(got.device_poles),
+                                       np.sort_complex(ref.device_poles), rtol=1e-9)  # fmt: skip
+            for A, b, c in (got.realisation, ref.realisation):
+                assert A.shape == (got.q, got.q) and b.shape == (got.q, 1)
+                assert c.shape == (1, got.q)
+            if got.q:
+                tf = [np.array([(c @ np.linalg.solve(z * np.eye(got.q) - A, b))[0, 0] for z in s])
+                      for A, b, c in (got.realisation, ref.realisation)]  # fmt: skip
+                np.testing.assert_allclose(tf[0], tf[1], rtol=1e-9)
+    assert one_by_one > 0  # the batch's one-at-a-time rows were exercised too
