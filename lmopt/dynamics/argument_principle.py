@@ -4,8 +4,9 @@ A candidate relative to the reference (:class:`_Candidate`, stacked in a :class:
 ``h(s) = s (Y(s) - Y_ref,poly(s))`` and ``h'(s)``), the paths along which the phase of
 ``f = det(I + h G)`` is tracked (:class:`_Path`, :class:`_PathTable`, the jobs of one
 certification :class:`_CertifyJob`), the acceptance test of one bisection sub-interval
-(:func:`_accept`) and the deflation factors ``prod (s - a_j) / (s - p_j)`` that remove
-known zeros from ``f`` without changing the count (:func:`_deflation`).
+(:func:`_accept`), the deflation factors ``prod (s - a_j) / (s - p_j)`` that remove
+known zeros from ``f`` without changing the count (:func:`_deflation`), and ``log f`` with
+``f'/f`` from the ``r x r`` matrices at many points (:func:`_log_f`).
 
 Units: s and poles in rad/s, ``h`` in N/m, ``h'`` in Ns/m.
 """
@@ -13,6 +14,7 @@ Units: s and poles in rad/s, ``h`` in N/m, ``h'`` in Ns/m.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +32,7 @@ __all__ = [
     "_deflation",
     "_deflation_rows",
     "_deflation_terms",
+    "_log_f",
     "_merge",
     "_nearest_distance",
     "_polyval_rows",
@@ -305,3 +308,108 @@ def _deflation(zeros: np.ndarray, sigma: float, floor: float) -> np.ndarray:
         if z.imag != 0.0:
             rows.append((complex(z).conjugate(), a.conjugate()))
     return np.array(rows, dtype=complex).reshape(-1, 2)
+
+
+# ---------------------------------------------------------------------------
+_KERNEL: list = []  # [compiled r x r loop or None], filled on first use
+
+
+def _log_f_kernel():
+    """The compiled loop of :func:`_log_f`, or None (numba not installed, or
+    ``LMOPT_NUMBA=0``: numpy's stacked ``slogdet`` and ``solve``)."""
+    if os.environ.get("LMOPT_NUMBA", "1") == "0":
+        return None
+    if not _KERNEL:
+        try:
+            import numba
+        except ImportError:
+            _KERNEL.append(None)
+            return None
+
+        @numba.njit(cache=True, error_model="numpy")
+        def log_f(G, Gp, hs, hp, logf, g):  # pragma: no cover - compiled
+            P, r = G.shape[0], G.shape[1]
+            T = np.empty((r, r), np.complex128)
+            X = np.empty((r, r), np.complex128)
+            for p in range(P):
+                for i in range(r):
+                    for j in range(r):
+                        T[i, j] = hs[p] * G[p, i, j]
+                        X[i, j] = hp[p] * G[p, i, j] + hs[p] * Gp[p, i, j]
+                    T[i, i] += 1.0
+                # LU with partial pivoting, the row swaps applied to X as well
+                logabs = 0.0
+                phase = 1.0 + 0j
+                singular = False
+                for c in range(r):
+                    piv, best = c, abs(T[c, c])
+                    for i in range(c + 1, r):
+                        if abs(T[i, c]) > best:
+                            piv, best = i, abs(T[i, c])
+                    if piv != c:
+                        phase = -phase
+                        for j in range(r):
+                            T[c, j], T[piv, j] = T[piv, j], T[c, j]
+                            X[c, j], X[piv, j] = X[piv, j], X[c, j]
+                    u = T[c, c]
+                    au = abs(u)
+                    if au == 0.0:  # singular: numba's complex division would raise
+                        singular = True
+                        break
+                    logabs += math.log(au)
+                    phase *= u / au
+                    for i in range(c + 1, r):
+                        m = T[i, c] / u
+                        for j in range(c + 1, r):
+                            T[i, j] -= m * T[c, j]
+                        for j in range(r):
+                            X[i, j] -= m * X[c, j]
+                if singular:  # f = 0 here: as numpy's slogdet (sign 0) and a failed solve
+                    logf[p] = complex(-np.inf, 0.0)
+                    g[p] = complex(np.nan, np.nan)
+                    continue
+                # back substitution: only the diagonal of T^-1 rhs is needed, but every
+                # column's back substitution needs the rows below it
+                tr = 0j
+                for j in range(r):
+                    for i in range(r - 1, -1, -1):
+                        acc = X[i, j]
+                        for k in range(i + 1, r):
+                            acc -= T[i, k] * X[k, j]
+                        X[i, j] = acc / T[i, i]
+                    tr += X[j, j]
+                logf[p] = complex(logabs, math.atan2(phase.imag, phase.real))
+                g[p] = tr
+
+        _KERNEL.append(log_f)
+    return _KERNEL[0]
+
+
+def _log_f(
+    G: np.ndarray, Gp: np.ndarray, hs: np.ndarray, hp: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``log f`` (principal phase) and ``f'/f`` of ``f = det(I + h G)`` at P points.
+
+    ``G``, ``Gp`` (P, r, r): ``G(s)`` (m/N) and ``G'(s)``; ``hs``, ``hp`` (P,): ``h(s)``
+    (N/m) and ``h'(s)``. ``f'/f = tr((I + h G)^-1 (h' G + h G'))``. Where ``I + h G`` is
+    singular the point's values are not finite (the other points are unaffected).
+    """
+    kernel = _log_f_kernel()
+    P, r = G.shape[0], G.shape[1]
+    if kernel is not None:
+        logf = np.empty(P, dtype=complex)
+        g = np.empty(P, dtype=complex)
+        kernel(
+            np.ascontiguousarray(G), np.ascontiguousarray(Gp),
+            np.ascontiguousarray(hs, dtype=complex), np.ascontiguousarray(hp, dtype=complex),
+            logf, g,
+        )  # fmt: skip
+        return logf, g
+    T = np.eye(r)[None] + hs[:, None, None] * G
+    sign, logabs = np.linalg.slogdet(T)
+    rhs = hp[:, None, None] * G + hs[:, None, None] * Gp
+    try:
+        g = np.trace(np.linalg.solve(T, rhs), axis1=1, axis2=2)
+    except np.linalg.LinAlgError:
+        g = np.full(P, np.nan + 0j)
+    return logabs + 1j * np.angle(sign), g

@@ -137,6 +137,7 @@ from lmopt.dynamics.argument_principle import (
     _Candidate,
     _CertifyJob,
     _deflation_terms,
+    _log_f,
     _merge,
     _nearest_distance,
 )
@@ -600,15 +601,7 @@ class StabilityPrecompute(PoleRefinement, PoleCertification):
             G = Gf.reshape(s.size, r, r)
             Gp = Gpf.reshape(s.size, r, r)
             hs, hp = cb.h(s, k)
-            T = np.eye(r)[None] + hs[:, None, None] * G
-            sign, logabs = np.linalg.slogdet(T)
-            rhs = hp[:, None, None] * G + hs[:, None, None] * Gp
-            try:
-                X = np.linalg.solve(T, rhs)
-                g = np.trace(X, axis1=1, axis2=2)
-            except np.linalg.LinAlgError:
-                g = np.full(s.size, np.nan + 0j)
-            logf = logabs + 1j * np.angle(sign)
+            logf, g = _log_f(G, Gp, hs, hp)
             if deflate is not None and deflate.size:
                 dl, dg = _deflation_terms(s, deflate)
                 logf, g = logf + dl, g + dg
