@@ -14,12 +14,13 @@ Units: s and poles in rad/s, ``h`` in N/m, ``h'`` in Ns/m.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 
 from lmopt.devices.admittance import Admittance
+from lmopt.dynamics.compiled import compiled_loops
 
 __all__ = [
     "_NEUTRAL",
@@ -317,72 +318,69 @@ _KERNEL: list = []  # [compiled r x r loop or None], filled on first use
 def _log_f_kernel():
     """The compiled loop of :func:`_log_f`, or None (numba not installed, or
     ``LMOPT_NUMBA=0``: numpy's stacked ``slogdet`` and ``solve``)."""
-    if os.environ.get("LMOPT_NUMBA", "1") == "0":
-        return None
-    if not _KERNEL:
-        try:
-            import numba
-        except ImportError:
-            _KERNEL.append(None)
-            return None
+    loops = compiled_loops(_KERNEL, _build_loops)
+    return None if loops is None else loops[0]
 
-        @numba.njit(cache=True, error_model="numpy")
-        def log_f(G, Gp, hs, hp, logf, g):  # pragma: no cover - compiled
-            P, r = G.shape[0], G.shape[1]
-            T = np.empty((r, r), np.complex128)
-            X = np.empty((r, r), np.complex128)
-            for p in range(P):
-                for i in range(r):
-                    for j in range(r):
-                        T[i, j] = hs[p] * G[p, i, j]
-                        X[i, j] = hp[p] * G[p, i, j] + hs[p] * Gp[p, i, j]
-                    T[i, i] += 1.0
-                # LU with partial pivoting, the row swaps applied to X as well
-                logabs = 0.0
-                phase = 1.0 + 0j
-                singular = False
-                for c in range(r):
-                    piv, best = c, abs(T[c, c])
-                    for i in range(c + 1, r):
-                        if abs(T[i, c]) > best:
-                            piv, best = i, abs(T[i, c])
-                    if piv != c:
-                        phase = -phase
-                        for j in range(r):
-                            T[c, j], T[piv, j] = T[piv, j], T[c, j]
-                            X[c, j], X[piv, j] = X[piv, j], X[c, j]
-                    u = T[c, c]
-                    au = abs(u)
-                    if au == 0.0:  # singular: numba's complex division would raise
-                        singular = True
-                        break
-                    logabs += math.log(au)
-                    phase *= u / au
-                    for i in range(c + 1, r):
-                        m = T[i, c] / u
-                        for j in range(c + 1, r):
-                            T[i, j] -= m * T[c, j]
-                        for j in range(r):
-                            X[i, j] -= m * X[c, j]
-                if singular:  # f = 0 here: as numpy's slogdet (sign 0) and a failed solve
-                    logf[p] = complex(-np.inf, 0.0)
-                    g[p] = complex(np.nan, np.nan)
-                    continue
-                # back substitution: only the diagonal of T^-1 rhs is needed, but every
-                # column's back substitution needs the rows below it
-                tr = 0j
+
+def _build_loops(numba: ModuleType) -> tuple:  # pragma: no cover - compiled
+    """The loop of :func:`_log_f_kernel`."""
+
+    @numba.njit(cache=True, error_model="numpy")
+    def log_f(G, Gp, hs, hp, logf, g):  # pragma: no cover - compiled
+        P, r = G.shape[0], G.shape[1]
+        T = np.empty((r, r), np.complex128)
+        X = np.empty((r, r), np.complex128)
+        for p in range(P):
+            for i in range(r):
                 for j in range(r):
-                    for i in range(r - 1, -1, -1):
-                        acc = X[i, j]
-                        for k in range(i + 1, r):
-                            acc -= T[i, k] * X[k, j]
-                        X[i, j] = acc / T[i, i]
-                    tr += X[j, j]
-                logf[p] = complex(logabs, math.atan2(phase.imag, phase.real))
-                g[p] = tr
+                    T[i, j] = hs[p] * G[p, i, j]
+                    X[i, j] = hp[p] * G[p, i, j] + hs[p] * Gp[p, i, j]
+                T[i, i] += 1.0
+            # LU with partial pivoting, the row swaps applied to X as well
+            logabs = 0.0
+            phase = 1.0 + 0j
+            singular = False
+            for c in range(r):
+                piv, best = c, abs(T[c, c])
+                for i in range(c + 1, r):
+                    if abs(T[i, c]) > best:
+                        piv, best = i, abs(T[i, c])
+                if piv != c:
+                    phase = -phase
+                    for j in range(r):
+                        T[c, j], T[piv, j] = T[piv, j], T[c, j]
+                        X[c, j], X[piv, j] = X[piv, j], X[c, j]
+                u = T[c, c]
+                au = abs(u)
+                if au == 0.0:  # singular: numba's complex division would raise
+                    singular = True
+                    break
+                logabs += math.log(au)
+                phase *= u / au
+                for i in range(c + 1, r):
+                    m = T[i, c] / u
+                    for j in range(c + 1, r):
+                        T[i, j] -= m * T[c, j]
+                    for j in range(r):
+                        X[i, j] -= m * X[c, j]
+            if singular:  # f = 0 here: as numpy's slogdet (sign 0) and a failed solve
+                logf[p] = complex(-np.inf, 0.0)
+                g[p] = complex(np.nan, np.nan)
+                continue
+            # back substitution: only the diagonal of T^-1 rhs is needed, but every
+            # column's back substitution needs the rows below it
+            tr = 0j
+            for j in range(r):
+                for i in range(r - 1, -1, -1):
+                    acc = X[i, j]
+                    for k in range(i + 1, r):
+                        acc -= T[i, k] * X[k, j]
+                    X[i, j] = acc / T[i, i]
+                tr += X[j, j]
+            logf[p] = complex(logabs, math.atan2(phase.imag, phase.real))
+            g[p] = tr
 
-        _KERNEL.append(log_f)
-    return _KERNEL[0]
+    return (log_f,)
 
 
 def _log_f(

@@ -34,10 +34,12 @@ Units: whatever ``s`` and ``Z`` carry (here rad/s and m/N rad/s).
 from __future__ import annotations
 
 import math
-import os
+from types import ModuleType
 
 import numpy as np
 import scipy.sparse as sparse
+
+from lmopt.dynamics.compiled import compiled_loops
 
 __all__ = ["PoleSum"]
 
@@ -277,7 +279,7 @@ class PoleSum:
         return self._cum_near[j_hi] - self._cum_near[j_lo]
 
 
-_KERNEL: list = []  # [compiled near-sum loop or None], filled on first use
+_KERNEL: list = []  # [(near sums, series) compiled, or None], filled on first use
 
 
 def _near_kernel():
@@ -290,76 +292,73 @@ def _near_kernel():
     terms as the sparse product, without building its index arrays (the bulk of the time
     for a spectrum dense in the band, where each point has hundreds of near poles).
     """
-    if os.environ.get("LMOPT_NUMBA", "1") == "0":
-        return None
-    if not _KERNEL:
-        try:
-            import numba
-        except ImportError:
-            _KERNEL.append(None)
-            return None
+    loops = compiled_loops(_KERNEL, _build_loops)
+    return None if loops is None else loops[0]
 
-        @numba.njit(cache=True, error_model="numpy")
-        def near_sums(s, poles, residues, near_idx, e_lo, e_hi, G, Gp):  # pragma: no cover
-            m = residues.shape[1]
-            deriv = Gp.shape[0] > 0
-            for p in range(s.shape[0]):
-                sr, si = s[p].real, s[p].imag
-                for e in range(e_lo[p], e_hi[p]):
-                    i = near_idx[e]
-                    xr = sr - poles[i].real
-                    xi = si - poles[i].imag
-                    inv = 1.0 / (xr * xr + xi * xi)
-                    dr, di = xr * inv, -xi * inv  # 1 / (s - lambda)
-                    d2r, d2i = di * di - dr * dr, -2.0 * dr * di  # -1 / (s - lambda)^2
+
+def _build_loops(numba: ModuleType) -> tuple:  # pragma: no cover - compiled
+    """The near-sum and series loops of :func:`_near_kernel` and :func:`_series_kernel`."""
+
+    @numba.njit(cache=True, error_model="numpy")
+    def near_sums(s, poles, residues, near_idx, e_lo, e_hi, G, Gp):  # pragma: no cover
+        m = residues.shape[1]
+        deriv = Gp.shape[0] > 0
+        for p in range(s.shape[0]):
+            sr, si = s[p].real, s[p].imag
+            for e in range(e_lo[p], e_hi[p]):
+                i = near_idx[e]
+                xr = sr - poles[i].real
+                xi = si - poles[i].imag
+                inv = 1.0 / (xr * xr + xi * xi)
+                dr, di = xr * inv, -xi * inv  # 1 / (s - lambda)
+                d2r, d2i = di * di - dr * dr, -2.0 * dr * di  # -1 / (s - lambda)^2
+                for c in range(m):
+                    zr, zi = residues[i, c].real, residues[i, c].imag
+                    G[p, c] += complex(dr * zr - di * zi, dr * zi + di * zr)
+                    if deriv:
+                        Gp[p, c] += complex(d2r * zr - d2i * zi, d2r * zi + d2i * zr)
+
+    @numba.njit(cache=True, error_model="numpy")
+    def series_sums(s, radii, T, L, b_lo, b_hi, G, Gp):  # pragma: no cover - compiled
+        B, K, m = T.shape
+        deriv = Gp.shape[0] > 0
+        for p in range(s.shape[0]):
+            sp = s[p]
+            b = b_hi[p]
+            if b < B:  # far above: -(1/a) sum_k (s/a)^k T[b, k]
+                a = radii[b]
+                x = sp / a
+                pw = 1.0 + 0j  # (s/a)^k
+                pm = 0j  # k (s/a)^(k-1)
+                for k in range(K):
+                    w, wd = -pw / a, -pm / (a * a)
                     for c in range(m):
-                        zr, zi = residues[i, c].real, residues[i, c].imag
-                        G[p, c] += complex(dr * zr - di * zi, dr * zi + di * zr)
+                        G[p, c] += w * T[b, k, c]
                         if deriv:
-                            Gp[p, c] += complex(d2r * zr - d2i * zi, d2r * zi + d2i * zr)
+                            Gp[p, c] += wd * T[b, k, c]
+                    pm = (k + 1) * pw
+                    pw = pw * x
+            b = b_lo[p]
+            if b >= 0:  # far below: (1/s) sum_k (a/s)^k L[b, k]
+                a = radii[b]
+                x = a / sp
+                pw = 1.0 + 0j
+                for k in range(K):
+                    w, wd = pw / sp, -(k + 1) * pw / (sp * sp)
+                    for c in range(m):
+                        G[p, c] += w * L[b, k, c]
+                        if deriv:
+                            Gp[p, c] += wd * L[b, k, c]
+                    pw = pw * x
 
-        @numba.njit(cache=True, error_model="numpy")
-        def series_sums(s, radii, T, L, b_lo, b_hi, G, Gp):  # pragma: no cover - compiled
-            B, K, m = T.shape
-            deriv = Gp.shape[0] > 0
-            for p in range(s.shape[0]):
-                sp = s[p]
-                b = b_hi[p]
-                if b < B:  # far above: -(1/a) sum_k (s/a)^k T[b, k]
-                    a = radii[b]
-                    x = sp / a
-                    pw = 1.0 + 0j  # (s/a)^k
-                    pm = 0j  # k (s/a)^(k-1)
-                    for k in range(K):
-                        w, wd = -pw / a, -pm / (a * a)
-                        for c in range(m):
-                            G[p, c] += w * T[b, k, c]
-                            if deriv:
-                                Gp[p, c] += wd * T[b, k, c]
-                        pm = (k + 1) * pw
-                        pw = pw * x
-                b = b_lo[p]
-                if b >= 0:  # far below: (1/s) sum_k (a/s)^k L[b, k]
-                    a = radii[b]
-                    x = a / sp
-                    pw = 1.0 + 0j
-                    for k in range(K):
-                        w, wd = pw / sp, -(k + 1) * pw / (sp * sp)
-                        for c in range(m):
-                            G[p, c] += w * L[b, k, c]
-                            if deriv:
-                                Gp[p, c] += wd * L[b, k, c]
-                        pw = pw * x
-
-        _KERNEL.append(near_sums)
-        _KERNEL.append(series_sums)
-    return _KERNEL[0]
+    return near_sums, series_sums
 
 
 def _series_kernel():
     """The compiled far series of :meth:`PoleSum.evaluate` (the same sums as its numpy
     products, per point), or None; see :func:`_near_kernel`."""
-    return _KERNEL[1] if _near_kernel() is not None else None
+    loops = compiled_loops(_KERNEL, _build_loops)
+    return None if loops is None else loops[1]
 
 
 def _powers(x: np.ndarray, K: int) -> np.ndarray:
