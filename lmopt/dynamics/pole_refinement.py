@@ -179,9 +179,9 @@ class PoleRefinement:
         count of :meth:`_local_count` certifies the pole itself. The scale also holds the
         first-order change of ``D(s) x`` over the certified radius (:meth:`_radius`):
         within about that distance of a device pole ``s Y(s)`` turns so fast that a pole
-        exact to rounding in ``s`` would otherwise fail (relative residual 1e-6 for four
-        relaxation poles 3e-10 from ``-c/b`` of a series damper-inerter, 1e-8 relative
-        away from them after the change).
+        exact to rounding in ``s`` would otherwise fail (four relaxation poles 3e-10 1/s
+        from ``-c/b`` of a series damper-inerter: 1.3e-6 without this term, 3e-8 with it;
+        away from device poles the term changes the residual by a factor ``1 + 2e-8``).
         """
         p = np.asarray(p, dtype=complex).ravel()
         P, r = p.size, self.r
