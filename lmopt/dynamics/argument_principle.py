@@ -1,6 +1,7 @@
 """Pieces of the argument-principle count of :mod:`lmopt.dynamics.stability`.
 
-A candidate relative to the reference (:class:`_Candidate`, stacked in a :class:`_Batch`:
+A candidate relative to the reference (:class:`_Candidate`, built by :func:`candidate_of`,
+or :func:`candidates_of` for rows of a batch; stacked in a :class:`_Batch`:
 ``h(s) = s (Y(s) - Y_ref,poly(s))`` and ``h'(s)``), the paths along which the phase of
 ``f = det(I + h G)`` is tracked (:class:`_Path`, :class:`_PathTable`, the jobs of one
 certification :class:`_CertifyJob`), the acceptance test of one bisection sub-interval
@@ -20,6 +21,7 @@ from types import ModuleType
 import numpy as np
 
 from lmopt.devices.admittance import Admittance
+from lmopt.devices.batch import RationalBatch
 from lmopt.dynamics.compiled import compiled_loops
 
 __all__ = [
@@ -38,6 +40,8 @@ __all__ = [
     "_nearest_distance",
     "_polyval_rows",
     "_wrap",
+    "candidate_of",
+    "candidates_of",
 ]
 
 
@@ -309,6 +313,81 @@ def _deflation(zeros: np.ndarray, sigma: float, floor: float) -> np.ndarray:
         if z.imag != 0.0:
             rows.append((complex(z).conjugate(), a.conjugate()))
     return np.array(rows, dtype=complex).reshape(-1, 2)
+
+
+def candidate_of(adm: Admittance, reference: tuple[float, float, float]) -> _Candidate:
+    """The candidate device ``adm`` relative to the reference polynomial part
+    ``reference = (b_inf, d, k0)`` (kg, Ns/m, N/m): split, derivatives, device poles and
+    the balanced realisation of its strictly proper part."""
+    sp = adm.split()
+    b_ref, d_ref, k_ref = reference
+    q = sp.n_states
+    if q:
+        num = np.asarray(sp.num_sp, float)
+        den = np.asarray(sp.den_sp, float)
+        dnum, dden = np.polyder(num), np.polyder(den)
+        poles = np.roots(den)
+    else:
+        num = den = dnum = dden = np.zeros(1)
+        poles = np.zeros(0, dtype=complex)
+    return _Candidate(
+        adm,
+        sp.b_inf - b_ref,
+        sp.d - d_ref,
+        sp.k0 - k_ref,
+        num,
+        den,
+        dnum,
+        dden,
+        q,
+        poles.astype(complex),
+        sp.b_inf,
+        sp.d,
+        sp.k0,
+        sp.realisation(),
+    )
+
+
+def candidates_of(
+    batch: RationalBatch, idx: list[int], reference: tuple[float, float, float]
+) -> list[_Candidate]:
+    """:func:`candidate_of` of rows ``idx`` of a batch from its :class:`~lmopt.devices.
+    batch.SplitBatch`: one stacked realisation and one stacked eigenvalue call for the
+    device poles per number of internal states, instead of a polynomial split, a
+    balanced realisation and a companion eigenproblem per candidate (110-280 us each
+    for L1..L6). Rows the batch splits one at a time keep :func:`candidate_of`."""
+    sb = batch.split()
+    b_ref, d_ref, k_ref = reference
+    out: dict[int, _Candidate] = {}
+    groups: dict[int, list[int]] = {}
+    for i in idx:
+        if i in sb.rows:
+            out[i] = candidate_of(batch.admittance(i), reference)
+        else:
+            groups.setdefault(int(sb.n_states[i]), []).append(i)
+    zero = np.zeros(1)
+    for q, rows in groups.items():
+        A, bv, cv = sb.realisation(rows)
+        if q:
+            num, den = sb.num_sp[rows], sb.den_sp[rows]
+            comp = np.zeros((len(rows), q, q))
+            comp[:, 1:, :-1] = np.eye(q - 1)
+            comp[:, 0, :] = -den[:, 1:] / den[:, :1]
+            poles = np.linalg.eigvals(comp).astype(complex)  # as numpy.roots does
+        for j, i in enumerate(rows):
+            if q:
+                nu, de = num[j], den[j]
+                polys = (nu, de, np.polyder(nu), np.polyder(de))
+                dp = poles[j]
+            else:
+                polys = (zero, zero, zero, zero)
+                dp = np.zeros(0, dtype=complex)
+            b, d, k = float(sb.b_inf[i]), float(sb.d[i]), float(sb.k0[i])
+            out[i] = _Candidate(
+                batch.admittance(i), b - b_ref, d - d_ref, k - k_ref, *polys, q, dp,
+                b, d, k, (A[j], bv[j][:, None], cv[j][None, :]),
+            )  # fmt: skip
+    return [out[i] for i in idx]
 
 
 # ---------------------------------------------------------------------------

@@ -140,6 +140,8 @@ from lmopt.dynamics.argument_principle import (
     _log_f,
     _merge,
     _nearest_distance,
+    candidate_of,
+    candidates_of,
 )
 from lmopt.dynamics.dense_poles import (
     StabilityReport,
@@ -608,72 +610,12 @@ class StabilityPrecompute(PoleRefinement, PoleCertification):
         return logf, g
 
     def _candidate(self, adm: Admittance) -> _Candidate:
-        sp = adm.split()
-        b_ref, d_ref, k_ref = self.reference
-        q = sp.n_states
-        if q:
-            num = np.asarray(sp.num_sp, float)
-            den = np.asarray(sp.den_sp, float)
-            dnum, dden = np.polyder(num), np.polyder(den)
-            poles = np.roots(den)
-        else:
-            num = den = dnum = dden = np.zeros(1)
-            poles = np.zeros(0, dtype=complex)
-        return _Candidate(
-            adm,
-            sp.b_inf - b_ref,
-            sp.d - d_ref,
-            sp.k0 - k_ref,
-            num,
-            den,
-            dnum,
-            dden,
-            q,
-            poles.astype(complex),
-            sp.b_inf,
-            sp.d,
-            sp.k0,
-            sp.realisation(),
-        )
+        """One candidate relative to the reference (:func:`candidate_of`)."""
+        return candidate_of(adm, self.reference)
 
     def _candidates(self, batch: RationalBatch, idx: list[int]) -> list[_Candidate]:
-        """:meth:`_candidate` of rows ``idx`` of a batch from its :class:`~lmopt.devices.
-        batch.SplitBatch`: one stacked realisation and one stacked eigenvalue call for the
-        device poles per number of internal states, instead of a polynomial split, a
-        balanced realisation and a companion eigenproblem per candidate (110-280 us each
-        for L1..L6). Rows the batch splits one at a time keep :meth:`_candidate`."""
-        sb = batch.split()
-        b_ref, d_ref, k_ref = self.reference
-        out: dict[int, _Candidate] = {}
-        groups: dict[int, list[int]] = {}
-        for i in idx:
-            if i in sb.rows:
-                out[i] = self._candidate(batch.admittance(i))
-            else:
-                groups.setdefault(int(sb.n_states[i]), []).append(i)
-        zero = np.zeros(1)
-        for q, rows in groups.items():
-            A, bv, cv = sb.realisation(rows)
-            if q:
-                num, den = sb.num_sp[rows], sb.den_sp[rows]
-                comp = np.zeros((len(rows), q, q))
-                comp[:, 1:, :-1] = np.eye(q - 1)
-                comp[:, 0, :] = -den[:, 1:] / den[:, :1]
-                poles = np.linalg.eigvals(comp).astype(complex)  # as numpy.roots does
-            for j, i in enumerate(rows):
-                if q:
-                    nu, de = num[j], den[j]
-                    polys = (nu, de, np.polyder(nu), np.polyder(de))
-                    dp = poles[j]
-                else:
-                    polys = (zero, zero, zero, zero)
-                    dp = np.zeros(0, dtype=complex)
-                b, d, k = float(sb.b_inf[i]), float(sb.d[i]), float(sb.k0[i])
-                out[i] = _Candidate(
-                    batch.admittance(i), b - b_ref, d - d_ref, k - k_ref, *polys, q, dp,
-                    b, d, k, (A[j], bv[j][:, None], cv[j][None, :]),
-                )  # fmt: skip
-        return [out[i] for i in idx]
+        """Rows ``idx`` of a batch relative to the reference (:func:`candidates_of`)."""
+        return candidates_of(batch, idx, self.reference)
 
     # -- pieces of the fast path -------------------------------------------------
     def _radius(self, p: np.ndarray | complex) -> np.ndarray:
