@@ -34,6 +34,7 @@ __all__ = [
     "_accept",
     "_deflation",
     "_deflation_rows",
+    "_deflation_shift",
     "_deflation_terms",
     "_log_f",
     "_merge",
@@ -313,6 +314,15 @@ def _deflation(zeros: np.ndarray, sigma: float, floor: float) -> np.ndarray:
         if z.imag != 0.0:
             rows.append((complex(z).conjugate(), a.conjugate()))
     return np.array(rows, dtype=complex).reshape(-1, 2)
+
+
+def _deflation_shift(rows: np.ndarray | None, sigma: float) -> int:
+    """What deflation rows ``(p_j, a_j)`` add to the zeros less poles right of ``Re s =
+    sigma``: the factor ``(s - a_j) / (s - p_j)`` adds a zero at ``a_j`` and a pole at
+    ``p_j``, so ``sum_j [Re a_j > sigma] - [Re p_j > sigma]``."""
+    if rows is None or rows.size == 0:
+        return 0
+    return int(np.sum(rows[:, 1].real > sigma) - np.sum(rows[:, 0].real > sigma))
 
 
 def candidate_of(adm: Admittance, reference: tuple[float, float, float]) -> _Candidate:

@@ -19,8 +19,8 @@ from lmopt.dynamics.argument_principle import (
     _Batch,
     _Candidate,
     _CertifyJob,
-    _deflation,
     _deflation_rows,
+    _deflation_shift,
     _nearest_distance,
     _Path,
     _PathTable,
@@ -108,7 +108,8 @@ class PoleCertification:
             # feature is small and cannot change the count, so no sample is placed there
             near = _nearest_distance(seeds, self._lam_by_imag)
             seeds = seeds[near >= 0.1 * np.maximum(sigma - seeds.real, 0.0)]
-        line = self._line(cand, sigma, _deflation(zeros, sigma, self.omega_lo), seeds, ci)
+        rows = self._line_deflation(sigma, zeros)
+        line = self._line(cand, sigma, rows, seeds, ci)
         paths = [] if line is None else [line[0]]
         if refined:
             paths.append(self._circle(p, rho, ci))
@@ -120,7 +121,13 @@ class PoleCertification:
         """``(local count, count right)`` of a tracked :class:`_CertifyJob`."""
         if not job.paths:
             return (None if job.refined else 1), None
-        cnt = None if job.c is None else self._line_count(cand, job.sigma, job.c, outs[0])
+        cnt = (
+            None
+            if job.c is None
+            else self._line_count(
+                cand, job.sigma, job.c, outs[0], _deflation_shift(job.paths[0].deflate, job.sigma)
+            )
+        )
         local = self._circle_count(cand, job.p, job.rho, outs[-1]) if job.refined else 1
         return local, cnt
 
@@ -281,6 +288,46 @@ class PoleCertification:
                 g[dfl] += dg
         return lf, g * ds
 
+    def _line_deflation(self, sigma: float, zeros: np.ndarray) -> np.ndarray:
+        """Deflation rows ``(p, a)`` for the line ``Re s = sigma`` (conjugates included).
+
+        Each refined zero ``z`` left of the line is removed with a partner ``a``: far to its
+        left (:func:`_deflation`), or a coupled reference mode ``lambda`` close to the line
+        (distance below ``0.1 (|lambda| + omega_lo)``, where its pole gives ``f`` a sharp
+        phase feature) when ``lambda`` is the coupled mode nearest to ``z``, within that
+        distance, and ``z`` is the nearest such zero to ``lambda``. The row ``(z, lambda)``
+        removes the pole-zero pair of ``f`` that a device moved apart (e.g. the least damped
+        mode, whose shifted pole is certified next to the line while the reference pole sits
+        0.01 1/s across it): fewer points on the line. Any rows leave the count unchanged
+        once corrected by :func:`_deflation_shift`, so the choice affects the cost only.
+        """
+        left = zeros[zeros.real < sigma]
+        a = left.real - (np.abs(left) + self.omega_lo) + 1j * left.imag
+        lam = self._coupled_up
+        up = np.flatnonzero(left.imag > 0)
+        if lam.size and up.size:
+            gap = np.abs(lam.real - sigma) / (np.abs(lam) + self.omega_lo)
+            sharp = lam[(gap < 0.1) & (gap > 1e-6)]  # not on the line itself
+            if sharp.size:
+                z = left[up]
+                dist = np.abs(sharp[:, None] - z[None, :])
+                own = _nearest_distance(z, self._coupled_by_imag)
+                tol = np.minimum(
+                    own[None, :] * (1.0 + 1e-12), 0.1 * (np.abs(sharp) + self.omega_lo)[:, None]
+                )
+                dist = np.where(dist <= tol, dist, np.inf)
+                for _ in range(min(dist.shape)):  # greedy one-to-one, nearest pairs first
+                    i, j = np.unravel_index(int(np.argmin(dist)), dist.shape)
+                    if not np.isfinite(dist[i, j]):
+                        break
+                    a[up[j]] = sharp[i]
+                    dist[i, :] = np.inf
+                    dist[:, j] = np.inf
+        cx = left.imag != 0.0
+        p_all = np.concatenate([left, left[cx].conj()])
+        a_all = np.concatenate([a, a[cx].conj()])
+        return np.stack([p_all, a_all], axis=1).astype(complex).reshape(-1, 2)
+
     def _line(
         self,
         cand: _Candidate,
@@ -317,9 +364,17 @@ class PoleCertification:
         return _Path(complex(sigma), float(w_lo), False, u0, deflate, True, ci), c
 
     def _line_count(
-        self, cand: _Candidate, sigma: float, c: complex, out: tuple[float, complex, complex] | None
+        self,
+        cand: _Candidate,
+        sigma: float,
+        c: complex,
+        out: tuple[float, complex, complex] | None,
+        shift: int = 0,
     ) -> int | None:
-        """Candidate poles right of ``Re s = sigma`` from the tracked line (None: unresolved)."""
+        """Candidate poles right of ``Re s = sigma`` from the tracked line (None: unresolved).
+
+        ``shift`` is what the deflation factors on the line add to the count of zeros less
+        poles of ``f`` right of it (:func:`_deflation_shift`)."""
         if out is None:
             return None
         total, F0, F_end = out
@@ -338,7 +393,7 @@ class PoleCertification:
             return None
         p_ref = int(np.sum(self.lam.real > sigma))
         z_dev = int(np.sum(cand.device_poles.real > sigma))
-        return int(wi + p_ref + self.r * z_dev)
+        return int(wi - shift + p_ref + self.r * z_dev)
 
     def _count(
         self, cand: _Candidate, sigma: float, deflate: np.ndarray | None, seeds: np.ndarray
@@ -349,4 +404,5 @@ class PoleCertification:
             return None, 0
         path, c = line
         (out,), n_eval = self._track(_Batch.of([cand]), [path])
-        return self._line_count(cand, sigma, c, out), int(n_eval[0])
+        shift = _deflation_shift(path.deflate, sigma)
+        return self._line_count(cand, sigma, c, out, shift), int(n_eval[0])

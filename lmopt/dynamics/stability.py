@@ -67,6 +67,10 @@ Per candidate
      accepted only when both half-steps turn by less than pi/4 and the Simpson and
      trapezoid integrals of ``f'/f`` agree with the sampled change of ``log f``; the far
      end must reach ``f -> c`` (within 5 %) and the winding number come out an integer.
+     A refined zero whose nearest coupled reference mode lies close to the line takes that
+     mode as its deflation partner, which removes the mode's pole from ``f`` as well (the
+     reference's least damped mode, moved by the device across the line, is otherwise a
+     sharp feature there); factors with a point right of the line are counted back.
      The starting grid holds ``grid_density`` samples per unit of ``u`` plus one at the
      frequency of every Ritz value and refined zero (except Ritz values nearly cancelled
      by a reference mode: a pole-zero pair closer together than a tenth of its distance
@@ -431,6 +435,8 @@ class StabilityPrecompute(PoleRefinement, PoleCertification):
         cmax = float(np.max(coup)) if coup.size else 0.0
         unseen = coup <= 1e-13 * cmax if cmax > 0 else np.ones(lam.size, dtype=bool)
         self._fixed = lam[unseen]
+        self._coupled_up = lam[~unseen & (lam.imag > 0)]
+        self._coupled_by_imag = self._coupled_up[np.argsort(self._coupled_up.imag, kind="stable")]
         self._fixed_by_imag = self._fixed[np.argsort(self._fixed.imag, kind="stable")]
         self._lam_by_imag = lam[np.argsort(lam.imag, kind="stable")]
         w_mid = float(np.sqrt(self.omega_lo * 10.0 * np.median(mags[mags > 0]))) if nz.size else 1.0
@@ -680,9 +686,9 @@ class StabilityPrecompute(PoleRefinement, PoleCertification):
         sigma:
             Abscissa of the line, 1/s.
         deflate:
-            Optional rows ``(p_j, a_j)`` (complex, both with ``Re < sigma``, conjugate
-            pairs included) whose factor ``(s - a_j)/(s - p_j)`` multiplies ``f``; it does
-            not change the count.
+            Optional rows ``(p_j, a_j)`` (complex, off the line, conjugate pairs included)
+            whose factor ``(s - a_j)/(s - p_j)`` multiplies ``f``; the count is corrected
+            for those right of the line, so it does not change.
 
         Returns
         -------

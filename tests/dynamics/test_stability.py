@@ -628,3 +628,69 @@ def test_candidates_of_a_batch_equal_one_at_a_time():
                       for A, b, c in (got.realisation, ref.realisation)]  # fmt: skip
                 np.testing.assert_allclose(tf[0], tf[1], rtol=1e-9)
     assert one_by_one > 0  # the batch's one-at-a-time rows were exercised too
+
+
+def test_count_with_deflation_rows_on_either_side_of_the_line():
+    """Deflation rows ``(p, a)`` anywhere off the line leave the count unchanged: a factor
+    ``(s - a) / (s - p)`` with ``a`` or ``p`` right of the line changes the winding of ``f``
+    by one, and :func:`_deflation_shift` takes it back. Rows left of, across and right of the
+    line, against the dense count; the same rows without the correction miss by the shift."""
+    from lmopt.dynamics.argument_principle import _Batch, _deflation_shift
+
+    veh = build_vehicle(40.0, include_primary_lateral=False)
+    M, C, K, U = veh.M0, veh.C0, veh.K0, veh.V_primary
+    pre = StabilityPrecompute(M, C, K, U)
+    adm = CATALOGUE["L4"].rational()
+    poles = _dense(M, C, K, U, adm)
+    for sigma in (-3.0, -1.0, 0.0):
+        want = int(np.sum(poles.real > sigma))
+        for p, a, shift in (
+            (sigma - 2.0 + 5.0j, sigma - 9.0 + 5.0j, 0),  # both left
+            (sigma - 0.5 + 3.0j, sigma + 0.7 + 3.5j, 2),  # zero added right (and conjugate)
+            (sigma + 0.4 + 8.0j, sigma - 1.0 + 8.0j, -2),  # pole added right
+            (sigma + 0.3 + 2.0j, sigma + 2.0 + 2.5j, 0),  # both right
+        ):
+            rows = np.array([[p, a], [np.conj(p), np.conj(a)]])
+            assert _deflation_shift(rows, sigma) == shift
+            cnt, _ = pre.count_right_of(adm, sigma, deflate=rows)
+            assert cnt == want, (sigma, p, a)
+            cand = pre._candidate(adm)
+            line = pre._line(cand, sigma, rows, np.zeros(0))
+            assert line is not None
+            (out,), _ = pre._track(_Batch.of([cand]), [line[0]])
+            raw = pre._line_count(cand, sigma, line[1], out)  # without the correction
+            assert raw == want + shift, (sigma, p, a)
+
+
+def test_line_pairs_the_certified_pole_with_the_reference_mode_across_the_line():
+    """The least damped pole of an L6 candidate on the 200-DOF flexible vehicle sits 0.01 1/s
+    left of the reference's least damped mode, which is then right of the certifying line:
+    a pole of ``f`` 0.01 1/s from the line at 4 rad/s. The line deflates the certified zero
+    with that mode as its partner (instead of a point far to the left), which removes both
+    sharp features: the same certified pole, with fewer points on the line."""
+    from lmopt.dynamics.argument_principle import _deflation
+
+    model = flexible_vehicle(183, 30.0)
+    pre = StabilityPrecompute(model.M0, model.C0, model.K0, model.V, CATALOGUE["L1"].rational(
+        {"k_y": model.k_primary, "c_s": 1e4}))  # fmt: skip
+    # k_y, b_s2, c_s, k_s, b_s (a candidate of benchmarks/stability_batch.py)
+    adm = CATALOGUE["L6"].rational(np.array([1.125e7, 23.52, 5278.0, 4.990e7, 62.05]))
+    rep = pre.analyse(adm)
+    assert rep.method == "fast", rep.reason
+    poles = _dense(model.M0, model.C0, model.K0, model.V, adm)
+    p_dense = _upper(poles[np.argmax(poles.real)])
+    assert abs(rep.pole - p_dense) <= 1e-6 * abs(p_dense)
+    lam = pre.lam[np.argmax(pre.lam.real)]
+    assert rep.sigma_line < lam.real < rep.sigma_line + 0.1  # the reference mode across
+    rows = pre._line_deflation(rep.sigma_line, np.array([rep.pole]))
+    assert any(abs(r[0] - rep.pole) < 1e-12 and abs(r[1] - _upper(lam)) < 1e-12 for r in rows)
+    # without the pairing (the far partner only), the same count takes more points
+    paired = rep.n_evaluations
+    pre._line_deflation = lambda sigma, zeros: _deflation(zeros, sigma, pre.omega_lo)
+    far = pre.analyse(adm)
+    assert far.method == "fast" and abs(far.pole - rep.pole) <= 1e-9 * abs(rep.pole)
+    assert paired < far.n_evaluations - 10, (paired, far.n_evaluations)
+
+
+def _upper(z: complex) -> complex:
+    return complex(z.real, abs(z.imag))
