@@ -277,7 +277,7 @@ def _nearest_distance(z: np.ndarray, by_imag: np.ndarray, k: int = 8) -> np.ndar
     if by_imag.size == 0:
         return np.full(z.size, np.inf)
     j = np.searchsorted(by_imag.imag, z.imag)
-    idx = np.clip(j[:, None] + np.arange(-k, k)[None, :], 0, by_imag.size - 1)
+    idx = np.minimum(np.maximum(j[:, None] + np.arange(-k, k)[None, :], 0), by_imag.size - 1)
     return np.min(np.abs(z[:, None] - by_imag[idx]), axis=1)
 
 
@@ -291,11 +291,28 @@ def _deflation_terms(s: np.ndarray, deflate: np.ndarray) -> tuple[np.ndarray, np
 
 
 def _deflation_rows(s: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_deflation_terms` with rows per point: ``rows`` (points, J, 2)."""
+    """:func:`_deflation_terms` with rows per point: ``rows`` (points, J, 2).
+
+    The logarithm is taken of the product of the factors (one per point, not one per
+    factor): it differs from the sum of their logarithms by a multiple of ``2 pi i``,
+    which no use of ``log f`` sees (phase changes are wrapped, the ends compared modulo
+    ``2 pi``). Compiled with numba when available."""
+    kernel = _deflation_kernel()
+    if kernel is not None:
+        dl = np.empty(s.size, dtype=complex)
+        dg = np.empty(s.size, dtype=complex)
+        kernel(
+            np.ascontiguousarray(s, dtype=complex), np.ascontiguousarray(rows, dtype=complex),
+            dl, dg,
+        )  # fmt: skip
+        return dl, dg
     pj, aj = rows[:, :, 0], rows[:, :, 1]
     with np.errstate(all="ignore"):
-        dl = np.sum(np.log((s[:, None] - aj) / (s[:, None] - pj)), axis=1)
-        dg = np.sum(1.0 / (s[:, None] - aj) - 1.0 / (s[:, None] - pj), axis=1)
+        da = s[:, None] - aj
+        dp = s[:, None] - pj
+        ip = 1.0 / dp
+        dl = np.log(np.prod(da * ip, axis=1))
+        dg = np.sum(1.0 / da - ip, axis=1)
     return dl, dg
 
 
@@ -411,8 +428,28 @@ def _log_f_kernel():
     return None if loops is None else loops[0]
 
 
+def _deflation_kernel():
+    """The compiled loop of :func:`_deflation_rows`, or None (numba not installed, or
+    ``LMOPT_NUMBA=0``: the stacked numpy expressions)."""
+    loops = compiled_loops(_KERNEL, _build_loops)
+    return None if loops is None else loops[1]
+
+
 def _build_loops(numba: ModuleType) -> tuple:  # pragma: no cover - compiled
-    """The loop of :func:`_log_f_kernel`."""
+    """The loops of :func:`_log_f_kernel` and :func:`_deflation_kernel`."""
+
+    @numba.njit(cache=True, error_model="numpy")
+    def deflation(s, rows, dl, dg):  # pragma: no cover - compiled
+        for p in range(s.size):
+            prod = 1.0 + 0.0j
+            acc = 0.0j
+            for j in range(rows.shape[1]):
+                da = s[p] - rows[p, j, 1]
+                dp = s[p] - rows[p, j, 0]
+                prod *= da / dp
+                acc += 1.0 / da - 1.0 / dp
+            dl[p] = np.log(prod)
+            dg[p] = acc
 
     @numba.njit(cache=True, error_model="numpy")
     def log_f(G, Gp, hs, hp, logf, g):  # pragma: no cover - compiled
@@ -469,7 +506,7 @@ def _build_loops(numba: ModuleType) -> tuple:  # pragma: no cover - compiled
             logf[p] = complex(logabs, math.atan2(phase.imag, phase.real))
             g[p] = tr
 
-    return (log_f,)
+    return (log_f, deflation)
 
 
 def _log_f(

@@ -10,6 +10,7 @@ Units: s and poles in rad/s (1/s for real parts).
 
 from __future__ import annotations
 
+import cmath
 import math
 
 import numpy as np
@@ -29,6 +30,9 @@ from lmopt.dynamics.argument_principle import (
 
 __all__ = ["PoleCertification"]
 
+_CIRCLE_T0 = np.linspace(0.0, 2.0 * math.pi, 9)
+_CIRCLE_T0.flags.writeable = False
+
 
 class PoleCertification:
     """The argument-principle counts of
@@ -44,9 +48,7 @@ class PoleCertification:
         # the line's G is used on the circle too where its error is below 1e-11 (the circle's
         # radius is 1e-8 |p|: |f| on it is about 1e-8 of its size, far above that change)
         use_cut = self._cut_error_at(np.array([abs(p) + rho])) <= 1e-11
-        return _Path(
-            complex(p), float(rho), True, np.linspace(0.0, 2.0 * math.pi, 9), None, use_cut, cand
-        )
+        return _Path(complex(p), float(rho), True, _CIRCLE_T0, None, use_cut, cand)
 
     def _circle_count(
         self, cand: _Candidate, p: complex, rho: float, out: tuple[float, complex, complex] | None
@@ -98,15 +100,19 @@ class PoleCertification:
         zeros: np.ndarray,
         seeds: np.ndarray,
         ci: int,
+        near: np.ndarray | None = None,
     ) -> _CertifyJob:
-        """The paths of :meth:`_certify` (candidate index ``ci`` in its batch)."""
+        """The paths of :meth:`_certify` (candidate index ``ci`` in its batch); ``near``, if
+        given, is ``_nearest_distance(seeds, self._lam_by_imag)`` (computed for a whole
+        batch at once)."""
         rho = float(self._radius(p))
         sigma = p.real + rho
         if seeds.size:
             # a seed nearly cancelled by a reference mode (distance under a tenth of its
             # distance to the line) marks a pole-zero pair on one side of the line: its phase
             # feature is small and cannot change the count, so no sample is placed there
-            near = _nearest_distance(seeds, self._lam_by_imag)
+            if near is None:
+                near = _nearest_distance(seeds, self._lam_by_imag)
             seeds = seeds[near >= 0.1 * np.maximum(sigma - seeds.real, 0.0)]
         rows = self._line_deflation(sigma, zeros)
         line = self._line(cand, sigma, rows, seeds, ci)
@@ -306,23 +312,19 @@ class PoleCertification:
         lam = self._coupled_up
         up = np.flatnonzero(left.imag > 0)
         if lam.size and up.size:
-            gap = np.abs(lam.real - sigma) / (np.abs(lam) + self.omega_lo)
-            sharp = lam[(gap < 0.1) & (gap > 1e-6)]  # not on the line itself
-            if sharp.size:
-                z = left[up]
-                dist = np.abs(sharp[:, None] - z[None, :])
-                own = _nearest_distance(z, self._coupled_by_imag)
-                tol = np.minimum(
-                    own[None, :] * (1.0 + 1e-12), 0.1 * (np.abs(sharp) + self.omega_lo)[:, None]
-                )
-                dist = np.where(dist <= tol, dist, np.inf)
-                for _ in range(min(dist.shape)):  # greedy one-to-one, nearest pairs first
-                    i, j = np.unravel_index(int(np.argmin(dist)), dist.shape)
-                    if not np.isfinite(dist[i, j]):
-                        break
-                    a[up[j]] = sharp[i]
-                    dist[i, :] = np.inf
-                    dist[:, j] = np.inf
+            dz = np.abs(left[up][:, None] - lam[None, :])  # zeros x coupled modes
+            nearest = dz.argmin(axis=1).tolist()  # each zero's nearest coupled mode
+            pairs = []
+            for i, m in enumerate(nearest):
+                gap = abs(self._coupled_re[m] - sigma) * self._coupled_inv_scale[m]
+                d = float(dz[i, m])
+                if 1e-6 < gap < 0.1 and d < 0.1 * self._coupled_scale[m]:  # sharp, close
+                    pairs.append((d, i, m))
+            used: set[int] = set()
+            for _, i, m in sorted(pairs):  # one zero per mode, the nearest first
+                if m not in used:
+                    used.add(m)
+                    a[up[i]] = lam[m]
         cx = left.imag != 0.0
         p_all = np.concatenate([left, left[cx].conj()])
         a_all = np.concatenate([a, a[cx].conj()])
@@ -341,26 +343,29 @@ class PoleCertification:
         gm = self._gm_norm
         w_big = max(
             self.omega_big,
-            float(np.max(np.abs(cand.device_poles))) if cand.device_poles.size else 0.0,
+            max((abs(x) for x in cand.device_poles.tolist()), default=0.0),
             math.sqrt(abs(cand.dk) * gm),
             abs(cand.dd) * gm,
             abs(sigma),
         )
         if deflate is not None and deflate.size:
-            w_big = max(w_big, float(np.max(np.abs(deflate))))
-        c = complex(np.linalg.det(np.eye(self.r) + cand.db * self._Gm))
-        if not np.isfinite(c) or c == 0:
+            w_big = max(w_big, float(np.abs(deflate).max()))
+        c = 1.0 + 0.0j  # det(I + db Gm) from the eigenvalues of Gm
+        for mu in self._gm_eig:
+            c *= 1.0 + cand.db * mu
+        if not cmath.isfinite(c) or c == 0:
             return None
         w_max = 1e5 * w_big
         u_max = math.asinh(w_max / w_lo)
 
         n0 = max(16, math.ceil(self.grid_density * u_max))
-        u0 = np.linspace(0.0, u_max, n0)
+        u0 = np.arange(n0) * (u_max / (n0 - 1))
+        u0[-1] = u_max
         if seeds.size:
             ws = np.abs(seeds.imag)
             ws = ws[(ws > 0) & (ws < w_max)]
-            us = np.arcsinh(ws / w_lo)
-            u0 = np.unique(np.concatenate([u0, us]))
+            if ws.size:
+                u0 = np.unique(np.concatenate([u0, np.arcsinh(ws / w_lo)]))
         return _Path(complex(sigma), float(w_lo), False, u0, deflate, True, ci), c
 
     def _line_count(

@@ -42,7 +42,7 @@ class PoleRefinement:
 
     def _ritz_batch(self, cands: list[_Candidate]) -> list[np.ndarray]:
         """:meth:`_ritz` of many candidates: one stacked eigenvalue call per matrix size."""
-        mats = [self._ritz_matrix(c) for c in cands]
+        mats = self._ritz_matrices(cands)
         out: list[np.ndarray | None] = [None] * len(cands)
         sizes: dict[int, list[int]] = {}
         for i, A in enumerate(mats):
@@ -55,6 +55,48 @@ class PoleRefinement:
             for j, i in enumerate(idx):
                 out[i] = ev[j]
         return out  # type: ignore[return-value]
+
+    def _ritz_matrices(self, cands: list[_Candidate]) -> list[np.ndarray | None]:
+        """:meth:`_ritz_matrix` of many candidates: per number of device states one stacked
+        solve with the reduced masses and one filled stack (one at a time if a mass is
+        singular)."""
+        Ur, Lr = self._Ured, self._Lred
+        nr, r = Ur.shape
+        out: list[np.ndarray | None] = [None] * len(cands)
+        groups: dict[int, list[int]] = {}
+        for i, c in enumerate(cands):
+            groups.setdefault(c.realisation[0].shape[0], []).append(i)
+        for q, idx in groups.items():
+            Q = len(idx)
+            cs = [cands[i] for i in idx]
+            b = np.array([c.b_inf for c in cs])[:, None, None]
+            d = np.array([c.d for c in cs])[:, None, None]
+            k = np.array([c.k0 for c in cs])[:, None, None]
+            Mp = self._Mred[None] + b * Lr[None]
+            rhs = [self._Kred[None] + k * Lr[None], self._Cred[None] + d * Lr[None]]
+            if q:
+                c1 = np.stack([c.realisation[2][0] for c in cs])  # (Q, q)
+                rhs.append((Ur[None, :, :, None] * c1[:, None, None, :]).reshape(Q, nr, r * q))
+            try:
+                Mi = np.linalg.solve(Mp, np.concatenate(rhs, axis=2))
+            except np.linalg.LinAlgError:
+                for i in idx:
+                    out[i] = self._ritz_matrix(cands[i])
+                continue
+            N = 2 * nr + r * q
+            A = np.zeros((Q, N, N))
+            A[:, :nr, nr : 2 * nr] = np.eye(nr)
+            A[:, nr : 2 * nr, :] = -Mi
+            if q:
+                A1 = np.stack([c.realisation[0] for c in cs])  # (Q, q, q)
+                b1 = np.stack([c.realisation[1] for c in cs])  # (Q, q, 1)
+                for j in range(r):
+                    rows = slice(2 * nr + j * q, 2 * nr + (j + 1) * q)
+                    A[:, rows, nr : 2 * nr] = b1 * Ur[None, :, j][:, None, :]
+                    A[:, rows, rows] = A1
+            for j, i in enumerate(idx):
+                out[i] = A[j]
+        return out
 
     def _ritz_matrix(self, cand: _Candidate) -> np.ndarray | None:
         """State matrix of :meth:`_ritz` (None: singular reduced mass with the inerter)."""

@@ -425,6 +425,7 @@ class StabilityPrecompute(PoleRefinement, PoleCertification):
         self._Zm = (L.T[:, :, None] * R[:, None, :]).reshape(N, self.r * self.r)
         self._Gm = self.U.T @ MiU  # U^T M_r^-1 U
         self._gm_norm = float(np.linalg.norm(self._Gm, 2))
+        self._gm_eig = np.linalg.eigvals(self._Gm).astype(complex).tolist()  # det(I + b Gm)
         mags = np.abs(lam)
         self.omega_big = float(max(np.max(mags), 1e-12))
         nz = mags[mags > 1e-9 * self.omega_big]
@@ -436,7 +437,9 @@ class StabilityPrecompute(PoleRefinement, PoleCertification):
         unseen = coup <= 1e-13 * cmax if cmax > 0 else np.ones(lam.size, dtype=bool)
         self._fixed = lam[unseen]
         self._coupled_up = lam[~unseen & (lam.imag > 0)]
-        self._coupled_by_imag = self._coupled_up[np.argsort(self._coupled_up.imag, kind="stable")]
+        self._coupled_re = self._coupled_up.real.tolist()
+        self._coupled_scale = (np.abs(self._coupled_up) + self.omega_lo).tolist()
+        self._coupled_inv_scale = [1.0 / x for x in self._coupled_scale]
         self._fixed_by_imag = self._fixed[np.argsort(self._fixed.imag, kind="stable")]
         self._lam_by_imag = lam[np.argsort(lam.imag, kind="stable")]
         w_mid = float(np.sqrt(self.omega_lo * 10.0 * np.median(mags[mags > 0]))) if nz.size else 1.0
@@ -933,9 +936,19 @@ class StabilityPrecompute(PoleRefinement, PoleCertification):
                     pos[i] += 1
                     open_.append(i)
         jobs: dict[int, _CertifyJob] = {}
+        seeds = {i: np.concatenate([zeros[i], ups[i]]) for i in best}
+        # every candidate's seeds' nearest reference modes in one call
+        near_all = _nearest_distance(
+            np.concatenate([seeds[i] for i in best] + [np.zeros(0, dtype=complex)]),
+            self._lam_by_imag,
+        )
+        at = 0
         for i, (p, _res, j) in best.items():
-            seeds = np.concatenate([zeros[i], ups[i]])
-            jobs[i] = self._certify_paths(cands[i], p, j < zeros[i].size, zeros[i], seeds, i)
+            near = near_all[at : at + seeds[i].size]
+            at += seeds[i].size
+            jobs[i] = self._certify_paths(
+                cands[i], p, j < zeros[i].size, zeros[i], seeds[i], i, near
+            )
         paths = [pa for job in jobs.values() for pa in job.paths]
         outs = []
         if paths:

@@ -55,3 +55,33 @@ def test_compiled_and_numpy_paths_agree(monkeypatch):
     assert np.max(np.abs(d.real)) <= 1e-12 * np.max(np.abs(out["0"][0].real)) + 1e-12
     assert np.max(np.abs(np.angle(np.exp(1j * d.imag)))) <= 1e-12
     np.testing.assert_allclose(out["1"][1], out["0"][1], rtol=1e-10)
+
+
+@pytest.mark.parametrize("numba_on", ["1", "0"])
+def test_deflation_rows_against_the_factors_one_by_one(monkeypatch, numba_on):
+    """``_deflation_rows`` (the log of the product of ``(s - a_j) / (s - p_j)``, compiled or
+    numpy) against the factors multiplied out one at a time: ``exp(dl)`` equal to the product,
+    ``dg`` to ``sum 1/(s - a_j) - 1/(s - p_j)``; padding rows (``_NEUTRAL``) contribute
+    nothing."""
+    from lmopt.dynamics.argument_principle import _NEUTRAL, _deflation_rows
+
+    if numba_on == "1":
+        pytest.importorskip("numba")
+    monkeypatch.setenv("LMOPT_NUMBA", numba_on)
+    rng = np.random.default_rng(4)
+    P, J = 300, 7
+    s = -1.0 + 1j * np.exp(rng.uniform(-2, 10, P))
+    rows = (rng.standard_normal((P, J, 2)) + 1j * rng.standard_normal((P, J, 2))) * 30 - 40
+    rows[::3, 5:] = _NEUTRAL
+    prod = np.ones(P, dtype=complex)
+    dg_ref = np.zeros(P, dtype=complex)
+    for p in range(P):
+        for j in range(J):
+            pj, aj = rows[p, j]
+            if pj == _NEUTRAL:
+                continue
+            prod[p] *= (s[p] - aj) / (s[p] - pj)
+            dg_ref[p] += 1.0 / (s[p] - aj) - 1.0 / (s[p] - pj)
+    dl, dg = _deflation_rows(s, rows)
+    np.testing.assert_allclose(np.exp(dl), prod, rtol=1e-12)
+    np.testing.assert_allclose(dg, dg_ref, rtol=1e-11, atol=1e-15)
