@@ -83,7 +83,9 @@ Per candidate
    and the returned pole is within ``rho`` of a true pole. If the count fails, the
    leading Ritz values are refined again with the zeros found so far deflated (two pole
    pairs closer than the Ritz values resolve, e.g. next to a lightly damped device
-   resonance, converge to one zero from both starts), then all Ritz values are refined,
+   resonance, converge to one zero from both starts; a zero the deflated iteration finds
+   again is the second copy of a double pole, e.g. of two identical device pairs, and is
+   kept, so the line deflates it twice), then all Ritz values are refined,
    the count repeated after each; if it still fails (or no refined zero
    passes, or the precompute could not be verified), the dense eigenvalues are computed.
    :attr:`StabilityReport.method` says which path gave the answer and
@@ -242,7 +244,12 @@ class StabilityPrecompute(PoleRefinement, PoleCertification):
     n_modes:
         Reference modes of smallest modulus kept in the reduced model.
     n_least_damped:
-        Further reference modes of largest real part kept in the reduced model.
+        Further reference modes of largest real part kept in the reduced model. The
+        Ritz values only start Newton's method and seed the line, so the basis is kept
+        small: its dense eigenvalues are the largest single cost per candidate (10 and 4
+        against the former 40 and 10: 29 -> 23 basis vectors at n = 200, 52 -> 22 for the
+        2000-DOF export with modes to 2 kHz, 3.7 against 5.9 ms per candidate there; see
+        benchmarks/README.md).
     n_refine:
         Ritz values (upper half-plane) refined by Newton's method per candidate.
     residual_tol:
@@ -301,8 +308,8 @@ class StabilityPrecompute(PoleRefinement, PoleCertification):
         U: np.ndarray | LocationMatrix,
         Y_ref: Admittance | None = None,
         *,
-        n_modes: int = 40,
-        n_least_damped: int = 10,
+        n_modes: int = 10,
+        n_least_damped: int = 4,
         n_refine: int = 3,
         residual_tol: float = 1e-6,
         max_evaluations: int = 20000,
@@ -748,7 +755,10 @@ class StabilityPrecompute(PoleRefinement, PoleCertification):
                 continue
             z, ne = self._newton(cand, starts, zeros if deflated else None)
             n_eval += ne
-            zeros = _merge(zeros, z, self.omega_lo)
+            # with the known zeros deflated, a zero found again at one of them is a second
+            # copy (a double pole: e.g. the relaxation modes of two identical device pairs),
+            # kept so that the line deflates it twice
+            zeros = np.concatenate([zeros, z]) if deflated else _merge(zeros, z, self.omega_lo)
             excluded: set[int] = set()
             extra_a = np.array(extra, dtype=complex)
             seeds = np.concatenate([zeros, up])

@@ -694,3 +694,47 @@ def test_line_pairs_the_certified_pole_with_the_reference_mode_across_the_line()
 
 def _upper(z: complex) -> complex:
     return complex(z.real, abs(z.imag))
+
+
+def test_a_double_pole_found_again_under_deflation_is_kept():
+    """Series damper-inerter devices at the four wheelsets: their relaxation poles next to
+    the device pole ``-c/b`` are double (front and rear bogie alike). From a start beside
+    the double pole, Newton's method converges to a point whose residual (1.3e-6: the null
+    vector of ``I + h G`` is ill-conditioned at a double root) fails the 1e-6 check; with
+    that zero deflated, the retry converges to the same pole again (1e-13 away, residual
+    4e-7). That second copy must be kept, not merged away as a duplicate: then the pole
+    passes and the line deflates the double zero twice. Merged, the fast path had nothing
+    left and fell back to dense eigenvalues (on the 2000-DOF export of
+    benchmarks/flexible_optimise.py: 20 s, at 30 m/s with the smaller reduced basis)."""
+    model = flexible_vehicle(0, 30.0)
+    M, C, K, U = model.M0, model.C0, model.K0, model.V
+    pre = StabilityPrecompute(M, C, K, U, CATALOGUE["L1"].rational({"k_y": 7.768e6,
+                                                                   "c_s": 1e4}))  # fmt: skip
+    adm = Admittance(np.array([111.8035756956604, 7768000.0, 912221.9569806624]),
+                     np.array([1.0, 0.11743331063087825, 0.0]))  # fmt: skip
+    poles = _dense(M, C, K, U, adm)
+    top = poles[np.argsort(-poles.real)][:2]
+    p = complex(top[0].real, 0.0)
+    assert abs(top[0] - top[1]) <= 1e-12 * abs(p)  # a double pole
+    cand = pre._candidate(adm)
+    start = np.array([p * (1 - 1e-7)])
+    z, _ = pre._newton(cand, start)
+    z2, _ = pre._newton(cand, start, known=z)
+    assert z.size == 1 and z2.size == 1
+    assert abs(z2[0] - z[0]) <= 1e-9 * abs(p) and abs(z[0] - p) <= 1e-9 * abs(p)  # a copy
+    assert pre._residual(cand, complex(z[0])) > pre.residual_tol  # the first one fails
+    seen: list[np.ndarray] = []
+    certify = pre._certify
+
+    def record(cand, p, refined, zeros, seeds):
+        seen.append(zeros.copy())
+        return certify(cand, p, refined, zeros, seeds)
+
+    pre._certify = record
+    pre._starts = lambda cand, ritz: (start, [])
+    rep = pre.analyse(adm, 0.0, "fast")
+    assert rep.method == "fast", rep.reason
+    assert abs(rep.pole - p) <= 1e-9 * abs(p)
+    assert seen and seen[-1].size == 2  # both copies, deflated on the line
+    rows = pre._line_deflation(rep.sigma_line, seen[-1])
+    assert int(np.sum(np.abs(rows[:, 0] - p) <= 1e-9 * abs(p))) == 2
