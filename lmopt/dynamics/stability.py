@@ -173,11 +173,12 @@ __all__ = [
 ]
 
 
-BATCH_DENSE_BELOW = 96
+BATCH_DENSE_BELOW = 78
 """Physical state size up to which :meth:`StabilityPrecompute.analyse_batch` with
 ``method="auto"`` uses dense eigenvalues: the measured crossover in batches
-(``python benchmarks/crossover.py``: dense cheaper up to 88 states, the fast path from
-100 states on; see benchmarks/README.md). One at a time the crossover is higher
+(``python benchmarks/crossover.py``, two runs on 22 Dec: dense cheaper up to 68 and 78
+states, the fast path from 70 and 80 states on; 88 / 100 before the fast path's batch
+costs fell that day; see benchmarks/README.md). One at a time the crossover is higher
 (``auto_dense_below``, 150), since batching removes more of the fast path's Python
 overhead than of the dense one's."""
 

@@ -507,10 +507,10 @@ def test_batch_of_element_values_equals_the_list_of_admittances(n_flex):
                 assert abs(a.pole - b.pole) <= 1e-12 * abs(b.pole) and a.stable == b.stable
 
 
-@pytest.mark.parametrize(("n_flex", "expect"), [(23, "dense"), (33, "fast")])
+@pytest.mark.parametrize(("n_flex", "expect"), [(13, "dense"), (23, "fast")])
 def test_batch_engine_choice_at_the_crossover(n_flex, expect):
     """analyse_batch(method="auto") on either side of the measured crossover (BATCH_DENSE_BELOW
-    states; benchmarks/crossover.py): n = 40 (80-88 states) dense, n = 50 (100-108) fast;
+    states; benchmarks/crossover.py): n = 30 (60-68 states) dense, n = 40 (80-88) fast;
     both answers equal dense eigenvalues."""
     from lmopt.dynamics.stability import BATCH_DENSE_BELOW
     from lmopt.examples.testmodels import flexible_vehicle
