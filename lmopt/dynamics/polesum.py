@@ -303,8 +303,19 @@ def _build_loops(numba: ModuleType) -> tuple:  # pragma: no cover - compiled
     def near_sums(s, poles, residues, near_idx, e_lo, e_hi, G, Gp):  # pragma: no cover
         m = residues.shape[1]
         deriv = Gp.shape[0] > 0
+        # one point's sums in real local arrays, added to G and Gp once: accumulating into
+        # G[p, c] directly (which the compiler cannot prove apart from the residues) took
+        # twice as long for hundreds of near poles per point
+        gr = np.empty(m)
+        gi = np.empty(m)
+        hr = np.empty(m)
+        hi = np.empty(m)
         for p in range(s.shape[0]):
             sr, si = s[p].real, s[p].imag
+            gr[:] = 0.0
+            gi[:] = 0.0
+            hr[:] = 0.0
+            hi[:] = 0.0
             for e in range(e_lo[p], e_hi[p]):
                 i = near_idx[e]
                 xr = sr - poles[i].real
@@ -314,9 +325,15 @@ def _build_loops(numba: ModuleType) -> tuple:  # pragma: no cover - compiled
                 d2r, d2i = di * di - dr * dr, -2.0 * dr * di  # -1 / (s - lambda)^2
                 for c in range(m):
                     zr, zi = residues[i, c].real, residues[i, c].imag
-                    G[p, c] += complex(dr * zr - di * zi, dr * zi + di * zr)
+                    gr[c] += dr * zr - di * zi
+                    gi[c] += dr * zi + di * zr
                     if deriv:
-                        Gp[p, c] += complex(d2r * zr - d2i * zi, d2r * zi + d2i * zr)
+                        hr[c] += d2r * zr - d2i * zi
+                        hi[c] += d2r * zi + d2i * zr
+            for c in range(m):
+                G[p, c] += complex(gr[c], gi[c])
+                if deriv:
+                    Gp[p, c] += complex(hr[c], hi[c])
 
     @numba.njit(cache=True, error_model="numpy")
     def series_sums(s, radii, T, L, b_lo, b_hi, G, Gp):  # pragma: no cover - compiled
