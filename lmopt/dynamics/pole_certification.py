@@ -10,6 +10,7 @@ Units: s and poles in rad/s (1/s for real parts).
 
 from __future__ import annotations
 
+import bisect
 import cmath
 import math
 
@@ -59,8 +60,12 @@ class PoleCertification:
         w = out[0] / (2.0 * math.pi)
         if abs(w - round(w)) > 0.1:
             return None
-        inside_ref = int(np.sum(np.abs(self.lam - p) < rho))
-        inside_dev = int(np.sum(np.abs(cand.device_poles - p) < rho))
+        # reference modes within rho of p: among those whose imaginary part is within rho
+        by_imag = self._lam_by_imag
+        lo = bisect.bisect_left(self._lam_imag_sorted, p.imag - rho)
+        hi = bisect.bisect_right(self._lam_imag_sorted, p.imag + rho)
+        inside_ref = int(np.sum(np.abs(by_imag[lo:hi] - p) < rho)) if hi > lo else 0
+        inside_dev = sum(abs(d - p) < rho for d in cand.device_poles.tolist())
         return int(round(w) + inside_ref + self.r * inside_dev)
 
     def _local_count(self, cand: _Candidate, p: complex, rho: float) -> tuple[int | None, int]:
@@ -396,8 +401,8 @@ class PoleCertification:
         wi = round(w)
         if abs(w - wi) > 0.1:
             return None
-        p_ref = int(np.sum(self.lam.real > sigma))
-        z_dev = int(np.sum(cand.device_poles.real > sigma))
+        p_ref = len(self._lam_real_sorted) - bisect.bisect_right(self._lam_real_sorted, sigma)
+        z_dev = sum(d.real > sigma for d in cand.device_poles.tolist())
         return int(wi - shift + p_ref + self.r * z_dev)
 
     def _count(

@@ -450,6 +450,8 @@ class StabilityPrecompute(PoleRefinement, PoleCertification):
         self._coupled_inv_scale = [1.0 / x for x in self._coupled_scale]
         self._fixed_by_imag = self._fixed[np.argsort(self._fixed.imag, kind="stable")]
         self._lam_by_imag = lam[np.argsort(lam.imag, kind="stable")]
+        self._lam_imag_sorted = self._lam_by_imag.imag.tolist()  # for bisect
+        self._lam_real_sorted = np.sort(lam.real).tolist()
         w_mid = float(np.sqrt(self.omega_lo * 10.0 * np.median(mags[mags > 0]))) if nz.size else 1.0
         tests = np.array([1j * w_mid, w_mid * (-0.05 + 0.7j), 10j * w_mid])
         direct = []

@@ -427,8 +427,11 @@ def _assert_batch_equals_single(pre: StabilityPrecompute, adms: list, label: str
             assert b.method == one.method and b.stable == one.stable, (label, q, method)
             # dense: the batch builds its state matrices by one shared solve, the single path
             # per candidate; an ill-conditioned eigenvalue (a random system with a rigid mode
-            # and creep) turns that rounding into 2e-12
-            tol = 1e-9 if one.method == "dense" else 1e-12
+            # and creep) turns that rounding into 2e-12. fast: the batch evaluates G at more
+            # points per product (other BLAS blocking, other last bits), and Newton's method
+            # stops within its tolerance of the zero: 4e-12 for seed 1052262, n = 2, rigid,
+            # creep 1 (the same on the code before the batch's Ritz matrices were stacked)
+            tol = 1e-9 if one.method == "dense" else 1e-10
             assert abs(b.pole - one.pole) <= tol * abs(one.pole), (label, q, b, one)
 
 
