@@ -10,6 +10,7 @@ engines used and the median number of evaluations of ``f``, then the median over
 networks. Compare two commits by running it on each, alternately, in the same session.
 
     python benchmarks/stability_batch.py [--n-flex 183] [--f-max-hz 0] [--batch 64]
+        [--n-modes N --n-least-damped M]   (the reduced basis; default lmopt's)
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--blas-threads", type=int, default=1)
+    ap.add_argument("--n-modes", type=int, default=None, help="reduced basis (default: lmopt's)")
+    ap.add_argument("--n-least-damped", type=int, default=None)
     args = ap.parse_args()
     set_blas_threads(args.blas_threads)
     extra = {"f_max_hz": args.f_max_hz} if args.f_max_hz else {}
@@ -43,11 +46,14 @@ def main() -> None:
     nets = network_catalogue([ROOT / "networks"])
     baseline = nets["L1"].rational({"k_y": model.k_primary, "c_s": 1e4})
     t0 = time.perf_counter()
-    pre = StabilityPrecompute(model.M0, model.C0, model.K0, model.V, baseline)
+    basis = {"n_modes": args.n_modes, "n_least_damped": args.n_least_damped}
+    basis = {k: v for k, v in basis.items() if v is not None}
+    pre = StabilityPrecompute(model.M0, model.C0, model.K0, model.V, baseline, **basis)
     t_pre = time.perf_counter() - t0
     rng = np.random.default_rng(args.seed)
     per_net = []
-    print(f"n = {model.n}, r = {model.r}, batches of {args.batch}, precompute {t_pre:.1f} s")
+    print(f"n = {model.n}, r = {model.r}, batches of {args.batch}, precompute {t_pre:.1f} s, "
+          f"reduced basis {pre._Ured.shape[0]} vectors")  # fmt: skip
     for name in ("L1", "L2", "L3", "L4", "L5", "L6"):
         net = nets[name]
         V = np.array([[10 ** rng.uniform(*RANGES[e.name]) for e in net.elements]
