@@ -320,13 +320,20 @@ _NEUTRAL = complex(-1e300, 0.0)
 """A deflation pair ``(p, a) = (_NEUTRAL, _NEUTRAL)`` contributes exactly 0 (padding)."""
 
 
-def _deflation(zeros: np.ndarray, sigma: float, floor: float) -> np.ndarray:
-    """Rows ``(p, a)`` deflating the refined zeros (and conjugates) left of ``sigma``."""
+def _deflation(
+    zeros: np.ndarray, sigma: float, floor: float, partners: dict[int, complex] | None = None
+) -> np.ndarray:
+    """Rows ``(p, a)`` deflating the refined zeros (and conjugates) left of ``sigma``.
+
+    Each zero's partner ``a`` lies far to its left (``|z| + floor`` further), unless
+    ``partners`` gives one for its index in ``zeros``."""
     rows: list[tuple[complex, complex]] = []
-    for z in zeros:
+    for i, z in enumerate(zeros):
         if z.real >= sigma:
             continue
         a = complex(z.real - (abs(z) + floor), z.imag)
+        if partners and i in partners:
+            a = complex(partners[i])
         rows.append((complex(z), a))
         if z.imag != 0.0:
             rows.append((complex(z).conjugate(), a.conjugate()))

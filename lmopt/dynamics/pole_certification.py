@@ -21,6 +21,7 @@ from lmopt.dynamics.argument_principle import (
     _Batch,
     _Candidate,
     _CertifyJob,
+    _deflation,
     _deflation_rows,
     _deflation_shift,
     _nearest_distance,
@@ -312,12 +313,11 @@ class PoleCertification:
         0.01 1/s across it): fewer points on the line. Any rows leave the count unchanged
         once corrected by :func:`_deflation_shift`, so the choice affects the cost only.
         """
-        left = zeros[zeros.real < sigma]
-        a = left.real - (np.abs(left) + self.omega_lo) + 1j * left.imag
         lam = self._coupled_up
-        up = np.flatnonzero(left.imag > 0)
+        up = np.flatnonzero((zeros.real < sigma) & (zeros.imag > 0))
+        partners: dict[int, complex] = {}
         if lam.size and up.size:
-            dz = np.abs(left[up][:, None] - lam[None, :])  # zeros x coupled modes
+            dz = np.abs(zeros[up][:, None] - lam[None, :])  # zeros x coupled modes
             nearest = dz.argmin(axis=1).tolist()  # each zero's nearest coupled mode
             pairs = []
             for i, m in enumerate(nearest):
@@ -329,11 +329,8 @@ class PoleCertification:
             for _, i, m in sorted(pairs):  # one zero per mode, the nearest first
                 if m not in used:
                     used.add(m)
-                    a[up[i]] = lam[m]
-        cx = left.imag != 0.0
-        p_all = np.concatenate([left, left[cx].conj()])
-        a_all = np.concatenate([a, a[cx].conj()])
-        return np.stack([p_all, a_all], axis=1).astype(complex).reshape(-1, 2)
+                    partners[int(up[i])] = complex(lam[m])
+        return _deflation(zeros, sigma, self.omega_lo, partners)
 
     def _line(
         self,
