@@ -321,7 +321,7 @@ class PoleCertification:
             nearest = dz.argmin(axis=1).tolist()  # each zero's nearest coupled mode
             pairs = []
             for i, m in enumerate(nearest):
-                gap = abs(self._coupled_re[m] - sigma) * self._coupled_inv_scale[m]
+                gap = abs(self._coupled_re[m] - sigma) / self._coupled_scale[m]
                 d = float(dz[i, m])
                 if 1e-6 < gap < 0.1 and d < 0.1 * self._coupled_scale[m]:  # sharp, close
                     pairs.append((d, i, m))

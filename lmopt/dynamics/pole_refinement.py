@@ -58,69 +58,58 @@ class PoleRefinement:
 
     def _ritz_matrices(self, cands: list[_Candidate]) -> list[np.ndarray | None]:
         """:meth:`_ritz_matrix` of many candidates: per number of device states one stacked
-        solve with the reduced masses and one filled stack (one at a time if a mass is
-        singular)."""
-        Ur, Lr = self._Ured, self._Lred
-        nr, r = Ur.shape
+        solve with the reduced masses and one filled stack (one at a time if a mass of the
+        stack is singular; None for that candidate)."""
         out: list[np.ndarray | None] = [None] * len(cands)
         groups: dict[int, list[int]] = {}
         for i, c in enumerate(cands):
             groups.setdefault(c.realisation[0].shape[0], []).append(i)
-        for q, idx in groups.items():
-            Q = len(idx)
-            cs = [cands[i] for i in idx]
-            b = np.array([c.b_inf for c in cs])[:, None, None]
-            d = np.array([c.d for c in cs])[:, None, None]
-            k = np.array([c.k0 for c in cs])[:, None, None]
-            Mp = self._Mred[None] + b * Lr[None]
-            rhs = [self._Kred[None] + k * Lr[None], self._Cred[None] + d * Lr[None]]
-            if q:
-                c1 = np.stack([c.realisation[2][0] for c in cs])  # (Q, q)
-                rhs.append((Ur[None, :, :, None] * c1[:, None, None, :]).reshape(Q, nr, r * q))
+        for idx in groups.values():
             try:
-                Mi = np.linalg.solve(Mp, np.concatenate(rhs, axis=2))
+                A = self._ritz_stack([cands[i] for i in idx])
             except np.linalg.LinAlgError:
                 for i in idx:
-                    out[i] = self._ritz_matrix(cands[i])
+                    try:
+                        out[i] = self._ritz_stack([cands[i]])[0]
+                    except np.linalg.LinAlgError:
+                        out[i] = None
                 continue
-            N = 2 * nr + r * q
-            A = np.zeros((Q, N, N))
-            A[:, :nr, nr : 2 * nr] = np.eye(nr)
-            A[:, nr : 2 * nr, :] = -Mi
-            if q:
-                A1 = np.stack([c.realisation[0] for c in cs])  # (Q, q, q)
-                b1 = np.stack([c.realisation[1] for c in cs])  # (Q, q, 1)
-                for j in range(r):
-                    rows = slice(2 * nr + j * q, 2 * nr + (j + 1) * q)
-                    A[:, rows, nr : 2 * nr] = b1 * Ur[None, :, j][:, None, :]
-                    A[:, rows, rows] = A1
             for j, i in enumerate(idx):
                 out[i] = A[j]
         return out
 
-    def _ritz_matrix(self, cand: _Candidate) -> np.ndarray | None:
-        """State matrix of :meth:`_ritz` (None: singular reduced mass with the inerter)."""
+    def _ritz_stack(self, cs: list[_Candidate]) -> np.ndarray:
+        """State matrices (Q, N, N) of :meth:`_ritz` for candidates with the same number of
+        device states; raises ``LinAlgError`` if a reduced mass (with the inerter) is
+        singular."""
         Ur, Lr = self._Ured, self._Lred
         nr, r = Ur.shape
-        A1, b1, c1 = cand.realisation
-        q = A1.shape[0]
-        Mp = self._Mred + cand.b_inf * Lr
-        rhs = [self._Kred + cand.k0 * Lr, self._Cred + cand.d * Lr]
+        Q, q = len(cs), cs[0].realisation[0].shape[0]
+        b = np.array([c.b_inf for c in cs])[:, None, None]
+        d = np.array([c.d for c in cs])[:, None, None]
+        k = np.array([c.k0 for c in cs])[:, None, None]
+        Mp = self._Mred[None] + b * Lr[None]
+        rhs = [self._Kred[None] + k * Lr[None], self._Cred[None] + d * Lr[None]]
         if q:
-            rhs.append((Ur[:, :, None] * c1[0][None, None, :]).reshape(nr, r * q))
-        try:
-            Mi = np.linalg.solve(Mp, np.hstack(rhs))
-        except np.linalg.LinAlgError:
-            return None
+            c1 = np.stack([c.realisation[2][0] for c in cs])  # (Q, q)
+            rhs.append((Ur[None, :, :, None] * c1[:, None, None, :]).reshape(Q, nr, r * q))
+        Mi = np.linalg.solve(Mp, np.concatenate(rhs, axis=2))
         N = 2 * nr + r * q
-        A = np.zeros((N, N))
-        A[:nr, nr : 2 * nr] = np.eye(nr)
-        A[nr : 2 * nr, :] = -Mi
-        for i in range(r):
-            rows = slice(2 * nr + i * q, 2 * nr + (i + 1) * q)
-            A[rows, nr : 2 * nr] = b1 @ Ur[:, [i]].T
-            A[rows, rows] = A1
+        A = np.zeros((Q, N, N))
+        A[:, :nr, nr : 2 * nr] = np.eye(nr)
+        A[:, nr : 2 * nr, :] = -Mi
+        if q:
+            A1 = np.stack([c.realisation[0] for c in cs])  # (Q, q, q)
+            b1 = np.stack([c.realisation[1] for c in cs])  # (Q, q, 1)
+            for j in range(r):
+                rows = slice(2 * nr + j * q, 2 * nr + (j + 1) * q)
+                A[:, rows, nr : 2 * nr] = b1 * Ur[None, :, j][:, None, :]
+                A[:, rows, rows] = A1
         return A
+
+    def _ritz_matrix(self, cand: _Candidate) -> np.ndarray | None:
+        """State matrix of :meth:`_ritz` (None: singular reduced mass with the inerter)."""
+        return self._ritz_matrices([cand])[0]
 
     def _newton(
         self, cand: _Candidate, s0: np.ndarray, known: np.ndarray | None = None

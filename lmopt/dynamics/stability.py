@@ -447,7 +447,6 @@ class StabilityPrecompute(PoleRefinement, PoleCertification):
         self._coupled_up = lam[~unseen & (lam.imag > 0)]
         self._coupled_re = self._coupled_up.real.tolist()
         self._coupled_scale = (np.abs(self._coupled_up) + self.omega_lo).tolist()
-        self._coupled_inv_scale = [1.0 / x for x in self._coupled_scale]
         self._fixed_by_imag = self._fixed[np.argsort(self._fixed.imag, kind="stable")]
         self._lam_by_imag = lam[np.argsort(lam.imag, kind="stable")]
         self._lam_imag_sorted = self._lam_by_imag.imag.tolist()  # for bisect
