@@ -1,0 +1,132 @@
+"""The first attempt of the fast least-damped pole for a whole batch
+(:meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse_batch`).
+
+Steps 1-3 of :mod:`lmopt.dynamics.stability` for every candidate at once: one stacked call
+for the Ritz values, Newton's method on every candidate's starts together, the residual
+checks one pool position per round for all candidates, and every candidate's line and
+circle tracked as one computation. A candidate whose first certification does not
+succeed is finished by ``analyse`` one at a time (its later attempts and dense fallback).
+
+Units: s and poles in rad/s (1/s for real parts).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lmopt.dynamics.argument_principle import (
+    _Batch,
+    _Candidate,
+    _CertifyJob,
+    _merge,
+    _nearest_distance,
+)
+from lmopt.dynamics.dense_poles import StabilityReport, _upper
+
+__all__ = ["BatchCertification"]
+
+
+class BatchCertification:
+    """The batch's first attempt of :class:`~lmopt.dynamics.stability.StabilityPrecompute`
+    (a mixin of it).
+
+    The host supplies ``n_refine``, ``omega_lo``, ``residual_tol``, ``_lam_by_imag`` and
+    the methods ``_is_reference``, ``_reference_report``, ``_ritz_batch``, ``_starts``,
+    ``_newton_batch``, ``_residuals``, ``_certify_paths``, ``_track``, ``_certify_counts``
+    and ``analyse``.
+    """
+
+    def _fast_batch(self, cands: list[_Candidate], margin: float) -> list[StabilityReport]:
+        """The first attempt of the fast path for every candidate at once (see
+        :meth:`analyse_batch`); the others are finished one at a time."""
+        nq = len(cands)
+        adms = [c.adm for c in cands]
+        out: list[StabilityReport | None] = [None] * nq
+        todo = [i for i in range(nq) if not self._is_reference(cands[i])]
+        for i in range(nq):
+            if i not in todo:
+                out[i] = self._reference_report(margin)
+        ritz = dict(zip(todo, self._ritz_batch([cands[i] for i in todo]), strict=True))
+        ups, extras = {}, {}
+        s0, k0 = [], []
+        for i in todo:
+            ups[i], extras[i] = self._starts(cands[i], ritz[i])
+            st = ups[i][: self.n_refine]
+            s0.append(st)
+            k0.append(np.full(st.size, i, dtype=int))
+        cb = _Batch.of(cands)
+        zs, n_eval = self._newton_batch(
+            cb,
+            np.concatenate(s0) if s0 else np.zeros(0, dtype=complex),
+            np.concatenate(k0) if k0 else np.zeros(0, dtype=int),
+        )
+        zeros = {i: _merge(np.zeros(0, dtype=complex), zs[i], self.omega_lo) for i in todo}
+        # the largest-real-part pole that passes the residual check (:meth:`_best`), the
+        # residuals of all candidates computed together, one pool position per round
+        pools = {i: np.concatenate([zeros[i], np.array(extras[i], dtype=complex)]) for i in todo}
+        order = {i: np.argsort(-pools[i].real, kind="stable") for i in todo}
+        pos = dict.fromkeys(todo, 0)
+        best: dict[int, tuple[complex, float, int]] = {}
+        open_ = list(todo)
+        while open_:
+            ask: list[tuple[int, complex, int]] = []
+            for i in open_:
+                if pos[i] >= order[i].size:
+                    continue  # nothing passes: finished one at a time
+                j = int(order[i][pos[i]])
+                p = _upper(pools[i][j])
+                if j >= zeros[i].size:
+                    best[i] = (p, float("nan"), j)
+                else:
+                    ask.append((i, p, j))
+            if not ask:
+                break
+            res = self._residuals([cands[i] for i, _, _ in ask], np.array([a[1] for a in ask]))
+            open_ = []
+            for (i, p, j), rv in zip(ask, res, strict=True):
+                if rv <= self.residual_tol:
+                    best[i] = (p, float(rv), j)
+                else:
+                    pos[i] += 1
+                    open_.append(i)
+        jobs: dict[int, _CertifyJob] = {}
+        seeds = {i: np.concatenate([zeros[i], ups[i]]) for i in best}
+        # every candidate's seeds' nearest reference modes in one call
+        near_all = _nearest_distance(
+            np.concatenate([seeds[i] for i in best] + [np.zeros(0, dtype=complex)]),
+            self._lam_by_imag,
+        )
+        at = 0
+        for i, (p, _res, j) in best.items():
+            near = near_all[at : at + seeds[i].size]
+            at += seeds[i].size
+            jobs[i] = self._certify_paths(
+                cands[i], p, j < zeros[i].size, zeros[i], seeds[i], i, near
+            )
+        paths = [pa for job in jobs.values() for pa in job.paths]
+        outs = []
+        if paths:
+            outs, ne = self._track(cb, paths)
+            n_eval = n_eval + ne
+        at = 0
+        for i, job in jobs.items():
+            n = len(job.paths)
+            local, cnt = self._certify_counts(cands[i], job, outs[at : at + n])
+            at += n
+            if local is not None and local >= 1 and cnt == 0:
+                p, res_i, _ = best[i]
+                out[i] = StabilityReport(
+                    pole=p,
+                    stable=bool(p.real < -margin),
+                    method="fast",
+                    margin=float(margin),
+                    residual=res_i,
+                    sigma_line=job.sigma,
+                    count_right=0,
+                    n_evaluations=int(n_eval[i]),
+                    n_ritz=int(ritz[i].size),
+                )
+        for i in range(nq):
+            if out[i] is None:
+                out[i] = self.analyse(adms[i], margin, "fast")
+        return out  # type: ignore[return-value]
