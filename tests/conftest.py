@@ -55,29 +55,3 @@ def _no_cli_log_handler():
         if getattr(h, "_lmopt_cli", False):
             logger.removeHandler(h)
     logger.setLevel(logging.NOTSET)
-
-
-_EXIT_STATUS = [0]
-
-
-def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
-    _EXIT_STATUS[0] = int(exitstatus)
-
-
-@pytest.hookimpl(trylast=True)
-def pytest_unconfigure(config: pytest.Config) -> None:
-    """End the test process without Python's finalisation.
-
-    The disk-fault tests (tests/cli/test_hostile_input.py) leave HDF5 handles of
-    files whose write failed on a full or read-only tmpfs, and in-process runs leave
-    Dask and worker-pool threads; HDF5's own atexit close of those handles can crash
-    the interpreter after every test has passed and the summary is printed. Each
-    lmopt command is its own process, so this does not reach users; here it would
-    turn a green run into exit 139.
-    """
-    import os
-    import sys
-
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(_EXIT_STATUS[0])

@@ -26,14 +26,13 @@ the results file's lock (:class:`lmopt.io.results_store.ResultsLock`) meanwhile.
 from __future__ import annotations
 
 import os
-import shutil
 from dataclasses import dataclass
 
 import h5py
 import numpy as np
 
 from lmopt.io.results import _open_results, _to_str
-from lmopt.io.results_store import _open_own, _publish, safe_temporary
+from lmopt.io.results_store import written_from_memory
 
 __all__ = ["CeilingRecord", "read_ceilings", "write_ceiling"]
 
@@ -100,25 +99,21 @@ def write_ceiling(path: str | os.PathLike[str], rec: CeilingRecord) -> None:
     path = os.fspath(path)
     with _open_results(path):
         pass
-    with safe_temporary(path) as (tmp, fd):
-        with open(path, "rb") as src, os.fdopen(os.dup(fd), "wb") as dst:
-            shutil.copyfileobj(src, dst, 1 << 20)
-        with _open_own(tmp, fd, "r+") as f:
-            top = f.require_group("ceiling")
-            name = f"d{int(rec.degree)}"
-            if name in top:
-                del top[name]
-            g = top.create_group(name)
-            for key in ("num", "den", "element_values"):
-                g.create_dataset(key, data=np.asarray(getattr(rec, key), dtype=np.float64))
-            for key in ("element_names", "element_types"):
-                g.create_dataset(key, data=np.array(getattr(rec, key), dtype=object), dtype=_STR)
-            for key in _ATTRS:
-                v = getattr(rec, key)
-                g.attrs[key] = v if isinstance(v, bool | int | float) else str(v)
-            g.attrs["n_elements"] = rec.n_elements
-            g.attrs["complete"] = True
-        _publish(tmp, fd, path)
+    with written_from_memory(path, source=path) as f:
+        top = f.require_group("ceiling")
+        name = f"d{int(rec.degree)}"
+        if name in top:
+            del top[name]
+        g = top.create_group(name)
+        for key in ("num", "den", "element_values"):
+            g.create_dataset(key, data=np.asarray(getattr(rec, key), dtype=np.float64))
+        for key in ("element_names", "element_types"):
+            g.create_dataset(key, data=np.array(getattr(rec, key), dtype=object), dtype=_STR)
+        for key in _ATTRS:
+            v = getattr(rec, key)
+            g.attrs[key] = v if isinstance(v, bool | int | float) else str(v)
+        g.attrs["n_elements"] = rec.n_elements
+        g.attrs["complete"] = True
 
 
 def read_ceilings(path: str | os.PathLike[str]) -> dict[int, CeilingRecord]:

@@ -35,7 +35,10 @@ Safety of the names
 -------------------
 Temporary files are created by :func:`tempfile.mkstemp` (exclusive create,
 random name, never through a symbolic link) in the folder of their
-target, and h5py's handle is checked to be that very file. The sidecar folder
+target. HDF5 builds each file in memory (:func:`written_from_memory`) and lmopt writes
+the image through the temporary's own descriptor, so HDF5 never opens a file for
+writing on the disk: a full or read-only disk is a plain ``OSError`` and leaves no
+HDF5 handle on a half-written file. The sidecar folder
 must be a real folder (not a link). A run holds :class:`ResultsLock`, an
 exclusive ``flock`` on ``<path>.lock`` that names the run (pid, host, start,
 command line), for its whole duration; a second writer gets an
@@ -47,16 +50,12 @@ from __future__ import annotations
 import contextlib
 import datetime
 import errno
-import gc
 import hashlib
 import importlib.metadata
-import io
 import json
 import os
-import shutil
 import socket
 import stat
-import sys
 import tempfile
 from collections.abc import Iterator
 from typing import Any
@@ -100,6 +99,7 @@ __all__ = [
     "open_for_resume",
     "safe_temporary",
     "write_network",
+    "written_from_memory",
 ]
 
 _VERSION_KEYS = ("numpy", "scipy", "nlopt", "h5py")
@@ -159,18 +159,32 @@ def safe_temporary(target: str) -> Iterator[tuple[str, int]]:
             os.close(fd)
 
 
-def _open_own(tmp: str, fd: int, mode: str) -> h5py.File:
-    """Open the temporary ``tmp`` with h5py and check h5py holds the file of ``fd``."""
-    f = _open_h5(tmp, mode)
+@contextlib.contextmanager
+def written_from_memory(target: str, source: str | None = None) -> Iterator[h5py.File]:
+    """An HDF5 file built in memory and written onto ``target`` at the end of the block.
+
+    HDF5 never writes to the disk itself: the file lives in HDF5's in-memory (core)
+    driver, a copy of ``source`` when given (opened read and write, the original left
+    unchanged), else empty. When the block ends without an exception its image is
+    written to a :func:`safe_temporary` beside ``target`` with plain ``os.write``,
+    synced and renamed onto ``target``; when the block raises, nothing is written. A
+    full or read-only disk is therefore an ``OSError`` of that write, the rename or the
+    sync, with no HDF5 handle left on a file whose write failed (such handles crashed
+    the interpreter at exit, status -11, after the error had been reported).
+    """
+    kind = "r+" if source is not None else "w"
+    name = source if source is not None else f"{target}.{os.urandom(8).hex()}.in-memory"
+    f = h5py.File(name, kind, driver="core", backing_store=False, locking=False)
     try:
-        handle = f.id.get_vfd_handle()
-        mine, theirs = os.fstat(fd), os.fstat(int(handle))
-        if (mine.st_dev, mine.st_ino) != (theirs.st_dev, theirs.st_ino):
-            raise OSError(f"the temporary file {tmp} was replaced while being written")
-    except BaseException:
+        yield f
+        f.flush()  # the image is complete only after a flush
+        image = memoryview(f.id.get_file_image())
+    finally:
         f.close()
-        raise
-    return f
+    with safe_temporary(target) as (tmp, fd):
+        while image:
+            image = image[os.write(fd, image) :]
+        _publish(tmp, fd, target)
 
 
 def _publish(tmp: str, fd: int, target: str) -> None:
@@ -372,22 +386,18 @@ def create_results_file(
         raise InputError(f"cannot create the results file: no folder {folder}", file=path)
     if os.path.isdir(path) and not os.path.islink(path):
         raise InputError("cannot create the results file: a folder of that name exists", file=path)
-    with safe_temporary(path) as (tmp, fd):
-        with _open_own(tmp, fd, "w") as f:
-            f.attrs["format"] = FORMAT
-            f.attrs["format_version"] = np.int64(FORMAT_VERSION)
-            f.attrs["lmopt_version"] = _lmopt_version
-            f.attrs["created_utc"] = datetime.datetime.now(datetime.UTC).isoformat(
-                timespec="seconds"
-            )
-            f.attrs["command_line"] = str(command_line)
-            f.attrs["config_sha256"] = str(config_sha256)
-            f.attrs["seed"] = np.int64(seed)
-            for name, version in _library_versions(versions).items():
-                f.attrs[f"{name}_version"] = version
-            f.create_dataset("config", data=str(config_text), dtype=_STR)
-            f.create_group("networks", track_order=True)
-        _publish(tmp, fd, path)
+    with written_from_memory(path) as f:
+        f.attrs["format"] = FORMAT
+        f.attrs["format_version"] = np.int64(FORMAT_VERSION)
+        f.attrs["lmopt_version"] = _lmopt_version
+        f.attrs["created_utc"] = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
+        f.attrs["command_line"] = str(command_line)
+        f.attrs["config_sha256"] = str(config_sha256)
+        f.attrs["seed"] = np.int64(seed)
+        for name, version in _library_versions(versions).items():
+            f.attrs[f"{name}_version"] = version
+        f.create_dataset("config", data=str(config_text), dtype=_STR)
+        f.create_group("networks", track_order=True)
     _drop_parts(path)  # parts of a replaced file must not be read as its networks
 
 
@@ -674,38 +684,6 @@ def _drop_parts(path: str) -> None:
     _fsync_dir(os.path.dirname(os.path.abspath(path)))
 
 
-@contextlib.contextmanager
-def _quiet_failed_close() -> Iterator[None]:
-    """Silence h5py's destructor tracebacks when a write failed (e.g. a full disk).
-
-    After a failed write, h5py's object destructors fail again while the file's
-    identifiers are released and print their own tracebacks to stderr, after the one
-    clear error lmopt reports. Stderr is held for the write; when the write fails,
-    what h5py printed is dropped (anything else is passed on), and the identifiers
-    are collected before leaving so that none prints later.
-    """
-    held, previous_err = io.StringIO(), sys.stderr
-    previous_hook = sys.unraisablehook
-
-    def hook(unraisable: Any) -> None:
-        if not isinstance(unraisable.exc_value, RuntimeError | OSError):
-            previous_hook(unraisable)
-
-    sys.stderr, sys.unraisablehook = held, hook
-    failed = False
-    try:
-        yield
-    except BaseException:
-        failed = True
-        gc.collect()
-        raise
-    finally:
-        sys.stderr, sys.unraisablehook = previous_err, previous_hook
-        text = held.getvalue()
-        if text and not (failed and "h5py/_objects.pyx" in text):
-            previous_err.write(text)
-
-
 class ResultsWriter:
     """Adds finished networks to a results file at a cost independent of its size.
 
@@ -737,8 +715,7 @@ class ResultsWriter:
         folder = _ensure_parts_folder(self.path)
         target = os.path.join(folder, part_name(result.name))
         try:
-            with _quiet_failed_close():
-                self._write_part(target, result)
+            self._write_part(target, result)
         except BaseException:
             with contextlib.suppress(OSError):
                 os.rmdir(folder)  # only when empty: nothing else was written
@@ -747,16 +724,14 @@ class ResultsWriter:
         return target
 
     def _write_part(self, target: str, result: NetworkResult) -> None:
-        with safe_temporary(target) as (tmp, fd):
-            with _open_own(tmp, fd, "w") as f:
-                f.attrs["format"] = PART_FORMAT
-                f.attrs["format_version"] = np.int64(FORMAT_VERSION)
-                f.attrs["config_sha256"] = self.config_sha256
-                f.attrs["sequence"] = np.int64(self._sequence)
-                group = f.create_group("networks").create_group(result.name)
-                _write_network_group(group, result)
-                group.attrs["complete"] = True
-            _publish(tmp, fd, target)
+        with written_from_memory(target) as f:
+            f.attrs["format"] = PART_FORMAT
+            f.attrs["format_version"] = np.int64(FORMAT_VERSION)
+            f.attrs["config_sha256"] = self.config_sha256
+            f.attrs["sequence"] = np.int64(self._sequence)
+            group = f.create_group("networks").create_group(result.name)
+            _write_network_group(group, result)
+            group.attrs["complete"] = True
 
     def merge(self) -> int:
         """Fold every part file into the main file (one copy of it); returns how many.
@@ -769,21 +744,17 @@ class ResultsWriter:
         if not parts:
             _drop_parts(self.path)
             return 0
-        with safe_temporary(self.path) as (tmp, fd):
-            with open(self.path, "rb") as src, os.fdopen(os.dup(fd), "wb") as dst:
-                shutil.copyfileobj(src, dst, 1 << 20)
-            with _open_own(tmp, fd, "r+") as f:
-                networks = f.get("networks")
-                if networks is None:
-                    networks = f.create_group("networks", track_order=True)
-                for _seq, part in parts:
-                    with _open_h5(part, "r") as p:
-                        for name in p["networks"]:
-                            if name in networks:
-                                del networks[name]
-                            p.copy(p["networks"][name], networks, name=name)
-                _write_index(f)
-            _publish(tmp, fd, self.path)
+        with written_from_memory(self.path, source=self.path) as f:
+            networks = f.get("networks")
+            if networks is None:
+                networks = f.create_group("networks", track_order=True)
+            for _seq, part in parts:
+                with _open_h5(part, "r") as p:
+                    for name in p["networks"]:
+                        if name in networks:
+                            del networks[name]
+                        p.copy(p["networks"][name], networks, name=name)
+            _write_index(f)
         _drop_parts(self.path)
         return len(parts)
 

@@ -480,6 +480,37 @@ def test_full_disk_midway_keeps_finished_networks(
     assert "L1" in shown.output and "L2" not in shown.output
 
 
+def test_full_disk_in_a_real_process_at_every_fill_level(tmp_path: Path, small_disk: Path) -> None:
+    """``lmopt optimise`` as its own process on a disk that fills up at any point of the
+    run: the exit status is 0, 1 or 2 (never a crash: HDF5 handles of a failed write
+    crashed the interpreter at exit, status -11, and a failed flush escaped as a
+    RuntimeError traceback), one error paragraph, and what was kept still reads."""
+    import sys
+
+    path = setup_case(tmp_path, base_config())
+    seen = set()
+    for keep in range(20_000, 260_000, 30_000):
+        (small_disk / "filler").unlink(missing_ok=True)
+        out = small_disk / f"out{keep}"
+        _fill(small_disk, keep)
+        done = subprocess.run(
+            [sys.executable, "-c", "from lmopt.cli.main import main; main()", "optimise",
+             str(path), "-o", str(out), "-j", "1", "--quick"],
+            capture_output=True, text=True, timeout=300,
+        )  # fmt: skip
+        seen.add(done.returncode)
+        assert done.returncode in (0, 1, 2), (keep, done.returncode, done.stderr[-3000:])
+        assert "Traceback" not in done.stderr, (keep, done.stderr[-3000:])
+        errors = [ln for ln in done.stderr.splitlines() if ln.startswith("lmopt: error:")]
+        assert len(errors) == (done.returncode != 0), (keep, done.stderr[-3000:])
+        (small_disk / "filler").unlink()
+        if (out / "test.h5").exists():
+            shown = invoke("compare", out / "test.h5")
+            assert shown.exit_code in (0, 1), (keep, shown.stderr)
+        shutil.rmtree(out, ignore_errors=True)
+    assert {1, 2} <= seen, seen  # the disk filled before the run and in the middle of it
+
+
 def test_read_only_midway_keeps_finished_networks(tmp_path: Path, monkeypatch) -> None:
     """A write failing after the first network (EROFS): exit 1, one paragraph, L1 kept."""
     from lmopt.io import results, results_store
