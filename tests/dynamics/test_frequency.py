@@ -267,6 +267,11 @@ def check_random(nets, seed: int, n: int, r: int, m: int, kind: str, rigid: bool
         assume(np.max(re) < 1e-9 if rigid else np.max(re) < 0)  # stable (rigid mode: at 0)
     else:
         M, C, K, lam0 = structured_system(rng, n, rigid)
+        # P = I + 0.3 N is nearly singular for about one draw in 180 (cond(M) > 1e3;
+        # seed 2433454, n = 5: cond(P) 1.1e4, cond(M) 2.6e4); the direct solve itself
+        # then misses a 40-digit solve by 8e-10 at the zeta = 1e-8 resonance and the
+        # engines by 2e-9, so such a draw measures rounding against TOL, not the engines
+        assume(np.linalg.cond(M) < 1e3)
     s = grid_near_pole(lam0)
     U = rng.standard_normal((n, r))
     Bm = rng.standard_normal((n, m))
