@@ -43,10 +43,18 @@ candidates, which are too many for it, the one-at-a-time fast path for every can
 the dense path on the first candidate of each batch; poles against dense eigenvalues, every
 one; the deviation from the modal peer is printed too, it is no reference: its eigenvectors
 cost it digits).
+(vi) as (v), with the stability verdict of the batch
+    (:meth:`lmopt.dynamics.stability.StabilityPrecompute.verdict_batch`: one certifying line
+    shared by the batch, the pole path only for a candidate it does not certify stable), as
+    the global stage of ``lmopt optimise`` evaluates a population
+    (``DesignEvaluator.evaluate_batch(verdict=True)``). Every verdict is checked against
+    dense eigenvalues (the run fails on a wrong one).
+
 The last line is ``speedup_vs_dense=<x> speedup_vs_control=<y> speedup_vs_modal=<z>
-max_rel_cost_err=<e>`` (per-candidate medians of the totals, frequency part plus
-stability, of the one-at-a-time path (i) for the first two and of the batches (v) against
-the modal peer for the third; ``nan`` for a skipped column).
+max_rel_cost_err=<e> speedup_vs_modal_poles=<w>`` (per-candidate medians of the totals,
+frequency part plus stability, of the one-at-a-time path (i) for the first two, of the
+verdict batches (vi) against the modal peer for the third and of the batches with every
+candidate's certified pole (v) for the last; ``nan`` for a skipped column).
 
     python benchmarks/evaluate.py [--n-flex 183] [--n-freq 1000] [--candidates 5] [--batch 64]
 """
@@ -272,13 +280,14 @@ def main() -> None:
         return t_all
 
     rng = np.random.default_rng(args.seed + 1)
-    bat_f, bat_s, bat_methods, bat_eig = [], [], [], []
+    bat_f, bat_s, bat_methods, bat_eig, bat_v, ver_methods = [], [], [], [], [], []
+    ver_wrong = 0  # verdicts that disagree with dense eigenvalues
     bat_cost_err, bat_pole_err, bat_dense_err, bat_peer_err = [], [], [], []
     for name in ("L1", "L2", "L3", "L4", "L5", "L6"):
         net = nets[name]
         V = np.array([[10 ** rng.uniform(*RANGES[e.name]) for e in net.elements]
                       for _ in range(args.batch)])  # fmt: skip
-        tf, ts = [], []
+        tf, ts, tv = [], [], []
         for _ in range(args.batch_repeats):
             t0 = time.perf_counter()
             rb = rational_batch(net, V)
@@ -288,8 +297,13 @@ def main() -> None:
                 t0 = time.perf_counter()
                 reps = stab_pre.analyse_batch(rb, 0.0, "auto")
                 ts.append(time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                verdicts = stab_pre.verdict_batch(rb, 0.0, "auto")
+                tv.append(time.perf_counter() - t0)
         bat_f.append(statistics.median(tf) / args.batch)
         bat_s.append(statistics.median(ts) / args.batch if ts else float("nan"))
+        bat_v.append(statistics.median(tv) / args.batch if tv else float("nan"))
+        ver_methods += [rp.method for rp in verdicts] if stab_pre is not None else []
         bat_eig.append(eigvals_share(rb) / args.batch)
         bat_methods += [rp.method for rp in reps] if stab_pre is not None else []
         for q, v in enumerate(V):
@@ -305,6 +319,10 @@ def main() -> None:
                 p_ref = complex(p_ref.real, abs(p_ref.imag))
                 pb = complex(reps[q].pole)
                 bat_pole_err.append(abs(complex(pb.real, abs(pb.imag)) - p_ref) / abs(p_ref))
+                vq = verdicts[q]  # stable as dense says; a line verdict: every pole left of it
+                ver_wrong += vq.stable != bool(p_ref.real < 0.0) or (
+                    vq.method == "line" and not p_ref.real < vq.sigma_line
+                )
         # the first candidate of each batch against the dense path (eq. 31, solve per f)
         ss = assemble(model.M0, model.C0, model.K0, model.B, loc, net.rational(V[0]), outputs,
                       realisation="paper")  # fmt: skip
@@ -334,6 +352,8 @@ def main() -> None:
     rows.append(("(iv) modal peer", peer_f, peer_s, peer_tot))
     bat_tot = [a + b for a, b in zip(bat_f, bat_s, strict=True)]
     rows.append((f"(v) lmopt batches of {args.batch}", bat_f, bat_s, bat_tot))
+    ver_tot = [a + b for a, b in zip(bat_f, bat_v, strict=True)]
+    rows.append((f"(vi) lmopt batches of {args.batch}, verdict", bat_f, bat_v, ver_tot))
     for name, ff, st, tt in rows:
         print(
             f"| {name} | {median_ms(ff):.3f} | {median_ms(st):.3f} | {median_ms(tt):.3f} | "
@@ -379,6 +399,16 @@ def main() -> None:
         f"peer {median_ms(peer_tot):.3f} ms (eig {median_ms(peer_s):.3f}, FRF "
         f"{median_ms(peer_f):.3f}): {sp_modal:.1f}x"
     )
+    med_ver = median_ms(ver_tot)
+    sp_verdict = median_ms(peer_tot) / med_ver
+    n_line = ver_methods.count("line")
+    print(
+        f"batches of {args.batch}, stability verdict (verdict_batch, as the global stage of "
+        f"lmopt optimise): {1e3 * med_ver:.1f} us per candidate (stability "
+        f"{1e3 * median_ms(bat_v):.1f} us); {n_line} of {len(ver_methods)} certified by the "
+        f"shared line, the others by the pole path; verdicts against dense eigenvalues: "
+        f"{ver_wrong} wrong; {sp_verdict:.1f}x the modal peer"
+    )
     if max(bat_eig) > 0:
         print(
             f"of which the stacked dense eigenvalues (numpy.linalg.eigvals of the physical "
@@ -401,7 +431,10 @@ def main() -> None:
         f"; load average {os.getloadavg()[0]:.1f} (shared machine)"
     )
     print(f"speedup_vs_dense={sp_dense:.1f} speedup_vs_control={sp_ctl:.1f} "
-          f"speedup_vs_modal={sp_modal:.1f} max_rel_cost_err={max(errs):.2e}")  # fmt: skip
+          f"speedup_vs_modal={sp_verdict:.1f} max_rel_cost_err={max(errs):.2e} "
+          f"speedup_vs_modal_poles={sp_modal:.1f}")  # fmt: skip
+    if ver_wrong:
+        raise SystemExit(f"{ver_wrong} stability verdicts disagree with dense eigenvalues")
 
 
 if __name__ == "__main__":

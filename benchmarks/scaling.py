@@ -35,7 +35,11 @@ checked against the one-at-a-time path (cost of every candidate, pole of the fir
 each batch), and the modal peer (one dense eigendecomposition of the physical state space
 per candidate, the modal frequency response and the poles from it; timed on one candidate
 where estimated under 60 s, else estimated as ``15 N^3 / 2e10`` s (calibrated on the peer
-measured at n = 500 in issue 14: 737 ms) plus its measured FRF part).
+measured at n = 500 in issue 14: 737 ms) plus its measured FRF part). The same batches
+with the stability verdict (:meth:`lmopt.dynamics.stability.StabilityPrecompute.
+verdict_batch`, one certifying line shared by the batch, as the global stage of
+``lmopt optimise`` evaluates a population), each verdict checked against the batch's
+certified poles.
 
 Prints markdown tables and checks the targets for n ~ 2000, r = 4: per candidate (cost +
 stability) < 5 ms median one at a time and < 1 ms in batches, both precomputes < 60 s and
@@ -157,6 +161,7 @@ def row(n: int, r: int, n_candidates: int, batch: int = 64, f_max_hz: float = 0.
 
     rng = np.random.default_rng(11)
     bf, bs, b_cost_err, b_pole_err, b_methods = [], [], 0.0, 0.0, set()
+    bv, v_line, v_total, v_wrong = [], 0, 0, 0  # the verdict batches (verdict_batch)
     for name in ("L1", "L2", "L3", "L4", "L5", "L6"):
         bnet = nets[name]
         V = np.array([[10 ** rng.uniform(*RANGES[e.name]) for e in bnet.elements]
@@ -169,6 +174,15 @@ def row(n: int, r: int, n_candidates: int, batch: int = 64, f_max_hz: float = 0.
         reps_b = sp.analyse_batch(rb, 0.0, "auto")
         bs.append((time.perf_counter() - t0) / batch)
         b_methods |= {rp.method for rp in reps_b}
+        t0 = time.perf_counter()
+        ver_b = sp.verdict_batch(rb, 0.0, "auto")
+        bv.append((time.perf_counter() - t0) / batch)
+        for vq, pq in zip(ver_b, reps_b, strict=True):  # against every certified pole
+            v_total += 1
+            v_line += vq.method == "line"
+            v_wrong += vq.stable != pq.stable or (
+                vq.method == "line" and not pq.pole.real < vq.sigma_line
+            )
         for q in range(batch):
             Js = fp.mean_square(bnet.admittance(s, V[q]), ones, weight)
             b_cost_err = max(b_cost_err, abs(Jb[q] - Js) / Js)
@@ -241,6 +255,11 @@ def row(n: int, r: int, n_candidates: int, batch: int = 64, f_max_hz: float = 0.
         "batch": batch,
         "batch_freq_us": 1e6 * statistics.median(bf),
         "batch_stab_us": 1e6 * statistics.median(bs),
+        "batch_verdict_us": 1e6 * statistics.median(bv),
+        "verdict_total_us": 1e6 * statistics.median([a + b for a, b in zip(bf, bv, strict=True)]),
+        "verdict_line": v_line,
+        "verdict_count": v_total,
+        "verdict_wrong": v_wrong,
         "batch_total_us": 1e6 * statistics.median([a + b for a, b in zip(bf, bs, strict=True)]),
         "batch_cost_err": b_cost_err,
         "batch_pole_err": b_pole_err,
@@ -337,6 +356,22 @@ def main() -> None:
             f"{'yes' if res['shared'] else 'no'} |"
         )
     print()
+    print(f"In batches of {args.batch} with the stability verdict (verdict_batch):")
+    print()
+    print("| model | n | r | stability us/cand | total us/cand | certified by the line | "
+          "wrong verdicts (vs the certified poles) | vs modal peer |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for res in results:
+        if "skip" in res:
+            continue
+        peer = res["peer_s"] if res["peer_s"] is not None else res["peer_est_s"]
+        print(
+            f"| {res['model']} ({res['n_flex']} modes/car) | {res['n']} | {res['r']} | "
+            f"{res['batch_verdict_us']:.1f} | {res['verdict_total_us']:.1f} | "
+            f"{res['verdict_line']}/{res['verdict_count']} | {res['verdict_wrong']} | "
+            f"{1e6 * peer / res['verdict_total_us']:.0f}x |"
+        )
+    print()
     print(f"In batches of {args.batch} (per network L1..L6), against the modal peer:")
     print()
     print(
@@ -367,6 +402,12 @@ def main() -> None:
             f"{b['total_ms']:.2f} ms (< 5), precompute {pre:.1f} s (< 60; frequency "
             f"{b['precompute_s']:.1f} + stability {b['stab_pre_s']:.1f}), "
             f"{b['mem_all_mib']:.0f} MiB (< 2048): {'PASS' if ok else 'FAIL'}"
+        )
+        okv = b["verdict_total_us"] < 1000 and pre < 60 and b["mem_all_mib"] < 2048
+        print(
+            f"targets at n = {b['n']}, r = 4, batches of {b['batch']} with the stability "
+            f"verdict (as lmopt optimise's global stage): per candidate "
+            f"{b['verdict_total_us'] / 1e3:.3f} ms (< 1): {'PASS' if okv else 'FAIL'}"
         )
         okb = b["batch_total_us"] < 1000 and pre < 60 and b["mem_all_mib"] < 2048
         print(

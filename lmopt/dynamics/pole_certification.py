@@ -144,7 +144,7 @@ class PoleCertification:
         return local, cnt
 
     def _track(
-        self, cb: _Batch, paths: list[_Path]
+        self, cb: _Batch, paths: list[_Path], evaluate=None
     ) -> tuple[list[tuple[float, complex, complex] | None], np.ndarray]:
         """Continuous change of ``arg f`` along paths ``t -> s(t)`` by adaptive bisection.
 
@@ -159,8 +159,11 @@ class PoleCertification:
         not finite or an interval cannot be resolved (all pending paths of a candidate: None
         when its budget is exhausted), and the number of evaluations per candidate of ``cb``
         (the paths of several candidates advance together, each candidate with its own
-        budget :attr:`max_evaluations`).
+        budget :attr:`max_evaluations`). ``evaluate(cb, table, t, k)``, when given, replaces
+        :meth:`_eval_paths` (e.g. the shared line of
+        :mod:`lmopt.dynamics.stability_verdict`).
         """
+        ev = self._eval_paths if evaluate is None else evaluate
         n_p = len(paths)
         nq = len(cb.cands)
         pc = np.array([pa.cand for pa in paths], dtype=int)
@@ -169,7 +172,7 @@ class PoleCertification:
         t = np.concatenate([pa.t0 for pa in paths])
         k = np.repeat(np.arange(n_p), sizes)
         tab = _PathTable.of(paths)
-        F, D = self._eval_paths(cb, tab, t, k)
+        F, D = ev(cb, tab, t, k)
         n_eval = np.bincount(pc[k], minlength=nq)
         alive = np.ones(n_p, dtype=bool)
         for i in range(n_p):
@@ -214,13 +217,11 @@ class PoleCertification:
             if spec:
                 ul, ur = 0.5 * (ua + um), 0.5 * (um + ub)
                 P = ua.size
-                Fx, Dx = self._eval_paths(
-                    cb, tab, np.concatenate([um, ul, ur]), np.concatenate([ka, ka, ka])
-                )
+                Fx, Dx = ev(cb, tab, np.concatenate([um, ul, ur]), np.concatenate([ka, ka, ka]))
                 Fm, Fl, Fr = Fx[:P], Fx[P : 2 * P], Fx[2 * P :]
                 Dm, Dl, Dr = Dx[:P], Dx[P : 2 * P], Dx[2 * P :]
             else:
-                Fm, Dm = self._eval_paths(cb, tab, um, ka)
+                Fm, Dm = ev(cb, tab, um, ka)
             n_eval += new_c
             first = False
             new_k = np.concatenate([ka, ka, ka]) if spec else ka

@@ -161,6 +161,7 @@ from lmopt.dynamics.dense_poles import (
 from lmopt.dynamics.pole_certification import PoleCertification
 from lmopt.dynamics.pole_refinement import PoleRefinement
 from lmopt.dynamics.polesum import PoleSum
+from lmopt.dynamics.stability_verdict import StabilityVerdict
 from lmopt.model.location import LocationMatrix
 
 __all__ = [
@@ -225,7 +226,7 @@ def least_damped_pole(
 # ---------------------------------------------------------------------------
 
 
-class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification):
+class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification, StabilityVerdict):
     """Once-per-model data for the fast least-damped pole of many candidate devices.
 
     Parameters

@@ -71,6 +71,7 @@ class DesignEvaluator:
         stability: StabilityConfig,
         constraints: Sequence[tuple[CostTerm, float]] = (),
         fast_stability=None,
+        verdict_stability=None,
     ):
         self.dm = dm
         self.network = network
@@ -80,11 +81,12 @@ class DesignEvaluator:
         # dynamics.stability.StabilityPrecompute: the certified least-damped pole without dense
         # eigenvalues; only the margin is then known, so a damping-ratio requirement
         # keeps the dense path
-        self.fast_stability = (
-            fast_stability
-            if stability.min_damping_ratio == 0.0 and stability.rigid_body_poles == 0
-            else None
-        )
+        margin_only = stability.min_damping_ratio == 0.0 and stability.rigid_body_poles == 0
+        self.fast_stability = fast_stability if margin_only else None
+        # the same (or one built for any model size): the shared line's verdict of batches
+        # (evaluate_batch(verdict=True)); default the one-at-a-time precompute
+        verdict_stability = fast_stability if verdict_stability is None else verdict_stability
+        self.verdict_stability = verdict_stability if margin_only else None
         terms = [*cost.terms, *(t for t, _ in constraints)]
         self.needs_state_space = any(t.kind in ("h2", "time") for t in terms)
 
@@ -175,7 +177,7 @@ class DesignEvaluator:
         return None
 
     def evaluate_batch(
-        self, values: np.ndarray, rational: RationalBatch | None = None
+        self, values: np.ndarray, rational: RationalBatch | None = None, verdict: bool = False
     ) -> list[Evaluation]:
         """:meth:`evaluate` of a batch of element values (Q, p), vectorised across the batch.
 
@@ -187,6 +189,14 @@ class DesignEvaluator:
         (:meth:`lmopt.optimisation.costs.CostTerm.values_batch`). Terms that need a state
         space (h2, time) keep the one-candidate path. Equal to :meth:`evaluate`
         of each row to rounding.
+
+        With ``verdict``, stability comes from
+        :meth:`lmopt.dynamics.stability.StabilityPrecompute.verdict_batch` (one certifying
+        line for the whole batch) where the fast check is available: cost, feasibility,
+        message and constraint values are still :meth:`evaluate`'s, but a row certified
+        stable by the line carries no pole (``poles`` empty, ``min_damping_ratio`` NaN)
+        and the line's certified bound as ``margin`` (every pole has ``Re p < -margin``).
+        For a population method, which reads only costs and feasibility.
         """
         V = np.atleast_2d(np.asarray(values, dtype=float))
         if self.needs_state_space or V.shape[0] == 0:
@@ -198,7 +208,7 @@ class DesignEvaluator:
             out[q] = self.evaluate(V[q])  # the same failure, reported the same way
         idx = [q for q in range(V.shape[0]) if out[q] is None]
         try:
-            stab = self._poles_batch(rb.take(idx) if failed else rb)
+            stab = self._poles_batch(rb.take(idx) if failed else rb, verdict)
         except (np.linalg.LinAlgError, ValueError):
             return [o if o is not None else self.evaluate(V[q]) for q, o in enumerate(out)]
         stable = []
@@ -226,10 +236,26 @@ class DesignEvaluator:
                 out[q] = self._finish(float(costs[j]), cvals, poles, margin, zeta)
         return out  # type: ignore[return-value]
 
-    def _poles_batch(self, rb: RationalBatch) -> list[tuple[np.ndarray, float, float]]:
-        """:meth:`_poles` (without a state space) of every row of a batch of admittances."""
-        if self.fast_stability is not None:
-            reps = self.fast_stability.analyse_batch(rb, 0.0, "auto")
+    def _poles_batch(
+        self, rb: RationalBatch, verdict: bool = False
+    ) -> list[tuple[np.ndarray, float, float]]:
+        """:meth:`_poles` (without a state space) of every row of a batch of admittances;
+        with ``verdict`` (see :meth:`evaluate_batch`) a row certified stable by the shared
+        line is ``(no poles, the line's margin, NaN)``."""
+        fast = self.fast_stability
+        if self.verdict_stability is not None and verdict:
+            line = self.verdict_stability.certified_stable(rb, self.stability.min_decay_rate)
+            rest = [q for q, rep in enumerate(line) if rep is None]
+            out: list = [
+                None if rep is None else (np.zeros(0, dtype=complex), -rep.sigma_line, np.nan)
+                for rep in line
+            ]
+            if rest:  # as one at a time: the pole path (or every pole) of this evaluator
+                for q, res in zip(rest, self._poles_batch(rb.take(rest)), strict=True):
+                    out[q] = res
+            return out
+        if fast is not None:
+            reps = fast.analyse_batch(rb, 0.0, "auto")
             return [self._pair(rep.pole) for rep in reps]
         dm = self.dm
         mats = [
@@ -350,14 +376,14 @@ class OperatingPointsEvaluator:
         ]
         return self._combine(outs, values, adm)
 
-    def evaluate_batch(self, values: np.ndarray) -> list[Evaluation]:
+    def evaluate_batch(self, values: np.ndarray, verdict: bool = False) -> list[Evaluation]:
         """:meth:`evaluate` of a batch of element values (Q, p); see
-        :meth:`DesignEvaluator.evaluate_batch`. The admittances are formed once for every
-        point (:func:`lmopt.devices.batch.rational_batch`)."""
+        :meth:`DesignEvaluator.evaluate_batch` (also for ``verdict``). The admittances are
+        formed once for every point (:func:`lmopt.devices.batch.rational_batch`)."""
         V = np.atleast_2d(np.asarray(values, dtype=float))
         rb = rational_batch(self.network, V) if V.shape[0] else None
         per_point = [
-            (name, w, ev.evaluate_batch(V, rb if ev.network is self.network else None))
+            (name, w, ev.evaluate_batch(V, rb if ev.network is self.network else None, verdict))
             for name, w, ev in self.points
         ]
         failed = set(rb.failed()) if rb is not None else set()

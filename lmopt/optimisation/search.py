@@ -192,9 +192,10 @@ def search(
         return np.asarray(g, dtype=float) if len(g) == n_cons else np.ones(n_cons)
 
     def objective_batch(Z: np.ndarray) -> np.ndarray:
-        # a generation of a population method at once (DesignEvaluator.evaluate_batch)
+        # a generation of a population method at once (DesignEvaluator.evaluate_batch);
+        # only costs and feasibility are read, so stability is the shared line's verdict
         V = np.array([values_of(z) for z in np.atleast_2d(Z)])
-        evs = evaluator.evaluate_batch(V)
+        evs = evaluator.evaluate_batch(V, verdict=True)
         hist_v.extend(V)
         hist_c.extend(e.cost for e in evs)
         hist_f.extend(e.feasible for e in evs)

@@ -94,26 +94,35 @@ eigenvalues per candidate are cheaper than any precompute)."""
 
 
 def fast_stability(setup: Setup, point: OperatingPoint):
-    """The certified fast stability precompute of one export (None for small models).
+    """The certified fast stability precompute of one export for one candidate at a time
+    (None for small models: dense eigenvalues are cheaper there); see
+    :func:`stability_precompute`."""
+    return stability_precompute(setup, point) if point.model.n >= FAST_STABILITY_MIN_DOFS else None
+
+
+def stability_precompute(setup: Setup, point: OperatingPoint):
+    """The certified stability precompute of one export, any size: one candidate at a time
+    above :data:`FAST_STABILITY_MIN_DOFS` (:func:`fast_stability`), and the shared line's
+    verdict of a population's batches at every size
+    (:meth:`lmopt.dynamics.stability.StabilityPrecompute.verdict_batch`).
 
     With the baseline as reference and the operating point's shared eigendecomposition
     (:func:`prepare_point`) when that is usable, else with its own default reference.
     """
     key = ("stability", point.name)
     if key not in setup.cache:
+        from lmopt.dynamics.stability import StabilityPrecompute
+
         m = point.model
         sp = None
-        if m.n >= FAST_STABILITY_MIN_DOFS:
-            from lmopt.dynamics.stability import StabilityPrecompute
-
-            basis = setup.cache.get(("basis", point.name))
-            modes = basis.modes(setup.location.U) if basis is not None else None
-            if modes is not None:
-                sp = StabilityPrecompute(
-                    m.M, m.C, m.K, setup.location, _engine(setup)["Y_ref"], modes=modes
-                )
-            if sp is None or not sp.available:
-                sp = StabilityPrecompute(m.M, m.C, m.K, setup.location)
+        basis = setup.cache.get(("basis", point.name))
+        modes = basis.modes(setup.location.U) if basis is not None else None
+        if modes is not None:
+            sp = StabilityPrecompute(
+                m.M, m.C, m.K, setup.location, _engine(setup)["Y_ref"], modes=modes
+            )
+        if sp is None or not sp.available:
+            sp = StabilityPrecompute(m.M, m.C, m.K, setup.location)
         setup.cache[key] = sp
     return setup.cache[key]
 
@@ -153,7 +162,7 @@ def prepare_point(setup: Setup, point: OperatingPoint) -> None:
             engine = getattr(build_term(setup, point, cc), "engine", None)
             if engine is not None:
                 engine.build(basis)
-        fast_stability(setup, point)
+        stability_precompute(setup, point)
     finally:
         del setup.cache[("basis", point.name)]
     setup.cache[key] = True
@@ -374,6 +383,7 @@ def make_evaluator(
             setup.config.stability,
             cons,
             fast_stability(setup, point),
+            stability_precompute(setup, point),
         )
         points.append((point.name, point.weight, ev))
     reqs = [critical_speed_requirement(setup, network)] if constraints else []

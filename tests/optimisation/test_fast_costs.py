@@ -210,6 +210,43 @@ def test_admittance_formed_once_for_every_operating_point(monkeypatch):
     assert 0 < n_feasible < len(V)
 
 
+def _assert_same_verdict(a, b, label) -> None:
+    """``a`` from evaluate_batch(verdict=True), ``b`` from evaluate: the same cost,
+    feasibility, message, point costs and constraint values; a row the shared line
+    certified (at its worst point) has no poles and a margin bound no larger than the true
+    margin (it may still break a constraint)."""
+    assert a.feasible == b.feasible and a.message == b.message, label
+    assert a.cost == pytest.approx(b.cost, rel=1e-11), label
+    assert a.point_costs.keys() == b.point_costs.keys()
+    for k in b.point_costs:
+        assert a.point_costs[k] == pytest.approx(b.point_costs[k], rel=1e-11), label
+    for k in b.constraint_values:
+        assert a.constraint_values[k] == pytest.approx(b.constraint_values[k], rel=1e-11)
+    if a.poles.size == 0:  # certified by the line
+        assert 0.0 < a.margin <= b.margin, (label, a.margin, b.margin)
+    else:
+        assert a.margin == pytest.approx(b.margin, rel=1e-9, abs=1e-12), label
+
+
+def test_verdict_batches_keep_costs_and_feasibility():
+    """evaluate_batch(verdict=True), as the global stage calls it, on the vehicle config
+    (17 DOFs: dense eigenvalues one at a time; three operating points, constraints, a
+    stability requirement, min decay rate 0.05 1/s): every row equals evaluate's, stable
+    and unstable; most stable rows are certified by the shared line."""
+    fast, _ = _both("vehicle.yaml")
+    rng = np.random.default_rng(11)
+    n_line = n_other = 0
+    for net in fast.networks:
+        ev = make_evaluator(fast, net)
+        V = _random_values(net, rng, 8)
+        V[:4, net.element_names.index("k_y")] = 7.768e6
+        for q, (a, v) in enumerate(zip(ev.evaluate_batch(V, verdict=True), V, strict=True)):
+            _assert_same_verdict(a, ev.evaluate(v), (net.name, q))
+            n_line += a.poles.size == 0
+            n_other += a.poles.size > 0
+    assert n_line >= 12 and n_other >= 1, (n_line, n_other)
+
+
 def test_evaluate_batch_with_fast_stability_on_a_flexible_vehicle():
     """Fast certified stability in batches plus the diagonal-form cost (n = 57)."""
     from lmopt.config import StabilityConfig
@@ -246,6 +283,9 @@ def test_evaluate_batch_with_fast_stability_on_a_flexible_vehicle():
             b = dense.evaluate(v)
             assert a.feasible == b.feasible
             assert a.margin == pytest.approx(b.margin, rel=1e-6, abs=1e-9)
+        for q, (a, v) in enumerate(zip(ev.evaluate_batch(V, verdict=True), V, strict=True)):
+            _assert_same_verdict(a, ev.evaluate(v), (net.name, q, "verdict"))
+            assert a.feasible == dense.evaluate(v).feasible
 
 
 def test_one_eigendecomposition_per_operating_point(monkeypatch):

@@ -1,0 +1,179 @@
+"""The stability verdict of a whole batch from one certifying line that every candidate
+shares (:meth:`~lmopt.dynamics.stability.StabilityPrecompute.verdict_batch`).
+
+A population method (differential evolution) needs of each candidate its cost and whether
+it meets the stability requirement, ``max Re p < -margin``; the least-damped pole itself
+is read only where the candidate fails (its penalty grows with the violation) and at the
+optimum, which is evaluated again one at a time. The verdict certifies exactly that:
+
+    #{candidate poles with Re > sigma} = 0,   sigma = -max(margin, delta),
+
+by the argument principle along ``Re s = sigma`` (the count formula and the tracking of
+:mod:`lmopt.dynamics.stability`), with ``delta = 1e-6 omega_lo`` (1/s) so that a zero
+margin still means the open left half-plane. The line, its starting samples (``omega =
+omega_lo sinh(u)`` up to the batch's largest far end) and so every bisection point are the
+same for all candidates of the batch, so ``G(s)``, the ``O(N)`` part of ``f = det(I +
+h G)``, is evaluated once per distinct point for the whole batch; per candidate only
+``h(s)`` and the ``r x r`` determinant remain. No Ritz values, Newton steps, residuals or
+circles are computed.
+
+A candidate whose count is 0 is certified stable with its poles left of the line (its
+report has ``method = "line"`` and a NaN pole: not computed). Every other one (a pole right
+of the line, or a line that could not be resolved) is analysed by
+:meth:`~lmopt.dynamics.stability.StabilityPrecompute.analyse_batch`, so its report, pole
+included, is the pole path's. The verdict therefore never differs from the pole path's
+``stable``, except where the pole path itself would have to certify a pole within
+``delta`` of the line.
+
+Units: s and poles in rad/s (1/s for real parts).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from lmopt.devices.admittance import Admittance
+from lmopt.devices.batch import RationalBatch
+from lmopt.dynamics.argument_principle import _Batch, _Candidate, _log_f, _Path, _PathTable
+from lmopt.dynamics.dense_poles import StabilityReport
+
+__all__ = ["VERDICT_DELTA", "StabilityVerdict"]
+
+VERDICT_DELTA = 1e-6
+"""The verdict's line for a zero margin: ``Re s = -VERDICT_DELTA omega_lo`` (1/s)."""
+
+
+class StabilityVerdict:
+    """The shared-line verdict of :class:`~lmopt.dynamics.stability.StabilityPrecompute`
+    (a mixin of it).
+
+    The host supplies ``available``, ``r``, ``omega_lo``, ``grid_density``, ``_ps_line``,
+    ``_is_reference``, ``_candidates``, ``_candidate``, ``_line``, ``_line_count``,
+    ``_track`` and ``analyse_batch``.
+    """
+
+    def verdict_sigma(self, margin: float = 0.0) -> float:
+        """The abscissa of the verdict's line for ``margin`` (1/s)."""
+        return -max(float(margin), VERDICT_DELTA * self.omega_lo)
+
+    def verdict_batch(
+        self,
+        admittances: list[Admittance] | RationalBatch,
+        margin: float = 0.0,
+        method: str = "auto",
+    ) -> list[StabilityReport]:
+        """Certified ``stable`` of many candidates from one shared line, the pole only where
+        it is needed.
+
+        Parameters
+        ----------
+        admittances:
+            The candidate devices ``Y(s)``, Ns/m: a list, or a
+            :class:`~lmopt.devices.batch.RationalBatch`.
+        margin:
+            Required decay rate (1/s): stable means every pole has ``Re p < -margin``.
+        method:
+            ``"auto"`` or ``"fast"``: the shared line first; ``"dense"``: no verdict, every
+            candidate by :meth:`analyse_batch` with dense eigenvalues.
+
+        Returns
+        -------
+        list of StabilityReport
+            One per candidate, in order: ``method = "line"`` (certified stable, every pole
+            left of ``sigma_line``; ``pole`` NaN, not computed) or the report of
+            :meth:`analyse_batch` (``method``) for every candidate the line does not certify
+            stable.
+        """
+        if method not in ("fast", "dense", "auto"):
+            raise ValueError(f"method '{method}' is not one of fast, dense, auto")
+        if method == "dense":
+            return self.analyse_batch(admittances, margin, method)
+        out = self.certified_stable(admittances, margin)
+        rest = [i for i, rep in enumerate(out) if rep is None]
+        if rest:
+            if isinstance(admittances, RationalBatch):
+                sub: list[Admittance] | RationalBatch = admittances.take(rest)
+            else:
+                sub = [list(admittances)[i] for i in rest]
+            for i, rep in zip(rest, self.analyse_batch(sub, margin, method), strict=True):
+                out[i] = rep
+        return out  # type: ignore[return-value]
+
+    def certified_stable(
+        self, admittances: list[Admittance] | RationalBatch, margin: float = 0.0
+    ) -> list[StabilityReport | None]:
+        """The shared line's part of :meth:`verdict_batch`: per candidate its ``"line"``
+        report when the line certifies it stable, else None (to be analysed otherwise:
+        a pole right of the line, or a line that could not be resolved)."""
+        batch = admittances if isinstance(admittances, RationalBatch) else None
+        adms = list(admittances) if batch is None else None
+        nq = len(batch) if batch is not None else len(adms)  # type: ignore[arg-type]
+        out: list[StabilityReport | None] = [None] * nq
+        if not self.available or nq == 0:
+            return out
+        cands = (
+            self._candidates(batch, list(range(nq)))
+            if batch is not None
+            else [self._candidate(a) for a in adms]  # type: ignore[union-attr]
+        )
+        for i, rep in self._shared_line(cands, self.verdict_sigma(margin), margin).items():
+            out[i] = rep
+        return out
+
+    def _shared_line(
+        self, cands: list[_Candidate], sigma: float, margin: float
+    ) -> dict[int, StabilityReport]:
+        """Reports of the candidates that the line ``Re s = sigma`` certifies stable."""
+        done: dict[int, StabilityReport] = {}
+        # the reference itself (its poles are known) is left to the pole path
+        todo = [i for i, cand in enumerate(cands) if not self._is_reference(cand)]
+        lines = {i: self._line(cands[i], sigma, None, np.zeros(0, dtype=complex), k)
+                 for k, i in enumerate(todo)}  # fmt: skip
+        live = [i for i in todo if lines[i] is not None]
+        if not live:
+            return done
+        # one far end for the batch (the largest of the candidates'): one grid for all
+        u_max = max(float(lines[i][0].t0[-1]) for i in live)  # type: ignore[index]
+        n0 = max(16, math.ceil(self.grid_density * u_max))
+        u0 = np.arange(n0) * (u_max / (n0 - 1))
+        u0[-1] = u_max
+        u0.flags.writeable = False
+        sub = [cands[i] for i in live]
+        paths = [_Path(complex(sigma), float(self.omega_lo), False, u0, None, True, k)
+                 for k in range(len(live))]  # fmt: skip
+        outs, n_eval = self._track(_Batch.of(sub), paths, self._eval_shared)
+        for k, i in enumerate(live):
+            c = lines[i][1]  # type: ignore[index]
+            cnt = self._line_count(cands[i], sigma, c, outs[k])
+            if cnt == 0:
+                done[i] = StabilityReport(
+                    pole=complex("nan"),
+                    stable=True,
+                    method="line",
+                    margin=float(margin),
+                    sigma_line=float(sigma),
+                    count_right=0,
+                    n_evaluations=int(n_eval[k]),
+                )
+        return done
+
+    def _eval_shared(
+        self, cb: _Batch, tab: _PathTable, t: np.ndarray, k: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``log f`` and ``d log f / dt`` at parameters ``t`` of the shared line's paths
+        ``k`` (:meth:`~lmopt.dynamics.pole_certification.PoleCertification._eval_paths`),
+        with ``G`` evaluated once per distinct point: every path is the same line."""
+        tu, inv = np.unique(t, return_inverse=True)
+        sigma, a = complex(tab.centre[0]), float(tab.scale[0])
+        su = sigma + 1j * a * np.sinh(tu)
+        r = self.r
+        with np.errstate(all="ignore"):
+            Gf, Gpf = self._ps_line.evaluate(su)
+            G = Gf.reshape(su.size, r, r)[inv]
+            Gp = Gpf.reshape(su.size, r, r)[inv]
+            s = su[inv]
+            hs, hp = cb.h(s, tab.cand[k])
+            lf, g = _log_f(G, Gp, hs, hp)
+        return lf, g * (1j * a * np.cosh(t))
