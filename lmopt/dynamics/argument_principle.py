@@ -408,10 +408,12 @@ def candidates_of(
             comp[:, 1:, :-1] = np.eye(q - 1)
             comp[:, 0, :] = -den[:, 1:] / den[:, :1]
             poles = np.linalg.eigvals(comp).astype(complex)  # as numpy.roots does
+            # the derivatives' coefficients of every row at once (numpy.polyder's values)
+            dnum = num[:, :-1] * np.arange(num.shape[1] - 1, 0, -1, dtype=float)
+            dden = den[:, :-1] * np.arange(den.shape[1] - 1, 0, -1, dtype=float)
         for j, i in enumerate(rows):
             if q:
-                nu, de = num[j], den[j]
-                polys = (nu, de, np.polyder(nu), np.polyder(de))
+                polys = (num[j], den[j], dnum[j], dden[j])
                 dp = poles[j]
             else:
                 polys = (zero, zero, zero, zero)

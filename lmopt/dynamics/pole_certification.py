@@ -343,23 +343,10 @@ class PoleCertification:
     ) -> tuple[_Path, complex] | None:
         """The line ``Re s = sigma`` as a tracked path, and ``c = f(i inf)`` (None: c = 0)."""
         w_lo = self.omega_lo
-        gm = self._gm_norm
-        w_big = max(
-            self.omega_big,
-            max((abs(x) for x in cand.device_poles.tolist()), default=0.0),
-            math.sqrt(abs(cand.dk) * gm),
-            abs(cand.dd) * gm,
-            abs(sigma),
-        )
-        if deflate is not None and deflate.size:
-            w_big = max(w_big, float(np.abs(deflate).max()))
-        c = 1.0 + 0.0j  # det(I + db Gm) from the eigenvalues of Gm
-        for mu in self._gm_eig:
-            c *= 1.0 + cand.db * mu
+        u_max, c = self._far_end(cand, sigma, deflate)
         if not cmath.isfinite(c) or c == 0:
             return None
-        w_max = 1e5 * w_big
-        u_max = math.asinh(w_max / w_lo)
+        w_max = w_lo * math.sinh(u_max)
 
         n0 = max(16, math.ceil(self.grid_density * u_max))
         u0 = np.arange(n0) * (u_max / (n0 - 1))
@@ -370,6 +357,53 @@ class PoleCertification:
             if ws.size:
                 u0 = np.unique(np.concatenate([u0, np.arcsinh(ws / w_lo)]))
         return _Path(complex(sigma), float(w_lo), False, u0, deflate, True, ci), c
+
+    def _far_end(
+        self, cand: _Candidate, sigma: float, deflate: np.ndarray | None = None
+    ) -> tuple[float, complex]:
+        """The line's far end ``u_max`` (``omega = omega_lo sinh(u)`` up to 1e5 times the
+        largest reference, device, coupling or deflation frequency) and ``c = f(i inf) =
+        det(I + db Gm)`` (from the eigenvalues of ``Gm``)."""
+        gm = self._gm_norm
+        w_big = max(
+            self.omega_big,
+            max((abs(x) for x in cand.device_poles.tolist()), default=0.0),
+            math.sqrt(abs(cand.dk) * gm),
+            abs(cand.dd) * gm,
+            abs(sigma),
+        )
+        if deflate is not None and deflate.size:
+            w_big = max(w_big, float(np.abs(deflate).max()))
+        c = 1.0 + 0.0j
+        for mu in self._gm_eig:
+            c *= 1.0 + cand.db * mu
+        return math.asinh(1e5 * w_big / self.omega_lo), c
+
+    def _line_counts(
+        self,
+        sigma: float,
+        c: np.ndarray,
+        out: np.ndarray,
+        n_device_right: np.ndarray,
+        shift: np.ndarray | int = 0,
+    ) -> np.ndarray:
+        """:meth:`_line_count` of several tracked lines at one ``sigma``: ``c`` (L,),
+        ``out`` (L, 3) the tracked ``(total, log f(start), log f(end))`` (NaN rows:
+        unresolved), ``n_device_right`` (L,) device poles right of the line; counts (L,)
+        with -1 where unresolved."""
+        total, F0, F_end = out[:, 0].real.copy(), out[:, 1], out[:, 2]
+        with np.errstate(all="ignore"):
+            f_end = np.exp(F_end - np.log(c))  # far end: f -> c
+            ok = np.abs(f_end - 1.0) <= 0.05
+            total += _wrap(np.angle(1.0 / f_end))
+            # start on the real axis: f(sigma) real, so its phase is 0 or pi; end at arg c
+            ok &= np.abs(_wrap(F0.imag + total - np.angle(c))) <= 0.1
+            w = -total / math.pi
+            wi = np.round(w)
+            ok &= np.abs(w - wi) <= 0.1
+        p_ref = len(self._lam_real_sorted) - bisect.bisect_right(self._lam_real_sorted, sigma)
+        counts = wi - shift + p_ref + self.r * n_device_right
+        return np.where(ok & np.isfinite(counts), counts, -1).astype(int)
 
     def _line_count(
         self,
@@ -385,23 +419,11 @@ class PoleCertification:
         poles of ``f`` right of it (:func:`_deflation_shift`)."""
         if out is None:
             return None
-        total, F0, F_end = out
-        # far end: f -> c
-        f_end = np.exp(F_end - np.log(c))
-        if abs(f_end - 1.0) > 0.05:
-            return None
-        total += _wrap(float(np.angle(1.0 / f_end)))
-        # start on the real axis: f(sigma) real, so its phase is 0 or pi; end at arg c
-        end_phase = float(F0.imag) + total
-        if abs(_wrap(end_phase - float(np.angle(c)))) > 0.1:
-            return None
-        w = -total / math.pi
-        wi = round(w)
-        if abs(w - wi) > 0.1:
-            return None
-        p_ref = len(self._lam_real_sorted) - bisect.bisect_right(self._lam_real_sorted, sigma)
         z_dev = sum(d.real > sigma for d in cand.device_poles.tolist())
-        return int(wi - shift + p_ref + self.r * z_dev)
+        (cnt,) = self._line_counts(
+            sigma, np.array([c]), np.array([out], dtype=complex), np.array([z_dev]), shift
+        )
+        return None if cnt < 0 else int(cnt)
 
     def _count(
         self, cand: _Candidate, sigma: float, deflate: np.ndarray | None, seeds: np.ndarray

@@ -30,6 +30,7 @@ Units: s and poles in rad/s (1/s for real parts).
 
 from __future__ import annotations
 
+import cmath
 import math
 
 import numpy as np
@@ -50,7 +51,7 @@ class StabilityVerdict:
     (a mixin of it).
 
     The host supplies ``available``, ``r``, ``omega_lo``, ``grid_density``, ``_ps_line``,
-    ``_is_reference``, ``_candidates``, ``_candidate``, ``_line``, ``_line_count``,
+    ``_is_reference``, ``_candidates``, ``_candidate``, ``_far_end``, ``_line_counts``,
     ``_track`` and ``analyse_batch``.
     """
 
@@ -129,13 +130,12 @@ class StabilityVerdict:
         done: dict[int, StabilityReport] = {}
         # the reference itself (its poles are known) is left to the pole path
         todo = [i for i, cand in enumerate(cands) if not self._is_reference(cand)]
-        lines = {i: self._line(cands[i], sigma, None, np.zeros(0, dtype=complex), k)
-                 for k, i in enumerate(todo)}  # fmt: skip
-        live = [i for i in todo if lines[i] is not None]
+        ends = {i: self._far_end(cands[i], sigma) for i in todo}
+        live = [i for i in todo if cmath.isfinite(ends[i][1]) and ends[i][1] != 0]
         if not live:
             return done
         # one far end for the batch (the largest of the candidates'): one grid for all
-        u_max = max(float(lines[i][0].t0[-1]) for i in live)  # type: ignore[index]
+        u_max = max(ends[i][0] for i in live)
         n0 = max(16, math.ceil(self.grid_density * u_max))
         u0 = np.arange(n0) * (u_max / (n0 - 1))
         u0[-1] = u_max
@@ -144,19 +144,23 @@ class StabilityVerdict:
         paths = [_Path(complex(sigma), float(self.omega_lo), False, u0, None, True, k)
                  for k in range(len(live))]  # fmt: skip
         outs, n_eval = self._track(_Batch.of(sub), paths, self._eval_shared)
-        for k, i in enumerate(live):
-            c = lines[i][1]  # type: ignore[index]
-            cnt = self._line_count(cands[i], sigma, c, outs[k])
-            if cnt == 0:
-                done[i] = StabilityReport(
-                    pole=complex("nan"),
-                    stable=True,
-                    method="line",
-                    margin=float(margin),
-                    sigma_line=float(sigma),
-                    count_right=0,
-                    n_evaluations=int(n_eval[k]),
-                )
+        nan3 = (complex("nan"),) * 3
+        counts = self._line_counts(
+            sigma,
+            np.array([ends[i][1] for i in live]),
+            np.array([nan3 if o is None else o for o in outs], dtype=complex),
+            np.array([int(np.sum(c.device_poles.real > sigma)) for c in sub]),
+        )
+        for k in np.flatnonzero(counts == 0).tolist():
+            done[live[k]] = StabilityReport(
+                pole=complex("nan"),
+                stable=True,
+                method="line",
+                margin=float(margin),
+                sigma_line=float(sigma),
+                count_right=0,
+                n_evaluations=int(n_eval[k]),
+            )
         return done
 
     def _eval_shared(
@@ -164,7 +168,8 @@ class StabilityVerdict:
     ) -> tuple[np.ndarray, np.ndarray]:
         """``log f`` and ``d log f / dt`` at parameters ``t`` of the shared line's paths
         ``k`` (:meth:`~lmopt.dynamics.pole_certification.PoleCertification._eval_paths`),
-        with ``G`` evaluated once per distinct point: every path is the same line."""
+        with ``G`` evaluated once per distinct point: every path is the same line (a batch
+        of 64 candidates shares each point about 24 times)."""
         tu, inv = np.unique(t, return_inverse=True)
         sigma, a = complex(tab.centre[0]), float(tab.scale[0])
         su = sigma + 1j * a * np.sinh(tu)
@@ -173,7 +178,6 @@ class StabilityVerdict:
             Gf, Gpf = self._ps_line.evaluate(su)
             G = Gf.reshape(su.size, r, r)[inv]
             Gp = Gpf.reshape(su.size, r, r)[inv]
-            s = su[inv]
-            hs, hp = cb.h(s, tab.cand[k])
+            hs, hp = cb.h(su[inv], tab.cand[k])
             lf, g = _log_f(G, Gp, hs, hp)
         return lf, g * (1j * a * np.cosh(t))
