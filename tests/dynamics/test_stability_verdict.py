@@ -106,7 +106,7 @@ def test_shared_evaluation_equals_the_per_path_one(monkeypatch, numba_on):
     if numba_on == "1":
         pytest.importorskip("numba")
     monkeypatch.setenv("LMOPT_NUMBA", numba_on)
-    m, pre = _model(20, 30.0)
+    _m, pre = _model(20, 30.0)
     net = CATALOGUE["L4"]
     rb = rational_batch(net, _values(net, np.random.default_rng(3), 5))
     cb = _Batch.of(pre._candidates(rb, list(range(5))))
@@ -122,9 +122,9 @@ def test_shared_evaluation_equals_the_per_path_one(monkeypatch, numba_on):
     np.testing.assert_allclose(g1, g2, rtol=1e-12)
 
 
-def test_dense_method_and_unavailable_precompute_answer_with_the_pole_path():
+def test_dense_method_answers_with_the_pole_path():
     """``method="dense"`` gives no line verdicts: analyse_batch's dense reports."""
-    m, pre = _model(0, 30.0)
+    _m, pre = _model(0, 30.0)
     net = CATALOGUE["L2"]
     rb = rational_batch(net, _values(net, np.random.default_rng(1), 4))
     reps = pre.verdict_batch(rb, 0.0, "dense")

@@ -66,3 +66,43 @@ def test_search_batches_equal_single_evaluations():
     for v, c in list(zip(out.values, out.costs, strict=True))[:: max(1, len(out.values) // 8)]:
         assert ev.evaluate(v).cost == pytest.approx(c, rel=1e-11)
     assert out.stages[0].best_cost == pytest.approx(float(np.min(out.costs)), rel=0)
+
+
+def test_search_batches_take_the_stability_verdict_and_keep_the_history(monkeypatch):
+    """The global stage's generations are evaluated with the shared line's stability
+    verdict (evaluate_batch(verdict=True)); the history (every candidate's element values,
+    cost and feasibility) is the one a search with every candidate's certified pole makes."""
+    from lmopt.dynamics.stability_verdict import StabilityVerdict
+    from lmopt.optimisation.problem import DesignEvaluator
+
+    setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    opt = setup.config.optimisation
+    g = StageConfig("scipy.differential_evolution", 96, 60.0, population=4)
+    setup = replace(setup, config=replace(setup.config, optimisation=replace(
+        opt, global_stage=g, local_stage=None)))  # fmt: skip
+    net = setup.networks[4]
+    plan = element_plan(setup.config, net)
+    certified: list[int] = []
+    real = StabilityVerdict.certified_stable
+
+    def counting(self, admittances, margin=0.0):
+        out = real(self, admittances, margin)
+        certified.append(sum(rep is not None for rep in out))
+        return out
+
+    monkeypatch.setattr(StabilityVerdict, "certified_stable", counting)
+    with_verdict = search(setup, make_evaluator(setup, net), plan, seed=2)
+    assert sum(certified) > 0  # generations went through the shared line
+    real_batch = DesignEvaluator.evaluate_batch
+    monkeypatch.setattr(
+        DesignEvaluator,
+        "evaluate_batch",
+        lambda self, values, rational=None, verdict=False: real_batch(self, values, rational),
+    )
+    n_before = len(certified)
+    with_poles = search(setup, make_evaluator(setup, net), plan, seed=2)
+    assert len(certified) == n_before  # no verdict in the second search
+    np.testing.assert_array_equal(np.array(with_verdict.values), np.array(with_poles.values))
+    np.testing.assert_allclose(with_verdict.costs, with_poles.costs, rtol=1e-12)
+    np.testing.assert_array_equal(with_verdict.feasible, with_poles.feasible)
+    assert with_verdict.feasible.any() and not with_verdict.feasible.all()
