@@ -51,14 +51,19 @@ def test_differential_evolution_passes_generations_in_batches(budget):
         assert out.best_f < 1e-2  # it converges towards (1, 1)
 
 
+def _vehicle_with_differential_evolution(budget: int):
+    """The shipped vehicle config with a differential-evolution global stage only."""
+    setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    opt = setup.config.optimisation
+    g = StageConfig("scipy.differential_evolution", budget, 60.0, population=4)
+    return replace(setup, config=replace(setup.config, optimisation=replace(
+        opt, global_stage=g, local_stage=None)))  # fmt: skip
+
+
 def test_search_batches_equal_single_evaluations():
     """Through lmopt's search: every batch-evaluated candidate's cost equals a fresh
     one-at-a-time evaluation of the same element values."""
-    setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
-    opt = setup.config.optimisation
-    g = StageConfig("scipy.differential_evolution", 64, 60.0, population=4)
-    setup = replace(setup, config=replace(setup.config, optimisation=replace(
-        opt, global_stage=g, local_stage=None)))  # fmt: skip
+    setup = _vehicle_with_differential_evolution(64)
     net = setup.networks[3]
     ev = make_evaluator(setup, net)
     out = search(setup, ev, element_plan(setup.config, net), seed=1)
@@ -75,11 +80,7 @@ def test_search_batches_take_the_stability_verdict_and_keep_the_history(monkeypa
     from lmopt.dynamics.stability_verdict import StabilityVerdict
     from lmopt.optimisation.problem import DesignEvaluator
 
-    setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
-    opt = setup.config.optimisation
-    g = StageConfig("scipy.differential_evolution", 96, 60.0, population=4)
-    setup = replace(setup, config=replace(setup.config, optimisation=replace(
-        opt, global_stage=g, local_stage=None)))  # fmt: skip
+    setup = _vehicle_with_differential_evolution(96)
     net = setup.networks[4]
     plan = element_plan(setup.config, net)
     certified: list[int] = []
