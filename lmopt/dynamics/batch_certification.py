@@ -1,5 +1,7 @@
-"""The first attempt of the fast least-damped pole for a whole batch
-(:meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse_batch`).
+"""The least-damped pole of a whole batch
+(:meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse_batch`): the engine per
+candidate (dense eigenvalues below the crossover, the fast path above it) and the fast
+path's first attempt for every candidate at once.
 
 Steps 1-3 of :mod:`lmopt.dynamics.stability` for every candidate at once: one stacked call
 for the Ritz values, Newton's method on every candidate's starts together, the residual
@@ -14,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from lmopt.devices.admittance import Admittance
+from lmopt.devices.batch import RationalBatch, SplitBatch
 from lmopt.dynamics.argument_principle import (
     _Batch,
     _Candidate,
@@ -21,20 +25,91 @@ from lmopt.dynamics.argument_principle import (
     _merge,
     _nearest_distance,
 )
-from lmopt.dynamics.dense_poles import StabilityReport, _upper
+from lmopt.dynamics.dense_poles import StabilityReport, _batch_split, _dense_rows, _upper
 
 __all__ = ["BatchCertification"]
 
 
 class BatchCertification:
-    """The batch's first attempt of :class:`~lmopt.dynamics.stability.StabilityPrecompute`
-    (a mixin of it).
+    """The batches of :class:`~lmopt.dynamics.stability.StabilityPrecompute` (a mixin of it).
 
-    The host supplies ``n_refine``, ``omega_lo``, ``residual_tol``, ``_lam_by_imag`` and
-    the methods ``_is_reference``, ``_reference_report``, ``_ritz_batch``, ``_starts``,
+    The host supplies ``M``, ``C``, ``K``, ``U``, ``n``, ``r``, ``available``, ``reason``,
+    ``auto_dense_below_batch``, ``n_refine``, ``omega_lo``, ``residual_tol``,
+    ``_lam_by_imag`` and the methods ``_candidate``, ``_candidates``, ``_fallback``,
+    ``_is_reference``, ``_reference_report``, ``_ritz_batch``, ``_starts``,
     ``_newton_batch``, ``_residuals``, ``_certify_paths``, ``_track``, ``_certify_counts``
     and ``analyse``.
     """
+
+    def analyse_batch(
+        self,
+        admittances: list[Admittance] | RationalBatch,
+        margin: float = 0.0,
+        method: str = "fast",
+    ) -> list[StabilityReport]:
+        """:meth:`analyse` of many candidates, each round vectorised across the batch.
+
+        The Ritz values (one stacked eigenvalue call), Newton's method, the residual checks
+        and the tracking of every candidate's line and circle run as one computation over
+        the whole batch, with each candidate's own evaluation budget; the results equal
+        :meth:`analyse` one at a time to rounding. A candidate whose first certification
+        does not succeed (a rejected refined zero, an unresolved or nonzero count) is
+        finished by :meth:`analyse` itself (its later attempts and dense fallback).
+
+        Parameters
+        ----------
+        admittances:
+            The candidate devices ``Y(s)``, Ns/m: a list, or a
+            :class:`~lmopt.devices.batch.RationalBatch` (element values of one network; the
+            dense path then splits and realises the whole batch at once).
+        margin, method:
+            As for :meth:`analyse`, except that ``"auto"`` switches at
+            :attr:`auto_dense_below_batch` states (the crossover in batches).
+
+        Returns
+        -------
+        list of StabilityReport
+            One per candidate, in order.
+        """
+        if method not in ("fast", "dense", "auto"):
+            raise ValueError(f"method '{method}' is not one of fast, dense, auto")
+        batch = admittances if isinstance(admittances, RationalBatch) else None
+        adms = list(admittances) if batch is None else None
+        nq = len(batch) if batch is not None else len(adms)  # type: ignore[arg-type]
+
+        def adm_of(i: int) -> Admittance:
+            return batch.admittance(i) if batch is not None else adms[i]  # type: ignore[index]
+
+        out: list[StabilityReport | None] = [None] * nq
+        split = None
+        if method == "auto" or method == "dense":
+            split = _batch_split(batch if batch is not None else adms)  # type: ignore[arg-type]
+        if method == "auto":
+            q = split.n_states if isinstance(split, SplitBatch) else [sp.n_states for sp in split]
+            small = 2 * self.n + self.r * np.asarray(q, dtype=int) <= self.auto_dense_below_batch
+            dense = [int(i) for i in np.flatnonzero(small)]
+            fast = [int(i) for i in np.flatnonzero(~small)]
+        else:
+            dense, fast = (list(range(nq)), []) if method == "dense" else ([], list(range(nq)))
+        if dense:
+            reps = _dense_rows(
+                self.M, self.C, self.K, self.U, batch if batch is not None else adms,
+                split, dense, margin,
+            )  # fmt: skip
+            for i, rep in zip(dense, reps, strict=True):
+                out[i] = rep
+        if fast and not self.available:
+            for i in fast:
+                out[i] = self._fallback(adm_of(i), margin, self.reason)
+        elif fast:
+            cands = (
+                self._candidates(batch, fast)
+                if batch is not None
+                else [self._candidate(adm_of(i)) for i in fast]
+            )
+            for i, rep in zip(fast, self._fast_batch(cands, margin), strict=True):
+                out[i] = rep
+        return out  # type: ignore[return-value]
 
     def _fast_batch(self, cands: list[_Candidate], margin: float) -> list[StabilityReport]:
         """The first attempt of the fast path for every candidate at once (see

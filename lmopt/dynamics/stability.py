@@ -125,7 +125,9 @@ Ns/m, ``K`` in N/m (rotational DOFs: kg m^2, Nms/rad, Nm/rad).
 Code: the precompute and the per-candidate driver are here; the dense reference and
 :class:`StabilityReport` in :mod:`lmopt.dynamics.dense_poles`, steps 1 and 2 in
 :mod:`lmopt.dynamics.pole_refinement`, step 3 in :mod:`lmopt.dynamics.pole_certification`,
-the batch's first attempt in :mod:`lmopt.dynamics.batch_certification` and the candidate's
+batches (``analyse_batch``: the engine per candidate and the fast path's first attempt for
+all at once) in :mod:`lmopt.dynamics.batch_certification`, the shared line's verdict of a
+batch (``verdict_batch``) in :mod:`lmopt.dynamics.stability_verdict` and the candidate's
 ``h(s)``, the paths and the deflation factors in :mod:`lmopt.dynamics.argument_principle`.
 """
 
@@ -137,7 +139,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from lmopt.devices.admittance import Admittance
-from lmopt.devices.batch import RationalBatch, SplitBatch
+from lmopt.devices.batch import RationalBatch
 from lmopt.dynamics.argument_principle import (
     _Batch,
     _Candidate,
@@ -152,8 +154,6 @@ from lmopt.dynamics.batch_certification import BatchCertification
 from lmopt.dynamics.dense_poles import (
     StabilityReport,
     _as_u,
-    _batch_split,
-    _dense_rows,
     _upper,
     dense_least_damped,
     dense_least_damped_batch,
@@ -824,76 +824,6 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
             known = np.concatenate([fixed, cand.device_poles])
         extra = [complex(known[int(np.argmax(known.real))])] if known.size else []
         return up, extra
-
-    def analyse_batch(
-        self,
-        admittances: list[Admittance] | RationalBatch,
-        margin: float = 0.0,
-        method: str = "fast",
-    ) -> list[StabilityReport]:
-        """:meth:`analyse` of many candidates, each round vectorised across the batch.
-
-        The Ritz values (one stacked eigenvalue call), Newton's method, the residual checks
-        and the tracking of every candidate's line and circle run as one computation over
-        the whole batch, with each candidate's own evaluation budget; the results equal
-        :meth:`analyse` one at a time to rounding. A candidate whose first certification
-        does not succeed (a rejected refined zero, an unresolved or nonzero count) is
-        finished by :meth:`analyse` itself (its later attempts and dense fallback).
-
-        Parameters
-        ----------
-        admittances:
-            The candidate devices ``Y(s)``, Ns/m: a list, or a
-            :class:`~lmopt.devices.batch.RationalBatch` (element values of one network; the
-            dense path then splits and realises the whole batch at once).
-        margin, method:
-            As for :meth:`analyse`, except that ``"auto"`` switches at
-            :attr:`auto_dense_below_batch` states (the crossover in batches).
-
-        Returns
-        -------
-        list of StabilityReport
-            One per candidate, in order.
-        """
-        if method not in ("fast", "dense", "auto"):
-            raise ValueError(f"method '{method}' is not one of fast, dense, auto")
-        batch = admittances if isinstance(admittances, RationalBatch) else None
-        adms = list(admittances) if batch is None else None
-        nq = len(batch) if batch is not None else len(adms)  # type: ignore[arg-type]
-
-        def adm_of(i: int) -> Admittance:
-            return batch.admittance(i) if batch is not None else adms[i]  # type: ignore[index]
-
-        out: list[StabilityReport | None] = [None] * nq
-        split = None
-        if method == "auto" or method == "dense":
-            split = _batch_split(batch if batch is not None else adms)  # type: ignore[arg-type]
-        if method == "auto":
-            q = split.n_states if isinstance(split, SplitBatch) else [sp.n_states for sp in split]
-            small = 2 * self.n + self.r * np.asarray(q, dtype=int) <= self.auto_dense_below_batch
-            dense = [int(i) for i in np.flatnonzero(small)]
-            fast = [int(i) for i in np.flatnonzero(~small)]
-        else:
-            dense, fast = (list(range(nq)), []) if method == "dense" else ([], list(range(nq)))
-        if dense:
-            reps = _dense_rows(
-                self.M, self.C, self.K, self.U, batch if batch is not None else adms,
-                split, dense, margin,
-            )  # fmt: skip
-            for i, rep in zip(dense, reps, strict=True):
-                out[i] = rep
-        if fast and not self.available:
-            for i in fast:
-                out[i] = self._fallback(adm_of(i), margin, self.reason)
-        elif fast:
-            cands = (
-                self._candidates(batch, fast)
-                if batch is not None
-                else [self._candidate(adm_of(i)) for i in fast]
-            )
-            for i, rep in zip(fast, self._fast_batch(cands, margin), strict=True):
-                out[i] = rep
-        return out  # type: ignore[return-value]
 
     def least_damped(
         self, admittance: Admittance, margin: float = 0.0, method: str = "fast"

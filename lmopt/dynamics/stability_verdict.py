@@ -21,9 +21,9 @@ A candidate whose count is 0 is certified stable with its poles left of the line
 report has ``method = "line"`` and a NaN pole: not computed). Every other one (a pole right
 of the line, or a line that could not be resolved) is analysed by
 :meth:`~lmopt.dynamics.stability.StabilityPrecompute.analyse_batch`, so its report, pole
-included, is the pole path's. Both are certified, so the verdict's ``stable`` is the pole path's:
-a candidate with a pole between the line and ``-margin`` (within ``delta`` of the axis
-for a zero margin) is simply left to the pole path.
+included, is the pole path's. Both are certified, so the verdict's ``stable`` is the
+pole path's; a stable candidate that the line cannot certify (for a zero margin, a pole
+within ``delta`` of the imaginary axis) costs the pole path, nothing else.
 
 Units: s and poles in rad/s (1/s for real parts).
 """
