@@ -171,6 +171,9 @@ def written_from_memory(target: str, source: str | None = None) -> Iterator[h5py
     full or read-only disk is therefore an ``OSError`` of that write, the rename or the
     sync, with no HDF5 handle left on a file whose write failed (such handles crashed
     the interpreter at exit, status -11, after the error had been reported).
+
+    Memory: the file and its image, about 2.3 times its size at the peak (a 100 MB results
+    file: 226 MB and 0.4 s for a merge).
     """
     kind = "r+" if source is not None else "w"
     name = source if source is not None else f"{target}.{os.urandom(8).hex()}.in-memory"
