@@ -344,7 +344,7 @@ class PoleCertification:
         """The line ``Re s = sigma`` as a tracked path, and ``c = f(i inf)`` (None: c = 0)."""
         w_lo = self.omega_lo
         u_max, c = self._far_end(cand, sigma, deflate)
-        if not cmath.isfinite(c) or c == 0:
+        if not cmath.isfinite(c) or c == 0 or not math.isfinite(u_max):
             return None
         w_max = w_lo * math.sinh(u_max)
 

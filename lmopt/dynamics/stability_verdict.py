@@ -131,7 +131,11 @@ class StabilityVerdict:
         # the reference itself (its poles are known) is left to the pole path
         todo = [i for i, cand in enumerate(cands) if not self._is_reference(cand)]
         ends = {i: self._far_end(cands[i], sigma) for i in todo}
-        live = [i for i in todo if cmath.isfinite(ends[i][1]) and ends[i][1] != 0]
+        live = [
+            i
+            for i in todo
+            if cmath.isfinite(ends[i][1]) and ends[i][1] != 0 and math.isfinite(ends[i][0])
+        ]
         if not live:
             return done
         # one far end for the batch (the largest of the candidates'): one grid for all

@@ -133,3 +133,18 @@ def test_dense_method_answers_with_the_pole_path():
         assert rep.pole == ref.pole
     with pytest.raises(ValueError, match="not one of"):
         pre.verdict_batch(rb, 0.0, "quick")
+
+
+def test_a_far_end_that_overflows_is_left_to_the_pole_path():
+    """A damper of 1.7e308 Ns/m puts the line's far end at infinity: that candidate is left
+    to the pole path (which answers densely, as analyse_batch does), the others of its
+    batch are still certified by the line."""
+    m, pre = _model(0, 30.0)
+    rb = rational_batch(CATALOGUE["L1"], np.array([[m.k_primary, 1.7e308], [m.k_primary, 2e4]]))
+    u_max, _c = pre._far_end(pre._candidates(rb, [0])[0], pre.verdict_sigma(0.0))
+    assert u_max == np.inf
+    with np.errstate(all="ignore"):
+        far, ok = pre.verdict_batch(rb, 0.0)
+        (ref,) = pre.analyse_batch(rb.take([0]), 0.0, "auto")
+    assert far.method == ref.method != "line" and far.stable == ref.stable
+    assert ok.method == "line" and ok.stable
