@@ -117,12 +117,17 @@ def stability_precompute(setup: Setup, point: OperatingPoint):
         sp = None
         basis = setup.cache.get(("basis", point.name))
         modes = basis.modes(setup.location.U) if basis is not None else None
-        if modes is not None:
-            sp = StabilityPrecompute(
-                m.M, m.C, m.K, setup.location, _engine(setup)["Y_ref"], modes=modes
-            )
-        if sp is None or not sp.available:
-            sp = StabilityPrecompute(m.M, m.C, m.K, setup.location)
+        try:
+            if modes is not None:
+                sp = StabilityPrecompute(
+                    m.M, m.C, m.K, setup.location, _engine(setup)["Y_ref"], modes=modes
+                )
+            if sp is None or not sp.available:
+                sp = StabilityPrecompute(m.M, m.C, m.K, setup.location)
+        except (ValueError, np.linalg.LinAlgError):
+            if m.n >= FAST_STABILITY_MIN_DOFS:
+                raise
+            sp = None  # a small model keeps dense eigenvalues in batches too
         setup.cache[key] = sp
     return setup.cache[key]
 

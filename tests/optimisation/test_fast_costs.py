@@ -360,3 +360,27 @@ def test_points_prepared_in_parallel_threads_equal_one_after_the_other(monkeypat
         for v in V:
             x, y = ea.evaluate(v), eb.evaluate(v)
             assert (x.cost, x.margin, x.feasible) == (y.cost, y.margin, y.feasible)
+
+
+def test_small_model_whose_stability_precompute_fails_keeps_dense_batches(monkeypatch):
+    """A precompute that cannot be built for a small model (here forced to raise) leaves
+    its batches on dense eigenvalues, verdict or not, equal to one at a time; a large
+    model's failure is still raised."""
+    import lmopt.dynamics.stability as stability
+
+    def refuse(self, *args, **kwargs):
+        raise np.linalg.LinAlgError("forced")
+
+    monkeypatch.setattr(stability.StabilityPrecompute, "__init__", refuse)
+    fast, _ = _both("vehicle.yaml")
+    net = fast.networks[1]
+    ev = make_evaluator(fast, net)
+    assert all(e.verdict_stability is None for _, _, e in ev.points)
+    V = _random_values(net, np.random.default_rng(2), 4, 7.768e6)
+    for q, (a, v) in enumerate(zip(ev.evaluate_batch(V, verdict=True), V, strict=True)):
+        _assert_same(a, ev.evaluate(v), q)
+    import lmopt.optimisation.terms as terms
+
+    monkeypatch.setattr(terms, "FAST_STABILITY_MIN_DOFS", 1)
+    with pytest.raises(np.linalg.LinAlgError, match="forced"):
+        make_evaluator(_both("vehicle.yaml")[0], net)
