@@ -347,16 +347,21 @@ class PoleCertification:
         if not cmath.isfinite(c) or c == 0 or not math.isfinite(u_max):
             return None
         w_max = w_lo * math.sinh(u_max)
-
-        n0 = max(16, math.ceil(self.grid_density * u_max))
-        u0 = np.arange(n0) * (u_max / (n0 - 1))
-        u0[-1] = u_max
+        u0 = self._line_grid(u_max)
         if seeds.size:
             ws = np.abs(seeds.imag)
             ws = ws[(ws > 0) & (ws < w_max)]
             if ws.size:
                 u0 = np.unique(np.concatenate([u0, np.arcsinh(ws / w_lo)]))
         return _Path(complex(sigma), float(w_lo), False, u0, deflate, True, ci), c
+
+    def _line_grid(self, u_max: float) -> np.ndarray:
+        """A line's starting samples in ``u``: ``grid_density`` per unit on ``[0, u_max]``,
+        at least 16."""
+        n0 = max(16, math.ceil(self.grid_density * u_max))
+        u0 = np.arange(n0) * (u_max / (n0 - 1))
+        u0[-1] = u_max
+        return u0
 
     def _far_end(
         self, cand: _Candidate, sigma: float, deflate: np.ndarray | None = None

@@ -50,7 +50,7 @@ class StabilityVerdict:
     """The shared-line verdict of :class:`~lmopt.dynamics.stability.StabilityPrecompute`
     (a mixin of it).
 
-    The host supplies ``available``, ``r``, ``omega_lo``, ``grid_density``, ``_ps_line``,
+    The host supplies ``available``, ``r``, ``omega_lo``, ``_ps_line``, ``_line_grid``,
     ``_is_reference``, ``_candidates``, ``_candidate``, ``_far_end``, ``_line_counts``,
     ``_track`` and ``analyse_batch``.
     """
@@ -97,7 +97,8 @@ class StabilityVerdict:
             if isinstance(admittances, RationalBatch):
                 sub: list[Admittance] | RationalBatch = admittances.take(rest)
             else:
-                sub = [list(admittances)[i] for i in rest]
+                adms = list(admittances)
+                sub = [adms[i] for i in rest]
             for i, rep in zip(rest, self.analyse_batch(sub, margin, method), strict=True):
                 out[i] = rep
         return out  # type: ignore[return-value]
@@ -139,10 +140,7 @@ class StabilityVerdict:
         if not live:
             return done
         # one far end for the batch (the largest of the candidates'): one grid for all
-        u_max = max(ends[i][0] for i in live)
-        n0 = max(16, math.ceil(self.grid_density * u_max))
-        u0 = np.arange(n0) * (u_max / (n0 - 1))
-        u0[-1] = u_max
+        u0 = self._line_grid(max(ends[i][0] for i in live))
         u0.flags.writeable = False
         sub = [cands[i] for i in live]
         paths = [_Path(complex(sigma), float(self.omega_lo), False, u0, None, True, k)
