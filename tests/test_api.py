@@ -98,6 +98,7 @@ def test_network_from_expression_matches_the_hand_formula():
         lmopt.Network.from_expression("k || c", {"b": "inerter"})
 
 
+@pytest.mark.slow
 def test_optimise_logs_progress_and_never_prints(tmp_path, capsys, caplog):
     cfg = lmopt.load_config(ROOT / "configs" / "two_mass.yaml")
     with caplog.at_level(logging.INFO, logger="lmopt"):
@@ -118,6 +119,7 @@ def test_optimise_logs_progress_and_never_prints(tmp_path, capsys, caplog):
         assert st.best_cost == pytest.approx(e.best_cost)
 
 
+@pytest.mark.slow
 def test_cli_prints_plain_progress_lines_and_quiet_silences_them(tmp_path):
     cfg = ROOT / "configs" / "two_mass.yaml"
     r = invoke("optimise", cfg, "-o", tmp_path / "a", "--quick", "-j", "1")

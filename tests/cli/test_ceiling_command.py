@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from lmopt.io.ceiling_results import read_ceilings
 
 
@@ -41,6 +43,7 @@ def test_a_bad_degree_list_is_one_paragraph_and_exit_2(lmopt_cli, shipped_config
     assert not (tmp_path / "two_mass.h5").exists()
 
 
+@pytest.mark.slow
 def test_the_table_names_each_network_against_its_order(lmopt_cli, shipped_configs, tmp_path):
     assert (
         lmopt_cli(

@@ -33,7 +33,10 @@ import lmopt
 from lmopt.cli.main import main
 from lmopt.io.results import read_results
 
-pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc"),
+]
 
 
 def steady_config(folder: Path, networks=("L1", "L2", "L3")) -> Path:

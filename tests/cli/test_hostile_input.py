@@ -480,6 +480,7 @@ def test_full_disk_midway_keeps_finished_networks(
     assert "L1" in shown.output and "L2" not in shown.output
 
 
+@pytest.mark.slow
 def test_full_disk_in_a_real_process_at_every_fill_level(tmp_path: Path, small_disk: Path) -> None:
     """``lmopt optimise`` as its own process on a disk that fills up at any point of the
     run: the exit status is 0, 1 or 2 (never a crash: HDF5 handles of a failed write

@@ -231,6 +231,7 @@ def _assert_same_results(a, b) -> None:
         assert [s.n_evaluations for s in x.stages] == [s.n_evaluations for s in y.stages]
 
 
+@pytest.mark.slow
 def test_results_do_not_depend_on_jobs(tmp_path):
     config = write_config(tmp_path, global_=stage("GN_CRS2_LM", 150), local=stage("LN_BOBYQA", 60))
     p1 = lmopt_proc("optimise", config.name, "-o", "serial", "-j", "1", cwd=tmp_path)
@@ -246,6 +247,7 @@ def test_results_do_not_depend_on_jobs(tmp_path):
     assert "Traceback" not in p2.stderr
 
 
+@pytest.mark.slow
 def test_seed_changes_stochastic_search_and_reproduces(tmp_path):
     kw = {
         "networks": ["L2", "L3"],
@@ -274,6 +276,7 @@ def test_seed_changes_stochastic_search_and_reproduces(tmp_path):
 # ---------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_sigkill_keeps_finished_networks_and_resume_completes(tmp_path):
     config = slow_config(tmp_path)
     path = tmp_path / "out" / "two_mass.h5"
@@ -346,6 +349,7 @@ def _interrupt(
     return proc.returncode, err, elapsed, path
 
 
+@pytest.mark.slow
 def test_ctrl_c_exits_130_and_keeps_the_file(tmp_path):
     # a large CRS2 population: the signal lands while the next network's population is
     # evaluated, where NLopt calls the objective again after the KeyboardInterrupt and it
@@ -362,6 +366,7 @@ def test_ctrl_c_exits_130_and_keeps_the_file(tmp_path):
     assert not path.with_name(path.name + ".tmp").exists()
 
 
+@pytest.mark.slow
 def test_ctrl_c_with_worker_processes(tmp_path):
     """Ctrl-C reaches the parent and its workers: a prompt exit 130, one message."""
     # after two of three networks one worker is busy and the other idle (all three queued at
@@ -378,6 +383,7 @@ def test_ctrl_c_with_worker_processes(tmp_path):
         assert_intact(net)
 
 
+@pytest.mark.slow
 def test_config_edited_during_a_parallel_run_is_not_mixed_in(tmp_path):
     """Workers get the config text validated at the start: an edit during the run is not used."""
     config = slow_config(tmp_path)

@@ -16,6 +16,7 @@ def _case(rng: np.random.Generator, P: int, r: int):
     return G, Gp, hs, hp
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("numba_on", ["1", "0"])
 @pytest.mark.parametrize("r", [1, 3, 4, 8])
 def test_log_f_against_det_and_inverse(monkeypatch, numba_on, r):

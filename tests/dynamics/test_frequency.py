@@ -508,6 +508,7 @@ def test_coalescing_eigenvalues_fall_back_to_the_solve(nets):
     assert max(point_err(Hd[q], refs[q]) for q in range(len(Ys))) > 10 * max(kept, 1e-13)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("numba_on", ["1", "0"])
 def test_mean_square_batch_compiled_and_numpy_paths(nets, monkeypatch, numba_on):
     """Both paths of mean_square_batch (the numba loop if installed, the numpy fallback)

@@ -35,6 +35,7 @@ def _points(rng: np.random.Generator, decades: float, sigma: float = 0.3) -> np.
     m=st.sampled_from([1, 4, 9]),
     zeros=st.integers(0, 2),
 )
+@pytest.mark.slow
 def test_series_equal_direct_sum(seed, n_pairs, decades, zeta, m, zeros):
     """G and G' from the split evaluation equal the direct sums to rounding."""
     rng = np.random.default_rng(seed)

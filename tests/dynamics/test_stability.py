@@ -314,6 +314,7 @@ def test_random_systems_series_and_sketch_paths(case):
     _check_against_dense(pre, M, C, K, U, adm, f"series {label}", require_fast=False)
 
 
+@pytest.mark.slow
 def test_flexible_vehicle_series_path_and_sketched_residual():
     """A 100-DOF flexible carbody: series path against dense, sketch against full residual."""
     from lmopt.examples.testmodels import flexible_vehicle
@@ -435,6 +436,7 @@ def _assert_batch_equals_single(pre: StabilityPrecompute, adms: list, label: str
             assert abs(b.pole - one.pole) <= tol * abs(one.pole), (label, q, b, one)
 
 
+@pytest.mark.slow
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_random_system())
 def test_random_systems_batch_equals_single(case):

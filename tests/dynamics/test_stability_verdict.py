@@ -49,7 +49,12 @@ def _max_real(m, adm) -> float:
 
 @pytest.mark.parametrize(
     ("n_flex", "speed", "margin"),
-    [(0, 30.0, 0.0), (0, 70.0, 0.0), (0, 70.0, 1.0), (40, 70.0, 0.0)],
+    [
+        (0, 30.0, 0.0),
+        (0, 70.0, 0.0),
+        (0, 70.0, 1.0),
+        pytest.param(40, 70.0, 0.0, marks=pytest.mark.slow),
+    ],
 )
 def test_verdict_against_dense_eigenvalues(n_flex, speed, margin):
     """First generations of L1..L6 on the vehicle (17 DOFs, and with 40 bending modes),

@@ -165,6 +165,7 @@ def test_defective_paper_realisation(system):
         FastPropagator.build(ss, t[1] - t[0], method="modal")
 
 
+@pytest.mark.slow
 def test_random_systems_all_paths():
     """Random non-symmetric models, both realisations, some with a free rigid-body mode the
     devices do not see (a Jordan block at 0 even in the physical realisation)."""

@@ -48,6 +48,7 @@ def run(tmp_path_factory) -> Path:
     return out / "two_mass.h5"
 
 
+@pytest.mark.slow
 def test_yaml_export_round_trips_to_the_same_cost(run, tmp_path):
     stored = read_results(run).networks["L4"]
     net_file = tmp_path / "L4_opt.yaml"

@@ -293,6 +293,7 @@ def test_added_group_without_index_row_is_read(merged):
 # ----------------------------------------------------------------------------- corruption
 
 
+@pytest.mark.slow
 def test_corrupt_summaries_fall_back_to_the_datasets(merged):
     path, _ = merged
     with h5py.File(path, "r") as f:

@@ -64,6 +64,7 @@ def h2_by_integration(Y) -> float:
     return float(np.sqrt(np.trapezoid(ms, w) / np.pi))
 
 
+@pytest.mark.slow
 def test_no_network_of_equal_or_lower_degree_beats_the_ceiling(networks, ceilings):
     for d, c in ceilings.items():
         assert c.feasible and c.passive
@@ -76,6 +77,7 @@ def test_no_network_of_equal_or_lower_degree_beats_the_ceiling(networks, ceiling
     assert ceilings[3].cost <= ceilings[1].cost * (1 + 1e-6) <= ceilings[0].cost * (1 + 1e-6)
 
 
+@pytest.mark.slow
 def test_the_first_order_ceiling_is_k_y_with_a_pure_inerter_and_damping_only_hurts(
     networks, ceilings
 ):
@@ -89,11 +91,13 @@ def test_the_first_order_ceiling_is_k_y_with_a_pure_inerter_and_damping_only_hur
     assert c.cost < l2  # L2's damper stops at its lower bound, 100 Ns/m
 
 
+@pytest.mark.slow
 def test_the_ceiling_cost_agrees_with_a_direct_frequency_integration(ceilings):
     c = ceilings[1]
     assert h2_by_integration(c.admittance) == pytest.approx(c.cost, rel=2e-4)
 
 
+@pytest.mark.slow
 def test_the_realised_network_has_the_ceiling_cost(setup, ceilings):
     c = ceilings[3]
     r = realise(c.admittance)
@@ -111,6 +115,7 @@ def test_a_nearly_rigid_device_is_no_longer_scored_as_zero_cost(setup):
     assert (not ev.feasible) or ev.cost > 1.4e-5
 
 
+@pytest.mark.slow
 def test_a_run_stores_the_ceilings_beside_the_networks_and_compares_them(setup, tmp_path):
     from dataclasses import replace
 
@@ -142,6 +147,7 @@ def test_a_run_stores_the_ceilings_beside_the_networks_and_compares_them(setup, 
         ceil.run(other, tmp_path, [0], quick=True)
 
 
+@pytest.mark.slow
 def test_on_the_reference_vehicle_no_network_beats_the_bare_static_spring():
     """Finding: with k_y fixed at the conventional 7.768e6 N/m, every PR device beside it
     makes ride comfort worse; the ceiling of orders 0 and 1 is k_y alone and L1..L3 stop

@@ -54,6 +54,7 @@ def unconstrained(tmp_path_factory):
     return _optimum(tmp, _config(tmp, None))
 
 
+@pytest.mark.slow
 def test_inactive_constraint_gives_the_same_optimum(tmp_path, unconstrained):
     k0, c0, _ = unconstrained
     k1, c1, net = _optimum(tmp_path, _config(tmp_path, 70.0))
@@ -63,6 +64,7 @@ def test_inactive_constraint_gives_the_same_optimum(tmp_path, unconstrained):
     assert net.extra["critical_speed_m_s"][1] > 70.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("local", ["LN_COBYLA", "LN_BOBYQA"])  # constrained method; penalty
 def test_active_constraint_gives_the_best_feasible_point_of_a_fine_grid(
     tmp_path, unconstrained, local

@@ -69,6 +69,7 @@ def _constrained(d):
     d["optimisation"]["local"] = {"algorithm": "LN_COBYLA", "max_evaluations": 40}
 
 
+@pytest.mark.slow
 def test_critical_speed_min_rejects_and_the_optimum_meets_it(tmp_path):
     cfg = _vehicle_config(tmp_path, _constrained)
     soft = lmopt.evaluate(cfg, "L1", {"k_y": 2.0e6, "c_s": 1.0e4})

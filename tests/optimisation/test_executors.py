@@ -206,6 +206,7 @@ def _pool_workers() -> list[int]:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_a_local_worker_killed_mid_run_is_replaced_and_results_unchanged(tmp_path, caplog):
     import threading

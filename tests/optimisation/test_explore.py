@@ -79,6 +79,7 @@ def _best(res, name):
     return float(res.networks[name].best_cost)
 
 
+@pytest.mark.slow
 def test_the_warm_start_never_loses_the_simpler_optimum(tmp_path):
     nets = [{"enumerate": {"max_elements": 2, "parallel_with": "k_y"}}]
     cfg = _config(tmp_path, nets, evals=(300, 200))

@@ -22,6 +22,7 @@ def _both(cfg: str):
     return setup, replace(setup, config=direct_cfg)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cfg", ["vehicle.yaml"])
 def test_fast_and_direct_costs_agree_on_shipped_model(cfg):
     fast, direct = _both(cfg)
@@ -50,6 +51,7 @@ def test_fast_and_direct_costs_agree_on_shipped_model(cfg):
         assert tf.cost == pytest.approx(td.cost, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_evaluator_fast_stability_equals_dense_on_a_flexible_vehicle():
     """The optimiser's stability check (certified fast pole) vs dense eigenvalues."""
     from lmopt.config import StabilityConfig
@@ -102,6 +104,7 @@ def test_evaluator_fast_stability_equals_dense_on_a_flexible_vehicle():
     assert n_checked == 18
 
 
+@pytest.mark.slow
 def test_stored_poles_are_all_physical_poles_even_with_fast_stability(monkeypatch):
     """Large models use the fast stability check; the stored poles must still be complete."""
     import lmopt.optimisation.run as oj
@@ -139,6 +142,7 @@ def _assert_same(a, b, label) -> None:
         assert a.constraint_values[k] == pytest.approx(b.constraint_values[k], rel=1e-11)
 
 
+@pytest.mark.slow
 def test_evaluate_batch_equals_evaluate_on_shipped_model():
     """The vehicle config (two operating points, constraints, dense stability on 17 DOFs):
     a batch of candidates, stable and unstable, equals one at a time, and the fast batch
@@ -161,6 +165,7 @@ def test_evaluate_batch_equals_evaluate_on_shipped_model():
     assert n_feasible >= 6 and n_infeasible >= 1  # both branches exercised
 
 
+@pytest.mark.slow
 def test_admittance_formed_once_for_every_operating_point(monkeypatch):
     """The vehicle config (three operating points and a stability requirement): one
     Network.rational per candidate one at a time, one rational_batch per batch and no
@@ -228,6 +233,7 @@ def _assert_same_verdict(a, b, label) -> None:
         assert a.margin == pytest.approx(b.margin, rel=1e-9, abs=1e-12), label
 
 
+@pytest.mark.slow
 def test_verdict_batches_keep_costs_and_feasibility():
     """evaluate_batch(verdict=True), as the global stage calls it, on the vehicle config
     (17 DOFs: dense eigenvalues one at a time; three operating points, constraints, a
@@ -247,6 +253,7 @@ def test_verdict_batches_keep_costs_and_feasibility():
     assert n_line >= 12 and n_other >= 1, (n_line, n_other)
 
 
+@pytest.mark.slow
 def test_evaluate_batch_with_fast_stability_on_a_flexible_vehicle():
     """Fast certified stability in batches plus the diagonal-form cost (n = 57)."""
     from lmopt.config import StabilityConfig
@@ -331,6 +338,7 @@ def test_one_eigendecomposition_per_operating_point(monkeypatch):
         assert ("basis", point.name) not in setup.cache  # dropped after use
 
 
+@pytest.mark.slow
 def test_points_prepared_in_parallel_threads_equal_one_after_the_other(monkeypatch):
     """prepare_points with threads (as for a large model) builds the same precomputes:
     every network's evaluation is bit-identical to the sequential preparation's."""
@@ -362,6 +370,7 @@ def test_points_prepared_in_parallel_threads_equal_one_after_the_other(monkeypat
             assert (x.cost, x.margin, x.feasible) == (y.cost, y.margin, y.feasible)
 
 
+@pytest.mark.slow
 def test_small_model_whose_stability_precompute_fails_keeps_dense_batches(monkeypatch):
     """A precompute that cannot be built for a small model (here forced to raise) leaves
     its batches on dense eigenvalues, verdict or not, equal to one at a time; a large

@@ -46,6 +46,7 @@ def _vehicle(tmp_path: Path, **grid) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_explicit_grid_file_and_linear_grid(tmp_path):
     design = {"k_y": 6.0e6, "c_s": 500.0}
     log_cost = lmopt.evaluate(_vehicle(tmp_path), "L1", design).cost

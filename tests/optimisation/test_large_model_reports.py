@@ -41,6 +41,7 @@ def _dense_least_damped(setup, point, adm) -> complex:
     return ld if ld.imag >= 0 else ld.conjugate()  # the upper one of its pair
 
 
+@pytest.mark.slow
 def test_large_model_results_against_dense_and_direct(large):
     import lmopt.optimisation.run as run
     from lmopt.optimisation.reports import speed_exports
@@ -75,6 +76,7 @@ def test_large_model_results_against_dense_and_direct(large):
     np.testing.assert_allclose(r.spectrum.psd_optimum, direct, rtol=1e-9, atol=0)
 
 
+@pytest.mark.slow
 def test_baseline_reports_once_per_setup(large, monkeypatch):
     """The second network reuses the baseline's poles, response, spectrum and speeds."""
     import lmopt.optimisation.reports as reports

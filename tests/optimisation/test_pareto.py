@@ -6,6 +6,7 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 from click.testing import CliRunner
 from scipy.optimize import minimize_scalar
@@ -39,6 +40,7 @@ def _config(tmp_path: Path) -> Path:
     return cfg
 
 
+@pytest.mark.slow
 def test_pareto_front_of_two_terms(tmp_path):
     cfg = _config(tmp_path)
     r = CliRunner().invoke(
@@ -106,6 +108,7 @@ def test_pareto_needs_two_terms(tmp_path):
     assert r.exit_code == 2
 
 
+@pytest.mark.slow
 def test_each_weight_is_a_task_with_the_sequential_sweeps_results(tmp_path):
     """A run sends each weight as a task of its own; ``-j 2`` (worker processes) gives the
     front of the one-after-the-other ``pareto_sweep`` bit for bit."""

@@ -89,6 +89,7 @@ def test_tuned_mass_damper_matches_warburton(tmp_path, mu):
     assert res.status == "converged"
 
 
+@pytest.mark.slow
 def test_h2_by_lyapunov_equals_frequency_integral():
     setup = prepare(load_config(ROOT / "configs" / "two_mass.yaml"))
     cost = build_cost(setup)
@@ -119,6 +120,7 @@ def test_baseline_cost_equals_independent_lyapunov():
     assert got == pytest.approx(np.sqrt(P[0, 0]), rel=1e-10)
 
 
+@pytest.mark.slow
 def test_stored_best_cost_equals_fresh_evaluation(tmp_path):
     shutil.copytree(ROOT / "configs" / "two_mass", tmp_path / "two_mass")
     cfg = tmp_path / "two_mass.yaml"

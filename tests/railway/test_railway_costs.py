@@ -228,6 +228,7 @@ def test_shipped_vehicle_example_is_what_lmopt_example_writes(tmp_path):
             np.testing.assert_array_equal(a[k], b[k])
 
 
+@pytest.mark.slow
 def test_vehicle_config_operating_points_and_baseline():
     setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
     assert [p.speed_m_s for p in setup.points] == [20.0, 30.0, 40.0]
@@ -238,6 +239,7 @@ def test_vehicle_config_operating_points_and_baseline():
     assert per_point["V20"] < per_point["V30"] < per_point["V40"]
 
 
+@pytest.mark.slow
 def test_constraint_is_enforced_and_critical_speed_stored(tmp_path):
     shutil.copytree(ROOT / "configs" / "vehicle", tmp_path / "vehicle")
     data = yaml.safe_load((ROOT / "configs" / "vehicle.yaml").read_text())

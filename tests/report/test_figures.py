@@ -22,6 +22,8 @@ from lmopt.report import data as rd
 from lmopt.report import figures as rf
 from lmopt.report.kinds import draw_kind
 
+pytestmark = pytest.mark.slow
+
 pytest.importorskip("matplotlib")
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 import support
 
+pytestmark = pytest.mark.slow  # the shared optimisation runs of tests/report/conftest.py
+
 pytest.importorskip("matplotlib")
 
 ROOT = Path(__file__).resolve().parents[2]
