@@ -24,8 +24,9 @@ from lmopt.railway.vehicle import (
 )
 
 
-def export_filename(speed: float, *, conventional: bool = False) -> str:
-    """File name of one export: ``vehicle_V30.mat``, ``vehicle_V27p5_conventional.mat``.
+def export_filename(speed: float, *, conventional: bool = False, secondary: bool = False) -> str:
+    """File name of one export: ``vehicle_V30.mat``, ``vehicle_V27p5_conventional.mat``,
+    ``vehicle_V40_secondary.mat``.
 
     Parameters
     ----------
@@ -33,23 +34,41 @@ def export_filename(speed: float, *, conventional: bool = False) -> str:
         Speed in m/s; written without a trailing ``.0``, a decimal point as ``p``.
     conventional:
         Whether the file holds the vehicle WITH the primary lateral springs in ``K0``.
+    secondary:
+        Whether the file holds the secondary-lateral base: the primary lateral springs in
+        ``K0``, the secondary lateral springs and dampers removed (``V`` places the
+        secondary lateral devices).
     """
     text = f"{float(speed):g}"
     if not re.fullmatch(r"[0-9.]+", text):
         raise ValueError(f"cannot name an export for speed {speed!r}")
-    suffix = "_conventional" if conventional else ""
+    if conventional and secondary:
+        raise ValueError("an export is either conventional or the secondary-lateral base")
+    suffix = "_conventional" if conventional else "_secondary" if secondary else ""
     return f"vehicle_V{text.replace('.', 'p')}{suffix}.mat"
 
 
 def _readme(model: VehicleModel) -> str:
     p = model.params
-    which = (
-        "CONVENTIONAL vehicle: K0 INCLUDES the primary lateral springs (K0 = K0_base + "
-        "k_primary_lateral * V * V')."
-        if model.include_primary_lateral
-        else "BASE vehicle: the primary lateral springs are REMOVED from K0; add the device "
-        "Y(s) through V (Lm = V * V')."
-    )
+    if not model.include_secondary_lateral:
+        which = (
+            "SECONDARY-LATERAL BASE vehicle: K0 INCLUDES the primary lateral springs; the "
+            "secondary lateral springs and dampers are REMOVED from K0 and C0; add the "
+            "secondary lateral device Y(s) through V (17x2: one device per bogie, both sides "
+            "lumped, at the secondary's height; Lm = V * V'). k_secondary_lateral and "
+            "c_secondary_lateral (N/m, Ns/m per bogie) are the benchmark's elements removed; "
+            "V_primary is the primary lateral location (17x4)."
+        )
+    elif model.include_primary_lateral:
+        which = (
+            "CONVENTIONAL vehicle: K0 INCLUDES the primary lateral springs (K0 = K0_base + "
+            "k_primary_lateral * V * V')."
+        )
+    else:
+        which = (
+            "BASE vehicle: the primary lateral springs are REMOVED from K0; add the device "
+            "Y(s) through V (Lm = V * V')."
+        )
     return "\n".join(
         [
             "lmopt reference vehicle: Manchester Benchmark Vehicle 1, linear LATERAL model "
@@ -112,13 +131,22 @@ def _mat_dict(model: VehicleModel) -> dict[str, Any]:
         "B": model.B,
         "dof_names": np.array(model.dof_names, dtype=object),
         "input_names": np.array(model.input_names, dtype=object),
-        "V": model.V_primary,
+        "V": model.V_primary if model.include_secondary_lateral else model.V_secondary,
         "speed_m_s": float(model.speed),
         "delays_s": wheelset_delays(model.speed, model.params).reshape(1, -1),
         "k_primary_lateral": float(model.params.k_py_total),
         "primary_lateral_included": float(model.include_primary_lateral),
         "README": _readme(model),
     }
+    if not model.include_secondary_lateral:
+        out.update(
+            {
+                "V_primary": model.V_primary,
+                "k_secondary_lateral": 2.0 * model.params.k_sy,
+                "c_secondary_lateral": 2.0 * model.params.c_sy,
+                "secondary_lateral_included": 0.0,
+            }
+        )
     Gx, Gv, Gu = creepage_matrices(model.speed, model.params)
     out.update(
         {
@@ -174,4 +202,46 @@ def write_exports(
             path = out / export_filename(v, conventional=conventional)
             scipy.io.savemat(path, _mat_dict(model), format="5", do_compression=False)
             written.append(path)
+    return written
+
+
+def write_secondary_exports(
+    directory: str | Path,
+    speeds: Iterable[float],
+    params: VehicleParameters | None = None,
+) -> list[Path]:
+    """Write the secondary-lateral base exports ``vehicle_V{V}_secondary.mat``, one per speed.
+
+    Each holds the variables of :func:`write_exports`, with the primary lateral springs in
+    ``K0`` (``primary_lateral_included = 1``) and the secondary lateral springs and dampers
+    removed from ``K0`` and ``C0`` (``secondary_lateral_included = 0``). ``V`` is the
+    secondary lateral location matrix (17 x 2, one device per bogie, both sides lumped);
+    ``V_primary`` (17 x 4) the primary lateral one; ``k_secondary_lateral`` and
+    ``c_secondary_lateral`` (``2 k_sy``, ``2 c_sy`` per bogie: N/m, Ns/m) the benchmark's
+    elements that were removed.
+
+    Parameters
+    ----------
+    directory:
+        Output folder; created if missing.
+    speeds:
+        Speeds in m/s.
+    params:
+        The parameters; the defaults if ``None``.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, in the order of ``speeds``.
+    """
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    for v in speeds:
+        model = build_vehicle(
+            float(v), params, include_primary_lateral=True, include_secondary_lateral=False
+        )
+        path = out / export_filename(v, secondary=True)
+        scipy.io.savemat(path, _mat_dict(model), format="5", do_compression=False)
+        written.append(path)
     return written

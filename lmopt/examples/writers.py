@@ -9,7 +9,9 @@
     acceleration over the leading bogie, the worst of the three speeds) against
     wear (T-gamma of the leading wheelset on random track) as a Pareto sweep of
     every network, an RMS primary-deflection constraint and stability up to
-    44 m/s (1.1 x the top speed).
+    44 m/s (1.1 x the top speed). Beside it, the secondary lateral suspension
+    (:mod:`lmopt.examples.secondary`): exports at 30 to 70 m/s without the
+    secondary lateral springs and dampers, and ``vehicle_secondary.yaml``.
 ``two_mass``
     The paper's two-mass system and ``two_mass.yaml``.
 
@@ -22,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lmopt.examples.secondary import write_vehicle_secondary
 from lmopt.examples.vehicle_exports import export_filename, write_exports
 from lmopt.railway.vehicle import VehicleParameters
 
@@ -188,11 +191,14 @@ optimisation:
 
 
 def write_vehicle(directory: str | Path, *, overwrite: bool = False) -> Path:
-    """Write the vehicle exports under ``directory/vehicle/`` and ``directory/vehicle.yaml``."""
+    """Write the vehicle exports under ``directory/vehicle/`` and ``directory/vehicle.yaml``,
+    and the secondary-lateral example beside them (:mod:`lmopt.examples.secondary`)."""
     directory = Path(directory)
     cfg = directory / "vehicle.yaml"
-    if cfg.exists() and not overwrite:
-        raise FileExistsError(cfg)
+    for existing in (cfg, directory / "vehicle_secondary.yaml"):
+        if existing.exists() and not overwrite:
+            raise FileExistsError(existing)
+    write_vehicle_secondary(directory, overwrite=overwrite)
     params = VehicleParameters()
     write_exports(directory / "vehicle", VEHICLE_SPEEDS + STABILITY_SPEEDS, params)
     b, lc = params.b, params.l_c

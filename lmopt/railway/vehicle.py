@@ -322,12 +322,20 @@ class VehicleModel:
         Location matrix of the primary lateral suspension, 17 x 4 (dimensionless on ``*_y``
         rows, m/rad on the bogie yaw and roll rows): column ``i`` maps ``q`` to the relative
         lateral displacement (m) across the primary lateral spring of wheelset ``i + 1``.
+    V_secondary:
+        Location matrix of the secondary lateral suspension, 17 x 2 (dimensionless on ``*_y``
+        rows, m/rad on the yaw and roll rows): column ``j`` maps ``q`` to the relative lateral
+        displacement (m) across the secondary lateral elements of bogie ``j + 1`` (both sides
+        lumped), at the secondary's height ``h_s``.
     dof_names, input_names:
         :data:`DOF_NAMES` and :data:`INPUT_NAMES`.
     speed:
         Vehicle speed, m/s.
     include_primary_lateral:
         Whether ``K0`` holds the primary lateral stiffness ``k_py_total V V^T``.
+    include_secondary_lateral:
+        Whether ``K0`` and ``C0`` hold the secondary lateral springs and dampers,
+        ``2 k_sy V_secondary V_secondary^T`` and ``2 c_sy V_secondary V_secondary^T``.
     params:
         The parameters used.
     """
@@ -337,10 +345,12 @@ class VehicleModel:
     K0: np.ndarray
     B: np.ndarray
     V_primary: np.ndarray
+    V_secondary: np.ndarray
     dof_names: tuple[str, ...]
     input_names: tuple[str, ...]
     speed: float
     include_primary_lateral: bool
+    include_secondary_lateral: bool
     params: VehicleParameters
 
     @property
@@ -474,11 +484,30 @@ def _primary_lateral_vector(p: VehicleParameters, i: int) -> np.ndarray:
     return _vec(**{f"{ws}_y": 1.0, f"{bogie}_y": -1.0, f"{bogie}_yaw": -x_i, f"{bogie}_roll": h})
 
 
+def _secondary_lateral_vector(p: VehicleParameters, j: int) -> np.ndarray:
+    """Relative lateral displacement across the secondary lateral elements of bogie ``j``.
+
+    ``y_b - (h_s - h_b) phi_b - (y_c + x_j psi_c - (h_s - h_c) phi_c)``, bogie ``j`` at
+    ``x_j = +l`` (``j = 0``, leading) or ``-l``; both sides have the same lateral kinematics.
+    """
+    bogie, xj = ("bogie1", p.l_c) if j == 0 else ("bogie2", -p.l_c)
+    return _vec(
+        **{
+            f"{bogie}_y": 1.0,
+            f"{bogie}_roll": -(p.h_s - p.h_b),
+            "carbody_y": -1.0,
+            "carbody_yaw": -xj,
+            "carbody_roll": p.h_s - p.h_c,
+        }
+    )
+
+
 def build_vehicle(
     V: float,
     params: VehicleParameters | None = None,
     *,
     include_primary_lateral: bool,
+    include_secondary_lateral: bool = True,
 ) -> VehicleModel:
     """Build the 17-DOF linear lateral model at speed ``V``.
 
@@ -493,6 +522,12 @@ def build_vehicle(
         method starts from, to which the device ``Y(s)`` is added through ``V_primary``).
         ``True``: they are included (the conventional vehicle), and exactly
         ``K0_with = K0_without + 2 k_py V_primary V_primary^T``.
+    include_secondary_lateral:
+        ``True`` (the default): ``K0`` and ``C0`` hold the secondary lateral springs and
+        dampers. ``False``: they are removed (the base model for a device in the secondary
+        lateral position, added through ``V_secondary``), and exactly
+        ``K0_with = K0_without + 2 k_sy V_secondary V_secondary^T``, likewise ``C0`` with
+        ``2 c_sy``.
 
     Returns
     -------
@@ -546,19 +581,11 @@ def build_vehicle(
         M[at[f"{ws}_yaw"], at[f"{ws}_yaw"]] = p.I_wz
 
     # --- secondary suspension (bogie j at x = +/- l, elements at height h_s)
-    for bogie, xj in (("bogie1", p.l_c), ("bogie2", -p.l_c)):
-        # lateral: y_b - (h_s - h_b) phi_b - (y_c + x_j psi_c - (h_s - h_c) phi_c)
-        v_lat = _vec(
-            **{
-                f"{bogie}_y": 1.0,
-                f"{bogie}_roll": -(p.h_s - p.h_b),
-                "carbody_y": -1.0,
-                "carbody_yaw": -xj,
-                "carbody_roll": p.h_s - p.h_c,
-            }
-        )
-        _add(K, v_lat, 2.0 * p.k_sy)
-        _add(C, v_lat, 2.0 * p.c_sy)
+    V_secondary = np.column_stack([_secondary_lateral_vector(p, j) for j in range(2)])
+    for j, bogie in enumerate(("bogie1", "bogie2")):
+        if include_secondary_lateral:
+            _add(K, V_secondary[:, j], 2.0 * p.k_sy)
+            _add(C, V_secondary[:, j], 2.0 * p.c_sy)
         # vertical springs / dampers at y = +/- d_s: roll of bogie relative to carbody
         v_roll = _vec(**{f"{bogie}_roll": 1.0, "carbody_roll": -1.0})
         _add(K, v_roll, 2.0 * p.k_sz * p.d_s**2 + p.k_arb)
@@ -592,10 +619,12 @@ def build_vehicle(
         K0=K,
         B=B,
         V_primary=V_primary,
+        V_secondary=V_secondary,
         dof_names=DOF_NAMES,
         input_names=INPUT_NAMES,
         speed=float(V),
         include_primary_lateral=bool(include_primary_lateral),
+        include_secondary_lateral=bool(include_secondary_lateral),
         params=p,
     )
 
