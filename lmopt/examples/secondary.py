@@ -76,7 +76,9 @@ networks:
   - enumerate:
       max_elements: 4
       parallel_with: k_y
-      bounds: {{spring: [1.0e4, 1.0e8], damper: [1.0e2, 1.0e6], inerter: [1.0e1, 1.0e5]}}
+      # limits an element may approach stay a small fraction of the neighbours
+      # (1 kN/m beside the 320 kN/m air spring, 100 Ns/m, 10 kg)
+      bounds: {{spring: [1.0e3, 1.0e8], damper: [1.0e2, 1.0e6], inerter: [1.0e1, 1.0e5]}}
 
 outputs:
   # carbody floor (1.0 m above rail, 0.8 m below the carbody CoG) over each bogie and
@@ -112,7 +114,7 @@ optimisation:
   fixed: {{k_y: {ky:.6g}}}    # N/m per bogie: the air springs' lateral stiffness
   bounds:                   # per bogie; an inerter up to 100 t is a bound, not a design
     c_s: [1.0e2, 1.0e6]
-    k_s: [1.0e4, 1.0e8]
+    k_s: [1.0e3, 1.0e8]
     b_s: [1.0e1, 1.0e5]
     b_s2: [1.0e1, 1.0e5]
   cost:
