@@ -72,7 +72,7 @@ import numpy as np
 from _common import RANGES, random_candidates, set_blas_threads, trapezoid_weights
 
 from lmopt.devices.batch import rational_batch
-from lmopt.dynamics.dense_poles import _physical_matrices
+from lmopt.dynamics.dense_poles import physical_matrices
 from lmopt.dynamics.frequency import FrequencyPrecompute, delay_mix
 from lmopt.dynamics.statespace import Output, assemble, physical_poles
 from lmopt.examples.testmodels import flexible_vehicle
@@ -269,7 +269,7 @@ def main() -> None:
             idx = [int(i) for i in np.flatnonzero(sb.n_states == q)]
             if 2 * n + r * q > stab_pre.auto_dense_below_batch:
                 continue
-            A = _physical_matrices(model.M0, model.C0, model.K0, model.V, sb.b_inf[idx],
+            A = physical_matrices(model.M0, model.C0, model.K0, model.V, sb.b_inf[idx],
                                    sb.d[idx], sb.k0[idx], sb.realisation(idx))  # fmt: skip
             te = []
             for _ in range(args.batch_repeats):

@@ -1,13 +1,18 @@
 """Pieces of the argument-principle count of :mod:`lmopt.dynamics.stability`.
 
-A candidate relative to the reference (:class:`_Candidate`, built by :func:`candidate_of`,
-or :func:`candidates_of` for rows of a batch; stacked in a :class:`_Batch`:
+Internal: the names below are the shared API of the stability engine's components
+(:mod:`~lmopt.dynamics.reference_modes`, :mod:`~lmopt.dynamics.pole_refinement`,
+:mod:`~lmopt.dynamics.pole_certification`, :mod:`~lmopt.dynamics.batch_certification`,
+:mod:`~lmopt.dynamics.stability_verdict`), not part of lmopt's public interface.
+
+A candidate relative to the reference (:class:`Candidate`, built by :func:`candidate_of`,
+or :func:`candidates_of` for rows of a batch; stacked in a :class:`CandidateBatch`:
 ``h(s) = s (Y(s) - Y_ref,poly(s))`` and ``h'(s)``), the paths along which the phase of
-``f = det(I + h G)`` is tracked (:class:`_Path`, :class:`_PathTable`, the jobs of one
-certification :class:`_CertifyJob`), the acceptance test of one bisection sub-interval
-(:func:`_accept`), the deflation factors ``prod (s - a_j) / (s - p_j)`` that remove
-known zeros from ``f`` without changing the count (:func:`_deflation`), and ``log f`` with
-``f'/f`` from the ``r x r`` matrices at many points (:func:`_log_f`).
+``f = det(I + h G)`` is tracked (:class:`TrackedPath`, :class:`PathTable`, the jobs of one
+certification :class:`CertifyJob`), the acceptance test of one bisection sub-interval
+(:func:`accept_intervals`), the deflation factors ``prod (s - a_j) / (s - p_j)`` that remove
+known zeros from ``f`` without changing the count (:func:`deflation_pairs`), and ``log f`` with
+``f'/f`` from the ``r x r`` matrices at many points (:func:`log_f`).
 
 Units: s and poles in rad/s, ``h`` in N/m, ``h'`` in Ns/m.
 """
@@ -25,24 +30,24 @@ from lmopt.devices.batch import RationalBatch
 from lmopt.dynamics.compiled import compiled_loops
 
 __all__ = [
-    "_NEUTRAL",
-    "_Batch",
-    "_Candidate",
-    "_CertifyJob",
-    "_Path",
-    "_PathTable",
-    "_accept",
-    "_deflation",
-    "_deflation_rows",
-    "_deflation_shift",
-    "_deflation_terms",
-    "_log_f",
-    "_merge",
-    "_nearest_distance",
-    "_polyval_rows",
-    "_wrap",
+    "NEUTRAL",
+    "Candidate",
+    "CandidateBatch",
+    "CertifyJob",
+    "PathTable",
+    "TrackedPath",
+    "accept_intervals",
     "candidate_of",
     "candidates_of",
+    "deflation_pairs",
+    "deflation_per_point",
+    "deflation_shift",
+    "deflation_terms",
+    "log_f",
+    "merge_zeros",
+    "nearest_distance",
+    "polyval_rows",
+    "wrap_angle",
 ]
 
 
@@ -52,7 +57,7 @@ __all__ = [
 
 
 @dataclass(frozen=True)
-class _Candidate:
+class Candidate:
     """One candidate device relative to the reference: ``h(s) = db s^2 + dd s + dk + s Y_sp``.
 
     ``db`` (kg), ``dd`` (Ns/m), ``dk`` (N/m) are the candidate's polynomial part minus the
@@ -90,12 +95,12 @@ class _Candidate:
 
 
 @dataclass(frozen=True)
-class _Path:
+class TrackedPath:
     """A path ``t -> s(t)`` for the argument principle, of one candidate (``cand``, an index
-    into a :class:`_Batch`): the line ``s = centre + 1j scale sinh(t)`` (``circle`` False) or
-    the circle ``s = centre + scale exp(1j t)``; starting grid ``t0`` (increasing), optional
-    deflation rows ``(p_j, a_j)`` applied on this path only, and whether the line's cheaper
-    ``G`` is used on it (``line``)."""
+    into a :class:`CandidateBatch`): the line ``s = centre + 1j scale sinh(t)`` (``circle``
+    False) or the circle ``s = centre + scale exp(1j t)``; starting grid ``t0``
+    (increasing), optional deflation rows ``(p_j, a_j)`` applied on this path only, and
+    whether the line's cheaper ``G`` is used on it (``line``)."""
 
     centre: complex
     scale: float
@@ -107,7 +112,7 @@ class _Path:
 
 
 @dataclass(frozen=True)
-class _PathTable:
+class PathTable:
     """The paths of one :meth:`StabilityPrecompute._track` call as arrays (n_p,): centre,
     scale, circle, line, cand; ``deflate`` (n_p, J, 2) padded with neutral pairs (None
     when no path deflates) and ``has_deflate``."""
@@ -121,12 +126,12 @@ class _PathTable:
     has_deflate: np.ndarray
 
     @classmethod
-    def of(cls, paths: list[_Path]) -> _PathTable:
+    def of(cls, paths: list[TrackedPath]) -> PathTable:
         J = max((pa.deflate.shape[0] for pa in paths if pa.deflate is not None), default=0)
         has = np.array([pa.deflate is not None and pa.deflate.size > 0 for pa in paths])
         dfl = None
         if J and np.any(has):
-            dfl = np.full((len(paths), J, 2), _NEUTRAL, dtype=complex)
+            dfl = np.full((len(paths), J, 2), NEUTRAL, dtype=complex)
             for i, pa in enumerate(paths):
                 if has[i]:
                     dfl[i, : pa.deflate.shape[0]] = pa.deflate
@@ -142,7 +147,7 @@ class _PathTable:
 
 
 @dataclass(frozen=True)
-class _CertifyJob:
+class CertifyJob:
     """The paths certifying one pole ``p``: the line ``Re s = sigma`` (first, if there is
     one: ``c = f(i inf)`` not None) and the circle of radius ``rho`` (if ``refined``)."""
 
@@ -150,20 +155,20 @@ class _CertifyJob:
     rho: float
     sigma: float
     refined: bool
-    paths: list[_Path]
+    paths: list[TrackedPath]
     c: complex | None
 
 
 @dataclass(frozen=True)
-class _Batch:
+class CandidateBatch:
     """Candidates stacked for a vectorised ``h(s)``: per-point candidate indices ``k``.
 
-    ``db``, ``dd``, ``dk`` (Q,) as in :class:`_Candidate`; ``num``, ``den``, ``dnum``,
+    ``db``, ``dd``, ``dk`` (Q,) as in :class:`Candidate`; ``num``, ``den``, ``dnum``,
     ``dden`` (Q, L) the strictly proper parts' polynomials padded with leading zeros (Horner
     with leading zeros gives the same values); ``has_sp`` (Q,) whether ``q > 0``.
     """
 
-    cands: tuple[_Candidate, ...]
+    cands: tuple[Candidate, ...]
     db: np.ndarray
     dd: np.ndarray
     dk: np.ndarray
@@ -174,7 +179,7 @@ class _Batch:
     has_sp: np.ndarray
 
     @classmethod
-    def of(cls, cands: list[_Candidate]) -> _Batch:
+    def of(cls, cands: list[Candidate]) -> CandidateBatch:
         def pad(key: str) -> np.ndarray:
             polys = [np.atleast_1d(getattr(c, key)) for c in cands]
             L = max(p.size for p in polys)
@@ -203,18 +208,18 @@ class _Batch:
         sel = self.has_sp[k]
         if np.any(sel):
             ss, kk = s[sel], k[sel]
-            nu = _polyval_rows(self.num, kk, ss)
-            de = _polyval_rows(self.den, kk, ss)
+            nu = polyval_rows(self.num, kk, ss)
+            de = polyval_rows(self.den, kk, ss)
             ysp = nu / de
             dysp = (
-                _polyval_rows(self.dnum, kk, ss) * de - nu * _polyval_rows(self.dden, kk, ss)
+                polyval_rows(self.dnum, kk, ss) * de - nu * polyval_rows(self.dden, kk, ss)
             ) / de**2
             hs[sel] = hs[sel] + ss * ysp
             hp[sel] = hp[sel] + ysp + ss * dysp
         return hs, hp
 
 
-def _polyval_rows(P: np.ndarray, k: np.ndarray, s: np.ndarray) -> np.ndarray:
+def polyval_rows(P: np.ndarray, k: np.ndarray, s: np.ndarray) -> np.ndarray:
     """``polyval(P[k_i], s_i)`` for every point (Horner, like :func:`numpy.polyval`)."""
     y = np.zeros(s.shape, dtype=complex)
     for j in range(P.shape[1]):
@@ -222,7 +227,7 @@ def _polyval_rows(P: np.ndarray, k: np.ndarray, s: np.ndarray) -> np.ndarray:
     return y
 
 
-def _accept(
+def accept_intervals(
     Fa: np.ndarray,
     Fm: np.ndarray,
     Fb: np.ndarray,
@@ -238,8 +243,8 @@ def _accept(
     Simpson and trapezoid integrals of ``D`` agree with the sampled changes of ``log f``
     (0.05 and 0.2), every value being finite.
     """
-    d1 = (Fm.real - Fa.real) + 1j * _wrap(Fm.imag - Fa.imag)
-    d2 = (Fb.real - Fm.real) + 1j * _wrap(Fb.imag - Fm.imag)
+    d1 = (Fm.real - Fa.real) + 1j * wrap_angle(Fm.imag - Fa.imag)
+    d2 = (Fb.real - Fm.real) + 1j * wrap_angle(Fb.imag - Fm.imag)
     simpson = h / 6.0 * (Da + 4.0 * Dm + Db)
     t1 = h / 4.0 * (Da + Dm)
     t2 = h / 4.0 * (Dm + Db)
@@ -257,12 +262,12 @@ def _accept(
     return ok, d1.imag + d2.imag
 
 
-def _wrap(x: np.ndarray | float) -> np.ndarray | float:
+def wrap_angle(x: np.ndarray | float) -> np.ndarray | float:
     """Angle wrapped to ``(-pi, pi]``."""
     return np.pi - np.mod(np.pi - x, 2.0 * np.pi)
 
 
-def _merge(a: np.ndarray, b: np.ndarray, floor: float) -> np.ndarray:
+def merge_zeros(a: np.ndarray, b: np.ndarray, floor: float) -> np.ndarray:
     out = list(a)
     for z in b:
         if all(abs(z - y) > 1e-9 * (abs(z) + floor) for y in out):
@@ -270,7 +275,7 @@ def _merge(a: np.ndarray, b: np.ndarray, floor: float) -> np.ndarray:
     return np.array(out, dtype=complex)
 
 
-def _nearest_distance(z: np.ndarray, by_imag: np.ndarray, k: int = 8) -> np.ndarray:
+def nearest_distance(z: np.ndarray, by_imag: np.ndarray, k: int = 8) -> np.ndarray:
     """Distance from each ``z`` to the nearest of ``by_imag`` (sorted by imaginary part),
     searched among the ``k`` neighbours in imaginary part on each side: an upper bound on
     the true distance, exact unless more than ``k`` points crowd one imaginary part."""
@@ -281,7 +286,7 @@ def _nearest_distance(z: np.ndarray, by_imag: np.ndarray, k: int = 8) -> np.ndar
     return np.min(np.abs(z[:, None] - by_imag[idx]), axis=1)
 
 
-def _deflation_terms(s: np.ndarray, deflate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def deflation_terms(s: np.ndarray, deflate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``log prod (s - a_j) / (s - p_j)`` and its derivative, rows ``(p_j, a_j)``."""
     pj, aj = deflate[:, 0], deflate[:, 1]
     with np.errstate(all="ignore"):
@@ -290,8 +295,8 @@ def _deflation_terms(s: np.ndarray, deflate: np.ndarray) -> tuple[np.ndarray, np
     return dl, dg
 
 
-def _deflation_rows(s: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_deflation_terms` with rows per point: ``rows`` (points, J, 2).
+def deflation_per_point(s: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`deflation_terms` with rows per point: ``rows`` (points, J, 2).
 
     The logarithm is taken of the product of the factors (one per point, not one per
     factor): it differs from the sum of their logarithms by a multiple of ``2 pi i``,
@@ -316,11 +321,11 @@ def _deflation_rows(s: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.nda
     return dl, dg
 
 
-_NEUTRAL = complex(-1e300, 0.0)
-"""A deflation pair ``(p, a) = (_NEUTRAL, _NEUTRAL)`` contributes exactly 0 (padding)."""
+NEUTRAL = complex(-1e300, 0.0)
+"""A deflation pair ``(p, a) = (NEUTRAL, NEUTRAL)`` contributes exactly 0 (padding)."""
 
 
-def _deflation(
+def deflation_pairs(
     zeros: np.ndarray, sigma: float, floor: float, partners: dict[int, complex] | None = None
 ) -> np.ndarray:
     """Rows ``(p, a)`` deflating the refined zeros (and conjugates) left of ``sigma``.
@@ -340,7 +345,7 @@ def _deflation(
     return np.array(rows, dtype=complex).reshape(-1, 2)
 
 
-def _deflation_shift(rows: np.ndarray | None, sigma: float) -> int:
+def deflation_shift(rows: np.ndarray | None, sigma: float) -> int:
     """What deflation rows ``(p_j, a_j)`` add to the zeros less poles right of ``Re s =
     sigma``: the factor ``(s - a_j) / (s - p_j)`` adds a zero at ``a_j`` and a pole at
     ``p_j``, so ``sum_j [Re a_j > sigma] - [Re p_j > sigma]``."""
@@ -349,7 +354,7 @@ def _deflation_shift(rows: np.ndarray | None, sigma: float) -> int:
     return int(np.sum(rows[:, 1].real > sigma) - np.sum(rows[:, 0].real > sigma))
 
 
-def candidate_of(adm: Admittance, reference: tuple[float, float, float]) -> _Candidate:
+def candidate_of(adm: Admittance, reference: tuple[float, float, float]) -> Candidate:
     """The candidate device ``adm`` relative to the reference polynomial part
     ``reference = (b_inf, d, k0)`` (kg, Ns/m, N/m): split, derivatives, device poles and
     the balanced realisation of its strictly proper part."""
@@ -364,7 +369,7 @@ def candidate_of(adm: Admittance, reference: tuple[float, float, float]) -> _Can
     else:
         num = den = dnum = dden = np.zeros(1)
         poles = np.zeros(0, dtype=complex)
-    return _Candidate(
+    return Candidate(
         adm,
         sp.b_inf - b_ref,
         sp.d - d_ref,
@@ -384,7 +389,7 @@ def candidate_of(adm: Admittance, reference: tuple[float, float, float]) -> _Can
 
 def candidates_of(
     batch: RationalBatch, idx: list[int], reference: tuple[float, float, float]
-) -> list[_Candidate]:
+) -> list[Candidate]:
     """:func:`candidate_of` of rows ``idx`` of a batch from its :class:`~lmopt.devices.
     batch.SplitBatch`: one stacked realisation and one stacked eigenvalue call for the
     device poles per number of internal states, instead of a polynomial split, a
@@ -392,7 +397,7 @@ def candidates_of(
     for L1..L6). Rows the batch splits one at a time keep :func:`candidate_of`."""
     sb = batch.split()
     b_ref, d_ref, k_ref = reference
-    out: dict[int, _Candidate] = {}
+    out: dict[int, Candidate] = {}
     groups: dict[int, list[int]] = {}
     for i in idx:
         if i in sb.rows:
@@ -419,7 +424,7 @@ def candidates_of(
                 polys = (zero, zero, zero, zero)
                 dp = np.zeros(0, dtype=complex)
             b, d, k = float(sb.b_inf[i]), float(sb.d[i]), float(sb.k0[i])
-            out[i] = _Candidate(
+            out[i] = Candidate(
                 batch.admittance(i), b - b_ref, d - d_ref, k - k_ref, *polys, q, dp,
                 b, d, k, (A[j], bv[j][:, None], cv[j][None, :]),
             )  # fmt: skip
@@ -431,14 +436,14 @@ _KERNEL: list = []  # [compiled r x r loop or None], filled on first use
 
 
 def _log_f_kernel():
-    """The compiled loop of :func:`_log_f`, or None (numba not installed, or
+    """The compiled loop of :func:`log_f`, or None (numba not installed, or
     ``LMOPT_NUMBA=0``: numpy's stacked ``slogdet`` and ``solve``)."""
     loops = compiled_loops(_KERNEL, _build_loops)
     return None if loops is None else loops[0]
 
 
 def _deflation_kernel():
-    """The compiled loop of :func:`_deflation_rows`, or None (numba not installed, or
+    """The compiled loop of :func:`deflation_per_point`, or None (numba not installed, or
     ``LMOPT_NUMBA=0``: the stacked numpy expressions)."""
     loops = compiled_loops(_KERNEL, _build_loops)
     return None if loops is None else loops[1]
@@ -448,7 +453,7 @@ def _build_loops(numba: ModuleType) -> tuple:  # pragma: no cover - compiled
     """The loops of :func:`_log_f_kernel` and :func:`_deflation_kernel`."""
 
     @numba.njit(cache=True, error_model="numpy")
-    def deflation(s, rows, dl, dg):  # pragma: no cover - compiled
+    def deflation_loop(s, rows, dl, dg):  # pragma: no cover - compiled
         for p in range(s.size):
             prod = 1.0 + 0.0j
             acc = 0.0j
@@ -461,7 +466,7 @@ def _build_loops(numba: ModuleType) -> tuple:  # pragma: no cover - compiled
             dg[p] = acc
 
     @numba.njit(cache=True, error_model="numpy")
-    def log_f(G, Gp, hs, hp, logf, g):  # pragma: no cover - compiled
+    def log_f_loop(G, Gp, hs, hp, logf, g):  # pragma: no cover - compiled
         P, r = G.shape[0], G.shape[1]
         T = np.empty((r, r), np.complex128)
         X = np.empty((r, r), np.complex128)
@@ -515,10 +520,10 @@ def _build_loops(numba: ModuleType) -> tuple:  # pragma: no cover - compiled
             logf[p] = complex(logabs, math.atan2(phase.imag, phase.real))
             g[p] = tr
 
-    return (log_f, deflation)
+    return (log_f_loop, deflation_loop)
 
 
-def _log_f(
+def log_f(
     G: np.ndarray, Gp: np.ndarray, hs: np.ndarray, hp: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """``log f`` (principal phase) and ``f'/f`` of ``f = det(I + h G)`` at P points.

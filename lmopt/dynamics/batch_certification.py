@@ -19,13 +19,13 @@ import numpy as np
 from lmopt.devices.admittance import Admittance
 from lmopt.devices.batch import RationalBatch, SplitBatch
 from lmopt.dynamics.argument_principle import (
-    _Batch,
-    _Candidate,
-    _CertifyJob,
-    _merge,
-    _nearest_distance,
+    Candidate,
+    CandidateBatch,
+    CertifyJob,
+    merge_zeros,
+    nearest_distance,
 )
-from lmopt.dynamics.dense_poles import StabilityReport, _batch_split, _dense_rows, _upper
+from lmopt.dynamics.dense_poles import StabilityReport, batch_split, dense_rows, upper_half
 
 __all__ = ["BatchCertification"]
 
@@ -83,7 +83,7 @@ class BatchCertification:
         out: list[StabilityReport | None] = [None] * nq
         split = None
         if method == "auto" or method == "dense":
-            split = _batch_split(batch if batch is not None else adms)  # type: ignore[arg-type]
+            split = batch_split(batch if batch is not None else adms)  # type: ignore[arg-type]
         if method == "auto":
             q = split.n_states if isinstance(split, SplitBatch) else [sp.n_states for sp in split]
             small = 2 * self.n + self.r * np.asarray(q, dtype=int) <= self.auto_dense_below_batch
@@ -92,7 +92,7 @@ class BatchCertification:
         else:
             dense, fast = (list(range(nq)), []) if method == "dense" else ([], list(range(nq)))
         if dense:
-            reps = _dense_rows(
+            reps = dense_rows(
                 self.M, self.C, self.K, self.U, batch if batch is not None else adms,
                 split, dense, margin,
             )  # fmt: skip
@@ -111,7 +111,7 @@ class BatchCertification:
                 out[i] = rep
         return out  # type: ignore[return-value]
 
-    def _fast_batch(self, cands: list[_Candidate], margin: float) -> list[StabilityReport]:
+    def _fast_batch(self, cands: list[Candidate], margin: float) -> list[StabilityReport]:
         """The first attempt of the fast path for every candidate at once (see
         :meth:`analyse_batch`); the others are finished one at a time."""
         nq = len(cands)
@@ -129,13 +129,13 @@ class BatchCertification:
             st = ups[i][: self.n_refine]
             s0.append(st)
             k0.append(np.full(st.size, i, dtype=int))
-        cb = _Batch.of(cands)
+        cb = CandidateBatch.of(cands)
         zs, n_eval = self._newton_batch(
             cb,
             np.concatenate(s0) if s0 else np.zeros(0, dtype=complex),
             np.concatenate(k0) if k0 else np.zeros(0, dtype=int),
         )
-        zeros = {i: _merge(np.zeros(0, dtype=complex), zs[i], self.omega_lo) for i in todo}
+        zeros = {i: merge_zeros(np.zeros(0, dtype=complex), zs[i], self.omega_lo) for i in todo}
         # the largest-real-part pole that passes the residual check (:meth:`_best`), the
         # residuals of all candidates computed together, one pool position per round
         pools = {i: np.concatenate([zeros[i], np.array(extras[i], dtype=complex)]) for i in todo}
@@ -149,7 +149,7 @@ class BatchCertification:
                 if pos[i] >= order[i].size:
                     continue  # nothing passes: finished one at a time
                 j = int(order[i][pos[i]])
-                p = _upper(pools[i][j])
+                p = upper_half(pools[i][j])
                 if j >= zeros[i].size:
                     best[i] = (p, float("nan"), j)
                 else:
@@ -164,10 +164,10 @@ class BatchCertification:
                 else:
                     pos[i] += 1
                     open_.append(i)
-        jobs: dict[int, _CertifyJob] = {}
+        jobs: dict[int, CertifyJob] = {}
         seeds = {i: np.concatenate([zeros[i], ups[i]]) for i in best}
         # every candidate's seeds' nearest reference modes in one call
-        near_all = _nearest_distance(
+        near_all = nearest_distance(
             np.concatenate([seeds[i] for i in best] + [np.zeros(0, dtype=complex)]),
             self._lam_by_imag,
         )

@@ -6,6 +6,11 @@ realisation of :mod:`lmopt.dynamics.statespace`: the reference against which the
 path of :mod:`lmopt.dynamics.stability` is checked, its fallback, and the cheaper method
 for small models. :class:`StabilityReport` is the result of both.
 
+The engines' internal API (not part of lmopt's public interface): :func:`location_array`
+and :func:`location_of` (the device locations as an array and as a location matrix),
+:func:`upper_half` (the member of a conjugate pair with ``Im >= 0``), :func:`batch_split`,
+:func:`dense_rows` and :func:`physical_matrices` (the dense path of a batch).
+
 Units: poles in rad/s (1/s for real parts), ``Y`` in Ns/m, ``M`` in kg, ``C`` in Ns/m,
 ``K`` in N/m.
 """
@@ -23,8 +28,14 @@ from lmopt.model.location import LocationMatrix
 
 __all__ = [
     "StabilityReport",
+    "batch_split",
     "dense_least_damped",
     "dense_least_damped_batch",
+    "dense_rows",
+    "location_array",
+    "location_of",
+    "physical_matrices",
+    "upper_half",
 ]
 
 
@@ -80,19 +91,19 @@ class StabilityReport:
         return self.pole, self.stable, self.method
 
 
-def _as_u(U: np.ndarray | LocationMatrix) -> np.ndarray:
+def location_array(U: np.ndarray | LocationMatrix) -> np.ndarray:
     if isinstance(U, LocationMatrix):
         return np.asarray(U.U, dtype=float)
     U = np.asarray(U, dtype=float)
     return U.reshape(-1, 1) if U.ndim == 1 else U
 
 
-def _location(U: np.ndarray) -> LocationMatrix:
+def location_of(U: np.ndarray) -> LocationMatrix:
     names = tuple(f"device{i + 1}" for i in range(U.shape[1]))
     return LocationMatrix(U, names, physical=True, method="V")
 
 
-def _upper(p: complex) -> complex:
+def upper_half(p: complex) -> complex:
     p = complex(p)
     return p.conjugate() if p.imag < 0 else p
 
@@ -123,13 +134,14 @@ def dense_least_damped(
     method, reason:
         Recorded in the report.
     """
-    Um = _as_u(U)
+    Um = location_array(U)
     poles = physical_poles(
-        np.asarray(M, float), np.asarray(C, float), np.asarray(K, float), _location(Um), admittance
+        np.asarray(M, float), np.asarray(C, float), np.asarray(K, float), location_of(Um),
+        admittance,
     )
     if poles.size == 0:
         return StabilityReport(complex("nan"), True, method, margin, reason)
-    p = _upper(poles[int(np.argmax(poles.real))])
+    p = upper_half(poles[int(np.argmax(poles.real))])
     return StabilityReport(p, bool(p.real < -margin), method, float(margin), reason)
 
 
@@ -147,18 +159,18 @@ def dense_least_damped_batch(
     :class:`~lmopt.devices.batch.RationalBatch` (element values of one network: split and
     realised for the whole batch at once, no per-candidate polynomial work).
     """
-    split = _batch_split(admittances)
-    return _dense_rows(M, C, K, U, admittances, split, list(range(len(admittances))), margin)
+    split = batch_split(admittances)
+    return dense_rows(M, C, K, U, admittances, split, list(range(len(admittances))), margin)
 
 
-def _batch_split(admittances: list[Admittance] | RationalBatch) -> SplitBatch | list:
+def batch_split(admittances: list[Admittance] | RationalBatch) -> SplitBatch | list:
     """The splits of every candidate: a SplitBatch, or a list of AdmittanceSplit."""
     if isinstance(admittances, RationalBatch):
         return admittances.split()
     return [adm.split() for adm in admittances]
 
 
-def _dense_rows(
+def dense_rows(
     M: np.ndarray,
     C: np.ndarray,
     K: np.ndarray,
@@ -169,8 +181,8 @@ def _dense_rows(
     margin: float,
 ) -> list[StabilityReport]:
     """Dense least-damped poles of the candidates ``rows`` (reports in that order)."""
-    Um = _as_u(U)
-    loc = _location(Um)
+    Um = location_array(U)
+    loc = location_of(Um)
     M, C, K = (np.asarray(a, float) for a in (M, C, K))
     if isinstance(split, SplitBatch):
         n_states = split.n_states
@@ -197,7 +209,7 @@ def _dense_rows(
     for i in rows:
         groups.setdefault(int(n_states[i]), []).append(i)
     for idx in groups.values():
-        A = _physical_matrices(M, C, K, Um, b[idx], d[idx], k[idx], realise(idx))
+        A = physical_matrices(M, C, K, Um, b[idx], d[idx], k[idx], realise(idx))
         if A is None:  # singular mass with the inerters: one at a time, as the reference
             for i in idx:
                 adm = admittances[i] if isinstance(admittances, list) else admittances.admittance(i)
@@ -209,12 +221,12 @@ def _dense_rows(
             if top is None:
                 out[pos[i]] = StabilityReport(complex("nan"), True, "dense", float(margin))
                 continue
-            p = _upper(top[j])
+            p = upper_half(top[j])
             out[pos[i]] = StabilityReport(p, bool(p.real < -margin), "dense", float(margin))
     return out  # type: ignore[return-value]
 
 
-def _physical_matrices(
+def physical_matrices(
     M: np.ndarray,
     C: np.ndarray,
     K: np.ndarray,

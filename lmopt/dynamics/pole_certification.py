@@ -17,17 +17,17 @@ import math
 import numpy as np
 
 from lmopt.dynamics.argument_principle import (
-    _accept,
-    _Batch,
-    _Candidate,
-    _CertifyJob,
-    _deflation,
-    _deflation_rows,
-    _deflation_shift,
-    _nearest_distance,
-    _Path,
-    _PathTable,
-    _wrap,
+    Candidate,
+    CandidateBatch,
+    CertifyJob,
+    PathTable,
+    TrackedPath,
+    accept_intervals,
+    deflation_pairs,
+    deflation_per_point,
+    deflation_shift,
+    nearest_distance,
+    wrap_angle,
 )
 
 __all__ = ["PoleCertification"]
@@ -45,15 +45,15 @@ class PoleCertification:
     ``max_evaluations`` and the methods ``_eval``, ``_radius`` and ``_cut_error_at``.
     """
 
-    def _circle(self, p: complex, rho: float, cand: int = 0) -> _Path:
+    def _circle(self, p: complex, rho: float, cand: int = 0) -> TrackedPath:
         """The circle ``|s - p| = rho`` as a tracked path (9 starting samples)."""
         # the line's G is used on the circle too where its error is below 1e-11 (the circle's
         # radius is 1e-8 |p|: |f| on it is about 1e-8 of its size, far above that change)
         use_cut = self._cut_error_at(np.array([abs(p) + rho])) <= 1e-11
-        return _Path(complex(p), float(rho), True, _CIRCLE_T0, None, use_cut, cand)
+        return TrackedPath(complex(p), float(rho), True, _CIRCLE_T0, None, use_cut, cand)
 
     def _circle_count(
-        self, cand: _Candidate, p: complex, rho: float, out: tuple[float, complex, complex] | None
+        self, cand: Candidate, p: complex, rho: float, out: tuple[float, complex, complex] | None
     ) -> int | None:
         """Candidate poles in ``|s - p| < rho`` from the tracked circle (None: unresolved)."""
         if out is None:
@@ -69,17 +69,17 @@ class PoleCertification:
         inside_dev = sum(abs(d - p) < rho for d in cand.device_poles.tolist())
         return int(round(w) + inside_ref + self.r * inside_dev)
 
-    def _local_count(self, cand: _Candidate, p: complex, rho: float) -> tuple[int | None, int]:
+    def _local_count(self, cand: Candidate, p: complex, rho: float) -> tuple[int | None, int]:
         """Certified number of candidate poles in the disc ``|s - p| < rho`` (argument principle).
 
         ``rho`` in rad/s; the circle is tracked as in :meth:`_track`.
         """
-        (out,), n_eval = self._track(_Batch.of([cand]), [self._circle(p, rho)])
+        (out,), n_eval = self._track(CandidateBatch.of([cand]), [self._circle(p, rho)])
         return self._circle_count(cand, p, rho, out), int(n_eval[0])
 
     def _certify(
         self,
-        cand: _Candidate,
+        cand: Candidate,
         p: complex,
         refined: bool,
         zeros: np.ndarray,
@@ -94,22 +94,22 @@ class PoleCertification:
         job = self._certify_paths(cand, p, refined, zeros, seeds, 0)
         if not job.paths:
             return (None if refined else 1), None, job.sigma, 0
-        outs, n_eval = self._track(_Batch.of([cand]), job.paths)
+        outs, n_eval = self._track(CandidateBatch.of([cand]), job.paths)
         local, cnt = self._certify_counts(cand, job, outs)
         return local, cnt, job.sigma, int(n_eval[0])
 
     def _certify_paths(
         self,
-        cand: _Candidate,
+        cand: Candidate,
         p: complex,
         refined: bool,
         zeros: np.ndarray,
         seeds: np.ndarray,
         ci: int,
         near: np.ndarray | None = None,
-    ) -> _CertifyJob:
+    ) -> CertifyJob:
         """The paths of :meth:`_certify` (candidate index ``ci`` in its batch); ``near``, if
-        given, is ``_nearest_distance(seeds, self._lam_by_imag)`` (computed for a whole
+        given, is ``nearest_distance(seeds, self._lam_by_imag)`` (computed for a whole
         batch at once)."""
         rho = float(self._radius(p))
         sigma = p.real + rho
@@ -118,33 +118,33 @@ class PoleCertification:
             # distance to the line) marks a pole-zero pair on one side of the line: its phase
             # feature is small and cannot change the count, so no sample is placed there
             if near is None:
-                near = _nearest_distance(seeds, self._lam_by_imag)
+                near = nearest_distance(seeds, self._lam_by_imag)
             seeds = seeds[near >= 0.1 * np.maximum(sigma - seeds.real, 0.0)]
         rows = self._line_deflation(sigma, zeros)
         line = self._line(cand, sigma, rows, seeds, ci)
         paths = [] if line is None else [line[0]]
         if refined:
             paths.append(self._circle(p, rho, ci))
-        return _CertifyJob(p, rho, sigma, refined, paths, None if line is None else line[1])
+        return CertifyJob(p, rho, sigma, refined, paths, None if line is None else line[1])
 
     def _certify_counts(
-        self, cand: _Candidate, job: _CertifyJob, outs: list
+        self, cand: Candidate, job: CertifyJob, outs: list
     ) -> tuple[int | None, int | None]:
-        """``(local count, count right)`` of a tracked :class:`_CertifyJob`."""
+        """``(local count, count right)`` of a tracked :class:`CertifyJob`."""
         if not job.paths:
             return (None if job.refined else 1), None
         cnt = (
             None
             if job.c is None
             else self._line_count(
-                cand, job.sigma, job.c, outs[0], _deflation_shift(job.paths[0].deflate, job.sigma)
+                cand, job.sigma, job.c, outs[0], deflation_shift(job.paths[0].deflate, job.sigma)
             )
         )
         local = self._circle_count(cand, job.p, job.rho, outs[-1]) if job.refined else 1
         return local, cnt
 
     def _track(
-        self, cb: _Batch, paths: list[_Path], evaluate=None
+        self, cb: CandidateBatch, paths: list[TrackedPath], evaluate=None
     ) -> tuple[list[tuple[float, complex, complex] | None], np.ndarray]:
         """Continuous change of ``arg f`` along paths ``t -> s(t)`` by adaptive bisection.
 
@@ -171,7 +171,7 @@ class PoleCertification:
         offs = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         t = np.concatenate([pa.t0 for pa in paths])
         k = np.repeat(np.arange(n_p), sizes)
-        tab = _PathTable.of(paths)
+        tab = PathTable.of(paths)
         F, D = ev(cb, tab, t, k)
         n_eval = np.bincount(pc[k], minlength=nq)
         alive = np.ones(n_p, dtype=bool)
@@ -230,7 +230,7 @@ class PoleCertification:
             fin = np.isfinite(new_F) & np.isfinite(new_D)
             if not np.all(fin):  # a path through a pole (or an overflow): unresolved
                 alive[np.unique(new_k[~fin])] = False
-            sel = settle(_accept(Fa, Fm, Fb, Da, Dm, Db, ub - ua), ka, ub - ua)
+            sel = settle(accept_intervals(Fa, Fm, Fb, Da, Dm, Db, ub - ua), ka, ub - ua)
             # the two halves of every failed interval
             ka2 = np.concatenate([ka[sel], ka[sel]])
             ua2 = np.concatenate([ua[sel], um[sel]])
@@ -242,7 +242,8 @@ class PoleCertification:
             if spec:  # test the halves now, with the quarter points as their midpoints
                 Fq = np.concatenate([Fl[sel], Fr[sel]])
                 Dq = np.concatenate([Dl[sel], Dr[sel]])
-                keep = settle(_accept(Fa2, Fq, Fb2, Da2, Dq, Db2, ub2 - ua2), ka2, ub2 - ua2)
+                test = accept_intervals(Fa2, Fq, Fb2, Da2, Dq, Db2, ub2 - ua2)
+                keep = settle(test, ka2, ub2 - ua2)
                 # failed halves split again at their (known) quarter points
                 uq = np.concatenate([ul[sel], ur[sel]])[keep]
                 kk = ka2[keep]
@@ -267,10 +268,10 @@ class PoleCertification:
         return out, n_eval
 
     def _eval_paths(
-        self, cb: _Batch, paths: list[_Path] | _PathTable, t: np.ndarray, k: np.ndarray
+        self, cb: CandidateBatch, paths: list[TrackedPath] | PathTable, t: np.ndarray, k: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """``log f`` and ``d log f / dt`` at parameters ``t`` of paths ``k`` (one ``f`` call)."""
-        tab = paths if isinstance(paths, _PathTable) else _PathTable.of(paths)
+        tab = paths if isinstance(paths, PathTable) else PathTable.of(paths)
         circ = tab.circle[k]
         c0, a = tab.centre[k], tab.scale[k]
         s = np.empty(t.size, dtype=complex)
@@ -296,7 +297,7 @@ class PoleCertification:
         if tab.deflate is not None:
             dfl = tab.has_deflate[k]
             if np.any(dfl):
-                dl, dg = _deflation_rows(s[dfl], tab.deflate[k[dfl]])
+                dl, dg = deflation_per_point(s[dfl], tab.deflate[k[dfl]])
                 lf[dfl] += dl
                 g[dfl] += dg
         return lf, g * ds
@@ -305,14 +306,14 @@ class PoleCertification:
         """Deflation rows ``(p, a)`` for the line ``Re s = sigma`` (conjugates included).
 
         Each refined zero ``z`` left of the line is removed with a partner ``a``: far to its
-        left (:func:`_deflation`), or a coupled reference mode ``lambda`` close to the line
+        left (:func:`deflation_pairs`), or a coupled reference mode ``lambda`` close to the line
         (distance below ``0.1 (|lambda| + omega_lo)``, where its pole gives ``f`` a sharp
         phase feature) when ``lambda`` is the coupled mode nearest to ``z``, within that
         distance, and ``z`` is the nearest such zero to ``lambda``. The row ``(z, lambda)``
         removes the pole-zero pair of ``f`` that a device moved apart (e.g. the least damped
         mode, whose shifted pole is certified next to the line while the reference pole sits
         0.01 1/s across it): fewer points on the line. Any rows leave the count unchanged
-        once corrected by :func:`_deflation_shift`, so the choice affects the cost only.
+        once corrected by :func:`deflation_shift`, so the choice affects the cost only.
         """
         lam = self._coupled_up
         up = np.flatnonzero((zeros.real < sigma) & (zeros.imag > 0))
@@ -331,16 +332,16 @@ class PoleCertification:
                 if m not in used:
                     used.add(m)
                     partners[int(up[i])] = complex(lam[m])
-        return _deflation(zeros, sigma, self.omega_lo, partners)
+        return deflation_pairs(zeros, sigma, self.omega_lo, partners)
 
     def _line(
         self,
-        cand: _Candidate,
+        cand: Candidate,
         sigma: float,
         deflate: np.ndarray | None,
         seeds: np.ndarray,
         ci: int = 0,
-    ) -> tuple[_Path, complex] | None:
+    ) -> tuple[TrackedPath, complex] | None:
         """The line ``Re s = sigma`` as a tracked path, and ``c = f(i inf)`` (None: c = 0)."""
         w_lo = self.omega_lo
         u_max, c = self._far_end(cand, sigma, deflate)
@@ -353,7 +354,7 @@ class PoleCertification:
             ws = ws[(ws > 0) & (ws < w_max)]
             if ws.size:
                 u0 = np.unique(np.concatenate([u0, np.arcsinh(ws / w_lo)]))
-        return _Path(complex(sigma), float(w_lo), False, u0, deflate, True, ci), c
+        return TrackedPath(complex(sigma), float(w_lo), False, u0, deflate, True, ci), c
 
     def _line_grid(self, u_max: float) -> np.ndarray:
         """A line's starting samples in ``u``: ``grid_density`` per unit on ``[0, u_max]``,
@@ -364,7 +365,7 @@ class PoleCertification:
         return u0
 
     def _far_end(
-        self, cand: _Candidate, sigma: float, deflate: np.ndarray | None = None
+        self, cand: Candidate, sigma: float, deflate: np.ndarray | None = None
     ) -> tuple[float, complex]:
         """The line's far end ``u_max`` (``omega = omega_lo sinh(u)`` up to 1e5 times the
         largest reference, device, coupling or deflation frequency) and ``c = f(i inf) =
@@ -400,9 +401,9 @@ class PoleCertification:
         with np.errstate(all="ignore"):
             f_end = np.exp(F_end - np.log(c))  # far end: f -> c
             ok = np.abs(f_end - 1.0) <= 0.05
-            total += _wrap(np.angle(1.0 / f_end))
+            total += wrap_angle(np.angle(1.0 / f_end))
             # start on the real axis: f(sigma) real, so its phase is 0 or pi; end at arg c
-            ok &= np.abs(_wrap(F0.imag + total - np.angle(c))) <= 0.1
+            ok &= np.abs(wrap_angle(F0.imag + total - np.angle(c))) <= 0.1
             w = -total / math.pi
             wi = np.round(w)
             ok &= np.abs(w - wi) <= 0.1
@@ -412,7 +413,7 @@ class PoleCertification:
 
     def _line_count(
         self,
-        cand: _Candidate,
+        cand: Candidate,
         sigma: float,
         c: complex,
         out: tuple[float, complex, complex] | None,
@@ -421,7 +422,7 @@ class PoleCertification:
         """Candidate poles right of ``Re s = sigma`` from the tracked line (None: unresolved).
 
         ``shift`` is what the deflation factors on the line add to the count of zeros less
-        poles of ``f`` right of it (:func:`_deflation_shift`)."""
+        poles of ``f`` right of it (:func:`deflation_shift`)."""
         if out is None:
             return None
         z_dev = sum(d.real > sigma for d in cand.device_poles.tolist())
@@ -431,13 +432,13 @@ class PoleCertification:
         return None if cnt < 0 else int(cnt)
 
     def _count(
-        self, cand: _Candidate, sigma: float, deflate: np.ndarray | None, seeds: np.ndarray
+        self, cand: Candidate, sigma: float, deflate: np.ndarray | None, seeds: np.ndarray
     ) -> tuple[int | None, int]:
         """Certified number of candidate poles with ``Re s > sigma`` (None: unresolved)."""
         line = self._line(cand, sigma, deflate, seeds)
         if line is None:
             return None, 0
         path, c = line
-        (out,), n_eval = self._track(_Batch.of([cand]), [path])
-        shift = _deflation_shift(path.deflate, sigma)
+        (out,), n_eval = self._track(CandidateBatch.of([cand]), [path])
+        shift = deflation_shift(path.deflate, sigma)
         return self._line_count(cand, sigma, c, out, shift), int(n_eval[0])

@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
-from lmopt.dynamics.argument_principle import _Batch, _Candidate
-from lmopt.dynamics.dense_poles import _location
+from lmopt.dynamics.argument_principle import Candidate, CandidateBatch
+from lmopt.dynamics.dense_poles import location_of
 from lmopt.dynamics.statespace import physical_poles
 
 __all__ = ["PoleRefinement"]
@@ -31,16 +31,16 @@ class PoleRefinement:
     ``_cut_errors`` and ``_radius``.
     """
 
-    def _ritz(self, cand: _Candidate) -> np.ndarray:
+    def _ritz(self, cand: Candidate) -> np.ndarray:
         """Eigenvalues of the reduced model with the candidate (physical realisation, eq. 31
         without the outputs): ``[x, v, w_1 .. w_r]``, ``M_p v' = -K_p x - C_p v - U c w``."""
         A = self._ritz_matrix(cand)
         if A is None:
             Ur = self._Ured
-            return physical_poles(self._Mred, self._Cred, self._Kred, _location(Ur), cand.adm)
+            return physical_poles(self._Mred, self._Cred, self._Kred, location_of(Ur), cand.adm)
         return np.linalg.eigvals(A)
 
-    def _ritz_batch(self, cands: list[_Candidate]) -> list[np.ndarray]:
+    def _ritz_batch(self, cands: list[Candidate]) -> list[np.ndarray]:
         """:meth:`_ritz` of many candidates: one stacked eigenvalue call per matrix size."""
         mats = self._ritz_matrices(cands)
         out: list[np.ndarray | None] = [None] * len(cands)
@@ -56,7 +56,7 @@ class PoleRefinement:
                 out[i] = ev[j]
         return out  # type: ignore[return-value]
 
-    def _ritz_matrices(self, cands: list[_Candidate]) -> list[np.ndarray | None]:
+    def _ritz_matrices(self, cands: list[Candidate]) -> list[np.ndarray | None]:
         """:meth:`_ritz_matrix` of many candidates: per number of device states one stacked
         solve with the reduced masses and one filled stack (one at a time if a mass of the
         stack is singular; None for that candidate)."""
@@ -78,7 +78,7 @@ class PoleRefinement:
                 out[i] = A[j]
         return out
 
-    def _ritz_stack(self, cs: list[_Candidate]) -> np.ndarray:
+    def _ritz_stack(self, cs: list[Candidate]) -> np.ndarray:
         """State matrices (Q, N, N) of :meth:`_ritz` for candidates with the same number of
         device states; raises ``LinAlgError`` if a reduced mass (with the inerter) is
         singular."""
@@ -107,12 +107,12 @@ class PoleRefinement:
                 A[:, rows, rows] = A1
         return A
 
-    def _ritz_matrix(self, cand: _Candidate) -> np.ndarray | None:
+    def _ritz_matrix(self, cand: Candidate) -> np.ndarray | None:
         """State matrix of :meth:`_ritz` (None: singular reduced mass with the inerter)."""
         return self._ritz_matrices([cand])[0]
 
     def _newton(
-        self, cand: _Candidate, s0: np.ndarray, known: np.ndarray | None = None
+        self, cand: Candidate, s0: np.ndarray, known: np.ndarray | None = None
     ) -> tuple[np.ndarray, int]:
         """Refine zeros of ``f`` from ``s0``; returns the converged ones and the evaluations.
 
@@ -120,12 +120,12 @@ class PoleRefinement:
         ``f(s) / prod (s - z_j)``, so that starts which converged to a known zero reach the
         next one (e.g. two pole pairs 6e-8 apart, relative, of which the plain iteration
         found one from both starts)."""
-        zs, ne = self._newton_batch(_Batch.of([cand]), np.asarray(s0, dtype=complex),
+        zs, ne = self._newton_batch(CandidateBatch.of([cand]), np.asarray(s0, dtype=complex),
                                     np.zeros(np.size(s0), dtype=int), known)  # fmt: skip
         return zs[0], int(ne[0])
 
     def _eval_auto(
-        self, cb: _Batch, s: np.ndarray, k: np.ndarray, tol: float = 1e-12
+        self, cb: CandidateBatch, s: np.ndarray, k: np.ndarray, tol: float = 1e-12
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`_eval` with every mode, or with the line's cheaper sum at the points whose
         modulus it is checked at to ``tol`` (:meth:`_cut_errors`)."""
@@ -143,7 +143,7 @@ class PoleRefinement:
         return lf, g
 
     def _newton_batch(
-        self, cb: _Batch, s0: np.ndarray, k: np.ndarray, known: np.ndarray | None = None
+        self, cb: CandidateBatch, s0: np.ndarray, k: np.ndarray, known: np.ndarray | None = None
     ) -> tuple[list[np.ndarray], np.ndarray]:
         """:meth:`_newton` for starting points ``s0`` of candidates ``k``: per candidate the
         converged zeros (deduplicated, by decreasing real part) and the evaluations.
@@ -194,11 +194,11 @@ class PoleRefinement:
             res.append(np.array(out, dtype=complex))
         return res, n_eval
 
-    def _residual(self, cand: _Candidate, p: complex) -> float:
+    def _residual(self, cand: Candidate, p: complex) -> float:
         """Relative residual of one pole ``p``; see :meth:`_residuals`."""
         return float(self._residuals([cand], np.array([p], dtype=complex))[0])
 
-    def _residuals(self, cands: list[_Candidate], p: np.ndarray) -> np.ndarray:
+    def _residuals(self, cands: list[Candidate], p: np.ndarray) -> np.ndarray:
         """Relative residual of ``p`` with the full matrices, O(n^2).
 
         ``||D(p) x|| / (|p|^2 ||M0 x|| + |p| ||C0 x|| + ||K0 x|| + |p Y(p)| ||Lm x||)``: how
@@ -218,7 +218,7 @@ class PoleRefinement:
         P, r = p.size, self.r
         if P == 0:
             return np.zeros(0)
-        cb = _Batch.of(list(cands))
+        cb = CandidateBatch.of(list(cands))
         k = np.arange(P)
         hs, hp = cb.h(p, k)
         Gp = np.empty((P, r * r), dtype=complex)

@@ -141,22 +141,22 @@ import scipy.linalg as sla
 from lmopt.devices.admittance import Admittance
 from lmopt.devices.batch import RationalBatch
 from lmopt.dynamics.argument_principle import (
-    _Batch,
-    _Candidate,
-    _deflation_terms,
-    _log_f,
-    _merge,
-    _nearest_distance,
+    Candidate,
+    CandidateBatch,
     candidate_of,
     candidates_of,
+    deflation_terms,
+    log_f,
+    merge_zeros,
+    nearest_distance,
 )
 from lmopt.dynamics.batch_certification import BatchCertification
 from lmopt.dynamics.dense_poles import (
     StabilityReport,
-    _as_u,
-    _upper,
     dense_least_damped,
     dense_least_damped_batch,
+    location_array,
+    upper_half,
 )
 from lmopt.dynamics.pole_certification import PoleCertification
 from lmopt.dynamics.pole_refinement import PoleRefinement
@@ -326,7 +326,7 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
         self.M = np.asarray(M, dtype=float)
         self.C = np.asarray(C, dtype=float)
         self.K = np.asarray(K, dtype=float)
-        self.U = _as_u(U)
+        self.U = location_array(U)
         n, r = self.U.shape
         if self.M.shape != (n, n) or self.C.shape != (n, n) or self.K.shape != (n, n):
             raise ValueError(f"M, C, K must be {n} x {n} to match U ({n} x {r})")
@@ -604,7 +604,7 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
 
     def _eval(
         self,
-        cb: _Batch,
+        cb: CandidateBatch,
         s: np.ndarray,
         k: np.ndarray,
         deflate: np.ndarray | None = None,
@@ -622,17 +622,17 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
             G = Gf.reshape(s.size, r, r)
             Gp = Gpf.reshape(s.size, r, r)
             hs, hp = cb.h(s, k)
-            logf, g = _log_f(G, Gp, hs, hp)
+            logf, g = log_f(G, Gp, hs, hp)
             if deflate is not None and deflate.size:
-                dl, dg = _deflation_terms(s, deflate)
+                dl, dg = deflation_terms(s, deflate)
                 logf, g = logf + dl, g + dg
         return logf, g
 
-    def _candidate(self, adm: Admittance) -> _Candidate:
+    def _candidate(self, adm: Admittance) -> Candidate:
         """One candidate relative to the reference (:func:`candidate_of`)."""
         return candidate_of(adm, self.reference)
 
-    def _candidates(self, batch: RationalBatch, idx: list[int]) -> list[_Candidate]:
+    def _candidates(self, batch: RationalBatch, idx: list[int]) -> list[Candidate]:
         """Rows ``idx`` of a batch relative to the reference (:func:`candidates_of`)."""
         return candidates_of(batch, idx, self.reference)
 
@@ -663,7 +663,7 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
         return float(np.max(self._cut_err_upto[j]))
 
     def _best(
-        self, cand: _Candidate, zeros: np.ndarray, extra: np.ndarray, excluded: set[int]
+        self, cand: Candidate, zeros: np.ndarray, extra: np.ndarray, excluded: set[int]
     ) -> tuple[complex | None, float, int, int]:
         """The largest-real-part pole that passes the residual check.
 
@@ -678,7 +678,7 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
         for i in np.argsort(-pool.real, kind="stable"):
             if int(i) in excluded:
                 continue
-            p = _upper(pool[i])
+            p = upper_half(pool[i])
             if i >= zeros.size:
                 return p, float("nan"), int(i), dropped
             res = self._residual(cand, p)
@@ -761,7 +761,7 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
             # with the known zeros deflated, a zero found again at one of them is a second
             # copy (a double pole: e.g. the relaxation modes of two identical device pairs),
             # kept so that the line deflates it twice
-            zeros = np.concatenate([zeros, z]) if deflated else _merge(zeros, z, self.omega_lo)
+            zeros = np.concatenate([zeros, z]) if deflated else merge_zeros(zeros, z, self.omega_lo)
             excluded: set[int] = set()
             extra_a = np.array(extra, dtype=complex)
             seeds = np.concatenate([zeros, up])
@@ -801,21 +801,21 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
         return self._fallback(admittance, margin, why, n_eval)
 
     @staticmethod
-    def _is_reference(cand: _Candidate) -> bool:
+    def _is_reference(cand: Candidate) -> bool:
         return cand.q == 0 and cand.db == 0.0 and cand.dd == 0.0 and cand.dk == 0.0
 
     def _reference_report(self, margin: float) -> StabilityReport:
         """The candidate is the reference: its poles are the reference modes."""
-        p = _upper(self.lam[int(np.argmax(self.lam.real))])
+        p = upper_half(self.lam[int(np.argmax(self.lam.real))])
         return StabilityReport(p, bool(p.real < -margin), "fast", float(margin))
 
-    def _starts(self, cand: _Candidate, ritz: np.ndarray) -> tuple[np.ndarray, list[complex]]:
+    def _starts(self, cand: Candidate, ritz: np.ndarray) -> tuple[np.ndarray, list[complex]]:
         """Ritz values to refine (upper half-plane, not unseen modes, by decreasing real
         part) and the exactly known pole that can be reached first (a list of 0 or 1)."""
         up = ritz[ritz.imag >= -1e-12 * (np.abs(ritz) + self.omega_lo)]
         fixed = self._fixed
         if fixed.size and up.size:
-            dist = _nearest_distance(up, self._fixed_by_imag)
+            dist = nearest_distance(up, self._fixed_by_imag)
             up = up[dist > 1e-8 * (np.abs(up) + self.omega_lo)]
         up = up[np.argsort(-up.real, kind="stable")]
         # poles known exactly: only the one with the largest real part can be reached first

@@ -37,7 +37,13 @@ import numpy as np
 
 from lmopt.devices.admittance import Admittance
 from lmopt.devices.batch import RationalBatch
-from lmopt.dynamics.argument_principle import _Batch, _Candidate, _log_f, _Path, _PathTable
+from lmopt.dynamics.argument_principle import (
+    Candidate,
+    CandidateBatch,
+    PathTable,
+    TrackedPath,
+    log_f,
+)
 from lmopt.dynamics.dense_poles import StabilityReport
 
 __all__ = ["VERDICT_DELTA", "StabilityVerdict"]
@@ -125,7 +131,7 @@ class StabilityVerdict:
         return out
 
     def _shared_line(
-        self, cands: list[_Candidate], sigma: float, margin: float
+        self, cands: list[Candidate], sigma: float, margin: float
     ) -> dict[int, StabilityReport]:
         """Reports of the candidates that the line ``Re s = sigma`` certifies stable."""
         done: dict[int, StabilityReport] = {}
@@ -143,9 +149,9 @@ class StabilityVerdict:
         u0 = self._line_grid(max(ends[i][0] for i in live))
         u0.flags.writeable = False
         sub = [cands[i] for i in live]
-        paths = [_Path(complex(sigma), float(self.omega_lo), False, u0, None, True, k)
+        paths = [TrackedPath(complex(sigma), float(self.omega_lo), False, u0, None, True, k)
                  for k in range(len(live))]  # fmt: skip
-        outs, n_eval = self._track(_Batch.of(sub), paths, self._eval_shared)
+        outs, n_eval = self._track(CandidateBatch.of(sub), paths, self._eval_shared)
         nan3 = (complex("nan"),) * 3
         counts = self._line_counts(
             sigma,
@@ -166,7 +172,7 @@ class StabilityVerdict:
         return done
 
     def _eval_shared(
-        self, cb: _Batch, tab: _PathTable, t: np.ndarray, k: np.ndarray
+        self, cb: CandidateBatch, tab: PathTable, t: np.ndarray, k: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """``log f`` and ``d log f / dt`` at parameters ``t`` of the shared line's paths
         ``k`` (:meth:`~lmopt.dynamics.pole_certification.PoleCertification._eval_paths`),
@@ -181,5 +187,5 @@ class StabilityVerdict:
             G = Gf.reshape(su.size, r, r)[inv]
             Gp = Gpf.reshape(su.size, r, r)[inv]
             hs, hp = cb.h(su[inv], tab.cand[k])
-            lf, g = _log_f(G, Gp, hs, hp)
+            lf, g = log_f(G, Gp, hs, hp)
         return lf, g * (1j * a * np.cosh(t))

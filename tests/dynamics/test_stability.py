@@ -339,14 +339,14 @@ def test_flexible_vehicle_series_path_and_sketched_residual():
 
 def test_reduced_eigenproblem_equals_physical_realisation():
     """The lean Ritz step equals the dense poles of the reduced physical realisation."""
-    from lmopt.dynamics.dense_poles import _location
+    from lmopt.dynamics.dense_poles import location_of
 
     veh = build_vehicle(40.0, include_primary_lateral=False)
     pre = StabilityPrecompute(veh.M0, veh.C0, veh.K0, veh.V_primary, n_modes=6, n_least_damped=2)
     for label, adm in DESIGNS:
         got = np.sort_complex(pre._ritz(pre._candidate(adm)))
         want = np.sort_complex(
-            physical_poles(pre._Mred, pre._Cred, pre._Kred, _location(pre._Ured), adm)
+            physical_poles(pre._Mred, pre._Cred, pre._Kred, location_of(pre._Ured), adm)
         )
         assert got.shape == want.shape, label
         np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.max(np.abs(want)))
@@ -636,9 +636,9 @@ def test_candidates_of_a_batch_equal_one_at_a_time():
 def test_count_with_deflation_rows_on_either_side_of_the_line():
     """Deflation rows ``(p, a)`` anywhere off the line leave the count unchanged: a factor
     ``(s - a) / (s - p)`` with ``a`` or ``p`` right of the line changes the winding of ``f``
-    by one, and :func:`_deflation_shift` takes it back. Rows left of, across and right of the
+    by one, and :func:`deflation_shift` takes it back. Rows left of, across and right of the
     line, against the dense count; the same rows without the correction miss by the shift."""
-    from lmopt.dynamics.argument_principle import _Batch, _deflation_shift
+    from lmopt.dynamics.argument_principle import CandidateBatch, deflation_shift
 
     veh = build_vehicle(40.0, include_primary_lateral=False)
     M, C, K, U = veh.M0, veh.C0, veh.K0, veh.V_primary
@@ -654,13 +654,13 @@ def test_count_with_deflation_rows_on_either_side_of_the_line():
             (sigma + 0.3 + 2.0j, sigma + 2.0 + 2.5j, 0),  # both right
         ):
             rows = np.array([[p, a], [np.conj(p), np.conj(a)]])
-            assert _deflation_shift(rows, sigma) == shift
+            assert deflation_shift(rows, sigma) == shift
             cnt, _ = pre.count_right_of(adm, sigma, deflate=rows)
             assert cnt == want, (sigma, p, a)
             cand = pre._candidate(adm)
             line = pre._line(cand, sigma, rows, np.zeros(0))
             assert line is not None
-            (out,), _ = pre._track(_Batch.of([cand]), [line[0]])
+            (out,), _ = pre._track(CandidateBatch.of([cand]), [line[0]])
             raw = pre._line_count(cand, sigma, line[1], out)  # without the correction
             assert raw == want + shift, (sigma, p, a)
 
@@ -671,7 +671,7 @@ def test_line_pairs_the_certified_pole_with_the_reference_mode_across_the_line()
     a pole of ``f`` 0.01 1/s from the line at 4 rad/s. The line deflates the certified zero
     with that mode as its partner (instead of a point far to the left), which removes both
     sharp features: the same certified pole, with fewer points on the line."""
-    from lmopt.dynamics.argument_principle import _deflation
+    from lmopt.dynamics.argument_principle import deflation_pairs
 
     model = flexible_vehicle(183, 30.0)
     pre = StabilityPrecompute(model.M0, model.C0, model.K0, model.V, CATALOGUE["L1"].rational(
@@ -689,7 +689,7 @@ def test_line_pairs_the_certified_pole_with_the_reference_mode_across_the_line()
     assert any(abs(r[0] - rep.pole) < 1e-12 and abs(r[1] - _upper(lam)) < 1e-12 for r in rows)
     # without the pairing (the far partner only), the same count takes more points
     paired = rep.n_evaluations
-    pre._line_deflation = lambda sigma, zeros: _deflation(zeros, sigma, pre.omega_lo)
+    pre._line_deflation = lambda sigma, zeros: deflation_pairs(zeros, sigma, pre.omega_lo)
     far = pre.analyse(adm)
     assert far.method == "fast" and abs(far.pole - rep.pole) <= 1e-9 * abs(rep.pole)
     assert paired < far.n_evaluations - 10, (paired, far.n_evaluations)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from lmopt.devices.batch import rational_batch
-from lmopt.dynamics.argument_principle import _Batch, _Path, _PathTable
+from lmopt.dynamics.argument_principle import CandidateBatch, PathTable, TrackedPath
 from lmopt.dynamics.stability import StabilityPrecompute
 from lmopt.dynamics.stability_verdict import VERDICT_DELTA
 from lmopt.dynamics.statespace import physical_poles
@@ -109,11 +109,11 @@ def test_shared_evaluation_equals_the_per_path_one(monkeypatch, numba_on):
     _m, pre = _model(20, 30.0)
     net = CATALOGUE["L4"]
     rb = rational_batch(net, _values(net, np.random.default_rng(3), 5))
-    cb = _Batch.of(pre._candidates(rb, list(range(5))))
+    cb = CandidateBatch.of(pre._candidates(rb, list(range(5))))
     sigma = pre.verdict_sigma(0.0)
     u0 = np.linspace(0.0, 12.0, 40)
-    paths = [_Path(complex(sigma), pre.omega_lo, False, u0, None, True, k) for k in range(5)]
-    tab = _PathTable.of(paths)
+    paths = [TrackedPath(complex(sigma), pre.omega_lo, False, u0, None, True, k) for k in range(5)]
+    tab = PathTable.of(paths)
     t = np.concatenate([u0, u0[::-1] + 1e-3, u0])
     k = np.repeat([0, 3, 4], u0.size)
     lf1, g1 = pre._eval_shared(cb, tab, t, k)
