@@ -58,7 +58,7 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     per_net = []
     print(f"n = {model.n}, r = {model.r}, batches of {args.batch}, precompute {t_pre:.1f} s, "
-          f"reduced basis {pre._Ured.shape[0]} vectors")  # fmt: skip
+          f"reduced basis {pre.refinement.Ured.shape[0]} vectors")  # fmt: skip
     for name in ("L1", "L2", "L3", "L4", "L5", "L6"):
         net = nets[name]
         V = np.array([[10 ** rng.uniform(*RANGES[e.name]) for e in net.elements]

@@ -176,7 +176,7 @@ def stability_one(label: str, M, C, K, U, n_dense: int, n_fast: int | None = Non
     print(
         f"-- {label}: n = {M.shape[0]}, r = {U.shape[1]}, precompute {t_pre:.2f} s "
         f"(available: {pre.available}; modal error {pre.modal_error:.1e}; reduced basis "
-        f"{pre._T.shape[1] if pre.available else 0})"
+        f"{pre.refinement.T.shape[1] if pre.available else 0})"
     )
     t_fast, methods, poles = [], [], []
     for _, adm in cands:

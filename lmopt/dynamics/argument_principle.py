@@ -80,6 +80,11 @@ class Candidate:
     k0: float
     realisation: tuple[np.ndarray, np.ndarray, np.ndarray]
 
+    @property
+    def is_reference(self) -> bool:
+        """Whether the candidate is the reference itself (its poles are the reference modes)."""
+        return self.q == 0 and self.db == 0.0 and self.dd == 0.0 and self.dk == 0.0
+
     def h(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``h(s)`` (N/m) and ``h'(s)`` (Ns/m) at complex ``s``."""
         hs = (self.db * s + self.dd) * s + self.dk

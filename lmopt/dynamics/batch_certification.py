@@ -1,5 +1,4 @@
-"""The least-damped pole of a whole batch
-(:meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse_batch`): the engine per
+"""The least-damped pole of a whole batch (:class:`BatchCertification`): the engine per
 candidate (dense eigenvalues below the crossover, the fast path above it) and the fast
 path's first attempt for every candidate at once.
 
@@ -7,7 +6,8 @@ Steps 1-3 of :mod:`lmopt.dynamics.stability` for every candidate at once: one st
 for the Ritz values, Newton's method on every candidate's starts together, the residual
 checks one pool position per round for all candidates, and every candidate's line and
 circle tracked as one computation. A candidate whose first certification does not
-succeed is finished by ``analyse`` one at a time (its later attempts and dense fallback).
+succeed is finished by :meth:`lmopt.dynamics.pole_path.PolePath.analyse` one at a time
+(its later attempts and dense fallback).
 
 Units: s and poles in rad/s (1/s for real parts).
 """
@@ -25,21 +25,47 @@ from lmopt.dynamics.argument_principle import (
     merge_zeros,
     nearest_distance,
 )
-from lmopt.dynamics.dense_poles import StabilityReport, batch_split, dense_rows, upper_half
+from lmopt.dynamics.dense_poles import BaseModel, StabilityReport, batch_split, upper_half
+from lmopt.dynamics.pole_path import PolePath
 
-__all__ = ["BatchCertification"]
+__all__ = ["BATCH_DENSE_BELOW", "BatchCertification"]
+
+BATCH_DENSE_BELOW = 78
+"""Physical state size up to which :meth:`BatchCertification.analyse_batch` with
+``method="auto"`` uses dense eigenvalues: the crossover in batches measured by
+``python benchmarks/crossover.py`` (figures in benchmarks/README.md). One at a time the
+crossover is higher (``auto_dense_below`` of
+:class:`~lmopt.dynamics.stability.StabilityPrecompute`, 150), since batching removes more
+of the fast path's Python overhead than of the dense one's."""
 
 
 class BatchCertification:
-    """The batches of :class:`~lmopt.dynamics.stability.StabilityPrecompute` (a mixin of it).
+    """The least-damped poles of batches of candidates on one base model.
 
-    The host supplies ``M``, ``C``, ``K``, ``U``, ``n``, ``r``, ``available``, ``reason``,
-    ``auto_dense_below_batch``, ``n_refine``, ``omega_lo``, ``residual_tol``,
-    ``_lam_by_imag`` and the methods ``_candidate``, ``_candidates``, ``_fallback``,
-    ``_is_reference``, ``_reference_report``, ``_ritz_batch``, ``_starts``,
-    ``_newton_batch``, ``_residuals``, ``_certify_paths``, ``_track``, ``_certify_counts``
-    and ``analyse``.
+    Parameters
+    ----------
+    base:
+        The base model (dense eigenvalues, the fallback).
+    path:
+        The fast path of one candidate on the reference modes, or None when the reference
+        modes could not be built (every fast candidate then falls back, with ``reason``).
+    reason:
+        Why ``path`` is None.
+    auto_dense_below_batch:
+        With ``method="auto"``, physical state sizes up to this use dense eigenvalues.
     """
+
+    def __init__(
+        self,
+        base: BaseModel,
+        path: PolePath | None,
+        reason: str = "",
+        auto_dense_below_batch: int = BATCH_DENSE_BELOW,
+    ) -> None:
+        self.base = base
+        self.path = path
+        self.reason = reason
+        self.auto_dense_below_batch = int(auto_dense_below_batch)
 
     def analyse_batch(
         self,
@@ -47,14 +73,15 @@ class BatchCertification:
         margin: float = 0.0,
         method: str = "fast",
     ) -> list[StabilityReport]:
-        """:meth:`analyse` of many candidates, each round vectorised across the batch.
+        """The least-damped pole of many candidates, each round vectorised across the batch.
 
         The Ritz values (one stacked eigenvalue call), Newton's method, the residual checks
         and the tracking of every candidate's line and circle run as one computation over
         the whole batch, with each candidate's own evaluation budget; the results equal
-        :meth:`analyse` one at a time to rounding. A candidate whose first certification
-        does not succeed (a rejected refined zero, an unresolved or nonzero count) is
-        finished by :meth:`analyse` itself (its later attempts and dense fallback).
+        the fast path one at a time (:meth:`~lmopt.dynamics.pole_path.PolePath.analyse`) to
+        rounding. A candidate whose first certification does not succeed (a rejected
+        refined zero, an unresolved or nonzero count) is finished by that one at a time
+        (its later attempts and dense fallback).
 
         Parameters
         ----------
@@ -63,7 +90,8 @@ class BatchCertification:
             :class:`~lmopt.devices.batch.RationalBatch` (element values of one network; the
             dense path then splits and realises the whole batch at once).
         margin, method:
-            As for :meth:`analyse`, except that ``"auto"`` switches at
+            As for :meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse`, except
+            that ``"auto"`` switches at
             :attr:`auto_dense_below_batch` states (the crossover in batches).
 
         Returns
@@ -86,57 +114,61 @@ class BatchCertification:
             split = batch_split(batch if batch is not None else adms)  # type: ignore[arg-type]
         if method == "auto":
             q = split.n_states if isinstance(split, SplitBatch) else [sp.n_states for sp in split]
-            small = 2 * self.n + self.r * np.asarray(q, dtype=int) <= self.auto_dense_below_batch
+            n, r = self.base.n, self.base.r
+            small = 2 * n + r * np.asarray(q, dtype=int) <= self.auto_dense_below_batch
             dense = [int(i) for i in np.flatnonzero(small)]
             fast = [int(i) for i in np.flatnonzero(~small)]
         else:
             dense, fast = (list(range(nq)), []) if method == "dense" else ([], list(range(nq)))
         if dense:
-            reps = dense_rows(
-                self.M, self.C, self.K, self.U, batch if batch is not None else adms,
-                split, dense, margin,
-            )  # fmt: skip
+            reps = self.base.dense_rows(batch if batch is not None else adms, split, dense, margin)
             for i, rep in zip(dense, reps, strict=True):
                 out[i] = rep
-        if fast and not self.available:
+        path = self.path
+        if fast and path is None:
             for i in fast:
-                out[i] = self._fallback(adm_of(i), margin, self.reason)
-        elif fast:
+                out[i] = self.base.fallback(adm_of(i), margin, self.reason)
+        elif fast and path is not None:
             cands = (
-                self._candidates(batch, fast)
+                path.modes.candidates(batch, fast)
                 if batch is not None
-                else [self._candidate(adm_of(i)) for i in fast]
+                else [path.modes.candidate(adm_of(i)) for i in fast]
             )
-            for i, rep in zip(fast, self._fast_batch(cands, margin), strict=True):
+            for i, rep in zip(fast, self._fast_batch(path, cands, margin), strict=True):
                 out[i] = rep
         return out  # type: ignore[return-value]
 
-    def _fast_batch(self, cands: list[Candidate], margin: float) -> list[StabilityReport]:
+    @staticmethod
+    def _fast_batch(
+        path: PolePath, cands: list[Candidate], margin: float
+    ) -> list[StabilityReport]:
         """The first attempt of the fast path for every candidate at once (see
         :meth:`analyse_batch`); the others are finished one at a time."""
         nq = len(cands)
         adms = [c.adm for c in cands]
         out: list[StabilityReport | None] = [None] * nq
-        todo = [i for i in range(nq) if not self._is_reference(cands[i])]
+        refinement, certification = path.refinement, path.certification
+        omega_lo = path.modes.omega_lo
+        todo = [i for i in range(nq) if not cands[i].is_reference]
         for i in range(nq):
             if i not in todo:
-                out[i] = self._reference_report(margin)
-        ritz = dict(zip(todo, self._ritz_batch([cands[i] for i in todo]), strict=True))
+                out[i] = path.reference_report(margin)
+        ritz = dict(zip(todo, refinement.ritz_batch([cands[i] for i in todo]), strict=True))
         ups, extras = {}, {}
         s0, k0 = [], []
         for i in todo:
-            ups[i], extras[i] = self._starts(cands[i], ritz[i])
-            st = ups[i][: self.n_refine]
+            ups[i], extras[i] = path.starts(cands[i], ritz[i])
+            st = ups[i][: path.n_refine]
             s0.append(st)
             k0.append(np.full(st.size, i, dtype=int))
         cb = CandidateBatch.of(cands)
-        zs, n_eval = self._newton_batch(
+        zs, n_eval = refinement.newton_batch(
             cb,
             np.concatenate(s0) if s0 else np.zeros(0, dtype=complex),
             np.concatenate(k0) if k0 else np.zeros(0, dtype=int),
         )
-        zeros = {i: merge_zeros(np.zeros(0, dtype=complex), zs[i], self.omega_lo) for i in todo}
-        # the largest-real-part pole that passes the residual check (:meth:`_best`), the
+        zeros = {i: merge_zeros(np.zeros(0, dtype=complex), zs[i], omega_lo) for i in todo}
+        # the largest-real-part pole that passes the residual check (PolePath.best), the
         # residuals of all candidates computed together, one pool position per round
         pools = {i: np.concatenate([zeros[i], np.array(extras[i], dtype=complex)]) for i in todo}
         order = {i: np.argsort(-pools[i].real, kind="stable") for i in todo}
@@ -156,10 +188,10 @@ class BatchCertification:
                     ask.append((i, p, j))
             if not ask:
                 break
-            res = self._residuals([cands[i] for i, _, _ in ask], np.array([a[1] for a in ask]))
+            res = refinement.residuals([cands[i] for i, _, _ in ask], np.array([a[1] for a in ask]))
             open_ = []
             for (i, p, j), rv in zip(ask, res, strict=True):
-                if rv <= self.residual_tol:
+                if rv <= path.residual_tol:
                     best[i] = (p, float(rv), j)
                 else:
                     pos[i] += 1
@@ -169,24 +201,24 @@ class BatchCertification:
         # every candidate's seeds' nearest reference modes in one call
         near_all = nearest_distance(
             np.concatenate([seeds[i] for i in best] + [np.zeros(0, dtype=complex)]),
-            self._lam_by_imag,
+            path.modes.lam_by_imag,
         )
         at = 0
         for i, (p, _res, j) in best.items():
             near = near_all[at : at + seeds[i].size]
             at += seeds[i].size
-            jobs[i] = self._certify_paths(
+            jobs[i] = certification.certify_paths(
                 cands[i], p, j < zeros[i].size, zeros[i], seeds[i], i, near
             )
         paths = [pa for job in jobs.values() for pa in job.paths]
         outs = []
         if paths:
-            outs, ne = self._track(cb, paths)
+            outs, ne = certification.track(cb, paths)
             n_eval = n_eval + ne
         at = 0
         for i, job in jobs.items():
             n = len(job.paths)
-            local, cnt = self._certify_counts(cands[i], job, outs[at : at + n])
+            local, cnt = certification.certify_counts(cands[i], job, outs[at : at + n])
             at += n
             if local is not None and local >= 1 and cnt == 0:
                 p, res_i, _ = best[i]
@@ -203,5 +235,5 @@ class BatchCertification:
                 )
         for i in range(nq):
             if out[i] is None:
-                out[i] = self.analyse(adms[i], margin, "fast")
+                out[i] = path.analyse(adms[i], margin)
         return out  # type: ignore[return-value]

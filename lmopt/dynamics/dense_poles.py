@@ -6,7 +6,9 @@ realisation of :mod:`lmopt.dynamics.statespace`: the reference against which the
 path of :mod:`lmopt.dynamics.stability` is checked, its fallback, and the cheaper method
 for small models. :class:`StabilityReport` is the result of both.
 
-The engines' internal API (not part of lmopt's public interface): :func:`location_array`
+:class:`BaseModel` holds the base model ``M0, C0, K0, U`` that every path of the stability
+engine starts from, with its dense answers. The engines' internal API (not part of lmopt's
+public interface): :func:`location_array`
 and :func:`location_of` (the device locations as an array and as a location matrix),
 :func:`upper_half` (the member of a conjugate pair with ``Im >= 0``), :func:`batch_split`,
 :func:`dense_rows` and :func:`physical_matrices` (the dense path of a batch).
@@ -27,6 +29,7 @@ from lmopt.dynamics.statespace import physical_poles
 from lmopt.model.location import LocationMatrix
 
 __all__ = [
+    "BaseModel",
     "StabilityReport",
     "batch_split",
     "dense_least_damped",
@@ -106,6 +109,71 @@ def location_of(U: np.ndarray) -> LocationMatrix:
 def upper_half(p: complex) -> complex:
     p = complex(p)
     return p.conjugate() if p.imag < 0 else p
+
+
+@dataclass(frozen=True, eq=False)
+class BaseModel:
+    """The base model of a stability engine: ``M``, ``C``, ``K`` (n x n; kg, Ns/m, N/m,
+    without the devices) and the device locations ``U`` (n x r), with ``rank`` the
+    numerical rank of ``U``. Built by :meth:`of`, which checks the shapes."""
+
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    U: np.ndarray
+    rank: int
+
+    @classmethod
+    def of(
+        cls, M: np.ndarray, C: np.ndarray, K: np.ndarray, U: np.ndarray | LocationMatrix
+    ) -> BaseModel:
+        """The model of ``M, C, K`` and ``U`` (an array or a location matrix)."""
+        Ma = np.asarray(M, dtype=float)
+        Ca = np.asarray(C, dtype=float)
+        Ka = np.asarray(K, dtype=float)
+        Ua = location_array(U)
+        n, r = Ua.shape
+        if Ma.shape != (n, n) or Ca.shape != (n, n) or Ka.shape != (n, n):
+            raise ValueError(f"M, C, K must be {n} x {n} to match U ({n} x {r})")
+        sv = np.linalg.svd(Ua, compute_uv=False)
+        rank = int(np.sum(sv > 1e-12 * max(sv[0], 1e-300))) if sv.size else 0
+        return cls(Ma, Ca, Ka, Ua, rank)
+
+    @property
+    def n(self) -> int:
+        """Degrees of freedom."""
+        return self.U.shape[0]
+
+    @property
+    def r(self) -> int:
+        """Devices (columns of ``U``)."""
+        return self.U.shape[1]
+
+    def dense(self, admittance: Admittance, margin: float) -> StabilityReport:
+        """:func:`dense_least_damped` of one candidate on this model."""
+        return dense_least_damped(self.M, self.C, self.K, self.U, admittance, margin)
+
+    def fallback(
+        self, admittance: Admittance, margin: float, why: str, n_eval: int = 0
+    ) -> StabilityReport:
+        """The dense answer when the fast path cannot certify one (``why``), with the
+        evaluations ``n_eval`` it spent."""
+        rep = dense_least_damped(
+            self.M, self.C, self.K, self.U, admittance, margin, method="dense-fallback", reason=why
+        )
+        return StabilityReport(
+            rep.pole, rep.stable, rep.method, rep.margin, why, n_evaluations=n_eval
+        )
+
+    def dense_rows(
+        self,
+        admittances: list[Admittance] | RationalBatch,
+        split: SplitBatch | list,
+        rows: list[int],
+        margin: float,
+    ) -> list[StabilityReport]:
+        """:func:`dense_rows` on this model."""
+        return dense_rows(self.M, self.C, self.K, self.U, admittances, split, rows, margin)
 
 
 def dense_least_damped(

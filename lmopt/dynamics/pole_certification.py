@@ -3,7 +3,8 @@
 The argument principle on the circle ``|s - p| = rho`` around a refined pole (at least
 one candidate pole inside) and along the line ``Re s = Re p + delta`` (no candidate pole
 to its right), the phase of ``f`` tracked by adaptive bisection with every path of every
-candidate of a batch advancing together.
+candidate of a batch advancing together: :class:`PoleCertification`, a component built on
+the :class:`~lmopt.dynamics.reference_modes.ReferenceModes` of one operating point.
 
 Units: s and poles in rad/s (1/s for real parts).
 """
@@ -29,6 +30,7 @@ from lmopt.dynamics.argument_principle import (
     nearest_distance,
     wrap_angle,
 )
+from lmopt.dynamics.reference_modes import ReferenceModes
 
 __all__ = ["PoleCertification"]
 
@@ -37,22 +39,34 @@ _CIRCLE_T0.flags.writeable = False
 
 
 class PoleCertification:
-    """The argument-principle counts of
-    :class:`~lmopt.dynamics.stability.StabilityPrecompute` (a mixin of it).
+    """The argument-principle counts on the reference ``modes``: the local circle around a
+    refined pole, the line right of it, and the tracking of their phase.
 
-    The host supplies ``r``, ``lam`` (reference modes), ``omega_lo``, ``omega_big``,
-    ``_Gm``, ``_gm_norm``, ``_lam_by_imag``, ``_ps``, ``_ps_line``, ``grid_density``,
-    ``max_evaluations`` and the methods ``_eval``, ``_radius`` and ``_cut_error_at``.
+    Parameters
+    ----------
+    modes:
+        The reference modes of the operating point.
+    grid_density:
+        Initial samples per unit of ``u = asinh(omega / omega_lo)`` on a line.
+    max_evaluations:
+        Budget of evaluations of ``f`` per candidate for one tracking.
     """
 
-    def _circle(self, p: complex, rho: float, cand: int = 0) -> TrackedPath:
+    def __init__(
+        self, modes: ReferenceModes, grid_density: float = 1.5, max_evaluations: int = 20000
+    ) -> None:
+        self.modes = modes
+        self.grid_density = float(grid_density)
+        self.max_evaluations = int(max_evaluations)
+
+    def circle(self, p: complex, rho: float, cand: int = 0) -> TrackedPath:
         """The circle ``|s - p| = rho`` as a tracked path (9 starting samples)."""
         # the line's G is used on the circle too where its error is below 1e-11 (the circle's
         # radius is 1e-8 |p|: |f| on it is about 1e-8 of its size, far above that change)
-        use_cut = self._cut_error_at(np.array([abs(p) + rho])) <= 1e-11
+        use_cut = self.modes.cut_error_at(np.array([abs(p) + rho])) <= 1e-11
         return TrackedPath(complex(p), float(rho), True, _CIRCLE_T0, None, use_cut, cand)
 
-    def _circle_count(
+    def circle_count(
         self, cand: Candidate, p: complex, rho: float, out: tuple[float, complex, complex] | None
     ) -> int | None:
         """Candidate poles in ``|s - p| < rho`` from the tracked circle (None: unresolved)."""
@@ -62,22 +76,22 @@ class PoleCertification:
         if abs(w - round(w)) > 0.1:
             return None
         # reference modes within rho of p: among those whose imaginary part is within rho
-        by_imag = self._lam_by_imag
-        lo = bisect.bisect_left(self._lam_imag_sorted, p.imag - rho)
-        hi = bisect.bisect_right(self._lam_imag_sorted, p.imag + rho)
+        by_imag = self.modes.lam_by_imag
+        lo = bisect.bisect_left(self.modes.lam_imag_sorted, p.imag - rho)
+        hi = bisect.bisect_right(self.modes.lam_imag_sorted, p.imag + rho)
         inside_ref = int(np.sum(np.abs(by_imag[lo:hi] - p) < rho)) if hi > lo else 0
         inside_dev = sum(abs(d - p) < rho for d in cand.device_poles.tolist())
-        return int(round(w) + inside_ref + self.r * inside_dev)
+        return int(round(w) + inside_ref + self.modes.r * inside_dev)
 
-    def _local_count(self, cand: Candidate, p: complex, rho: float) -> tuple[int | None, int]:
+    def local_count(self, cand: Candidate, p: complex, rho: float) -> tuple[int | None, int]:
         """Certified number of candidate poles in the disc ``|s - p| < rho`` (argument principle).
 
-        ``rho`` in rad/s; the circle is tracked as in :meth:`_track`.
+        ``rho`` in rad/s; the circle is tracked as in :meth:`track`.
         """
-        (out,), n_eval = self._track(CandidateBatch.of([cand]), [self._circle(p, rho)])
-        return self._circle_count(cand, p, rho, out), int(n_eval[0])
+        (out,), n_eval = self.track(CandidateBatch.of([cand]), [self.circle(p, rho)])
+        return self.circle_count(cand, p, rho, out), int(n_eval[0])
 
-    def _certify(
+    def certify(
         self,
         cand: Candidate,
         p: complex,
@@ -87,18 +101,18 @@ class PoleCertification:
     ) -> tuple[int | None, int | None, float, int]:
         """Local count around ``p`` (if ``refined``) and the count right of ``Re p + delta``.
 
-        Both paths are tracked together (:meth:`_track`). Returns ``(local count or None,
+        Both paths are tracked together (:meth:`track`). Returns ``(local count or None,
         count right or None, sigma, evaluations)``; the local count is 1 by construction for
         a pole known exactly (``refined`` False).
         """
-        job = self._certify_paths(cand, p, refined, zeros, seeds, 0)
+        job = self.certify_paths(cand, p, refined, zeros, seeds, 0)
         if not job.paths:
             return (None if refined else 1), None, job.sigma, 0
-        outs, n_eval = self._track(CandidateBatch.of([cand]), job.paths)
-        local, cnt = self._certify_counts(cand, job, outs)
+        outs, n_eval = self.track(CandidateBatch.of([cand]), job.paths)
+        local, cnt = self.certify_counts(cand, job, outs)
         return local, cnt, job.sigma, int(n_eval[0])
 
-    def _certify_paths(
+    def certify_paths(
         self,
         cand: Candidate,
         p: complex,
@@ -108,26 +122,26 @@ class PoleCertification:
         ci: int,
         near: np.ndarray | None = None,
     ) -> CertifyJob:
-        """The paths of :meth:`_certify` (candidate index ``ci`` in its batch); ``near``, if
-        given, is ``nearest_distance(seeds, self._lam_by_imag)`` (computed for a whole
+        """The paths of :meth:`certify` (candidate index ``ci`` in its batch); ``near``, if
+        given, is ``nearest_distance(seeds, self.modes.lam_by_imag)`` (computed for a whole
         batch at once)."""
-        rho = float(self._radius(p))
+        rho = float(self.modes.radius(p))
         sigma = p.real + rho
         if seeds.size:
             # a seed nearly cancelled by a reference mode (distance under a tenth of its
             # distance to the line) marks a pole-zero pair on one side of the line: its phase
             # feature is small and cannot change the count, so no sample is placed there
             if near is None:
-                near = nearest_distance(seeds, self._lam_by_imag)
+                near = nearest_distance(seeds, self.modes.lam_by_imag)
             seeds = seeds[near >= 0.1 * np.maximum(sigma - seeds.real, 0.0)]
-        rows = self._line_deflation(sigma, zeros)
-        line = self._line(cand, sigma, rows, seeds, ci)
+        rows = self.line_deflation(sigma, zeros)
+        line = self.line(cand, sigma, rows, seeds, ci)
         paths = [] if line is None else [line[0]]
         if refined:
-            paths.append(self._circle(p, rho, ci))
+            paths.append(self.circle(p, rho, ci))
         return CertifyJob(p, rho, sigma, refined, paths, None if line is None else line[1])
 
-    def _certify_counts(
+    def certify_counts(
         self, cand: Candidate, job: CertifyJob, outs: list
     ) -> tuple[int | None, int | None]:
         """``(local count, count right)`` of a tracked :class:`CertifyJob`."""
@@ -136,14 +150,14 @@ class PoleCertification:
         cnt = (
             None
             if job.c is None
-            else self._line_count(
+            else self.line_count(
                 cand, job.sigma, job.c, outs[0], deflation_shift(job.paths[0].deflate, job.sigma)
             )
         )
-        local = self._circle_count(cand, job.p, job.rho, outs[-1]) if job.refined else 1
+        local = self.circle_count(cand, job.p, job.rho, outs[-1]) if job.refined else 1
         return local, cnt
 
-    def _track(
+    def track(
         self, cb: CandidateBatch, paths: list[TrackedPath], evaluate=None
     ) -> tuple[list[tuple[float, complex, complex] | None], np.ndarray]:
         """Continuous change of ``arg f`` along paths ``t -> s(t)`` by adaptive bisection.
@@ -160,10 +174,10 @@ class PoleCertification:
         when its budget is exhausted), and the number of evaluations per candidate of ``cb``
         (the paths of several candidates advance together, each candidate with its own
         budget :attr:`max_evaluations`). ``evaluate(cb, table, t, k)``, when given, replaces
-        :meth:`_eval_paths` (e.g. the shared line of
+        :meth:`log_f_paths` (e.g. the shared line of
         :mod:`lmopt.dynamics.stability_verdict`).
         """
-        ev = self._eval_paths if evaluate is None else evaluate
+        ev = self.log_f_paths if evaluate is None else evaluate
         n_p = len(paths)
         nq = len(cb.cands)
         pc = np.array([pa.cand for pa in paths], dtype=int)
@@ -267,7 +281,7 @@ class PoleCertification:
             )
         return out, n_eval
 
-    def _eval_paths(
+    def log_f_paths(
         self, cb: CandidateBatch, paths: list[TrackedPath] | PathTable, t: np.ndarray, k: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """``log f`` and ``d log f / dt`` at parameters ``t`` of paths ``k`` (one ``f`` call)."""
@@ -285,15 +299,15 @@ class PoleCertification:
             s[ln] = c0[ln] + 1j * a[ln] * np.sinh(t[ln])
             ds[ln] = 1j * a[ln] * np.cosh(t[ln])
         kc = tab.cand[k]
-        if self._ps_line is self._ps:
-            lf, g = self._eval(cb, s, kc)
+        if self.modes.ps_line is self.modes.ps:
+            lf, g = self.modes.log_f_at(cb, s, kc)
         else:  # the line with the near-sum cut, the rest (circles) with every mode
             on_line = tab.line[k]
             lf = np.empty(t.size, dtype=complex)
             g = np.empty(t.size, dtype=complex)
-            for sel, ps in ((on_line, self._ps_line), (~on_line, self._ps)):
+            for sel, ps in ((on_line, self.modes.ps_line), (~on_line, self.modes.ps)):
                 if np.any(sel):
-                    lf[sel], g[sel] = self._eval(cb, s[sel], kc[sel], ps=ps)
+                    lf[sel], g[sel] = self.modes.log_f_at(cb, s[sel], kc[sel], ps=ps)
         if tab.deflate is not None:
             dfl = tab.has_deflate[k]
             if np.any(dfl):
@@ -302,7 +316,7 @@ class PoleCertification:
                 g[dfl] += dg
         return lf, g * ds
 
-    def _line_deflation(self, sigma: float, zeros: np.ndarray) -> np.ndarray:
+    def line_deflation(self, sigma: float, zeros: np.ndarray) -> np.ndarray:
         """Deflation rows ``(p, a)`` for the line ``Re s = sigma`` (conjugates included).
 
         Each refined zero ``z`` left of the line is removed with a partner ``a``: far to its
@@ -315,7 +329,7 @@ class PoleCertification:
         0.01 1/s across it): fewer points on the line. Any rows leave the count unchanged
         once corrected by :func:`deflation_shift`, so the choice affects the cost only.
         """
-        lam = self._coupled_up
+        lam = self.modes.coupled_up
         up = np.flatnonzero((zeros.real < sigma) & (zeros.imag > 0))
         partners: dict[int, complex] = {}
         if lam.size and up.size:
@@ -323,18 +337,18 @@ class PoleCertification:
             nearest = dz.argmin(axis=1).tolist()  # each zero's nearest coupled mode
             pairs = []
             for i, m in enumerate(nearest):
-                gap = abs(self._coupled_re[m] - sigma) / self._coupled_scale[m]
+                gap = abs(self.modes.coupled_re[m] - sigma) / self.modes.coupled_scale[m]
                 d = float(dz[i, m])
-                if 1e-6 < gap < 0.1 and d < 0.1 * self._coupled_scale[m]:  # sharp, close
+                if 1e-6 < gap < 0.1 and d < 0.1 * self.modes.coupled_scale[m]:  # sharp, close
                     pairs.append((d, i, m))
             used: set[int] = set()
             for _, i, m in sorted(pairs):  # one zero per mode, the nearest first
                 if m not in used:
                     used.add(m)
                     partners[int(up[i])] = complex(lam[m])
-        return deflation_pairs(zeros, sigma, self.omega_lo, partners)
+        return deflation_pairs(zeros, sigma, self.modes.omega_lo, partners)
 
-    def _line(
+    def line(
         self,
         cand: Candidate,
         sigma: float,
@@ -343,12 +357,12 @@ class PoleCertification:
         ci: int = 0,
     ) -> tuple[TrackedPath, complex] | None:
         """The line ``Re s = sigma`` as a tracked path, and ``c = f(i inf)`` (None: c = 0)."""
-        w_lo = self.omega_lo
-        u_max, c = self._far_end(cand, sigma, deflate)
+        w_lo = self.modes.omega_lo
+        u_max, c = self.far_end(cand, sigma, deflate)
         if not cmath.isfinite(c) or c == 0 or not math.isfinite(u_max):
             return None
         w_max = w_lo * math.sinh(u_max)
-        u0 = self._line_grid(u_max)
+        u0 = self.line_grid(u_max)
         if seeds.size:
             ws = np.abs(seeds.imag)
             ws = ws[(ws > 0) & (ws < w_max)]
@@ -356,7 +370,7 @@ class PoleCertification:
                 u0 = np.unique(np.concatenate([u0, np.arcsinh(ws / w_lo)]))
         return TrackedPath(complex(sigma), float(w_lo), False, u0, deflate, True, ci), c
 
-    def _line_grid(self, u_max: float) -> np.ndarray:
+    def line_grid(self, u_max: float) -> np.ndarray:
         """A line's starting samples in ``u``: ``grid_density`` per unit on ``[0, u_max]``,
         at least 16."""
         n0 = max(16, math.ceil(self.grid_density * u_max))
@@ -364,15 +378,15 @@ class PoleCertification:
         u0[-1] = u_max
         return u0
 
-    def _far_end(
+    def far_end(
         self, cand: Candidate, sigma: float, deflate: np.ndarray | None = None
     ) -> tuple[float, complex]:
         """The line's far end ``u_max`` (``omega = omega_lo sinh(u)`` up to 1e5 times the
         largest reference, device, coupling or deflation frequency) and ``c = f(i inf) =
         det(I + db Gm)`` (from the eigenvalues of ``Gm``)."""
-        gm = self._gm_norm
+        gm = self.modes.gm_norm
         w_big = max(
-            self.omega_big,
+            self.modes.omega_big,
             max((abs(x) for x in cand.device_poles.tolist()), default=0.0),
             math.sqrt(abs(cand.dk) * gm),
             abs(cand.dd) * gm,
@@ -381,11 +395,11 @@ class PoleCertification:
         if deflate is not None and deflate.size:
             w_big = max(w_big, float(np.abs(deflate).max()))
         c = 1.0 + 0.0j
-        for mu in self._gm_eig:
+        for mu in self.modes.gm_eig:
             c *= 1.0 + cand.db * mu
-        return math.asinh(1e5 * w_big / self.omega_lo), c
+        return math.asinh(1e5 * w_big / self.modes.omega_lo), c
 
-    def _line_counts(
+    def line_counts(
         self,
         sigma: float,
         c: np.ndarray,
@@ -393,7 +407,7 @@ class PoleCertification:
         n_device_right: np.ndarray,
         shift: np.ndarray | int = 0,
     ) -> np.ndarray:
-        """:meth:`_line_count` of several tracked lines at one ``sigma``: ``c`` (L,),
+        """:meth:`line_count` of several tracked lines at one ``sigma``: ``c`` (L,),
         ``out`` (L, 3) the tracked ``(total, log f(start), log f(end))`` (NaN rows:
         unresolved), ``n_device_right`` (L,) device poles right of the line; counts (L,)
         with -1 where unresolved."""
@@ -407,11 +421,12 @@ class PoleCertification:
             w = -total / math.pi
             wi = np.round(w)
             ok &= np.abs(w - wi) <= 0.1
-        p_ref = len(self._lam_real_sorted) - bisect.bisect_right(self._lam_real_sorted, sigma)
-        counts = wi - shift + p_ref + self.r * n_device_right
+        re_sorted = self.modes.lam_real_sorted
+        p_ref = len(re_sorted) - bisect.bisect_right(re_sorted, sigma)
+        counts = wi - shift + p_ref + self.modes.r * n_device_right
         return np.where(ok & np.isfinite(counts), counts, -1).astype(int)
 
-    def _line_count(
+    def line_count(
         self,
         cand: Candidate,
         sigma: float,
@@ -426,19 +441,19 @@ class PoleCertification:
         if out is None:
             return None
         z_dev = sum(d.real > sigma for d in cand.device_poles.tolist())
-        (cnt,) = self._line_counts(
+        (cnt,) = self.line_counts(
             sigma, np.array([c]), np.array([out], dtype=complex), np.array([z_dev]), shift
         )
         return None if cnt < 0 else int(cnt)
 
-    def _count(
+    def count(
         self, cand: Candidate, sigma: float, deflate: np.ndarray | None, seeds: np.ndarray
     ) -> tuple[int | None, int]:
         """Certified number of candidate poles with ``Re s > sigma`` (None: unresolved)."""
-        line = self._line(cand, sigma, deflate, seeds)
+        line = self.line(cand, sigma, deflate, seeds)
         if line is None:
             return None, 0
         path, c = line
-        (out,), n_eval = self._track(CandidateBatch.of([cand]), [path])
+        (out,), n_eval = self.track(CandidateBatch.of([cand]), [path])
         shift = deflation_shift(path.deflate, sigma)
-        return self._line_count(cand, sigma, c, out, shift), int(n_eval[0])
+        return self.line_count(cand, sigma, c, out, shift), int(n_eval[0])

@@ -2,7 +2,9 @@
 
 The Ritz values of the reduced model with the candidate (the starting points), Newton's
 method on the exact ``f = det(I + h G)`` from them, and the residual check of a refined
-pole against the full matrices (through a fixed random projection for large models).
+pole against the full matrices (through a fixed random projection for large models):
+:class:`PoleRefinement`, a component built on the
+:class:`~lmopt.dynamics.reference_modes.ReferenceModes` of one operating point.
 
 Units: s and poles in rad/s, ``M`` in kg, ``C`` in Ns/m, ``K`` in N/m.
 """
@@ -15,39 +17,102 @@ import numpy as np
 
 from lmopt.dynamics.argument_principle import Candidate, CandidateBatch
 from lmopt.dynamics.dense_poles import location_of
+from lmopt.dynamics.reference_modes import ReferenceModes
 from lmopt.dynamics.statespace import physical_poles
 
 __all__ = ["PoleRefinement"]
 
 
 class PoleRefinement:
-    """Ritz values, Newton's method and the residual check of
-    :class:`~lmopt.dynamics.stability.StabilityPrecompute` (a mixin of it).
+    """Ritz values, Newton's method and the residual check on the reference ``modes``.
 
-    The host supplies the model (``M``, ``C``, ``K``, ``U``, ``n``, ``r``, ``reference``),
-    the reference modes (``lam``, ``_Vx``, ``_L``, ``_R``, ``omega_lo``, ``_ps``,
-    ``_ps_line``), the reduced model (``_Mred``, ``_Cred``, ``_Kred``, ``_Ured``,
-    ``_Lred``), ``_sketch`` (None until :meth:`_build_sketch`) and the methods ``_eval``,
-    ``_cut_errors`` and ``_radius``.
+    Parameters
+    ----------
+    modes:
+        The reference modes of the operating point.
+    n_modes, n_least_damped:
+        Reference modes of smallest modulus, and further ones of largest real part, kept
+        in the reduced model whose dense eigenvalues (the Ritz values) start Newton's
+        method.
+    sketch_rows, sketch_above:
+        For ``n > sketch_above``, the residual is computed through a fixed random
+        projection with ``sketch_rows`` rows (:meth:`_build_sketch`); 0 rows: always the
+        full residual.
+
+    Attributes
+    ----------
+    T:
+        The reduced model's basis (n x k, orthonormal columns); ``Mred``, ``Cred``, ``Kred``
+        (k x k), ``Ured`` (k x r) and ``Lred = Ured Ured^T`` the projected model.
+    sketch:
+        ``(S, W U)`` of the sketched residual, or None (the full residual).
     """
 
-    def _ritz(self, cand: Candidate) -> np.ndarray:
+    def __init__(
+        self,
+        modes: ReferenceModes,
+        n_modes: int = 10,
+        n_least_damped: int = 4,
+        sketch_rows: int = 16,
+        sketch_above: int = 300,
+    ) -> None:
+        self.modes = modes
+        self._build_reduced(int(n_modes), int(n_least_damped))
+        self.sketch: tuple[np.ndarray, ...] | None = None
+        if sketch_rows and modes.n > sketch_above:
+            self._build_sketch(int(sketch_rows))
+
+    def _build_reduced(self, n_modes: int, n_least: int) -> None:
+        md = self.modes
+        base = md.base
+        n, lam = md.n, md.lam
+        order = np.argsort(np.abs(lam), kind="stable")
+        keep = set(order[: min(n_modes, lam.size)].tolist())
+        keep |= set(np.argsort(-lam.real, kind="stable")[: min(n_least, lam.size)].tolist())
+        idx = np.array(sorted(keep), dtype=int)
+        cols = [md.Vx[:, idx].real, md.Vx[:, idx].imag]
+        wc = float(np.max(np.abs(lam[idx]))) if idx.size else md.omega_lo
+        # static (s0 = 0) and one dynamic correction D_ref(s0)^-1 U (modal acceleration)
+        for s0 in (0.0, 1j * max(wc, md.omega_lo)):
+            D0 = s0 * s0 * md.Mr + s0 * md.Cr + md.Kr
+            with np.errstate(all="ignore"):
+                try:
+                    X = np.linalg.solve(D0, base.U.astype(complex))
+                except np.linalg.LinAlgError:
+                    continue
+            if np.all(np.isfinite(X)):
+                cols += [X.real, X.imag]
+        B = np.hstack(cols)
+        nrm = np.linalg.norm(B, axis=0)
+        B = B[:, nrm > 0] / nrm[nrm > 0]
+        Q, sv, _ = np.linalg.svd(B, full_matrices=False)
+        T = Q[:, sv > 1e-10 * sv[0]] if sv.size else np.zeros((n, 0))
+        if T.shape[1] >= n:
+            T = np.eye(n)
+        self.T = T
+        self.Mred = T.T @ base.M @ T
+        self.Cred = T.T @ base.C @ T
+        self.Kred = T.T @ base.K @ T
+        self.Ured = T.T @ base.U
+        self.Lred = self.Ured @ self.Ured.T
+
+    def ritz(self, cand: Candidate) -> np.ndarray:
         """Eigenvalues of the reduced model with the candidate (physical realisation, eq. 31
         without the outputs): ``[x, v, w_1 .. w_r]``, ``M_p v' = -K_p x - C_p v - U c w``."""
         A = self._ritz_matrix(cand)
         if A is None:
-            Ur = self._Ured
-            return physical_poles(self._Mred, self._Cred, self._Kred, location_of(Ur), cand.adm)
+            Ur = self.Ured
+            return physical_poles(self.Mred, self.Cred, self.Kred, location_of(Ur), cand.adm)
         return np.linalg.eigvals(A)
 
-    def _ritz_batch(self, cands: list[Candidate]) -> list[np.ndarray]:
-        """:meth:`_ritz` of many candidates: one stacked eigenvalue call per matrix size."""
+    def ritz_batch(self, cands: list[Candidate]) -> list[np.ndarray]:
+        """:meth:`ritz` of many candidates: one stacked eigenvalue call per matrix size."""
         mats = self._ritz_matrices(cands)
         out: list[np.ndarray | None] = [None] * len(cands)
         sizes: dict[int, list[int]] = {}
         for i, A in enumerate(mats):
             if A is None:
-                out[i] = self._ritz(cands[i])
+                out[i] = self.ritz(cands[i])
             else:
                 sizes.setdefault(A.shape[0], []).append(i)
         for idx in sizes.values():
@@ -79,17 +144,17 @@ class PoleRefinement:
         return out
 
     def _ritz_stack(self, cs: list[Candidate]) -> np.ndarray:
-        """State matrices (Q, N, N) of :meth:`_ritz` for candidates with the same number of
+        """State matrices (Q, N, N) of :meth:`ritz` for candidates with the same number of
         device states; raises ``LinAlgError`` if a reduced mass (with the inerter) is
         singular."""
-        Ur, Lr = self._Ured, self._Lred
+        Ur, Lr = self.Ured, self.Lred
         nr, r = Ur.shape
         Q, q = len(cs), cs[0].realisation[0].shape[0]
         b = np.array([c.b_inf for c in cs])[:, None, None]
         d = np.array([c.d for c in cs])[:, None, None]
         k = np.array([c.k0 for c in cs])[:, None, None]
-        Mp = self._Mred[None] + b * Lr[None]
-        rhs = [self._Kred[None] + k * Lr[None], self._Cred[None] + d * Lr[None]]
+        Mp = self.Mred[None] + b * Lr[None]
+        rhs = [self.Kred[None] + k * Lr[None], self.Cred[None] + d * Lr[None]]
         if q:
             c1 = np.stack([c.realisation[2][0] for c in cs])  # (Q, q)
             rhs.append((Ur[None, :, :, None] * c1[:, None, None, :]).reshape(Q, nr, r * q))
@@ -108,10 +173,10 @@ class PoleRefinement:
         return A
 
     def _ritz_matrix(self, cand: Candidate) -> np.ndarray | None:
-        """State matrix of :meth:`_ritz` (None: singular reduced mass with the inerter)."""
+        """State matrix of :meth:`ritz` (None: singular reduced mass with the inerter)."""
         return self._ritz_matrices([cand])[0]
 
-    def _newton(
+    def newton(
         self, cand: Candidate, s0: np.ndarray, known: np.ndarray | None = None
     ) -> tuple[np.ndarray, int]:
         """Refine zeros of ``f`` from ``s0``; returns the converged ones and the evaluations.
@@ -120,34 +185,34 @@ class PoleRefinement:
         ``f(s) / prod (s - z_j)``, so that starts which converged to a known zero reach the
         next one (e.g. two pole pairs 6e-8 apart, relative, of which the plain iteration
         found one from both starts)."""
-        zs, ne = self._newton_batch(CandidateBatch.of([cand]), np.asarray(s0, dtype=complex),
+        zs, ne = self.newton_batch(CandidateBatch.of([cand]), np.asarray(s0, dtype=complex),
                                     np.zeros(np.size(s0), dtype=int), known)  # fmt: skip
         return zs[0], int(ne[0])
 
-    def _eval_auto(
+    def log_f_auto(
         self, cb: CandidateBatch, s: np.ndarray, k: np.ndarray, tol: float = 1e-12
     ) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`_eval` with every mode, or with the line's cheaper sum at the points whose
-        modulus it is checked at to ``tol`` (:meth:`_cut_errors`)."""
-        if self._ps_line is self._ps:
-            return self._eval(cb, s, k)
-        cheap = self._cut_errors(np.abs(s)) <= tol
+        """:meth:`log_f_at` with every mode, or with the line's cheaper sum at the points whose
+        modulus it is checked at to ``tol`` (:meth:`cut_errors`)."""
+        if self.modes.ps_line is self.modes.ps:
+            return self.modes.log_f_at(cb, s, k)
+        cheap = self.modes.cut_errors(np.abs(s)) <= tol
         if np.all(cheap):
-            return self._eval(cb, s, k, ps=self._ps_line)
+            return self.modes.log_f_at(cb, s, k, ps=self.modes.ps_line)
         if not np.any(cheap):
-            return self._eval(cb, s, k)
+            return self.modes.log_f_at(cb, s, k)
         lf = np.empty(s.size, dtype=complex)
         g = np.empty(s.size, dtype=complex)
-        for sel, ps in ((cheap, self._ps_line), (~cheap, self._ps)):
-            lf[sel], g[sel] = self._eval(cb, s[sel], k[sel], ps=ps)
+        for sel, ps in ((cheap, self.modes.ps_line), (~cheap, self.modes.ps)):
+            lf[sel], g[sel] = self.modes.log_f_at(cb, s[sel], k[sel], ps=ps)
         return lf, g
 
-    def _newton_batch(
+    def newton_batch(
         self, cb: CandidateBatch, s0: np.ndarray, k: np.ndarray, known: np.ndarray | None = None
     ) -> tuple[list[np.ndarray], np.ndarray]:
-        """:meth:`_newton` for starting points ``s0`` of candidates ``k``: per candidate the
+        """:meth:`newton` for starting points ``s0`` of candidates ``k``: per candidate the
         converged zeros (deduplicated, by decreasing real part) and the evaluations.
-        ``known`` zeros are deflated for every point (see :meth:`_newton`)."""
+        ``known`` zeros are deflated for every point (see :meth:`newton`)."""
         nq = len(cb.cands)
         s = np.asarray(s0, dtype=complex).copy()
         defl = np.zeros(0, dtype=complex)
@@ -157,13 +222,13 @@ class PoleRefinement:
         done = np.zeros(s.size, dtype=bool)
         good = np.zeros(s.size, dtype=bool)
         n_eval = np.zeros(nq, dtype=int)
-        floor = 1e-9 * self.omega_lo
+        floor = 1e-9 * self.modes.omega_lo
         last = np.full(s.size, np.inf)
         for _ in range(60):
             act = np.flatnonzero(~done)
             if act.size == 0:
                 break
-            _, g = self._eval_auto(cb, s[act], k[act])
+            _, g = self.log_f_auto(cb, s[act], k[act])
             n_eval += np.bincount(k[act], minlength=nq)
             with np.errstate(all="ignore"):
                 if defl.size:
@@ -189,16 +254,16 @@ class PoleRefinement:
             # deduplicate
             out: list[complex] = []
             for zi in z[np.argsort(-z.real)] if z.size else z:
-                if all(abs(zi - zj) > 1e-9 * (abs(zi) + self.omega_lo) for zj in out):
+                if all(abs(zi - zj) > 1e-9 * (abs(zi) + self.modes.omega_lo) for zj in out):
                     out.append(complex(zi))
             res.append(np.array(out, dtype=complex))
         return res, n_eval
 
-    def _residual(self, cand: Candidate, p: complex) -> float:
-        """Relative residual of one pole ``p``; see :meth:`_residuals`."""
-        return float(self._residuals([cand], np.array([p], dtype=complex))[0])
+    def residual(self, cand: Candidate, p: complex) -> float:
+        """Relative residual of one pole ``p``; see :meth:`residuals`."""
+        return float(self.residuals([cand], np.array([p], dtype=complex))[0])
 
-    def _residuals(self, cands: list[Candidate], p: np.ndarray) -> np.ndarray:
+    def residuals(self, cands: list[Candidate], p: np.ndarray) -> np.ndarray:
         """Relative residual of ``p`` with the full matrices, O(n^2).
 
         ``||D(p) x|| / (|p|^2 ||M0 x|| + |p| ||C0 x|| + ||K0 x|| + |p Y(p)| ||Lm x||)``: how
@@ -207,15 +272,16 @@ class PoleRefinement:
         spread of the model (about 1e-14 for the 17-DOF vehicle, 1e-9 to 1e-8 for the
         flexible carbody with 600 to 2000 DOFs and modes up to 1e8 rad/s), so it is a check
         against gross errors (a point that is no pole at all); the local argument-principle
-        count of :meth:`_local_count` certifies the pole itself. The scale also holds the
-        first-order change of ``D(s) x`` over the certified radius (:meth:`_radius`):
+        count of :meth:`~lmopt.dynamics.pole_certification.PoleCertification.local_count`
+        certifies the pole itself. The scale also holds the
+        first-order change of ``D(s) x`` over the certified radius (:meth:`radius`):
         within about that distance of a device pole ``s Y(s)`` turns so fast that a pole
         exact to rounding in ``s`` would otherwise fail (four relaxation poles 3e-10 1/s
         from ``-c/b`` of a series damper-inerter: 1.3e-6 without this term, 3e-8 with it;
         away from device poles the term changes the residual by a factor ``1 + 2e-8``).
         """
         p = np.asarray(p, dtype=complex).ravel()
-        P, r = p.size, self.r
+        P, r = p.size, self.modes.r
         if P == 0:
             return np.zeros(0)
         cb = CandidateBatch.of(list(cands))
@@ -223,30 +289,31 @@ class PoleRefinement:
         hs, hp = cb.h(p, k)
         Gp = np.empty((P, r * r), dtype=complex)
         cheap = (
-            self._cut_errors(np.abs(p)) <= 1e-12
-            if self._ps_line is not self._ps
+            self.modes.cut_errors(np.abs(p)) <= 1e-12
+            if self.modes.ps_line is not self.modes.ps
             else np.zeros(P, dtype=bool)
         )
-        for sel, ps in ((cheap, self._ps_line), (~cheap, self._ps)):
+        for sel, ps in ((cheap, self.modes.ps_line), (~cheap, self.modes.ps)):
             if np.any(sel):
                 Gp[sel] = ps.evaluate(p[sel], derivative=False)[0]
         Tm = np.eye(r)[None] + hs[:, None, None] * Gp.reshape(P, r, r)
         _, _, vh = np.linalg.svd(Tm)
         alpha = vh[:, -1].conj()  # (P, r)
-        c = (self._R @ alpha.T) / (p[None, :] - self.lam[:, None])  # (N, P) modal coordinates
+        md, base = self.modes, self.modes.base
+        c = (md.R @ alpha.T) / (p[None, :] - md.lam[:, None])  # (N, P) modal coordinates
         pY = p * np.array([complex(cd.adm(pi)) for cd, pi in zip(cands, p, strict=True)])
-        Utx = self._L @ c  # U^T x, exact
-        if self._sketch is None:
-            x = self._Vx @ c  # (n, P)
+        Utx = self.modes.L @ c  # U^T x, exact
+        if self.sketch is None:
+            x = self.modes.Vx @ c  # (n, P)
             xr = np.hstack([x.real, x.imag])  # real products: no complex copy of M, C, K
 
             def mul(A: np.ndarray) -> np.ndarray:
                 y = A @ xr
                 return y[:, :P] + 1j * y[:, P:]
 
-            yM, yC, yK, yU = mul(self.M), mul(self.C), mul(self.K), self.U @ Utx
+            yM, yC, yK, yU = mul(base.M), mul(base.C), mul(base.K), base.U @ Utx
         else:
-            S, SU = self._sketch
+            S, SU = self.sketch
             yM, yC, yK = np.split(S @ c, 3)
             yU = SU @ Utx
         terms = (p * p * yM, p * yC, yK, pY * yU)
@@ -255,9 +322,9 @@ class PoleRefinement:
         # what D(s) x changes by (first order) as s moves within the radius that the local
         # count certifies the pole to: next to a device pole, s Y(s) turns over that
         # distance, and a pole accurate to rounding in s would fail a test on s Y alone
-        b_ref, d_ref, _ = self.reference
+        b_ref, d_ref, _ = self.modes.reference
         dpY = hp + 2.0 * b_ref * p + d_ref  # d(s Y)/ds = h' + d(s Y_ref,poly)/ds
-        rho = self._radius(p)
+        rho = self.modes.radius(p)
         scale = scale + rho * (
             2.0 * np.abs(p) * np.linalg.norm(yM, axis=0)
             + np.linalg.norm(yC, axis=0)
@@ -278,8 +345,9 @@ class PoleRefinement:
         tolerance (1e-6) sits two or more decades above the residual's floor.
         """
         rng = np.random.default_rng(20181)
-        W = rng.standard_normal((rows, self.n)) / math.sqrt(rows)
-        Vx = self._Vx
+        W = rng.standard_normal((rows, self.modes.n)) / math.sqrt(rows)
+        Vx = self.modes.Vx
         # one stacked (3 rows x N) matrix: a single product per residual
-        S = np.vstack([(W @ A) @ Vx for A in (self.M, self.C, self.K)])
-        self._sketch = (S, W @ self.U)
+        base = self.modes.base
+        S = np.vstack([(W @ A) @ Vx for A in (base.M, base.C, base.K)])
+        self.sketch = (S, W @ base.U)

@@ -57,8 +57,9 @@ Per candidate
      residual ``||D(p*) x|| / (|p|^2 ||M0 x|| + |p| ||C0 x|| + ||K0 x|| + |p Y| ||Lm x||)``
      below ``residual_tol`` (1e-6; about 1e-14 for the 17-DOF vehicle, 1e-8 for the
      2000-DOF flexible carbody whose modes reach 1e8 rad/s; above ``sketch_above`` DOFs it
-     is estimated through a fixed random projection, see :meth:`StabilityPrecompute.
-     _build_sketch`). Refined zeros that fail are dropped and the next one is tried;
+     is estimated through a fixed random projection, see
+     :class:`~lmopt.dynamics.pole_refinement.PoleRefinement`). Refined zeros that fail
+     are dropped and the next one is tried;
    * nothing to its right: the argument principle along ``Re s = Re p* + delta``
      (``delta = 1e-8 (|p*| + omega_lo)``) must count no candidate pole to the right. The
      phase of ``f`` (deflated by the refined poles, which removes their sharp features next
@@ -122,45 +123,38 @@ The Ritz values are a second, independent net for exactly those poles.
 Units: s and poles in rad/s (1/s for real parts), ``Y`` in Ns/m, ``M`` in kg, ``C`` in
 Ns/m, ``K`` in N/m (rotational DOFs: kg m^2, Nms/rad, Nm/rad).
 
-Code: the precompute and the per-candidate driver are here; the dense reference and
-:class:`StabilityReport` in :mod:`lmopt.dynamics.dense_poles`, steps 1 and 2 in
-:mod:`lmopt.dynamics.pole_refinement`, step 3 in :mod:`lmopt.dynamics.pole_certification`,
-batches (``analyse_batch``: the engine per candidate and the fast path's first attempt for
-all at once) in :mod:`lmopt.dynamics.batch_certification`, the shared line's verdict of a
-batch (``verdict_batch``) in :mod:`lmopt.dynamics.stability_verdict` and the candidate's
-``h(s)``, the paths and the deflation factors in :mod:`lmopt.dynamics.argument_principle`.
+Code: one object holds what is computed once per operating point, the
+:class:`~lmopt.dynamics.reference_modes.ReferenceModes` (the reference eigendecomposition,
+the modal ``G`` and the line's cheaper one); components take it: steps 1 and 2 in
+:class:`~lmopt.dynamics.pole_refinement.PoleRefinement`, step 3 in
+:class:`~lmopt.dynamics.pole_certification.PoleCertification`, the per-candidate driver
+with its later attempts in :class:`~lmopt.dynamics.pole_path.PolePath`, batches in
+:class:`~lmopt.dynamics.batch_certification.BatchCertification` and the shared line's
+verdict of a batch in :class:`~lmopt.dynamics.stability_verdict.StabilityVerdict`; the
+dense reference, the base model and :class:`StabilityReport` are in
+:mod:`lmopt.dynamics.dense_poles`, the candidate's ``h(s)``, the paths and the deflation
+factors in :mod:`lmopt.dynamics.argument_principle`. :class:`StabilityPrecompute` builds
+them and offers their public operations; :mod:`lmopt.dynamics.engines` states the
+interfaces that the optimiser uses.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-import scipy.linalg as sla
 
 from lmopt.devices.admittance import Admittance
 from lmopt.devices.batch import RationalBatch
-from lmopt.dynamics.argument_principle import (
-    Candidate,
-    CandidateBatch,
-    candidate_of,
-    candidates_of,
-    deflation_terms,
-    log_f,
-    merge_zeros,
-    nearest_distance,
-)
-from lmopt.dynamics.batch_certification import BatchCertification
+from lmopt.dynamics.batch_certification import BATCH_DENSE_BELOW, BatchCertification
 from lmopt.dynamics.dense_poles import (
+    BaseModel,
     StabilityReport,
     dense_least_damped,
     dense_least_damped_batch,
-    location_array,
-    upper_half,
 )
 from lmopt.dynamics.pole_certification import PoleCertification
+from lmopt.dynamics.pole_path import PolePath
 from lmopt.dynamics.pole_refinement import PoleRefinement
-from lmopt.dynamics.polesum import PoleSum
+from lmopt.dynamics.reference_modes import ReferenceModes, build_reference_modes
 from lmopt.dynamics.stability_verdict import StabilityVerdict
 from lmopt.model.location import LocationMatrix
 
@@ -172,16 +166,6 @@ __all__ = [
     "dense_least_damped_batch",
     "least_damped_pole",
 ]
-
-
-BATCH_DENSE_BELOW = 78
-"""Physical state size up to which :meth:`StabilityPrecompute.analyse_batch` with
-``method="auto"`` uses dense eigenvalues: the measured crossover in batches
-(``python benchmarks/crossover.py``, two runs on 22 Dec: dense cheaper up to 68 and 78
-states, the fast path from 70 and 80 states on; 88 / 100 before the fast path's batch
-costs fell that day; see benchmarks/README.md). One at a time the crossover is higher
-(``auto_dense_below``, 150), since batching removes more of the fast path's Python
-overhead than of the dense one's."""
 
 
 def least_damped_pole(
@@ -226,7 +210,7 @@ def least_damped_pole(
 # ---------------------------------------------------------------------------
 
 
-class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification, StabilityVerdict):
+class StabilityPrecompute:
     """Once-per-model data for the fast least-damped pole of many candidate devices.
 
     Parameters
@@ -248,14 +232,13 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
     n_least_damped:
         Further reference modes of largest real part kept in the reduced model. The
         Ritz values only start Newton's method and seed the line, so the basis is kept
-        small: its dense eigenvalues are the largest single cost per candidate (10 and 4
-        against the former 40 and 10: 29 -> 23 basis vectors at n = 200, 52 -> 22 for the
-        2000-DOF export with modes to 2 kHz, 3.7 against 5.9 ms per candidate there; see
+        small: its dense eigenvalues are the largest single cost per candidate (figures in
         benchmarks/README.md).
     n_refine:
         Ritz values (upper half-plane) refined by Newton's method per candidate.
     residual_tol:
-        Largest relative residual accepted for a refined pole (see :meth:`_residual`: a
+        Largest relative residual accepted for a refined pole (see
+        :meth:`~lmopt.dynamics.pole_refinement.PoleRefinement.residual`: a
         check against gross errors; the local count certifies the pole).
     max_evaluations:
         Budget of evaluations of ``f`` for one argument-principle count.
@@ -269,7 +252,8 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
     sketch_rows, sketch_above:
         For ``n > sketch_above``, the residual check of a refined pole is computed through a
         fixed random projection with ``sketch_rows`` rows (``O(rows N)`` instead of
-        ``O(n^2)``; see :meth:`_build_sketch`); 0 rows: always the full residual.
+        ``O(n^2)``; see :class:`~lmopt.dynamics.pole_refinement.PoleRefinement`); 0 rows:
+        always the full residual.
     modes:
         The reference modes ``(lambda, Vx, R)`` with ``D_ref(s)^-1 U = Vx diag(1 / (s -
         lambda)) R`` for ``Y_ref``'s polynomial part, e.g. :attr:`lmopt.dynamics.frequency.
@@ -300,6 +284,18 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
     n_cut, cut_error:
         Weakly coupled modes whose near terms the certifying line leaves out, and the largest
         relative change of ``G`` that causes on the check grid (0 when none are left out).
+    base:
+        The base model (:class:`~lmopt.dynamics.dense_poles.BaseModel`).
+    reference_modes:
+        The :class:`~lmopt.dynamics.reference_modes.ReferenceModes` (None when unavailable).
+    refinement, certification, path, batches, verdict:
+        The components built on them (None when unavailable, except ``batches`` and
+        ``verdict``, which then fall back to dense eigenvalues):
+        :class:`~lmopt.dynamics.pole_refinement.PoleRefinement`,
+        :class:`~lmopt.dynamics.pole_certification.PoleCertification`,
+        :class:`~lmopt.dynamics.pole_path.PolePath`,
+        :class:`~lmopt.dynamics.batch_certification.BatchCertification` and
+        :class:`~lmopt.dynamics.stability_verdict.StabilityVerdict`.
     """
 
     def __init__(
@@ -323,14 +319,10 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
         series_above: int = 1000,
         modes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> None:
-        self.M = np.asarray(M, dtype=float)
-        self.C = np.asarray(C, dtype=float)
-        self.K = np.asarray(K, dtype=float)
-        self.U = location_array(U)
-        n, r = self.U.shape
-        if self.M.shape != (n, n) or self.C.shape != (n, n) or self.K.shape != (n, n):
-            raise ValueError(f"M, C, K must be {n} x {n} to match U ({n} x {r})")
-        self.n, self.r = n, r
+        base = BaseModel.of(M, C, K, U)
+        self.base = base
+        self.M, self.C, self.K, self.U = base.M, base.C, base.K, base.U
+        self.n, self.r = base.n, base.r
         self.n_refine = int(n_refine)
         self.residual_tol = float(residual_tol)
         self.max_evaluations = int(max_evaluations)
@@ -344,8 +336,6 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
         self.reason = ""
         self.modal_error = float("nan")
         Lm = self.U @ self.U.T
-        sv = np.linalg.svd(self.U, compute_uv=False)
-        self.rank_U = int(np.sum(sv > 1e-12 * max(sv[0], 1e-300))) if sv.size else 0
 
         if Y_ref is not None:
             sp = Y_ref.split()
@@ -360,333 +350,85 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
             tries = [(0.0, c_s * f, k_s * f) for f in (1.0, 10.0, 100.0)]
         if modes is not None and Y_ref is None:
             raise ValueError("modes= needs the reference Y_ref they were computed for")
+        self.reference_modes: ReferenceModes | None = None
         for b_ref, d_ref, k_ref in tries:
             self.reference = (float(b_ref), float(d_ref), float(k_ref))
-            ok, why = False, ""
+            found, why = None, ""
             if modes is not None:
-                ok, why = self._build_modal(Lm, modes)
-                self.shared_modes = ok
-            if not ok:
-                ok, why = self._build_modal(Lm)
-            if ok:
+                found, why = self._build(Lm, modes)
+                self.shared_modes = found is not None
+            if found is None:
+                found, why = self._build(Lm)
+            if found is not None:
+                self.reference_modes = found
                 self.available = True
                 self.reason = ""
                 break
             self.reason = why
-        self._sketch: tuple[np.ndarray, ...] | None = None
-        if self.available:
-            self._build_reduced(int(n_modes), int(n_least_damped))
-            if sketch_rows and self.n > sketch_above:
-                self._build_sketch(int(sketch_rows))
+        self.refinement: PoleRefinement | None = None
+        self.certification: PoleCertification | None = None
+        self.path: PolePath | None = None
+        if self.reference_modes is not None:
+            rm = self.reference_modes
+            self.refinement = PoleRefinement(
+                rm, int(n_modes), int(n_least_damped), int(sketch_rows), int(sketch_above)
+            )
+            self.certification = PoleCertification(rm, self.grid_density, self.max_evaluations)
+            self.path = PolePath(
+                rm,
+                self.refinement,
+                self.certification,
+                n_refine=self.n_refine,
+                residual_tol=self.residual_tol,
+            )
+        self.batches = BatchCertification(
+            base, self.path, self.reason, self.auto_dense_below_batch
+        )
+        self.verdict = StabilityVerdict(self.batches, self.path)
 
-    # -- precompute -----------------------------------------------------------
-    def _build_modal(
+    def _build(
         self, Lm: np.ndarray, modes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-    ) -> tuple[bool, str]:
-        n = self.n
-        b_ref, d_ref, k_ref = self.reference
-        Mr = self.M + b_ref * Lm
-        Cr = self.C + d_ref * Lm
-        Kr = self.K + k_ref * Lm
-        self._Mr, self._Cr, self._Kr = Mr, Cr, Kr
-        try:
-            lu_m = sla.lu_factor(Mr)
-        except (ValueError, np.linalg.LinAlgError):
-            return False, "the reference mass matrix is singular"
-        MiU = sla.lu_solve(lu_m, self.U)
-        N = 2 * n
-        if modes is not None:
-            lam, Vx, R = (np.asarray(x, dtype=complex) for x in modes)
-            if lam.shape != (N,) or Vx.shape != (n, N) or R.shape != (N, self.r):
-                return False, "the given modes do not match the model"
-            if not (np.all(np.isfinite(lam)) and np.all(np.isfinite(R))):
-                return False, "the given modes are not finite"
-        else:
-            MiK = sla.lu_solve(lu_m, Kr)
-            MiC = sla.lu_solve(lu_m, Cr)
-            A = np.zeros((N, N))
-            A[:n, n:] = np.eye(n)
-            A[n:, :n] = -MiK
-            A[n:, n:] = -MiC
-            lam, Vr = sla.eig(A, check_finite=False, overwrite_a=True)
-            del A, MiK, MiC
-            if not np.all(np.isfinite(lam)):
-                return False, "the reference eigenvalues are not finite"
-            # R = rows of V^-1 times [0; M_r^-1 U]: only r right-hand sides are needed
-            rhs = np.zeros((N, self.r))
-            rhs[n:] = MiU
-            with np.errstate(all="ignore"):
-                try:
-                    lu_v = sla.lu_factor(Vr, check_finite=False)
-                    R = sla.lu_solve(lu_v, rhs.astype(complex), check_finite=False)
-                except (ValueError, np.linalg.LinAlgError):
-                    return False, "the reference eigenvector matrix is singular (defective)"
-                del lu_v
-            if not np.all(np.isfinite(R)):
-                return False, "the reference eigenvector matrix is singular (defective)"
-            Vx = Vr[:n].copy()
-            del Vr
-        L = self.U.T @ Vx  # r x N
-        self.lam = lam
-        self._Vx = Vx
-        self._L = L
-        self._R = R
-        self._Zm = (L.T[:, :, None] * R[:, None, :]).reshape(N, self.r * self.r)
-        self._Gm = self.U.T @ MiU  # U^T M_r^-1 U
-        self._gm_norm = float(np.linalg.norm(self._Gm, 2))
-        self._gm_eig = np.linalg.eigvals(self._Gm).astype(complex).tolist()  # det(I + b Gm)
-        mags = np.abs(lam)
-        self.omega_big = float(max(np.max(mags), 1e-12))
-        nz = mags[mags > 1e-9 * self.omega_big]
-        self.omega_lo = float(0.1 * (np.min(nz) if nz.size else self.omega_big))
-        # modes the devices cannot see are poles of every candidate; G is summed over the
-        # others when that is as accurate (checked against direct solves below)
-        coup = np.linalg.norm(L, axis=0) * np.linalg.norm(R, axis=1) / (mags + self.omega_lo)
-        cmax = float(np.max(coup)) if coup.size else 0.0
-        unseen = coup <= 1e-13 * cmax if cmax > 0 else np.ones(lam.size, dtype=bool)
-        self._fixed = lam[unseen]
-        self._coupled_up = lam[~unseen & (lam.imag > 0)]
-        self._coupled_re = self._coupled_up.real.tolist()
-        self._coupled_scale = (np.abs(self._coupled_up) + self.omega_lo).tolist()
-        self._fixed_by_imag = self._fixed[np.argsort(self._fixed.imag, kind="stable")]
-        self._lam_by_imag = lam[np.argsort(lam.imag, kind="stable")]
-        self._lam_imag_sorted = self._lam_by_imag.imag.tolist()  # for bisect
-        self._lam_real_sorted = np.sort(lam.real).tolist()
-        w_mid = float(np.sqrt(self.omega_lo * 10.0 * np.median(mags[mags > 0]))) if nz.size else 1.0
-        tests = np.array([1j * w_mid, w_mid * (-0.05 + 0.7j), 10j * w_mid])
-        direct = []
-        for st in tests:
-            Dt = st * st * Mr + st * Cr + Kr
-            try:
-                direct.append((st, self.U.T @ np.linalg.solve(Dt, self.U.astype(complex))))
-            except np.linalg.LinAlgError:
-                continue
+    ) -> tuple[ReferenceModes | None, str]:
+        """The reference modes for :attr:`reference` (given ``modes``, or computed), with
+        :attr:`modal_error` and :attr:`series_error` recorded when they were checked."""
+        found, why, modal_error, series_error = build_reference_modes(
+            self.base, self.reference, Lm, self.series_above, modes
+        )
+        if not np.isnan(series_error):
+            self.series_error = series_error
+        if not np.isnan(modal_error):
+            self.modal_error = modal_error
+        return found, why
 
-        def modal_error() -> float:
-            err = 0.0
-            for st, Gd in direct:
-                Gmod = self._G(np.array([st]))[0]
-                err = max(err, float(np.linalg.norm(Gmod - Gd) / max(np.linalg.norm(Gd), 1e-300)))
-            return err
+    # -- what is derived from the reference modes --------------------------------
+    @property
+    def lam(self) -> np.ndarray:
+        """The reference modes (rad/s); empty when unavailable."""
+        rm = self.reference_modes
+        return np.zeros(0, dtype=complex) if rm is None else rm.lam
 
-        self.n_cut = 0
-        self.cut_error = 0.0
-        self._ps = PoleSum(lam, self._Zm, exact_below=self.series_above)
-        self._ps_line = self._ps
-        self._cut_moduli = np.zeros(0)
-        self._cut_err_upto = np.zeros(0)
-        ps_err = 0.0
-        for st, _ in direct:  # the series against the direct modal sums
-            Gs = self._ps.evaluate(np.array([st]), derivative=False)[0]
-            Ge = self._ps.exact(np.array([st]), derivative=False)[0]
-            ps_err = max(ps_err, float(np.linalg.norm(Gs - Ge) / max(np.linalg.norm(Ge), 1e-300)))
-        self.series_error = ps_err
-        self.modal_error = err = modal_error()
-        if not np.isfinite(err) or err > 1e-8:
-            return False, (
-                f"the modal form of the reference is inaccurate (relative error {err:.2g}): "
-                "defective reference modes, e.g. rigid-body modes the devices do not restrain"
-            )
-        near = self._near_mask(lam, self._Zm, mags)
-        if near is not None and not np.all(near):
-            # for the certifying line only: modes whose contribution is small even at their own
-            # resonance stay in the far series but are left out of the near sums, if G stays
-            # within 1e-6 of the full modal sum on a wide grid (imaginary axis, a damped line,
-            # every mode frequency)
-            ps_cut = self._line_sum(lam, self._Zm, mags, near)
-            w = self.omega_lo * np.logspace(
-                0.0, math.log10(1e5 * self.omega_big / self.omega_lo), 160
-            )
-            grid = np.concatenate([1j * w, -self.omega_lo + 1j * w, 1j * np.abs(lam.imag)])
-            grid = grid[grid != 0]
-            zn = np.linalg.norm(self._Zm, axis=1)
-            cut_err = 0.0
-            errs = []
-            for k in range(0, grid.size, 256):  # in blocks: points x modes stays small
-                g = grid[k : k + 256]
-                full = self._ps.exact(g, derivative=False)[0]
-                cut = ps_cut.evaluate(g, derivative=False)[0]
-                # the direct sum's own rounding: eps times the sum of its terms' magnitudes
-                with np.errstate(all="ignore"):
-                    terms = (1.0 / np.abs(g[:, None] - lam[None, :])) @ zn
-                nf = np.linalg.norm(full, axis=1)
-                e = np.linalg.norm(cut - full, axis=1) / (nf + 1e-13 * terms)
-                cut_err = max(cut_err, float(np.max(e)))
-                errs.append(e)
-            if cut_err <= 1e-6:
-                self._ps_line, self.n_cut, self.cut_error = ps_cut, int(np.sum(~near)), cut_err
-                # largest error at moduli up to each grid modulus: where the cut G is as good
-                # as the full one (the local circle around a pole may then use it too)
-                order = np.argsort(np.abs(grid))
-                self._cut_moduli = np.abs(grid)[order]
-                self._cut_err_upto = np.maximum.accumulate(np.concatenate(errs)[order])
-        return True, ""
+    @property
+    def omega_lo(self) -> float:
+        """A tenth of the smallest nonzero reference mode modulus (rad/s); NaN when
+        unavailable."""
+        return float("nan") if self.reference_modes is None else self.reference_modes.omega_lo
 
-    def _line_sum(
-        self, lam: np.ndarray, Zm: np.ndarray, mags: np.ndarray, near: np.ndarray
-    ) -> PoleSum:
-        """``G`` for the certifying line without the near terms of the modes not in ``near``.
+    @property
+    def omega_big(self) -> float:
+        """The largest reference mode modulus (rad/s); NaN when unavailable."""
+        return float("nan") if self.reference_modes is None else self.reference_modes.omega_big
 
-        Few modes left: direct sums over them plus three real poles (at 0.5, 1 and 2 times
-        the others' largest modulus) whose residues keep the others' first three moments
-        ``sum Z_i lambda_i^k``, k = 0, 1, 2 (so ``s^2 G -> U^T M_r^-1 U`` stays exact).
-        Many: :class:`PoleSum` with every mode in its far series and only ``near`` in its
-        near sums.
-        """
-        if int(np.sum(near)) >= self.series_above:
-            return PoleSum(lam, Zm, exact_below=self.series_above, near=near)
-        out = ~near
-        top = float(np.max(mags[out]))
-        x = lam[out] / top
-        moments = np.vstack([(Zm[out] * (x**k)[:, None]).sum(axis=0) for k in range(3)])
-        mu = np.array([-0.5, -1.0, -2.0])  # in units of top: sum_j R_j mu_j^k = moment k
-        R = np.linalg.solve(np.vander(mu, 3, increasing=True).T, moments)
-        lam_c = np.concatenate([lam[near], mu * top])
-        Zm_c = np.vstack([Zm[near], R])
-        return PoleSum(lam_c, Zm_c, exact_below=self.series_above)
+    @property
+    def n_cut(self) -> int:
+        """Weakly coupled modes the certifying line leaves out of its near sums."""
+        return 0 if self.reference_modes is None else self.reference_modes.n_cut
 
-    def _near_mask(self, lam: np.ndarray, Zm: np.ndarray, mags: np.ndarray) -> np.ndarray | None:
-        """Modes worth summing exactly near their resonance (False: negligible there too).
+    @property
+    def cut_error(self) -> float:
+        """The largest checked relative error of the line's ``G`` (0 without a cut)."""
+        return 0.0 if self.reference_modes is None else self.reference_modes.cut_error
 
-        A mode is negligible when ``|Z_i| / (d_i |G(i |Im lambda_i|)|) <= 1e-7``, its largest
-        contribution (at resonance, ``d_i = |Re lambda_i|``) relative to ``G`` there.
-        """
-        N = lam.size
-        if N < 2:
-            return None
-        zn = np.linalg.norm(Zm, axis=1)
-        w = np.abs(lam.imag)
-        pts = 1j * np.where(w > 0, w, mags)
-        with np.errstate(all="ignore"):  # G at every mode frequency, with every mode
-            gn = np.linalg.norm(self._ps.evaluate(pts, derivative=False)[0], axis=1)
-            d = np.maximum(np.abs(lam.real), 1e-9 * (mags + self.omega_lo))
-            ratio = zn / (d * gn)
-        return ~(np.isfinite(ratio) & (ratio <= 1e-7))
-
-    def _build_reduced(self, n_modes: int, n_least: int) -> None:
-        n, lam = self.n, self.lam
-        order = np.argsort(np.abs(lam), kind="stable")
-        keep = set(order[: min(n_modes, lam.size)].tolist())
-        keep |= set(np.argsort(-lam.real, kind="stable")[: min(n_least, lam.size)].tolist())
-        idx = np.array(sorted(keep), dtype=int)
-        cols = [self._Vx[:, idx].real, self._Vx[:, idx].imag]
-        wc = float(np.max(np.abs(lam[idx]))) if idx.size else self.omega_lo
-        # static (s0 = 0) and one dynamic correction D_ref(s0)^-1 U (modal acceleration)
-        for s0 in (0.0, 1j * max(wc, self.omega_lo)):
-            D0 = s0 * s0 * self._Mr + s0 * self._Cr + self._Kr
-            with np.errstate(all="ignore"):
-                try:
-                    X = np.linalg.solve(D0, self.U.astype(complex))
-                except np.linalg.LinAlgError:
-                    continue
-            if np.all(np.isfinite(X)):
-                cols += [X.real, X.imag]
-        B = np.hstack(cols)
-        nrm = np.linalg.norm(B, axis=0)
-        B = B[:, nrm > 0] / nrm[nrm > 0]
-        Q, sv, _ = np.linalg.svd(B, full_matrices=False)
-        T = Q[:, sv > 1e-10 * sv[0]] if sv.size else np.zeros((n, 0))
-        if T.shape[1] >= n:
-            T = np.eye(n)
-        self._T = T
-        self._Mred = T.T @ self.M @ T
-        self._Cred = T.T @ self.C @ T
-        self._Kred = T.T @ self.K @ T
-        self._Ured = T.T @ self.U
-        self._Lred = self._Ured @ self._Ured.T
-
-    # -- the exact r x r function -----------------------------------------------
-    def _G(self, s: np.ndarray) -> np.ndarray:
-        """``G(s) = U^T D_ref(s)^-1 U`` (m/N) from the modes: near sums and far series."""
-        s = np.asarray(s, dtype=complex).ravel()
-        G, _ = self._ps.evaluate(s, derivative=False)
-        return G.reshape(s.size, self.r, self.r)
-
-    def _eval(
-        self,
-        cb: CandidateBatch,
-        s: np.ndarray,
-        k: np.ndarray,
-        deflate: np.ndarray | None = None,
-        ps: PoleSum | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """``log f(s)`` (principal phase) and ``f'/f`` at ``s`` for candidates ``k`` of ``cb``.
-
-        Deflation multiplies ``f`` by ``prod (s - a_j) / (s - p_j)`` over the pairs given as
-        rows ``(p_j, a_j)`` of ``deflate``.
-        """
-        s = np.asarray(s, dtype=complex).ravel()
-        r = self.r
-        with np.errstate(all="ignore"):
-            Gf, Gpf = (self._ps if ps is None else ps).evaluate(s)
-            G = Gf.reshape(s.size, r, r)
-            Gp = Gpf.reshape(s.size, r, r)
-            hs, hp = cb.h(s, k)
-            logf, g = log_f(G, Gp, hs, hp)
-            if deflate is not None and deflate.size:
-                dl, dg = deflation_terms(s, deflate)
-                logf, g = logf + dl, g + dg
-        return logf, g
-
-    def _candidate(self, adm: Admittance) -> Candidate:
-        """One candidate relative to the reference (:func:`candidate_of`)."""
-        return candidate_of(adm, self.reference)
-
-    def _candidates(self, batch: RationalBatch, idx: list[int]) -> list[Candidate]:
-        """Rows ``idx`` of a batch relative to the reference (:func:`candidates_of`)."""
-        return candidates_of(batch, idx, self.reference)
-
-    # -- pieces of the fast path -------------------------------------------------
-    def _radius(self, p: np.ndarray | complex) -> np.ndarray:
-        """The radius ``rho = 1e-8 (|p| + omega_lo)`` (rad/s) that a pole at ``p`` is
-        certified to (the local circle) and the line's offset from it."""
-        return 1e-8 * (np.abs(p) + self.omega_lo)
-
-    def _cut_errors(self, moduli: np.ndarray) -> np.ndarray:
-        """:meth:`_cut_error_at` of each modulus on its own."""
-        if self._ps_line is self._ps or moduli.size == 0:
-            return np.zeros(moduli.shape)
-        j = np.searchsorted(self._cut_moduli, moduli, side="left")
-        out = np.full(moduli.shape, np.inf)
-        inside = j < self._cut_moduli.size
-        out[inside] = self._cut_err_upto[j[inside]]
-        return out
-
-    def _cut_error_at(self, moduli: np.ndarray) -> float:
-        """Largest checked error of the line's ``G`` at moduli up to the next grid modulus
-        of each given one (0 without a cut, inf beyond the check grid)."""
-        if self._ps_line is self._ps or moduli.size == 0:
-            return 0.0
-        j = np.searchsorted(self._cut_moduli, moduli, side="left")
-        if np.any(j >= self._cut_moduli.size):
-            return float("inf")
-        return float(np.max(self._cut_err_upto[j]))
-
-    def _best(
-        self, cand: Candidate, zeros: np.ndarray, extra: np.ndarray, excluded: set[int]
-    ) -> tuple[complex | None, float, int, int]:
-        """The largest-real-part pole that passes the residual check.
-
-        ``zeros`` are refined zeros of ``f`` (each must pass :meth:`_residual`; those that fail
-        are dropped), ``extra`` poles known exactly (unseen reference modes, uncancelled
-        device poles), ``excluded`` indices into ``zeros`` already rejected by their local
-        count. Returns ``(pole, residual, index into the pool, n_dropped)``; the pole is None
-        when nothing passes.
-        """
-        pool = np.concatenate([zeros, extra])
-        dropped = 0
-        for i in np.argsort(-pool.real, kind="stable"):
-            if int(i) in excluded:
-                continue
-            p = upper_half(pool[i])
-            if i >= zeros.size:
-                return p, float("nan"), int(i), dropped
-            res = self._residual(cand, p)
-            if res <= self.residual_tol:
-                return p, res, int(i), dropped
-            dropped += 1
-        return None, float("nan"), -1, dropped
-
+    # -- public ---------------------------------------------------------------
     def count_right_of(
         self, admittance: Admittance, sigma: float, deflate: np.ndarray | None = None
     ) -> tuple[int | None, int]:
@@ -708,12 +450,11 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
         (count, n_evaluations):
             ``count`` is None when the phase could not be resolved within the budget.
         """
-        if not self.available:
+        if self.reference_modes is None or self.certification is None:
             return None, 0
-        cand = self._candidate(admittance)
-        return self._count(cand, float(sigma), deflate, seeds=np.zeros(0))
+        cand = self.reference_modes.candidate(admittance)
+        return self.certification.count(cand, float(sigma), deflate, seeds=np.zeros(0))
 
-    # -- public ---------------------------------------------------------------
     def analyse(
         self, admittance: Admittance, margin: float = 0.0, method: str = "fast"
     ) -> StabilityReport:
@@ -728,8 +469,7 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
         method:
             ``"fast"`` (certified, dense fallback), ``"dense"``, or ``"auto"``: dense when
             the physical state has at most :attr:`auto_dense_below` states (dense
-            eigenvalues are then cheaper: 0.4 ms against 2.6 ms for the 17-DOF vehicle),
-            else fast.
+            eigenvalues are then cheaper), else fast.
         """
         if method not in ("fast", "dense", "auto"):
             raise ValueError(f"method '{method}' is not one of fast, dense, auto")
@@ -738,92 +478,10 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
             small = 2 * self.n + self.r * q <= self.auto_dense_below
             method = "dense" if small else "fast"
         if method == "dense":
-            return dense_least_damped(self.M, self.C, self.K, self.U, admittance, margin)
-        if not self.available:
-            return self._fallback(admittance, margin, self.reason)
-        cand = self._candidate(admittance)
-        if self._is_reference(cand):
-            return self._reference_report(margin)
-        ritz = self._ritz(cand)
-        up, extra = self._starts(cand, ritz)
-        n_eval = 0
-        why = ""
-        # attempts: the leading Ritz values; the same with the zeros found so far deflated
-        # (a pole next to a refined one that both starts converged to); every Ritz value
-        top, rest = up[: self.n_refine], up[self.n_refine :]
-        stages = [(top, False), (top, True)] + ([(rest, False)] if rest.size else [])
-        zeros = np.zeros(0, dtype=complex)
-        for starts, deflated in stages:
-            if deflated and zeros.size == 0:
-                continue
-            z, ne = self._newton(cand, starts, zeros if deflated else None)
-            n_eval += ne
-            # with the known zeros deflated, a zero found again at one of them is a second
-            # copy (a double pole: e.g. the relaxation modes of two identical device pairs),
-            # kept so that the line deflates it twice
-            zeros = np.concatenate([zeros, z]) if deflated else merge_zeros(zeros, z, self.omega_lo)
-            excluded: set[int] = set()
-            extra_a = np.array(extra, dtype=complex)
-            seeds = np.concatenate([zeros, up])
-            while True:
-                p, res, i, dropped = self._best(cand, zeros, extra_a, excluded)
-                if p is None:
-                    n_rej = dropped + len(excluded)
-                    why = (
-                        f"no refined pole passed its checks ({n_rej} rejected)"
-                        if n_rej
-                        else "no pole found"
-                    )
-                    break
-                local, cnt, sigma, ne = self._certify(cand, p, i < zeros.size, zeros, seeds)
-                n_eval += ne
-                if local is None or local < 1:  # no pole of the candidate at p after all
-                    excluded.add(i)
-                    continue
-                if cnt == 0:
-                    return StabilityReport(
-                        pole=p,
-                        stable=bool(p.real < -margin),
-                        method="fast",
-                        margin=float(margin),
-                        residual=res,
-                        sigma_line=sigma,
-                        count_right=0,
-                        n_evaluations=n_eval,
-                        n_ritz=int(ritz.size),
-                    )
-                why = (
-                    "argument-principle count unresolved"
-                    if cnt is None
-                    else f"{cnt} pole(s) right of the line Re s = {sigma:.6g} not found"
-                )
-                break
-        return self._fallback(admittance, margin, why, n_eval)
-
-    @staticmethod
-    def _is_reference(cand: Candidate) -> bool:
-        return cand.q == 0 and cand.db == 0.0 and cand.dd == 0.0 and cand.dk == 0.0
-
-    def _reference_report(self, margin: float) -> StabilityReport:
-        """The candidate is the reference: its poles are the reference modes."""
-        p = upper_half(self.lam[int(np.argmax(self.lam.real))])
-        return StabilityReport(p, bool(p.real < -margin), "fast", float(margin))
-
-    def _starts(self, cand: Candidate, ritz: np.ndarray) -> tuple[np.ndarray, list[complex]]:
-        """Ritz values to refine (upper half-plane, not unseen modes, by decreasing real
-        part) and the exactly known pole that can be reached first (a list of 0 or 1)."""
-        up = ritz[ritz.imag >= -1e-12 * (np.abs(ritz) + self.omega_lo)]
-        fixed = self._fixed
-        if fixed.size and up.size:
-            dist = nearest_distance(up, self._fixed_by_imag)
-            up = up[dist > 1e-8 * (np.abs(up) + self.omega_lo)]
-        up = up[np.argsort(-up.real, kind="stable")]
-        # poles known exactly: only the one with the largest real part can be reached first
-        known = fixed
-        if self.rank_U < self.r and cand.device_poles.size:
-            known = np.concatenate([fixed, cand.device_poles])
-        extra = [complex(known[int(np.argmax(known.real))])] if known.size else []
-        return up, extra
+            return self.base.dense(admittance, margin)
+        if self.path is None:
+            return self.base.fallback(admittance, margin, self.reason)
+        return self.path.analyse(admittance, margin)
 
     def least_damped(
         self, admittance: Admittance, margin: float = 0.0, method: str = "fast"
@@ -831,12 +489,36 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
         """``(pole, stable, method_used)`` of one candidate; see :meth:`analyse`."""
         return self.analyse(admittance, margin, method).as_tuple()
 
-    def _fallback(
-        self, admittance: Admittance, margin: float, why: str, n_eval: int = 0
-    ) -> StabilityReport:
-        rep = dense_least_damped(
-            self.M, self.C, self.K, self.U, admittance, margin, method="dense-fallback", reason=why
-        )
-        return StabilityReport(
-            rep.pole, rep.stable, rep.method, rep.margin, why, n_evaluations=n_eval
-        )
+    def analyse_batch(
+        self,
+        admittances: list[Admittance] | RationalBatch,
+        margin: float = 0.0,
+        method: str = "fast",
+    ) -> list[StabilityReport]:
+        """:meth:`analyse` of many candidates, each round vectorised across the batch
+        (:meth:`~lmopt.dynamics.batch_certification.BatchCertification.analyse_batch`;
+        ``"auto"`` switches at :attr:`auto_dense_below_batch` states)."""
+        return self.batches.analyse_batch(admittances, margin, method)
+
+    def verdict_sigma(self, margin: float = 0.0) -> float:
+        """The abscissa of the verdict's line for ``margin`` (1/s)."""
+        return self.verdict.verdict_sigma(margin)
+
+    def verdict_batch(
+        self,
+        admittances: list[Admittance] | RationalBatch,
+        margin: float = 0.0,
+        method: str = "auto",
+    ) -> list[StabilityReport]:
+        """Certified ``stable`` of many candidates from one shared line, the pole only where
+        it is needed
+        (:meth:`~lmopt.dynamics.stability_verdict.StabilityVerdict.verdict_batch`)."""
+        return self.verdict.verdict_batch(admittances, margin, method)
+
+    def certified_stable(
+        self, admittances: list[Admittance] | RationalBatch, margin: float = 0.0
+    ) -> list[StabilityReport | None]:
+        """Per candidate its ``"line"`` report when the shared line certifies it stable,
+        else None (:meth:`~lmopt.dynamics.stability_verdict.StabilityVerdict.
+        certified_stable`)."""
+        return self.verdict.certified_stable(admittances, margin)

@@ -1,5 +1,6 @@
 """The stability verdict of a whole batch from one certifying line that every candidate
-shares (:meth:`~lmopt.dynamics.stability.StabilityPrecompute.verdict_batch`).
+shares (:class:`StabilityVerdict`, behind
+:meth:`~lmopt.dynamics.stability.StabilityPrecompute.verdict_batch`).
 
 A population method (differential evolution) needs of each candidate its cost and whether
 it meets the stability requirement, ``max Re p < -margin``; the least-damped pole itself
@@ -44,7 +45,9 @@ from lmopt.dynamics.argument_principle import (
     TrackedPath,
     log_f,
 )
+from lmopt.dynamics.batch_certification import BatchCertification
 from lmopt.dynamics.dense_poles import StabilityReport
+from lmopt.dynamics.pole_path import PolePath
 
 __all__ = ["VERDICT_DELTA", "StabilityVerdict"]
 
@@ -53,17 +56,27 @@ VERDICT_DELTA = 1e-6
 
 
 class StabilityVerdict:
-    """The shared-line verdict of :class:`~lmopt.dynamics.stability.StabilityPrecompute`
-    (a mixin of it).
+    """The shared-line verdict of batches of candidates.
 
-    The host supplies ``available``, ``r``, ``omega_lo``, ``_ps_line``, ``_line_grid``,
-    ``_is_reference``, ``_candidates``, ``_candidate``, ``_far_end``, ``_line_counts``,
-    ``_track`` and ``analyse_batch``.
+    Parameters
+    ----------
+    batches:
+        The pole path of batches, for every candidate the line does not certify.
+    path:
+        The fast path of one candidate (its reference modes and certification), or None
+        when the reference modes could not be built (no candidate is then certified by
+        the line).
     """
+
+    def __init__(self, batches: BatchCertification, path: PolePath | None) -> None:
+        self.batches = batches
+        self.path = path
 
     def verdict_sigma(self, margin: float = 0.0) -> float:
         """The abscissa of the verdict's line for ``margin`` (1/s)."""
-        return -max(float(margin), VERDICT_DELTA * self.omega_lo)
+        if self.path is None:
+            raise ValueError(f"no reference modes, so no verdict line: {self.batches.reason}")
+        return -max(float(margin), VERDICT_DELTA * self.path.modes.omega_lo)
 
     def verdict_batch(
         self,
@@ -83,20 +96,20 @@ class StabilityVerdict:
             Required decay rate (1/s): stable means every pole has ``Re p < -margin``.
         method:
             ``"auto"`` or ``"fast"``: the shared line first; ``"dense"``: no verdict, every
-            candidate by :meth:`analyse_batch` with dense eigenvalues.
+            candidate by the pole path of batches with dense eigenvalues.
 
         Returns
         -------
         list of StabilityReport
             One per candidate, in order: ``method = "line"`` (certified stable, every pole
             left of ``sigma_line``; ``pole`` NaN, not computed) or the report of
-            :meth:`analyse_batch` (``method``) for every candidate the line does not certify
-            stable.
+            :meth:`~lmopt.dynamics.batch_certification.BatchCertification.analyse_batch`
+            (``method``) for every candidate the line does not certify stable.
         """
         if method not in ("fast", "dense", "auto"):
             raise ValueError(f"method '{method}' is not one of fast, dense, auto")
         if method == "dense":
-            return self.analyse_batch(admittances, margin, method)
+            return self.batches.analyse_batch(admittances, margin, method)
         out = self.certified_stable(admittances, margin)
         rest = [i for i, rep in enumerate(out) if rep is None]
         if rest:
@@ -105,7 +118,8 @@ class StabilityVerdict:
             else:
                 adms = list(admittances)
                 sub = [adms[i] for i in rest]
-            for i, rep in zip(rest, self.analyse_batch(sub, margin, method), strict=True):
+            reps = self.batches.analyse_batch(sub, margin, method)
+            for i, rep in zip(rest, reps, strict=True):
                 out[i] = rep
         return out  # type: ignore[return-value]
 
@@ -119,25 +133,28 @@ class StabilityVerdict:
         adms = list(admittances) if batch is None else None
         nq = len(batch) if batch is not None else len(adms)  # type: ignore[arg-type]
         out: list[StabilityReport | None] = [None] * nq
-        if not self.available or nq == 0:
+        path = self.path
+        if path is None or nq == 0:
             return out
         cands = (
-            self._candidates(batch, list(range(nq)))
+            path.modes.candidates(batch, list(range(nq)))
             if batch is not None
-            else [self._candidate(a) for a in adms]  # type: ignore[union-attr]
+            else [path.modes.candidate(a) for a in adms]  # type: ignore[union-attr]
         )
-        for i, rep in self._shared_line(cands, self.verdict_sigma(margin), margin).items():
+        sigma = self.verdict_sigma(margin)
+        for i, rep in self._shared_line(path, cands, sigma, margin).items():
             out[i] = rep
         return out
 
     def _shared_line(
-        self, cands: list[Candidate], sigma: float, margin: float
+        self, path: PolePath, cands: list[Candidate], sigma: float, margin: float
     ) -> dict[int, StabilityReport]:
         """Reports of the candidates that the line ``Re s = sigma`` certifies stable."""
         done: dict[int, StabilityReport] = {}
         # the reference itself (its poles are known) is left to the pole path
-        todo = [i for i, cand in enumerate(cands) if not self._is_reference(cand)]
-        ends = {i: self._far_end(cands[i], sigma) for i in todo}
+        certification = path.certification
+        todo = [i for i, cand in enumerate(cands) if not cand.is_reference]
+        ends = {i: certification.far_end(cands[i], sigma) for i in todo}
         live = [
             i
             for i in todo
@@ -146,14 +163,15 @@ class StabilityVerdict:
         if not live:
             return done
         # one far end for the batch (the largest of the candidates'): one grid for all
-        u0 = self._line_grid(max(ends[i][0] for i in live))
+        u0 = certification.line_grid(max(ends[i][0] for i in live))
         u0.flags.writeable = False
         sub = [cands[i] for i in live]
-        paths = [TrackedPath(complex(sigma), float(self.omega_lo), False, u0, None, True, k)
+        w_lo = float(path.modes.omega_lo)
+        paths = [TrackedPath(complex(sigma), w_lo, False, u0, None, True, k)
                  for k in range(len(live))]  # fmt: skip
-        outs, n_eval = self._track(CandidateBatch.of(sub), paths, self._eval_shared)
+        outs, n_eval = certification.track(CandidateBatch.of(sub), paths, self._log_f_shared)
         nan3 = (complex("nan"),) * 3
-        counts = self._line_counts(
+        counts = certification.line_counts(
             sigma,
             np.array([ends[i][1] for i in live]),
             np.array([nan3 if o is None else o for o in outs], dtype=complex),
@@ -171,19 +189,20 @@ class StabilityVerdict:
             )
         return done
 
-    def _eval_shared(
+    def _log_f_shared(
         self, cb: CandidateBatch, tab: PathTable, t: np.ndarray, k: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """``log f`` and ``d log f / dt`` at parameters ``t`` of the shared line's paths
-        ``k`` (:meth:`~lmopt.dynamics.pole_certification.PoleCertification._eval_paths`),
+        ``k`` (:meth:`~lmopt.dynamics.pole_certification.PoleCertification.log_f_paths`),
         with ``G`` evaluated once per distinct point: every path is the same line (a batch
         of 64 candidates shares each point about 24 times)."""
         tu, inv = np.unique(t, return_inverse=True)
         sigma, a = complex(tab.centre[0]), float(tab.scale[0])
         su = sigma + 1j * a * np.sinh(tu)
-        r = self.r
+        md = self.path.modes  # type: ignore[union-attr]
+        r = md.r
         with np.errstate(all="ignore"):
-            Gf, Gpf = self._ps_line.evaluate(su)
+            Gf, Gpf = md.ps_line.evaluate(su)
             G = Gf.reshape(su.size, r, r)[inv]
             Gp = Gpf.reshape(su.size, r, r)[inv]
             hs, hp = cb.h(su[inv], tab.cand[k])

@@ -22,6 +22,7 @@ from lmopt.config import StabilityConfig
 from lmopt.devices.admittance import Admittance
 from lmopt.devices.batch import RationalBatch, rational_batch
 from lmopt.devices.networks import Network
+from lmopt.dynamics.engines import LeastDampedPoles, StabilityEngine, StabilityVerdicts
 from lmopt.dynamics.statespace import (
     StateSpace,
     assemble,
@@ -70,9 +71,9 @@ class DesignEvaluator:
         cost: WeightedCost,
         stability: StabilityConfig,
         constraints: Sequence[tuple[CostTerm, float]] = (),
-        fast_stability=None,
-        verdict_stability=None,
-    ):
+        fast_stability: StabilityEngine | None = None,
+        verdict_stability: StabilityVerdicts | None = None,
+    ) -> None:
         self.dm = dm
         self.network = network
         self.cost = cost
@@ -320,7 +321,9 @@ class StabilityRequirement:
     :class:`~lmopt.dynamics.stability.StabilityPrecompute` of the same model.
     """
 
-    def __init__(self, name: str, M, C, K, location, network: Network, fast=None):
+    def __init__(
+        self, name: str, M, C, K, location, network: Network, fast: LeastDampedPoles | None = None
+    ) -> None:
         self.name = name
         self.M, self.C, self.K = M, C, K
         self.location = location

@@ -82,7 +82,7 @@ def _check_against_dense(
         assert rep.count_right == 0
         # next to a device pole the residual's scale holds its first-order change over the
         # certified radius (s Y(s) turns there), so its floor is higher
-        dev = pre._candidate(adm).device_poles
+        dev = pre.reference_modes.candidate(adm).device_poles
         near_device = dev.size and np.min(np.abs(dev - rep.pole)) <= 1e-6 * abs(rep.pole)
         assert np.isnan(rep.residual) or rep.residual <= (1e-6 if near_device else 1e-8)
     return rep.method
@@ -181,7 +181,7 @@ def test_poor_reduction_never_misses():
     veh = build_vehicle(40.0, include_primary_lateral=False)
     M, C, K, U = veh.M0, veh.C0, veh.K0, veh.V_primary
     pre = StabilityPrecompute(M, C, K, U, n_modes=2, n_least_damped=0, n_refine=1)
-    assert pre._T.shape[1] < veh.M0.shape[0]  # a real reduction
+    assert pre.refinement.T.shape[1] < veh.M0.shape[0]  # a real reduction
     methods = [
         _check_against_dense(pre, M, C, K, U, adm, f"poor {label}", require_fast=False)
         for label, adm in DESIGNS
@@ -300,7 +300,7 @@ def test_vehicle_series_and_sketch_paths(speed):
     veh = build_vehicle(speed, include_primary_lateral=False)
     M, C, K, U = veh.M0, veh.C0, veh.K0, veh.V_primary
     pre = StabilityPrecompute(M, C, K, U, **FORCED)
-    assert pre.available and pre._ps.use_series and pre._sketch is not None
+    assert pre.available and pre.reference_modes.ps.use_series and pre.refinement.sketch is not None
     assert pre.series_error <= 1e-12 and pre.modal_error <= 1e-10
     for label, adm in DESIGNS:
         _check_against_dense(pre, M, C, K, U, adm, f"series V={speed} {label}")
@@ -322,19 +322,21 @@ def test_flexible_vehicle_series_path_and_sketched_residual():
     M, C, K, U = m.M0, m.C0, m.K0, m.V
     pre = StabilityPrecompute(M, C, K, U, **FORCED)
     full = StabilityPrecompute(M, C, K, U, sketch_rows=0, series_above=10**9)
-    assert pre._ps.use_series and not full._ps.use_series and full._sketch is None
+    assert pre.reference_modes.ps.use_series and not full.reference_modes.ps.use_series
+    assert full.refinement.sketch is None
     for label, adm in DESIGNS[::4]:
         _check_against_dense(pre, M, C, K, U, adm, f"flexible {label}")
         rep, ref = pre.analyse(adm), full.analyse(adm)
         assert abs(rep.pole - ref.pole) <= 1e-9 * abs(ref.pole)
         # the sketched residual estimates the full one at the same pole within a small factor
-        cand = full._candidate(adm)
-        r_full = full._residual(cand, ref.pole)
-        r_sketch = pre._residual(cand, ref.pole)
+        cand = full.reference_modes.candidate(adm)
+        r_full = full.refinement.residual(cand, ref.pole)
+        r_sketch = pre.refinement.residual(cand, ref.pole)
         assert r_full <= 1e-8 and 0.2 <= r_sketch / max(r_full, 1e-300) <= 5.0, label
         # a point that is no pole gives a large residual either way
         off = ref.pole + 0.3 * abs(ref.pole)
-        assert pre._residual(cand, off) > 1e-4 and full._residual(cand, off) > 1e-4
+        assert pre.refinement.residual(cand, off) > 1e-4
+        assert full.refinement.residual(cand, off) > 1e-4
 
 
 def test_reduced_eigenproblem_equals_physical_realisation():
@@ -344,9 +346,10 @@ def test_reduced_eigenproblem_equals_physical_realisation():
     veh = build_vehicle(40.0, include_primary_lateral=False)
     pre = StabilityPrecompute(veh.M0, veh.C0, veh.K0, veh.V_primary, n_modes=6, n_least_damped=2)
     for label, adm in DESIGNS:
-        got = np.sort_complex(pre._ritz(pre._candidate(adm)))
+        red = pre.refinement
+        got = np.sort_complex(red.ritz(pre.reference_modes.candidate(adm)))
         want = np.sort_complex(
-            physical_poles(pre._Mred, pre._Cred, pre._Kred, location_of(pre._Ured), adm)
+            physical_poles(red.Mred, red.Cred, red.Kred, location_of(red.Ured), adm)
         )
         assert got.shape == want.shape, label
         np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.max(np.abs(want)))
@@ -360,23 +363,24 @@ def test_line_sum_without_weak_modes_keeps_g_and_poles():
     M, C, K, U = m.M0, m.C0, m.K0, m.V
     ref = CATALOGUE["L1"].rational({"k_y": m.k_primary, "c_s": 1e4})
     pre = StabilityPrecompute(M, C, K, U, ref)
-    assert pre.n_cut > 0 and pre._ps_line is not pre._ps
-    assert pre._ps_line.poles.size == pre.lam.size - pre.n_cut + 3
+    assert pre.n_cut > 0 and pre.reference_modes.ps_line is not pre.reference_modes.ps
+    assert pre.reference_modes.ps_line.poles.size == pre.lam.size - pre.n_cut + 3
     assert 0.0 < pre.cut_error <= 1e-6 and pre.modal_error <= 1e-10
     r = U.shape[1]
 
     def full(s: complex) -> np.ndarray:
-        return ((1.0 / (s - pre.lam)) @ pre._Zm).reshape(r, r)
+        return ((1.0 / (s - pre.lam)) @ pre.reference_modes.Zm).reshape(r, r)
 
     # every G used by Newton and the local circle: the full modal sum, equal to direct solves
     for s in (2j, 15.0 + 40j, 300j, 3e4j):
-        D = s * s * pre._Mr + s * pre._Cr + pre._Kr
+        rm = pre.reference_modes
+        D = s * s * rm.Mr + s * rm.Cr + rm.Kr
         Gd = U.T @ np.linalg.solve(D, U.astype(complex))
-        assert np.linalg.norm(pre._G(np.array([s]))[0] - Gd) <= 1e-10 * np.linalg.norm(Gd)
+        assert np.linalg.norm(rm.G(np.array([s]))[0] - Gd) <= 1e-10 * np.linalg.norm(Gd)
     # the line's G: within cut_error of the full sum, from low frequency to the far end
     ws = pre.omega_lo * np.logspace(0, np.log10(1e4 * pre.omega_big / pre.omega_lo), 40)
     for s in np.concatenate([0.1 + 1j * ws, -1.0 + 1j * ws]):
-        Gl = pre._ps_line.evaluate(np.array([s]), derivative=False)[0].reshape(r, r)
+        Gl = pre.reference_modes.ps_line.evaluate(np.array([s]), derivative=False)[0].reshape(r, r)
         assert np.linalg.norm(Gl - full(s)) <= 2 * pre.cut_error * np.linalg.norm(full(s))
     for label, adm in DESIGNS[::2]:
         _check_against_dense(pre, M, C, K, U, adm, f"cut {label}")
@@ -555,9 +559,9 @@ def test_relaxation_poles_next_to_the_device_pole_are_certified():
     assert abs(rep.pole - complex(p_ref.real, abs(p_ref.imag))) <= 1e-6 * abs(p_ref)
     assert abs(rep.pole.real + 0.005) < 1e-9  # next to -c/b, not the device pole itself
     assert rep.pole != -0.005
-    cand = pre._candidate(adm)
-    assert pre._residual(cand, rep.pole) <= pre.residual_tol
-    assert pre._residual(cand, complex(-0.005 + 1e-5)) > 1e3 * pre.residual_tol
+    cand = pre.reference_modes.candidate(adm)
+    assert pre.refinement.residual(cand, rep.pole) <= pre.residual_tol
+    assert pre.refinement.residual(cand, complex(-0.005 + 1e-5)) > 1e3 * pre.residual_tol
     (batch,) = pre.analyse_batch([adm])
     assert batch.method == "fast" and abs(batch.pole - rep.pole) <= 1e-9 * abs(rep.pole)
 
@@ -582,11 +586,12 @@ def test_starts_that_converge_to_one_pole_find_its_neighbour_by_deflation():
     up = up[np.argsort(-up.real)]
     p1, p2 = up[0], up[1]
     assert abs(p1 - p2) < 1e-3 and abs(p1 - p2) > 1e-6 * abs(p1)
-    z, _ = pre._newton(pre._candidate(adm), np.array([p2 * (1 + 1e-9), p2 * (1 - 1e-9)]))
+    cand = pre.reference_modes.candidate(adm)
+    z, _ = pre.refinement.newton(cand, np.array([p2 * (1 + 1e-9), p2 * (1 - 1e-9)]))
     assert z.size == 1 and abs(z[0] - p2) <= 1e-9 * abs(p2)  # both starts: the same pole
-    zd, _ = pre._newton(pre._candidate(adm), np.array([p2 * (1 + 1e-9)]), known=z)
+    zd, _ = pre.refinement.newton(cand, np.array([p2 * (1 + 1e-9)]), known=z)
     assert zd.size == 1 and abs(zd[0] - p1) <= 1e-9 * abs(p1)
-    pre._starts = lambda cand, ritz: (np.array([p2 * (1 + 1e-9), p2 * (1 - 1e-9)]), [])
+    pre.path.starts = lambda cand, ritz: (np.array([p2 * (1 + 1e-9), p2 * (1 - 1e-9)]), [])
     rep = pre.analyse(adm)
     assert rep.method == "fast", rep.reason
     assert abs(rep.pole - p1) <= 1e-6 * abs(p1)
@@ -612,8 +617,8 @@ def test_candidates_of_a_batch_equal_one_at_a_time():
         rb = rational_batch(net, V)
         idx = [q for q in range(len(rb)) if q not in rb.failed()]
         one_by_one += len(set(idx) & set(rb.split().rows))
-        for i, got in zip(idx, pre._candidates(rb, idx), strict=True):
-            ref = pre._candidate(rb.admittance(i))
+        for i, got in zip(idx, pre.reference_modes.candidates(rb, idx), strict=True):
+            ref = pre.reference_modes.candidate(rb.admittance(i))
             assert got.q == ref.q, name
             for a, b in ((got.db, ref.db), (got.dd, ref.dd), (got.dk, ref.dk)):
                 assert abs(a - b) <= 1e-12 * max(abs(b), 1.0), name
@@ -657,11 +662,11 @@ def test_count_with_deflation_rows_on_either_side_of_the_line():
             assert deflation_shift(rows, sigma) == shift
             cnt, _ = pre.count_right_of(adm, sigma, deflate=rows)
             assert cnt == want, (sigma, p, a)
-            cand = pre._candidate(adm)
-            line = pre._line(cand, sigma, rows, np.zeros(0))
+            cand = pre.reference_modes.candidate(adm)
+            line = pre.certification.line(cand, sigma, rows, np.zeros(0))
             assert line is not None
-            (out,), _ = pre._track(CandidateBatch.of([cand]), [line[0]])
-            raw = pre._line_count(cand, sigma, line[1], out)  # without the correction
+            (out,), _ = pre.certification.track(CandidateBatch.of([cand]), [line[0]])
+            raw = pre.certification.line_count(cand, sigma, line[1], out)  # without the correction
             assert raw == want + shift, (sigma, p, a)
 
 
@@ -685,11 +690,13 @@ def test_line_pairs_the_certified_pole_with_the_reference_mode_across_the_line()
     assert abs(rep.pole - p_dense) <= 1e-6 * abs(p_dense)
     lam = pre.lam[np.argmax(pre.lam.real)]
     assert rep.sigma_line < lam.real < rep.sigma_line + 0.1  # the reference mode across
-    rows = pre._line_deflation(rep.sigma_line, np.array([rep.pole]))
+    rows = pre.certification.line_deflation(rep.sigma_line, np.array([rep.pole]))
     assert any(abs(r[0] - rep.pole) < 1e-12 and abs(r[1] - _upper(lam)) < 1e-12 for r in rows)
     # without the pairing (the far partner only), the same count takes more points
     paired = rep.n_evaluations
-    pre._line_deflation = lambda sigma, zeros: deflation_pairs(zeros, sigma, pre.omega_lo)
+    pre.certification.line_deflation = lambda sigma, zeros: deflation_pairs(
+        zeros, sigma, pre.omega_lo
+    )
     far = pre.analyse(adm)
     assert far.method == "fast" and abs(far.pole - rep.pole) <= 1e-9 * abs(rep.pole)
     assert paired < far.n_evaluations - 10, (paired, far.n_evaluations)
@@ -719,25 +726,25 @@ def test_a_double_pole_found_again_under_deflation_is_kept():
     top = poles[np.argsort(-poles.real)][:2]
     p = complex(top[0].real, 0.0)
     assert abs(top[0] - top[1]) <= 1e-12 * abs(p)  # a double pole
-    cand = pre._candidate(adm)
+    cand = pre.reference_modes.candidate(adm)
     start = np.array([p * (1 - 1e-7)])
-    z, _ = pre._newton(cand, start)
-    z2, _ = pre._newton(cand, start, known=z)
+    z, _ = pre.refinement.newton(cand, start)
+    z2, _ = pre.refinement.newton(cand, start, known=z)
     assert z.size == 1 and z2.size == 1
     assert abs(z2[0] - z[0]) <= 1e-9 * abs(p) and abs(z[0] - p) <= 1e-9 * abs(p)  # a copy
-    assert pre._residual(cand, complex(z[0])) > pre.residual_tol  # the first one fails
+    assert pre.refinement.residual(cand, complex(z[0])) > pre.residual_tol  # the first one fails
     seen: list[np.ndarray] = []
-    certify = pre._certify
+    certify = pre.certification.certify
 
     def record(cand, p, refined, zeros, seeds):
         seen.append(zeros.copy())
         return certify(cand, p, refined, zeros, seeds)
 
-    pre._certify = record
-    pre._starts = lambda cand, ritz: (start, [])
+    pre.certification.certify = record
+    pre.path.starts = lambda cand, ritz: (start, [])
     rep = pre.analyse(adm, 0.0, "fast")
     assert rep.method == "fast", rep.reason
     assert abs(rep.pole - p) <= 1e-9 * abs(p)
     assert seen and seen[-1].size == 2  # both copies, deflated on the line
-    rows = pre._line_deflation(rep.sigma_line, seen[-1])
+    rows = pre.certification.line_deflation(rep.sigma_line, seen[-1])
     assert int(np.sum(np.abs(rows[:, 0] - p) <= 1e-9 * abs(p))) == 2

@@ -109,15 +109,15 @@ def test_shared_evaluation_equals_the_per_path_one(monkeypatch, numba_on):
     _m, pre = _model(20, 30.0)
     net = CATALOGUE["L4"]
     rb = rational_batch(net, _values(net, np.random.default_rng(3), 5))
-    cb = CandidateBatch.of(pre._candidates(rb, list(range(5))))
+    cb = CandidateBatch.of(pre.reference_modes.candidates(rb, list(range(5))))
     sigma = pre.verdict_sigma(0.0)
     u0 = np.linspace(0.0, 12.0, 40)
     paths = [TrackedPath(complex(sigma), pre.omega_lo, False, u0, None, True, k) for k in range(5)]
     tab = PathTable.of(paths)
     t = np.concatenate([u0, u0[::-1] + 1e-3, u0])
     k = np.repeat([0, 3, 4], u0.size)
-    lf1, g1 = pre._eval_shared(cb, tab, t, k)
-    lf2, g2 = pre._eval_paths(cb, tab, t, k)
+    lf1, g1 = pre.verdict._log_f_shared(cb, tab, t, k)
+    lf2, g2 = pre.certification.log_f_paths(cb, tab, t, k)
     np.testing.assert_allclose(np.exp(lf1), np.exp(lf2), rtol=1e-12)
     np.testing.assert_allclose(g1, g2, rtol=1e-12)
 
@@ -141,7 +141,8 @@ def test_a_far_end_that_overflows_is_left_to_the_pole_path():
     batch are still certified by the line."""
     m, pre = _model(0, 30.0)
     rb = rational_batch(CATALOGUE["L1"], np.array([[m.k_primary, 1.7e308], [m.k_primary, 2e4]]))
-    u_max, _c = pre._far_end(pre._candidates(rb, [0])[0], pre.verdict_sigma(0.0))
+    cand = pre.reference_modes.candidates(rb, [0])[0]
+    u_max, _c = pre.certification.far_end(cand, pre.verdict_sigma(0.0))
     assert u_max == np.inf
     with np.errstate(all="ignore"):
         far, ok = pre.verdict_batch(rb, 0.0)
