@@ -105,7 +105,7 @@ reordered Schur form, LAPACK ``ztrsen``) and ``L~`` the left factors of those po
 Why this method
 ---------------
 The modal form makes the one-off grid evaluation a single matrix product (the Schur
-path spends ~10-20 ms per frequency at n = 2000 in triangular solves), and its
+path spends its time per frequency in triangular solves of size N), and its
 accuracy is verified, not assumed, with the unitary Schur form as the safe fallback.
 A Hessenberg reduction would need a per-frequency Hessenberg LU, which has no LAPACK
 kernel (an O(N^2) Python-level loop per frequency), with no gain over the Schur path.
@@ -113,30 +113,37 @@ kernel (an O(N^2) Python-level loop per frequency), with no gain over the Schur 
 Units: ``s`` in rad/s, ``Y`` in Ns/m, ``delta`` in N/m; ``H`` in output unit per
 input unit (e.g. m/s^2 per m of track alignment).
 
-The blocks are built in :mod:`lmopt.dynamics.frequency_blocks` (with :class:`ModalBasis`),
-batches of candidates go through :mod:`lmopt.dynamics.frequency_batch` (with
-:class:`DiagonalForm`) and its compiled loops, :mod:`lmopt.dynamics.frequency_kernels`.
+Code: :class:`FrequencyPrecompute` chooses the method and holds the result, a
+:class:`~lmopt.dynamics.frequency_solve.FrequencyBlocks` (the blocks on the grid, the
+bordered poles and the per-candidate solve); the blocks are built by the component
+:class:`~lmopt.dynamics.frequency_blocks.ReferenceBlocks` (with :class:`ModalBasis`), and
+batches of candidates are evaluated by the component
+:class:`~lmopt.dynamics.frequency_batch.CandidateBatches` (with :class:`DiagonalForm`) and its
+compiled loops, :mod:`lmopt.dynamics.frequency_kernels`.
 """
+
 
 from __future__ import annotations
 
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from lmopt.devices.admittance import Admittance, AdmittanceSplit
 from lmopt.devices.batch import rational_values
-from lmopt.dynamics.frequency_batch import DiagonalForm, _CandidateBatches
-from lmopt.dynamics.frequency_blocks import _DOF_KINDS, ModalBasis, _Border, _ReferenceBlocks
-
-# re-exported: the kernel cache (one list) and its accessors, as before the split
-from lmopt.dynamics.frequency_kernels import _KERNEL as _KERNEL
-from lmopt.dynamics.frequency_kernels import _numba_kernel as _numba_kernel
-from lmopt.dynamics.frequency_kernels import _rational_kernel as _rational_kernel
-from lmopt.dynamics.statespace import OUTPUT_KINDS, Output
+from lmopt.dynamics.frequency_batch import CandidateBatches, DiagonalForm
+from lmopt.dynamics.frequency_blocks import ModalBasis, ReferenceBlocks
+from lmopt.dynamics.frequency_solve import (
+    DOF_KINDS,
+    Blocks,
+    Border,
+    FrequencyBlocks,
+    plan_outputs,
+    reference_polynomial,
+)
+from lmopt.dynamics.statespace import Output
 
 __all__ = [
     "METHODS",
@@ -202,51 +209,7 @@ def delay_mix(delays: np.ndarray, s: np.ndarray) -> np.ndarray:
     return np.exp(-np.outer(s, tau))[:, :, None]
 
 
-def reference_polynomial(
-    Y_ref: Admittance | AdmittanceSplit | Sequence[float] | None,
-) -> tuple[float, float, float]:
-    """``(b_inf, d, k0)`` of a reference admittance: ``Y_ref_poly(s) = b_inf s + d + k0 / s``.
-
-    Parameters
-    ----------
-    Y_ref:
-        ``None`` (no reference: zeros), an :class:`~lmopt.devices.networks.Admittance` (split with
-        :meth:`~lmopt.devices.networks.Admittance.split`; its strictly proper remainder is dropped
-        here and so stays in the candidates' ``delta``), an
-        :class:`~lmopt.devices.networks.AdmittanceSplit`, or three numbers ``(b_inf, d, k0)`` in
-        kg, Ns/m and N/m.
-
-    Returns
-    -------
-    tuple of float
-        ``b_inf`` (kg), ``d`` (Ns/m), ``k0`` (N/m).
-    """
-    if Y_ref is None:
-        return 0.0, 0.0, 0.0
-    if isinstance(Y_ref, Admittance):
-        Y_ref = Y_ref.split()
-    if isinstance(Y_ref, AdmittanceSplit):
-        return float(Y_ref.b_inf), float(Y_ref.d), float(Y_ref.k0)
-    if isinstance(Y_ref, np.ndarray) and Y_ref.dtype.kind == "c":
-        raise TypeError(
-            "Y_ref must be an Admittance (or (b_inf, d, k0)), not sampled values: the reference "
-            "system needs the exact split b_inf s + d + k0/s to stay second order"
-        )
-    vals = tuple(float(v) for v in Y_ref)
-    if len(vals) != 3 or not all(math.isfinite(v) for v in vals):
-        raise ValueError(f"Y_ref as numbers must be finite (b_inf, d, k0), got {Y_ref!r}")
-    return vals  # type: ignore[return-value]
-
-
-@dataclass(frozen=True)
-class _OutputPlan:
-    """Where each output comes from: a DOF-signal row of E or a device column of U."""
-
-    kind: str
-    row: int  # row of E (DOF signals) or column of U (devices)
-
-
-class FrequencyPrecompute(_ReferenceBlocks, _CandidateBatches):
+class FrequencyPrecompute:
     """Precomputed rank-r update structure for fast per-candidate frequency responses.
 
     Parameters
@@ -333,6 +296,12 @@ class FrequencyPrecompute(_ReferenceBlocks, _CandidateBatches):
         (n_f, n_e, m), (n_f, n_e, r), (n_f, r, r), (n_f, r, m), complex, with ``n_e`` the
         number of DOF-signal outputs in output order. :meth:`full_blocks` adds the
         bordered poles back.
+    blocks:
+        The same with the grid and the outputs' plan, and the per-candidate solve
+        (:class:`~lmopt.dynamics.frequency_solve.FrequencyBlocks`).
+    batches:
+        The component that evaluates batches of candidates on them
+        (:class:`~lmopt.dynamics.frequency_batch.CandidateBatches`).
     """
 
     def __init__(
@@ -359,11 +328,6 @@ class FrequencyPrecompute(_ReferenceBlocks, _CandidateBatches):
         basis: ModalBasis | None = None,
     ) -> None:
         t0 = time.perf_counter()
-        self._keep_modes = bool(keep_modes)
-        self._keep_basis = bool(keep_basis)
-        self.basis: ModalBasis | None = None
-        self.shared_basis = False
-        self.modes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         if method not in METHODS:
             raise ValueError(f"method {method!r} is not one of {METHODS}")
         M = np.asarray(M, dtype=float)
@@ -379,12 +343,12 @@ class FrequencyPrecompute(_ReferenceBlocks, _CandidateBatches):
         n_f = self.s.size
         if (B is None) == (B_of_s is None):
             raise ValueError("give exactly one of B (n, m) and B_of_s (n_f, n, m)")
+        B_const: np.ndarray | None = None
         if B is not None:
             B = np.asarray(B)
             if B.ndim != 2 or B.shape[0] != n:
                 raise ValueError(f"B must be (n, m) with n = {n}, got {B.shape}")
-            self._B_const: np.ndarray | None = B.astype(complex if B.dtype.kind == "c" else float)
-            self._B_of_s: np.ndarray | None = None
+            B_const = B.astype(complex if B.dtype.kind == "c" else float)
             m = B.shape[1]
         else:
             B_of_s = np.asarray(B_of_s, dtype=complex)
@@ -392,8 +356,6 @@ class FrequencyPrecompute(_ReferenceBlocks, _CandidateBatches):
                 raise ValueError(
                     f"B_of_s must be (n_f, n, m) = ({n_f}, {n}, m), got {B_of_s.shape}"
                 )
-            self._B_const = None
-            self._B_of_s = B_of_s
             m = B_of_s.shape[2]
         mix = None
         if input_mix is not None:
@@ -407,7 +369,7 @@ class FrequencyPrecompute(_ReferenceBlocks, _CandidateBatches):
         self.n, self.r, self.m, self.n_f = n, U.shape[1], m, n_f
         self.U = U
         self.outputs = tuple(outputs)
-        self._plan, self.E, self._powers = self._plan_outputs(self.outputs, n, self.r)
+        plan, self.E, powers = plan_outputs(self.outputs, n, self.r)
         self.n_e = self.E.shape[0]
 
         self.b_inf, self.d, self.k0 = reference_polynomial(Y_ref)
@@ -416,37 +378,65 @@ class FrequencyPrecompute(_ReferenceBlocks, _CandidateBatches):
         with np.errstate(divide="ignore", invalid="ignore"):
             k0_term = self.k0 / self.s if self.k0 != 0.0 else 0.0
         self.Y_ref_poly = self.b_inf * self.s + self.d + k0_term
-        Lm = U @ U.T
-        self.M_ref = M + self.b_inf * Lm
-        self.C_ref = C + self.d * Lm
-        self.K_ref = K + self.k0 * Lm
-
-        self._cond_max = float(cond_max)
-        self._border_tol = float(border_tol)
-        self._max_border = int(max_border)
-        self.cond_modal = float("nan")
-        self.check_error = float("nan")
-        self.poles_ref: np.ndarray | None = None
-        self._mu_blocks = np.zeros(0, dtype=complex)
-        self.sigma = float("nan")
+        rb = ReferenceBlocks(
+            M, C, K, U, self.E, powers, self.s, (self.b_inf, self.d, self.k0),
+            B_const=B_const, B_of_s=None if B_const is not None else B_of_s,
+            cond_max=cond_max, border_tol=border_tol, max_border=max_border,
+            keep_modes=keep_modes, keep_basis=keep_basis,
+        )  # fmt: skip
+        self.M_ref, self.C_ref, self.K_ref = rb.M_ref, rb.C_ref, rb.K_ref
+        self.shared_basis = False
         self.method = method
-        self._border: _Border | None = None
+        blocks, reasons = self._choose(rb, method, basis, n_check, check_tol)
+        self.fallback_reason = "; ".join(reasons)
+        G_EB, G_EU, G_UU, G_UB = blocks
+        border = rb.border
+        if mix is not None:  # B(s) = B mix(s): the B columns of every block times mix
+            G_EB = G_EB @ mix
+            G_UB = G_UB @ mix
+            if border is not None:
+                bd = border
+                border = Border(bd.LE, bd.LU, bd.A, bd.RU, bd.RB @ mix)
+            self.m = mix.shape[2]
+        self.G_EB, self.G_EU, self.G_UU, self.G_UB = G_EB, G_EU, G_UU, G_UB
+        self.n_border = 0 if border is None else border.A.shape[1]
+        self.cond_modal, self.check_error = rb.cond_modal, rb.check_error
+        self.sigma, self.poles_ref = rb.sigma, rb.poles_ref
+        self.modes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = rb.modes
+        self.basis: ModalBasis | None = rb.basis
+        self.blocks = FrequencyBlocks(
+            self.s, self.Y_ref_poly, tuple(plan), self.n_e, self.r, self.m,
+            G_EB, G_EU, G_UU, G_UB, border, float(border_tol),
+        )  # fmt: skip
+        self.batches = CandidateBatches(self.blocks)
+        self.precompute_s = time.perf_counter() - t0
+
+    def _choose(
+        self,
+        rb: ReferenceBlocks,
+        method: str,
+        basis: ModalBasis | None,
+        n_check: int,
+        check_tol: float,
+    ) -> tuple[Blocks, list[str]]:
+        """The blocks by ``method`` (see the module docstring), with the reasons of every
+        fallback; sets :attr:`method` and :attr:`shared_basis`."""
         reasons: list[str] = []
         blocks = None
         use_basis = (
             basis is not None
             and method in ("auto", "modal")
-            and basis.fits(n, (self.b_inf, self.d, self.k0), self.s)
+            and basis.fits(self.n, (self.b_inf, self.d, self.k0), self.s)
         )
         if method != "direct" and use_basis:
             # the shared eigendecomposition (ModalBasis); a failed check makes this term
             # compute its own shift-invert matrix and fall back exactly as without it
-            self._lu_sigma, self.sigma = basis.lu_sigma, basis.sigma
-            blocks, why = self._modal(None, basis.T, basis)
+            rb.lu_sigma, rb.sigma = basis.lu_sigma, basis.sigma  # type: ignore[union-attr]
+            blocks, why = rb.modal(None, basis.T, basis)  # type: ignore[union-attr]
             if blocks is None:
                 reasons.append(f"shared basis: {why}")
             elif n_check > 0:
-                err = self._check(blocks, n_check)
+                err = rb.check(blocks, n_check)
                 if not err <= check_tol:
                     reasons.append(f"shared basis: check error {err:.2e} > {check_tol:.1e}")
                     blocks = None
@@ -454,24 +444,24 @@ class FrequencyPrecompute(_ReferenceBlocks, _CandidateBatches):
                 self.method = "modal"
                 self.shared_basis = True
             else:
-                self._border = None
-                self.modes = None
-                self.basis = None
+                rb.border = None
+                rb.modes = None
+                rb.basis = None
         if method != "direct" and blocks is None:
-            S, T = self._shift_invert()
+            S, T = rb.shift_invert()
             if S is None:
                 if method != "auto":
                     raise np.linalg.LinAlgError("no real shift sigma with D_ref(sigma) regular")
                 reasons.append("no real shift sigma with D_ref(sigma) regular")
             else:
                 if method in ("auto", "modal"):
-                    blocks, why = self._modal(S, T)
+                    blocks, why = rb.modal(S, T)
                     if blocks is None:
                         if method == "modal":
                             raise np.linalg.LinAlgError(why)
                         reasons.append(why)
                     elif n_check > 0:
-                        err = self._check(blocks, n_check)
+                        err = rb.check(blocks, n_check)
                         if method == "auto" and not err <= check_tol:
                             reasons.append(
                                 f"modal check error {err:.2e} > check_tol {check_tol:.1e}"
@@ -482,57 +472,18 @@ class FrequencyPrecompute(_ReferenceBlocks, _CandidateBatches):
                 if blocks is None and method in ("auto", "schur"):
                     # unitary reduction: backward stable, so its check error measures the
                     # conditioning of the problem itself; recorded, never a reason to fall back
-                    self._border = None  # drop a rejected modal attempt's bordered part
-                    self.modes = None
-                    self.basis = None
-                    blocks = self._schur(S, T)
+                    rb.border = None  # drop a rejected modal attempt's bordered part
+                    rb.modes = None
+                    rb.basis = None
+                    blocks = rb.schur(S, T)
                     self.method = "schur"
                     if n_check > 0:
-                        self._check(blocks, n_check)
+                        rb.check(blocks, n_check)
         if blocks is None:
-            self._border = None
-            blocks = self._direct(np.arange(n_f))
+            rb.border = None
+            blocks = rb.direct(np.arange(self.n_f))
             self.method = "direct"
-        self.fallback_reason = "; ".join(reasons)
-        self.G_EB, self.G_EU, self.G_UU, self.G_UB = blocks
-        if mix is not None:  # B(s) = B mix(s): the B columns of every block times mix
-            self.G_EB = self.G_EB @ mix
-            self.G_UB = self.G_UB @ mix
-            if self._border is not None:
-                bd = self._border
-                self._border = _Border(bd.LE, bd.LU, bd.A, bd.RU, bd.RB @ mix)
-            self.m = mix.shape[2]
-        self.n_border = 0 if self._border is None else self._border.A.shape[1]
-        self._lu_sigma = None  # n x n, only needed while precomputing
-        self._eye_r = np.eye(self.r)
-        self._diag: DiagonalForm | None = None
-        self._workspace: dict[str, np.ndarray] = {}
-        self.precompute_s = time.perf_counter() - t0
-
-    # ------------------------------------------------------------------ set-up
-    @staticmethod
-    def _plan_outputs(
-        outputs: Sequence[Output], n: int, r: int
-    ) -> tuple[list[_OutputPlan], np.ndarray, np.ndarray]:
-        plan: list[_OutputPlan] = []
-        rows: list[np.ndarray] = []
-        powers: list[int] = []
-        for out in outputs:
-            if out.kind in _DOF_KINDS:
-                w = np.asarray(out.weights, dtype=float)
-                if w.shape != (n,):
-                    raise ValueError(f"output '{out.name}': weights must have {n} entries")
-                plan.append(_OutputPlan(out.kind, len(rows)))
-                rows.append(w)
-                powers.append(_DOF_KINDS[out.kind])
-            elif out.kind in ("device_deflection", "device_force"):
-                if out.device is None or not 0 <= out.device < r:
-                    raise ValueError(f"output '{out.name}': device {out.device} not in 0..{r - 1}")
-                plan.append(_OutputPlan(out.kind, int(out.device)))
-            else:
-                raise ValueError(f"output kind {out.kind!r} is not one of {sorted(OUTPUT_KINDS)}")
-        E = np.array(rows, dtype=float).reshape(len(rows), n)
-        return plan, E, np.array(powers, dtype=int)
+        return blocks, reasons
 
     # ------------------------------------------------------------------ per candidate
     def delta(self, Y: np.ndarray) -> np.ndarray:
@@ -540,28 +491,15 @@ class FrequencyPrecompute(_ReferenceBlocks, _CandidateBatches):
         Y = np.broadcast_to(np.asarray(Y, dtype=complex), self.s.shape)
         return self.s * (Y - self.Y_ref_poly)
 
-    def _solve(self, dl: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Device deflections ``Z`` (n_f, r, m) and DOF-signal outputs ``H_E`` (n_f, n_e, m)."""
-        d3 = dl[:, None, None]
-        bd = self._border
-        if bd is None:
-            A = self._eye_r + d3 * self.G_UU
-            Zd = np.linalg.solve(A, self.G_UB)  # (n_f, r, m)
-            return Zd, self.G_EB - d3 * (self.G_EU @ Zd)
-        # bordered: unknowns [z; y_J] with
-        # [[I + delta G_UU, -L~_U], [delta R_UJ, A_JJ]] [z; y_J] = [G_UB; R_BJ]
-        r = self.r
-        top = np.concatenate([self._eye_r + d3 * self.G_UU, -bd.LU], axis=2)
-        bot = np.concatenate([d3 * bd.RU, bd.A], axis=2)
-        X = np.linalg.solve(
-            np.concatenate([top, bot], axis=1), np.concatenate([self.G_UB, bd.RB], axis=1)
-        )
-        Zd, yJ = X[:, :r], X[:, r:]
-        return Zd, self.G_EB - d3 * (self.G_EU @ Zd) + bd.LE @ yJ
+    def full_blocks(self, idx: np.ndarray | None = None) -> Blocks:
+        """``(G_EB, G_EU, G_UU, G_UB)`` of ``D_ref`` including the bordered poles.
 
-    def device_deflections(self, Y: np.ndarray) -> np.ndarray:
-        """``U^T X`` per input: (n_f, r, m) (m per input unit), by one batched small solve."""
-        return self._solve(self.delta(Y))[0]
+        Parameters
+        ----------
+        idx:
+            Frequency indices (all if None).
+        """
+        return self.blocks.full(idx)
 
     def transfer(self, Y: np.ndarray) -> np.ndarray:
         """Transfer matrix of the outputs for a candidate admittance.
@@ -578,10 +516,11 @@ class FrequencyPrecompute(_ReferenceBlocks, _CandidateBatches):
             H, (n_f, n_outputs, m) complex, in the order of ``outputs``.
         """
         Yb = np.broadcast_to(np.asarray(Y, dtype=complex), self.s.shape)
-        Zd, HE = self._solve(self.s * (Yb - self.Y_ref_poly))
-        H = np.empty((self.n_f, len(self._plan), self.m), dtype=complex)
-        for j, p in enumerate(self._plan):
-            if p.kind in _DOF_KINDS:
+        Zd, HE = self.blocks.solve(self.s * (Yb - self.Y_ref_poly))
+        plan = self.blocks.plan
+        H = np.empty((self.n_f, len(plan), self.m), dtype=complex)
+        for j, p in enumerate(plan):
+            if p.kind in DOF_KINDS:
                 H[:, j] = HE[:, p.row]
             elif p.kind == "device_deflection":
                 H[:, j] = Zd[:, p.row]
@@ -635,3 +574,43 @@ class FrequencyPrecompute(_ReferenceBlocks, _CandidateBatches):
     ) -> float:
         """Root of :meth:`mean_square` (output unit), clipped at 0 against rounding."""
         return math.sqrt(max(self.mean_square(Y, spectra, weights, output_weights), 0.0))
+
+
+    # ------------------------------------------------------------ batches of candidates
+    def diagonal_form(self) -> DiagonalForm:
+        """The per-frequency eigendecomposition of ``G_UU`` for batches
+        (:meth:`~lmopt.dynamics.frequency_batch.CandidateBatches.diagonal_form`)."""
+        return self.batches.diagonal_form()
+
+    def transfer_batch(self, Y: np.ndarray) -> np.ndarray:
+        """:meth:`transfer` of a batch ``Y`` (Q, n_f): H (Q, n_f, n_outputs, m)
+        (:meth:`~lmopt.dynamics.frequency_batch.CandidateBatches.transfer_batch`)."""
+        return self.batches.transfer_batch(Y)
+
+    def transfer_fq(self, Y: np.ndarray) -> np.ndarray:
+        """:meth:`transfer_batch` frequency-major: H (n_f, n_outputs, m, Q)."""
+        return self.batches.transfer_fq(Y)
+
+    def mean_square_batch(
+        self,
+        Y: np.ndarray,
+        spectra: np.ndarray,
+        weights: np.ndarray,
+        output_weights: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """:meth:`mean_square` of a batch ``Y`` (Q, n_f): (Q,) in output unit^2
+        (:meth:`~lmopt.dynamics.frequency_batch.CandidateBatches.mean_square_batch`)."""
+        return self.batches.mean_square_batch(Y, spectra, weights, output_weights)
+
+    def mean_square_rational_batch(
+        self,
+        num: np.ndarray,
+        den: np.ndarray,
+        spectra: np.ndarray,
+        weights: np.ndarray,
+        output_weights: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """:meth:`mean_square_batch` of candidates ``Y = num / den`` given by coefficients
+        (Q, L), highest power first
+        (:meth:`~lmopt.dynamics.frequency_batch.CandidateBatches.mean_square_rational_batch`)."""
+        return self.batches.mean_square_rational_batch(num, den, spectra, weights, output_weights)

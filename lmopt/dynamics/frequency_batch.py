@@ -2,8 +2,9 @@
 
 Every device carries the same admittance, so ``I + delta(s) G_UU(s)`` diagonalises in the
 eigenvectors of ``G_UU(s)`` (:class:`DiagonalForm`): a batch of Q candidates costs no linear
-solve per candidate. The batch methods of
-:class:`lmopt.dynamics.frequency.FrequencyPrecompute` (``transfer_batch``,
+solve per candidate. :class:`CandidateBatches` is the component of
+:class:`lmopt.dynamics.frequency.FrequencyPrecompute` that evaluates batches on its
+:class:`~lmopt.dynamics.frequency_solve.FrequencyBlocks` (``transfer_batch``,
 ``mean_square_batch``, ``mean_square_rational_batch``), with the compiled loops of
 :mod:`lmopt.dynamics.frequency_kernels` and their numpy fallback. Units: ``s`` in rad/s,
 ``Y`` in Ns/m, ``delta`` in N/m.
@@ -12,25 +13,21 @@ solve per candidate. The batch methods of
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from lmopt.devices.batch import rational_values
-from lmopt.dynamics.frequency_blocks import _DOF_KINDS
-from lmopt.dynamics.frequency_kernels import _numba_kernel, _rational_kernel
+from lmopt.dynamics.frequency_kernels import numba_kernel, rational_kernel
+from lmopt.dynamics.frequency_solve import DOF_KINDS, FrequencyBlocks
 
-if TYPE_CHECKING:
-    from lmopt.dynamics.frequency import FrequencyPrecompute
-
-__all__ = ["DiagonalForm"]
+__all__ = ["CandidateBatches", "DiagonalForm"]
 
 
 @dataclass(frozen=True)
 class DiagonalForm:
     """``G_UU(s_f) = Q diag(lam) Q^-1`` per frequency, for batches of candidates.
 
-    See :meth:`FrequencyPrecompute.diagonal_form`. Arrays at the ``k`` frequencies ``ok``
+    See :meth:`CandidateBatches.diagonal_form`. Arrays at the ``k`` frequencies ``ok``
     (indices into the grid): ``lam`` (k, r), ``Q`` (k, r, r) with unit columns, ``beta =
     G_EU Q`` (k, n_e, r), ``gamma = Q^-1 G_UB`` (k, r, m), ``G_EB`` (k, n_e, m), the
     kernels ``kernel_e[f, (o, j), i] = beta_oi gamma_ij`` (k, n_e m, r) and ``kernel_z`` (the
@@ -53,9 +50,9 @@ class DiagonalForm:
     cond_max: float
 
     @classmethod
-    def build(cls, fp: FrequencyPrecompute, cond_max: float = 1e5) -> DiagonalForm:
+    def build(cls, blocks: FrequencyBlocks, cond_max: float = 1e5) -> DiagonalForm:
         """The diagonal form of a precompute's (full) blocks; see the class docstring."""
-        G_EB, G_EU, G_UU, G_UB = fp.full_blocks()
+        G_EB, G_EU, G_UU, G_UB = blocks.full()
         n_f, r = G_UU.shape[0], G_UU.shape[1]
         fin = np.all(np.isfinite(G_UU), axis=(1, 2))
         lam = np.zeros((n_f, r), dtype=complex)
@@ -67,10 +64,10 @@ class DiagonalForm:
             with np.errstate(divide="ignore", invalid="ignore"):
                 cond[fin] = sv[:, 0] / sv[:, -1]
         bad = ~(cond <= cond_max)
-        bd = fp._border
+        bd = blocks.border
         if bd is not None:  # near a bordered pole the full blocks are large: keep the solve
             dA = np.abs(np.diagonal(bd.A, axis1=1, axis2=2))
-            bad |= np.min(dA, axis=1) < fp._border_tol
+            bad |= np.min(dA, axis=1) < blocks.border_tol
         ok, solve = np.flatnonzero(~bad), np.flatnonzero(bad)
         Qo = Q[ok]
         beta = G_EU[ok] @ Qo
@@ -93,11 +90,20 @@ class DiagonalForm:
         )
 
 
-class _CandidateBatches:
-    """The batch methods of :class:`~lmopt.dynamics.frequency.FrequencyPrecompute` (Q
-    candidates at once); they use the attributes its constructor sets and its blocks."""
+class CandidateBatches:
+    """Transfer matrices and mean squares of Q candidates at once on precomputed ``blocks``.
 
-    # ------------------------------------------------------------ batches of candidates
+    ``cond_max`` is the largest condition number of the eigenvectors of ``G_UU`` at which
+    a frequency uses the diagonal form (:meth:`diagonal_form`); the others keep the
+    direct solve.
+    """
+
+    def __init__(self, blocks: FrequencyBlocks, cond_max: float = 1e5) -> None:
+        self.blocks = blocks
+        self.cond_max = float(cond_max)
+        self._diag: DiagonalForm | None = None
+        self._workspace: dict[str, np.ndarray] = {}
+
     def diagonal_form(self) -> DiagonalForm:
         """The per-frequency eigendecomposition of ``G_UU`` (built on first use, then kept).
 
@@ -118,7 +124,7 @@ class _CandidateBatches:
         the difference cancels, which the bordered solve avoids).
         """
         if self._diag is None:
-            self._diag = DiagonalForm.build(self)
+            self._diag = DiagonalForm.build(self.blocks, self.cond_max)
         return self._diag
 
     def transfer_batch(self, Y: np.ndarray) -> np.ndarray:
@@ -135,9 +141,9 @@ class _CandidateBatches:
             H, (Q, n_f, n_outputs, m) complex (a view), equal to :meth:`transfer` of each
             row to rounding (see :meth:`diagonal_form` for the frequencies solved directly).
         """
-        return np.moveaxis(self._transfer_fq(Y), 3, 0)
+        return np.moveaxis(self.transfer_fq(Y), 3, 0)
 
-    def _transfer_fq(self, Y: np.ndarray) -> np.ndarray:
+    def transfer_fq(self, Y: np.ndarray) -> np.ndarray:
         """:meth:`transfer_batch` frequency-major: H (n_f, n_outputs, m, Q).
 
         Per frequency, every output row is ``alpha + K w``: ``K`` (rows x r) fixed, ``w``
@@ -148,24 +154,24 @@ class _CandidateBatches:
         if Yb.ndim == 1:
             Yb = Yb[None]
         nq = Yb.shape[0]
-        YT = np.ascontiguousarray(np.broadcast_to(Yb, (nq, self.n_f)).T)  # (n_f, Q)
+        YT = np.ascontiguousarray(np.broadcast_to(Yb, (nq, self.blocks.n_f)).T)  # (n_f, Q)
         dg = self.diagonal_form()
-        dl = self.s[:, None] * (YT - self.Y_ref_poly[:, None])  # (n_f, Q)
-        r, m, ne = self.r, self.m, self.n_e
-        need_z = any(p.kind not in _DOF_KINDS for p in self._plan)
+        dl = self.blocks.s[:, None] * (YT - self.blocks.Y_ref_poly[:, None])  # (n_f, Q)
+        r, m, ne = self.blocks.r, self.blocks.m, self.blocks.n_e
+        need_z = any(p.kind not in DOF_KINDS for p in self.blocks.plan)
         ok = dg.ok
-        if ok.size < self.n_f:
-            Zd = np.empty((self.n_f, r, m, nq), dtype=complex) if need_z else None
-            HE = np.empty((self.n_f, ne, m, nq), dtype=complex)
+        if ok.size < self.blocks.n_f:
+            Zd = np.empty((self.blocks.n_f, r, m, nq), dtype=complex) if need_z else None
+            HE = np.empty((self.blocks.n_f, ne, m, nq), dtype=complex)
         if ok.size:
-            dlo = dl if ok.size == self.n_f else dl[ok]
+            dlo = dl if ok.size == self.blocks.n_f else dl[ok]
             # w = 1 / (1 + delta lam), (k, r, Q), in place in a kept work array (a fresh
             # multi-MB temporary per call costs more in page faults than the arithmetic)
             w = self._work("w", (ok.size, r, nq))
             np.multiply(dlo[:, None, :], dg.lam[:, :, None], out=w)
             w += 1.0
             np.reciprocal(w, out=w)
-            full = ok.size == self.n_f  # no frequency on the solve: no scatter
+            full = ok.size == self.blocks.n_f  # no frequency on the solve: no scatter
             if ne:
                 X = dg.kernel_e @ w  # (k, n_e m, Q)
                 X *= dlo[:, None, :]
@@ -182,21 +188,21 @@ class _CandidateBatches:
                 else:
                     Zd[ok] = X
         if dg.solve.size:
-            zs, hs = self._solve_at(dl[dg.solve].T, dg.solve)  # (Q, k, ., m)
+            zs, hs = self.blocks.solve_at(dl[dg.solve].T, dg.solve)  # (Q, k, ., m)
             HE[dg.solve] = np.moveaxis(hs, 0, 3)
             if need_z:
                 Zd[dg.solve] = np.moveaxis(zs, 0, 3)
-        rows = [p.row for p in self._plan]
+        rows = [p.row for p in self.blocks.plan]
         if not need_z and rows == list(range(ne)):
             return HE  # DOF signals only, in output order
-        H = np.empty((self.n_f, len(self._plan), m, nq), dtype=complex)
-        for j, p in enumerate(self._plan):
-            if p.kind in _DOF_KINDS:
+        H = np.empty((self.blocks.n_f, len(self.blocks.plan), m, nq), dtype=complex)
+        for j, p in enumerate(self.blocks.plan):
+            if p.kind in DOF_KINDS:
                 H[:, j] = HE[:, p.row]
             elif p.kind == "device_deflection":
                 H[:, j] = Zd[:, p.row]
             else:
-                H[:, j] = (self.s[:, None] * YT)[:, None, :] * Zd[:, p.row]
+                H[:, j] = (self.blocks.s[:, None] * YT)[:, None, :] * Zd[:, p.row]
         return H
 
     def _work(self, key: str, shape: tuple[int, ...]) -> np.ndarray:
@@ -221,11 +227,9 @@ class _CandidateBatches:
         numpy path on the 17-DOF vehicle, batches of 64; equal to rounding); otherwise, and
         at the frequencies kept on the solve, the numpy path.
         """
-        kernel = _numba_kernel()
-        dofs_only = all(p.kind in _DOF_KINDS for p in self._plan) and [
-            p.row for p in self._plan
-        ] == list(range(self.n_e))
-        if kernel is not None and dofs_only and self.n_e:
+        kernel = numba_kernel()
+        dofs_only = self.blocks.dof_signals_only
+        if kernel is not None and dofs_only and self.blocks.n_e:
             return self._mean_square_compiled(kernel, Y, spectra, weights, output_weights)
         return self._mean_square_numpy(Y, spectra, weights, output_weights)
 
@@ -249,34 +253,32 @@ class _CandidateBatches:
         """
         num = np.ascontiguousarray(np.atleast_2d(num), dtype=float)
         den = np.ascontiguousarray(np.atleast_2d(den), dtype=float)
-        kernel = _rational_kernel()
-        dofs_only = all(p.kind in _DOF_KINDS for p in self._plan) and [
-            p.row for p in self._plan
-        ] == list(range(self.n_e))
-        if kernel is None or not dofs_only or not self.n_e:
+        kernel = rational_kernel()
+        dofs_only = self.blocks.dof_signals_only
+        if kernel is None or not dofs_only or not self.blocks.n_e:
             return self.mean_square_batch(
-                rational_values(num, den, self.s), spectra, weights, output_weights
+                rational_values(num, den, self.blocks.s), spectra, weights, output_weights
             )
         dg = self.diagonal_form()
         coef = self._coefficients(spectra, weights, output_weights)
         ok = dg.ok
-        k, R = ok.size, self.n_e * self.m
+        k, R = ok.size, self.blocks.n_e * self.blocks.m
         out = np.zeros(num.shape[0])
         if k:
             out += kernel(
-                np.ascontiguousarray(self.s[ok]),
+                np.ascontiguousarray(self.blocks.s[ok]),
                 np.ascontiguousarray(num.T),
                 np.ascontiguousarray(den.T),
-                np.ascontiguousarray(self.Y_ref_poly[ok]),
+                np.ascontiguousarray(self.blocks.Y_ref_poly[ok]),
                 dg.lam,
                 dg.kernel_e,
                 np.ascontiguousarray(dg.G_EB.reshape(k, R)),
                 np.ascontiguousarray(coef[ok]),
             )
         if dg.solve.size:
-            sv = self.s[dg.solve]
-            dl = sv[None] * (rational_values(num, den, sv) - self.Y_ref_poly[dg.solve][None])
-            _zs, hs = self._solve_at(dl, dg.solve)  # (Q, k, n_e, m)
+            sv = self.blocks.s[dg.solve]
+            dl = sv[None] * (rational_values(num, den, sv) - self.blocks.Y_ref_poly[dg.solve][None])
+            _zs, hs = self.blocks.solve_at(dl, dg.solve)  # (Q, k, n_e, m)
             P = (hs.real**2 + hs.imag**2).reshape(num.shape[0], dg.solve.size, R)
             out += np.einsum("qfj,fj->q", P, coef[dg.solve])
         return out
@@ -285,26 +287,28 @@ class _CandidateBatches:
         self, spectra: np.ndarray, weights: np.ndarray, output_weights: np.ndarray | None
     ) -> np.ndarray:
         """``weights_f ow_fo S_fi`` per frequency and output row (o, i): (n_f, n_e m)."""
-        S = np.broadcast_to(np.asarray(spectra, dtype=float), (self.n_f, self.m))
+        S = np.broadcast_to(np.asarray(spectra, dtype=float), (self.blocks.n_f, self.blocks.m))
         ow = (
-            np.ones((self.n_f, self.n_e))
+            np.ones((self.blocks.n_f, self.blocks.n_e))
             if output_weights is None
-            else np.broadcast_to(np.asarray(output_weights, dtype=float), (self.n_f, self.n_e))
+            else np.broadcast_to(
+                np.asarray(output_weights, dtype=float), (self.blocks.n_f, self.blocks.n_e)
+            )
         )
         w = np.asarray(weights, dtype=float)
         return np.ascontiguousarray(
-            (w[:, None, None] * ow[:, :, None] * S[:, None, :]).reshape(self.n_f, -1)
+            (w[:, None, None] * ow[:, :, None] * S[:, None, :]).reshape(self.blocks.n_f, -1)
         )
 
     def _mean_square_compiled(self, kernel, Y, spectra, weights, output_weights) -> np.ndarray:
         Yb = np.atleast_2d(np.asarray(Y, dtype=complex))
         nq = Yb.shape[0]
-        YT = np.ascontiguousarray(np.broadcast_to(Yb, (nq, self.n_f)).T)
-        dl = self.s[:, None] * (YT - self.Y_ref_poly[:, None])  # (n_f, Q)
+        YT = np.ascontiguousarray(np.broadcast_to(Yb, (nq, self.blocks.n_f)).T)
+        dl = self.blocks.s[:, None] * (YT - self.blocks.Y_ref_poly[:, None])  # (n_f, Q)
         dg = self.diagonal_form()
         coef = self._coefficients(spectra, weights, output_weights)
         ok = dg.ok
-        k, R = ok.size, self.n_e * self.m
+        k, R = ok.size, self.blocks.n_e * self.blocks.m
         out = np.zeros(nq)
         if k:
             out += kernel(
@@ -315,7 +319,7 @@ class _CandidateBatches:
                 np.ascontiguousarray(coef[ok]),
             )
         if dg.solve.size:
-            _zs, hs = self._solve_at(dl[dg.solve].T, dg.solve)  # (Q, k, n_e, m)
+            _zs, hs = self.blocks.solve_at(dl[dg.solve].T, dg.solve)  # (Q, k, n_e, m)
             P = (hs.real**2 + hs.imag**2).reshape(nq, dg.solve.size, R)
             out += np.einsum("qfj,fj->q", P, coef[dg.solve])
         return out
@@ -328,37 +332,11 @@ class _CandidateBatches:
         output_weights: np.ndarray | None = None,
     ) -> np.ndarray:
         """:meth:`mean_square_batch` with numpy only (the fallback without numba)."""
-        H = self._transfer_fq(Y)  # (n_f, n_out, m, Q)
+        H = self.transfer_fq(Y)  # (n_f, n_out, m, Q)
         P = H.real**2 + H.imag**2
-        S = np.broadcast_to(np.asarray(spectra, dtype=float), (self.n_f, self.m))
+        S = np.broadcast_to(np.asarray(spectra, dtype=float), (self.blocks.n_f, self.blocks.m))
         per_out = np.einsum("foiq,fi->foq", P, S)
         if output_weights is not None:
             ow = np.broadcast_to(np.asarray(output_weights, dtype=float), per_out.shape[:2])
             per_out = per_out * ow[:, :, None]
         return np.asarray(weights, dtype=float) @ np.sum(per_out, axis=1)
-
-    def _solve_at(self, dl: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`_solve` for a batch: ``dl`` (Q, k) at the frequencies ``idx`` (k,).
-
-        Returns ``Z`` (Q, k, r, m) and ``H_E`` (Q, k, n_e, m).
-        """
-        d4 = dl[:, :, None, None]
-        G_EB, G_EU, G_UU, G_UB = (g[idx] for g in (self.G_EB, self.G_EU, self.G_UU, self.G_UB))
-        bd = self._border
-        nq = dl.shape[0]
-        if bd is None:
-            Zd = np.linalg.solve(self._eye_r + d4 * G_UU, np.broadcast_to(G_UB, (nq, *G_UB.shape)))
-            return Zd, G_EB - d4 * (G_EU @ Zd)
-        r = self.r
-        LU, A, RU, RB, LE = bd.LU[idx], bd.A[idx], bd.RU[idx], bd.RB[idx], bd.LE[idx]
-        shape = (nq, idx.size)
-        top = np.concatenate(
-            [self._eye_r + d4 * G_UU, np.broadcast_to(-LU, (*shape, *LU.shape[1:]))], axis=3
-        )
-        bot = np.concatenate([d4 * RU, np.broadcast_to(A, (*shape, *A.shape[1:]))], axis=3)
-        rhs = np.concatenate([G_UB, RB], axis=1)
-        X = np.linalg.solve(
-            np.concatenate([top, bot], axis=2), np.broadcast_to(rhs, (*shape, *rhs.shape[1:]))
-        )
-        Zd, yJ = X[:, :, :r], X[:, :, r:]
-        return Zd, G_EB - d4 * (G_EU @ Zd) + LE @ yJ

@@ -2,10 +2,11 @@
 
 The shift-invert reduction of the reference pencil and the three ways to the blocks
 ``G_EB, G_EU, G_UU, G_UB`` on the grid (``"modal"``, ``"schur"``, ``"direct"``), with the
-bordered near-resonant poles and the check against a direct LU: the methods of
-:class:`lmopt.dynamics.frequency.FrequencyPrecompute` that build its blocks (see that module's
-docstring for the method), and :class:`ModalBasis`, the eigendecomposition several precomputes
-of one model share. Units: ``s`` and ``sigma`` in rad/s.
+bordered near-resonant poles and the check against a direct LU: :class:`ReferenceBlocks`,
+the component that :class:`lmopt.dynamics.frequency.FrequencyPrecompute` builds its blocks
+with (see that module's docstring for the method), and :class:`ModalBasis`, the
+eigendecomposition several precomputes of one model share. Units: ``s`` and ``sigma`` in
+rad/s.
 """
 
 from __future__ import annotations
@@ -17,26 +18,9 @@ import numpy as np
 import scipy.linalg as sla
 
 from lmopt.devices.admittance import Admittance, AdmittanceSplit
+from lmopt.dynamics.frequency_solve import Blocks, Border, full_blocks_of, reference_polynomial
 
-__all__ = ["ModalBasis"]
-
-_DOF_KINDS = {"displacement": 0, "velocity": 1, "acceleration": 2}
-
-
-_Blocks = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
-"""(G_EB, G_EU, G_UU, G_UB)."""
-
-
-@dataclass(frozen=True)
-class _Border:
-    """Bordered near-resonant poles, per frequency: ``L~_E`` (n_f, n_e, J), ``L~_U`` (n_f, r, J),
-    ``A_JJ`` (n_f, J, J), ``R_UJ`` (n_f, J, r), ``R_BJ`` (n_f, J, m)."""
-
-    LE: np.ndarray
-    LU: np.ndarray
-    A: np.ndarray
-    RU: np.ndarray
-    RB: np.ndarray
+__all__ = ["ModalBasis", "ReferenceBlocks"]
 
 
 @dataclass(frozen=True)
@@ -77,17 +61,31 @@ class ModalBasis:
         """The basis of one model and reference, its shift chosen for the grid ``s`` (rad/s;
         e.g. every grid of an operating point together); None when the modal form is not
         usable (then each precompute decides on its own)."""
-        from lmopt.dynamics.frequency import FrequencyPrecompute  # (imports this module)
-
-        n = np.asarray(M).shape[0]
+        M = np.asarray(M, dtype=float)
+        U = np.asarray(U, dtype=float)
+        n = M.shape[0]
+        s = np.atleast_1d(np.asarray(s, dtype=complex)).reshape(-1)
+        C, K = np.asarray(C, dtype=float), np.asarray(K, dtype=float)
+        if C.shape != (n, n) or K.shape != (n, n) or M.shape != (n, n):
+            return None
+        if U.ndim != 2 or U.shape[0] != n:
+            return None
         try:
-            fp = FrequencyPrecompute(
-                M, C, K, U, [], s, B=np.zeros((n, 1)), Y_ref=Y_ref, method="modal",
-                n_check=0, max_border=0, keep_basis=True,
-            )  # fmt: skip
+            reference = reference_polynomial(Y_ref)
+        except ValueError:
+            return None
+        if reference[2] != 0.0 and np.any(s == 0):
+            return None
+        blocks = ReferenceBlocks(
+            M, C, K, U, np.zeros((0, n)), np.zeros(0, dtype=int), s, reference,
+            B_const=np.zeros((n, 1)), max_border=0, keep_basis=True,
+        )  # fmt: skip
+        try:
+            S, T = blocks.shift_invert()
+            found = None if S is None else blocks.modal(S, T)[0]
         except (ValueError, np.linalg.LinAlgError):
             return None
-        return fp.basis
+        return blocks.basis if found is not None else None
 
     def fits(self, n: int, reference: tuple[float, float, float], s: np.ndarray) -> bool:
         """Same model size and reference, and no grid point at the shift."""
@@ -114,10 +112,90 @@ class ModalBasis:
         return self.sigma - 1.0 / mu, self.T[:n, None] * V[:n], Yr / mu[:, None]
 
 
-class _ReferenceBlocks:
-    """The block-building methods of :class:`~lmopt.dynamics.frequency.FrequencyPrecompute`
-    (shift-invert, modal, Schur, direct, bordering, check); they use the attributes its
-    constructor sets."""
+class ReferenceBlocks:
+    """The blocks of the reference system ``D_ref(s)`` on a grid, by one of three methods.
+
+    Parameters
+    ----------
+    M, C, K, U:
+        The base model and device locations (n x n, n x r), as in
+        :class:`~lmopt.dynamics.frequency.FrequencyPrecompute`.
+    E, powers:
+        The DOF-signal output rows (n_e, n) and the power of ``s`` of each.
+    s:
+        (n_f,) complex frequencies, rad/s.
+    reference:
+        ``(b_inf, d, k0)`` folded into ``D_ref`` (:func:`reference_polynomial`).
+    B_const, B_of_s:
+        The inputs: (n, m) constant or (n_f, n, m) per frequency (exactly one).
+    cond_max, border_tol, max_border, keep_modes, keep_basis:
+        As for :class:`~lmopt.dynamics.frequency.FrequencyPrecompute`.
+
+    Attributes
+    ----------
+    M_ref, C_ref, K_ref:
+        The reference matrices.
+    sigma, lu_sigma:
+        The real shift (rad/s; NaN until :meth:`shift_invert`) and the LU of the
+        equilibrated ``D_ref(sigma)``.
+    cond_modal, check_error, poles_ref:
+        The modal matrix's condition estimate, the check's error and the reference poles of
+        the last method run (NaN / None until then).
+    border:
+        The bordered near-resonant poles of the last method run (None: none).
+    modes, basis:
+        The reference modes ``(lambda, Vx, R)`` (``keep_modes``) and the
+        :class:`ModalBasis` (``keep_basis``) of a modal reduction, else None.
+    """
+
+    def __init__(
+        self,
+        M: np.ndarray,
+        C: np.ndarray,
+        K: np.ndarray,
+        U: np.ndarray,
+        E: np.ndarray,
+        powers: np.ndarray,
+        s: np.ndarray,
+        reference: tuple[float, float, float],
+        *,
+        B_const: np.ndarray | None = None,
+        B_of_s: np.ndarray | None = None,
+        cond_max: float = 1e5,
+        border_tol: float = 1e-2,
+        max_border: int = 12,
+        keep_modes: bool = False,
+        keep_basis: bool = False,
+    ) -> None:
+        self.n, self.r = U.shape
+        self.s = s
+        self.n_f = s.size
+        self.U = U
+        self.E = E
+        self._powers = powers
+        self.n_e = E.shape[0]
+        self._B_const = B_const
+        self._B_of_s = B_of_s
+        self.m = B_const.shape[1] if B_const is not None else B_of_s.shape[2]  # type: ignore[union-attr]
+        self.b_inf, self.d, self.k0 = reference
+        Lm = U @ U.T
+        self.M_ref = M + self.b_inf * Lm
+        self.C_ref = C + self.d * Lm
+        self.K_ref = K + self.k0 * Lm
+        self._cond_max = float(cond_max)
+        self._border_tol = float(border_tol)
+        self._max_border = int(max_border)
+        self._keep_modes = bool(keep_modes)
+        self._keep_basis = bool(keep_basis)
+        self.cond_modal = float("nan")
+        self.check_error = float("nan")
+        self.poles_ref: np.ndarray | None = None
+        self._mu_blocks = np.zeros(0, dtype=complex)
+        self.sigma = float("nan")
+        self.lu_sigma: tuple | None = None
+        self.border: Border | None = None
+        self.modes: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.basis: ModalBasis | None = None
 
     # ------------------------------------------------------------------ set-up
     def _rhs_inputs(self, idx: np.ndarray) -> np.ndarray:
@@ -126,7 +204,7 @@ class _ReferenceBlocks:
             return self._B_of_s[idx]
         return np.broadcast_to(self._B_const, (idx.size, self.n, self.m))
 
-    def _shift_invert(self) -> tuple[np.ndarray | None, np.ndarray]:
+    def shift_invert(self) -> tuple[np.ndarray | None, np.ndarray]:
         """Balanced shift-invert matrix ``S_b = T^-1 (sigma E - A)^-1 E T`` of the pencil.
 
         Returns ``(S_b, T)`` with ``T`` the balancing scale (a vector), or ``(None, T)`` if no
@@ -161,7 +239,7 @@ class _ReferenceBlocks:
         if best is None or not best[0] > 1e-14:
             return None, np.ones(2 * n)
         _rcond, sigma, lu = best
-        self._lu_sigma, self.sigma = lu, sigma
+        self.lu_sigma, self.sigma = lu, sigma
         X = self._solve_sigma(np.hstack([sigma * self.M_ref + self.C_ref, self.M_ref]))
         S = np.empty((2 * n, 2 * n))
         S[:n, :n] = X[:, :n]
@@ -190,7 +268,7 @@ class _ReferenceBlocks:
 
     def _solve_sigma(self, F: np.ndarray) -> np.ndarray:
         """``D_ref(sigma)^-1 F`` through the LU of the equilibrated ``R D_ref(sigma) C``."""
-        lu, row, col = self._lu_sigma
+        lu, row, col = self.lu_sigma
         return col[:, None] * sla.lu_solve(lu, row[:, None] * F, check_finite=False)
 
     def _z_rhs(self, F: np.ndarray, T: np.ndarray) -> np.ndarray:
@@ -210,7 +288,7 @@ class _ReferenceBlocks:
         """Remaining power of s per E row after the state-space factor (see :meth:`_factors`)."""
         return np.maximum(self._powers - 1, 0)
 
-    def _finish(self, G: np.ndarray, powers: np.ndarray, s: np.ndarray) -> _Blocks:
+    def _finish(self, G: np.ndarray, powers: np.ndarray, s: np.ndarray) -> Blocks:
         """Split (n_f, n_e + r, r + m) into the four blocks, folding the powers of s into E."""
         ne, r = self.n_e, self.r
         sp = s[:, None] ** powers[None, :]  # (n_f, n_e)
@@ -251,9 +329,9 @@ class _ReferenceBlocks:
         self._mu_blocks = mu[keep]
 
     # ------------------------------------------------------------------ methods
-    def _modal(
+    def modal(
         self, S: np.ndarray | None, T: np.ndarray, basis: ModalBasis | None = None
-    ) -> tuple[_Blocks | None, str]:
+    ) -> tuple[Blocks | None, str]:
         """Blocks from the eigendecomposition of the balanced shift-invert matrix (or a reason).
 
         ``(sE - A)^-1 [0; F] = T V diag(1 / (1 + (s - sigma) mu)) V^-1 T^-1 [x; sigma x]``.
@@ -284,7 +362,7 @@ class _ReferenceBlocks:
                 n=self.n,
                 reference=(self.b_inf, self.d, self.k0),
                 sigma=self.sigma,
-                lu_sigma=self._lu_sigma,
+                lu_sigma=self.lu_sigma,
                 T=T,
                 mu=mu,
                 V=V,
@@ -338,7 +416,7 @@ class _ReferenceBlocks:
             self._set_border(LJ, A, np.broadcast_to(RU[J], (n_f, J.size, r)), RBJ, lamJ)
         return self._finish(G, self._e_power(), self.s), ""
 
-    def _schur(self, S: np.ndarray, T: np.ndarray) -> _Blocks:
+    def schur(self, S: np.ndarray, T: np.ndarray) -> Blocks:
         """Blocks from the complex Schur form ``S_b = Z R Z^H``, one triangular solve per s.
 
         The near-resonant eigenvalues are moved to the bottom right (LAPACK ``ztrsen``), so
@@ -424,7 +502,7 @@ class _ReferenceBlocks:
             A[:, sel, sel] = d.astype(complex)
         ne = self.n_e
         sp = self.s[:, None] ** self._e_power()[None, :]
-        self._border = _Border(
+        self.border = Border(
             LE=np.ascontiguousarray(LJ[:, :ne] * sp[:, :, None]),
             LU=np.ascontiguousarray(LJ[:, ne:]),
             A=np.ascontiguousarray(A),
@@ -467,7 +545,7 @@ class _ReferenceBlocks:
                 out[k] = lk
         return out
 
-    def _direct(self, idx: np.ndarray) -> _Blocks:
+    def direct(self, idx: np.ndarray) -> Blocks:
         """Blocks by one n x n LU of ``D_ref(s)`` per frequency, at the frequencies ``idx``."""
         n, r, m = self.n, self.r, self.m
         chunk = max(1, int(2**27 // (16 * n * n)))  # ~128 MiB of matrices per chunk
@@ -484,29 +562,7 @@ class _ReferenceBlocks:
             G[a : a + sel.size] = Xsel @ X
         return self._finish(G, self._powers, self.s[idx])
 
-    def full_blocks(self, idx: np.ndarray | None = None) -> _Blocks:
-        """``(G_EB, G_EU, G_UU, G_UB)`` of ``D_ref`` including the bordered poles.
-
-        Parameters
-        ----------
-        idx:
-            Frequency indices (all if None).
-        """
-        return self._full_blocks((self.G_EB, self.G_EU, self.G_UU, self.G_UB), idx)
-
-    def _full_blocks(self, blocks: _Blocks, idx: np.ndarray | None) -> _Blocks:
-        sel = slice(None) if idx is None else np.asarray(idx)
-        G_EB, G_EU, G_UU, G_UB = (g[sel] for g in blocks)
-        bd = self._border
-        if bd is None:
-            return G_EB, G_EU, G_UU, G_UB
-        A = bd.A[sel]
-        XU = np.linalg.solve(A, bd.RU[sel])
-        XB = np.linalg.solve(A, bd.RB[sel])
-        LE, LU = bd.LE[sel], bd.LU[sel]
-        return G_EB + LE @ XB, G_EU + LE @ XU, G_UU + LU @ XU, G_UB + LU @ XB
-
-    def _check(self, blocks: _Blocks, n_check: int) -> float:
+    def check(self, blocks: Blocks, n_check: int) -> float:
         """Largest relative block error against a direct LU at ``n_check`` frequencies."""
         a = np.abs(self.s)
         cand = [int(np.argmin(a)), int(np.argmax(a))]
@@ -527,8 +583,8 @@ class _ReferenceBlocks:
             if c not in idx:
                 idx.append(c)
         idx_arr = np.array(idx[:n_check], dtype=int)
-        ref = self._direct(idx_arr)
-        full = self._full_blocks(blocks, None)
+        ref = self.direct(idx_arr)
+        full = full_blocks_of(blocks, self.border, None)
         err = 0.0
         for Gf, Gd in zip(full, ref, strict=True):
             if Gd.size == 0:

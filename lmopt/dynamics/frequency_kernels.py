@@ -2,10 +2,10 @@
 
 The mean-square loops of :meth:`lmopt.dynamics.frequency.FrequencyPrecompute.mean_square_batch`
 and :meth:`~lmopt.dynamics.frequency.FrequencyPrecompute.mean_square_rational_batch` over
-frequencies and candidates, compiled on first use. :func:`_numba_kernel` and
-:func:`_rational_kernel` return None without numba or with ``LMOPT_NUMBA=0`` (the numpy path
-is then used). ``_KERNEL`` caches the compiled functions (one list, re-exported by
-:mod:`lmopt.dynamics.frequency`). Private: no public names.
+frequencies and candidates, compiled on first use. :func:`numba_kernel` and
+:func:`rational_kernel` return None without numba or with ``LMOPT_NUMBA=0`` (the numpy path
+is then used). ``_KERNEL`` caches the compiled functions. Internal: the two accessors are
+the API of :mod:`lmopt.dynamics.frequency_batch`, not part of lmopt's public interface.
 """
 
 from __future__ import annotations
@@ -16,13 +16,13 @@ import numpy as np
 
 from lmopt.dynamics.compiled import compiled_loops
 
-__all__: list[str] = []
+__all__ = ["numba_kernel", "rational_kernel"]
 
 
 _KERNEL: list = []  # [(mean square, rational) compiled, or None], filled on first use
 
 
-def _numba_kernel():
+def numba_kernel():
     """The compiled mean-square loop of :meth:`FrequencyPrecompute.mean_square_batch`, or
     None (numba not installed, or ``LMOPT_NUMBA=0``: the numpy path)."""
     loops = compiled_loops(_KERNEL, _build_loops)
@@ -30,7 +30,7 @@ def _numba_kernel():
 
 
 def _build_loops(numba: ModuleType) -> tuple:  # pragma: no cover - compiled
-    """The loops of :func:`_numba_kernel` and :func:`_rational_kernel`."""
+    """The loops of :func:`numba_kernel` and :func:`rational_kernel`."""
 
     @numba.njit(cache=True)
     def mean_square_kernel(dl, lam, Ke, geb, coef):  # pragma: no cover - compiled
@@ -119,7 +119,7 @@ def _build_loops(numba: ModuleType) -> tuple:  # pragma: no cover - compiled
     return mean_square_kernel, rational_kernel
 
 
-def _rational_kernel():
+def rational_kernel():
     """The compiled loop of :meth:`FrequencyPrecompute.mean_square_rational_batch`, or None."""
     loops = compiled_loops(_KERNEL, _build_loops)
     return None if loops is None else loops[1]

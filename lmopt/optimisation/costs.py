@@ -375,7 +375,7 @@ class FrequencyEngine:
         self._ensure_built()
         if self._fast is None:
             return np.stack([self.transfer(network, v) for v in V], axis=-1)
-        Haux = self._fast._transfer_fq(admittance_batch(network, self.s, V))
+        Haux = self._fast.transfer_fq(admittance_batch(network, self.s, V))
         nq = V.shape[0]
         trivial = all(parts == [j] and g is None for j, (parts, g) in enumerate(self._plan))
         if trivial:

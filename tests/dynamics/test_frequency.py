@@ -17,12 +17,12 @@ from twomass import C0, K0, M0, NETWORKS, V1, B, Y_hand, Y_hand_poly
 
 from lmopt.devices.admittance import Admittance
 from lmopt.dynamics.frequency import (
-    DiagonalForm,
     FrequencyPrecompute,
     delay_mix,
     delayed_input,
     reference_polynomial,
 )
+from lmopt.dynamics.frequency_batch import CandidateBatches
 from lmopt.dynamics.laplace import transfer
 from lmopt.dynamics.statespace import Output
 from lmopt.io.network_files import network_catalogue
@@ -503,7 +503,7 @@ def test_coalescing_eigenvalues_fall_back_to_the_solve(nets):
     kept = max(point_err(Hb[q], refs[q]) for q in range(len(Ys)))
     assert kept <= 1e-11
     # forcing the diagonal form there loses digits (eps cond(Q)): what the fallback avoids
-    fp._diag = DiagonalForm.build(fp, cond_max=np.inf)
+    fp.batches = CandidateBatches(fp.blocks, cond_max=np.inf)
     Hd = fp.transfer_batch(Ys)
     assert max(point_err(Hd[q], refs[q]) for q in range(len(Ys))) > 10 * max(kept, 1e-13)
 
@@ -512,7 +512,7 @@ def test_coalescing_eigenvalues_fall_back_to_the_solve(nets):
 def test_mean_square_batch_compiled_and_numpy_paths(nets, monkeypatch, numba_on):
     """Both paths of mean_square_batch (the numba loop if installed, the numpy fallback)
     equal mean_square one at a time, with a frequency on the solve (coalescence)."""
-    import lmopt.dynamics.frequency as ff
+    import lmopt.dynamics.frequency_kernels as ff
 
     monkeypatch.setenv("LMOPT_NUMBA", numba_on)
     M, C, K, U, s_c = _coalescing_system()
@@ -530,7 +530,7 @@ def test_mean_square_batch_compiled_and_numpy_paths(nets, monkeypatch, numba_on)
     for q, Y in enumerate(Ys):
         assert got[q] == pytest.approx(fp.mean_square(Y, S, w, ow), rel=1e-11)
     if numba_on == "0":
-        assert ff._numba_kernel() is None and ff._rational_kernel() is None
+        assert ff.numba_kernel() is None and ff.rational_kernel() is None
     # from the coefficients of Y = N / D (compiled: Y formed inside the loop)
     from lmopt.devices.batch import rational_batch
 
