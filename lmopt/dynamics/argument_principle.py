@@ -398,8 +398,8 @@ def candidates_of(
     """:func:`candidate_of` of rows ``idx`` of a batch from its :class:`~lmopt.devices.
     batch.SplitBatch`: one stacked realisation and one stacked eigenvalue call for the
     device poles per number of internal states, instead of a polynomial split, a
-    balanced realisation and a companion eigenproblem per candidate (110-280 us each
-    for L1..L6). Rows the batch splits one at a time keep :func:`candidate_of`."""
+    balanced realisation and a companion eigenproblem per candidate. Rows the batch
+    splits one at a time keep :func:`candidate_of`."""
     sb = batch.split()
     b_ref, d_ref, k_ref = reference
     out: dict[int, Candidate] = {}

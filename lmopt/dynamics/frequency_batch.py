@@ -223,8 +223,8 @@ class CandidateBatches:
 
         With numba installed (and ``LMOPT_NUMBA`` not ``0``) and DOF-signal outputs only,
         one compiled loop over frequencies and candidates forms ``1 / (1 + delta lam)``, the
-        outputs and the weighted ``|H|^2`` without temporaries (about 4x faster than the
-        numpy path on the 17-DOF vehicle, batches of 64; equal to rounding); otherwise, and
+        outputs and the weighted ``|H|^2`` without temporaries (equal to rounding; the
+        speed-up is in benchmarks/README.md); otherwise, and
         at the frequencies kept on the solve, the numpy path.
         """
         kernel = numba_kernel()

@@ -444,8 +444,8 @@ class ReferenceBlocks:
         diagR = np.diag(Rm).copy()
         ii = np.arange(Nr)
         RrJ = Rm[:Nr, Nr:].astype(complex)
-        # OpenBLAS's threaded trsm can cost milliseconds per call on small matrices on a
-        # busy machine; below ~600 states one ztrsv per column is as fast and predictable
+        # a threaded level-3 trsm has a start-up cost per call that dominates on small
+        # matrices; below ~600 states one level-2 ztrsv per column avoids it
         small = Nr < 600
         ztrsv = sla.blas.ztrsv
         Lr, LJ0 = L[:, :Nr], L[:, Nr:]

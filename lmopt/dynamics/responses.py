@@ -26,7 +26,8 @@ def frequency_response(ss: StateSpace, f_hz: np.ndarray) -> np.ndarray:
     return ss.frequency_response(2j * np.pi * np.asarray(f_hz, dtype=float))
 
 
-def _uniform_step(t: np.ndarray) -> float:
+def uniform_step(t: np.ndarray) -> float:
+    """The step (s) of a uniformly spaced, increasing time grid ``t`` (ValueError if not)."""
     t = np.asarray(t, dtype=float)
     if t.ndim != 1 or t.size < 2:
         raise ValueError("t must be a 1-D array of at least two times")
@@ -75,7 +76,7 @@ def simulate(
     linear (``foh``) or constant (``zoh``) between samples.
     """
     t = np.asarray(t, dtype=float)
-    dt = _uniform_step(t)
+    dt = uniform_step(t)
     u = np.asarray(u, dtype=float).reshape(t.size, -1)
     if u.shape[1] != ss.B.shape[1]:
         raise ValueError(f"u has {u.shape[1]} columns, the system {ss.B.shape[1]} inputs")
@@ -118,7 +119,7 @@ def harmonic_response(
     Exact: the input is produced by an oscillator discretised with the system.
     """
     t = np.asarray(t, dtype=float)
-    dt = _uniform_step(t)
+    dt = uniform_step(t)
     w = 2.0 * np.pi * f_hz
     N = ss.n_states
     Aa = np.zeros((N + 2, N + 2))

@@ -194,8 +194,8 @@ class StabilityVerdict:
     ) -> tuple[np.ndarray, np.ndarray]:
         """``log f`` and ``d log f / dt`` at parameters ``t`` of the shared line's paths
         ``k`` (:meth:`~lmopt.dynamics.pole_certification.PoleCertification.log_f_paths`),
-        with ``G`` evaluated once per distinct point: every path is the same line (a batch
-        of 64 candidates shares each point about 24 times)."""
+        with ``G`` evaluated once per distinct point: every path is the same line, so the
+        candidates of a batch share most of their points."""
         tu, inv = np.unique(t, return_inverse=True)
         sigma, a = complex(tab.centre[0]), float(tab.scale[0])
         su = sigma + 1j * a * np.sinh(tu)

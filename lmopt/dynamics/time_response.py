@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg as sla
 
-from lmopt.dynamics.responses import _uniform_step, discretise
+from lmopt.dynamics.responses import discretise, uniform_step
 from lmopt.dynamics.statespace import StateSpace
 
 
@@ -443,8 +443,8 @@ class FastPropagator:
         ``e_i = g0 u[k] + g1 u[k+1]``, so every section input is a real FIR of ``u``.
 
         The round-off of a second-order section grows like ``|lambda dt|^-2`` for poles
-        close to ``z = 1`` (about 3e-10 relative at ``|lambda dt| = 4e-4``, measured on the
-        17-DOF vehicle), so modes slower than ``|lambda dt| < _SLOW`` (2e-3, about 1e-11)
+        close to ``z = 1`` (about 3e-10 relative at ``|lambda dt| = 4e-4`` on the 17-DOF
+        vehicle), so modes slower than ``|lambda dt| < _SLOW`` (2e-3, about 1e-11)
         are filtered as complex first-order recursions instead (accuracy independent of
         ``dt``).
         """
@@ -514,7 +514,7 @@ def simulate_fast(
     :meth:`FastPropagator.build`, ``kernel`` as for :meth:`FastPropagator.run`.
     """
     t = np.asarray(t, dtype=float)
-    dt = _uniform_step(t)
+    dt = uniform_step(t)
     u = np.asarray(u, dtype=float).reshape(t.size, -1)
     if u.shape[1] != ss.B.shape[1]:
         raise ValueError(f"u has {u.shape[1]} columns, the system {ss.B.shape[1]} inputs")
@@ -546,7 +546,7 @@ def harmonic_response_fast(
     autonomous augmented system is propagated by :class:`FastPropagator`.
     """
     t = np.asarray(t, dtype=float)
-    dt = _uniform_step(t)
+    dt = uniform_step(t)
     w = 2.0 * np.pi * f_hz
     N = ss.n_states
     Aa = np.zeros((N + 2, N + 2))
