@@ -542,3 +542,37 @@ def test_mean_square_batch_compiled_and_numpy_paths(nets, monkeypatch, numba_on)
         for q, v in enumerate(V):
             one = fp.mean_square(net.admittance(s, v), S, w, ow)
             assert got[q] == pytest.approx(one, rel=1e-11)
+
+
+def test_modal_basis_shared_by_precomputes(nets):
+    """ModalBasis.compute (one eigendecomposition per model and reference): its modes are
+    the reference pencil's (direct solves of D_ref), precomputes of other outputs and grids
+    built on it are checked and give the Laplace transfer, and it is refused (None) where no
+    precompute of that reference could be built."""
+    from lmopt.dynamics.frequency import ModalBasis
+
+    rng = np.random.default_rng(5)
+    M, C, K, _lam0 = structured_system(rng, 6, rigid=False)
+    U = rng.standard_normal((6, 2))
+    s = 1j * np.logspace(-0.5, 1.5, 40)
+    ref = (0.0, 30.0, 400.0)
+    basis = ModalBasis.compute(M, C, K, U, s, ref)
+    assert basis is not None and basis.fits(6, ref, s)
+    lam, Vx, R = basis.modes(U)
+    Lm = U @ U.T
+    for sk in (0.3j, 2.0 + 5j):
+        D = sk * sk * M + sk * (C + ref[1] * Lm) + (K + ref[2] * Lm)
+        direct = np.linalg.solve(D, U.astype(complex))
+        modal = (Vx / (sk - lam)[None, :]) @ R
+        assert rel_err(modal, direct) <= 1e-10
+    outs = dof_outputs(6, 2, rng)
+    Bm = rng.standard_normal((6, 2))
+    s2 = s[::3]
+    fp = FrequencyPrecompute(M, C, K, U, outs, s2, B=Bm, Y_ref=ref, basis=basis)
+    assert fp.shared_basis and fp.method == "modal" and fp.check_error <= 1e-10
+    net, values = random_network_admittance(rng, nets, 1.0)
+    Y = net.admittance(s2, values)
+    assert rel_err(fp.transfer(Y), transfer(M, C, K, Bm, U, Y, s2, outs)) <= TOL
+    # a spring reference with s = 0 on the grid, a wrong model size: no basis
+    assert ModalBasis.compute(M, C, K, U, np.concatenate([[0.0], s]), ref) is None
+    assert ModalBasis.compute(M, C, K[:5, :5], U, s, ref) is None
