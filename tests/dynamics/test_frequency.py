@@ -17,12 +17,12 @@ from twomass import C0, K0, M0, NETWORKS, V1, B, Y_hand, Y_hand_poly
 
 from lmopt.devices.admittance import Admittance
 from lmopt.dynamics.frequency import (
-    DiagonalForm,
     FrequencyPrecompute,
     delay_mix,
     delayed_input,
     reference_polynomial,
 )
+from lmopt.dynamics.frequency_batch import CandidateBatches
 from lmopt.dynamics.laplace import transfer
 from lmopt.dynamics.statespace import Output
 from lmopt.io.network_files import network_catalogue
@@ -503,7 +503,7 @@ def test_coalescing_eigenvalues_fall_back_to_the_solve(nets):
     kept = max(point_err(Hb[q], refs[q]) for q in range(len(Ys)))
     assert kept <= 1e-11
     # forcing the diagonal form there loses digits (eps cond(Q)): what the fallback avoids
-    fp._diag = DiagonalForm.build(fp, cond_max=np.inf)
+    fp.batches = CandidateBatches(fp.blocks, cond_max=np.inf)
     Hd = fp.transfer_batch(Ys)
     assert max(point_err(Hd[q], refs[q]) for q in range(len(Ys))) > 10 * max(kept, 1e-13)
 
@@ -513,7 +513,7 @@ def test_coalescing_eigenvalues_fall_back_to_the_solve(nets):
 def test_mean_square_batch_compiled_and_numpy_paths(nets, monkeypatch, numba_on):
     """Both paths of mean_square_batch (the numba loop if installed, the numpy fallback)
     equal mean_square one at a time, with a frequency on the solve (coalescence)."""
-    import lmopt.dynamics.frequency as ff
+    import lmopt.dynamics.frequency_kernels as ff
 
     monkeypatch.setenv("LMOPT_NUMBA", numba_on)
     M, C, K, U, s_c = _coalescing_system()
@@ -531,7 +531,7 @@ def test_mean_square_batch_compiled_and_numpy_paths(nets, monkeypatch, numba_on)
     for q, Y in enumerate(Ys):
         assert got[q] == pytest.approx(fp.mean_square(Y, S, w, ow), rel=1e-11)
     if numba_on == "0":
-        assert ff._numba_kernel() is None and ff._rational_kernel() is None
+        assert ff.numba_kernel() is None and ff.rational_kernel() is None
     # from the coefficients of Y = N / D (compiled: Y formed inside the loop)
     from lmopt.devices.batch import rational_batch
 
@@ -543,3 +543,37 @@ def test_mean_square_batch_compiled_and_numpy_paths(nets, monkeypatch, numba_on)
         for q, v in enumerate(V):
             one = fp.mean_square(net.admittance(s, v), S, w, ow)
             assert got[q] == pytest.approx(one, rel=1e-11)
+
+
+def test_modal_basis_shared_by_precomputes(nets):
+    """ModalBasis.compute (one eigendecomposition per model and reference): its modes are
+    the reference pencil's (direct solves of D_ref), precomputes of other outputs and grids
+    built on it are checked and give the Laplace transfer, and it is refused (None) where no
+    precompute of that reference could be built."""
+    from lmopt.dynamics.frequency import ModalBasis
+
+    rng = np.random.default_rng(5)
+    M, C, K, _lam0 = structured_system(rng, 6, rigid=False)
+    U = rng.standard_normal((6, 2))
+    s = 1j * np.logspace(-0.5, 1.5, 40)
+    ref = (0.0, 30.0, 400.0)
+    basis = ModalBasis.compute(M, C, K, U, s, ref)
+    assert basis is not None and basis.fits(6, ref, s)
+    lam, Vx, R = basis.modes(U)
+    Lm = U @ U.T
+    for sk in (0.3j, 2.0 + 5j):
+        D = sk * sk * M + sk * (C + ref[1] * Lm) + (K + ref[2] * Lm)
+        direct = np.linalg.solve(D, U.astype(complex))
+        modal = (Vx / (sk - lam)[None, :]) @ R
+        assert rel_err(modal, direct) <= 1e-10
+    outs = dof_outputs(6, 2, rng)
+    Bm = rng.standard_normal((6, 2))
+    s2 = s[::3]
+    fp = FrequencyPrecompute(M, C, K, U, outs, s2, B=Bm, Y_ref=ref, basis=basis)
+    assert fp.shared_basis and fp.method == "modal" and fp.check_error <= 1e-10
+    net, values = random_network_admittance(rng, nets, 1.0)
+    Y = net.admittance(s2, values)
+    assert rel_err(fp.transfer(Y), transfer(M, C, K, Bm, U, Y, s2, outs)) <= TOL
+    # a spring reference with s = 0 on the grid, a wrong model size: no basis
+    assert ModalBasis.compute(M, C, K, U, np.concatenate([[0.0], s]), ref) is None
+    assert ModalBasis.compute(M, C, K[:5, :5], U, s, ref) is None

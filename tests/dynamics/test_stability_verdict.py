@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from lmopt.devices.batch import rational_batch
-from lmopt.dynamics.argument_principle import _Batch, _Path, _PathTable
+from lmopt.dynamics.argument_principle import CandidateBatch, PathTable, TrackedPath
 from lmopt.dynamics.stability import StabilityPrecompute
 from lmopt.dynamics.stability_verdict import VERDICT_DELTA
 from lmopt.dynamics.statespace import physical_poles
@@ -114,15 +114,15 @@ def test_shared_evaluation_equals_the_per_path_one(monkeypatch, numba_on):
     _m, pre = _model(20, 30.0)
     net = CATALOGUE["L4"]
     rb = rational_batch(net, _values(net, np.random.default_rng(3), 5))
-    cb = _Batch.of(pre._candidates(rb, list(range(5))))
+    cb = CandidateBatch.of(pre.reference_modes.candidates(rb, list(range(5))))
     sigma = pre.verdict_sigma(0.0)
     u0 = np.linspace(0.0, 12.0, 40)
-    paths = [_Path(complex(sigma), pre.omega_lo, False, u0, None, True, k) for k in range(5)]
-    tab = _PathTable.of(paths)
+    paths = [TrackedPath(complex(sigma), pre.omega_lo, False, u0, None, True, k) for k in range(5)]
+    tab = PathTable.of(paths)
     t = np.concatenate([u0, u0[::-1] + 1e-3, u0])
     k = np.repeat([0, 3, 4], u0.size)
-    lf1, g1 = pre._eval_shared(cb, tab, t, k)
-    lf2, g2 = pre._eval_paths(cb, tab, t, k)
+    lf1, g1 = pre.verdict._log_f_shared(cb, tab, t, k)
+    lf2, g2 = pre.certification.log_f_paths(cb, tab, t, k)
     np.testing.assert_allclose(np.exp(lf1), np.exp(lf2), rtol=1e-12)
     np.testing.assert_allclose(g1, g2, rtol=1e-12)
 
@@ -146,7 +146,8 @@ def test_a_far_end_that_overflows_is_left_to_the_pole_path():
     batch are still certified by the line."""
     m, pre = _model(0, 30.0)
     rb = rational_batch(CATALOGUE["L1"], np.array([[m.k_primary, 1.7e308], [m.k_primary, 2e4]]))
-    u_max, _c = pre._far_end(pre._candidates(rb, [0])[0], pre.verdict_sigma(0.0))
+    cand = pre.reference_modes.candidates(rb, [0])[0]
+    u_max, _c = pre.certification.far_end(cand, pre.verdict_sigma(0.0))
     assert u_max == np.inf
     with np.errstate(all="ignore"):
         far, ok = pre.verdict_batch(rb, 0.0)
