@@ -27,7 +27,7 @@ Paths, per candidate:
     ``H(jw) = C X diag(1 / (jw - lam)) X^-1 B + D`` on every frequency, and the poles from
     the same eigenvalues.
 (v) lmopt in batches (``--batch`` candidates of one network per call), as
-    :meth:`lmopt.optimisation.problem.DesignEvaluator.evaluate_batch` does it: the admittance
+    :meth:`lmopt.optimisation.evaluator.DesignEvaluator.evaluate_batch` does it: the admittance
     coefficients of the whole batch (:func:`lmopt.devices.batch.rational_batch`), the diagonal
     form of the frequency engine from them
     (:meth:`lmopt.dynamics.frequency.FrequencyPrecompute.mean_square_rational_batch`; both

@@ -25,7 +25,7 @@ per-candidate time (``network.rational`` plus ``analyse``), the per-candidate to
 candidates against dense eigenvalues of the physical realisation.
 
 A third table: lmopt in batches (``--batch`` random candidates of each network L1..L6 per
-call, as :meth:`lmopt.optimisation.problem.DesignEvaluator.evaluate_batch` does it: the
+call, as :meth:`lmopt.optimisation.evaluator.DesignEvaluator.evaluate_batch` does it: the
 coefficients of the batch by :func:`lmopt.devices.batch.rational_batch`, the cost by
 :meth:`lmopt.dynamics.frequency.FrequencyPrecompute.mean_square_rational_batch` through the
 diagonal form, :meth:`lmopt.dynamics.stability.StabilityPrecompute.analyse_batch` of the same

@@ -32,7 +32,7 @@ from lmopt.model.setup import Setup, prepare
 from lmopt.optimisation.check import DesignEvaluation, evaluate_design
 from lmopt.optimisation.ranking import rank_records
 from lmopt.optimisation.run import RunSummary, optimise_configs
-from lmopt.optimisation.terms import element_plan
+from lmopt.optimisation.term_builder import element_plan
 
 __all__ = ["DesignEvaluation", "OptimisationResult", "evaluate", "optimise"]
 

@@ -17,9 +17,9 @@ compared with the ceiling of order ``d = D - 1``; its cost can never be below th
 that make up degree ``<= d``: ``d`` finite poles, or ``d - 1`` finite poles and an inerter
 term. Every candidate is PR by construction; the optimum's KYP certificate is checked with
 :func:`lmopt.devices.passivity.check_positive_real` afterwards. Each candidate is evaluated by the
-same evaluator as a network (:func:`lmopt.optimisation.terms.make_evaluator`: cost, constraints
-and stability at every operating point) through :class:`CandidateDevice`, which offers the
-two methods the evaluator asks of a network (``rational`` and ``admittance``).
+same evaluator as a network (:func:`lmopt.optimisation.term_builder.make_evaluator`: cost,
+constraints and stability at every operating point) through :class:`CandidateDevice`, which
+offers the two methods the evaluator asks of a network (``rational`` and ``admittance``).
 
 Search: the configured global stage (budget scaled by the dimension), then the configured
 local stage from its best point and from each warm start (the optimised networks' own
@@ -44,7 +44,7 @@ from lmopt.errors import InputError
 from lmopt.model.setup import Setup
 from lmopt.optimisation.algorithms import SearchProblem, run_stage
 from lmopt.optimisation.search import QUICK_EVALS, QUICK_TIME_S
-from lmopt.optimisation.terms import element_plan, make_evaluator
+from lmopt.optimisation.term_builder import element_plan, make_evaluator
 
 LOG = logging.getLogger("lmopt")
 
@@ -419,7 +419,7 @@ def ceilings(
 
 def setup_cost_name(setup: Setup) -> tuple[str, str]:
     """Name and unit of the configured cost."""
-    from lmopt.optimisation.terms import build_cost
+    from lmopt.optimisation.term_builder import build_cost
 
     c = build_cost(setup)
     return c.name, c.unit

@@ -24,7 +24,7 @@ from lmopt.dynamics.statespace import (
     without_rigid_body,
 )
 from lmopt.model.setup import Setup
-from lmopt.optimisation.terms import element_plan, make_evaluator
+from lmopt.optimisation.term_builder import element_plan, make_evaluator
 
 __all__ = ["DesignEvaluation", "check_summary", "evaluate_design", "is_stable"]
 

@@ -10,9 +10,9 @@ import numpy as np
 from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.model.setup import Setup
-from lmopt.optimisation.reports import for_baseline
+from lmopt.optimisation.reported import for_baseline
 from lmopt.optimisation.search import network_seed, search
-from lmopt.optimisation.terms import (
+from lmopt.optimisation.term_builder import (
     build_cost,
     element_plan,
     make_evaluator,

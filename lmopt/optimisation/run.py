@@ -60,7 +60,7 @@ from lmopt.optimisation.pareto import (
     pareto_sweep,
     pareto_units,
 )
-from lmopt.optimisation.reports import (
+from lmopt.optimisation.reported import (
     curving_report,
     for_baseline,
     network_critical_speed,
@@ -69,7 +69,7 @@ from lmopt.optimisation.reports import (
 )
 from lmopt.optimisation.search import baseline_cost, network_seed, response_of, search
 from lmopt.optimisation.spectrum import spectrum_of
-from lmopt.optimisation.terms import (
+from lmopt.optimisation.term_builder import (
     build_all_terms,
     build_cost,
     build_term,
@@ -674,7 +674,7 @@ def optimise_network(
     _, r_opt = response_of(setup, cost, network, best_values)
     # every physical pole at the optimum (first export), by dense eigenvalues once (the
     # evaluator of a large model only certifies the least damped one); for a large model
-    # the certified least-damped pair of each export (reports.stored_poles)
+    # the certified least-damped pair of each export (reported.stored_poles)
     best_poles, poles_note = stored_poles(setup, network, best_values)
     base_poles, _ = for_baseline(setup, "poles", lambda: stored_poles(setup, base, base_values))
     base_adm = setup.baseline.rational(setup.baseline_values)

@@ -21,9 +21,9 @@ from lmopt.optimisation.costs import (
     TrackRmsCost,
     WeightedCost,
 )
-from lmopt.optimisation.problem import OperatingPointsEvaluator
+from lmopt.optimisation.evaluator import OperatingPointsEvaluator
 from lmopt.optimisation.progress import stage_reporter
-from lmopt.optimisation.terms import (
+from lmopt.optimisation.term_builder import (
     RESPONSE_F_HZ,
     ElementPlan,
     design_model,

@@ -19,8 +19,8 @@ from lmopt.dynamics.laplace import transfer
 from lmopt.io import results as res
 from lmopt.model.setup import OperatingPoint, Setup
 from lmopt.optimisation.costs import H2Cost, PsdRmsCost, TrackRmsCost, log_trapezoid_weights
-from lmopt.optimisation.reports import for_baseline
-from lmopt.optimisation.terms import build_cost, design_model
+from lmopt.optimisation.reported import for_baseline
+from lmopt.optimisation.term_builder import build_cost, design_model
 
 __all__ = ["DIRECT_SPECTRUM_MAX_DOFS", "H2_SPECTRUM_F_HZ", "output_spectrum", "spectrum_of"]
 

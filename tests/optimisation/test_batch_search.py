@@ -16,7 +16,7 @@ from lmopt.config import StageConfig, load_config
 from lmopt.model.setup import prepare
 from lmopt.optimisation.algorithms import SearchProblem, run_stage
 from lmopt.optimisation.search import search
-from lmopt.optimisation.terms import element_plan, make_evaluator
+from lmopt.optimisation.term_builder import element_plan, make_evaluator
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -78,7 +78,7 @@ def test_search_batches_take_the_stability_verdict_and_keep_the_history(monkeypa
     verdict (evaluate_batch(verdict=True)); the history (every candidate's element values,
     cost and feasibility) is the one a search with every candidate's certified pole makes."""
     from lmopt.dynamics.stability_verdict import StabilityVerdict
-    from lmopt.optimisation.problem import DesignEvaluator
+    from lmopt.optimisation.evaluator import DesignEvaluator
 
     setup = _vehicle_with_differential_evolution(96)
     net = setup.networks[4]

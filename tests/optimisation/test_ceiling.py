@@ -22,7 +22,7 @@ from lmopt.devices.synthesis import realise
 from lmopt.model.setup import prepare
 from lmopt.optimisation.ceiling import ceilings as run_ceilings
 from lmopt.optimisation.run import optimise_network
-from lmopt.optimisation.terms import make_evaluator
+from lmopt.optimisation.term_builder import make_evaluator
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ import yaml
 
 import lmopt
 from lmopt.model.setup import prepare
-from lmopt.optimisation.reports import network_critical_speed
+from lmopt.optimisation.reported import network_critical_speed
 from lmopt.railway.critical_speed import state_matrix
 from lmopt.railway.vehicle import build_vehicle
 

@@ -106,7 +106,7 @@ def test_the_warm_start_never_loses_the_simpler_optimum(tmp_path):
 
 def test_the_warm_start_rescues_a_starved_search(tmp_path):
     from lmopt.optimisation.run import optimise_network
-    from lmopt.optimisation.terms import element_plan
+    from lmopt.optimisation.term_builder import element_plan
     from lmopt.optimisation.warmstart import dependencies, warm_starts
 
     big = prepare(load_config(_config(tmp_path / "big", [ENUM2], evals=(300, 200))))

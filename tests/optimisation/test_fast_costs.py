@@ -10,7 +10,7 @@ import pytest
 
 from lmopt.config import load_config
 from lmopt.model.setup import prepare
-from lmopt.optimisation.terms import make_evaluator
+from lmopt.optimisation.term_builder import make_evaluator
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -59,7 +59,7 @@ def test_evaluator_fast_stability_equals_dense_on_a_flexible_vehicle():
     from lmopt.io.network_files import network_catalogue
     from lmopt.model.location import from_v
     from lmopt.optimisation.costs import DesignModel, TrackRmsCost, WeightedCost
-    from lmopt.optimisation.problem import DesignEvaluator
+    from lmopt.optimisation.evaluator import DesignEvaluator
     from lmopt.railway.track import erri_b176
 
     m = flexible_vehicle(40, 30.0)
@@ -105,7 +105,7 @@ def test_evaluator_fast_stability_equals_dense_on_a_flexible_vehicle():
 def test_stored_poles_are_all_physical_poles_even_with_fast_stability(monkeypatch):
     """Large models use the fast stability check; the stored poles must still be complete."""
     import lmopt.optimisation.run as oj
-    import lmopt.optimisation.terms as terms
+    import lmopt.optimisation.term_builder as terms
     from lmopt.dynamics.statespace import physical_poles
 
     monkeypatch.setattr(terms, "FAST_STABILITY_MIN_DOFS", 1)  # fast path on the 17-DOF vehicle
@@ -167,7 +167,7 @@ def test_admittance_formed_once_for_every_operating_point(monkeypatch):
     Network.rational for its exact rows; the results equal those of points that form the
     admittance themselves."""
     import lmopt.devices.batch as batch_mod
-    import lmopt.optimisation.problem as problem
+    import lmopt.optimisation.evaluator as problem
     from lmopt.devices.networks import Network
 
     fast, _ = _both("vehicle.yaml")
@@ -256,7 +256,7 @@ def test_evaluate_batch_with_fast_stability_on_a_flexible_vehicle():
     from lmopt.io.network_files import network_catalogue
     from lmopt.model.location import from_v
     from lmopt.optimisation.costs import DesignModel, TrackRmsCost, WeightedCost
-    from lmopt.optimisation.problem import DesignEvaluator
+    from lmopt.optimisation.evaluator import DesignEvaluator
     from lmopt.railway.track import erri_b176
 
     m = flexible_vehicle(40, 30.0)
@@ -294,7 +294,7 @@ def test_one_eigendecomposition_per_operating_point(monkeypatch):
     all networks; the stability engine does none of its own."""
     import scipy.linalg as sla
 
-    import lmopt.optimisation.terms as oj
+    import lmopt.optimisation.term_builder as oj
 
     monkeypatch.setattr(oj, "FAST_STABILITY_MIN_DOFS", 1)  # fast path on the 17-DOF vehicle
     calls: list[int] = []
@@ -334,7 +334,7 @@ def test_one_eigendecomposition_per_operating_point(monkeypatch):
 def test_points_prepared_in_parallel_threads_equal_one_after_the_other(monkeypatch):
     """prepare_points with threads (as for a large model) builds the same precomputes:
     every network's evaluation is bit-identical to the sequential preparation's."""
-    import lmopt.optimisation.terms as terms
+    import lmopt.optimisation.term_builder as terms
 
     monkeypatch.setattr(terms, "FAST_STABILITY_MIN_DOFS", 1)
     seq = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
@@ -379,7 +379,7 @@ def test_small_model_whose_stability_precompute_fails_keeps_dense_batches(monkey
     V = _random_values(net, np.random.default_rng(2), 4, 7.768e6)
     for q, (a, v) in enumerate(zip(ev.evaluate_batch(V, verdict=True), V, strict=True)):
         _assert_same(a, ev.evaluate(v), q)
-    import lmopt.optimisation.terms as terms
+    import lmopt.optimisation.term_builder as terms
 
     monkeypatch.setattr(terms, "FAST_STABILITY_MIN_DOFS", 1)
     with pytest.raises(np.linalg.LinAlgError, match="forced"):

@@ -1,7 +1,7 @@
 """What a large model stores without a dense eigenvalue problem per design.
 
-Above ``reports.DENSE_POLES_MAX_STATES`` the stored poles are the certified least-damped
-pair of each operating point, above ``reports.BISECTION_MAX_STATES`` the critical speed is
+Above ``reported.DENSE_POLES_MAX_STATES`` the stored poles are the certified least-damped
+pair of each operating point, above ``reported.BISECTION_MAX_STATES`` the critical speed is
 interpolated between the exports, and above ``spectrum.DIRECT_SPECTRUM_MAX_DOFS`` the
 stored spectrum comes from the cost's engine. The thresholds are lowered here so that the
 17-DOF vehicle takes those paths; each result is checked against dense eigenvalues or the
@@ -23,13 +23,13 @@ from tests.support import ROOT
 @pytest.fixture
 def large(monkeypatch):
     """The vehicle config, with every large-model path switched on."""
-    import lmopt.optimisation.reports as reports
+    import lmopt.optimisation.reported as reported
     import lmopt.optimisation.spectrum as spectrum
-    import lmopt.optimisation.terms as terms
+    import lmopt.optimisation.term_builder as terms
 
     monkeypatch.setattr(terms, "FAST_STABILITY_MIN_DOFS", 1)
-    monkeypatch.setattr(reports, "DENSE_POLES_MAX_STATES", 10)
-    monkeypatch.setattr(reports, "BISECTION_MAX_STATES", 10)
+    monkeypatch.setattr(reported, "DENSE_POLES_MAX_STATES", 10)
+    monkeypatch.setattr(reported, "BISECTION_MAX_STATES", 10)
     monkeypatch.setattr(spectrum, "DIRECT_SPECTRUM_MAX_DOFS", 5)
     return prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
 
@@ -43,7 +43,7 @@ def _dense_least_damped(setup, point, adm) -> complex:
 
 def test_large_model_results_against_dense_and_direct(large):
     import lmopt.optimisation.run as run
-    from lmopt.optimisation.reports import speed_exports
+    from lmopt.optimisation.reported import speed_exports
     from lmopt.optimisation.spectrum import output_spectrum
 
     setup = large
@@ -77,13 +77,13 @@ def test_large_model_results_against_dense_and_direct(large):
 
 def test_baseline_reports_once_per_setup(large, monkeypatch):
     """The second network reuses the baseline's poles, response, spectrum and speeds."""
-    import lmopt.optimisation.reports as reports
+    import lmopt.optimisation.reported as reported
     import lmopt.optimisation.run as run
 
     setup = large
     r1 = run.optimise_network(setup, setup.networks[0], quick=True)
     calls = []
-    real = reports.network_critical_speed
+    real = reported.network_critical_speed
 
     def counting(s, network, values):
         calls.append(network.name)

@@ -47,7 +47,7 @@ def test_free_body_batch_equals_single(tmp_path, rigid: int) -> None:
 
     from lmopt.config import Config
     from lmopt.model.setup import prepare
-    from lmopt.optimisation.terms import make_evaluator
+    from lmopt.optimisation.term_builder import make_evaluator
 
     d = dict(np.load(ROOT / "configs" / "two_mass" / "model.npz"))
     d["K0"] = np.zeros((2, 2))

@@ -14,7 +14,7 @@ from lmopt.cli.main import main
 from lmopt.config import load_config
 from lmopt.io.results import read_results
 from lmopt.model.setup import prepare
-from lmopt.optimisation.terms import make_evaluator
+from lmopt.optimisation.term_builder import make_evaluator
 
 ROOT = Path(__file__).resolve().parents[2]
 

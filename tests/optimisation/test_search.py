@@ -16,9 +16,9 @@ from lmopt.cli.main import main
 from lmopt.config import load_config
 from lmopt.io.results import read_results
 from lmopt.model.setup import prepare
-from lmopt.optimisation.problem import DesignEvaluator
+from lmopt.optimisation.evaluator import DesignEvaluator
 from lmopt.optimisation.search import baseline_cost
-from lmopt.optimisation.terms import build_cost, design_model
+from lmopt.optimisation.term_builder import build_cost, design_model
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -23,7 +23,7 @@ from lmopt.model.location import from_v
 from lmopt.model.setup import prepare
 from lmopt.optimisation.costs import DesignModel, TrackRmsCost
 from lmopt.optimisation.search import baseline_cost
-from lmopt.optimisation.terms import make_evaluator
+from lmopt.optimisation.term_builder import make_evaluator
 from lmopt.railway.critical_speed import interpolated_critical_speed as critical_speed
 from lmopt.railway.critical_speed import vehicle_critical_speed as bisect_critical_speed
 from lmopt.railway.track import erri_b176, synthesise_track
@@ -269,7 +269,7 @@ def test_constraint_is_enforced_and_critical_speed_stored(tmp_path):
 
 def test_curving_report_matches_the_vehicles_own_solver():
     """lmopt's generic static solve (exported rows only) vs the contact-law solver."""
-    from lmopt.optimisation.reports import curving_report as lm_curving
+    from lmopt.optimisation.reported import curving_report as lm_curving
     from lmopt.railway.curving import steady_curving as own_curving
 
     setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))

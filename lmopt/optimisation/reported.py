@@ -29,7 +29,7 @@ from lmopt.model.speed_fit import (
     critical_speed,
     fit_speed_model,
 )
-from lmopt.optimisation.terms import fast_stability, make_evaluator
+from lmopt.optimisation.term_builder import fast_stability, make_evaluator
 
 T = TypeVar("T")
 

@@ -23,7 +23,7 @@ from lmopt.optimisation.costs import (
     TrackWearCost,
     WeightedCost,
 )
-from lmopt.optimisation.problem import (
+from lmopt.optimisation.evaluator import (
     DesignEvaluator,
     OperatingPointsEvaluator,
     StabilityRequirement,
@@ -412,7 +412,7 @@ def critical_speed_requirement(setup: Setup, network: Network) -> StabilityRequi
         return None
     key = ("critical_speed_model", v_min)
     if key not in setup.cache:
-        from lmopt.optimisation.reports import speed_exports, speed_model
+        from lmopt.optimisation.reported import speed_exports, speed_model
 
         exact = [p for p in speed_exports(setup) if p.speed_m_s == v_min]
         sm = speed_model(setup)
