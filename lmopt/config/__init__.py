@@ -8,12 +8,12 @@ frozen dataclasses (:mod:`lmopt.config.schema`) that :mod:`lmopt.model.setup`
 turns into models, locations and networks.
 
 Modules: :mod:`~lmopt.config.yaml` (reading YAML), :mod:`~lmopt.config.context`
-(the validation toolkit), :mod:`~lmopt.config.schema` (the dataclasses),
-:mod:`~lmopt.config.load` (the top level, model, location, outputs, track,
+(the validation toolkit), :mod:`~lmopt.config.schema` (the dataclasses of the sections),
+:mod:`~lmopt.config.load` (:class:`Config`, the top level, model, location, outputs, track,
 curving), :mod:`~lmopt.config.optimisation` (stages, costs, constraints).
 """
 
-from lmopt.config.load import load_config, shipped_networks_dir
+from lmopt.config.load import Config, load_config, shipped_networks_dir
 from lmopt.config.schema import (
     AGGREGATES,
     COST_TYPES,
@@ -24,7 +24,6 @@ from lmopt.config.schema import (
     SPECTRA,
     TIME_METRICS,
     BaselineConfig,
-    Config,
     ConstraintConfig,
     CostConfig,
     CurvingConfig,

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -27,13 +28,13 @@ from lmopt.config.schema import (
     AGGREGATES,
     SPECTRA,
     BaselineConfig,
-    Config,
     CurvingConfig,
     LocationConfig,
     MatrixSource,
     ModelConfig,
     NetworkRef,
     OperatingPointConfig,
+    OptimisationConfig,
     OutputConfig,
     StabilityConfig,
     TrackConfig,
@@ -41,14 +42,54 @@ from lmopt.config.schema import (
 from lmopt.config.yaml import read_yaml
 from lmopt.errors import shown
 
-# ---------------------------------------------------------------------------
-# Small validation toolkit
-# ---------------------------------------------------------------------------
 
+@dataclass(frozen=True)
+class Config:
+    """A validated configuration (:func:`lmopt.load_config` or :meth:`from_dict`)."""
 
-# ---------------------------------------------------------------------------
-# The configuration tree
-# ---------------------------------------------------------------------------
+    path: Path
+    text: str
+    sha256: str
+    name: str
+    model: ModelConfig
+    location: LocationConfig
+    networks: list[NetworkRef]
+    network_paths: list[Path]
+    inputs: list[str | int] | None
+    outputs: list[OutputConfig]
+    baseline: BaselineConfig
+    stability: StabilityConfig
+    optimisation: OptimisationConfig | None
+    operating_points: list[OperatingPointConfig] = field(default_factory=list)
+    aggregate: str = "max"
+    track: TrackConfig | None = None
+    curving: CurvingConfig | None = None
+
+    @classmethod
+    def from_dict(
+        cls, data: Mapping[str, Any], base_dir: str | Path = ".", name: str = "config"
+    ) -> Config:
+        """Validate a configuration given as a mapping (what the YAML file would hold).
+
+        Parameters
+        ----------
+        data:
+            The configuration's top-level mapping, e.g. ``{"model": {...},
+            "location": {...}, "networks": ["L1", "L4"], ...}``.
+        base_dir:
+            The folder relative paths resolve from (as a config file's folder).
+        name:
+            The default results name (a file's stem otherwise).
+
+        Raises
+        ------
+        InputError
+            As :func:`lmopt.load_config`; messages name ``<base_dir>/<name>.yaml``.
+        """
+        import yaml
+
+        text = yaml.safe_dump(dict(data), sort_keys=False)
+        return config_from_mapping(dict(data), text, Path(base_dir).resolve() / f"{name}.yaml")
 
 
 def shipped_networks_dir() -> Path:

@@ -200,57 +200,6 @@ class OptimisationConfig:
     pareto_points: int = 0
 
 
-@dataclass(frozen=True)
-class Config:
-    """A validated configuration (:func:`lmopt.load_config` or :meth:`from_dict`)."""
-
-    path: Path
-    text: str
-    sha256: str
-    name: str
-    model: ModelConfig
-    location: LocationConfig
-    networks: list[NetworkRef]
-    network_paths: list[Path]
-    inputs: list[str | int] | None
-    outputs: list[OutputConfig]
-    baseline: BaselineConfig
-    stability: StabilityConfig
-    optimisation: OptimisationConfig | None
-    operating_points: list[OperatingPointConfig] = field(default_factory=list)
-    aggregate: str = "max"
-    track: TrackConfig | None = None
-    curving: CurvingConfig | None = None
-
-    @classmethod
-    def from_dict(
-        cls, data: Mapping[str, Any], base_dir: str | Path = ".", name: str = "config"
-    ) -> Config:
-        """Validate a configuration given as a mapping (what the YAML file would hold).
-
-        Parameters
-        ----------
-        data:
-            The configuration's top-level mapping, e.g. ``{"model": {...},
-            "location": {...}, "networks": ["L1", "L4"], ...}``.
-        base_dir:
-            The folder relative paths resolve from (as a config file's folder).
-        name:
-            The default results name (a file's stem otherwise).
-
-        Raises
-        ------
-        InputError
-            As :func:`lmopt.load_config`; messages name ``<base_dir>/<name>.yaml``.
-        """
-        import yaml
-
-        from lmopt.config.load import config_from_mapping
-
-        text = yaml.safe_dump(dict(data), sort_keys=False)
-        return config_from_mapping(dict(data), text, Path(base_dir).resolve() / f"{name}.yaml")
-
-
 GLOBAL_ALGORITHMS = (
     "GN_DIRECT_L",
     "GN_DIRECT",

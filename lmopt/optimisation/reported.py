@@ -23,12 +23,8 @@ import numpy as np
 from lmopt.devices.networks import Network
 from lmopt.dynamics.statespace import physical_poles
 from lmopt.model.setup import OperatingPoint, Setup
-from lmopt.model.speed_fit import (
-    CriticalSpeed,
-    SpeedModel,
-    critical_speed,
-    fit_speed_model,
-)
+from lmopt.model.speed_fit import CriticalSpeed, critical_speed
+from lmopt.optimisation.speed_exports import speed_exports, speed_model
 from lmopt.optimisation.term_builder import fast_stability, make_evaluator
 
 T = TypeVar("T")
@@ -123,26 +119,6 @@ def point_report(setup: Setup, network: Network, values: np.ndarray) -> dict[str
         "point_max_real_per_s": np.array(max_real),
         "point_cost": np.array(costs),
     }
-
-
-def speed_exports(setup: Setup) -> list[OperatingPoint]:
-    """The operating points and stability exports that give a speed, slowest first."""
-    pts = [p for p in (*setup.points, *setup.stability_points) if p.speed_m_s is not None]
-    return sorted(pts, key=lambda p: p.speed_m_s)
-
-
-def speed_model(setup: Setup) -> SpeedModel | None:
-    """The speed-parametric fit of every export with a speed (None: fewer than two
-    distinct speeds)."""
-    key = ("speed_model", "exports")
-    if key not in setup.cache:
-        pts = speed_exports(setup)
-        speeds = [p.speed_m_s for p in pts]
-        model = None
-        if len(set(speeds)) == len(speeds) >= 2:
-            model = fit_speed_model(speeds, [(p.model.M, p.model.C, p.model.K) for p in pts])
-        setup.cache[key] = model
-    return setup.cache[key]
 
 
 def network_critical_speed(

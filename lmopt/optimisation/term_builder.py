@@ -28,6 +28,7 @@ from lmopt.optimisation.evaluator import (
     OperatingPointsEvaluator,
     StabilityRequirement,
 )
+from lmopt.optimisation.speed_exports import speed_exports, speed_model
 
 RESPONSE_F_HZ = np.logspace(-1, 2, 300)
 
@@ -412,8 +413,6 @@ def critical_speed_requirement(setup: Setup, network: Network) -> StabilityRequi
         return None
     key = ("critical_speed_model", v_min)
     if key not in setup.cache:
-        from lmopt.optimisation.reported import speed_exports, speed_model
-
         exact = [p for p in speed_exports(setup) if p.speed_m_s == v_min]
         sm = speed_model(setup)
         if exact:

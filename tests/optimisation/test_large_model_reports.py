@@ -43,8 +43,8 @@ def _dense_least_damped(setup, point, adm) -> complex:
 
 def test_large_model_results_against_dense_and_direct(large):
     import lmopt.optimisation.run as run
-    from lmopt.optimisation.reported import speed_exports
     from lmopt.optimisation.spectrum import output_spectrum
+    from lmopt.optimisation.speed_exports import speed_exports
 
     setup = large
     net = setup.networks[3]  # L4
