@@ -10,19 +10,19 @@ turns into models, locations and networks.
 Modules: :mod:`~lmopt.config.yaml` (reading YAML), :mod:`~lmopt.config.context`
 (the validation toolkit), :mod:`~lmopt.config.schema` (the dataclasses of the sections),
 :mod:`~lmopt.config.load` (:class:`Config`, the top level, model, location, outputs, track,
-curving), :mod:`~lmopt.config.optimisation` (stages, costs, constraints).
+curving), :mod:`~lmopt.config.optimisation` (stages, costs, constraints),
+:mod:`~lmopt.config.cost_keys` (the keys of each registered cost type).
 """
 
+from lmopt.config.cost_keys import CostKeys, cost_keys, cost_type_names, register_cost_keys
 from lmopt.config.load import Config, load_config, shipped_networks_dir
 from lmopt.config.schema import (
     AGGREGATES,
-    COST_TYPES,
     DEFAULT_GLOBAL,
     DEFAULT_LOCAL,
     GLOBAL_ALGORITHMS,
     LOCAL_ALGORITHMS,
     SPECTRA,
-    TIME_METRICS,
     BaselineConfig,
     ConstraintConfig,
     CostConfig,
@@ -43,17 +43,16 @@ from lmopt.config.yaml import read_yaml
 
 __all__ = [
     "AGGREGATES",
-    "COST_TYPES",
     "DEFAULT_GLOBAL",
     "DEFAULT_LOCAL",
     "GLOBAL_ALGORITHMS",
     "LOCAL_ALGORITHMS",
     "SPECTRA",
-    "TIME_METRICS",
     "BaselineConfig",
     "Config",
     "ConstraintConfig",
     "CostConfig",
+    "CostKeys",
     "CurvingConfig",
     "ElementOverrides",
     "LocationConfig",
@@ -66,7 +65,10 @@ __all__ = [
     "StabilityConfig",
     "StageConfig",
     "TrackConfig",
+    "cost_keys",
+    "cost_type_names",
     "load_config",
     "read_yaml",
+    "register_cost_keys",
     "shipped_networks_dir",
 ]

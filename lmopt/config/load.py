@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from lmopt.config.context import Context, join_key
+from lmopt.config.cost_keys import cost_keys
 from lmopt.config.limits import MAX_DOFS, MAX_ELEMENT_VALUE
 from lmopt.config.names import check_file_name, check_name
 from lmopt.config.optimisation import parse_optimisation
@@ -213,12 +214,11 @@ def config_from_mapping(data: Any, text: str, path: Path) -> Config:
             "operating_points",
             "a track input needs the vehicle speed: give 'speed_m_s' for every operating point",
         )
-    uses_track = opt is not None and any(
-        c.type in ("track_rms", "track_wear")
-        for c in opt.costs + [k.cost for k in opt.constraints] + opt.report
-    )
-    if uses_track and track is None:
-        raise ctx.fail("track", "a 'track_rms' or 'track_wear' cost needs a 'track' section")
+    sections = {"track": track, "curving": top.get("curving")}
+    for c in [] if opt is None else opt.costs + [k.cost for k in opt.constraints] + opt.report:
+        for needed in cost_keys(c.type).sections:
+            if sections[needed] is None:
+                raise ctx.fail(needed, f"a '{c.type}' cost needs a '{needed}' section")
     return Config(
         path=path,
         text=text,

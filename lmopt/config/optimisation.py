@@ -6,22 +6,19 @@ from collections.abc import Mapping
 from typing import Any
 
 from lmopt.config.context import Context
+from lmopt.config.cost_keys import cost_keys, cost_type_names
 from lmopt.config.limits import (
     MAX_ELEMENT_VALUE,
     MAX_EVALUATIONS,
-    MAX_FREQUENCIES,
     MAX_POPULATION,
     MAX_SEED,
     MAX_TIME_S,
-    MAX_TIME_SAMPLES,
 )
 from lmopt.config.schema import (
-    COST_TYPES,
     DEFAULT_GLOBAL,
     DEFAULT_LOCAL,
     GLOBAL_ALGORITHMS,
     LOCAL_ALGORITHMS,
-    TIME_METRICS,
     ConstraintConfig,
     CostConfig,
     ElementOverrides,
@@ -171,28 +168,15 @@ def _constraints(ctx: Context, value: Any, output_names: set[str]) -> list[Const
 
 
 def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostConfig:
+    """One cost term: ``type`` (a registered cost type, :mod:`lmopt.config.cost_keys`),
+    ``weight``, ``outputs`` and the keys of its type."""
+    types = cost_type_names()
     if not isinstance(value, Mapping) or "type" not in value:
-        raise ctx.fail(key, f"expected a mapping with 'type' (one of {list(COST_TYPES)})")
-    ctype = ctx.string(value["type"], f"{key}.type", COST_TYPES)
-    common = {"type", "weight", "outputs", "inputs"}
-    extra = {
-        "h2": set(),
-        "psd_rms": {"f_min_hz", "f_max_hz", "n_frequencies", "grid", "quadrature"},
-        "time": {"signal", "metric", "duration_s", "dt_s", "settling_band"},
-        "track_rms": {"f_min_hz", "f_max_hz", "n_frequencies", "weighting", "domain", "dt_s"}
-        | {"grid", "quadrature"},
-        "track_wear": {"f_min_hz", "f_max_hz", "n_frequencies", "coefficients", "domain", "dt_s"}
-        | {"grid", "quadrature"},
-    }[ctype]
-    track = ctype in ("track_rms", "track_wear")
-    if track:
-        common = common - {"inputs"}
-    required = (
-        {"outputs", "coefficients"}
-        if ctype == "track_wear"
-        else ({"outputs"} if track else {"outputs", "inputs"})
+        raise ctx.fail(key, f"expected a mapping with 'type' (one of {list(types)})")
+    spec = cost_keys(ctx.string(value["type"], f"{key}.type", types))
+    m = ctx.mapping(
+        value, key, {"type", "weight", "outputs"} | spec.keys, required={"outputs"} | spec.required
     )
-    m = ctx.mapping(value, key, common | extra, required=required)
     outs = ctx.string_list(m["outputs"], f"{key}.outputs")
     for o in outs:
         if o not in output_names:
@@ -202,133 +186,6 @@ def _cost(ctx: Context, value: Any, key: str, output_names: set[str]) -> CostCon
                 f"'{o}' is not a declared output{hint}; expected one of {sorted(output_names)} "
                 "(the names under 'outputs')",
             )
-    params: dict[str, Any] = {"outputs": outs}
-    if track:
-        if ctype == "track_wear":
-            co = m["coefficients"]
-            if not isinstance(co, list) or len(co) != len(outs):
-                raise ctx.fail(
-                    f"{key}.coefficients",
-                    f"expected one coefficient (N) per output ({len(outs)}), e.g. 2 f11 and "
-                    "2 f22 for longitudinal and lateral creepages",
-                )
-            params["coefficients"] = [
-                ctx.number(c, f"{key}.coefficients[{j}]", minimum=0.0) for j, c in enumerate(co)
-            ]
-        params["weighting"] = ctx.string(
-            m.get("weighting", "none"), f"{key}.weighting", ("none", "wd")
-        )
-        params["domain"] = ctx.string(
-            m.get("domain", "frequency"), f"{key}.domain", ("frequency", "time")
-        )
-        params.update(_band(ctx, m, key, f_max_default=30.0))
-        params["dt_s"] = ctx.number(m.get("dt_s", 0.002), f"{key}.dt_s", positive=True)
-        weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", minimum=0.0)
-        return CostConfig(type=ctype, weight=weight, params=params, key=key)
-    inputs = m["inputs"]
-    if isinstance(inputs, str):
-        inputs = {inputs: 1.0}
-    if not isinstance(inputs, Mapping) or not inputs:
-        raise ctx.fail(f"{key}.inputs", "expected {input_name: intensity or spectrum}")
-    if ctype == "h2":
-        params["inputs"] = {
-            str(k): ctx.number(v, f"{key}.inputs.{k}", positive=True) for k, v in inputs.items()
-        }
-    elif ctype == "psd_rms":
-        params["inputs"] = {
-            str(k): _spectrum(ctx, v, f"{key}.inputs.{k}") for k, v in inputs.items()
-        }
-        params.update(_band(ctx, m, key, f_max_default=100.0))
-    else:
-        if len(inputs) != 1:
-            raise ctx.fail(f"{key}.inputs", "a time cost takes one input: {input_name: amplitude}")
-        ((iname, amp),) = inputs.items()
-        params["inputs"] = {str(iname): ctx.number(amp, f"{key}.inputs.{iname}")}
-        params["signal"] = _signal(ctx, m.get("signal", "step"), f"{key}.signal")
-        params["metric"] = ctx.string(m.get("metric", "rms"), f"{key}.metric", TIME_METRICS)
-        params["duration_s"] = ctx.number(
-            m.get("duration_s", 10.0), f"{key}.duration_s", positive=True
-        )
-        params["dt_s"] = ctx.number(m.get("dt_s", 0.005), f"{key}.dt_s", positive=True)
-        steps = params["duration_s"] / params["dt_s"]
-        if steps > MAX_TIME_SAMPLES:
-            raise ctx.fail(
-                f"{key}.duration_s",
-                f"duration_s / dt_s = {steps:.3g} time steps is beyond the limit "
-                f"{MAX_TIME_SAMPLES} (the README lists limits); shorten the duration or "
-                "lengthen dt_s",
-            )
-        params["settling_band"] = ctx.number(
-            m.get("settling_band", 0.02), f"{key}.settling_band", positive=True
-        )
+    params: dict[str, Any] = {"outputs": outs, **spec.parse(ctx, m, key, outs)}
     weight = ctx.number(m.get("weight", 1.0), f"{key}.weight", minimum=0.0)
-    return CostConfig(type=ctype, weight=weight, params=params, key=key)
-
-
-GRIDS = ("log", "linear")
-QUADRATURES = ("trapezoid_ln_f", "trapezoid_f")
-
-
-def _band(ctx: Context, m: Mapping, key: str, *, f_max_default: float) -> dict[str, Any]:
-    """A frequency-domain term's band: f_min_hz, f_max_hz (Hz), n_frequencies and its grid."""
-    band = {
-        "f_min_hz": ctx.number(m.get("f_min_hz", 0.1), f"{key}.f_min_hz", positive=True),
-        "f_max_hz": ctx.number(m.get("f_max_hz", f_max_default), f"{key}.f_max_hz", positive=True),
-    }
-    if band["f_max_hz"] <= band["f_min_hz"]:
-        raise ctx.fail(f"{key}.f_max_hz", "f_max_hz must exceed f_min_hz")
-    band["n_frequencies"] = ctx.integer(
-        m.get("n_frequencies", 1000),
-        f"{key}.n_frequencies",
-        minimum=16,
-        maximum=MAX_FREQUENCIES,
-    )
-    band.update(_grid(ctx, m, key))
-    return band
-
-
-def _grid(ctx: Context, m: Mapping, key: str) -> dict[str, Any]:
-    """``grid``: ``log`` (default) | ``linear`` spacing of ``n_frequencies`` points from
-    ``f_min_hz`` to ``f_max_hz``, or ``{file: grid.csv}`` (one column ``f_hz``, increasing);
-    ``quadrature``: ``trapezoid_ln_f`` (default) | ``trapezoid_f``."""
-    grid = m.get("grid", "log")
-    if isinstance(grid, Mapping):
-        g = ctx.mapping(grid, f"{key}.grid", {"file"}, required={"file"})
-        out: dict[str, Any] = {"grid": "file", "grid_file": ctx.path(g["file"], f"{key}.grid.file")}
-    else:
-        out = {"grid": ctx.string(grid, f"{key}.grid", GRIDS)}
-    out["quadrature"] = ctx.string(
-        m.get("quadrature", "trapezoid_ln_f"), f"{key}.quadrature", QUADRATURES
-    )
-    return out
-
-
-def _spectrum(ctx: Context, value: Any, key: str) -> dict[str, Any]:
-    """A one-sided input PSD: a constant (units^2/Hz) or a table file (f_hz, psd)."""
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        return {"constant": ctx.number(value, key, positive=True)}
-    m = ctx.mapping(value, key, {"constant", "table"})
-    if ("constant" in m) == ("table" in m):
-        raise ctx.fail(key, "give one of 'constant' (units^2/Hz) or 'table' (CSV: f_hz, psd)")
-    if "constant" in m:
-        return {"constant": ctx.number(m["constant"], f"{key}.constant", positive=True)}
-    return {"table": ctx.path(m["table"], f"{key}.table")}
-
-
-def _signal(ctx: Context, value: Any, key: str) -> dict[str, Any]:
-    if value == "step":
-        return {"kind": "step"}
-    m = ctx.mapping(value, key, {"step", "harmonic", "file"})
-    if len(m) != 1:
-        raise ctx.fail(key, "give one of step, harmonic: {f_hz}, file: path (CSV t_s, u)")
-    ((kind, spec),) = m.items()
-    if kind == "step":
-        return {"kind": "step"}
-    if kind == "harmonic":
-        hm = ctx.mapping(spec, f"{key}.harmonic", {"f_hz", "phase_rad"}, required={"f_hz"})
-        return {
-            "kind": "harmonic",
-            "f_hz": ctx.number(hm["f_hz"], f"{key}.harmonic.f_hz", positive=True),
-            "phase_rad": ctx.number(hm.get("phase_rad", 0.0), f"{key}.harmonic.phase_rad"),
-        }
-    return {"kind": "file", "path": ctx.path(spec, f"{key}.file")}
+    return CostConfig(type=spec.name, weight=weight, params=params, key=key)

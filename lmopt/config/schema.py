@@ -84,7 +84,8 @@ class BaselineConfig:
 
 @dataclass(frozen=True)
 class CostConfig:
-    """One cost term: ``type`` is h2, psd_rms or time; ``params`` its validated keys."""
+    """One cost term: ``type`` a registered cost type (:mod:`lmopt.config.cost_keys`),
+    ``params`` its validated keys."""
 
     type: str
     weight: float
@@ -226,16 +227,10 @@ LOCAL_ALGORITHMS = (
 )
 
 
-COST_TYPES = ("h2", "psd_rms", "time", "track_rms", "track_wear")
-
-
 AGGREGATES = ("max", "weighted_mean")
 
 
 SPECTRA = ("erri_b176", "fra", "power_law", "table")
-
-
-TIME_METRICS = ("rms", "peak", "settling_time")
 
 
 DEFAULT_GLOBAL = StageConfig("GN_DIRECT_L", max_evaluations=1500, max_time_s=60.0)

@@ -1,45 +1,9 @@
-"""Costs of a design: what the optimiser minimises.
+"""What every cost term shares: the design model, the term interface, the frequency engine.
 
 Each cost term maps a candidate device (its admittance) to a number in the
-unit of its outputs. A design's cost is the weighted sum of its terms.
-
-``h2``
-    RMS of the outputs under stationary white-noise inputs, by a Lyapunov
-    solve on the realisation without spurious states: inputs ``u_i`` with
-    ``E[u_i(t) u_i(t')] = W_i delta(t - t')`` (intensity ``W_i`` in
-    input-unit^2 s; a one-sided PSD of ``2 W_i`` per Hz), ``A P + P A^T + B W
-    B^T = 0`` and cost ``sqrt(trace(C P C^T))``. With several outputs this is
-    the root of the summed mean squares. An output with direct feedthrough
-    from a noisy input (an acceleration under force input, a device force
-    through an inerter) has infinite variance under white noise: that is
-    reported as an input error naming the output and the remedy
-    (``psd_rms`` on a band-limited grid), never returned as inf.
-
-``psd_rms``
-    RMS over a frequency band, ``sqrt(sum_o integral |H_oi(f)|^2 S_i(f) df)``
-    for uncorrelated inputs with one-sided PSDs ``S_i`` (input-unit^2/Hz),
-    on a log-spaced grid from ``f_min_hz`` to ``f_max_hz`` by the trapezoidal
-    rule in ln f. Uses the direct Laplace solve (:mod:`lmopt.dynamics.laplace`).
-
-``track_rms``
-    RMS of the outputs under lateral track alignment reaching wheelset ``i``
-    delayed by ``tau_i = x_i / V`` (exact delays ``exp(-s tau_i)``, no Pade),
-    optionally weighted by the EN 12299 / ISO 2631 ``Wd`` filter. In the
-    frequency domain: ``sqrt(integral |W H_track(j w)|^2 S(w/V)/V dw)`` with
-    ``H_track = sum_i H_i exp(-j w tau_i)`` and ``S`` the one-sided spatial
-    alignment PSD (m^2/(rad/m)), on a log grid. In the time domain, for a
-    track geometry file: the alignment is replayed at speed ``V`` (exact
-    first-order-hold discretisation), the output weighted by ``Wd`` in time,
-    and the RMS taken after a settling interval (the first 20 % of the run,
-    at most 5 s, is discarded as start-up transient).
-
-``time``
-    A metric of the outputs' time response to a step, a harmonic or a
-    sampled input (exact discretisation, filtered mode by mode:
-    :mod:`lmopt.dynamics.time_response`, checked against :mod:`lmopt.dynamics.responses`): ``rms``
-    (root of the summed mean squares), ``peak`` (max |y|) or
-    ``settling_time`` (s, the last time any output is outside a band of
-    ``settling_band`` times its peak deviation about its final value).
+unit of its outputs; a design's cost is the weighted sum of its terms
+(:class:`WeightedCost`). The cost types themselves, each with its keys, its
+builder and its hooks, are the modules of :mod:`lmopt.optimisation.cost_terms`.
 """
 
 from __future__ import annotations
@@ -48,15 +12,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import solve_continuous_lyapunov
 
 from lmopt.devices.batch import RationalBatch
 from lmopt.devices.networks import Network
 from lmopt.dynamics.laplace import transfer
 from lmopt.dynamics.statespace import Output, StateSpace
-from lmopt.dynamics.time_response import harmonic_response_fast, simulate_fast, step_response_fast
-from lmopt.errors import InputError
 from lmopt.model.location import LocationMatrix
+
+RESPONSE_F_HZ = np.logspace(-1, 2, 300)
+"""Grid (Hz) of the stored response of a term without a frequency grid of its own."""
 
 
 @dataclass(frozen=True)
@@ -74,13 +38,20 @@ class DesignModel:
 
 
 class CostTerm:
-    """One term of a cost. Subclasses set ``kind``, ``unit``, ``outputs``, ``inputs``."""
+    """One term of a cost. Subclasses set ``kind``, ``unit``, ``outputs``, ``inputs``.
+
+    ``needs_state_space``: :meth:`value` reads the realisation ``ss`` (otherwise it is
+    given None, and :meth:`values_batch` evaluates a batch without one). The hooks
+    :meth:`report_response`, :meth:`response_unit` and :meth:`output_spectrum` give what
+    the results store for the term when it is a cost's first term.
+    """
 
     kind: str = ""
     outputs: tuple[int, ...] = ()
     inputs: tuple[int, ...] = ()
     unit: str = ""
     name: str = ""
+    needs_state_space: bool = False
 
     def value(self, dm: DesignModel, ss: StateSpace, network: Network, values: np.ndarray) -> float:
         raise NotImplementedError
@@ -101,6 +72,64 @@ class CostTerm:
         ``rational``, when given, is :func:`lmopt.devices.batch.rational_batch` of ``values``,
         whose coefficients they then use instead of evaluating the network tree)."""
         return np.array([self.value(dm, None, network, v) for v in np.atleast_2d(values)])
+
+    def report_response(
+        self, dm: DesignModel, network: Network, values: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Frequencies (Hz) and the complex response of the term's first output to its first
+        input, as stored with each network: here the direct Laplace solve on
+        :data:`RESPONSE_F_HZ` (a term with a grid and engine of its own overrides it)."""
+        f = RESPONSE_F_HZ
+        s = 2j * np.pi * f
+        H = transfer(
+            dm.M,
+            dm.C,
+            dm.K,
+            dm.B[:, [self.inputs[0]]],
+            dm.location.U,
+            network.admittance(s, values),
+            s,
+            [dm.outputs[self.outputs[0]]],
+        )
+        return f, H[:, 0, 0]
+
+    def response_unit(self, input_names: Sequence[str]) -> str:
+        """The unit of :meth:`report_response`."""
+        if self.inputs:
+            return f"{self.unit} per unit of input {input_names[self.inputs[0]]}"
+        return self.unit
+
+    def output_spectrum(
+        self, dm: DesignModel, network: Network, values: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, str] | None:
+        """The one-sided PSD (output unit^2/Hz) of the term's outputs summed, with what the
+        term integrates included, as (f_hz, psd, description); None for a term without a
+        spectrum (:mod:`lmopt.optimisation.spectrum`)."""
+        return None
+
+
+def input_psd(
+    dm: DesignModel,
+    term: CostTerm,
+    network: Network,
+    values: np.ndarray,
+    f: np.ndarray,
+    S: np.ndarray,
+) -> np.ndarray:
+    """``sum_o sum_i |H_oi(f)|^2 S_i(f)`` of a term's outputs and inputs by the direct Laplace
+    solve, for inputs with one-sided PSDs ``S`` (n_inputs, n_f) (unit^2/Hz)."""
+    s = 2j * np.pi * f
+    H = transfer(
+        dm.M,
+        dm.C,
+        dm.K,
+        dm.B[:, list(term.inputs)],
+        dm.location.U,
+        network.admittance(s, values),
+        s,
+        [dm.outputs[o] for o in term.outputs],
+    )
+    return np.einsum("foi,if->f", np.abs(H) ** 2, S)
 
 
 def admittance_batch(network: Network, s: np.ndarray, values: np.ndarray) -> np.ndarray:
@@ -171,55 +200,10 @@ def log_trapezoid_weights(f: np.ndarray) -> np.ndarray:
     return w * f
 
 
-def _unit_of(dm: DesignModel, outs: Sequence[int]) -> str:
+def unit_of(dm: DesignModel, outs: Sequence[int]) -> str:
+    """The common unit of outputs ``outs`` ("mixed" when they differ)."""
     units = {dm.outputs[o].unit for o in outs}
     return units.pop() if len(units) == 1 else "mixed"
-
-
-H2_RESIDUAL_RTOL = 1e-8
-"""An H2 Lyapunov solution whose residual ``||A P + P A^T + B W B^T||`` exceeds this times
-``2 ||A P|| + ||B W B^T||`` is rejected (the candidate then counts as failed)."""
-
-
-class H2Cost(CostTerm):
-    """RMS under white noise, by Lyapunov (see module docstring)."""
-
-    kind = "h2"
-
-    def __init__(self, dm: DesignModel, outputs: Sequence[int], intensities: dict[int, float]):
-        self.outputs = tuple(outputs)
-        self.inputs = tuple(intensities)
-        self.W = np.array([intensities[i] for i in self.inputs])
-        self.unit = _unit_of(dm, self.outputs)
-        self.name = "h2(" + ",".join(dm.outputs[o].name for o in self.outputs) + ")"
-
-    def check_design(self, dm, ss, network) -> None:
-        D = ss.D[np.ix_(self.outputs, self.inputs)]
-        if np.any(D != 0.0):
-            o, i = np.argwhere(D != 0.0)[0]
-            out = dm.outputs[self.outputs[o]]
-            raise InputError(
-                f"h2 cost: output '{out.name}' ({out.kind}) has a direct feedthrough from input "
-                f"'{dm.input_names[self.inputs[i]]}' with network {network.name}, so its RMS "
-                "under white noise is infinite; use a 'psd_rms' cost over a band-limited "
-                "frequency grid instead"
-            )
-
-    def value(self, dm, ss, network, values) -> float:
-        Bw = ss.B[:, self.inputs] * np.sqrt(self.W)
-        Q = Bw @ Bw.T
-        P = solve_continuous_lyapunov(ss.A, -Q)
-        # a nearly undamped or very stiff design (poles near the axis, eigenvalue sums
-        # near 0) can make the solve meaningless: a wrong RMS is worse than a penalty
-        AP = ss.A @ P
-        scale = 2.0 * np.linalg.norm(AP) + np.linalg.norm(Q)
-        if not np.all(np.isfinite(P)) or np.linalg.norm(AP + AP.T + Q) > H2_RESIDUAL_RTOL * scale:
-            raise ValueError("the Lyapunov solve of the H2 cost is inaccurate")
-        C = ss.C[list(self.outputs)]
-        ms = float(np.trace(C @ P @ C.T))
-        if ms < -H2_RESIDUAL_RTOL * float(np.trace(np.abs(C) @ np.abs(P) @ np.abs(C).T)):
-            raise ValueError("the Lyapunov solve of the H2 cost gave a negative mean square")
-        return float(np.sqrt(max(ms, 0.0)))
 
 
 class FrequencyEngine:
@@ -389,290 +373,6 @@ class FrequencyEngine:
         return H
 
 
-class PsdRmsCost(CostTerm):
-    """RMS over a band for inputs given by one-sided PSDs (see module docstring)."""
-
-    kind = "psd_rms"
-
-    def __init__(
-        self,
-        dm: DesignModel,
-        outputs: Sequence[int],
-        spectra: dict[int, np.ndarray],
-        f_hz: np.ndarray,
-        *,
-        method: str = "auto",
-        Y_ref=None,
-        quadrature: str = "trapezoid_ln_f",
-    ):
-        self.outputs = tuple(outputs)
-        self.inputs = tuple(spectra)
-        self.f_hz = np.asarray(f_hz, dtype=float)
-        self.s = 2j * np.pi * self.f_hz
-        self.S = np.array([spectra[i] for i in self.inputs])  # (n_in, n_f), unit^2/Hz
-        self.unit = _unit_of(dm, self.outputs)
-        self.name = "psd_rms(" + ",".join(dm.outputs[o].name for o in self.outputs) + ")"
-        self.weights = quadrature_weights(self.f_hz, quadrature)
-        self._outs = [dm.outputs[o] for o in self.outputs]
-        self.engine = FrequencyEngine(
-            dm,
-            self._outs,
-            self.s,
-            dm.B[:, list(self.inputs)],
-            input_columns=[dm.input_columns[i] for i in self.inputs]
-            if dm.input_columns is not None
-            else None,
-            method=method,
-            Y_ref=Y_ref,
-        )
-
-    def response(self, dm: DesignModel, network: Network, values: np.ndarray) -> np.ndarray:
-        """H (n_f, n_outputs, n_inputs) of this term's outputs and inputs."""
-        return self.engine.transfer(network, values)
-
-    def value(self, dm, ss, network, values) -> float:
-        H = self.response(dm, network, values)
-        power = np.einsum("foi,if->f", np.abs(H) ** 2, self.S)
-        return float(np.sqrt(max(power @ self.weights, 0.0)))
-
-    def values_batch(self, dm, network, values, *, rational=None) -> np.ndarray:
-        ms = self.engine.mean_square_batch(network, values, self.S.T, self.weights, None, rational)
-        return np.sqrt(np.maximum(ms, 0.0))
-
-
-class TimeCost(CostTerm):
-    """A time-response metric (see module docstring)."""
-
-    kind = "time"
-
-    def __init__(
-        self,
-        dm: DesignModel,
-        outputs: Sequence[int],
-        input_index: int,
-        amplitude: float,
-        signal: dict,
-        metric: str,
-        duration_s: float,
-        dt_s: float,
-        settling_band: float,
-        samples: tuple[np.ndarray, np.ndarray] | None = None,
-    ):
-        self.outputs = tuple(outputs)
-        self.inputs = (input_index,)
-        self.amplitude = amplitude
-        self.signal = signal
-        self.metric = metric
-        self.band = settling_band
-        self.t = np.arange(0.0, duration_s + 0.5 * dt_s, dt_s)
-        if samples is not None:  # (t, u) from a file, resampled onto the uniform grid
-            ts, us = samples
-            self.t = np.arange(ts[0], ts[-1] + 0.5 * dt_s, dt_s)
-            self.u = amplitude * np.interp(self.t, ts, us)
-        self.unit = "s" if metric == "settling_time" else _unit_of(dm, self.outputs)
-        self.name = f"time_{metric}(" + ",".join(dm.outputs[o].name for o in self.outputs) + ")"
-
-    def response(self, ss: StateSpace) -> np.ndarray:
-        """Outputs (len(t), n_outputs) of this term."""
-        sub = StateSpace(ss.A, ss.B, ss.C[list(self.outputs)], ss.D[list(self.outputs)])
-        j = self.inputs[0]
-        kind = self.signal["kind"]
-        if kind == "step":
-            return step_response_fast(sub, self.t, j, self.amplitude)
-        if kind == "harmonic":
-            return harmonic_response_fast(
-                sub, self.t, j, self.signal["f_hz"], self.amplitude, self.signal["phase_rad"]
-            )
-        U = np.zeros((self.t.size, ss.B.shape[1]))
-        U[:, j] = self.u
-        return simulate_fast(sub, self.t - self.t[0], U)
-
-    def value(self, dm, ss, network, values) -> float:
-        y = self.response(ss)
-        if self.metric == "rms":
-            return float(np.sqrt(np.mean(np.sum(y**2, axis=1))))
-        if self.metric == "peak":
-            return float(np.max(np.abs(y)))
-        # settling: the first time after which every output stays within the band
-        dev = np.abs(y - y[-1])
-        outside = np.any(dev > self.band * np.max(dev, axis=0), axis=1)
-        idx = np.flatnonzero(outside)
-        if idx.size == 0:
-            return 0.0
-        return float(self.t[min(idx[-1] + 1, self.t.size - 1)] - self.t[0])
-
-
-class TrackRmsCost(CostTerm):
-    """RMS under track alignment with exact wheelset delays (see module docstring)."""
-
-    kind = "track_rms"
-
-    def __init__(
-        self,
-        dm: DesignModel,
-        outputs: Sequence[int],
-        B_full: np.ndarray,
-        track_inputs: Sequence[int],
-        velocity_inputs: Sequence[int] | None,
-        positions_m: Sequence[float],
-        speed_m_s: float,
-        *,
-        weighting: str = "none",
-        spectrum=None,
-        f_hz: np.ndarray | None = None,
-        geometry: tuple[np.ndarray, np.ndarray] | None = None,
-        dt_s: float = 0.002,
-        method: str = "auto",
-        Y_ref=None,
-        quadrature: str = "trapezoid_ln_f",
-    ):
-        from lmopt.railway.comfort import wd_weighting
-
-        self.outputs = tuple(outputs)
-        self.inputs = ()
-        self.unit = _unit_of(dm, self.outputs)
-        self.weighting = weighting
-        self.name = (
-            f"track_rms{'_wd' if weighting == 'wd' else ''}("
-            + ",".join(dm.outputs[o].name for o in self.outputs)
-            + ")"
-        )
-        self._outs = [dm.outputs[o] for o in self.outputs]
-        self.V = float(speed_m_s)
-        self.tau = np.asarray(positions_m, dtype=float) / self.V  # s
-        self.positions = np.asarray(positions_m, dtype=float)
-        self.B_full = B_full
-        self.cols_d = list(track_inputs)
-        self.cols_v = None if velocity_inputs is None else list(velocity_inputs)
-        self.geometry = geometry
-        self.dt = dt_s
-        if geometry is None:
-            self.f_hz = np.asarray(f_hz, dtype=float)
-            self.s = 2j * np.pi * self.f_hz
-            self.b_of_s = self.input_vectors(self.s)
-            w = 2 * np.pi * self.f_hz
-            S_t = spectrum(w / self.V) / self.V  # m^2/(rad/s)
-            weight2 = np.abs(wd_weighting(self.s)) ** 2 if weighting == "wd" else 1.0
-            # integral g(w) dw = 2 pi integral g df
-            self.weights = S_t * weight2 * 2 * np.pi * quadrature_weights(self.f_hz, quadrature)
-            self.engine = FrequencyEngine(
-                dm,
-                self._outs,
-                self.s,
-                self.B_full,
-                inputs=self.b_of_s,
-                method=method,
-                Y_ref=Y_ref,
-            )
-
-    def input_vectors(self, s: np.ndarray) -> np.ndarray:
-        """Per frequency, the model inputs of a unit alignment: (len(s), m, 1), delays included.
-
-        Wheelset i's displacement input carries ``exp(-s tau_i)``, its velocity
-        input (if any) ``s exp(-s tau_i)``; other inputs are zero.
-        """
-        delay = np.exp(-np.outer(s, self.tau))  # (n_f, n_wheelsets)
-        u = np.zeros((s.size, self.B_full.shape[1], 1), dtype=complex)
-        u[:, self.cols_d, 0] = delay
-        if self.cols_v is not None:
-            u[:, self.cols_v, 0] = s[:, None] * delay
-        return u
-
-    def response_on(self, dm: DesignModel, network: Network, values, f_hz) -> np.ndarray:
-        """Output per unit alignment at ``f_hz`` (no weighting): (n_f, n_outputs, 1)."""
-        s = 2j * np.pi * np.asarray(f_hz, dtype=float)
-        Y = network.admittance(s, values)
-        return transfer(
-            dm.M,
-            dm.C,
-            dm.K,
-            self.B_full,
-            dm.location.U,
-            Y,
-            s,
-            self._outs,
-            inputs=self.input_vectors(s),
-        )
-
-    def response(self, dm: DesignModel, network: Network, values: np.ndarray) -> np.ndarray:
-        """Output per unit alignment, (n_f, n_outputs, 1), delays included (no weighting)."""
-        return self.engine.transfer(network, values)
-
-    def mean_squares(self, dm, network, values) -> np.ndarray:
-        """Mean square of each output under the track input (unit^2)."""
-        if self.geometry is not None:
-            y = self._time_outputs(dm, network, values)
-            return np.mean(y**2, axis=0)
-        H = self.response(dm, network, values)
-        return np.maximum((np.abs(H[:, :, 0]) ** 2).T @ self.weights, 0.0)
-
-    def value(self, dm, ss, network, values) -> float:
-        return float(np.sqrt(np.sum(self.mean_squares(dm, network, values))))
-
-    def mean_squares_batch(self, dm, network, values) -> np.ndarray:
-        """:meth:`mean_squares` of a batch of element values (Q, p): (Q, n_outputs)."""
-        V = np.atleast_2d(np.asarray(values, dtype=float))
-        if self.geometry is not None:
-            return np.array([self.mean_squares(dm, network, v) for v in V])
-        H = self.engine.transfer_batch(network, V)[:, :, 0]  # (n_f, o, Q)
-        return np.maximum(np.einsum("foq,f->qo", H.real**2 + H.imag**2, self.weights), 0.0)
-
-    def values_batch(self, dm, network, values, *, rational=None) -> np.ndarray:
-        if self.geometry is not None:
-            return np.sqrt(np.sum(self.mean_squares_batch(dm, network, values), axis=1))
-        ms = self.engine.mean_square_batch(network, values, 1.0, self.weights, None, rational)
-        return np.sqrt(np.maximum(ms, 0.0))
-
-    def track_signals(self) -> tuple[np.ndarray, np.ndarray]:
-        """Times (s) and the model inputs (len(t), m) replayed from the geometry file."""
-        x, y = self.geometry
-        lead = self.positions.max()
-        t = np.arange(0.0, (x[-1] - x[0] - lead) / self.V, self.dt)
-        pos = x[0] + lead + self.V * t[:, None] - self.positions[None, :]
-        u = np.zeros((t.size, self.B_full.shape[1]))
-        u[:, self.cols_d] = np.interp(pos, x, y)
-        if self.cols_v is not None:
-            u[:, self.cols_v] = self.V * np.interp(pos, x, np.gradient(y, x))
-        return t, u
-
-    def _time_outputs(self, dm: DesignModel, network: Network, values: np.ndarray) -> np.ndarray:
-        """Output time series (after the start-up transient), (n_t, n_outputs)."""
-        from lmopt.dynamics.statespace import assemble
-        from lmopt.railway.comfort import weight_time_series
-
-        adm = network.rational(values)
-        ss = assemble(dm.M, dm.C, dm.K, self.B_full, dm.location, adm, self._outs)
-        t, u = self.track_signals()
-        y = simulate_fast(ss, t, u)
-        if self.weighting == "wd":
-            y = np.column_stack([weight_time_series(y[:, j], self.dt) for j in range(y.shape[1])])
-        keep = t >= min(5.0, 0.2 * t[-1])
-        return y[keep]
-
-
-class TrackWearCost(TrackRmsCost):
-    """``sum_o c_o E[y_o^2]`` under the track input: with creepage outputs and
-    ``c = 2 f`` (Kalker coefficients) the wheelset wear number T-gamma (N)."""
-
-    kind = "track_wear"
-
-    def __init__(self, dm: DesignModel, outputs, coefficients, *args, **kwargs):
-        super().__init__(dm, outputs, *args, **kwargs)
-        self.coefficients = np.asarray(coefficients, dtype=float)
-        self.unit = "N"
-        self.name = "track_wear(" + ",".join(dm.outputs[o].name for o in self.outputs) + ")"
-
-    def value(self, dm, ss, network, values) -> float:
-        return float(self.coefficients @ self.mean_squares(dm, network, values))
-
-    def values_batch(self, dm, network, values, *, rational=None) -> np.ndarray:
-        if self.geometry is not None:
-            return self.mean_squares_batch(dm, network, values) @ self.coefficients
-        return self.engine.mean_square_batch(
-            network, values, 1.0, self.weights, self.coefficients, rational
-        )
-
-
 @dataclass(frozen=True)
 class WeightedCost:
     """``sum_i weight_i * term_i``."""
@@ -698,7 +398,7 @@ class WeightedCost:
         return units.pop() if len(units) == 1 else "weighted"
 
     def needs_state_space(self) -> bool:
-        return any(t.kind in ("h2", "time") for t in self.terms)
+        return any(t.needs_state_space for t in self.terms)
 
     def value(self, dm: DesignModel, ss: StateSpace, network: Network, values: np.ndarray):
         return sum(

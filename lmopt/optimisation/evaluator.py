@@ -88,7 +88,7 @@ class DesignEvaluator:
         verdict_stability = fast_stability if verdict_stability is None else verdict_stability
         self.verdict_stability = verdict_stability if margin_only else None
         terms = [*cost.terms, *(t for t, _ in constraints)]
-        self.needs_state_space = any(t.kind in ("h2", "time") for t in terms)
+        self.needs_state_space = any(t.needs_state_space for t in terms)
 
     def state_space(self, values: np.ndarray, adm=None) -> StateSpace:
         """The realisation without spurious states, with all declared outputs."""

@@ -39,7 +39,6 @@ from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.io.output_folder import check_output_folder
 from lmopt.model.setup import Setup, prepare
-from lmopt.optimisation.costs import TrackRmsCost
 from lmopt.optimisation.executors import (
     InlineBackend,
     Task,
@@ -680,13 +679,7 @@ def optimise_network(
     base_adm = setup.baseline.rational(setup.baseline_values)
     best_adm = network.rational(best_values)
     term0 = cost.terms[0]
-    extra_units = {
-        "response": f"{term0.unit}/m"
-        if isinstance(term0, TrackRmsCost)
-        else f"{term0.unit} per unit of input {setup.input_names[term0.inputs[0]]}"
-        if term0.inputs
-        else term0.unit
-    }
+    extra_units = {"response": term0.response_unit(setup.input_names)}
     # an infeasible network has no cost: its penalty stays in the history only
     best_cost = float(costs[best]) if feas[best] else float("nan")
     extra = {"free": np.isin(np.arange(len(network.elements)), plan.free)}

@@ -11,20 +11,14 @@ import numpy as np
 
 from lmopt.config import StageConfig
 from lmopt.devices.networks import Network
-from lmopt.dynamics.laplace import transfer
 from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.model.setup import Setup
 from lmopt.optimisation.algorithms import SearchProblem, run_stage
-from lmopt.optimisation.costs import (
-    TimeCost,
-    TrackRmsCost,
-    WeightedCost,
-)
+from lmopt.optimisation.costs import WeightedCost
 from lmopt.optimisation.evaluator import OperatingPointsEvaluator
 from lmopt.optimisation.progress import stage_reporter
 from lmopt.optimisation.term_builder import (
-    RESPONSE_F_HZ,
     ElementPlan,
     design_model,
     make_evaluator,
@@ -53,32 +47,10 @@ def _quick(stage: StageConfig | None, evals: int) -> StageConfig | None:
 
 
 def response_of(setup: Setup, cost: WeightedCost, network: Network, values: np.ndarray):
-    """Frequencies (Hz) and the complex response of the cost's first output to its first input."""
-    term = cost.terms[0]
-    f = getattr(term, "f_hz", None)
-    f = RESPONSE_F_HZ if f is None or isinstance(term, TimeCost) else f
-    if getattr(term, "engine", None) is not None and f is term.f_hz:
-        # the term's own grid: its frequency engine (equal to the direct solve to 1e-9,
-        # tests/optimisation/test_fast_costs.py), not n x n solves per frequency (minutes
-        # at n = 2000)
-        return f, term.response(design_model(setup), network, values)[:, 0, 0]
-    if isinstance(term, TrackRmsCost):
-        H = term.response_on(design_model(setup), network, values, f)
-        return f, H[:, 0, 0]
-    s = 2j * np.pi * f
-    m = setup.model
-    out = setup.outputs[term.outputs[0]]
-    H = transfer(
-        m.M,
-        m.C,
-        m.K,
-        setup.B[:, [term.inputs[0]]],
-        setup.location.U,
-        network.admittance(s, values),
-        s,
-        [out],
-    )
-    return f, H[:, 0, 0]
+    """Frequencies (Hz) and the complex response of the cost's first output to its first input
+    (:meth:`lmopt.optimisation.costs.CostTerm.report_response` of its first term, at the
+    first operating point)."""
+    return cost.terms[0].report_response(design_model(setup), network, values)
 
 
 def baseline_cost(setup: Setup) -> float:

@@ -1,4 +1,9 @@
-"""Cost terms and evaluators built from the configuration, per operating point."""
+"""Cost terms and evaluators built from the configuration, per operating point.
+
+Each term is built by its registered cost type (:mod:`lmopt.optimisation.cost_terms`),
+once per setup and operating point; the evaluators combine them with the stability
+requirements.
+"""
 
 from __future__ import annotations
 
@@ -11,83 +16,16 @@ import numpy as np
 from lmopt.config import Config, CostConfig
 from lmopt.devices.networks import Network
 from lmopt.errors import InputError
-from lmopt.io.tables import frequency_psd_table, read_track_csv, signal_table, spatial_psd_table
 from lmopt.model.setup import OperatingPoint, Setup
-from lmopt.optimisation.costs import (
-    CostTerm,
-    DesignModel,
-    H2Cost,
-    PsdRmsCost,
-    TimeCost,
-    TrackRmsCost,
-    TrackWearCost,
-    WeightedCost,
-)
+from lmopt.optimisation.cost_terms import TermSource, cost_type, design_model
+from lmopt.optimisation.cost_terms.source import engine_options
+from lmopt.optimisation.costs import CostTerm, WeightedCost
 from lmopt.optimisation.evaluator import (
     DesignEvaluator,
     OperatingPointsEvaluator,
     StabilityRequirement,
 )
 from lmopt.optimisation.speed_exports import speed_exports, speed_model
-
-RESPONSE_F_HZ = np.logspace(-1, 2, 300)
-
-
-def design_model(setup: Setup, point: OperatingPoint | None = None) -> DesignModel:
-    """The fixed part of the evaluation at one operating point (default: the first)."""
-    point = point or setup.points[0]
-    m = point.model
-    outputs = setup.point_outputs[setup.points.index(point)]
-    B = m.B[:, setup.input_indices]
-    return DesignModel(
-        m.M,
-        m.C,
-        m.K,
-        B,
-        setup.location,
-        outputs,
-        tuple(setup.input_names),
-        tuple(setup.input_indices),
-    )
-
-
-def _input(setup: Setup, name: str, cc: CostConfig) -> int:
-    names = setup.input_names
-    if name not in names:
-        raise InputError(
-            f"cost input '{name}' is not one of the selected inputs {names}",
-            file=str(setup.config.path),
-            key=f"{cc.key}.inputs",
-        )
-    return names.index(name)
-
-
-def _spatial_psd(setup: Setup):
-    """The configured spatial alignment PSD, a function of wavenumber (rad/m)."""
-    from lmopt.railway import track as trk
-
-    spec = setup.config.track.spectrum
-    if spec is None:
-        return None
-    if spec["type"] == "erri_b176":
-        return lambda om: trk.erri_b176(om, spec["level"])
-    if spec["type"] == "fra":
-        return lambda om: trk.fra_alignment(om, spec["class"])
-    if spec["type"] == "power_law":
-        return lambda om: trk.power_law(om, spec["A"], spec["cutoff"])
-    try:
-        return spatial_psd_table(spec["file"])
-    except InputError as exc:
-        raise exc.located(file=str(spec["file"]), key="track.spectrum.file") from None
-
-
-def _engine(setup: Setup) -> dict:
-    """How frequency-domain terms solve: the configured method, the baseline as reference."""
-    return {
-        "method": setup.config.optimisation.frequency_method,
-        "Y_ref": setup.baseline.rational(setup.baseline_values),
-    }
-
 
 FAST_STABILITY_MIN_DOFS = 50
 """Models with at least this many DOFs get the fast stability precompute (below it dense
@@ -121,7 +59,7 @@ def stability_precompute(setup: Setup, point: OperatingPoint):
         try:
             if modes is not None:
                 sp = StabilityPrecompute(
-                    m.M, m.C, m.K, setup.location, _engine(setup)["Y_ref"], modes=modes
+                    m.M, m.C, m.K, setup.location, engine_options(setup)["Y_ref"], modes=modes
                 )
             if sp is None or not sp.available:
                 sp = StabilityPrecompute(m.M, m.C, m.K, setup.location)
@@ -151,9 +89,9 @@ def prepare_point(setup: Setup, point: OperatingPoint) -> None:
         2j * np.pi * np.logspace(np.log10(c.params["f_min_hz"]),
                                  np.log10(c.params["f_max_hz"]), c.params["n_frequencies"])
         for c in ccs
-        if c.type in ("psd_rms", "track_rms", "track_wear") and c.params.get("domain") != "time"
+        if cost_type(c.type).on_band(c.params)
     ]  # fmt: skip
-    eng = _engine(setup)
+    eng = engine_options(setup)
     basis = None
     if grids and eng["method"] in ("auto", "modal"):
         from lmopt.dynamics.frequency import ModalBasis
@@ -214,115 +152,7 @@ def build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm:
 
 
 def _build_term(setup: Setup, point: OperatingPoint, cc: CostConfig) -> CostTerm:
-    dm = design_model(setup, point)
-    out_index = {o.name: i for i, o in enumerate(setup.outputs)}
-    p = cc.params
-    outs = [out_index[o] for o in p["outputs"]]
-    if cc.type == "h2":
-        W = {_input(setup, k, cc): v for k, v in p["inputs"].items()}
-        return H2Cost(dm, outs, W)
-    if cc.type == "psd_rms":
-        f = frequency_grid(cc)
-        spectra = {}
-        for k, spec in p["inputs"].items():
-            j = _input(setup, k, cc)
-            if "constant" in spec:
-                spectra[j] = np.full(f.size, spec["constant"])
-            else:
-                spectra[j] = frequency_psd_table(spec["table"], f"{cc.key}.inputs.{k}.table", f)
-        return PsdRmsCost(
-            dm, outs, spectra, f, quadrature=p.get("quadrature", "trapezoid_ln_f"), **_engine(setup)
-        )
-    if cc.type in ("track_rms", "track_wear"):
-        tc = setup.config.track
-        f = frequency_grid(cc)
-        geometry = None
-        if p["domain"] == "time":
-            if tc.geometry is None:
-                raise InputError(
-                    "a time-domain track cost needs 'track.geometry' (a CSV of distance_m, "
-                    "alignment_m)",
-                    file=str(setup.config.path),
-                    key=f"{cc.key}.domain",
-                )
-            try:
-                geometry = read_track_csv(tc.geometry)
-            except InputError as exc:
-                raise exc.located(file=str(tc.geometry), key="track.geometry") from None
-        elif tc.spectrum is None:
-            raise InputError(
-                "a frequency-domain track cost needs 'track.spectrum'",
-                file=str(setup.config.path),
-                key=f"{cc.key}.domain",
-            )
-        cls, head = TrackRmsCost, (dm, outs)
-        if cc.type == "track_wear":
-            cls, head = TrackWearCost, (dm, outs, p["coefficients"])
-        return cls(
-            *head,
-            point.model.B,
-            setup.track_inputs,
-            setup.track_velocity_inputs,
-            tc.positions_m,
-            point.speed_m_s,
-            weighting=p["weighting"],
-            spectrum=_spatial_psd(setup) if geometry is None else None,
-            f_hz=f,
-            geometry=geometry,
-            dt_s=p["dt_s"],
-            quadrature=p.get("quadrature", "trapezoid_ln_f"),
-            **_engine(setup),
-        )
-    ((k, amp),) = p["inputs"].items()
-    samples = None
-    if p["signal"]["kind"] == "file":
-        samples = signal_table(p["signal"]["path"], f"{cc.key}.signal.file")
-    return TimeCost(
-        dm,
-        outs,
-        _input(setup, k, cc),
-        amp,
-        p["signal"],
-        p["metric"],
-        p["duration_s"],
-        p["dt_s"],
-        p["settling_band"],
-        samples,
-    )
-
-
-def frequency_grid(cc: CostConfig) -> np.ndarray:
-    """The cost term's frequency grid (Hz): ``log`` or ``linear`` spacing of
-    ``n_frequencies`` points over ``[f_min_hz, f_max_hz]``, or the grid file's ``f_hz``
-    column (strictly increasing, positive)."""
-    p = cc.params
-    if p.get("grid") == "file":
-        path = p["grid_file"]
-        key = f"{cc.key}.grid.file"
-        try:
-            f = np.loadtxt(path, delimiter=",", ndmin=2, comments="#")
-        except ValueError:
-            try:  # a header line such as "f_hz"
-                f = np.loadtxt(path, delimiter=",", ndmin=2, comments="#", skiprows=1)
-            except ValueError as exc:
-                raise InputError(
-                    f"cannot read a frequency grid: {exc}; expected one column f_hz (Hz)",
-                    file=str(path),
-                    key=key,
-                ) from None
-        except OSError as exc:
-            raise InputError(f"cannot read: {exc}", file=str(path), key=key) from None
-        f = f[:, 0]
-        if f.size < 2 or not np.all(np.isfinite(f)) or np.any(f <= 0) or np.any(np.diff(f) <= 0):
-            raise InputError(
-                "expected at least two positive, strictly increasing frequencies (Hz)",
-                file=str(path),
-                key=key,
-            )
-        return f
-    if p.get("grid") == "linear":
-        return np.linspace(p["f_min_hz"], p["f_max_hz"], p["n_frequencies"])
-    return np.logspace(np.log10(p["f_min_hz"]), np.log10(p["f_max_hz"]), p["n_frequencies"])
+    return cost_type(cc.type).build(TermSource(setup, point, cc))
 
 
 def build_cost(

@@ -58,7 +58,8 @@ def test_evaluator_fast_stability_equals_dense_on_a_flexible_vehicle():
     from lmopt.examples.testmodels import flexible_vehicle
     from lmopt.io.network_files import network_catalogue
     from lmopt.model.location import from_v
-    from lmopt.optimisation.costs import DesignModel, TrackRmsCost, WeightedCost
+    from lmopt.optimisation.cost_terms.track_rms import TrackRmsCost
+    from lmopt.optimisation.costs import DesignModel, WeightedCost
     from lmopt.optimisation.evaluator import DesignEvaluator
     from lmopt.railway.track import erri_b176
 
@@ -255,7 +256,8 @@ def test_evaluate_batch_with_fast_stability_on_a_flexible_vehicle():
     from lmopt.examples.testmodels import flexible_vehicle
     from lmopt.io.network_files import network_catalogue
     from lmopt.model.location import from_v
-    from lmopt.optimisation.costs import DesignModel, TrackRmsCost, WeightedCost
+    from lmopt.optimisation.cost_terms.track_rms import TrackRmsCost
+    from lmopt.optimisation.costs import DesignModel, WeightedCost
     from lmopt.optimisation.evaluator import DesignEvaluator
     from lmopt.railway.track import erri_b176
 

@@ -2,7 +2,7 @@
 
 Above ``reported.DENSE_POLES_MAX_STATES`` the stored poles are the certified least-damped
 pair of each operating point, above ``reported.BISECTION_MAX_STATES`` the critical speed is
-interpolated between the exports, and above ``spectrum.DIRECT_SPECTRUM_MAX_DOFS`` the
+interpolated between the exports, and above ``track_rms.DIRECT_SPECTRUM_MAX_DOFS`` the
 stored spectrum comes from the cost's engine. The thresholds are lowered here so that the
 17-DOF vehicle takes those paths; each result is checked against dense eigenvalues or the
 direct Laplace solve. The baseline's reported quantities are computed once per setup.
@@ -23,14 +23,14 @@ from tests.support import ROOT
 @pytest.fixture
 def large(monkeypatch):
     """The vehicle config, with every large-model path switched on."""
+    import lmopt.optimisation.cost_terms.track_rms as track_rms
     import lmopt.optimisation.reported as reported
-    import lmopt.optimisation.spectrum as spectrum
     import lmopt.optimisation.term_builder as terms
 
     monkeypatch.setattr(terms, "FAST_STABILITY_MIN_DOFS", 1)
     monkeypatch.setattr(reported, "DENSE_POLES_MAX_STATES", 10)
     monkeypatch.setattr(reported, "BISECTION_MAX_STATES", 10)
-    monkeypatch.setattr(spectrum, "DIRECT_SPECTRUM_MAX_DOFS", 5)
+    monkeypatch.setattr(track_rms, "DIRECT_SPECTRUM_MAX_DOFS", 5)
     return prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
 
 
@@ -67,9 +67,9 @@ def test_large_model_results_against_dense_and_direct(large):
     assert np.all(np.isnan(r.extra["critical_speed_m_s"]))
     # spectrum from the cost's engine equals the direct Laplace solve
     point = next(p for p in setup.points if p.name == r.spectrum.operating_point)
-    import lmopt.optimisation.spectrum as spectrum
+    import lmopt.optimisation.cost_terms.track_rms as track_rms
 
-    spectrum.DIRECT_SPECTRUM_MAX_DOFS = 10_000  # (restored by monkeypatch)
+    track_rms.DIRECT_SPECTRUM_MAX_DOFS = 10_000  # (restored by monkeypatch)
     f, direct, _ = output_spectrum(setup, net, r.best_values, point)
     np.testing.assert_array_equal(f, r.spectrum.frequency_hz)
     np.testing.assert_allclose(r.spectrum.psd_optimum, direct, rtol=1e-9, atol=0)

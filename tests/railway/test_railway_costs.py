@@ -21,7 +21,8 @@ from lmopt.io.results import read_results
 from lmopt.model.locate import locate
 from lmopt.model.location import from_v
 from lmopt.model.setup import prepare
-from lmopt.optimisation.costs import DesignModel, TrackRmsCost
+from lmopt.optimisation.cost_terms.track_rms import TrackRmsCost
+from lmopt.optimisation.costs import DesignModel
 from lmopt.optimisation.search import baseline_cost
 from lmopt.optimisation.term_builder import make_evaluator
 from lmopt.railway.critical_speed import interpolated_critical_speed as critical_speed
@@ -288,7 +289,7 @@ def test_curving_report_matches_the_vehicles_own_solver():
 def test_track_wear_frequency_domain_equals_time_domain():
     """T-gamma (N) of the leading wheelset: exact-delay PSD integral vs a 30 km track."""
     from lmopt.model.setup import OperatingPoint  # noqa: F401  (documentation of the point type)
-    from lmopt.optimisation.costs import TrackWearCost
+    from lmopt.optimisation.cost_terms.track_wear import TrackWearCost
 
     setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
     point = setup.points[1]  # 30 m/s
