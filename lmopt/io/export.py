@@ -25,6 +25,8 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -37,10 +39,14 @@ from lmopt.devices.realisation import EQUATIONS, INPUT, OUTPUT, realise_admittan
 from lmopt.errors import InputError
 from lmopt.io.results_store import safe_temporary
 
-__all__ = ["FORMATS", "device_record", "export_network"]
-
-FORMATS = ("yaml", "mat", "json")
-"""The formats :func:`export_network` writes."""
+__all__ = [
+    "EXPORT_FORMATS",
+    "FORMATS",
+    "ExportFormat",
+    "device_record",
+    "export_network",
+    "format_of_suffix",
+]
 
 _KIND_OF_UNIT = {"N/m": "spring", "Ns/m": "damper", "kg": "inerter"}
 
@@ -177,8 +183,8 @@ def export_network(
         The results file.
     network : str
         Name of the network.
-    fmt : {"yaml", "mat", "json"}
-        The format (module docstring).
+    fmt : str
+        A name of :data:`EXPORT_FORMATS` (module docstring).
     path : path-like
         The file to write; its folder must exist.
 
@@ -200,19 +206,55 @@ def export_network(
     record = device_record(results, network)
     with safe_temporary(str(path)) as (tmp_name, _fd):
         tmp = Path(tmp_name)
-        if fmt == "yaml":
-            tmp.write_text(_yaml_text(results, network, record))
-        elif fmt == "json":
-            tmp.write_text(json.dumps({k: _plain(v) for k, v in record.items()}, indent=2) + "\n")
-        else:
-            from scipy.io import savemat
-
-            struct = dict(record)
-            for key in ("element_names", "element_units"):
-                struct[key] = np.array(record[key], dtype=object)
-            for key in ("num", "den", "element_values"):
-                struct[key] = np.atleast_2d(np.asarray(record[key], dtype=float))
-            with open(tmp, "wb") as fh:
-                savemat(fh, {"device": struct}, format="5", oned_as="row")
+        EXPORT_FORMATS[fmt].write(tmp, results, network, record)
         os.replace(tmp, path)
     return record
+
+
+def _write_yaml(tmp: Path, results: Any, network: str, record: dict[str, Any]) -> None:
+    tmp.write_text(_yaml_text(results, network, record))
+
+
+def _write_json(tmp: Path, results: Any, network: str, record: dict[str, Any]) -> None:
+    tmp.write_text(json.dumps({k: _plain(v) for k, v in record.items()}, indent=2) + "\n")
+
+
+def _write_mat(tmp: Path, results: Any, network: str, record: dict[str, Any]) -> None:
+    from scipy.io import savemat
+
+    struct = dict(record)
+    for key in ("element_names", "element_units"):
+        struct[key] = np.array(record[key], dtype=object)
+    for key in ("num", "den", "element_values"):
+        struct[key] = np.atleast_2d(np.asarray(record[key], dtype=float))
+    with open(tmp, "wb") as fh:
+        savemat(fh, {"device": struct}, format="5", oned_as="row")
+
+
+@dataclass(frozen=True)
+class ExportFormat:
+    """One format of :func:`export_network`: its name, the file suffixes that select it,
+    and its writer ``write(tmp_path, results, network, record)``."""
+
+    name: str
+    suffixes: tuple[str, ...]
+    write: Callable[[Path, Any, str, dict[str, Any]], None]
+
+
+EXPORT_FORMATS: dict[str, ExportFormat] = {
+    f.name: f
+    for f in (
+        ExportFormat("yaml", (".yaml", ".yml"), _write_yaml),
+        ExportFormat("mat", (".mat",), _write_mat),
+        ExportFormat("json", (".json",), _write_json),
+    )
+}
+"""The formats :func:`export_network` writes, by name (the module docstring describes each)."""
+
+FORMATS = tuple(EXPORT_FORMATS)
+"""The names of :data:`EXPORT_FORMATS`."""
+
+
+def format_of_suffix(suffix: str) -> str | None:
+    """The format a file suffix selects (``".yml"`` -> ``"yaml"``), None for none."""
+    return next((f.name for f in EXPORT_FORMATS.values() if suffix.lower() in f.suffixes), None)

@@ -180,3 +180,13 @@ def test_new_results_fields_round_trip_and_files_without_them_still_read(run, tm
     o = back["old_style"]
     assert o.admittance_num is None and o.spectrum is None and o.baseline_poles is None
     assert o.extra_units == {}
+
+
+def test_each_export_format_is_chosen_by_its_suffixes():
+    from lmopt.io.export import EXPORT_FORMATS, FORMATS, format_of_suffix
+
+    assert FORMATS == ("yaml", "mat", "json")
+    got = {sfx: format_of_suffix(sfx) for f in EXPORT_FORMATS.values() for sfx in f.suffixes}
+    assert got == {".yaml": "yaml", ".yml": "yaml", ".mat": "mat", ".json": "json"}
+    assert format_of_suffix(".YML") == "yaml"
+    assert format_of_suffix(".h5") is None
