@@ -373,6 +373,30 @@ class FrequencyEngine:
         return H
 
 
+def input_engine(
+    dm: DesignModel,
+    outputs: Sequence[int],
+    inputs: Sequence[int],
+    s: np.ndarray,
+    *,
+    method: str = "auto",
+    Y_ref=None,
+) -> FrequencyEngine:
+    """The :class:`FrequencyEngine` of outputs ``outputs`` (indices into ``dm.outputs``) to
+    the selected inputs ``inputs`` (columns of ``dm.B``) at ``s``."""
+    return FrequencyEngine(
+        dm,
+        [dm.outputs[o] for o in outputs],
+        s,
+        dm.B[:, list(inputs)],
+        input_columns=[dm.input_columns[i] for i in inputs]
+        if dm.input_columns is not None
+        else None,
+        method=method,
+        Y_ref=Y_ref,
+    )
+
+
 @dataclass(frozen=True)
 class WeightedCost:
     """``sum_i weight_i * term_i``."""

@@ -8,7 +8,7 @@ narrower than the grid spacing is under-estimated: the grid bounds it from below
 
 Keys: ``inputs`` (an input name or a list of names), and the band (``f_min_hz``,
 ``f_max_hz`` default 100, ``n_frequencies``, ``grid``). Through the frequency
-engine (:class:`lmopt.optimisation.costs.FrequencyEngine`), as ``psd_rms``.
+engine (:func:`lmopt.optimisation.costs.input_engine`), as ``psd_rms``.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from lmopt.config.cost_keys import BAND_KEYS, CostKeys, band
 from lmopt.devices.networks import Network
 from lmopt.optimisation.cost_terms.registry import CostType, register
 from lmopt.optimisation.cost_terms.source import TermSource
-from lmopt.optimisation.costs import CostTerm, DesignModel, FrequencyEngine, unit_of
+from lmopt.optimisation.costs import CostTerm, DesignModel, input_engine, unit_of
 
 
 class PeakGainCost(CostTerm):
@@ -47,16 +47,8 @@ class PeakGainCost(CostTerm):
         self.output_unit = unit_of(dm, self.outputs)
         self.unit = f"{self.output_unit} per unit input"
         self.name = "peak_gain(" + ",".join(dm.outputs[o].name for o in self.outputs) + ")"
-        self.engine = FrequencyEngine(
-            dm,
-            [dm.outputs[o] for o in self.outputs],
-            2j * np.pi * self.f_hz,
-            dm.B[:, list(self.inputs)],
-            input_columns=[dm.input_columns[i] for i in self.inputs]
-            if dm.input_columns is not None
-            else None,
-            method=method,
-            Y_ref=Y_ref,
+        self.engine = input_engine(
+            dm, self.outputs, self.inputs, 2j * np.pi * self.f_hz, method=method, Y_ref=Y_ref
         )
 
     def response(self, dm: DesignModel, network: Network, values: np.ndarray) -> np.ndarray:

@@ -26,7 +26,7 @@ from lmopt.optimisation.cost_terms.source import TermSource
 from lmopt.optimisation.costs import (
     CostTerm,
     DesignModel,
-    FrequencyEngine,
+    input_engine,
     input_psd,
     quadrature_weights,
     unit_of,
@@ -57,17 +57,8 @@ class PsdRmsCost(CostTerm):
         self.unit = unit_of(dm, self.outputs)
         self.name = "psd_rms(" + ",".join(dm.outputs[o].name for o in self.outputs) + ")"
         self.weights = quadrature_weights(self.f_hz, quadrature)
-        self._outs = [dm.outputs[o] for o in self.outputs]
-        self.engine = FrequencyEngine(
-            dm,
-            self._outs,
-            self.s,
-            dm.B[:, list(self.inputs)],
-            input_columns=[dm.input_columns[i] for i in self.inputs]
-            if dm.input_columns is not None
-            else None,
-            method=method,
-            Y_ref=Y_ref,
+        self.engine = input_engine(
+            dm, self.outputs, self.inputs, self.s, method=method, Y_ref=Y_ref
         )
 
     def response(self, dm: DesignModel, network: Network, values: np.ndarray) -> np.ndarray:
