@@ -119,8 +119,6 @@ class TermSource:
         """The frequency engine's options, :func:`engine_options`."""
         return engine_options(self.setup)
 
-    def fail(self, message: str, key: str, file: str | None = None) -> InputError:
-        """An InputError at ``<term key>.<key>`` of the configuration (or of ``file``)."""
-        return InputError(
-            message, file=file or str(self.setup.config.path), key=f"{self.cost.key}.{key}"
-        )
+    def fail(self, message: str, key: str) -> InputError:
+        """An InputError at ``<term key>.<key>`` of the configuration."""
+        return InputError(message, file=str(self.setup.config.path), key=f"{self.cost.key}.{key}")
