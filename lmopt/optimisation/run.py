@@ -39,7 +39,6 @@ from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.io.output_folder import check_output_folder
 from lmopt.model.setup import Setup, prepare
-from lmopt.optimisation.costs import TrackRmsCost
 from lmopt.optimisation.executors import (
     InlineBackend,
     Task,
@@ -60,7 +59,7 @@ from lmopt.optimisation.pareto import (
     pareto_sweep,
     pareto_units,
 )
-from lmopt.optimisation.reports import (
+from lmopt.optimisation.reported import (
     curving_report,
     for_baseline,
     network_critical_speed,
@@ -69,7 +68,7 @@ from lmopt.optimisation.reports import (
 )
 from lmopt.optimisation.search import baseline_cost, network_seed, response_of, search
 from lmopt.optimisation.spectrum import spectrum_of
-from lmopt.optimisation.terms import (
+from lmopt.optimisation.term_builder import (
     build_all_terms,
     build_cost,
     build_term,
@@ -674,19 +673,13 @@ def optimise_network(
     _, r_opt = response_of(setup, cost, network, best_values)
     # every physical pole at the optimum (first export), by dense eigenvalues once (the
     # evaluator of a large model only certifies the least damped one); for a large model
-    # the certified least-damped pair of each export (reports.stored_poles)
+    # the certified least-damped pair of each export (reported.stored_poles)
     best_poles, poles_note = stored_poles(setup, network, best_values)
     base_poles, _ = for_baseline(setup, "poles", lambda: stored_poles(setup, base, base_values))
     base_adm = setup.baseline.rational(setup.baseline_values)
     best_adm = network.rational(best_values)
     term0 = cost.terms[0]
-    extra_units = {
-        "response": f"{term0.unit}/m"
-        if isinstance(term0, TrackRmsCost)
-        else f"{term0.unit} per unit of input {setup.input_names[term0.inputs[0]]}"
-        if term0.inputs
-        else term0.unit
-    }
+    extra_units = {"response": term0.response_unit(setup.input_names)}
     # an infeasible network has no cost: its penalty stays in the history only
     best_cost = float(costs[best]) if feas[best] else float("nan")
     extra = {"free": np.isin(np.arange(len(network.elements)), plan.free)}
