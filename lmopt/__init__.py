@@ -25,8 +25,7 @@ Packages, by concept (imports flow downwards; the numerics import nothing above 
 * :mod:`lmopt.examples`  example writers and scalable test models
 """
 
-__version__ = "0.1.0"
-
+from lmopt._version import __version__
 from lmopt.api import DesignEvaluation, OptimisationResult, evaluate, optimise
 from lmopt.config import Config, load_config
 from lmopt.devices.admittance import Admittance

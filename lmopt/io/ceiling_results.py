@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import h5py
 import numpy as np
 
-from lmopt.io.results import _open_results, _to_str
+from lmopt.io.results_format import _open_results, _to_str
 from lmopt.io.results_store import written_from_memory
 
 __all__ = ["CeilingRecord", "read_ceilings", "write_ceiling"]

@@ -63,9 +63,10 @@ from typing import Any
 import h5py
 import numpy as np
 
-from lmopt import __version__ as _lmopt_version
+from lmopt._version import __version__ as _lmopt_version
 from lmopt.errors import InputError
-from lmopt.io.results import (
+from lmopt.io.results import read_results
+from lmopt.io.results_format import (
     FORMAT,
     FORMAT_VERSION,
     PART_FORMAT,
@@ -425,8 +426,6 @@ def open_for_resume(path: str | os.PathLike[str], config_sha256: str) -> set[str
         The file is missing, not a readable lmopt results file, or was written
         for a different configuration.
     """
-    from lmopt.io.results import read_results
-
     path = os.fspath(path)
     with _open_results(path) as f:
         _check_config(f, path, config_sha256)

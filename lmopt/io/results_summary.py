@@ -58,10 +58,11 @@ import h5py
 import numpy as np
 
 from lmopt.errors import InputError
-from lmopt.io.results import (
+from lmopt.io.results_format import (
     _CORRUPT,
     NetworkResult,
     _attr,
+    _derived_extra_unit,
     _read_network,
     _to_str,
     short_h5_error,
@@ -203,8 +204,6 @@ def result_summary_text(result: NetworkResult) -> str | None:
     extra is of another dtype or a text holds a NUL character: the writer then reads
     the group back (:func:`summary_text`).
     """
-    from lmopt.io.results import _derived_extra_unit
-
     texts = [str(getattr(result, key)) for key in _STRING_ATTRS]
     texts += [str(n) for n in result.element_names] + [str(u) for u in result.units]
     extra: dict[str, np.ndarray] = {}

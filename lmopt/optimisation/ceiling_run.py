@@ -22,6 +22,7 @@ from lmopt.devices.synthesis import realise
 from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.io.ceiling_results import CeilingRecord, read_ceilings, write_ceiling
+from lmopt.io.results_store import ResultsLock
 from lmopt.model.setup import Setup
 from lmopt.optimisation.ceiling import CeilingResult, ceilings, static_stiffness
 from lmopt.optimisation.run import new_results_file, results_path
@@ -185,7 +186,7 @@ def run(
     config = setup.config
     path = results_path(config, Path(output_dir))
     Path(output_dir).mkdir(parents=True, exist_ok=True)
-    with res.ResultsLock(path, shlex.join(sys.argv)):  # one writer of the file at a time
+    with ResultsLock(path, shlex.join(sys.argv)):  # one writer of the file at a time
         networks: dict = {}
         if path.exists():
             rf = res.read_results(path)

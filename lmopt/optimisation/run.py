@@ -38,6 +38,12 @@ from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.io.output_folder import check_output_folder
+from lmopt.io.results_store import (
+    ResultsLock,
+    ResultsWriter,
+    create_results_file,
+    open_for_resume,
+)
 from lmopt.model.setup import Setup, prepare
 from lmopt.optimisation.costs import TrackRmsCost
 from lmopt.optimisation.executors import (
@@ -307,7 +313,7 @@ def optimise_configs(
         command = shlex.join(sys.argv)
         locks = {
             s.config.name: stack.enter_context(
-                res.ResultsLock(results_path(s.config, output_dir), command)
+                ResultsLock(results_path(s.config, output_dir), command)
             )
             for s in setups
         }
@@ -364,7 +370,7 @@ def check_results_file(
             "replace it",
             file=str(path),
         )
-    return res.open_for_resume(path, setup.config.sha256) if resume else set()
+    return open_for_resume(path, setup.config.sha256) if resume else set()
 
 
 def run(
@@ -377,7 +383,7 @@ def run(
     overwrite: bool = False,
     pareto: tuple[str, int] | None = None,
     executor: Executor | None = None,
-    lock: res.ResultsLock | None = None,
+    lock: ResultsLock | None = None,
 ) -> RunSummary:
     """Optimise every network of one configuration and write the results file.
 
@@ -398,7 +404,7 @@ def run(
     Path(output_dir).mkdir(parents=True, exist_ok=True)
     with contextlib.ExitStack() as stack:
         if lock is None:
-            lock = stack.enter_context(res.ResultsLock(path, shlex.join(sys.argv)))
+            lock = stack.enter_context(ResultsLock(path, shlex.join(sys.argv)))
         skipped = check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
         if path.exists() and resume:
             legacy = Path(str(path) + ".tmp")  # the fixed temporary name of older versions
@@ -406,7 +412,7 @@ def run(
                 legacy.unlink()
         else:
             new_results_file(path, config, overwrite=True)
-        writer = res.ResultsWriter(path, config.sha256)
+        writer = ResultsWriter(path, config.sha256)
         if resume:
             _merge(writer)  # the parts a killed run left: the main file holds them again
         stack.callback(_merge, writer)  # on every exit: the main file alone holds the run
@@ -416,7 +422,7 @@ def run(
 
 def new_results_file(path: Path, config: Config, *, overwrite: bool = False) -> None:
     """Create the results file of ``config`` (root attributes, the config text)."""
-    res.create_results_file(
+    create_results_file(
         path,
         config_text=config.text,
         config_sha256=config.sha256,
@@ -427,7 +433,7 @@ def new_results_file(path: Path, config: Config, *, overwrite: bool = False) -> 
     )
 
 
-def _merge(writer: res.ResultsWriter) -> None:
+def _merge(writer: ResultsWriter) -> None:
     parts = [p for _, p in res.list_parts(writer.path)]
     if not parts:
         return
@@ -447,7 +453,7 @@ def _merge(writer: res.ResultsWriter) -> None:
 
 def _run_networks(
     setup: Setup,
-    writer: res.ResultsWriter,
+    writer: ResultsWriter,
     skipped: set[str],
     quick: bool,
     sweep: Any,

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from lmopt import __version__
+from lmopt._version import __version__
 from lmopt.report import data as rd
 from lmopt.report import figures as rf
 

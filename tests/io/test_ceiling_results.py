@@ -7,6 +7,7 @@ import numpy as np
 
 from lmopt.io import results as res
 from lmopt.io.ceiling_results import CeilingRecord, read_ceilings, write_ceiling
+from lmopt.io.results_store import create_results_file
 
 
 def record(degree: int, cost: float) -> CeilingRecord:
@@ -37,7 +38,7 @@ def record(degree: int, cost: float) -> CeilingRecord:
 
 def new_file(tmp_path):
     path = tmp_path / "r.h5"
-    res.create_results_file(
+    create_results_file(
         path, config_text="name: x\n", config_sha256="abc", seed=1, command_line="t", versions={}
     )
     return path

@@ -151,7 +151,7 @@ def test_new_results_fields_round_trip_and_files_without_them_still_read(run, tm
     import dataclasses
     import shutil
 
-    from lmopt.io.results import write_network
+    from lmopt.io.results_store import write_network
 
     copy = tmp_path / "copy.h5"
     shutil.copyfile(run, copy)

@@ -15,15 +15,8 @@ import pytest
 
 from lmopt.errors import InputError
 from lmopt.io import results, results_store
-from lmopt.io.results import (
-    NetworkResult,
-    ResultsFile,
-    StageResult,
-    create_results_file,
-    open_for_resume,
-    read_results,
-    write_network,
-)
+from lmopt.io.results import NetworkResult, ResultsFile, StageResult, read_results
+from lmopt.io.results_store import create_results_file, open_for_resume, write_network
 from lmopt.optimisation import ranking
 from lmopt.optimisation.ranking import format_ranking, rank_records
 

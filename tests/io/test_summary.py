@@ -23,8 +23,8 @@ from test_results import SHA, VERSIONS, _file, assert_same, make_network
 
 from lmopt.errors import InputError
 from lmopt.io import results, results_summary
-from lmopt.io.results import read_results, write_network
-from lmopt.io.results_store import ResultsWriter, create_results_file
+from lmopt.io.results import read_results
+from lmopt.io.results_store import ResultsWriter, create_results_file, write_network
 from lmopt.io.results_summary import SUMMARY_ATTR, SUMMARY_INDEX, decode_summary, encode_summary
 from lmopt.optimisation.flags import TIE_RTOL
 from lmopt.optimisation.ranking import _TIE_NAMES, _tied, format_ranking, rank_records
