@@ -1,7 +1,9 @@
 """Where the searches of a run execute: in this process, in local worker processes, or on Dask.
 
 A run is a set of independent :class:`Task` objects (one network, with its
-Pareto sweep, of one prepared setup). They go to a :class:`Backend`:
+Pareto sweep, of one prepared setup) and a :data:`TaskFunction` that runs one of
+them on the setup (the run passes :func:`lmopt.optimisation.run.network_task`;
+this module knows nothing of searches). They go to a :class:`Backend`:
 
 * :class:`InlineBackend`: in this process, one after the other (``jobs = 1``);
 * :class:`ProcessBackend`: a pool of local spawn processes (``--jobs N``); the
@@ -56,6 +58,7 @@ __all__ = [
     "ProcessBackend",
     "Task",
     "TaskFailure",
+    "TaskFunction",
     "dask_executor",
     "exit_with_parent",
     "make_backend",
@@ -67,6 +70,10 @@ LOG = logging.getLogger("lmopt")
 
 DASK_EXTRA = "pip install 'lmopt[dask]'"
 """How to install the optional Dask support."""
+
+TaskFunction = Callable[[Setup, "Task"], Any]
+"""What runs one task on a setup and returns its outcome; a module-level function,
+so that worker processes and Dask receive it by name."""
 
 WATCHDOG_INTERVAL_S = 0.5
 """How often a local worker checks that its parent is alive, s."""
@@ -129,23 +136,15 @@ def _setup_of(payload: Setup | tuple[str, bytes] | str) -> Setup:
     return _SETUPS[key]
 
 
-def run_task(payload: Setup | tuple[str, bytes] | str, task: Task) -> Any:
+def run_task(function: TaskFunction, payload: Setup | tuple[str, bytes] | str, task: Task) -> Any:
     """Run one task where it lands; a raised error comes back as a :class:`TaskFailure`.
 
-    Returns the :class:`~lmopt.io.results.NetworkResult` or a :class:`TaskFailure`.
+    Returns what ``function(setup, task)`` returns or a :class:`TaskFailure`.
     KeyboardInterrupt is not caught.
     """
-    from lmopt.optimisation.run import optimise_network
-
     setup = _setup_of(payload)
     try:
-        net = next(n for n in setup.networks if n.name == task.network)
-        if task.weight >= 0:
-            from lmopt.optimisation.pareto import pareto_point
-
-            return pareto_point(setup, net, task.weight, task.pareto, quick=task.quick)
-        kw = {"warm": task.warm} if task.warm else {}
-        return optimise_network(setup, net, quick=task.quick, pareto=task.pareto, **kw)
+        return function(setup, task)
     except Exception as exc:
         reason = " ".join(f"{type(exc).__name__}: {exc}".split())[:500]
         return TaskFailure(task.network, reason, traceback.format_exc())
@@ -213,26 +212,27 @@ class Backend:
 class InlineBackend(Backend):
     """Tasks run in this process, when submitted (no parallelism)."""
 
-    def __init__(self, setup: Setup) -> None:
-        self.setup = setup
+    def __init__(self, setup: Setup, function: TaskFunction) -> None:
+        self.setup, self.function = setup, function
 
     def submit(self, task: Task) -> Future:
         fut: Future = Future()
         LOG.info(f"{self.setup.config.name} {task.key}: running")
-        fut.set_result(run_task(self.setup, task))
+        fut.set_result(run_task(self.function, self.setup, task))
         return fut
 
 
 class ProcessBackend(Backend):
     """A pool of ``jobs`` local spawn processes, each sent the pickled setup once."""
 
-    def __init__(self, setup: Setup, jobs: int) -> None:
+    def __init__(self, setup: Setup, function: TaskFunction, jobs: int) -> None:
         import multiprocessing as mp
 
         from lmopt.optimisation.progress import forward_worker_records
 
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
             os.environ.setdefault(var, "1")
+        self.function = function
         self.workers = jobs
         self.description = f"{jobs} local processes"
         self._ctx = mp.get_context("spawn")
@@ -264,7 +264,7 @@ class ProcessBackend(Backend):
         )
 
     def submit(self, task: Task) -> Future:
-        return self._pool.submit(run_task, self._key, task)
+        return self._pool.submit(run_task, self.function, self._key, task)
 
     def recover(self, exc: BaseException) -> bool:
         if not isinstance(exc, BrokenProcessPool) or self._restarts >= 3:
@@ -291,8 +291,8 @@ class ProcessBackend(Backend):
 class ExecutorBackend(Backend):
     """Any :class:`concurrent.futures.Executor`; a Dask client's gets the setup scattered once."""
 
-    def __init__(self, setup: Setup, executor: Executor) -> None:
-        self.executor = executor
+    def __init__(self, setup: Setup, function: TaskFunction, executor: Executor) -> None:
+        self.executor, self.function = executor, function
         self._payload: Any = setup
         client = _dask_client_of(executor)
         if client is not None:
@@ -319,7 +319,7 @@ class ExecutorBackend(Backend):
             LOG.warning(f"the Dask workers' progress lines are not forwarded ({exc})")
 
     def submit(self, task: Task) -> Future:
-        return self.executor.submit(run_task, self._payload, task)
+        return self.executor.submit(run_task, self.function, self._payload, task)
 
     def recover(self, exc: BaseException) -> bool:
         """A worker that held the scattered setup died with it: scatter it again.
@@ -356,13 +356,16 @@ def _dask_client_of(executor: Executor) -> Any:
     return executor._client if isinstance(executor, ClientExecutor) else None
 
 
-def make_backend(setup: Setup, *, jobs: int = 1, executor: Executor | None = None) -> Backend:
-    """The backend of a run: ``executor``, else local processes (``jobs > 1``), else inline."""
+def make_backend(
+    setup: Setup, function: TaskFunction, *, jobs: int = 1, executor: Executor | None = None
+) -> Backend:
+    """The backend that runs ``function`` on ``setup``'s tasks: ``executor``, else local
+    processes (``jobs > 1``), else inline."""
     if executor is not None:
-        return ExecutorBackend(setup, executor)
+        return ExecutorBackend(setup, function, executor)
     if jobs > 1:
-        return ProcessBackend(setup, jobs)
-    return InlineBackend(setup)
+        return ProcessBackend(setup, function, jobs)
+    return InlineBackend(setup, function)
 
 
 # ----------------------------------------------------------------------------- the loop

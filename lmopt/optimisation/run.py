@@ -62,6 +62,7 @@ from lmopt.optimisation.flags import (
 from lmopt.optimisation.pareto import (
     ParetoPoint,
     pareto_front,
+    pareto_point,
     pareto_request,
     pareto_sweep,
     pareto_units,
@@ -535,7 +536,9 @@ def _run_networks(
                 LOG.warning(f"{config.name} {rec['network']}: {fl['flag']}: {fl['message']}")
 
     if todo:
-        backend = make_backend(setup, jobs=jobs if len(todo) > 1 else 1, executor=executor)
+        backend = make_backend(
+            setup, network_task, jobs=jobs if len(todo) > 1 else 1, executor=executor
+        )
         LOG.info(f"{config.name}: {len(setup.networks)} networks on {backend.description}")
         tasks = []
         for n in todo:
@@ -632,6 +635,16 @@ def optimum_flags(
     )
     worse = worse_than_baseline_flag(cost, base_cost, network.name == setup.baseline.name)
     return flags + [f for f in (red, worse) if f is not None]
+
+
+def network_task(setup: Setup, task: Task) -> res.NetworkResult:
+    """The task function of a run (:mod:`lmopt.optimisation.executors`): one network's
+    search with its Pareto sweep, or one weight of the sweep."""
+    net = next(n for n in setup.networks if n.name == task.network)
+    if task.weight >= 0:
+        return pareto_point(setup, net, task.weight, task.pareto, quick=task.quick)
+    kw = {"warm": task.warm} if task.warm else {}
+    return optimise_network(setup, net, quick=task.quick, pareto=task.pareto, **kw)
 
 
 def optimise_network(

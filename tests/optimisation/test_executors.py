@@ -132,7 +132,7 @@ def test_a_task_that_raises_is_recorded_failed_and_the_others_go_on(tmp_path, mo
 def test_run_task_turns_an_exception_into_a_failure():
     cfg = lmopt.load_config(ROOT / "configs" / "two_mass.yaml")
     setup = run_mod.validate([cfg])[0]
-    out = run_task(setup, Task("no-such-network"))
+    out = run_task(run_mod.network_task, setup, Task("no-such-network"))
     assert isinstance(out, TaskFailure) and out.network == "no-such-network"
     assert "StopIteration" in out.reason
 
