@@ -74,10 +74,10 @@ from _common import RANGES, random_candidates, set_blas_threads, trapezoid_weigh
 from lmopt.devices.batch import rational_batch
 from lmopt.dynamics.dense_poles import _physical_matrices
 from lmopt.dynamics.frequency import FrequencyPrecompute, delay_mix
+from lmopt.dynamics.location import from_v
 from lmopt.dynamics.statespace import Output, assemble, physical_poles
 from lmopt.examples.testmodels import flexible_vehicle
 from lmopt.io.network_files import network_catalogue
-from lmopt.model.location import from_v
 from lmopt.railway.comfort import wd_weighting
 from lmopt.railway.track import erri_b176, temporal_psd
 

@@ -93,10 +93,10 @@ def row(n: int, r: int, n_candidates: int, batch: int = 64, f_max_hz: float = 0.
     """One row, run in its own process (clean peak-memory figure)."""
     from lmopt.dynamics.frequency import FrequencyPrecompute, delay_mix, delayed_input
     from lmopt.dynamics.laplace import transfer
+    from lmopt.dynamics.location import from_v
     from lmopt.dynamics.stability import StabilityPrecompute
     from lmopt.dynamics.statespace import Output, assemble, physical_poles
     from lmopt.io.network_files import network_catalogue
-    from lmopt.model.location import from_v
     from lmopt.railway.comfort import wd_weighting
     from lmopt.railway.track import erri_b176, temporal_psd
 

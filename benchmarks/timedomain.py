@@ -57,11 +57,11 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 import scipy.signal as sig  # noqa: E402
 
+from lmopt.dynamics.location import from_v  # noqa: E402
 from lmopt.dynamics.stability import StabilityPrecompute  # noqa: E402
 from lmopt.dynamics.statespace import Output, assemble, physical_poles  # noqa: E402
 from lmopt.dynamics.time_response import FastPropagator, simulate_fast  # noqa: E402
 from lmopt.io.network_files import network_catalogue  # noqa: E402
-from lmopt.model.location import from_v  # noqa: E402
 from lmopt.railway.track import erri_b176, synthesise_track  # noqa: E402
 from lmopt.railway.vehicle import DOF_NAMES, build_vehicle, wheelset_delays  # noqa: E402
 

@@ -18,9 +18,9 @@ Packages, by concept (imports flow downwards; the numerics import nothing above 
 * :mod:`lmopt.optimisation`  cost terms, the evaluator, algorithms, search, Pareto, the run
 * :mod:`lmopt.config`    the YAML schema, loading and path resolution
 * :mod:`lmopt.io`        matrix files (.mat, .npz, .csv), tables, network files, results HDF5
-* :mod:`lmopt.model`     the exported model, location matrices, the prepared setup
+* :mod:`lmopt.model`     the exported model, the prepared setup, the speed fit
 * :mod:`lmopt.railway`   track spectra, comfort weighting, curving, critical speed, vehicle
-* :mod:`lmopt.dynamics`  state space, frequency engine, stability engine, time responses
+* :mod:`lmopt.dynamics`  location matrices, state space, frequency and stability engines, time responses
 * :mod:`lmopt.devices`   networks and their grammar, admittances, passivity
 * :mod:`lmopt.examples`  example writers and scalable test models
 """

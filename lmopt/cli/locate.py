@@ -8,8 +8,8 @@ import click
 import numpy as np
 
 from lmopt.cli.options import EXIT_HELP, handle_errors
+from lmopt.dynamics.location import DEFAULT_RANK_TOL
 from lmopt.errors import InputError
-from lmopt.model.location import DEFAULT_RANK_TOL
 
 
 @click.command(epilog=EXIT_HELP)

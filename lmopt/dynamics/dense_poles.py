@@ -18,8 +18,8 @@ import numpy as np
 
 from lmopt.devices.admittance import Admittance
 from lmopt.devices.batch import RationalBatch, SplitBatch
+from lmopt.dynamics.location import LocationMatrix
 from lmopt.dynamics.statespace import physical_poles
-from lmopt.model.location import LocationMatrix
 
 __all__ = [
     "StabilityReport",
@@ -115,7 +115,7 @@ def dense_least_damped(
     M, C, K:
         Base mass (kg), damping (Ns/m) and stiffness (N/m) matrices, n x n.
     U:
-        Device locations, n x r (or a :class:`~lmopt.model.location.LocationMatrix`).
+        Device locations, n x r (or a :class:`~lmopt.dynamics.location.LocationMatrix`).
     admittance:
         Device admittance ``Y(s)``, Ns/m.
     margin:

@@ -158,11 +158,11 @@ from lmopt.dynamics.dense_poles import (
     dense_least_damped,
     dense_least_damped_batch,
 )
+from lmopt.dynamics.location import LocationMatrix
 from lmopt.dynamics.pole_certification import PoleCertification
 from lmopt.dynamics.pole_refinement import PoleRefinement
 from lmopt.dynamics.polesum import PoleSum
 from lmopt.dynamics.stability_verdict import StabilityVerdict
-from lmopt.model.location import LocationMatrix
 
 __all__ = [
     "BATCH_DENSE_BELOW",
@@ -235,7 +235,7 @@ class StabilityPrecompute(PoleRefinement, PoleCertification, BatchCertification,
         Base mass (kg), damping (Ns/m) and stiffness (N/m) matrices, n x n, without the
         device; need not be symmetric; ``K`` may be singular (``M`` must not be).
     U:
-        Device locations, n x r (or a :class:`~lmopt.model.location.LocationMatrix`).
+        Device locations, n x r (or a :class:`~lmopt.dynamics.location.LocationMatrix`).
     Y_ref:
         Reference admittance (e.g. the baseline design); only its polynomial part
         ``b_inf s + d + k0/s`` is used. ``None``: a spring and a damper at the device

@@ -39,8 +39,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from lmopt.devices.admittance import Admittance
+from lmopt.dynamics.location import LocationMatrix
 from lmopt.errors import InputError
-from lmopt.model.location import LocationMatrix
 
 OUTPUT_KINDS: dict[str, str] = {
     "displacement": "m",

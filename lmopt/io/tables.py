@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from lmopt.errors import InputError, shown
-from lmopt.railway.track import PSD_COLUMNS, TRACK_COLUMNS, TabulatedPSD, _check_track
+from lmopt.railway.track import PSD_COLUMNS, TRACK_COLUMNS, TabulatedPSD, check_track
 
 
 def _read_lines(path: str | os.PathLike[str]) -> list[str]:
@@ -179,7 +179,7 @@ def write_track_csv(path: str | os.PathLike[str], x: ArrayLike, y: ArrayLike) ->
         If the arrays are not 1-D, of equal length (>= 2), finite, with ``x``
         strictly increasing.
     """
-    x, y = _check_track(x, y)
+    x, y = check_track(x, y)
     rows = [",".join(TRACK_COLUMNS)]
     rows.extend(f"{xi:.17g},{yi:.17g}" for xi, yi in zip(x.tolist(), y.tolist(), strict=True))
     Path(path).write_text("\n".join(rows) + "\n", encoding="utf-8")

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
+from lmopt.dynamics import location as loc_mod
 from lmopt.errors import InputError
 from lmopt.io.matrices import read_matrix
-from lmopt.model import location as loc_mod
 
 LOCATE_MATRIX = {"spring": "K", "damper": "C", "inerter": "M"}
 

@@ -20,6 +20,8 @@ from lmopt.config import (
     OperatingPointConfig,
 )
 from lmopt.devices.networks import Network
+from lmopt.dynamics import location as loc_mod
+from lmopt.dynamics.location import LocationMatrix
 from lmopt.dynamics.statespace import (
     Output,
     check_outputs,
@@ -27,9 +29,7 @@ from lmopt.dynamics.statespace import (
 from lmopt.errors import InputError, one_of
 from lmopt.io.matrices import read_matrix, read_names
 from lmopt.io.network_files import network_catalogue, resolve_networks
-from lmopt.model import location as loc_mod
 from lmopt.model.exported import ExportedModel, make_model
-from lmopt.model.location import LocationMatrix
 
 
 @dataclass(frozen=True)

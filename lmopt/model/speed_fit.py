@@ -33,8 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from lmopt.devices.admittance import Admittance
+from lmopt.dynamics.location import LocationMatrix
 from lmopt.dynamics.statespace import physical_poles
-from lmopt.model.location import LocationMatrix
 
 __all__ = [
     "BASES",

@@ -53,10 +53,10 @@ from scipy.linalg import solve_continuous_lyapunov
 from lmopt.devices.batch import RationalBatch
 from lmopt.devices.networks import Network
 from lmopt.dynamics.laplace import transfer
+from lmopt.dynamics.location import LocationMatrix
 from lmopt.dynamics.statespace import Output, StateSpace
 from lmopt.dynamics.time_response import harmonic_response_fast, simulate_fast, step_response_fast
 from lmopt.errors import InputError
-from lmopt.model.location import LocationMatrix
 
 
 @dataclass(frozen=True)

@@ -44,6 +44,7 @@ __all__ = [
     "TRACK_COLUMNS",
     "PSDFunction",
     "TabulatedPSD",
+    "check_track",
     "erri_b176",
     "fra_alignment",
     "power_law",
@@ -487,20 +488,28 @@ def resample_track(
     InputError
         If ``V`` or ``dt`` is not positive.
     ValueError
-        If ``x`` and ``y`` are not a valid track (see :func:`lmopt.io.tables.write_track_csv`).
+        If ``x`` and ``y`` are not a valid track (:func:`check_track`).
     """
     if not (np.isfinite(V) and V > 0):
         raise InputError(f"the speed must be positive (m/s), got {V}", key="V")
     if not (np.isfinite(dt) and dt > 0):
         raise InputError(f"the time step must be positive (s), got {dt}", key="dt")
-    x, y = _check_track(x, y)
+    x, y = check_track(x, y)
     duration = (x[-1] - x[0]) / V
     n = math.floor(duration / dt + 1e-9) + 1
     t = dt * np.arange(n)
     return t, np.interp(x[0] + V * t, x, y)
 
 
-def _check_track(x: ArrayLike, y: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+def check_track(x: ArrayLike, y: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """A track profile's distances ``x`` (m) and values ``y`` as float arrays.
+
+    Raises
+    ------
+    ValueError
+        ``x`` and ``y`` are not 1-D arrays of one length (at least 2), hold a
+        non-finite value, or ``x`` is not strictly increasing.
+    """
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
     if x.ndim != 1 or y.shape != x.shape or x.size < 2:

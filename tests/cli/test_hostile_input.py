@@ -689,7 +689,7 @@ def test_help_lists_exit_codes(command: str) -> None:
 
 def test_locate_help_and_default_rank_tol() -> None:
     from lmopt.config.schema import LocationConfig
-    from lmopt.model.location import DEFAULT_RANK_TOL
+    from lmopt.dynamics.location import DEFAULT_RANK_TOL
 
     text = " ".join(invoke("locate", "--help").output.split())
     assert "--rank-tol FLOAT RANGE Relative tolerance for the rank of Lm" in text

@@ -8,9 +8,9 @@ import numpy as np
 
 from lmopt.devices.admittance import Admittance
 from lmopt.devices.polynomials import cancel_common_factors
+from lmopt.dynamics.location import from_v
 from lmopt.dynamics.statespace import physical_poles
 from lmopt.io.network_files import network_catalogue
-from lmopt.model.location import from_v
 from lmopt.railway.vehicle import build_vehicle
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -17,6 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from lmopt.devices.admittance import Admittance
+from lmopt.dynamics.location import from_v
 from lmopt.dynamics.stability import (
     StabilityPrecompute,
     dense_least_damped,
@@ -25,7 +26,6 @@ from lmopt.dynamics.stability import (
 from lmopt.dynamics.statespace import physical_poles
 from lmopt.examples.testmodels import flexible_vehicle
 from lmopt.io.network_files import network_catalogue
-from lmopt.model.location import from_v
 from lmopt.railway.vehicle import build_vehicle
 
 ROOT = Path(__file__).resolve().parents[2]

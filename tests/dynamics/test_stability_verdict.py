@@ -14,12 +14,12 @@ import pytest
 
 from lmopt.devices.batch import rational_batch
 from lmopt.dynamics.argument_principle import _Batch, _Path, _PathTable
+from lmopt.dynamics.location import from_v
 from lmopt.dynamics.stability import StabilityPrecompute
 from lmopt.dynamics.stability_verdict import VERDICT_DELTA
 from lmopt.dynamics.statespace import physical_poles
 from lmopt.examples.testmodels import flexible_vehicle
 from lmopt.io.network_files import network_catalogue
-from lmopt.model.location import from_v
 
 ROOT = Path(__file__).resolve().parents[2]
 CATALOGUE = network_catalogue([ROOT / "networks"])

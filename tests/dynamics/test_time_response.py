@@ -11,6 +11,7 @@ import scipy.signal as sig
 import twomass
 
 from lmopt.dynamics import responses
+from lmopt.dynamics.location import from_v
 from lmopt.dynamics.statespace import Output, assemble
 from lmopt.dynamics.time_response import (
     FastPropagator,
@@ -20,7 +21,6 @@ from lmopt.dynamics.time_response import (
     step_response_fast,
 )
 from lmopt.io.network_files import network_catalogue
-from lmopt.model.location import from_v
 from lmopt.railway.vehicle import build_vehicle, wheelset_delays
 
 ROOT = Path(__file__).resolve().parents[2]

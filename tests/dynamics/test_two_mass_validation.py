@@ -15,10 +15,10 @@ import scipy.signal as sig
 from twomass import C0, K0, M0, NETWORKS, V1, V2, B, D_hand, Y_hand, poly_D_hand
 
 from lmopt.dynamics.laplace import transfer
+from lmopt.dynamics.location import from_lm, from_v
 from lmopt.dynamics.responses import harmonic_response, simulate, step_response
 from lmopt.dynamics.statespace import Output, assemble
 from lmopt.io.network_files import network_catalogue
-from lmopt.model.location import from_lm, from_v
 
 ROOT = Path(__file__).resolve().parents[2]
 F_HZ = np.logspace(-2, 2, 240)

@@ -14,9 +14,9 @@ from twomass import C0, K0, M0, V1, B, D_hand, Y_hand
 from lmopt.cli.main import main
 from lmopt.config import load_config
 from lmopt.dynamics.laplace import transfer
+from lmopt.dynamics.location import from_v
 from lmopt.dynamics.statespace import Output, assemble
 from lmopt.io.network_files import network_catalogue
-from lmopt.model.location import from_v
 from lmopt.model.setup import prepare
 
 ROOT = Path(__file__).resolve().parents[2]

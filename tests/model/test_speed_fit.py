@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from lmopt.devices.admittance import Admittance
-from lmopt.model.location import from_v
+from lmopt.dynamics.location import from_v
 from lmopt.model.speed_fit import critical_speed, fit_speed_model
 from lmopt.railway.critical_speed import state_matrix
 from lmopt.railway.vehicle import VehicleParameters, build_vehicle

@@ -53,11 +53,11 @@ def test_fast_and_direct_costs_agree_on_shipped_model(cfg):
 def test_evaluator_fast_stability_equals_dense_on_a_flexible_vehicle():
     """The optimiser's stability check (certified fast pole) vs dense eigenvalues."""
     from lmopt.config import StabilityConfig
+    from lmopt.dynamics.location import from_v
     from lmopt.dynamics.stability import StabilityPrecompute
     from lmopt.dynamics.statespace import Output
     from lmopt.examples.testmodels import flexible_vehicle
     from lmopt.io.network_files import network_catalogue
-    from lmopt.model.location import from_v
     from lmopt.optimisation.costs import DesignModel, TrackRmsCost, WeightedCost
     from lmopt.optimisation.problem import DesignEvaluator
     from lmopt.railway.track import erri_b176
@@ -250,11 +250,11 @@ def test_verdict_batches_keep_costs_and_feasibility():
 def test_evaluate_batch_with_fast_stability_on_a_flexible_vehicle():
     """Fast certified stability in batches plus the diagonal-form cost (n = 57)."""
     from lmopt.config import StabilityConfig
+    from lmopt.dynamics.location import from_v
     from lmopt.dynamics.stability import StabilityPrecompute
     from lmopt.dynamics.statespace import Output
     from lmopt.examples.testmodels import flexible_vehicle
     from lmopt.io.network_files import network_catalogue
-    from lmopt.model.location import from_v
     from lmopt.optimisation.costs import DesignModel, TrackRmsCost, WeightedCost
     from lmopt.optimisation.problem import DesignEvaluator
     from lmopt.railway.track import erri_b176

@@ -105,8 +105,8 @@ def test_baseline_reports_once_per_setup(large, monkeypatch):
 
 def test_interpolated_critical_speed_of_a_speed_parametric_model():
     """``interpolate=`` gives the linear crossing between exports, with the reason."""
+    from lmopt.dynamics.location import from_v
     from lmopt.examples.testmodels import flexible_vehicle
-    from lmopt.model.location import from_v
 
     speeds = [20.0, 30.0, 40.0]
     mats = []

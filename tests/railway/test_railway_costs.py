@@ -15,11 +15,11 @@ from lmopt.cli.main import main
 from lmopt.config import load_config
 from lmopt.devices.networks import network_from_mapping
 from lmopt.dynamics.laplace import transfer
+from lmopt.dynamics.location import from_v
 from lmopt.dynamics.statespace import Output, assemble, physical_poles
 from lmopt.examples.writers import write_vehicle
 from lmopt.io.results import read_results
 from lmopt.model.locate import locate
-from lmopt.model.location import from_v
 from lmopt.model.setup import prepare
 from lmopt.optimisation.costs import DesignModel, TrackRmsCost
 from lmopt.optimisation.search import baseline_cost
