@@ -16,11 +16,12 @@ Nothing here prints: progress goes to the ``lmopt`` logger
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 
@@ -48,12 +49,14 @@ class OptimisationResult:
     networks: one record per network optimised in this call (status, cost, ...),
         as in ``lmopt optimise --json``.
     skipped: networks already complete in the file (``resume=True``).
+    config_file: the configuration's file (as ``lmopt optimise`` prints it).
     """
 
     config_name: str
     results_file: Path
     networks: list[dict[str, Any]]
     skipped: list[str]
+    config_file: str = ""
 
     @property
     def ok(self) -> bool:
@@ -73,32 +76,81 @@ def _config(config: Config | str | Path) -> Config:
     return config if isinstance(config, Config) else load_config(config)
 
 
+ConfigLike = Config | str | os.PathLike[str]
+"""A :class:`~lmopt.config.Config` or the path of a YAML configuration."""
+
+
+@overload
 def optimise(
-    config: Config | str | Path,
+    config: ConfigLike,
+    output_dir: str | Path = ...,
+    *,
+    jobs: int | None = ...,
+    quick: bool = ...,
+    resume: bool = ...,
+    overwrite: bool = ...,
+    pareto: tuple[str | None, int] | None = ...,
+    executor: Executor | None = ...,
+    dask_local: int | None = ...,
+    scheduler: str | None = ...,
+) -> OptimisationResult: ...
+
+
+@overload
+def optimise(
+    config: Sequence[ConfigLike],
+    output_dir: str | Path = ...,
+    *,
+    jobs: int | None = ...,
+    quick: bool = ...,
+    resume: bool = ...,
+    overwrite: bool = ...,
+    pareto: tuple[str | None, int] | None = ...,
+    executor: Executor | None = ...,
+    dask_local: int | None = ...,
+    scheduler: str | None = ...,
+) -> list[OptimisationResult]: ...
+
+
+def optimise(
+    config: ConfigLike | Sequence[ConfigLike],
     output_dir: str | Path = "results",
     *,
-    jobs: int = 1,
+    jobs: int | None = None,
     quick: bool = False,
     resume: bool = False,
     overwrite: bool = False,
     pareto: tuple[str | None, int] | None = None,
     executor: Executor | None = None,
-) -> OptimisationResult:
-    """Optimise every network of a configuration and write its results file.
+    dask_local: int | None = None,
+    scheduler: str | None = None,
+) -> OptimisationResult | list[OptimisationResult]:
+    """Optimise every network of a configuration (or of several) and write its results file.
+
+    What ``lmopt optimise`` does, option for option.
 
     Parameters
     ----------
     config:
-        A :class:`~lmopt.config.Config` or the path of a YAML configuration.
+        A :class:`~lmopt.config.Config` or the path of a YAML configuration, or a
+        list of them: every one is checked before any runs, and one list is
+        returned, in order.
     output_dir:
-        Folder of the results file ``<name>.h5``; created if missing.
+        Folder of the results files ``<name>.h5``; created if missing.
     jobs:
-        Worker processes (networks run in parallel; results do not depend on it).
+        Local worker processes (networks run in parallel; results do not depend on
+        it); ``None``: one, this process. Not with the three options below.
     executor:
         Run the searches on this :class:`concurrent.futures.Executor` instead of
-        ``jobs`` local processes, e.g. a Dask client's ``client.get_executor()``
-        (the prepared model is then scattered to every worker once). Results do not
+        local processes, e.g. a Dask client's ``client.get_executor()`` (the
+        prepared model is then scattered to every worker once). Results do not
         depend on it; only this process writes the results file.
+    dask_local:
+        Run the searches on a Dask ``LocalCluster`` of this many worker processes,
+        started for the call and closed at its end (needs the ``dask`` extra).
+    scheduler:
+        Run the searches on the running Dask cluster at this address, e.g.
+        ``tcp://host:8786`` (needs the ``dask`` extra).
     quick:
         Small budgets, for smoke runs.
     resume, overwrite:
@@ -110,15 +162,17 @@ def optimise(
 
     Returns
     -------
-    OptimisationResult
+    OptimisationResult, or a list of them for a list of configurations
 
     Raises
     ------
     InputError
         Bad configuration, model files or options (nothing is written).
     """
-    (summary,) = optimise_configs(
-        [_config(config)],
+    one = isinstance(config, (Config, str, os.PathLike))
+    configs = [config] if one else list(config)  # type: ignore[list-item]
+    summaries = optimise_configs(
+        [c if isinstance(c, Config) else Path(c) for c in configs],
         Path(output_dir),
         jobs=jobs,
         quick=quick,
@@ -126,8 +180,11 @@ def optimise(
         overwrite=overwrite,
         pareto=pareto,
         executor=executor,
+        dask_local=dask_local,
+        scheduler=scheduler,
     )
-    return _result(summary)
+    results = [_result(s) for s in summaries]
+    return results[0] if one else results
 
 
 def _result(summary: RunSummary) -> OptimisationResult:
@@ -136,6 +193,7 @@ def _result(summary: RunSummary) -> OptimisationResult:
         results_file=Path(summary.results_file),
         networks=summary.networks,
         skipped=summary.skipped,
+        config_file=summary.config,
     )
 
 

@@ -131,3 +131,40 @@ def test_cli_prints_plain_progress_lines_and_quiet_silences_them(tmp_path):
     # -q leaves only warnings: the flags at the optimum (issue 11), at the end of the run
     assert r.exit_code == 0
     assert all(" lmopt: warning: two_mass L" in x for x in r.stderr.splitlines())
+
+
+def _one_network_config(name: str, network: str) -> lmopt.Config:
+    import yaml
+
+    path = ROOT / "configs" / "two_mass.yaml"
+    data = yaml.safe_load(path.read_text())
+    data.update(name=name, networks=[network])
+    return lmopt.Config.from_dict(data, base_dir=path.parent, name=name)
+
+
+def test_optimise_takes_a_list_of_configs_as_the_command_does(tmp_path):
+    a, b = _one_network_config("first", "L1"), _one_network_config("second", "L2")
+    out = lmopt.optimise([a, b], tmp_path, quick=True)
+    assert [r.config_name for r in out] == ["first", "second"]
+    assert [r.results_file for r in out] == [tmp_path / "first.h5", tmp_path / "second.h5"]
+    # each file holds what a run of that configuration alone writes
+    alone = lmopt.optimise(b, tmp_path / "alone", quick=True)
+    got, ref = out[1].read().networks["L2"], alone.read().networks["L2"]
+    assert got.best_cost == ref.best_cost and np.array_equal(got.best_values, ref.best_values)
+    assert [n["network"] for n in out[0].networks] == ["L1"]
+
+
+def test_optimise_refuses_jobs_with_an_executor_or_dask(tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
+    cfg = _one_network_config("two_mass", "L1")
+    with ThreadPoolExecutor(1) as pool, pytest.raises(lmopt.InputError, match="own workers"):
+        lmopt.optimise(cfg, tmp_path, jobs=2, executor=pool)
+    for kw in ({"dask_local": 2}, {"scheduler": "tcp://127.0.0.1:1"}):
+        with pytest.raises(lmopt.InputError, match="--jobs sets local worker processes"):
+            lmopt.optimise(cfg, tmp_path, jobs=2, **kw)
+    with pytest.raises(lmopt.InputError, match="exclude each other"):
+        lmopt.optimise(cfg, tmp_path, dask_local=2, scheduler="tcp://127.0.0.1:1")
+    with pytest.raises(lmopt.InputError, match="1 to 1024 worker processes, got 0"):
+        lmopt.optimise(cfg, tmp_path, jobs=0)
+    assert not any(tmp_path.iterdir())  # nothing written

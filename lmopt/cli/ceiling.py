@@ -8,7 +8,14 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_FAILED, EXIT_HELP, handle_errors, output_dir_option
+from lmopt.cli.options import (
+    EXIT_FAILED,
+    EXIT_HELP,
+    handle_errors,
+    json_option,
+    output_dir_option,
+    quick_option,
+)
 from lmopt.errors import InputError
 from lmopt.formatting import json_safe
 
@@ -40,17 +47,17 @@ def parse_degrees(text: str) -> list[int]:
     show_default=True,
     help="Orders d: the McMillan degree bound of the positive-real part beside k_y.",
 )
-@output_dir_option("Folder of the results file (<config name>.h5); its networks are compared.")
-@click.option("--quick", is_flag=True, help="Small budgets, for smoke runs.")
-@click.option("--json", "as_json", is_flag=True, help="Print a machine-readable summary.")
+@output_dir_option
+@quick_option
+@json_option
 @handle_errors
 def ceiling(config: Path, degree: str, output_dir: Path, quick: bool, as_json: bool) -> None:
     """The best cost of any passive device of each order for CONFIG, its realisation as a
     spring/damper/inerter network, and how close each optimised network gets to it.
 
     Stored under /ceiling/d<k> of the results file written by `lmopt optimise`
-    (created if absent). Exit status: 0 success; 1 some order found no feasible
-    device or its optimum failed the KYP check; 2 bad input.
+    (created if absent), whose networks are compared. Exit status: 0 success; 1 some
+    order found no feasible device or its optimum failed the KYP check; 2 bad input.
     """
     from lmopt.config import load_config
     from lmopt.model.setup import prepare

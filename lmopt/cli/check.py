@@ -8,13 +8,13 @@ from pathlib import Path
 import click
 import numpy as np
 
-from lmopt.cli.options import EXIT_HELP, handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors, json_option
 from lmopt.formatting import format_complex, json_safe
 
 
 @click.command(epilog=EXIT_HELP)
 @click.argument("config", type=click.Path(path_type=Path))
-@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@json_option
 @handle_errors
 def check(config: Path, as_json: bool) -> None:
     """The dry run of ``lmopt optimise CONFIG``: every check it makes, then a summary.

@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from lmopt.cli.options import EXIT_HELP, handle_errors
+from lmopt.optimisation.ranking import FORMATS
 
 
 @click.command(epilog=EXIT_HELP)
@@ -14,7 +15,7 @@ from lmopt.cli.options import EXIT_HELP, handle_errors
 @click.option(
     "--format",
     "fmt",
-    type=click.Choice(["table", "csv", "markdown", "json"]),
+    type=click.Choice(FORMATS),
     default="table",
     show_default=True,
 )

@@ -6,10 +6,9 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_HELP, handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors, output_option
 from lmopt.errors import InputError
-
-_SUFFIXES = {".yaml": "yaml", ".yml": "yaml", ".mat": "mat", ".json": "json"}
+from lmopt.io.export import FORMATS, SUFFIXES
 
 
 @click.command(name="export", epilog=EXIT_HELP)
@@ -18,21 +17,21 @@ _SUFFIXES = {".yaml": "yaml", ".yml": "yaml", ".mat": "mat", ".json": "json"}
 @click.option(
     "--format",
     "fmt",
-    type=click.Choice(["yaml", "mat", "json"]),
+    type=click.Choice(FORMATS),
     default=None,
     help="Output format (default: from the output file's suffix).",
 )
-@click.option("-o", "--output", type=click.Path(path_type=Path), required=True)
+@output_option(required=True)
 @handle_errors
 def export(file: Path, network: str, fmt: str | None, output: Path) -> None:
     """Export the optimum of NETWORK in a results FILE: a network file with the optimised
     values (yaml), or its element values, Y(s) and a minimal state-space realisation
     (mat, json; input relative velocity in m/s, output force in N)."""
-    from lmopt.io.export import FORMATS, export_network
+    from lmopt.io.export import export_network
     from lmopt.io.results import read_results
 
     if fmt is None:
-        fmt = _SUFFIXES.get(output.suffix.lower())
+        fmt = SUFFIXES.get(output.suffix.lower())
         if fmt is None:
             raise InputError(
                 f"cannot tell the format from the suffix; give --format {'|'.join(FORMATS)}",

@@ -7,9 +7,10 @@ from pathlib import Path
 import click
 import numpy as np
 
-from lmopt.cli.options import EXIT_HELP, handle_errors
-from lmopt.dynamics.location import DEFAULT_RANK_TOL
+from lmopt.cli.options import EXIT_HELP, handle_errors, output_option
+from lmopt.dynamics.location import DECOMPOSITIONS, DEFAULT_RANK_TOL
 from lmopt.errors import InputError
+from lmopt.model.locate import LOCATE_MATRIX
 
 
 @click.command(epilog=EXIT_HELP)
@@ -19,7 +20,7 @@ from lmopt.errors import InputError
 @click.option("--value-b", type=float, required=True, help="The element's value in EXPORT_B.")
 @click.option(
     "--element",
-    type=click.Choice(["spring", "damper", "inerter"]),
+    type=click.Choice(list(LOCATE_MATRIX)),
     default="spring",
     show_default=True,
     help="Which element changed (spring: K differs, damper: C, inerter: M).",
@@ -34,20 +35,14 @@ from lmopt.errors import InputError
 )
 @click.option(
     "--decomposition",
-    type=click.Choice(["eig", "svd"]),
+    type=click.Choice(DECOMPOSITIONS),
     default="eig",
     show_default=True,
     help="How Lm is split into U U^T: symmetric eigendecomposition (eig) or SVD (svd), "
     "as location.decomposition in a config.",
 )
 @click.option("--expect-rank", type=int, default=None, help="Fail (exit 2) if the rank differs.")
-@click.option(
-    "--output",
-    "-o",
-    type=click.Path(path_type=Path),
-    default=None,
-    help="Write Lm and U to this .npz (or .mat) file.",
-)
+@output_option()
 @handle_errors
 def locate(
     export_a, export_b, value_a, value_b, element, rank_tol, decomposition, expect_rank, output
@@ -55,7 +50,8 @@ def locate(
     """Recover the location matrix from two exports that differ only in one element value.
 
     Lm = (K_b - K_a) / (k_b - k_a) for a spring (C for a damper, M for an inerter),
-    checked for symmetry and semi-definiteness and decomposed into U U^T.
+    checked for symmetry and semi-definiteness and decomposed into U U^T; with
+    --output, Lm and U are written to that .npz (or .mat) file.
     """
     from lmopt.model.locate import locate as do_locate
 

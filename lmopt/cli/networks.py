@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_HELP, handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors, json_option
 from lmopt.errors import InputError
 
 
@@ -40,7 +40,7 @@ from lmopt.errors import InputError
     help="With --enumerate: a spring in parallel with every network (value and bounds from "
     "the first network file with an element of that name, e.g. k_y).",
 )
-@click.option("--json", "as_json", is_flag=True, help="With --enumerate: print JSON.")
+@json_option
 @handle_errors
 def networks(
     paths: tuple[Path, ...],
@@ -50,7 +50,9 @@ def networks(
     parallel_with: str | None,
     as_json: bool,
 ) -> None:
-    """List every network found, with its expression, elements and Y(s)."""
+    """List every network found, with its expression, elements and Y(s).
+
+    With --enumerate, the enumerated networks instead (also as --json)."""
     from lmopt.config import shipped_networks_dir
     from lmopt.io.network_files import network_catalogue
 

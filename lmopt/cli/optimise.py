@@ -3,12 +3,21 @@
 from __future__ import annotations
 
 import json
+import os
 import sys
 from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_FAILED, EXIT_HELP, handle_errors, output_dir_option
+from lmopt.cli.options import (
+    EXIT_FAILED,
+    EXIT_HELP,
+    handle_errors,
+    json_option,
+    output_dir_option,
+    overwrite_option,
+    quick_option,
+)
 from lmopt.config.limits import MAX_JOBS, MAX_PARETO
 from lmopt.errors import InputError
 from lmopt.formatting import json_safe
@@ -17,7 +26,7 @@ from lmopt.io.output_folder import write_failure
 
 @click.command(epilog=EXIT_HELP)
 @click.argument("configs", nargs=-1, required=True, type=click.Path(path_type=Path))
-@output_dir_option("Folder for the results files (<config name>.h5).")
+@output_dir_option
 @click.option(
     "--jobs",
     "-j",
@@ -40,10 +49,10 @@ from lmopt.io.output_folder import write_failure
     help="Run the searches on the running Dask cluster at ADDRESS, e.g. tcp://host:8786 "
     "(needs the extra: pip install 'lmopt[dask]').",
 )
-@click.option("--quick", is_flag=True, help="Small budgets, for smoke runs.")
+@quick_option
 @click.option("--resume", is_flag=True, help="Skip networks already complete in the results file.")
-@click.option("--overwrite", is_flag=True, help="Replace an existing results file.")
-@click.option("--json", "as_json", is_flag=True, help="Print a machine-readable summary on stdout.")
+@overwrite_option
+@json_option
 @click.option(
     "--pareto",
     type=click.IntRange(min=2, max=MAX_PARETO),
@@ -79,23 +88,17 @@ def optimise(
     results are the same. Only this process writes the results file, which it locks
     for the whole run.
     """
-    import os
+    import lmopt
 
-    from lmopt.optimisation.run import optimise_configs
-
-    if jobs is not None and (dask_local is not None or scheduler is not None):
-        raise InputError(
-            "--jobs sets local worker processes; with Dask give the workers by --dask-local N "
-            "or by the cluster at --scheduler",
-            key="--jobs",
-        )
     if pareto_network is not None and pareto is None:
         raise InputError("--pareto-network needs --pareto N", key="--pareto-network")
+    if jobs is None and dask_local is None and scheduler is None:
+        jobs = os.cpu_count() or 1  # the default of --jobs
     try:
-        summaries = optimise_configs(
+        results = lmopt.optimise(
             list(configs),
             output_dir,
-            jobs=jobs or os.cpu_count() or 1,
+            jobs=jobs,
             quick=quick,
             resume=resume,
             overwrite=overwrite,
@@ -116,19 +119,19 @@ def optimise(
             err=True,
         )
         sys.exit(EXIT_FAILED)
-    ok = all(s.ok for s in summaries)
+    ok = all(r.ok for r in results)
     if as_json:
         payload = [
             {
-                "config": s.config,
-                "results_file": s.results_file,
-                "skipped": s.skipped,
-                "networks": s.networks,
+                "config": r.config_file,
+                "results_file": str(r.results_file),
+                "skipped": r.skipped,
+                "networks": r.networks,
             }
-            for s in summaries
+            for r in results
         ]
         click.echo(json.dumps(json_safe({"ok": ok, "runs": payload}), indent=2))
     else:
-        for s in summaries:
-            click.echo(f"{s.config} -> {s.results_file}")
+        for r in results:
+            click.echo(f"{r.config_file} -> {r.results_file}")
     sys.exit(0 if ok else EXIT_FAILED)

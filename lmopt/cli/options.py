@@ -1,4 +1,7 @@
-"""Shared pieces of the commands: exit codes and the error guard."""
+"""Shared pieces of the commands: exit codes, the error guard and the options several take.
+
+Each shared option is defined here once, with one help text; a command adds what is
+particular to it (which file, which format) to its own help."""
 
 from __future__ import annotations
 
@@ -60,22 +63,40 @@ def handle_errors(fn):
     return wrapper
 
 
-def check_output_folder(output) -> None:
-    """Raise InputError when the folder of an output file does not exist."""
-    from pathlib import Path
+json_option = click.option(
+    "--json", "as_json", is_flag=True, help="Print machine-readable JSON on stdout instead of text."
+)
+"""``--json``."""
 
-    folder = Path(output).resolve().parent
-    if not folder.is_dir():
-        raise InputError(f"cannot write: no folder {folder}", file=str(output))
+quick_option = click.option("--quick", is_flag=True, help="Small budgets, for smoke runs.")
+"""``--quick``."""
+
+overwrite_option = click.option(
+    "--overwrite", is_flag=True, help="Replace what already exists at the output."
+)
+"""``--overwrite``."""
+
+output_dir_option = click.option(
+    "--output-dir",
+    "-o",
+    type=click.Path(path_type=Path),
+    default=Path("results"),
+    show_default=True,
+    help="Folder of the results files (<config name>.h5); created if missing.",
+)
+"""``-o/--output-dir`` (default ``results``), for the commands that write results files."""
 
 
-def output_dir_option(help_text: str) -> Callable[[Callable], Callable]:
-    """``-o/--output-dir`` (default ``results``), shared by the commands that write results."""
+def output_option(
+    *, default: Path | None = None, required: bool = False
+) -> Callable[[Callable], Callable]:
+    """``-o/--output``: the file a command writes (the command's help says which kind)."""
     return click.option(
-        "--output-dir",
         "-o",
+        "--output",
         type=click.Path(path_type=Path),
-        default=Path("results"),
-        show_default=True,
-        help=help_text,
+        default=default,
+        required=required,
+        show_default=default is not None,
+        help="The file to write.",
     )

@@ -6,8 +6,9 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_HELP, check_output_folder, handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors, output_option
 from lmopt.errors import InputError
+from lmopt.io.output_folder import check_parent_folder
 from lmopt.report import KINDS
 
 
@@ -15,16 +16,11 @@ from lmopt.report import KINDS
 @click.argument("kind", type=click.Choice(KINDS))
 @click.argument("file", type=click.Path(path_type=Path))
 @click.option("--network", default=None, help="The network (default: the best ranked).")
-@click.option(
-    "-o",
-    "--output",
-    type=click.Path(path_type=Path),
-    required=True,
-    help="The figure file: .svg, .png or .pdf.",
-)
+@output_option(required=True)
 @handle_errors
 def plot(kind: str, file: Path, network: str | None, output: Path) -> None:
-    """Draw one figure KIND of a results FILE (`lmopt report` draws all of them).
+    """Draw one figure KIND of a results FILE into --output, a .svg, .png or .pdf file
+    (`lmopt report` draws all of them).
 
     Needs Matplotlib: pip install 'lmopt[plot]'."""
     from lmopt.io.results import read_results
@@ -38,6 +34,6 @@ def plot(kind: str, file: Path, network: str | None, output: Path) -> None:
             file=str(output),
             key="--output",
         )
-    check_output_folder(output)
+    check_parent_folder(output)
     save_figure(draw_kind(kind, read_results(file), network), output)
     click.echo(f"wrote {output}")

@@ -6,19 +6,13 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_HELP, check_output_folder, handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors, output_option
+from lmopt.io.output_folder import check_parent_folder
 
 
 @click.command(epilog=EXIT_HELP)
 @click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option(
-    "-o",
-    "--output",
-    type=click.Path(path_type=Path),
-    default=Path("report.html"),
-    show_default=True,
-    help="The HTML file to write.",
-)
+@output_option(default=Path("report.html"))
 @click.option(
     "--best",
     "n_best",
@@ -29,7 +23,7 @@ from lmopt.cli.options import EXIT_HELP, check_output_folder, handle_errors
 )
 @handle_errors
 def report(files: tuple[Path, ...], output: Path, n_best: int) -> None:
-    """Write one self-contained HTML page with every figure the results FILES support.
+    """Write one self-contained HTML page (--output) with every figure the results FILES support.
 
     Needs Matplotlib: pip install 'lmopt[plot]'."""
     from lmopt.io.results import read_results
@@ -38,6 +32,6 @@ def report(files: tuple[Path, ...], output: Path, n_best: int) -> None:
 
     require_matplotlib()
     loaded = [read_results(f) for f in files]
-    check_output_folder(output)
+    check_parent_folder(output)
     write_report(loaded, output, n_best=n_best)
     click.echo(f"wrote {output}")

@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 import numpy as np
 
-from lmopt.cli.options import EXIT_HELP, handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors, overwrite_option
 from lmopt.errors import InputError
 
 
@@ -43,7 +43,7 @@ from lmopt.errors import InputError
     help="Shortest and longest wavelength carried, m.",
 )
 @click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--overwrite", is_flag=True, help="Replace an existing OUTPUT file.")
+@overwrite_option
 @handle_errors
 def track(
     output, spectrum, level, track_class, table, length_m, dx_m, wavelengths, seed, overwrite

@@ -33,6 +33,9 @@ from lmopt.errors import InputError, did_you_mean
 DEFAULT_RANK_TOL = 1e-9
 """Eigenvalues (singular values) of Lm below this fraction of the largest are zero."""
 
+DECOMPOSITIONS = ("eig", "svd")
+"""The ways :func:`from_lm` splits Lm into U U^T."""
+
 
 @dataclass(frozen=True)
 class LocationMatrix:
@@ -137,7 +140,7 @@ def from_lm(
         keep = sv > rank_tol * sv[0]
         U = Us[:, keep] * np.sqrt(sv[keep])
     else:
-        raise InputError(f"decomposition '{method}' is not one of eig, svd")
+        raise InputError(f"decomposition '{method}' is not one of {', '.join(DECOMPOSITIONS)}")
     names = tuple(f"fictitious{i + 1}" for i in range(U.shape[1]))
     return LocationMatrix(U, names, physical=False, method=method)
 

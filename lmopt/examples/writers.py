@@ -18,6 +18,7 @@ The shipped ``configs/`` folder holds exactly what these write.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,6 @@ import numpy as np
 from lmopt.examples.vehicle_exports import export_filename, write_exports
 from lmopt.railway.vehicle import VehicleParameters
 
-EXAMPLES = ("vehicle", "two_mass")
 VEHICLE_SPEEDS = (20.0, 30.0, 40.0)
 STABILITY_SPEEDS = (60.0,)
 """Exports used only for stability and the critical speed (``stability.exports``)."""
@@ -246,3 +246,8 @@ def write_two_mass(directory: str | Path, *, overwrite: bool = False) -> Path:
     )
     cfg.write_text(_TWO_MASS_YAML)
     return cfg
+
+
+EXAMPLES: dict[str, Callable[..., Path]] = {"vehicle": write_vehicle, "two_mass": write_two_mass}
+"""The examples ``lmopt example NAME`` writes, by name: ``writer(directory, overwrite=...)``
+returns the configuration written."""

@@ -37,9 +37,13 @@ from lmopt.devices.realisation import EQUATIONS, INPUT, OUTPUT, realise_admittan
 from lmopt.errors import InputError
 from lmopt.io.results_store import safe_temporary
 
-__all__ = ["FORMATS", "device_record", "export_network"]
+__all__ = ["FORMATS", "SUFFIXES", "device_record", "export_network"]
 
 FORMATS = ("yaml", "mat", "json")
+"""The formats :func:`export_network` writes."""
+
+SUFFIXES = {".yaml": "yaml", ".yml": "yaml", ".mat": "mat", ".json": "json"}
+"""The format each file suffix stands for."""
 """The formats :func:`export_network` writes."""
 
 _KIND_OF_UNIT = {"N/m": "spring", "Ns/m": "damper", "kg": "inerter"}

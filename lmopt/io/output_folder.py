@@ -14,7 +14,7 @@ from pathlib import Path
 
 from lmopt.errors import InputError
 
-__all__ = ["PROBE_BYTES", "check_output_folder", "write_failure"]
+__all__ = ["PROBE_BYTES", "check_output_folder", "check_parent_folder", "write_failure"]
 
 PROBE_BYTES = 64 * 1024
 """How much the start-up probe writes (and removes) in the output folder (bytes)."""
@@ -89,3 +89,10 @@ def write_failure(exc: BaseException) -> str | None:
             return cur.strerror or str(cur).splitlines()[0][:200]
         cur = cur.__cause__ or cur.__context__
     return None
+
+
+def check_parent_folder(output: str | os.PathLike[str]) -> None:
+    """Raise InputError when the folder that is to hold the file ``output`` does not exist."""
+    folder = Path(output).resolve().parent
+    if not folder.is_dir():
+        raise InputError(f"cannot write: no folder {folder}", file=str(output))

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from lmopt.config import Config, load_config
+from lmopt.config.limits import MAX_JOBS
 from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.io import results as res
@@ -258,7 +259,7 @@ def optimise_configs(
     configs: Sequence[Config | Path],
     output_dir: Path,
     *,
-    jobs: int = 1,
+    jobs: int | None = None,
     quick: bool = False,
     resume: bool = False,
     overwrite: bool = False,
@@ -278,9 +279,25 @@ def optimise_configs(
     The searches run on ``executor`` (any :class:`concurrent.futures.Executor`,
     e.g. a Dask client's ``client.get_executor()``), else on a new Dask
     ``LocalCluster`` of ``dask_local`` processes, else on the Dask scheduler at
-    ``scheduler``, else in ``jobs`` local processes. Results do not depend on it.
-    Each results file is locked for the whole call (a second writer: InputError).
+    ``scheduler``, else in ``jobs`` local processes (``None``: one, this process).
+    Results do not depend on it. ``jobs`` with any of the other three is an
+    InputError. Each results file is locked for the whole call (a second writer:
+    InputError).
     """
+    if jobs is not None and (dask_local is not None or scheduler is not None):
+        raise InputError(
+            "--jobs sets local worker processes; with Dask give the workers by --dask-local N "
+            "or by the cluster at --scheduler",
+            key="--jobs",
+        )
+    if jobs is not None and executor is not None:
+        raise InputError(
+            "--jobs sets local worker processes; an executor brings its own workers",
+            key="--jobs",
+        )
+    jobs = 1 if jobs is None else jobs
+    if not 1 <= jobs <= MAX_JOBS:
+        raise InputError(f"expected 1 to {MAX_JOBS} worker processes, got {jobs}", key="--jobs")
     if resume and overwrite:
         raise InputError("--resume and --overwrite exclude each other", key="--resume")
     chosen = [
