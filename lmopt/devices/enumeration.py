@@ -131,15 +131,6 @@ def _key(t: Tree) -> tuple:
     return (_size(t), 3 if t[0] == "P" else 4, tuple(_key(c) for c in t[1]))
 
 
-def _node(op: str, children: Sequence[Tree]) -> Tree:
-    return (op, tuple(sorted(children, key=_key)))
-
-
-def _irreducible_group(children: Sequence[Tree]) -> bool:
-    leaves = [c for c in children if isinstance(c, str)]
-    return len(leaves) == len(set(leaves))
-
-
 @cache
 def _trees(n: int, kinds: tuple[str, ...], irreducible: bool) -> tuple[Tree, ...]:
     """Every canonical tree of exactly ``n`` leaves, sorted by :func:`_key`."""

@@ -17,13 +17,6 @@ import numpy as np
 from lmopt.dynamics.statespace import Output
 
 
-def dynamic_stiffness(
-    M: np.ndarray, C: np.ndarray, K: np.ndarray, U: np.ndarray, s: complex, Y: complex
-) -> np.ndarray:
-    """``s^2 M + s C + K + s Y U U^T`` (N/m) at one complex frequency s (rad/s)."""
-    return s * s * M + s * C + K + (s * Y) * (U @ U.T)
-
-
 def transfer(
     M: np.ndarray,
     C: np.ndarray,

@@ -157,6 +157,23 @@ class NetworkResult:
     baseline_poles: np.ndarray | None = None
     spectrum: Spectrum | None = None
 
+    @classmethod
+    def without_history(cls, **fields: Any) -> NetworkResult:
+        """A result with no stages, history, responses or poles: a summary read, or a
+        network whose search failed. ``fields`` give the rest."""
+        n = len(fields["element_names"])
+        return cls(
+            stages=[],
+            history_values=np.zeros((0, n)),
+            history_cost=np.zeros(0),
+            history_feasible=np.zeros(0, dtype=bool),
+            frequency_hz=None,
+            response_baseline=None,
+            response_optimum=None,
+            poles=None,
+            **fields,
+        )
+
 
 @dataclass
 class Spectrum:
@@ -452,22 +469,13 @@ def _read_network(name: str, g: h5py.Group, summary: bool = False) -> NetworkRes
         "seed": int(a["seed"]),
     }
     if summary:  # what a ranking needs: attributes, the optimum's values and the extras
-        n_el = len(common["element_names"])
         extra_s = g.get("extra", {})
-        return NetworkResult(
+        return NetworkResult.without_history(
             **common,
             extra={key: _read_array(extra_s[key]) for key in extra_s},
             extra_units=_read_extra_units(extra_s, _to_str(a["cost_unit"])),
             baseline_values=None,
             baseline_element_names=[],
-            stages=[],
-            history_values=np.zeros((0, n_el)),
-            history_cost=np.zeros(0),
-            history_feasible=np.zeros(0, dtype=bool),
-            frequency_hz=None,
-            response_baseline=None,
-            response_optimum=None,
-            poles=None,
         )
     stages_group = g["stages"]  # always written: missing or unreadable is corruption
     stage_names = sorted(stages_group, key=_stage_index)

@@ -171,7 +171,7 @@ def decode_summary(name: str, text: str) -> NetworkResult:
     arrays = {key: _array_in(doc[key]) for key in _ARRAYS}
     if len(units) != len(names) or any(a.shape != (len(names),) for a in arrays.values()):
         raise ValueError("the element arrays of a summary differ in length")
-    return NetworkResult(
+    return NetworkResult.without_history(
         name=name,
         **{key: str(doc[key]) for key in _STRING_ATTRS},
         element_names=names,
@@ -183,14 +183,6 @@ def decode_summary(name: str, text: str) -> NetworkResult:
         extra_units={str(k): str(v) for k, v in doc["extra_units"].items()},
         baseline_values=None,
         baseline_element_names=[],
-        stages=[],
-        history_values=np.zeros((0, len(names))),
-        history_cost=np.zeros(0),
-        history_feasible=np.zeros(0, dtype=bool),
-        frequency_hz=None,
-        response_baseline=None,
-        response_optimum=None,
-        poles=None,
     )
 
 

@@ -108,7 +108,7 @@ def failed_result(setup: Setup, network: Network, reason: str) -> res.NetworkRes
         base = float(baseline_cost(setup))
     except Exception:
         base = float("nan")
-    return res.NetworkResult(
+    return res.NetworkResult.without_history(
         name=network.name,
         expression=network.expression,
         cost_name=cost.name,
@@ -129,14 +129,6 @@ def failed_result(setup: Setup, network: Network, reason: str) -> res.NetworkRes
         n_evaluations=0,
         wall_s=float("nan"),
         seed=network_seed(setup.config.optimisation.seed, network.name),
-        stages=[],
-        history_values=np.zeros((0, n)),
-        history_cost=np.zeros(0),
-        history_feasible=np.zeros(0, dtype=bool),
-        frequency_hz=None,
-        response_baseline=None,
-        response_optimum=None,
-        poles=None,
     )
 
 

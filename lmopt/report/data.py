@@ -33,7 +33,6 @@ import numpy as np
 
 from lmopt.devices.admittance import Admittance
 from lmopt.devices.polynomials import format_polynomial
-from lmopt.optimisation.costs import log_trapezoid_weights
 
 __all__ = [
     "BodeData",
@@ -263,11 +262,6 @@ def spectrum_data(results: Any, networks: list[str] | None = None, n_best: int =
         description=sp0.description,
         operating_point=sp0.operating_point,
     )
-
-
-def spectrum_rms(f_hz: np.ndarray, psd: np.ndarray) -> float:
-    """``sqrt(integral S df)`` by the cost's rule (:func:`log_trapezoid_weights`)."""
-    return float(np.sqrt(max(np.asarray(psd) @ log_trapezoid_weights(np.asarray(f_hz)), 0.0)))
 
 
 # ----------------------------------------------------------------------------- convergence
