@@ -14,7 +14,7 @@ from support import ROOT, invoke
 
 # CI (CI=true) draws the same hypothesis examples on every run, so a submission's result
 # does not depend on the draw; a developer's runs keep exploring new ones (and keep the
-# failures found in .hypothesis/). Seen that way on 22 Dec: a structured 5-DOF system
+# failures found in .hypothesis/). One such draw: a structured 5-DOF system
 # (seed 2433454 of tests/dynamics/test_frequency.py) whose frequency response next to a
 # zeta = 1e-8 resonance is 2.0e-9 from an extended-precision solve, against the test's 1e-9
 # (the dense solve itself is 4.4e-10 off there).

@@ -79,8 +79,7 @@ Root attributes
     ``best_values``, ``history/values``, ``baseline_values``, stage values), the
     per-element units as an array of strings. The ``admittance``, ``baseline_poles``
     and ``spectrum`` entries and the ``units`` attributes were added within
-    ``format_version = 1``: files without them read as before (the fields are
-    ``None``).
+    ``format_version = 1``: files without them read with those fields ``None``.
 
     The history datasets are chunked, gzip compressed and resizable
     (``maxshape = None``). Optional datasets (baseline values, response, poles)

@@ -393,9 +393,9 @@ def _attr(obj: Any, name: str, default: Any = None) -> Any:
     """``obj.attrs.get(name, default)`` through h5py's low-level calls (``obj``: a group,
     file or dataset, or its low-level identifier).
 
-    Two to three times faster than the attribute manager's ``get`` (an existence
-    test and a read with its checks): reading the five attributes of each of
-    5,000 part files is most of what a summary read of an unmerged run costs.
+    Cheaper than the attribute manager's ``get`` (an existence test and a read
+    with its checks): reading the five attributes of every part file is most of
+    what a summary read of an unmerged run costs.
     Strings come back as bytes (:func:`_to_str` decodes them).
     """
     high_level = isinstance(obj, h5py.HLObject)

@@ -13,9 +13,8 @@ A finished network is written as one small HDF5 *part file*,
 ``<path>.parts/<sha>.h5``, laid out as a results file with a single network
 (root attribute ``format = "lmopt-results-part"``): written to a fresh
 temporary file in that folder, synced, and renamed into place. Its cost depends
-on that network alone, not on how many networks the run already holds (the
-previous design copied the whole file per network: O(N^2) bytes for N
-networks). :func:`lmopt.io.results.read_results` reads the main file and then
+on that network alone, not on how many networks the run already holds (copying
+the whole file per network would write O(N^2) bytes for N networks). :func:`lmopt.io.results.read_results` reads the main file and then
 the part files, so every finished network is visible the moment its part is
 renamed into place. At the end of a run (also after a failure or Ctrl-C, and at
 the start of ``--resume``) :meth:`ResultsWriter.merge` copies the main file
@@ -170,11 +169,10 @@ def written_from_memory(target: str, source: str | None = None) -> Iterator[h5py
     written to a :func:`safe_temporary` beside ``target`` with plain ``os.write``,
     synced and renamed onto ``target``; when the block raises, nothing is written. A
     full or read-only disk is therefore an ``OSError`` of that write, the rename or the
-    sync, with no HDF5 handle left on a file whose write failed (such handles crashed
-    the interpreter at exit, status -11, after the error had been reported).
+    sync, with no HDF5 handle left on a file whose write failed (such a handle crashes
+    the interpreter at exit, status -11, after the error is reported).
 
-    Memory: the file and its image, about 2.3 times its size at the peak (a 100 MB results
-    file: 226 MB and 0.4 s for a merge).
+    Memory: the file and its image at once (benchmarks/README.md has the figures).
     """
     kind = "r+" if source is not None else "w"
     name = source if source is not None else f"{target}.{os.urandom(8).hex()}.in-memory"

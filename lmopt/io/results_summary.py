@@ -2,7 +2,7 @@
 
 ``lmopt compare`` needs, per network, its attributes, element names, units,
 bounds, best values and the ``extra`` datasets: about 13 attribute and 5 + n_extra
-dataset reads through h5py, ~2 ms per network (20 s for 5,000). Two redundant
+dataset reads through h5py per network (benchmarks/README.md). Two redundant
 copies of exactly what :func:`lmopt.io.results.read_results` returns with
 ``summary=True`` make that one read:
 

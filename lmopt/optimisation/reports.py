@@ -5,8 +5,8 @@ stored poles. The baseline's are the same for every network of a run: computed o
 per setup (:func:`for_baseline`).
 
 Large models: every physical pole, and every step of the critical speed's bisection,
-is a dense eigenvalue problem of the whole state space (about 2 s at 1,000 states and
-60 s at 4,000 on this project's machine), so above :data:`DENSE_POLES_MAX_STATES` the
+is a dense eigenvalue problem of the whole state space (O(N^3) in its N states;
+benchmarks/README.md has the times), so above :data:`DENSE_POLES_MAX_STATES` the
 stored poles are the certified least-damped pair of each operating point, and above
 :data:`BISECTION_MAX_STATES` the critical speed is interpolated between the exports'
 certified least-damped real parts; both say so in the results.

@@ -177,7 +177,7 @@ def test_admittance_formed_once_for_every_operating_point(monkeypatch):
     V = _random_values(net, np.random.default_rng(9), 8)
     V[:, net.element_names.index("k_y")] = 7.768e6
     alone = []
-    for v in V:  # each point (and the requirement) on its own, as before the sharing
+    for v in V:  # each point (and the requirement) on its own, nothing shared
         outs = [(name, w, e.evaluate(v)) for name, w, e in ev.points]
         alone.append(ev._combine(outs, v))
     calls = {"rational": 0, "batch": 0}
