@@ -20,13 +20,14 @@ Packages, by concept (imports flow downwards; the numerics import nothing above 
 * :mod:`lmopt.io`        matrix files (.mat, .npz, .csv), tables, network files, results HDF5
 * :mod:`lmopt.model`     the exported model, the prepared setup, the speed fit
 * :mod:`lmopt.railway`   track spectra, comfort weighting, curving, critical speed, vehicle
-* :mod:`lmopt.dynamics`  location matrices, state space, frequency and stability engines, time responses
+* :mod:`lmopt.dynamics`  location matrices, state space, frequency and stability engines,
+                         time responses
 * :mod:`lmopt.devices`   networks and their grammar, admittances, passivity
 * :mod:`lmopt.examples`  example writers and scalable test models
 """
 
 from lmopt._version import __version__
-from lmopt.api import DesignEvaluation, OptimisationResult, evaluate, optimise
+from lmopt.api import DesignEvaluation, OptimisationResult, check, evaluate, optimise
 from lmopt.config import Config, load_config
 from lmopt.devices.admittance import Admittance
 from lmopt.devices.enumeration import enumerate_networks
@@ -44,6 +45,7 @@ __all__ = [
     "OptimisationResult",
     "ResultsFile",
     "__version__",
+    "check",
     "enumerate_networks",
     "evaluate",
     "format_ranking",

@@ -30,12 +30,12 @@ from lmopt.devices.networks import Network
 from lmopt.errors import InputError, one_of
 from lmopt.io.results import ResultsFile, read_results
 from lmopt.model.setup import Setup, prepare
-from lmopt.optimisation.check import DesignEvaluation, evaluate_design
+from lmopt.optimisation.check import DesignEvaluation, check_summary, evaluate_design
 from lmopt.optimisation.ranking import rank_records
-from lmopt.optimisation.run import RunSummary, optimise_configs
+from lmopt.optimisation.run import RunSummary, optimise_configs, validate_setup
 from lmopt.optimisation.terms import element_plan
 
-__all__ = ["DesignEvaluation", "OptimisationResult", "evaluate", "optimise"]
+__all__ = ["DesignEvaluation", "OptimisationResult", "check", "evaluate", "optimise"]
 
 
 @dataclass(frozen=True)
@@ -266,3 +266,21 @@ def evaluate(
     net = _network(setup, network)
     vec = _values(setup, net, values)
     return evaluate_design(setup, net, vec)
+
+
+def check(config: Config | str | Path) -> dict[str, Any]:
+    """The dry run of :func:`optimise`: every check it makes, then a summary as plain data.
+
+    What ``lmopt check`` prints: the model, the location, each network's Y(s) with the
+    configuration's fixed values, and each cost, report and constraint term at the
+    baseline, evaluated exactly as :func:`optimise` evaluates it.
+
+    Raises
+    ------
+    InputError
+        Whatever :func:`optimise` would reject.
+    """
+    setup = prepare(_config(config))
+    if setup.config.optimisation is not None:
+        validate_setup(setup)
+    return check_summary(setup)

@@ -168,3 +168,16 @@ def test_optimise_refuses_jobs_with_an_executor_or_dask(tmp_path):
     with pytest.raises(lmopt.InputError, match="1 to 1024 worker processes, got 0"):
         lmopt.optimise(cfg, tmp_path, jobs=0)
     assert not any(tmp_path.iterdir())  # nothing written
+
+
+def test_check_returns_what_the_command_prints():
+    import json
+
+    from lmopt.formatting import json_safe
+
+    path = ROOT / "configs" / "two_mass.yaml"
+    r = invoke("check", path, "--json")
+    assert r.exit_code == 0, r.stderr
+    summary = lmopt.check(path)
+    assert json.loads(r.stdout) == json.loads(json.dumps(json_safe(summary)))
+    assert summary["n_dofs"] == 2 and summary["r_devices"] == 1

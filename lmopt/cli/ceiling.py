@@ -59,19 +59,9 @@ def ceiling(config: Path, degree: str, output_dir: Path, quick: bool, as_json: b
     (created if absent), whose networks are compared. Exit status: 0 success; 1 some
     order found no feasible device or its optimum failed the KYP check; 2 bad input.
     """
-    from lmopt.config import load_config
-    from lmopt.model.setup import prepare
-    from lmopt.optimisation.ceiling_run import format_summary, run
+    from lmopt.optimisation.ceiling_run import format_summary, run_config
 
-    degrees = parse_degrees(degree)
-    if output_dir.exists() and not output_dir.is_dir():
-        raise InputError(
-            "is not a folder; expected the folder for the results file",
-            file=str(output_dir),
-            key="--output-dir",
-        )
-    setup = prepare(load_config(config))
-    summary = run(setup, output_dir, degrees, quick=quick)
+    summary = run_config(config, output_dir, parse_degrees(degree), quick=quick)
     if as_json:
         click.echo(json.dumps(json_safe(summary), indent=2))
     else:

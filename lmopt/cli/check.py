@@ -24,15 +24,9 @@ def check(config: Path, as_json: bool) -> None:
     each cost, report and constraint term at the baseline, evaluated exactly as
     ``optimise`` evaluates it.
     """
-    from lmopt.config import load_config
-    from lmopt.model.setup import prepare
-    from lmopt.optimisation.check import check_summary
-    from lmopt.optimisation.run import validate_setup
+    import lmopt
 
-    setup = prepare(load_config(config))
-    if setup.config.optimisation is not None:
-        validate_setup(setup)
-    summary = check_summary(setup)
+    summary = lmopt.check(config)
     if as_json:
         click.echo(json.dumps(json_safe(summary), indent=2))
         return

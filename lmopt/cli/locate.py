@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import click
-import numpy as np
 
 from lmopt.cli.options import EXIT_HELP, handle_errors, output_option
 from lmopt.dynamics.location import DECOMPOSITIONS, DEFAULT_RANK_TOL
@@ -54,6 +53,7 @@ def locate(
     --output, Lm and U are written to that .npz (or .mat) file.
     """
     from lmopt.model.locate import locate as do_locate
+    from lmopt.model.locate import write_location
 
     out = do_locate(
         export_a,
@@ -79,10 +79,5 @@ def locate(
     ev = ", ".join(f"{v:.6g}" for v in out["eigenvalues"][: max(out["rank"] + 2, 1)])
     click.echo(f"largest eigenvalues: {ev}")
     if output is not None:
-        if output.suffix == ".mat":
-            import scipy.io
-
-            scipy.io.savemat(output, {"Lm": out["Lm"], "U": out["U"]})
-        else:
-            np.savez(output, Lm=out["Lm"], U=out["U"])
+        write_location(output, out)
         click.echo(f"wrote Lm and U to {output}")

@@ -14,9 +14,10 @@ A finished network is written as one small HDF5 *part file*,
 (root attribute ``format = "lmopt-results-part"``): written to a fresh
 temporary file in that folder, synced, and renamed into place. Its cost depends
 on that network alone, not on how many networks the run already holds (copying
-the whole file per network would write O(N^2) bytes for N networks). :func:`lmopt.io.results.read_results` reads the main file and then
-the part files, so every finished network is visible the moment its part is
-renamed into place. At the end of a run (also after a failure or Ctrl-C, and at
+the whole file per network would write O(N^2) bytes for N networks).
+:func:`lmopt.io.results.read_results` reads the main file and then the part
+files, so every finished network is visible the moment its part is renamed into
+place. At the end of a run (also after a failure or Ctrl-C, and at
 the start of ``--resume``) :meth:`ResultsWriter.merge` copies the main file
 once, adds every part's group, renames the copy onto the main file and only
 then deletes the parts, so the main file alone holds the whole run again, as

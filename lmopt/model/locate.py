@@ -91,3 +91,14 @@ def locate(
         "relative_asymmetry": asym,
         "matrix": names[changed],
     }
+
+
+def write_location(path: Path, found: dict) -> None:
+    """Write ``Lm`` and ``U`` of a :func:`locate` result to ``path``: MATLAB for a ``.mat``
+    suffix, else NumPy ``.npz``."""
+    if path.suffix == ".mat":
+        import scipy.io
+
+        scipy.io.savemat(path, {"Lm": found["Lm"], "U": found["U"]})
+    else:
+        np.savez(path, Lm=found["Lm"], U=found["U"])

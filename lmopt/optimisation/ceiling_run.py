@@ -17,13 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
+from lmopt.config import load_config
 from lmopt.devices.networks import network_from_mapping
 from lmopt.devices.synthesis import realise
 from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.io.ceiling_results import CeilingRecord, read_ceilings, write_ceiling
 from lmopt.io.results_store import ResultsLock
-from lmopt.model.setup import Setup
+from lmopt.model.setup import Setup, prepare
 from lmopt.optimisation.ceiling import CeilingResult, ceilings, static_stiffness
 from lmopt.optimisation.run import new_results_file, results_path
 
@@ -155,6 +156,20 @@ def compare_with_networks(records, networks, *, k_y: float, k_y_fixed: bool) -> 
             }
         )
     return sorted(rows, key=lambda row: (row["n_elements"], row["cost"]))
+
+
+def run_config(
+    config: str | Path, output_dir: str | Path, degrees: Sequence[int], *, quick: bool = False
+) -> dict:
+    """``lmopt ceiling``: check the output folder, load and prepare ``config``, :func:`run`."""
+    output_dir = Path(output_dir)
+    if output_dir.exists() and not output_dir.is_dir():
+        raise InputError(
+            "is not a folder; expected the folder for the results file",
+            file=str(output_dir),
+            key="--output-dir",
+        )
+    return run(prepare(load_config(config)), output_dir, degrees, quick=quick)
 
 
 def run(
