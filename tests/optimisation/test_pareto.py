@@ -128,16 +128,16 @@ def test_each_weight_is_a_task_with_the_sequential_sweeps_results(tmp_path):
 
 
 def test_a_failed_weight_fails_its_network_only(tmp_path, monkeypatch):
-    import lmopt.optimisation.pareto as pareto
+    import lmopt.optimisation.run as run  # its task function runs each weight
 
-    real = pareto.pareto_point
+    real = run.pareto_point
 
     def failing(setup, network, index, n_points, **kw):
         if network.name == "L3" and index == 1:
             raise RuntimeError("the search broke")
         return real(setup, network, index, n_points, **kw)
 
-    monkeypatch.setattr(pareto, "pareto_point", failing)
+    monkeypatch.setattr(run, "pareto_point", failing)
     cfg = _config(tmp_path)
     r = CliRunner().invoke(
         main,
