@@ -27,6 +27,11 @@ def run(*args: str):
 def base_config(tmp_path: Path) -> dict:
     """A valid two-mass configuration in ``tmp_path`` (model copied next to it)."""
     shutil.copy(MODEL, tmp_path / "model.npz")
+    return two_mass_config(["L1", "L3"])
+
+
+def two_mass_config(networks: list[str]) -> dict:
+    """A valid two-mass configuration of ``networks`` reading ``model.npz`` beside it."""
     return {
         "name": "test",
         "model": {
@@ -39,7 +44,7 @@ def base_config(tmp_path: Path) -> dict:
             "input_names": "input_names",
         },
         "location": {"V": "V"},
-        "networks": ["L1", "L3"],
+        "networks": list(networks),
         "outputs": [
             {"name": "x1", "kind": "displacement", "dofs": {"mass1": 1.0}},
             {"name": "force", "kind": "device_force", "device": 1},

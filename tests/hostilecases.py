@@ -9,9 +9,9 @@ import shutil
 from pathlib import Path
 
 import yaml
-from support import ROOT, invoke
+from configcases import MODEL, two_mass_config
+from support import invoke
 
-MODEL = ROOT / "configs" / "two_mass" / "model.npz"
 QUICK = {
     "seed": 1,
     "cost": {"type": "h2", "outputs": ["x1"], "inputs": {"Fs1": 1.0, "Fs2": 1.0}},
@@ -22,26 +22,7 @@ QUICK = {
 
 def base_config() -> dict:
     """A valid two-mass configuration (model.npz next to it), small budgets."""
-    return {
-        "name": "test",
-        "model": {
-            "file": "model.npz",
-            "M": "M0",
-            "C": "C0",
-            "K": "K0",
-            "B": "B",
-            "dof_names": "dof_names",
-            "input_names": "input_names",
-        },
-        "location": {"V": "V"},
-        "networks": ["L1", "L2"],
-        "outputs": [
-            {"name": "x1", "kind": "displacement", "dofs": {"mass1": 1.0}},
-            {"name": "force", "kind": "device_force", "device": 1},
-        ],
-        "baseline": {"network": "L1"},
-        "optimisation": copy.deepcopy(QUICK),
-    }
+    return {**two_mass_config(["L1", "L2"]), "optimisation": copy.deepcopy(QUICK)}
 
 
 def snapshot(folder: Path, skip: Path) -> dict[str, tuple[int, int]]:

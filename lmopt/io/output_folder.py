@@ -14,7 +14,13 @@ from pathlib import Path
 
 from lmopt.errors import InputError
 
-__all__ = ["PROBE_BYTES", "check_output_folder", "check_parent_folder", "write_failure"]
+__all__ = [
+    "PROBE_BYTES",
+    "check_not_a_file",
+    "check_output_folder",
+    "check_parent_folder",
+    "write_failure",
+]
 
 PROBE_BYTES = 64 * 1024
 """How much the start-up probe writes (and removes) in the output folder (bytes)."""
@@ -96,3 +102,14 @@ def check_parent_folder(output: str | os.PathLike[str]) -> None:
     folder = Path(output).resolve().parent
     if not folder.is_dir():
         raise InputError(f"cannot write: no folder {folder}", file=str(output))
+
+
+def check_not_a_file(folder: str | os.PathLike[str], holds: str) -> None:
+    """Raise InputError when ``folder`` exists but is not a folder (``holds``: what it is for,
+    e.g. ``"the results files"``)."""
+    if Path(folder).exists() and not Path(folder).is_dir():
+        raise InputError(
+            f"is not a folder; expected the folder for {holds}",
+            file=str(folder),
+            key="--output-dir",
+        )

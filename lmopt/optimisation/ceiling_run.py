@@ -23,6 +23,7 @@ from lmopt.devices.synthesis import realise
 from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.io.ceiling_results import CeilingRecord, read_ceilings, write_ceiling
+from lmopt.io.output_folder import check_not_a_file
 from lmopt.io.results_store import ResultsLock
 from lmopt.model.setup import Setup, prepare
 from lmopt.optimisation.ceiling import CeilingResult, ceilings, static_stiffness
@@ -162,13 +163,7 @@ def run_config(
     config: str | Path, output_dir: str | Path, degrees: Sequence[int], *, quick: bool = False
 ) -> dict:
     """``lmopt ceiling``: check the output folder, load and prepare ``config``, :func:`run`."""
-    output_dir = Path(output_dir)
-    if output_dir.exists() and not output_dir.is_dir():
-        raise InputError(
-            "is not a folder; expected the folder for the results file",
-            file=str(output_dir),
-            key="--output-dir",
-        )
+    check_not_a_file(output_dir, "the results file")
     return run(prepare(load_config(config)), output_dir, degrees, quick=quick)
 
 

@@ -38,7 +38,7 @@ from lmopt.config.limits import MAX_JOBS
 from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.io import results as res
-from lmopt.io.output_folder import check_output_folder
+from lmopt.io.output_folder import check_not_a_file, check_output_folder
 from lmopt.io.results_store import (
     ResultsLock,
     ResultsWriter,
@@ -306,12 +306,7 @@ def optimise_configs(
     if dask_local is not None and dask_local < 1:
         raise InputError(f"expected at least 1 worker, got {dask_local}", key="--dask-local")
     output_dir = Path(output_dir)
-    if output_dir.exists() and not output_dir.is_dir():
-        raise InputError(
-            "is not a folder; expected the folder for the results files",
-            file=str(output_dir),
-            key="--output-dir",
-        )
+    check_not_a_file(output_dir, "the results files")
     setups = validate(list(configs))
     sweeps = {
         s.config.name: pareto_request(s, pareto[0], pareto[1]) for s in setups if pareto is not None

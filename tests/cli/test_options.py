@@ -74,3 +74,17 @@ def test_one_function_is_named_check_output_folder():
         if isinstance(node, ast.FunctionDef) and node.name == "check_output_folder"
     ]
     assert found == ["lmopt/io/output_folder.py"]
+
+
+def test_output_dir_that_is_a_file_is_refused_by_optimise_and_ceiling(tmp_path):
+    from support import invoke
+
+    cfg = ROOT / "configs" / "two_mass.yaml"
+    target = tmp_path / "results"
+    target.write_text("precious")
+    for command, holds in (("optimise", "results files"), ("ceiling", "results file")):
+        r = invoke(command, cfg, "-o", target, "--quick")
+        assert r.exit_code == 2, r.output
+        assert f"is not a folder; expected the folder for the {holds}" in r.stderr
+        assert "--output-dir" in r.stderr and "Traceback" not in r.output
+    assert target.read_text() == "precious"
