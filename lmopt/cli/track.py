@@ -8,19 +8,20 @@ import click
 import numpy as np
 
 from lmopt.cli.options import EXIT_HELP, handle_errors, overwrite_option
-from lmopt.errors import InputError
+from lmopt.io.tables import SPECTRA, write_synthetic_track
+from lmopt.railway.track import ERRI_A
 
 
 @click.command(epilog=EXIT_HELP)
 @click.argument("output", type=click.Path(path_type=Path))
 @click.option(
     "--spectrum",
-    type=click.Choice(["erri_b176", "fra"]),
+    type=click.Choice(SPECTRA),
     default="erri_b176",
     show_default=True,
     help="Alignment PSD: ERRI B176 (--level) or FRA (--track-class).",
 )
-@click.option("--level", type=click.Choice(["low", "high"]), default="low", show_default=True)
+@click.option("--level", type=click.Choice(list(ERRI_A)), default="low", show_default=True)
 @click.option("--track-class", type=click.IntRange(1, 6), default=4, show_default=True)
 @click.option(
     "--table",
@@ -53,41 +54,18 @@ def track(
     The alignment has the chosen one-sided spatial PSD between the given
     wavelengths (random phases, exact band variance); use it as `track.geometry`.
     """
-    import math
-
-    if output.exists() and not overwrite:
-        raise InputError(
-            "the file already exists; pass --overwrite to replace it", file=str(output)
-        )
-    if output.is_dir():
-        raise InputError(
-            "is a folder; expected the name of the CSV file to write", file=str(output)
-        )
-
-    from lmopt.io.tables import spatial_psd_table, write_track_csv
-    from lmopt.railway import track as trk
-
-    if table is not None:
-        S = spatial_psd_table(table)
-    elif spectrum == "erri_b176":
-
-        def S(om):
-            return trk.erri_b176(om, level)
-    else:
-
-        def S(om):
-            return trk.fra_alignment(om, track_class)
-
-    lo, hi = sorted(wavelengths)
-    if lo <= 0:
-        raise InputError("wavelengths must be positive", key="--wavelengths")
-    x, y = trk.synthesise_track(
-        S, length_m, dx_m, seed, omega_min=2 * math.pi / hi, omega_max=2 * math.pi / lo
+    x, y = write_synthetic_track(
+        output,
+        spectrum=spectrum,
+        level=level,
+        track_class=track_class,
+        table=table,
+        length_m=length_m,
+        dx_m=dx_m,
+        wavelengths=wavelengths,
+        seed=seed,
+        overwrite=overwrite,
     )
-    try:
-        write_track_csv(output, x, y)
-    except OSError as exc:
-        raise InputError(f"cannot write the track file: {exc.strerror}", file=str(output)) from None
     click.echo(
         f"wrote {output}: {x.size} samples over {length_m:g} m, alignment RMS "
         f"{1e3 * float(np.std(y)):.3f} mm (seed {seed})"

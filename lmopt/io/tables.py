@@ -16,7 +16,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from lmopt.errors import InputError, shown
+from lmopt.railway import track as trk
 from lmopt.railway.track import PSD_COLUMNS, TRACK_COLUMNS, TabulatedPSD, check_track
+
+SPECTRA = ("erri_b176", "fra")
+"""The alignment spectra of :func:`write_synthetic_track`: ERRI B176 (by level) and FRA
+(by track class)."""
 
 
 def _read_lines(path: str | os.PathLike[str]) -> list[str]:
@@ -183,6 +188,63 @@ def write_track_csv(path: str | os.PathLike[str], x: ArrayLike, y: ArrayLike) ->
     rows = [",".join(TRACK_COLUMNS)]
     rows.extend(f"{xi:.17g},{yi:.17g}" for xi, yi in zip(x.tolist(), y.tolist(), strict=True))
     Path(path).write_text("\n".join(rows) + "\n", encoding="utf-8")
+
+
+def write_synthetic_track(
+    output: Path,
+    *,
+    spectrum: str = "erri_b176",
+    level: str = "low",
+    track_class: int = 4,
+    table: Path | None = None,
+    length_m: float = 5000.0,
+    dx_m: float = 0.25,
+    wavelengths: tuple[float, float] = (1.0, 300.0),
+    seed: int = 0,
+    overwrite: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Write a seeded synthetic track geometry (``lmopt track``) and return it as ``(x, y)``.
+
+    The alignment has the one-sided spatial PSD ``spectrum`` (one of :data:`SPECTRA`,
+    at ``level`` or ``track_class``), or that of the PSD ``table``, between the given
+    wavelengths (m), by :func:`lmopt.railway.track.synthesise_track`.
+
+    Raises
+    ------
+    InputError
+        ``output`` exists (without ``overwrite``) or is a folder, the wavelengths are not
+        positive, the table is bad, or the file cannot be written.
+    """
+    if output.exists() and not overwrite:
+        raise InputError(
+            "the file already exists; pass --overwrite to replace it", file=str(output)
+        )
+    if output.is_dir():
+        raise InputError(
+            "is a folder; expected the name of the CSV file to write", file=str(output)
+        )
+    if table is not None:
+        S = spatial_psd_table(table)
+    elif spectrum == "erri_b176":
+
+        def S(om):
+            return trk.erri_b176(om, level)
+    else:
+
+        def S(om):
+            return trk.fra_alignment(om, track_class)
+
+    lo, hi = sorted(wavelengths)
+    if lo <= 0:
+        raise InputError("wavelengths must be positive", key="--wavelengths")
+    x, y = trk.synthesise_track(
+        S, length_m, dx_m, seed, omega_min=2 * math.pi / hi, omega_max=2 * math.pi / lo
+    )
+    try:
+        write_track_csv(output, x, y)
+    except OSError as exc:
+        raise InputError(f"cannot write the track file: {exc.strerror}", file=str(output)) from None
+    return x, y
 
 
 def read_track_csv(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:

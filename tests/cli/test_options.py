@@ -88,3 +88,11 @@ def test_output_dir_that_is_a_file_is_refused_by_optimise_and_ceiling(tmp_path):
         assert f"is not a folder; expected the folder for the {holds}" in r.stderr
         assert "--output-dir" in r.stderr and "Traceback" not in r.output
     assert target.read_text() == "precious"
+
+
+def test_track_choices_are_the_library_constants():
+    from lmopt.io.tables import SPECTRA
+    from lmopt.railway.track import ERRI_A
+
+    assert _choices("track", "spectrum") == list(SPECTRA)
+    assert _choices("track", "level") == list(ERRI_A) == ["low", "high"]
