@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import h5py
 import numpy as np
 
-from lmopt.io.results_format import _open_results, _to_str
+from lmopt.io.results_format import open_results, to_str
 from lmopt.io.results_store import written_from_memory
 
 __all__ = ["CeilingRecord", "read_ceilings", "write_ceiling"]
@@ -97,7 +97,7 @@ _ATTRS = (
 def write_ceiling(path: str | os.PathLike[str], rec: CeilingRecord) -> None:
     """Add (or replace) ``/ceiling/d<degree>`` in an existing results file, crash safe."""
     path = os.fspath(path)
-    with _open_results(path):
+    with open_results(path):
         pass
     with written_from_memory(path, source=path) as f:
         top = f.require_group("ceiling")
@@ -119,7 +119,7 @@ def write_ceiling(path: str | os.PathLike[str], rec: CeilingRecord) -> None:
 def read_ceilings(path: str | os.PathLike[str]) -> dict[int, CeilingRecord]:
     """The complete ``/ceiling/d<k>`` groups of a results file, by degree (may be empty)."""
     out: dict[int, CeilingRecord] = {}
-    with _open_results(os.fspath(path)) as f:
+    with open_results(os.fspath(path)) as f:
         top = f.get("ceiling")
         if top is None:
             return out
@@ -131,13 +131,13 @@ def read_ceilings(path: str | os.PathLike[str]) -> dict[int, CeilingRecord]:
             kw = {}
             for key in _ATTRS:
                 v = a[key]
-                kw[key] = _to_str(v) if isinstance(v, bytes | str | np.bytes_) else v.item()
+                kw[key] = to_str(v) if isinstance(v, bytes | str | np.bytes_) else v.item()
             rec = CeilingRecord(
                 **kw,
                 num=np.asarray(g["num"][()]),
                 den=np.asarray(g["den"][()]),
-                element_names=[_to_str(v) for v in g["element_names"].asstr()[()]],
-                element_types=[_to_str(v) for v in g["element_types"].asstr()[()]],
+                element_names=[to_str(v) for v in g["element_names"].asstr()[()]],
+                element_types=[to_str(v) for v in g["element_types"].asstr()[()]],
                 element_values=np.asarray(g["element_values"][()]),
             )
             out[rec.degree] = rec

@@ -122,7 +122,7 @@ import h5py
 
 from lmopt.errors import InputError
 from lmopt.io.results_format import (
-    _CORRUPT,
+    CORRUPT,
     FORMAT,
     FORMAT_VERSION,
     PART_FORMAT,
@@ -131,15 +131,15 @@ from lmopt.io.results_format import (
     ResultsFile,
     Spectrum,
     StageResult,
-    _attr,
-    _network_groups,
-    _open_h5,
-    _open_results,
-    _read_network,
-    _to_str,
     list_parts,
+    network_groups,
+    open_h5,
+    open_results,
     parts_folder,
+    read_attr,
+    read_network,
     short_h5_error,
+    to_str,
 )
 from lmopt.io.results_summary import read_index, read_summary
 
@@ -166,26 +166,26 @@ def _read_parts(
     folder = parts_folder(path)
     if os.path.islink(folder) or not os.path.isdir(folder):
         return
-    read = read_summary if summary else _read_network
+    read = read_summary if summary else read_network
     found = []
     for entry in os.listdir(folder):
         if not entry.endswith(".h5") or entry.startswith("."):
             continue
         part = os.path.join(folder, entry)
         try:
-            f = _open_h5(part, "r")
+            f = open_h5(part, "r")
         except FileNotFoundError:
             raise _PartVanishedError from None
         except OSError:
             continue  # not HDF5: not lmopt's
         with f:
-            if _to_str(_attr(f, "format", "")) != PART_FORMAT:
+            if to_str(read_attr(f, "format", "")) != PART_FORMAT:
                 continue
-            if _to_str(_attr(f, "config_sha256", "")) != config_sha256:
+            if to_str(read_attr(f, "config_sha256", "")) != config_sha256:
                 continue  # left over from another configuration's file of that name
-            seq = int(_attr(f, "sequence", 0))
+            seq = int(read_attr(f, "sequence", 0))
             for name, group in f.get("networks", {}).items():
-                if bool(_attr(group, "complete", False)):
+                if bool(read_attr(group, "complete", False)):
                     found.append((seq, name, read(name, group)))
     for _seq, name, net in sorted(found, key=lambda t: t[0]):
         networks[name] = net
@@ -231,18 +231,18 @@ def read_results(path: str | os.PathLike[str], *, summary: bool = False) -> Resu
 
 
 def _read_once(path: str, summary: bool) -> ResultsFile:
-    with _open_results(path) as f:  # opened first: a merge after this point keeps the parts
+    with open_results(path) as f:  # opened first: a merge after this point keeps the parts
         try:
             a = f.attrs
             versions = {
-                key.removesuffix("_version"): _to_str(a[key])
+                key.removesuffix("_version"): to_str(a[key])
                 for key in a
                 if key.endswith("_version") and key not in ("format_version", "lmopt_version")
             }
             if "networks" not in f:  # every results file is created with the group
                 raise KeyError("the 'networks' group is missing")
             networks, incomplete = _read_main(f, path, summary)
-            sha = _to_str(a.get("config_sha256", ""))
+            sha = to_str(a.get("config_sha256", ""))
             _read_parts(path, sha, networks, incomplete, summary)
             if not _still_current(f, path):  # a merge replaced the file and removed parts
                 raise _PartVanishedError
@@ -250,17 +250,17 @@ def _read_once(path: str, summary: bool) -> ResultsFile:
             return ResultsFile(
                 path=path,
                 format_version=int(a["format_version"]),
-                lmopt_version=_to_str(a.get("lmopt_version", "")),
-                created_utc=_to_str(a.get("created_utc", "")),
-                command_line=_to_str(a.get("command_line", "")),
-                config_sha256=_to_str(a.get("config_sha256", "")),
+                lmopt_version=to_str(a.get("lmopt_version", "")),
+                created_utc=to_str(a.get("created_utc", "")),
+                command_line=to_str(a.get("command_line", "")),
+                config_sha256=to_str(a.get("config_sha256", "")),
                 seed=int(a.get("seed", -1)),
                 versions=versions,
-                config_text=_to_str(config),
+                config_text=to_str(config),
                 networks=networks,
                 incomplete=incomplete,
             )
-        except _CORRUPT as exc:
+        except CORRUPT as exc:
             raise InputError(
                 f"is a corrupt or incompletely written lmopt results file "
                 f"({short_h5_error(exc)}); "
@@ -282,13 +282,13 @@ def _read_main(
         indexed = read_index(f)
         if indexed is not None:
             return indexed
-    read = read_summary if summary else _read_network
-    complete, incomplete = _network_groups(f)
+    read = read_summary if summary else read_network
+    complete, incomplete = network_groups(f)
     networks = {}
     for name, group in complete:
         try:
             networks[name] = read(name, group)
-        except _CORRUPT as exc:
+        except CORRUPT as exc:
             raise InputError(
                 f"network {name}: its data is corrupt ({short_h5_error(exc)}); "
                 "re-run `lmopt optimise` (with --resume after removing the network, "

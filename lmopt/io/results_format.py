@@ -5,7 +5,9 @@ what every side of the file shares: its format constants, the dataclasses a read
 returns (:class:`NetworkResult`, :class:`StageResult`, :class:`Spectrum`,
 :class:`ResultsFile`), opening and checking a file, and reading one network group.
 :mod:`lmopt.io.results_summary` builds on it, :mod:`lmopt.io.results` reads whole
-files with both, and :mod:`lmopt.io.results_store` writes them.
+files with both, and :mod:`lmopt.io.results_store` writes them. Its public functions
+are the internal API of those modules (and of :mod:`lmopt.io.ceiling_results`), not
+of the package.
 """
 
 from __future__ import annotations
@@ -247,7 +249,7 @@ class ResultsFile:
 # ----------------------------------------------------------------------------- opening
 
 
-def _open_h5(path: str, mode: str) -> h5py.File:
+def open_h5(path: str, mode: str) -> h5py.File:
     """Open with default locking, retrying without locking when locking fails."""
     try:
         return h5py.File(path, mode)
@@ -257,7 +259,7 @@ def _open_h5(path: str, mode: str) -> h5py.File:
         return h5py.File(path, mode, locking=False)
 
 
-def _open_results(path: str) -> h5py.File:
+def open_results(path: str) -> h5py.File:
     """Open an existing results file read-only and check its format.
 
     Raises
@@ -277,7 +279,7 @@ def _open_results(path: str) -> h5py.File:
     if not is_hdf5:
         raise InputError(f"is not an HDF5 file; {_EXPECTED}", file=path)
     try:
-        f = _open_h5(path, "r")
+        f = open_h5(path, "r")
     except OSError as exc:
         raise InputError(
             f"is a corrupt or truncated HDF5 file ({exc}); {_EXPECTED}", file=path
@@ -296,8 +298,8 @@ def _check_format(f: h5py.File, path: str) -> None:
         version = f.attrs.get("format_version")
     except (OSError, KeyError, ValueError) as exc:
         raise InputError(f"is a corrupt HDF5 file ({exc}); {_EXPECTED}", file=path) from exc
-    if fmt is None or _to_str(fmt) != FORMAT:
-        found = "no 'format' attribute" if fmt is None else f"format {_to_str(fmt)!r}"
+    if fmt is None or to_str(fmt) != FORMAT:
+        found = "no 'format' attribute" if fmt is None else f"format {to_str(fmt)!r}"
         raise InputError(
             f"is an HDF5 file but not an lmopt results file ({found}; expected format "
             f"{FORMAT!r}); {_EXPECTED}",
@@ -313,8 +315,8 @@ def _check_format(f: h5py.File, path: str) -> None:
         )
 
 
-def _check_config(f: h5py.File, path: str, config_sha256: str) -> None:
-    stored = _to_str(f.attrs.get("config_sha256", ""))
+def check_config(f: h5py.File, path: str, config_sha256: str) -> None:
+    stored = to_str(f.attrs.get("config_sha256", ""))
     if stored != config_sha256:
         raise InputError(
             "already exists and holds results of a different configuration "
@@ -325,13 +327,13 @@ def _check_config(f: h5py.File, path: str, config_sha256: str) -> None:
         )
 
 
-def _complete_names(f: h5py.File) -> tuple[list[str], list[str]]:
+def complete_names(f: h5py.File) -> tuple[list[str], list[str]]:
     """Names of the complete and the incomplete network groups, in file order."""
-    complete, incomplete = _network_groups(f)
+    complete, incomplete = network_groups(f)
     return [name for name, _ in complete], incomplete
 
 
-def _network_groups(f: h5py.File) -> tuple[list[tuple[str, h5py.Group]], list[str]]:
+def network_groups(f: h5py.File) -> tuple[list[tuple[str, h5py.Group]], list[str]]:
     """The complete network groups as ``(name, group)`` and the incomplete names, in file order."""
     complete: list[tuple[str, h5py.Group]] = []
     incomplete: list[str] = []
@@ -341,8 +343,8 @@ def _network_groups(f: h5py.File) -> tuple[list[tuple[str, h5py.Group]], list[st
     for name in networks.keys():
         try:
             group = networks[name]
-            done = isinstance(group, h5py.Group) and bool(_attr(group, "complete", False))
-        except _CORRUPT as exc:  # a link to a damaged object: corrupt, not incomplete
+            done = isinstance(group, h5py.Group) and bool(read_attr(group, "complete", False))
+        except CORRUPT as exc:  # a link to a damaged object: corrupt, not incomplete
             raise InputError(
                 f"network {name}: its group is corrupt ({short_h5_error(exc)}); re-run "
                 "`lmopt optimise` to write it again",
@@ -370,7 +372,7 @@ _EXTRA_SUFFIX_UNITS = (
 )
 
 
-def _derived_extra_unit(key: str, dataset: h5py.Dataset, cost_unit: str) -> str:
+def derived_extra_unit(key: str, dataset: h5py.Dataset, cost_unit: str) -> str:
     if h5py.check_string_dtype(dataset.dtype) is not None:
         return ""
     if key in ("point_cost", "baseline_point_cost"):
@@ -381,22 +383,22 @@ def _derived_extra_unit(key: str, dataset: h5py.Dataset, cost_unit: str) -> str:
     return "see the key's description in the README"
 
 
-def _to_str(value: Any) -> str:
+def to_str(value: Any) -> str:
     if isinstance(value, bytes | np.bytes_):
         return value.decode("utf-8")
     if isinstance(value, np.ndarray) and value.shape == ():
-        return _to_str(value[()])
+        return to_str(value[()])
     return str(value)
 
 
-def _attr(obj: Any, name: str, default: Any = None) -> Any:
+def read_attr(obj: Any, name: str, default: Any = None) -> Any:
     """``obj.attrs.get(name, default)`` through h5py's low-level calls (``obj``: a group,
     file or dataset, or its low-level identifier).
 
     Cheaper than the attribute manager's ``get`` (an existence test and a read
     with its checks): reading the five attributes of every part file is most of
     what a summary read of an unmerged run costs.
-    Strings come back as bytes (:func:`_to_str` decodes them).
+    Strings come back as bytes (:func:`to_str` decodes them).
     """
     high_level = isinstance(obj, h5py.HLObject)
     oid = obj.id if high_level else obj  # a high-level object or its low-level identifier
@@ -414,7 +416,7 @@ def _attr(obj: Any, name: str, default: Any = None) -> Any:
 def _read_strings(group: h5py.Group, name: str) -> list[str]:
     if name not in group:
         return []
-    return [_to_str(v) for v in group[name].asstr()[()]]
+    return [to_str(v) for v in group[name].asstr()[()]]
 
 
 def _read_array(dataset: h5py.Dataset) -> np.ndarray:
@@ -431,9 +433,9 @@ def _read_stage(group: h5py.Group, full_name: str) -> StageResult:
     a = group.attrs
     return StageResult(
         name=full_name.split("_", 1)[1] if "_" in full_name else full_name,
-        algorithm=_to_str(a["algorithm"]),
-        status=_to_str(a["status"]),
-        message=_to_str(a["message"]),
+        algorithm=to_str(a["algorithm"]),
+        status=to_str(a["status"]),
+        message=to_str(a["message"]),
         best_values=np.asarray(group["best_values"][()]),
         best_cost=float(a["best_cost"]),
         n_evaluations=int(a["n_evaluations"]),
@@ -446,22 +448,22 @@ def _stage_index(name: str) -> int:
     return int(head) if head.isdigit() else 1 << 30
 
 
-def _read_network(name: str, g: h5py.Group, summary: bool = False) -> NetworkResult:
+def read_network(name: str, g: h5py.Group, summary: bool = False) -> NetworkResult:
     a = g.attrs
     common = {
         "name": name,
-        "expression": _to_str(a["expression"]),
-        "cost_name": _to_str(a["cost_name"]),
-        "cost_unit": _to_str(a["cost_unit"]),
-        "status": _to_str(a["status"]),
-        "message": _to_str(a["message"]),
+        "expression": to_str(a["expression"]),
+        "cost_name": to_str(a["cost_name"]),
+        "cost_unit": to_str(a["cost_unit"]),
+        "status": to_str(a["status"]),
+        "message": to_str(a["message"]),
         "element_names": _read_strings(g, "element_names"),
         "units": _read_strings(g, "units"),
         "lower": np.asarray(g["lower"][()]),
         "upper": np.asarray(g["upper"][()]),
         "best_values": np.asarray(g["best_values"][()]),
         "best_cost": float(a["best_cost"]),
-        "baseline_network": _to_str(a["baseline_network"]),
+        "baseline_network": to_str(a["baseline_network"]),
         "baseline_cost": float(a["baseline_cost"]),
         "improvement_pct": float(a["improvement_pct"]),
         "n_evaluations": int(a["n_evaluations"]),
@@ -473,7 +475,7 @@ def _read_network(name: str, g: h5py.Group, summary: bool = False) -> NetworkRes
         return NetworkResult.without_history(
             **common,
             extra={key: _read_array(extra_s[key]) for key in extra_s},
-            extra_units=_read_extra_units(extra_s, _to_str(a["cost_unit"])),
+            extra_units=_read_extra_units(extra_s, to_str(a["cost_unit"])),
             baseline_values=None,
             baseline_element_names=[],
         )
@@ -497,7 +499,7 @@ def _read_network(name: str, g: h5py.Group, summary: bool = False) -> NetworkRes
         response_optimum=_optional(response, "optimum"),
         poles=_optional(g, "poles"),
         extra={key: _read_array(extra[key]) for key in extra},
-        extra_units=_read_extra_units(extra, _to_str(a["cost_unit"])),
+        extra_units=_read_extra_units(extra, to_str(a["cost_unit"])),
         admittance_num=_optional(g, "admittance/num"),
         admittance_den=_optional(g, "admittance/den"),
         baseline_admittance_num=_optional(g, "admittance/baseline_num"),
@@ -514,9 +516,9 @@ def _read_extra_units(extra: Any, cost_unit: str) -> dict[str, str]:
         unit = extra[key].attrs.get("units")
         if not isinstance(unit, str | bytes):
             continue
-        derived = _derived_extra_unit(key, extra[key], cost_unit)
-        if _to_str(unit) != derived:
-            out[key] = _to_str(unit)
+        derived = derived_extra_unit(key, extra[key], cost_unit)
+        if to_str(unit) != derived:
+            out[key] = to_str(unit)
     return out
 
 
@@ -528,12 +530,12 @@ def _read_spectrum(g: h5py.Group) -> Spectrum | None:
         frequency_hz=np.asarray(sp["frequency_hz"][()]),
         psd_baseline=np.asarray(sp["psd_baseline"][()]),
         psd_optimum=np.asarray(sp["psd_optimum"][()]),
-        **{k: _to_str(sp.attrs.get(k, "")) for k in ("unit", "rms_unit", "operating_point")},
-        description=_to_str(sp.attrs.get("description", "")),
+        **{k: to_str(sp.attrs.get(k, "")) for k in ("unit", "rms_unit", "operating_point")},
+        description=to_str(sp.attrs.get("description", "")),
     )
 
 
-_CORRUPT = (OSError, KeyError, ValueError, RuntimeError, TypeError, IndexError)
+CORRUPT = (OSError, KeyError, ValueError, RuntimeError, TypeError, IndexError)
 """What h5py raises on corrupt structures (RuntimeError: e.g. a bad symbol table node)."""
 
 
@@ -564,8 +566,8 @@ def list_parts(path: str | os.PathLike[str]) -> list[tuple[int, str]]:
     for entry in entries:
         part = os.path.join(folder, entry)
         try:
-            with _open_h5(part, "r") as f:
-                if _to_str(f.attrs.get("format", "")) != PART_FORMAT:
+            with open_h5(part, "r") as f:
+                if to_str(f.attrs.get("format", "")) != PART_FORMAT:
                     continue
                 out.append((int(f.attrs.get("sequence", 0)), part))
         except (OSError, KeyError, ValueError):  # vanished (merged) or foreign

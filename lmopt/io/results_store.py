@@ -71,12 +71,12 @@ from lmopt.io.results_format import (
     FORMAT_VERSION,
     PART_FORMAT,
     NetworkResult,
-    _check_config,
-    _complete_names,
-    _derived_extra_unit,
-    _open_h5,
-    _open_results,
+    check_config,
+    complete_names,
+    derived_extra_unit,
     list_parts,
+    open_h5,
+    open_results,
     parts_folder,
 )
 from lmopt.io.results_summary import (
@@ -381,8 +381,8 @@ def create_results_file(
     """
     path = os.fspath(path)
     if os.path.exists(path) and not overwrite:
-        with _open_results(path) as f:
-            _check_config(f, path, config_sha256)
+        with open_results(path) as f:
+            check_config(f, path, config_sha256)
         return
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
@@ -426,9 +426,9 @@ def open_for_resume(path: str | os.PathLike[str], config_sha256: str) -> set[str
         for a different configuration.
     """
     path = os.fspath(path)
-    with _open_results(path) as f:
-        _check_config(f, path, config_sha256)
-        complete, _ = _complete_names(f)
+    with open_results(path) as f:
+        check_config(f, path, config_sha256)
+        complete, _ = complete_names(f)
     names = set(complete)
     names.update(read_results(path).networks)
     return names
@@ -586,7 +586,7 @@ def _extra_unit(result: NetworkResult, key: str, dataset: h5py.Dataset) -> str:
     """The unit of ``extra/<key>``: given by the result, else from the name's suffix."""
     if key in result.extra_units:
         return result.extra_units[key]
-    return _derived_extra_unit(key, dataset, result.cost_unit)
+    return derived_extra_unit(key, dataset, result.cost_unit)
 
 
 def _write_units(group: h5py.Group, result: NetworkResult) -> None:
@@ -700,7 +700,7 @@ class ResultsWriter:
     def __init__(self, path: str | os.PathLike[str], config_sha256: str | None = None) -> None:
         self.path = os.fspath(path)
         if config_sha256 is None:
-            with _open_results(self.path) as f:
+            with open_results(self.path) as f:
                 config_sha256 = str(f.attrs.get("config_sha256", ""))
         self.config_sha256 = config_sha256
         parts = list_parts(self.path)
@@ -750,7 +750,7 @@ class ResultsWriter:
             if networks is None:
                 networks = f.create_group("networks", track_order=True)
             for _seq, part in parts:
-                with _open_h5(part, "r") as p:
+                with open_h5(part, "r") as p:
                     for name in p["networks"]:
                         if name in networks:
                             del networks[name]
@@ -791,7 +791,7 @@ def write_network(path: str | os.PathLike[str], result: NetworkResult) -> None:
     """
     path = os.fspath(path)
     _validate(result)
-    with _open_results(path):
+    with open_results(path):
         pass
     writer = ResultsWriter(path)
     writer.add(result)

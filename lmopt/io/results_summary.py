@@ -59,13 +59,13 @@ import numpy as np
 
 from lmopt.errors import InputError
 from lmopt.io.results_format import (
-    _CORRUPT,
+    CORRUPT,
     NetworkResult,
-    _attr,
-    _derived_extra_unit,
-    _read_network,
-    _to_str,
+    derived_extra_unit,
+    read_attr,
+    read_network,
     short_h5_error,
+    to_str,
 )
 
 __all__ = [
@@ -212,7 +212,7 @@ def result_summary_text(result: NetworkResult) -> str | None:
         else:
             return None
         extra[str(key)] = a
-        derived = _derived_extra_unit(key, _Typed(stored), result.cost_unit)
+        derived = derived_extra_unit(key, _Typed(stored), result.cost_unit)
         unit = str(result.extra_units[key]) if key in result.extra_units else derived
         if unit != derived:
             units[str(key)] = unit
@@ -246,7 +246,7 @@ def summary_text(name: str, group: h5py.Group) -> str | None:
     come back unchanged through :func:`decode_summary`); readers then read the
     datasets.
     """
-    net = _read_network(name, group, summary=True)
+    net = read_network(name, group, summary=True)
     try:
         text = encode_summary(net)
         if encode_summary(decode_summary(name, text)) != text:
@@ -262,8 +262,8 @@ def summary_text(name: str, group: h5py.Group) -> str | None:
 def group_summary(name: str, group: h5py.Group) -> NetworkResult | None:
     """The network of a group's ``summary`` attribute; ``None`` when missing or undecodable."""
     try:
-        text = _attr(group, SUMMARY_ATTR)
-        return None if text is None else decode_summary(name, _to_str(text))
+        text = read_attr(group, SUMMARY_ATTR)
+        return None if text is None else decode_summary(name, to_str(text))
     except (*_BAD, OSError, RuntimeError):  # unreadable or undecodable: the datasets decide
         return None
 
@@ -271,7 +271,7 @@ def group_summary(name: str, group: h5py.Group) -> NetworkResult | None:
 def read_summary(name: str, group: h5py.Group) -> NetworkResult:
     """A network's summary: from its ``summary`` attribute, else from its datasets."""
     net = group_summary(name, group)
-    return net if net is not None else _read_network(name, group, summary=True)
+    return net if net is not None else read_network(name, group, summary=True)
 
 
 def link_orders(networks: h5py.Group) -> list[tuple[str, int]]:
@@ -342,7 +342,7 @@ def _open_groups(f: h5py.File, networks: h5py.Group, names: list[str]) -> None:
     for name in names:
         try:
             h5py.h5o.open(networks.id, name.encode("utf-8"))
-        except _CORRUPT as exc:
+        except CORRUPT as exc:
             raise InputError(
                 f"network {name}: its group is corrupt ({short_h5_error(exc)}); re-run "
                 "`lmopt optimise` to write it again",
@@ -372,11 +372,11 @@ def write_index(f: h5py.File) -> bool:
     rows = []
     for name, order in link_orders(networks):
         group = networks[name]
-        if not isinstance(group, h5py.Group) or not bool(_attr(group, "complete", False)):
+        if not isinstance(group, h5py.Group) or not bool(read_attr(group, "complete", False)):
             rows.append((name, order, ""))
             continue
-        text = _attr(group, SUMMARY_ATTR)
-        text = _to_str(text) if text is not None else summary_text(name, group)
+        text = read_attr(group, SUMMARY_ATTR)
+        text = to_str(text) if text is not None else summary_text(name, group)
         if text is None:
             _drop_index(f)
             return False

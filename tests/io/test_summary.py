@@ -137,8 +137,8 @@ def _forbid(monkeypatch, *what: str) -> None:
 
     for name in what:
         if name == "datasets":
-            monkeypatch.setattr(results, "_read_network", boom)
-            monkeypatch.setattr(results_summary, "_read_network", boom)
+            monkeypatch.setattr(results, "read_network", boom)
+            monkeypatch.setattr(results_summary, "read_network", boom)
         elif name == "attribute":
             monkeypatch.setattr(results_summary, "group_summary", boom)
 
@@ -203,7 +203,7 @@ def test_attribute_written_from_memory_equals_the_group_read_back(merged):
     with h5py.File(path, "r") as f:
         for name, net in nets.items():
             group = f["networks"][name]
-            stored = results_summary._to_str(group.attrs[SUMMARY_ATTR])
+            stored = results_summary.to_str(group.attrs[SUMMARY_ATTR])
             assert stored == results_summary.result_summary_text(net)
             assert stored == results_summary.summary_text(name, group)  # the datasets' own
 
