@@ -9,7 +9,7 @@ import numpy as np
 
 from lmopt.cli.options import EXIT_HELP, handle_errors, overwrite_option
 from lmopt.io.tables import SPECTRA, write_synthetic_track
-from lmopt.railway.track import ERRI_A
+from lmopt.railway.track import ERRI_A, FRA_ALIGNMENT_AA_CM2
 
 
 @click.command(epilog=EXIT_HELP)
@@ -22,7 +22,12 @@ from lmopt.railway.track import ERRI_A
     help="Alignment PSD: ERRI B176 (--level) or FRA (--track-class).",
 )
 @click.option("--level", type=click.Choice(list(ERRI_A)), default="low", show_default=True)
-@click.option("--track-class", type=click.IntRange(1, 6), default=4, show_default=True)
+@click.option(
+    "--track-class",
+    type=click.IntRange(min(FRA_ALIGNMENT_AA_CM2), max(FRA_ALIGNMENT_AA_CM2)),
+    default=4,
+    show_default=True,
+)
 @click.option(
     "--table",
     type=click.Path(path_type=Path),

@@ -48,9 +48,11 @@ from lmopt.io.results_store import (
 from lmopt.model.setup import Setup, prepare
 from lmopt.optimisation.costs import TrackRmsCost
 from lmopt.optimisation.executors import (
+    DASK_EXTRA,
     InlineBackend,
     Task,
     TaskFailure,
+    dask_executor,
     make_backend,
     run_tasks,
 )
@@ -325,8 +327,6 @@ def optimise_configs(
         for setup in setups:  # every existing results file is checked before anything runs
             check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
         if dask_local is not None or scheduler is not None:
-            from lmopt.optimisation.executors import dask_executor
-
             executor = stack.enter_context(
                 dask_executor(local_workers=dask_local, scheduler=scheduler)
             )
@@ -347,8 +347,6 @@ def optimise_configs(
 
 
 def _require_dask(scheduler: str | None) -> None:
-    from lmopt.optimisation.executors import DASK_EXTRA
-
     try:
         import distributed  # noqa: F401
     except ImportError:

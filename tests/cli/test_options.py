@@ -96,3 +96,5 @@ def test_track_choices_are_the_library_constants():
 
     assert _choices("track", "spectrum") == list(SPECTRA)
     assert _choices("track", "level") == list(ERRI_A) == ["low", "high"]
+    (cls,) = [p for p in main.commands["track"].params if p.name == "track_class"]
+    assert (cls.type.min, cls.type.max) == (1, 6)
