@@ -8,13 +8,13 @@ from pathlib import Path
 import click
 import numpy as np
 
-from lmopt.cli.options import EXIT_HELP, handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors, json_option
 from lmopt.formatting import format_complex, json_safe
 
 
 @click.command(epilog=EXIT_HELP)
 @click.argument("config", type=click.Path(path_type=Path))
-@click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
+@json_option
 @handle_errors
 def check(config: Path, as_json: bool) -> None:
     """The dry run of ``lmopt optimise CONFIG``: every check it makes, then a summary.
@@ -24,15 +24,9 @@ def check(config: Path, as_json: bool) -> None:
     each cost, report and constraint term at the baseline, evaluated exactly as
     ``optimise`` evaluates it.
     """
-    from lmopt.config import load_config
-    from lmopt.model.setup import prepare
-    from lmopt.optimisation.check import check_summary
-    from lmopt.optimisation.run import validate_setup
+    import lmopt
 
-    setup = prepare(load_config(config))
-    if setup.config.optimisation is not None:
-        validate_setup(setup)
-    summary = check_summary(setup)
+    summary = lmopt.check(config)
     if as_json:
         click.echo(json.dumps(json_safe(summary), indent=2))
         return

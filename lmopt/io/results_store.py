@@ -13,11 +13,11 @@ A finished network is written as one small HDF5 *part file*,
 ``<path>.parts/<sha>.h5``, laid out as a results file with a single network
 (root attribute ``format = "lmopt-results-part"``): written to a fresh
 temporary file in that folder, synced, and renamed into place. Its cost depends
-on that network alone, not on how many networks the run already holds (the
-previous design copied the whole file per network: O(N^2) bytes for N
-networks). :func:`lmopt.io.results.read_results` reads the main file and then
-the part files, so every finished network is visible the moment its part is
-renamed into place. At the end of a run (also after a failure or Ctrl-C, and at
+on that network alone, not on how many networks the run already holds (copying
+the whole file per network would write O(N^2) bytes for N networks).
+:func:`lmopt.io.results.read_results` reads the main file and then the part
+files, so every finished network is visible the moment its part is renamed into
+place. At the end of a run (also after a failure or Ctrl-C, and at
 the start of ``--resume``) :meth:`ResultsWriter.merge` copies the main file
 once, adds every part's group, renames the copy onto the main file and only
 then deletes the parts, so the main file alone holds the whole run again, as
@@ -63,19 +63,20 @@ from typing import Any
 import h5py
 import numpy as np
 
-from lmopt import __version__ as _lmopt_version
+from lmopt._version import __version__ as _lmopt_version
 from lmopt.errors import InputError
-from lmopt.io.results import (
+from lmopt.io.results import read_results
+from lmopt.io.results_format import (
     FORMAT,
     FORMAT_VERSION,
     PART_FORMAT,
     NetworkResult,
-    _check_config,
-    _complete_names,
-    _derived_extra_unit,
-    _open_h5,
-    _open_results,
+    check_config,
+    complete_names,
+    derived_extra_unit,
     list_parts,
+    open_h5,
+    open_results,
     parts_folder,
 )
 from lmopt.io.results_summary import (
@@ -169,11 +170,10 @@ def written_from_memory(target: str, source: str | None = None) -> Iterator[h5py
     written to a :func:`safe_temporary` beside ``target`` with plain ``os.write``,
     synced and renamed onto ``target``; when the block raises, nothing is written. A
     full or read-only disk is therefore an ``OSError`` of that write, the rename or the
-    sync, with no HDF5 handle left on a file whose write failed (such handles crashed
-    the interpreter at exit, status -11, after the error had been reported).
+    sync, with no HDF5 handle left on a file whose write failed (such a handle crashes
+    the interpreter at exit, status -11, after the error is reported).
 
-    Memory: the file and its image, about 2.3 times its size at the peak (a 100 MB results
-    file: 226 MB and 0.4 s for a merge).
+    Memory: the file and its image at once (benchmarks/README.md has the figures).
     """
     kind = "r+" if source is not None else "w"
     name = source if source is not None else f"{target}.{os.urandom(8).hex()}.in-memory"
@@ -381,8 +381,8 @@ def create_results_file(
     """
     path = os.fspath(path)
     if os.path.exists(path) and not overwrite:
-        with _open_results(path) as f:
-            _check_config(f, path, config_sha256)
+        with open_results(path) as f:
+            check_config(f, path, config_sha256)
         return
     folder = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(folder):
@@ -425,12 +425,10 @@ def open_for_resume(path: str | os.PathLike[str], config_sha256: str) -> set[str
         The file is missing, not a readable lmopt results file, or was written
         for a different configuration.
     """
-    from lmopt.io.results import read_results
-
     path = os.fspath(path)
-    with _open_results(path) as f:
-        _check_config(f, path, config_sha256)
-        complete, _ = _complete_names(f)
+    with open_results(path) as f:
+        check_config(f, path, config_sha256)
+        complete, _ = complete_names(f)
     names = set(complete)
     names.update(read_results(path).networks)
     return names
@@ -588,7 +586,7 @@ def _extra_unit(result: NetworkResult, key: str, dataset: h5py.Dataset) -> str:
     """The unit of ``extra/<key>``: given by the result, else from the name's suffix."""
     if key in result.extra_units:
         return result.extra_units[key]
-    return _derived_extra_unit(key, dataset, result.cost_unit)
+    return derived_extra_unit(key, dataset, result.cost_unit)
 
 
 def _write_units(group: h5py.Group, result: NetworkResult) -> None:
@@ -702,7 +700,7 @@ class ResultsWriter:
     def __init__(self, path: str | os.PathLike[str], config_sha256: str | None = None) -> None:
         self.path = os.fspath(path)
         if config_sha256 is None:
-            with _open_results(self.path) as f:
+            with open_results(self.path) as f:
                 config_sha256 = str(f.attrs.get("config_sha256", ""))
         self.config_sha256 = config_sha256
         parts = list_parts(self.path)
@@ -752,7 +750,7 @@ class ResultsWriter:
             if networks is None:
                 networks = f.create_group("networks", track_order=True)
             for _seq, part in parts:
-                with _open_h5(part, "r") as p:
+                with open_h5(part, "r") as p:
                     for name in p["networks"]:
                         if name in networks:
                             del networks[name]
@@ -793,7 +791,7 @@ def write_network(path: str | os.PathLike[str], result: NetworkResult) -> None:
     """
     path = os.fspath(path)
     _validate(result)
-    with _open_results(path):
+    with open_results(path):
         pass
     writer = ResultsWriter(path)
     writer.add(result)

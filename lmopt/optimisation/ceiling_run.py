@@ -17,12 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
+from lmopt.config import load_config
 from lmopt.devices.networks import network_from_mapping
 from lmopt.devices.synthesis import realise
 from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.io.ceiling_results import CeilingRecord, read_ceilings, write_ceiling
-from lmopt.model.setup import Setup
+from lmopt.io.output_folder import check_not_a_file
+from lmopt.io.results_store import ResultsLock
+from lmopt.model.setup import Setup, prepare
 from lmopt.optimisation.ceiling import CeilingResult, ceilings, static_stiffness
 from lmopt.optimisation.run import new_results_file, results_path
 
@@ -156,6 +159,14 @@ def compare_with_networks(records, networks, *, k_y: float, k_y_fixed: bool) -> 
     return sorted(rows, key=lambda row: (row["n_elements"], row["cost"]))
 
 
+def run_config(
+    config: str | Path, output_dir: str | Path, degrees: Sequence[int], *, quick: bool = False
+) -> dict:
+    """``lmopt ceiling``: check the output folder, load and prepare ``config``, :func:`run`."""
+    check_not_a_file(output_dir, "the results file")
+    return run(prepare(load_config(config)), output_dir, degrees, quick=quick)
+
+
 def run(
     setup: Setup,
     output_dir,
@@ -185,7 +196,7 @@ def run(
     config = setup.config
     path = results_path(config, Path(output_dir))
     Path(output_dir).mkdir(parents=True, exist_ok=True)
-    with res.ResultsLock(path, shlex.join(sys.argv)):  # one writer of the file at a time
+    with ResultsLock(path, shlex.join(sys.argv)):  # one writer of the file at a time
         networks: dict = {}
         if path.exists():
             rf = res.read_results(path)

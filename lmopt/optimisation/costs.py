@@ -16,8 +16,8 @@ import numpy as np
 from lmopt.devices.batch import RationalBatch
 from lmopt.devices.networks import Network
 from lmopt.dynamics.laplace import transfer
+from lmopt.dynamics.location import LocationMatrix
 from lmopt.dynamics.statespace import Output, StateSpace
-from lmopt.model.location import LocationMatrix
 
 RESPONSE_F_HZ = np.logspace(-1, 2, 300)
 """Grid (Hz) of the stored response of a term without a frequency grid of its own."""

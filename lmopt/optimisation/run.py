@@ -34,15 +34,24 @@ from typing import Any
 import numpy as np
 
 from lmopt.config import Config, load_config
+from lmopt.config.limits import MAX_JOBS
 from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.io import results as res
-from lmopt.io.output_folder import check_output_folder
+from lmopt.io.output_folder import check_not_a_file, check_output_folder
+from lmopt.io.results_store import (
+    ResultsLock,
+    ResultsWriter,
+    create_results_file,
+    open_for_resume,
+)
 from lmopt.model.setup import Setup, prepare
 from lmopt.optimisation.executors import (
+    DASK_EXTRA,
     InlineBackend,
     Task,
     TaskFailure,
+    dask_executor,
     make_backend,
     run_tasks,
 )
@@ -55,6 +64,7 @@ from lmopt.optimisation.flags import (
 from lmopt.optimisation.pareto import (
     ParetoPoint,
     pareto_front,
+    pareto_point,
     pareto_request,
     pareto_sweep,
     pareto_units,
@@ -99,7 +109,7 @@ def failed_result(setup: Setup, network: Network, reason: str) -> res.NetworkRes
         base = float(baseline_cost(setup))
     except Exception:
         base = float("nan")
-    return res.NetworkResult(
+    return res.NetworkResult.without_history(
         name=network.name,
         expression=network.expression,
         cost_name=cost.name,
@@ -120,14 +130,6 @@ def failed_result(setup: Setup, network: Network, reason: str) -> res.NetworkRes
         n_evaluations=0,
         wall_s=float("nan"),
         seed=network_seed(setup.config.optimisation.seed, network.name),
-        stages=[],
-        history_values=np.zeros((0, n)),
-        history_cost=np.zeros(0),
-        history_feasible=np.zeros(0, dtype=bool),
-        frequency_hz=None,
-        response_baseline=None,
-        response_optimum=None,
-        poles=None,
     )
 
 
@@ -250,7 +252,7 @@ def optimise_configs(
     configs: Sequence[Config | Path],
     output_dir: Path,
     *,
-    jobs: int = 1,
+    jobs: int | None = None,
     quick: bool = False,
     resume: bool = False,
     overwrite: bool = False,
@@ -270,9 +272,25 @@ def optimise_configs(
     The searches run on ``executor`` (any :class:`concurrent.futures.Executor`,
     e.g. a Dask client's ``client.get_executor()``), else on a new Dask
     ``LocalCluster`` of ``dask_local`` processes, else on the Dask scheduler at
-    ``scheduler``, else in ``jobs`` local processes. Results do not depend on it.
-    Each results file is locked for the whole call (a second writer: InputError).
+    ``scheduler``, else in ``jobs`` local processes (``None``: one, this process).
+    Results do not depend on it. ``jobs`` with any of the other three is an
+    InputError. Each results file is locked for the whole call (a second writer:
+    InputError).
     """
+    if jobs is not None and (dask_local is not None or scheduler is not None):
+        raise InputError(
+            "--jobs sets local worker processes; with Dask give the workers by --dask-local N "
+            "or by the cluster at --scheduler",
+            key="--jobs",
+        )
+    if jobs is not None and executor is not None:
+        raise InputError(
+            "--jobs sets local worker processes; an executor brings its own workers",
+            key="--jobs",
+        )
+    jobs = 1 if jobs is None else jobs
+    if not 1 <= jobs <= MAX_JOBS:
+        raise InputError(f"expected 1 to {MAX_JOBS} worker processes, got {jobs}", key="--jobs")
     if resume and overwrite:
         raise InputError("--resume and --overwrite exclude each other", key="--resume")
     chosen = [
@@ -289,12 +307,7 @@ def optimise_configs(
     if dask_local is not None and dask_local < 1:
         raise InputError(f"expected at least 1 worker, got {dask_local}", key="--dask-local")
     output_dir = Path(output_dir)
-    if output_dir.exists() and not output_dir.is_dir():
-        raise InputError(
-            "is not a folder; expected the folder for the results files",
-            file=str(output_dir),
-            key="--output-dir",
-        )
+    check_not_a_file(output_dir, "the results files")
     setups = validate(list(configs))
     sweeps = {
         s.config.name: pareto_request(s, pareto[0], pareto[1]) for s in setups if pareto is not None
@@ -306,15 +319,13 @@ def optimise_configs(
         command = shlex.join(sys.argv)
         locks = {
             s.config.name: stack.enter_context(
-                res.ResultsLock(results_path(s.config, output_dir), command)
+                ResultsLock(results_path(s.config, output_dir), command)
             )
             for s in setups
         }
         for setup in setups:  # every existing results file is checked before anything runs
             check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
         if dask_local is not None or scheduler is not None:
-            from lmopt.optimisation.executors import dask_executor
-
             executor = stack.enter_context(
                 dask_executor(local_workers=dask_local, scheduler=scheduler)
             )
@@ -335,8 +346,6 @@ def optimise_configs(
 
 
 def _require_dask(scheduler: str | None) -> None:
-    from lmopt.optimisation.executors import DASK_EXTRA
-
     try:
         import distributed  # noqa: F401
     except ImportError:
@@ -363,7 +372,7 @@ def check_results_file(
             "replace it",
             file=str(path),
         )
-    return res.open_for_resume(path, setup.config.sha256) if resume else set()
+    return open_for_resume(path, setup.config.sha256) if resume else set()
 
 
 def run(
@@ -376,7 +385,7 @@ def run(
     overwrite: bool = False,
     pareto: tuple[str, int] | None = None,
     executor: Executor | None = None,
-    lock: res.ResultsLock | None = None,
+    lock: ResultsLock | None = None,
 ) -> RunSummary:
     """Optimise every network of one configuration and write the results file.
 
@@ -397,7 +406,7 @@ def run(
     Path(output_dir).mkdir(parents=True, exist_ok=True)
     with contextlib.ExitStack() as stack:
         if lock is None:
-            lock = stack.enter_context(res.ResultsLock(path, shlex.join(sys.argv)))
+            lock = stack.enter_context(ResultsLock(path, shlex.join(sys.argv)))
         skipped = check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
         if path.exists() and resume:
             legacy = Path(str(path) + ".tmp")  # the fixed temporary name of older versions
@@ -405,7 +414,7 @@ def run(
                 legacy.unlink()
         else:
             new_results_file(path, config, overwrite=True)
-        writer = res.ResultsWriter(path, config.sha256)
+        writer = ResultsWriter(path, config.sha256)
         if resume:
             _merge(writer)  # the parts a killed run left: the main file holds them again
         stack.callback(_merge, writer)  # on every exit: the main file alone holds the run
@@ -415,7 +424,7 @@ def run(
 
 def new_results_file(path: Path, config: Config, *, overwrite: bool = False) -> None:
     """Create the results file of ``config`` (root attributes, the config text)."""
-    res.create_results_file(
+    create_results_file(
         path,
         config_text=config.text,
         config_sha256=config.sha256,
@@ -426,7 +435,7 @@ def new_results_file(path: Path, config: Config, *, overwrite: bool = False) -> 
     )
 
 
-def _merge(writer: res.ResultsWriter) -> None:
+def _merge(writer: ResultsWriter) -> None:
     parts = [p for _, p in res.list_parts(writer.path)]
     if not parts:
         return
@@ -446,7 +455,7 @@ def _merge(writer: res.ResultsWriter) -> None:
 
 def _run_networks(
     setup: Setup,
-    writer: res.ResultsWriter,
+    writer: ResultsWriter,
     skipped: set[str],
     quick: bool,
     sweep: Any,
@@ -528,7 +537,9 @@ def _run_networks(
                 LOG.warning(f"{config.name} {rec['network']}: {fl['flag']}: {fl['message']}")
 
     if todo:
-        backend = make_backend(setup, jobs=jobs if len(todo) > 1 else 1, executor=executor)
+        backend = make_backend(
+            setup, network_task, jobs=jobs if len(todo) > 1 else 1, executor=executor
+        )
         LOG.info(f"{config.name}: {len(setup.networks)} networks on {backend.description}")
         tasks = []
         for n in todo:
@@ -625,6 +636,16 @@ def optimum_flags(
     )
     worse = worse_than_baseline_flag(cost, base_cost, network.name == setup.baseline.name)
     return flags + [f for f in (red, worse) if f is not None]
+
+
+def network_task(setup: Setup, task: Task) -> res.NetworkResult:
+    """The task function of a run (:mod:`lmopt.optimisation.executors`): one network's
+    search with its Pareto sweep, or one weight of the sweep."""
+    net = next(n for n in setup.networks if n.name == task.network)
+    if task.weight >= 0:
+        return pareto_point(setup, net, task.weight, task.pareto, quick=task.quick)
+    kw = {"warm": task.warm} if task.warm else {}
+    return optimise_network(setup, net, quick=task.quick, pareto=task.pareto, **kw)
 
 
 def optimise_network(

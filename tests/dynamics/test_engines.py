@@ -18,6 +18,7 @@ from lmopt.devices.batch import rational_batch
 from lmopt.dynamics.batch_certification import BatchCertification
 from lmopt.dynamics.dense_poles import BaseModel, dense_least_damped
 from lmopt.dynamics.engines import LeastDampedPoles, StabilityEngine, StabilityVerdicts
+from lmopt.dynamics.location import from_v
 from lmopt.dynamics.pole_certification import PoleCertification
 from lmopt.dynamics.pole_path import PolePath
 from lmopt.dynamics.pole_refinement import PoleRefinement
@@ -26,7 +27,6 @@ from lmopt.dynamics.stability import StabilityPrecompute
 from lmopt.dynamics.stability_verdict import StabilityVerdict
 from lmopt.dynamics.statespace import physical_poles
 from lmopt.io.network_files import network_catalogue
-from lmopt.model.location import from_v
 from lmopt.railway.vehicle import build_vehicle
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -55,11 +55,11 @@ def test_fast_and_direct_costs_agree_on_shipped_model(cfg):
 def test_evaluator_fast_stability_equals_dense_on_a_flexible_vehicle():
     """The optimiser's stability check (certified fast pole) vs dense eigenvalues."""
     from lmopt.config import StabilityConfig
+    from lmopt.dynamics.location import from_v
     from lmopt.dynamics.stability import StabilityPrecompute
     from lmopt.dynamics.statespace import Output
     from lmopt.examples.testmodels import flexible_vehicle
     from lmopt.io.network_files import network_catalogue
-    from lmopt.model.location import from_v
     from lmopt.optimisation.cost_terms.track_rms import TrackRmsCost
     from lmopt.optimisation.costs import DesignModel, WeightedCost
     from lmopt.optimisation.evaluator import DesignEvaluator
@@ -183,7 +183,7 @@ def test_admittance_formed_once_for_every_operating_point(monkeypatch):
     V = _random_values(net, np.random.default_rng(9), 8)
     V[:, net.element_names.index("k_y")] = 7.768e6
     alone = []
-    for v in V:  # each point (and the requirement) on its own, as before the sharing
+    for v in V:  # each point (and the requirement) on its own, nothing shared
         outs = [(name, w, e.evaluate(v)) for name, w, e in ev.points]
         alone.append(ev._combine(outs, v))
     calls = {"rational": 0, "batch": 0}
@@ -258,11 +258,11 @@ def test_verdict_batches_keep_costs_and_feasibility():
 def test_evaluate_batch_with_fast_stability_on_a_flexible_vehicle():
     """Fast certified stability in batches plus the diagonal-form cost (n = 57)."""
     from lmopt.config import StabilityConfig
+    from lmopt.dynamics.location import from_v
     from lmopt.dynamics.stability import StabilityPrecompute
     from lmopt.dynamics.statespace import Output
     from lmopt.examples.testmodels import flexible_vehicle
     from lmopt.io.network_files import network_catalogue
-    from lmopt.model.location import from_v
     from lmopt.optimisation.cost_terms.track_rms import TrackRmsCost
     from lmopt.optimisation.costs import DesignModel, WeightedCost
     from lmopt.optimisation.evaluator import DesignEvaluator
