@@ -58,7 +58,9 @@ class Context:
         """A finite float of magnitude at most ``maximum`` (default :data:`MAX_CONFIG_NUMBER`)."""
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.fail(key, f"expected a number, got {shown(value)}")
-        v = float(value)
+        v = _as_float(value)
+        if v is None:
+            raise self.fail(key, out_of_range(value, maximum))
         if not math.isfinite(v):
             raise self.fail(key, f"expected a finite number, got {shown(value)}")
         if positive and v <= 0:
@@ -120,6 +122,25 @@ class Context:
                 key, f"{len(value)} items is beyond the limit {limit} (the README lists limits)"
             )
         return value
+
+
+def _as_float(value: int | float) -> float | None:
+    """``float(value)``, or None for an integer beyond double precision (``10**400``)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return None
+
+
+def out_of_range(value: object, maximum: float) -> str:
+    """The message for a number beyond what a double holds (an integer of 309 digits or more)."""
+    digits = ""
+    if isinstance(value, int):  # about that many digits, without str() (limited to 4300)
+        digits = f" (an integer of about {int(abs(value).bit_length() * 0.30103) + 1} digits)"
+    return (
+        f"number out of range{digits}: beyond the limit {maximum:g} for this key (the README "
+        "lists limits) and beyond what a double-precision number holds"
+    )
 
 
 def join_key(prefix: str, key: str) -> str:

@@ -8,7 +8,8 @@ are far above what a vehicle study needs; the README lists them.
 
 from __future__ import annotations
 
-from lmopt.config.yaml import MAX_YAML_BYTES, MAX_YAML_NODES
+from lmopt.config.yaml import MAX_INT_BITS, MAX_YAML_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES
+from lmopt.devices.grammar import MAX_EXPRESSION_DEPTH
 from lmopt.devices.networks import MAX_ELEMENT_VALUE
 
 __all__ = [
@@ -16,6 +17,7 @@ __all__ = [
     "MAX_DOFS",
     "MAX_ELEMENT_VALUE",
     "MAX_EVALUATIONS",
+    "MAX_EXPRESSION_DEPTH",
     "MAX_FREQUENCIES",
     "MAX_JOBS",
     "MAX_LIST",
@@ -26,7 +28,9 @@ __all__ = [
     "MAX_TIME_S",
     "MAX_TIME_SAMPLES",
     "MAX_YAML_BYTES",
+    "MAX_YAML_DEPTH",
     "MAX_YAML_NODES",
+    "check_nesting",
 ]
 
 MAX_CONFIG_NUMBER = 1e15
@@ -66,3 +70,60 @@ MAX_PARETO = 1_000
 
 MAX_LIST = 1_000
 """Most networks, outputs, operating points, devices or cost terms in one configuration."""
+
+
+def check_nesting(data: object, *, file: str | None = None, limit: int = MAX_YAML_DEPTH) -> None:
+    """Refuse ``data`` (a configuration as a mapping) nested deeper than ``limit`` levels.
+
+    The same limit as a YAML file's (:data:`MAX_YAML_DEPTH`), for data given from Python
+    (:meth:`lmopt.config.Config.from_dict`), which no YAML reader has checked. A list or
+    mapping that contains itself is refused too. Iterative: any depth is measured
+    without recursion.
+
+    Raises
+    ------
+    InputError
+        Naming the limit and the key path where it is exceeded.
+    """
+    from collections.abc import Mapping
+
+    from lmopt.errors import InputError
+
+    stack: list[tuple[object, int, str, frozenset[int]]] = [(data, 1, "", frozenset())]
+    while stack:
+        value, depth, path, inside = stack.pop()
+        if isinstance(value, int) and value.bit_length() > MAX_INT_BITS:
+            raise InputError(
+                f"number out of range: an integer of {value.bit_length()} bits (a double holds "
+                "1024)",
+                file=file,
+                key=path[:200] or None,
+            )
+        if isinstance(value, Mapping):
+            for k in value:
+                if isinstance(k, int) and k.bit_length() > MAX_INT_BITS:
+                    raise InputError(
+                        f"number out of range: a key of {k.bit_length()} bits",
+                        file=file,
+                        key=path[:200] or None,
+                    )
+            items = [(f"{path}.{k}" if path else str(k), v) for k, v in value.items()]
+        elif isinstance(value, list | tuple):
+            items = [(f"{path}[{i}]", v) for i, v in enumerate(value)]
+        else:
+            continue
+        if id(value) in inside:
+            raise InputError(
+                "a list or mapping contains itself; expected plain configuration data",
+                file=file,
+                key=path or None,
+            )
+        if depth > limit:
+            raise InputError(
+                f"lists and mappings are nested more than {limit} levels deep (the limit "
+                "MAX_YAML_DEPTH; a configuration needs about six)",
+                file=file,
+                key=path[:200] or None,
+            )
+        below = inside | {id(value)}
+        stack.extend((v, depth + 1, key, below) for key, v in items)

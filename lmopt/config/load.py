@@ -217,6 +217,12 @@ def _curving(ctx: Context, value: Any) -> CurvingConfig:
         )
     outs = _outputs(ctx, plain, key="curving.outputs")
     tg = ctx.mapping(m.get("tgamma"), "curving.tgamma", {"outputs", "coefficients"})
+    if tg and "outputs" not in tg:  # T-gamma is read from its outputs: name them at load
+        raise ctx.fail(
+            "curving.tgamma.outputs",
+            "missing required key 'outputs': the curving outputs T-gamma sums, e.g. "
+            "[gamma_x1, gamma_y1], one coefficient (N) each under 'coefficients'",
+        )
     tg_out = ctx.string_list(tg["outputs"], "curving.tgamma.outputs") if tg else []
     tg_co = tg.get("coefficients", []) if tg else []
     if tg and (not isinstance(tg_co, list) or len(tg_co) != len(tg_out)):

@@ -245,9 +245,19 @@ class Config:
         """
         import yaml
 
+        from lmopt.config.limits import check_nesting
         from lmopt.config.load import config_from_mapping
+        from lmopt.errors import InputError
 
-        text = yaml.safe_dump(dict(data), sort_keys=False)
+        check_nesting(data, file=str(Path(base_dir).resolve() / f"{name}.yaml"))
+        try:
+            text = yaml.safe_dump(dict(data), sort_keys=False)
+        except (ValueError, yaml.YAMLError) as exc:  # e.g. an integer of 5,000 digits
+            raise InputError(
+                f"cannot be written as YAML ({' '.join(str(exc).split())[:200]}); expected "
+                "plain configuration data (mappings, lists, strings, numbers)",
+                file=str(Path(base_dir).resolve() / f"{name}.yaml"),
+            ) from None
         return config_from_mapping(dict(data), text, Path(base_dir).resolve() / f"{name}.yaml")
 
 

@@ -9,7 +9,10 @@ before any value is built:
 * a key given twice in one mapping (at any level), naming the key and both lines:
   PyYAML would silently keep the second;
 * aliases (``*name``) whose expansion would exceed :data:`MAX_YAML_NODES` nodes in
-  all (an "alias bomb" of nested anchors), and recursive aliases.
+  all (an "alias bomb" of nested anchors), and recursive aliases;
+* a document of more than :data:`MAX_YAML_NODES` values without aliases, or nested
+  deeper than :data:`MAX_YAML_DEPTH` levels (aliases followed): each message names
+  the limit that was hit.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import yaml
 
 from lmopt.errors import InputError, shown
 
-__all__ = ["MAX_YAML_BYTES", "MAX_YAML_NODES", "read_yaml", "yaml_text"]
+__all__ = ["MAX_YAML_BYTES", "MAX_YAML_DEPTH", "MAX_YAML_NODES", "read_yaml", "yaml_text"]
 
 MAX_YAML_BYTES = 10_000_000
 """The largest configuration or network file read (bytes)."""
@@ -31,6 +34,14 @@ MAX_YAML_NODES = 100_000
 """The most nodes (scalars, lists, mappings) a YAML document may expand to, aliases
 followed: a configuration has a few hundred; nested aliases can reach billions."""
 
+MAX_INT_BITS = 4096
+"""Integers are refused beyond this many bits (far beyond double precision, 1024 bits, and
+below Python's 4300-digit limit of printing an integer)."""
+
+MAX_YAML_DEPTH = 64
+"""The deepest nesting of lists and mappings a YAML document may have, aliases followed: a
+configuration nests about six levels; readers that recurse over the data stay bounded."""
+
 
 class _Loader(yaml.SafeLoader):
     """SafeLoader with YAML 1.2 floats (``1e5``, ``2.55e5``), no duplicate keys, no alias bombs."""
@@ -38,6 +49,49 @@ class _Loader(yaml.SafeLoader):
     def construct_document(self, node):
         _check_tree(node)
         return super().construct_document(node)
+
+    def construct_object(self, node, deep=False):
+        """A scalar PyYAML cannot convert (an integer of 5,000 digits, ``!!int 12x``, a date
+        ``2020-02-30``) is refused with its line, as malformed YAML is."""
+        try:
+            data = super().construct_object(node, deep)
+        except (ValueError, TypeError, OverflowError) as exc:
+            if isinstance(exc, yaml.YAMLError):
+                raise
+            text = " ".join(str(exc).split())
+            if "integer string conversion" in text:
+                text = "number out of range (an integer of more than 4300 digits)"
+            raise _Refused(
+                f"the value {shown(getattr(node, 'value', '?'))} cannot be read: {text[:120]}",
+                node.start_mark,
+            ) from None
+        if isinstance(data, int) and data.bit_length() > MAX_INT_BITS:  # 0x of 4,000 digits
+            raise _Refused(
+                f"the value {shown(getattr(node, 'value', '?'))} cannot be read: number out "
+                "of range (an integer beyond what any limit allows)",
+                node.start_mark,
+            )
+        return data
+
+    def compose_node(self, parent, index):
+        """PyYAML's composer recurses once per level: refuse a document nested too deeply."""
+        event = self.peek_event()
+        nested = isinstance(event, yaml.SequenceStartEvent | yaml.MappingStartEvent)
+        depth = getattr(self, "_lmopt_depth", 0) + int(nested)
+        if depth > MAX_YAML_DEPTH:
+            raise _Refused(_too_deep(), event.start_mark)
+        self._lmopt_depth = depth
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self._lmopt_depth = depth - 1
+
+
+def _too_deep(how: str = "") -> str:
+    return (
+        f"lists and mappings are nested more than {MAX_YAML_DEPTH} levels deep{how} (the "
+        "limit MAX_YAML_DEPTH; a configuration needs about six)"
+    )
 
 
 class _Refused(yaml.YAMLError):
@@ -58,10 +112,18 @@ def _check_tree(root: yaml.Node) -> None:
     """Raise yaml errors for duplicate keys, recursive aliases or an oversized expansion."""
     sizes: dict[int, int] = {}
     active: set[int] = set()
+    aliased = False  # whether some node is reached twice (an alias followed)
 
-    def size(node: yaml.Node, path: str) -> int:
+    def size(node: yaml.Node, path: str, depth: int = 1) -> int:
+        nonlocal aliased
         ident = id(node)
+        scalar = isinstance(node, yaml.ScalarNode)
+        if depth > MAX_YAML_DEPTH and not scalar:
+            raise _Refused(_too_deep(" once aliases are followed"), node.start_mark, path)
         if ident in sizes:
+            aliased = True
+            if depth + heights[ident] - 1 > MAX_YAML_DEPTH:
+                raise _Refused(_too_deep(" once aliases are followed"), node.start_mark, path)
             return sizes[ident]
         if ident in active:
             raise _Refused(
@@ -70,7 +132,7 @@ def _check_tree(root: yaml.Node) -> None:
         active.add(ident)
         total = 1
         if isinstance(node, yaml.SequenceNode):
-            total += sum(size(item, f"{path}[{i}]") for i, item in enumerate(node.value))
+            total += sum(size(item, f"{path}[{i}]", depth + 1) for i, item in enumerate(node.value))
         elif isinstance(node, yaml.MappingNode):
             seen: dict[Any, yaml.Node] = {}
             for key, value in node.value:
@@ -85,19 +147,39 @@ def _check_tree(root: yaml.Node) -> None:
                         )
                     seen[key.value] = key
                 name = str(key.value) if isinstance(key, yaml.ScalarNode) else "?"
-                total += size(key, path) + size(value, f"{path}.{name}" if path else name)
+                total += size(key, path, depth + 1) + size(
+                    value, f"{path}.{name}" if path else name, depth + 1
+                )
         active.discard(ident)
         sizes[ident] = total
+        heights[ident] = 0 if scalar else 1 + max(
+            (heights.get(id(child), 0) for child in _children(node)), default=0
+        )
         if total > MAX_YAML_NODES:
-            raise _Refused(
-                f"the document expands to more than {MAX_YAML_NODES} values (aliases "
-                "followed): nested aliases (an 'alias bomb') are refused",
-                node.start_mark,
-                path or None,
-            )
+            if aliased:
+                problem = (
+                    f"the document expands to more than {MAX_YAML_NODES} values once aliases "
+                    "are followed (the limit MAX_YAML_NODES): nested aliases (an 'alias "
+                    "bomb') are refused"
+                )
+            else:
+                problem = (
+                    f"the document has more than {MAX_YAML_NODES} values (the limit "
+                    "MAX_YAML_NODES; a configuration has a few hundred)"
+                )
+            raise _Refused(problem, node.start_mark, path or None)
         return total
 
+    heights: dict[int, int] = {}
     size(root, "")
+
+
+def _children(node: yaml.Node) -> list[yaml.Node]:
+    if isinstance(node, yaml.SequenceNode):
+        return list(node.value)
+    if isinstance(node, yaml.MappingNode):
+        return [n for pair in node.value for n in pair]
+    return []
 
 
 _FLOAT_12 = re.compile(

@@ -53,7 +53,7 @@ from typing import Union
 
 from lmopt.devices.grammar import Node
 from lmopt.devices.networks import ELEMENT_DEFAULTS, Element, Network
-from lmopt.errors import InputError
+from lmopt.errors import InputError, shown
 
 __all__ = [
     "DEFAULT_BOUNDS",
@@ -250,7 +250,7 @@ def _limits(max_per_type: Mapping[str, int] | None, max_elements: int) -> dict[s
             )
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
             raise InputError(
-                f"max_per_type: expected a whole number >= 0 of {kind}s, got {v!r}",
+                f"max_per_type: expected a whole number >= 0 of {kind}s, got {shown(v)}",
                 key=f"max_per_type.{kind}",
             )
         limits[kind] = v
@@ -302,7 +302,7 @@ def enumerate_networks(
     """
     if isinstance(max_elements, bool) or not isinstance(max_elements, int):
         raise InputError(
-            f"max_elements: expected a whole number, got {max_elements!r}", key="max_elements"
+            f"max_elements: expected a whole number, got {shown(max_elements)}", key="max_elements"
         )
     if not 1 <= max_elements <= MAX_ELEMENTS:
         raise InputError(
@@ -347,9 +347,11 @@ def _type_bounds(bounds: Mapping[str, tuple[float, float]] | None) -> dict:
             )
         try:
             lo, hi = (float(x) for x in pair)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise InputError(
-                f"bounds: expected [lower, upper] for {kind}, got {pair!r}", key=f"bounds.{kind}"
+                f"bounds: expected [lower, upper] for {kind} (numbers within double precision), "
+                f"got {shown(pair)}",
+                key=f"bounds.{kind}",
             ) from None
         if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
             raise InputError(
@@ -415,7 +417,7 @@ def enumeration_spec(data: object, *, file: str | None = None, key: str = "enume
         raise fail("give 'max_elements', the most elements per network (e.g. 4)", "max_elements")
     n = data["max_elements"]
     if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_ELEMENTS:
-        raise fail(f"expected a whole number 1..{MAX_ELEMENTS}, got {n!r}", "max_elements")
+        raise fail(f"expected a whole number 1..{MAX_ELEMENTS}, got {shown(n)}", "max_elements")
     mpt = data.get("max_per_type")
     if mpt is not None and not isinstance(mpt, Mapping):
         raise fail("expected {spring: N, damper: N, inerter: N}", "max_per_type")
@@ -424,7 +426,7 @@ def enumeration_spec(data: object, *, file: str | None = None, key: str = "enume
         pw = _parallel_spec(pw, fail)
     elif pw is not None and not isinstance(pw, str):
         raise fail(
-            f"expected a spring's name (e.g. k_y) or {{name, value, bounds}}, got {pw!r}",
+            f"expected a spring's name (e.g. k_y) or {{name, value, bounds}}, got {shown(pw)}",
             "parallel_with",
         )
     bounds = data.get("bounds")
@@ -458,20 +460,22 @@ def _parallel_spec(data: Mapping, fail) -> Element:
         ok = isinstance(b, Sequence) and not isinstance(b, str) and len(b) == 2
         try:
             lo, hi = (float(x) for x in b) if ok else (math.nan, math.nan)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             lo = hi = math.nan
         if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
             raise fail(
-                f"expected [lower, upper] with 0 < lower < upper, got {b!r}", "parallel_with.bounds"
+                f"expected [lower, upper] with 0 < lower < upper, got {shown(b)}",
+                "parallel_with.bounds",
             )
     value = data.get("value", default_value("spring", lo, hi))
     try:
         value = float(value)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         value = math.nan
     if not (math.isfinite(value) and value > 0.0):
         raise fail(
-            f"expected a positive value in N/m, got {data.get('value')!r}", "parallel_with.value"
+            f"expected a positive value in N/m, got {shown(data.get('value'))}",
+            "parallel_with.value",
         )
     return Element(name, "spring", value, lo, hi, "parallel spring")
 

@@ -2,7 +2,9 @@
 
 :func:`parse_expression` turns ``k_y || (k_s -- (c_s || b_s))`` into a :class:`Node`
 tree. Mixing ``||`` and ``--`` at one level without parentheses is rejected as
-ambiguous, with the column of the fault.
+ambiguous, with the column of the fault. Parentheses nest at most
+:data:`MAX_EXPRESSION_DEPTH` levels (the parser and every walk over the tree recurse
+once per level).
 """
 
 from __future__ import annotations
@@ -11,6 +13,10 @@ import re
 from dataclasses import dataclass
 
 from lmopt.errors import shown
+
+MAX_EXPRESSION_DEPTH = 64
+"""The deepest nesting of parentheses in a network expression (an irreducible network of
+n elements nests at most n - 1 levels)."""
 
 _TOKEN = re.compile(r"\s*(?:(\|\|)|(--)|(\()|(\))|([A-Za-z_][A-Za-z0-9_]*)|(\S))")
 
@@ -68,6 +74,7 @@ def parse_expression(text: str) -> Node:
                 "'||' (parallel), '--' (series) and parentheses"
             )
     i = 0
+    depth = 0
 
     def peek() -> tuple[str, str, int] | None:
         return tokens[i] if i < len(tokens) else None
@@ -103,8 +110,17 @@ def parse_expression(text: str) -> Node:
             i += 1
             return Node("element", name=tok)
         if kind == "lp":
+            nonlocal depth
+            depth += 1
+            if depth > MAX_EXPRESSION_DEPTH:
+                raise ValueError(
+                    f"parentheses nested more than {MAX_EXPRESSION_DEPTH} levels deep at column "
+                    f"{col} (the limit MAX_EXPRESSION_DEPTH); expected a network of a few "
+                    "levels, e.g. k_y || (k_s -- (c_s || b_s))"
+                )
             i += 1
             node = group()
+            depth -= 1
             t2 = peek()
             if t2 is None or t2[0] != "rp":
                 raise ValueError(

@@ -211,7 +211,7 @@ class Network:
         try:
             used = parse_expression(expression).element_names()
         except ValueError as exc:
-            raise InputError(f"cannot parse '{expression}': {exc}", key="expression") from None
+            raise InputError(f"cannot parse {shown(expression)}: {exc}", key="expression") from None
         for el in used:
             spec = given.pop(el, None)
             if isinstance(spec, Mapping):
@@ -230,7 +230,7 @@ class Network:
             decl[el] = {"type": kind, "value": value, "bounds": [lower, upper]}
         if given:
             raise InputError(
-                f"elements {sorted(given)} are not in the expression '{expression}'",
+                f"elements {sorted(given)} are not in the expression {shown(expression)}",
                 key="elements",
             )
         data = {"name": name, "description": description, "expression": expression}
@@ -342,7 +342,7 @@ def network_from_mapping(data: Mapping, *, source: str = "", name: str | None = 
     try:
         tree = parse_expression(expression)
     except ValueError as exc:
-        raise fail(f"cannot parse '{expression}': {exc}", "expression") from None
+        raise fail(f"cannot parse {shown(expression)}: {exc}", "expression") from None
     decl = data.get("elements") or {}
     if not isinstance(decl, Mapping):
         raise fail("'elements' must map element names to {type, value, bounds}", "elements")
@@ -351,14 +351,14 @@ def network_from_mapping(data: Mapping, *, source: str = "", name: str | None = 
         if nm not in decl:
             hint = did_you_mean(nm, list(decl))
             raise fail(
-                f"element '{nm}' in expression '{expression}' is not declared under "
+                f"element '{nm}' in expression {shown(expression)} is not declared under "
                 f"'elements'{hint}; declared: {sorted(decl)}",
                 f"elements.{nm}",
             )
     for nm in decl:
         if nm not in used:
             raise fail(
-                f"element '{nm}' is declared but not used in expression '{expression}'",
+                f"element '{nm}' is declared but not used in expression {shown(expression)}",
                 f"elements.{nm}",
             )
     elements = tuple(_element(nm, decl[nm], fail) for nm in used)
@@ -403,6 +403,12 @@ def _element(name: str, spec: object, fail) -> Element:
 def _positive(x: object, key: str, fail) -> float:
     try:
         v = float(x)  # type: ignore[arg-type]
+    except OverflowError:  # an integer of 309 digits or more
+        raise fail(
+            f"number out of range: {shown(x)} is beyond what a double-precision number holds "
+            f"(element values are limited to {MAX_ELEMENT_VALUE:g})",
+            key,
+        ) from None
     except (TypeError, ValueError):
         raise fail(f"expected a positive number, got {shown(x)}", key) from None
     if not math.isfinite(v) or v <= 0.0:
@@ -423,7 +429,7 @@ def _polynomial_network(data: Mapping, name: str, description: str, source: str,
             raise fail("expected a list of coefficients, highest power first", f"admittance.{k}")
         try:
             arr = np.asarray([float(v) for v in seq])
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise fail(
                 f"non-numeric coefficient in {shown(list(seq))}", f"admittance.{k}"
             ) from None

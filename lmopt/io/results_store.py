@@ -97,6 +97,7 @@ __all__ = [
     "create_results_file",
     "lock_path",
     "open_for_resume",
+    "remove_stale_temporaries",
     "safe_temporary",
     "write_network",
     "written_from_memory",
@@ -195,6 +196,41 @@ def _publish(tmp: str, fd: int, target: str) -> None:
     os.fsync(fd)
     os.replace(tmp, target)
     _fsync_dir(os.path.dirname(os.path.abspath(target)))
+
+
+def remove_stale_temporaries(path: str | os.PathLike[str]) -> list[str]:
+    """Delete the temporary files a killed writer of ``path`` left; returns their paths.
+
+    Only this results file's own temporaries are touched: regular files named
+    ``.<name>.h5.<random>.lmopt-tmp`` beside it (:func:`safe_temporary`) and
+    ``.<part>.h5.<random>.lmopt-tmp`` in its part folder. The caller holds the
+    results file's :class:`ResultsLock`, so no live writer owns them.
+    """
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    prefix = f".{os.path.basename(path)}."
+    removed = []
+    places = [(folder, prefix)]
+    parts = parts_folder(path)
+    if os.path.isdir(parts) and not os.path.islink(parts):
+        places.append((parts, "."))
+    for where, start in places:
+        try:
+            entries = os.listdir(where)
+        except OSError:
+            continue
+        for entry in entries:
+            if not (entry.startswith(start) and entry.endswith(_TMP_SUFFIX)):
+                continue
+            full = os.path.join(where, entry)
+            try:
+                if not stat.S_ISREG(os.lstat(full).st_mode):
+                    continue  # a link or a folder of that name is not lmopt's temporary
+                os.unlink(full)
+            except OSError:
+                continue
+            removed.append(full)
+    return removed
 
 
 # ----------------------------------------------------------------------------- the lock

@@ -38,8 +38,10 @@ from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.io.output_folder import check_output_folder
+from lmopt.io.results_store import remove_stale_temporaries
 from lmopt.model.setup import Setup, prepare
 from lmopt.optimisation.costs import TrackRmsCost
+from lmopt.optimisation.element_names import check_element_names
 from lmopt.optimisation.executors import (
     InlineBackend,
     Task,
@@ -207,6 +209,7 @@ def validate_setup(setup: Setup) -> None:
         Naming the configuration file and the key.
     """
     try:
+        check_element_names(setup.config, setup.networks)
         build_all_terms(setup)
         prepare_points(setup)  # every point's precompute, in parallel for a large model
         baseline_cost(setup)
@@ -400,6 +403,8 @@ def run(
         if lock is None:
             lock = stack.enter_context(res.ResultsLock(path, shlex.join(sys.argv)))
         skipped = check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
+        for stale in remove_stale_temporaries(path):  # a killed run's, under our lock
+            LOG.info(f"{config.name}: removed a killed run's temporary file {stale}")
         if path.exists() and resume:
             legacy = Path(str(path) + ".tmp")  # the fixed temporary name of older versions
             if legacy.is_file() and not legacy.is_symlink():

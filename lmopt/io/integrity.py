@@ -1,0 +1,322 @@
+"""Checksums of results files: one over the whole file, one per dataset and attribute.
+
+Every results file and part file is written whole from memory
+(:func:`lmopt.io.results_store.written_from_memory`), and readers verify what it holds:
+
+The file
+    Its first :data:`HEADER_SIZE` bytes are an HDF5 *user block* (HDF5, h5py and
+    MATLAB skip it and find the superblock after it) holding a text header::
+
+        lmopt-checksums 1
+        crc32 1c291ca3
+        length 2128
+        header 0b1e5a4c
+
+    ``crc32`` and ``length`` cover every byte after the header; ``header`` is the
+    CRC-32 of the lines above it. One pass over the file (zlib's CRC-32, about
+    2 GB/s here) proves it is byte for byte what lmopt wrote: the fast path of
+    every read, including ``lmopt compare``'s read of the summary index.
+The objects
+    Each network group carries an attribute ``checksums``, a JSON text
+    ``{"v": 1, "crc32": {item: hex}}`` with one entry per attribute (``@best_cost``,
+    ``stages/0_global@status``) and per dataset (``best_values``: its dtype, shape,
+    bytes and attributes), the whole tree below the group included; the root carries
+    the same for its attributes and ``/config``, and ``/summary_index`` an attribute
+    ``checksum`` over its bytes. When the file's check fails, these name what is
+    damaged (the network and the dataset or attribute, or an item that is missing or
+    was added), and a salvaging read takes the networks whose every item verifies.
+
+Why not HDF5's Fletcher32 filter: it covers the raw data of chunked datasets only, not
+attributes (``best_cost`` edited into a string), not a deleted dataset, not the
+summary copies ``compare`` reads; and it makes every small dataset chunked.
+CRC-32 detects accidental damage (every burst of up to 32 bits, other damage but for
+a chance of 2^-32); like any unkeyed digest it is no defence against someone who
+rewrites the checksums too.
+
+A file whose superblock starts at byte 0 has no header: it was written by an older
+lmopt and reads as before, with a warning that its damage cannot be detected.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import zlib
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import h5py
+import numpy as np
+
+__all__ = [
+    "CHECKSUM_ATTR",
+    "HEADER_SIZE",
+    "MANIFEST_ATTR",
+    "Damage",
+    "FileCheck",
+    "check_file",
+    "file_header",
+    "manifest",
+    "stamp",
+    "stamp_dataset",
+    "verify",
+    "verify_dataset",
+]
+
+HEADER_SIZE = 512
+"""Bytes of the header before the HDF5 superblock (the smallest HDF5 user block)."""
+
+MAGIC = b"lmopt-checksums 1\n"
+"""The first line of the header."""
+
+MANIFEST_ATTR = "checksums"
+"""The attribute of a network group (and of the root) holding its items' checksums."""
+
+CHECKSUM_ATTR = "checksum"
+"""The attribute of ``/summary_index`` holding the CRC-32 of its bytes."""
+
+HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+_CHUNK = 1 << 22
+
+
+def _crc(data: bytes | memoryview, crc: int = 0) -> int:
+    return zlib.crc32(data, crc) & 0xFFFFFFFF
+
+
+# ----------------------------------------------------------------------------- the file
+
+
+def file_header(image: memoryview | bytes) -> bytes:
+    """The :data:`HEADER_SIZE` bytes written before ``image`` (an HDF5 file's bytes)."""
+    body = MAGIC + f"crc32 {_crc(image):08x}\nlength {len(image)}\n".encode("ascii")
+    body += f"header {_crc(body):08x}\n".encode("ascii")
+    return body + b"\0" * (HEADER_SIZE - len(body))
+
+
+@dataclass
+class FileCheck:
+    """The outcome of :func:`check_file`.
+
+    ``status``: ``"verified"`` (every byte as written), ``"absent"`` (no header: an older
+    lmopt's file) or ``"damaged"`` (``problem`` says how).
+    """
+
+    status: str
+    problem: str = ""
+
+
+def _parse_header(head: bytes) -> tuple[int, int] | None:
+    if not head.startswith(MAGIC):
+        return None
+    text = head.rstrip(b"\0")
+    lines = text.split(b"\n")
+    try:
+        crc_line, length_line, header_line = lines[1], lines[2], lines[3]
+        body = MAGIC + crc_line + b"\n" + length_line + b"\n"
+        if header_line != f"header {_crc(body):08x}".encode("ascii"):
+            return None
+        if not (crc_line.startswith(b"crc32 ") and length_line.startswith(b"length ")):
+            return None
+        return int(crc_line[6:], 16), int(length_line[7:])
+    except (IndexError, ValueError):
+        return None
+
+
+def _descriptor(source: h5py.File | str | os.PathLike[str]) -> tuple[int, bool]:
+    """A file descriptor to read ``source`` through, and whether it is ours to close."""
+    if isinstance(source, h5py.File):
+        try:
+            fd = int(source.id.get_vfd_handle())
+            os.fstat(fd)
+            return fd, False
+        except (OSError, ValueError, TypeError):
+            source = source.filename
+    return os.open(os.fspath(source), os.O_RDONLY | getattr(os, "O_CLOEXEC", 0)), True
+
+
+def check_file(source: h5py.File | str | os.PathLike[str]) -> FileCheck:
+    """Whether a results or part file is byte for byte what lmopt wrote.
+
+    ``source`` is an open :class:`h5py.File` (read through its own descriptor, so the
+    bytes checked are the ones it reads even if the path is replaced meanwhile) or a path.
+    """
+    fd, close = _descriptor(source)
+    try:
+        size = os.fstat(fd).st_size
+        head = os.pread(fd, HEADER_SIZE, 0)
+        if head[:8] == HDF5_SIGNATURE:
+            return FileCheck("absent")
+        parsed = _parse_header(head)
+        if parsed is None:
+            return FileCheck(
+                "damaged", "its checksum header (the first 512 bytes of the file) is damaged"
+            )
+        crc, length = parsed
+        if size - HEADER_SIZE != length:
+            return FileCheck(
+                "damaged",
+                f"it holds {size - HEADER_SIZE} bytes after its header where {length} were "
+                "written (truncated or extended)",
+            )
+        got, offset = 0, HEADER_SIZE
+        while offset < size:
+            block = os.pread(fd, min(_CHUNK, size - offset), offset)
+            if not block:
+                break
+            got = _crc(block, got)
+            offset += len(block)
+        if got != crc:
+            return FileCheck(
+                "damaged", f"its bytes do not match the file's checksum (CRC-32 {got:08x}, "
+                f"written {crc:08x})"
+            )
+        return FileCheck("verified")
+    finally:
+        if close:
+            os.close(fd)
+
+
+# ----------------------------------------------------------------------------- the objects
+
+
+def _value_bytes(value: Any) -> bytes:
+    """Canonical bytes of an attribute or dataset value as h5py returns it."""
+    if isinstance(value, str):
+        return b"s" + value.encode("utf-8", "surrogatepass")
+    if isinstance(value, bytes):
+        return b"b" + value
+    if isinstance(value, h5py.Empty):
+        return b"e" + str(value.dtype).encode("ascii")
+    array = np.asarray(value)
+    head = f"{array.dtype.str}{array.shape}".encode("ascii")
+    if array.dtype.kind == "O":
+        parts = [_value_bytes(v) for v in array.reshape(-1)]
+        return b"O" + head + b"".join(len(p).to_bytes(8, "little") + p for p in parts)
+    return b"a" + head + np.ascontiguousarray(array).tobytes()
+
+
+def _attrs_bytes(obj: h5py.HLObject, skip: str | None = None) -> Iterator[tuple[str, bytes]]:
+    for name in sorted(obj.attrs):
+        if name != skip:
+            yield name, _value_bytes(obj.attrs[name])
+
+
+def _dataset_crc(ds: h5py.Dataset) -> int:
+    crc = _crc(_value_bytes(ds[()]))
+    for name, data in _attrs_bytes(ds):
+        crc = _crc(name.encode("utf-8") + b"=" + data, crc)
+    return crc
+
+
+def manifest(obj: h5py.Group, *, root: bool = False) -> dict[str, str]:
+    """``{item: crc32 hex}`` of a network group's tree (``root``: the file's attributes and
+    ``/config`` only); an item that cannot be read gets the text ``"unreadable: ..."``."""
+    items: dict[str, str] = {}
+
+    def put(item: str, compute: Any) -> None:
+        try:
+            items[item] = f"{compute():08x}"
+        except Exception as exc:  # any failure of h5py on damaged data
+            items[item] = "unreadable: " + " ".join(str(exc).split())[:120]
+
+    def attrs(prefix: str, node: h5py.HLObject, skip: str | None = None) -> None:
+        try:
+            pairs = list(_attrs_bytes(node, skip))
+        except Exception as exc:
+            items[f"{prefix}@"] = "unreadable: " + " ".join(str(exc).split())[:120]
+            return
+        for name, data in pairs:
+            items[f"{prefix}@{name}"] = f"{_crc(data):08x}"
+
+    attrs("", obj, MANIFEST_ATTR)
+    if root:
+        if "config" in obj:
+            put("config", lambda: _dataset_crc(obj["config"]))
+        return items
+    names: list[str] = []
+    try:
+        obj.visit(names.append)
+    except Exception as exc:
+        items["/"] = "unreadable: " + " ".join(str(exc).split())[:120]
+    for name in sorted(names):
+        try:
+            node = obj[name]
+        except Exception as exc:
+            items[name] = "unreadable: " + " ".join(str(exc).split())[:120]
+            continue
+        if isinstance(node, h5py.Dataset):
+            put(name, lambda node=node: _dataset_crc(node))
+        else:
+            attrs(name, node)
+    return items
+
+
+def stamp(obj: h5py.Group, *, root: bool = False) -> None:
+    """Write the :data:`MANIFEST_ATTR` attribute of a network group (or of the root)."""
+    text = json.dumps({"v": 1, "crc32": manifest(obj, root=root)}, separators=(",", ":"))
+    obj.attrs.create(MANIFEST_ATTR, text, dtype=h5py.string_dtype("utf-8"))
+
+
+def _describe(item: str) -> str:
+    if item in ("", "/"):
+        return "its tree of groups"
+    if "@" in item:
+        where, _, name = item.partition("@")
+        if not name:
+            return f"the attributes of {where or 'the group'}"
+        return f"attribute {name}" + (f" of {where}" if where else "")
+    return f"dataset {item}"
+
+
+@dataclass
+class Damage:
+    """What a check found: ``network`` (None: the file's root, config or index), and the
+    items that are damaged, missing or unexpected, described."""
+
+    network: str | None
+    problems: list[str] = field(default_factory=list)
+
+    def text(self) -> str:
+        who = f"network {self.network}" if self.network is not None else "the file"
+        shown = "; ".join(self.problems[:4])
+        more = f"; and {len(self.problems) - 4} more" if len(self.problems) > 4 else ""
+        return f"{who}: {shown}{more}"
+
+
+def verify(obj: h5py.Group, *, root: bool = False) -> list[str] | None:
+    """The problems of a group (or the root) against its :data:`MANIFEST_ATTR`: ``[]`` when
+    every item verifies, ``None`` when it has no manifest (an older lmopt's group)."""
+    try:
+        if MANIFEST_ATTR not in obj.attrs:
+            return None
+        stored = json.loads(str(obj.attrs[MANIFEST_ATTR]))["crc32"]
+        if not isinstance(stored, dict):
+            raise ValueError("not a mapping")
+    except Exception as exc:
+        return [f"its checksums attribute is unreadable ({' '.join(str(exc).split())[:80]})"]
+    now = manifest(obj, root=root)
+    problems = []
+    for item, crc in stored.items():
+        if item not in now:
+            problems.append(f"{_describe(item)} is missing")
+        elif now[item] != crc:
+            how = now[item] if now[item].startswith("unreadable") else "does not match its checksum"
+            problems.append(f"{_describe(item)} {how}")
+    problems += [f"{_describe(item)} was added after writing" for item in now if item not in stored]
+    return problems
+
+
+def stamp_dataset(ds: h5py.Dataset) -> None:
+    """Write the :data:`CHECKSUM_ATTR` attribute of a dataset (its bytes)."""
+    ds.attrs[CHECKSUM_ATTR] = f"{_crc(_value_bytes(ds[()])):08x}"
+
+
+def verify_dataset(ds: h5py.Dataset) -> bool | None:
+    """Whether a dataset's bytes match its :data:`CHECKSUM_ATTR` (None: it has none)."""
+    try:
+        if CHECKSUM_ATTR not in ds.attrs:
+            return None
+        return str(ds.attrs[CHECKSUM_ATTR]) == f"{_crc(_value_bytes(ds[()])):08x}"
+    except Exception:
+        return False
