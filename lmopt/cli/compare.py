@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_HELP, handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors, report_damage
 
 
 @click.command(epilog=EXIT_HELP)
@@ -45,6 +45,12 @@ from lmopt.cli.options import EXIT_HELP, handle_errors
     is_flag=True,
     help="Print every network's Pareto front (comfort against wear) on one table instead.",
 )
+@click.option(
+    "--salvage",
+    is_flag=True,
+    help="Read what is intact of a damaged results file: the damaged networks are named on "
+    "stderr and left out, and the exit status is 1 (without it: refused, exit 2).",
+)
 @handle_errors
 def compare(
     files: tuple[Path, ...],
@@ -53,6 +59,7 @@ def compare(
     complexity: bool | None,
     columns: str | None,
     fronts: bool,
+    salvage: bool = False,
 ) -> None:
     """Rank the networks of one or more results FILES by cost.
 
@@ -71,11 +78,12 @@ def compare(
         top_records,
     )
 
-    loaded = [read_results(f, summary=True) for f in files]  # what the ranking needs
+    loaded = [read_results(f, summary=True, salvage=salvage) for f in files]
     records = rank_records(loaded)
     if fronts:
         text = format_fronts(records, fmt)
         click.echo(text if text.endswith("\n") else text + "\n", nl=False)
+        report_damage(loaded)
         return
     chosen = None if columns is None else split_columns(columns)
     shown = top_records(records, top)
@@ -92,3 +100,4 @@ def compare(
                 f"note: {r.path}: incomplete networks not ranked: {', '.join(r.incomplete)}",
                 err=True,
             )
+    report_damage(loaded)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_HELP, handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors, report_damage
 from lmopt.errors import InputError
 
 _SUFFIXES = {".yaml": "yaml", ".yml": "yaml", ".mat": "mat", ".json": "json"}
@@ -23,8 +23,16 @@ _SUFFIXES = {".yaml": "yaml", ".yml": "yaml", ".mat": "mat", ".json": "json"}
     help="Output format (default: from the output file's suffix).",
 )
 @click.option("-o", "--output", type=click.Path(path_type=Path), required=True)
+@click.option(
+    "--salvage",
+    is_flag=True,
+    help="Read what is intact of a damaged results file: the damaged networks are named on "
+    "stderr and left out, and the exit status is 1 (without it: refused, exit 2).",
+)
 @handle_errors
-def export(file: Path, network: str, fmt: str | None, output: Path) -> None:
+def export(
+    file: Path, network: str, fmt: str | None, output: Path, salvage: bool = False
+) -> None:
     """Export the optimum of NETWORK in a results FILE: a network file with the optimised
     values (yaml), or its element values, Y(s) and a minimal state-space realisation
     (mat, json; input relative velocity in m/s, output force in N)."""
@@ -38,5 +46,10 @@ def export(file: Path, network: str, fmt: str | None, output: Path) -> None:
                 f"cannot tell the format from the suffix; give --format {'|'.join(FORMATS)}",
                 file=str(output),
             )
-    record = export_network(read_results(file), network, fmt, output)
+    loaded = read_results(file, salvage=salvage)
+    lost = [line for line in loaded.damage if f"network {network}: " in line]
+    if network not in loaded.networks and lost:
+        raise InputError(f"network {network} is damaged: {lost[0]}", file=str(file))
+    record = export_network(loaded, network, fmt, output)
     click.echo(f"wrote {output}: {network}, {record['admittance']}, {record['A'].shape[0]} states")
+    report_damage([loaded])

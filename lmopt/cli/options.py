@@ -60,6 +60,15 @@ def handle_errors(fn):
     return wrapper
 
 
+def report_damage(loaded) -> None:
+    """After a ``--salvage`` read: name each damaged network left out (stderr) and exit 1."""
+    lines = [line for r in loaded for line in r.damage]
+    for line in lines:
+        click.echo(f"lmopt: damaged, left out: {line}", err=True)
+    if lines:
+        sys.exit(EXIT_FAILED)
+
+
 def check_output_folder(output) -> None:
     """Raise InputError when the folder of an output file does not exist."""
     from pathlib import Path

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_HELP, check_output_folder, handle_errors
+from lmopt.cli.options import EXIT_HELP, check_output_folder, handle_errors, report_damage
 
 
 @click.command(epilog=EXIT_HELP)
@@ -27,8 +27,14 @@ from lmopt.cli.options import EXIT_HELP, check_output_folder, handle_errors
     show_default=True,
     help="How many of the best networks the spectrum and speed figures compare.",
 )
+@click.option(
+    "--salvage",
+    is_flag=True,
+    help="Read what is intact of a damaged results file: the damaged networks are named on "
+    "stderr and left out, and the exit status is 1 (without it: refused, exit 2).",
+)
 @handle_errors
-def report(files: tuple[Path, ...], output: Path, n_best: int) -> None:
+def report(files: tuple[Path, ...], output: Path, n_best: int, salvage: bool = False) -> None:
     """Write one self-contained HTML page with every figure the results FILES support.
 
     Needs Matplotlib: pip install 'lmopt[plot]'."""
@@ -37,7 +43,8 @@ def report(files: tuple[Path, ...], output: Path, n_best: int) -> None:
     from lmopt.report.html import write_report
 
     require_matplotlib()
-    loaded = [read_results(f) for f in files]
+    loaded = [read_results(f, salvage=salvage) for f in files]
     check_output_folder(output)
     write_report(loaded, output, n_best=n_best)
     click.echo(f"wrote {output}")
+    report_damage(loaded)

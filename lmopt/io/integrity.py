@@ -40,7 +40,9 @@ lmopt and reads as before, with a warning that its damage cannot be detected.
 from __future__ import annotations
 
 import json
+import logging
 import os
+import re
 import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -55,8 +57,10 @@ __all__ = [
     "MANIFEST_ATTR",
     "Damage",
     "FileCheck",
+    "Findings",
     "check_file",
     "file_header",
+    "locate",
     "manifest",
     "stamp",
     "stamp_dataset",
@@ -77,6 +81,7 @@ CHECKSUM_ATTR = "checksum"
 """The attribute of ``/summary_index`` holding the CRC-32 of its bytes."""
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+LOG = logging.getLogger("lmopt")
 _CHUNK = 1 << 22
 
 
@@ -231,7 +236,11 @@ def manifest(obj: h5py.Group, *, root: bool = False) -> dict[str, str]:
 
     attrs("", obj, MANIFEST_ATTR)
     if root:
-        if "config" in obj:
+        try:
+            has_config = "config" in obj
+        except Exception:  # a damaged root group: reported as an unreadable /config
+            has_config = True
+        if has_config:
             put("config", lambda: _dataset_crc(obj["config"]))
         return items
     names: list[str] = []
@@ -278,7 +287,11 @@ class Damage:
     problems: list[str] = field(default_factory=list)
 
     def text(self) -> str:
-        who = f"network {self.network}" if self.network is not None else "the file"
+        who = (
+            f"network {self.network} (networks/{self.network})"
+            if self.network is not None
+            else "the file"
+        )
         shown = "; ".join(self.problems[:4])
         more = f"; and {len(self.problems) - 4} more" if len(self.problems) > 4 else ""
         return f"{who}: {shown}{more}"
@@ -320,3 +333,141 @@ def verify_dataset(ds: h5py.Dataset) -> bool | None:
         return str(ds.attrs[CHECKSUM_ATTR]) == f"{_crc(_value_bytes(ds[()])):08x}"
     except Exception:
         return False
+
+
+def locate(f: h5py.File) -> list[Damage]:
+    """Every damaged item of a results or part file, by network (the slow path, taken when
+    :func:`check_file` fails): the root's attributes and ``/config``, ``/summary_index``,
+    and every complete network group against its manifest.
+
+    A network group that cannot be opened is damaged; when ``/networks`` itself cannot be
+    listed, that is the one damage returned (no network can be told from another).
+    """
+    out: list[Damage] = []
+    root = verify(f, root=True)
+    if root:
+        out.append(Damage(None, root))
+    try:
+        index = f.get("summary_index")
+        if isinstance(index, h5py.Dataset) and verify_dataset(index) is False:
+            out.append(Damage(None, ["dataset summary_index does not match its checksum"]))
+    except Exception as exc:
+        out.append(Damage(None, [f"dataset summary_index is unreadable ({_short(exc)})"]))
+    try:
+        networks = f["networks"]
+        names = list(networks.keys())
+    except Exception as exc:
+        out.append(Damage(None, [f"the group /networks cannot be listed ({_short(exc)})"]))
+        return out
+    for name in names:
+        try:
+            group = networks[name]
+            if not isinstance(group, h5py.Group) or not bool(group.attrs.get("complete", False)):
+                continue  # incomplete: never read
+        except Exception as exc:
+            out.append(Damage(name, [f"its group cannot be opened ({_short(exc)})"]))
+            continue
+        problems = verify(group)
+        if problems:
+            out.append(Damage(name, problems))
+    return out
+
+
+def _short(exc: BaseException) -> str:
+    return " ".join(str(exc).split())[:120]
+
+
+# ----------------------------------------------------------------------------- a read
+
+
+_PART_NAME = re.compile(r"^[0-9a-f]{24}\.h5$")
+"""A part file's name (:func:`lmopt.io.results_store.part_name`)."""
+
+
+class Findings:
+    """What one read of a results file (its main file and part files) found, and its policy.
+
+    A strict read (``salvage=False``) raises :class:`~lmopt.errors.InputError` at the end
+    (:meth:`outcome`) when anything is damaged, naming the file, the network and the
+    dataset or attribute; a salvaging read leaves the damaged networks out and lists them.
+    """
+
+    def __init__(self, path: str, salvage: bool) -> None:
+        self.path = path
+        self.salvage = salvage
+        self.damaged = False  # the main file failed its check
+        self.older: list[str] = []  # files without checksums
+        self.lines: list[str] = []
+
+    def _add(self, where: str, damage: Damage) -> None:
+        self.lines.append(f"{where}: {damage.text()}")
+
+    def check_main(self, f: h5py.File) -> frozenset[str]:
+        """Check the main file; the networks to leave out (found damaged)."""
+        return self._check(f, self.path, main=True)
+
+    def check_part(self, f: h5py.File, part: str) -> frozenset[str]:
+        """Check a part file; its networks to leave out."""
+        return self._check(f, part, main=False)
+
+    def _check(self, f: h5py.File, where: str, *, main: bool) -> frozenset[str]:
+        try:
+            result = check_file(f)
+        except OSError as exc:
+            result = FileCheck("damaged", f"it cannot be read ({_short(exc)})")
+        if result.status == "absent":
+            self.older.append(where)
+            return frozenset()
+        if result.status == "verified":
+            return frozenset()
+        if main:
+            self.damaged = True
+        try:
+            found = locate(f)
+        except Exception as exc:  # damage that even the search trips over
+            found = [Damage(None, [f"its structure cannot be examined ({_short(exc)})"])]
+        for damage in found:
+            self._add(where, damage)
+        if not found:
+            self.lines.append(
+                f"{where}: {result.problem}; every network's data in it verifies, so the "
+                "damage lies outside it (free space or HDF5's own structures)"
+            )
+        return frozenset(d.network for d in found if d.network is not None)
+
+    def unreadable(self, network: str, exc: BaseException, where: str | None = None) -> None:
+        """A network h5py cannot read (a salvaging read goes on without it)."""
+        self._add(where or self.path, Damage(network, [f"it cannot be read ({_short(exc)})"]))
+
+    def unopenable_part(self, part: str, exc: BaseException) -> None:
+        """A file in the part folder that HDF5 cannot open: damage when lmopt named it."""
+        if _PART_NAME.match(os.path.basename(part)):
+            self.lines.append(f"{part}: this part file cannot be opened ({_short(exc)})")
+
+    def outcome(self) -> dict[str, Any]:
+        """``checksums`` and ``damage`` of the :class:`~lmopt.io.results.ResultsFile`.
+
+        Raises
+        ------
+        InputError
+            Damage was found and the read does not salvage.
+        """
+        from lmopt.errors import InputError
+
+        if self.lines and not self.salvage:
+            shown = "; ".join(self.lines[:5])
+            more = f"; and {len(self.lines) - 5} more" if len(self.lines) > 5 else ""
+            raise InputError(
+                f"the results file is damaged (corrupt): {shown}{more}. Nothing was read from it. "
+                "`--salvage` (lmopt compare, report, export; read_results(..., "
+                "salvage=True)) reads the intact networks and exits 1; `lmopt optimise "
+                "--overwrite` writes it again",
+                file=self.path,
+            )
+        if self.older:
+            LOG.warning(
+                f"{self.path}: no checksums: written by an older lmopt ({len(self.older)} "
+                "of its files), so damage to it cannot be detected"
+            )
+        status = "damaged" if self.lines else ("absent" if self.older else "verified")
+        return {"checksums": status, "damage": list(self.lines)}

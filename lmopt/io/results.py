@@ -312,6 +312,13 @@ class ResultsFile:
         The completely written networks by name, in the order written.
     incomplete:
         Names of network groups without ``complete = True`` (not in ``networks``).
+    checksums:
+        ``"verified"`` (every file read is byte for byte as written), ``"absent"`` (some
+        file read has no checksums: written by an older lmopt) or ``"damaged"``
+        (a salvaging read found damage: see ``damage``).
+    damage:
+        What a salvaging read (``salvage=True``) found damaged and left out, one line
+        each naming the file, the network and the dataset or attribute; empty otherwise.
     """
 
     path: str
@@ -325,6 +332,8 @@ class ResultsFile:
     config_text: str
     networks: dict[str, NetworkResult]
     incomplete: list[str] = field(default_factory=list)
+    checksums: str = "verified"
+    damage: list[str] = field(default_factory=list)
 
 
 # ----------------------------------------------------------------------------- opening
@@ -414,14 +423,19 @@ def _complete_names(f: h5py.File) -> tuple[list[str], list[str]]:
     return [name for name, _ in complete], incomplete
 
 
-def _network_groups(f: h5py.File) -> tuple[list[tuple[str, h5py.Group]], list[str]]:
-    """The complete network groups as ``(name, group)`` and the incomplete names, in file order."""
+def _network_groups(
+    f: h5py.File, skip: frozenset[str] = frozenset()
+) -> tuple[list[tuple[str, h5py.Group]], list[str]]:
+    """The complete network groups as ``(name, group)`` and the incomplete names, in file
+    order; the names in ``skip`` (found damaged) are left out of both."""
     complete: list[tuple[str, h5py.Group]] = []
     incomplete: list[str] = []
     networks = f.get("networks")
     if networks is None:
         return complete, incomplete
     for name in networks.keys():
+        if name in skip:
+            continue
         try:
             group = networks[name]
             done = isinstance(group, h5py.Group) and bool(_attr(group, "complete", False))
@@ -684,6 +698,7 @@ def _read_parts(
     networks: dict[str, NetworkResult],
     incomplete: list[str],
     summary: bool = False,
+    found: Any = None,
 ) -> None:
     from lmopt.io.results_summary import read_summary
 
@@ -691,7 +706,7 @@ def _read_parts(
     if os.path.islink(folder) or not os.path.isdir(folder):
         return
     read = read_summary if summary else _read_network
-    found = []
+    parts = []
     for entry in os.listdir(folder):
         if not entry.endswith(".h5") or entry.startswith("."):
             continue
@@ -700,25 +715,37 @@ def _read_parts(
             f = _open_h5(part, "r")
         except FileNotFoundError:
             raise _PartVanishedError from None
-        except OSError:
+        except OSError as exc:
+            if found is not None:
+                found.unopenable_part(part, exc)  # lmopt's name: damaged; else foreign
             continue  # not HDF5: not lmopt's
         with f:
             if _to_str(_attr(f, "format", "")) != PART_FORMAT:
                 continue
             if _to_str(_attr(f, "config_sha256", "")) != config_sha256:
                 continue  # left over from another configuration's file of that name
+            skip = found.check_part(f, part) if found is not None else frozenset()
             seq = int(_attr(f, "sequence", 0))
             for name, group in f.get("networks", {}).items():
+                if name in skip:
+                    continue
                 if bool(_attr(group, "complete", False)):
-                    found.append((seq, name, read(name, group)))
-    for _seq, name, net in sorted(found, key=lambda t: t[0]):
+                    try:
+                        parts.append((seq, name, read(name, group)))
+                    except _CORRUPT as exc:
+                        if found is None or not found.salvage:
+                            raise
+                        found.unreadable(name, exc, part)
+    for _seq, name, net in sorted(parts, key=lambda t: t[0]):
         networks[name] = net
         if name in incomplete:
             incomplete.remove(name)
 
 
-def read_results(path: str | os.PathLike[str], *, summary: bool = False) -> ResultsFile:
-    """Read a results file.
+def read_results(
+    path: str | os.PathLike[str], *, summary: bool = False, salvage: bool = False
+) -> ResultsFile:
+    """Read a results file, verifying its checksums (:mod:`lmopt.io.integrity`).
 
     Parameters
     ----------
@@ -732,6 +759,10 @@ def read_results(path: str | os.PathLike[str], *, summary: bool = False) -> Resu
         file's ``/summary_index`` when it matches the groups (one read), else
         from each group's ``summary`` attribute, else from its datasets
         (:mod:`lmopt.io.results_summary`); the same result from each.
+    salvage:
+        Read what is intact of a damaged file: the networks whose data fails its
+        checksums are left out and listed in ``damage`` (``checksums = "damaged"``)
+        instead of raising.
 
     Returns
     -------
@@ -743,19 +774,25 @@ def read_results(path: str | os.PathLike[str], *, summary: bool = False) -> Resu
     ------
     InputError
         Missing file, not HDF5, corrupt or truncated, not an lmopt results file,
-        or an unsupported ``format_version``; the message names the file.
+        or an unsupported ``format_version``; the message names the file. Damage
+        found by the checksums (unless ``salvage``): the message names the file, the
+        network and the dataset or attribute.
     """
     path = os.fspath(path)
     for _attempt in range(10):
         try:
-            return _read_once(path, summary)
+            return _read_once(path, summary, salvage)
         except _PartVanishedError:
             continue  # a merge replaced the main file meanwhile: it now holds that part
-    return _read_once(path, summary)
+    return _read_once(path, summary, salvage)
 
 
-def _read_once(path: str, summary: bool) -> ResultsFile:
+def _read_once(path: str, summary: bool, salvage: bool = False) -> ResultsFile:
+    from lmopt.io.integrity import Findings
+
     with _open_results(path) as f:  # opened first: a merge after this point keeps the parts
+        found = Findings(path, salvage)
+        skip = found.check_main(f)
         try:
             a = f.attrs
             versions = {
@@ -765,9 +802,11 @@ def _read_once(path: str, summary: bool) -> ResultsFile:
             }
             if "networks" not in f:  # every results file is created with the group
                 raise KeyError("the 'networks' group is missing")
-            networks, incomplete = _read_main(f, path, summary)
+            networks, incomplete = _read_main(
+                f, path, summary, skip=skip, use_index=not found.damaged, found=found
+            )
             sha = _to_str(a.get("config_sha256", ""))
-            _read_parts(path, sha, networks, incomplete, summary)
+            _read_parts(path, sha, networks, incomplete, summary, found)
             if not _still_current(f, path):  # a merge replaced the file and removed parts
                 raise _PartVanishedError
             config = f["config"].asstr()[()] if "config" in f else ""
@@ -783,6 +822,7 @@ def _read_once(path: str, summary: bool) -> ResultsFile:
                 config_text=_to_str(config),
                 networks=networks,
                 incomplete=incomplete,
+                **found.outcome(),
             )
         except _CORRUPT as exc:
             raise InputError(
@@ -794,27 +834,38 @@ def _read_once(path: str, summary: bool) -> ResultsFile:
 
 
 def _read_main(
-    f: h5py.File, path: str, summary: bool
+    f: h5py.File,
+    path: str,
+    summary: bool,
+    *,
+    skip: frozenset[str] = frozenset(),
+    use_index: bool = True,
+    found: Any = None,
 ) -> tuple[dict[str, NetworkResult], list[str]]:
     """The complete networks of the main file by name and the incomplete names, in file order.
 
     A summary read takes the merge's ``/summary_index`` when it matches the groups,
     else each group's ``summary`` attribute, else its datasets
-    (:mod:`lmopt.io.results_summary`).
+    (:mod:`lmopt.io.results_summary`). The networks in ``skip`` (found damaged) are left
+    out; ``use_index`` is false when the file failed its checksum. A salvaging read
+    (``found.salvage``) records a network h5py cannot read and goes on.
     """
     from lmopt.io.results_summary import read_index, read_summary
 
-    if summary:
+    if summary and use_index:
         indexed = read_index(f)
         if indexed is not None:
             return indexed
     read = read_summary if summary else _read_network
-    complete, incomplete = _network_groups(f)
+    complete, incomplete = _network_groups(f, skip)
     networks = {}
     for name, group in complete:
         try:
             networks[name] = read(name, group)
         except _CORRUPT as exc:
+            if found is not None and found.salvage:
+                found.unreadable(name, exc)
+                continue
             raise InputError(
                 f"network {name}: its data is corrupt ({short_h5_error(exc)}); "
                 "re-run `lmopt optimise` (with --resume after removing the network, "

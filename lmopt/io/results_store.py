@@ -65,6 +65,7 @@ import numpy as np
 
 from lmopt import __version__ as _lmopt_version
 from lmopt.errors import InputError
+from lmopt.io import integrity
 from lmopt.io.results import (
     FORMAT,
     FORMAT_VERSION,
@@ -175,20 +176,41 @@ def written_from_memory(target: str, source: str | None = None) -> Iterator[h5py
 
     Memory: the file and its image, about 2.3 times its size at the peak (a 100 MB results
     file: 226 MB and 0.4 s for a merge).
+
+    Checksums (:mod:`lmopt.io.integrity`): the root's attributes and ``/config`` are
+    stamped before the image is taken, and the file on the disk is a 512-byte header
+    holding the image's CRC-32 (an HDF5 user block) followed by the image. A ``source``
+    that fails its own checksum is refused (``InputError``), never copied.
     """
     kind = "r+" if source is not None else "w"
+    if source is not None:
+        _require_intact(source)  # a copy would carry the damage under a new checksum
     name = source if source is not None else f"{target}.{os.urandom(8).hex()}.in-memory"
     f = h5py.File(name, kind, driver="core", backing_store=False, locking=False)
     try:
         yield f
+        integrity.stamp(f, root=True)  # the root's attributes and /config
         f.flush()  # the image is complete only after a flush
-        image = memoryview(f.id.get_file_image())
+        image = memoryview(f.id.get_file_image())  # without a user block, wherever read from
     finally:
         f.close()
+    header = integrity.file_header(image)  # the file's checksum, in its HDF5 user block
     with safe_temporary(target) as (tmp, fd):
-        while image:
-            image = image[os.write(fd, image) :]
+        for data in (memoryview(header), image):
+            while data:
+                data = data[os.write(fd, data) :]
         _publish(tmp, fd, target)
+
+
+def _require_intact(path: str) -> None:
+    """Refuse to copy a file that fails its checksum (an older lmopt's file passes)."""
+    check = integrity.check_file(path)
+    if check.status == "damaged":
+        raise InputError(
+            f"the results file is damaged ({check.problem}); it was left unchanged. "
+            "`lmopt compare --salvage` names the damage and reads the intact networks",
+            file=path,
+        )
 
 
 def _publish(tmp: str, fd: int, target: str) -> None:
@@ -771,6 +793,7 @@ class ResultsWriter:
             group = f.create_group("networks").create_group(result.name)
             _write_network_group(group, result)
             group.attrs["complete"] = True
+            integrity.stamp(group)  # every dataset and attribute, read back
 
     def merge(self) -> int:
         """Fold every part file into the main file (one copy of it); returns how many.
@@ -783,6 +806,14 @@ class ResultsWriter:
         if not parts:
             _drop_parts(self.path)
             return 0
+        for _seq, part in parts:  # a damaged part stays where it is, named; nothing merged
+            check = integrity.check_file(part)
+            if check.status == "damaged":
+                raise InputError(
+                    f"the part file {part} is damaged ({check.problem}); the parts were not "
+                    "merged. `lmopt compare --salvage` names the damage",
+                    file=self.path,
+                )
         with written_from_memory(self.path, source=self.path) as f:
             networks = f.get("networks")
             if networks is None:

@@ -413,4 +413,7 @@ def write_index(f: h5py.File) -> bool:
         "the links of /networks"
     )
     ds.attrs["summary_version"] = np.int64(SUMMARY_VERSION)
+    from lmopt.io.integrity import stamp_dataset
+
+    stamp_dataset(ds)  # its bytes' CRC-32 (lmopt.io.integrity)
     return True

@@ -580,24 +580,9 @@ def test_corrupt_results_file(tmp_path: Path, results_file: Path, target: str, p
         result = invoke("compare", bad)
         assert "Traceback" not in result.output + result.stderr
         assert "(no networks)" not in result.output
-        if result.exit_code == 0 and target.endswith(("/history", "/stages")):
-            # compare reads what the ranking needs, not the histories and stages: the
-            # full read (report, export, lmopt.read_results) is the one that must refuse
-            from lmopt.errors import InputError
-            from lmopt.io.results import read_results
-
-            try:
-                read_results(bad)
-            except InputError as exc:
-                assert all(ph in str(exc) for ph in ("bad.h5", *phrases)), str(exc)
-                found = True
-                break
-            continue
-        if result.exit_code == 0:
-            continue  # raw data overwritten: no checksum to catch it (see the README)
+        # the file's checksum catches every overwrite, wherever it lands (lmopt.io.integrity)
         assert_refused(result, "bad.h5", *phrases)
         found = True
-        break
     assert found
 
 

@@ -83,6 +83,21 @@ def make_network(name: str = "L3", cost: float = 0.5, status: str = "converged",
     )
 
 
+def restamp(path: str | os.PathLike[str]) -> None:
+    """Write a file's checksum header again after an in-place edit, as if lmopt had written
+    the edited file: for tests of what readers do with such contents, not of damage
+    (tests/io/test_integrity.py)."""
+    from lmopt.io.integrity import HDF5_SIGNATURE, HEADER_SIZE, file_header
+
+    with open(path, "rb") as f:
+        data = f.read()
+    if data[:8] == HDF5_SIGNATURE:
+        return  # no header: an older lmopt's file
+    body = data[HEADER_SIZE:]
+    with open(path, "wb") as f:
+        f.write(file_header(body) + body)
+
+
 def assert_same(a: object, b: object, where: str = "") -> None:
     """Exact equality of results, arrays by dtype kind, shape and value (NaN == NaN)."""
     if dataclasses.is_dataclass(a):
@@ -244,6 +259,7 @@ def test_incomplete_group_is_skipped(h5):
     write_network(h5, make_network("L1", 0.9))
     with h5py.File(h5, "r+") as f:
         f["networks"].create_group("L9").attrs["status"] = "converged"
+    restamp(h5)
     r = read_results(h5)
     assert list(r.networks) == ["L1"]
     assert r.incomplete == ["L9"]

@@ -19,7 +19,7 @@ import h5py
 import numpy as np
 import pytest
 from support import invoke
-from test_results import SHA, VERSIONS, _file, assert_same, make_network
+from test_results import SHA, VERSIONS, _file, assert_same, make_network, restamp
 
 from lmopt.errors import InputError
 from lmopt.io import results, results_summary
@@ -68,6 +68,7 @@ def merged(tmp_path):
     nets[3].wall_s = math.nan
     with h5py.File(path, "r+") as f:  # a group left incomplete by an older run
         f["networks"].create_group("E4-009").attrs["expression"] = "k"
+    restamp(path)
     writer = ResultsWriter(path, SHA)
     for net in nets:
         writer.add(net)
@@ -156,6 +157,7 @@ def _edit(path, code: str) -> None:
         f"f = h5py.File(sys.argv[1], 'r+')\n{code}\nf.close()\n"
     )
     subprocess.run([sys.executable, "-c", script, str(path)], check=True)
+    restamp(path)  # the edited contents, read as lmopt's: the fallbacks, not damage
 
 
 def _drop(path, *, index: bool = False, attrs: bool = False) -> None:
@@ -261,6 +263,7 @@ def test_index_follows_write_network_and_is_ignored_when_stale(merged, monkeypat
     # a group replaced under the same name (as an older lmopt's merge does): new data
     with h5py.File(path, "r+") as f:
         results_summary.write_index(f)  # an index that matches again
+    restamp(path)
     _edit(
         path,
         "g = f['networks']; f.copy(g['E4-005'], g, name='t'); del g['E4-002']; "
@@ -271,6 +274,7 @@ def test_index_follows_write_network_and_is_ignored_when_stale(merged, monkeypat
     with h5py.File(path, "r+") as f:  # the last group replaced: same names in the same order
         results_summary.write_index(f)
         names = list(f["networks"])
+    restamp(path)
     _edit(
         path,
         f"g = f['networks']; f.copy(g['E4-000'], g, name='t'); del g[{names[-1]!r}]; "
@@ -286,6 +290,7 @@ def test_added_group_without_index_row_is_read(merged):
     path, _ = merged
     with h5py.File(path, "r+") as f:  # a network added by a tool that keeps the index
         f.copy(f["networks"]["E4-000"], f["networks"], name="E4-007")
+    restamp(path)
     summ = _check_summary(path)
     assert "E4-007" in summ.networks
 
