@@ -47,7 +47,7 @@ def export(
                 file=str(output),
             )
     loaded = read_results(file, salvage=salvage)
-    lost = [line for line in loaded.damage if f"network {network}: " in line]
+    lost = [line for line in loaded.damage if f"network {network} (networks/" in line]
     if network not in loaded.networks and lost:
         raise InputError(f"network {network} is damaged: {lost[0]}", file=str(file))
     record = export_network(loaded, network, fmt, output)

@@ -59,6 +59,7 @@ __all__ = [
     "FileCheck",
     "Findings",
     "check_file",
+    "damaged_parts",
     "file_header",
     "locate",
     "manifest",
@@ -382,6 +383,33 @@ def _short(exc: BaseException) -> str:
 
 _PART_NAME = re.compile(r"^[0-9a-f]{24}\.h5$")
 """A part file's name (:func:`lmopt.io.results_store.part_name`)."""
+
+
+def damaged_parts(folder: str) -> list[str]:
+    """The part files (lmopt's names) in ``folder`` that fail their checksum or cannot be
+    opened, each as ``"<path>: <problem>"``."""
+    try:
+        entries = sorted(os.listdir(folder))
+    except OSError:
+        return []
+    out = []
+    for entry in entries:
+        if not _PART_NAME.match(entry):
+            continue
+        part = os.path.join(folder, entry)
+        try:
+            result = check_file(part)
+        except OSError as exc:
+            result = FileCheck("damaged", f"it cannot be read ({_short(exc)})")
+        if result.status == "damaged":
+            out.append(f"{part}: {result.problem}")
+            continue
+        try:
+            with h5py.File(part, "r", locking=False):
+                pass
+        except OSError as exc:
+            out.append(f"{part}: it cannot be opened ({_short(exc)})")
+    return out
 
 
 class Findings:

@@ -802,18 +802,17 @@ class ResultsWriter:
         added in the order written, the copy replaces the main file, and only then
         are the parts deleted.
         """
+        damaged = integrity.damaged_parts(parts_folder(self.path))
+        if damaged:  # a damaged part stays where it is, named; nothing is merged or deleted
+            raise InputError(
+                f"a part file is damaged ({damaged[0]}); the parts were not merged. `lmopt "
+                "compare --salvage` names the damage and reads the intact networks",
+                file=self.path,
+            )
         parts = list_parts(self.path)
         if not parts:
             _drop_parts(self.path)
             return 0
-        for _seq, part in parts:  # a damaged part stays where it is, named; nothing merged
-            check = integrity.check_file(part)
-            if check.status == "damaged":
-                raise InputError(
-                    f"the part file {part} is damaged ({check.problem}); the parts were not "
-                    "merged. `lmopt compare --salvage` names the damage",
-                    file=self.path,
-                )
         with written_from_memory(self.path, source=self.path) as f:
             networks = f.get("networks")
             if networks is None:
