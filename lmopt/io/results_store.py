@@ -252,6 +252,9 @@ def remove_stale_temporaries(path: str | os.PathLike[str]) -> list[str]:
             except OSError:
                 continue
             removed.append(full)
+    if removed and len(places) > 1:
+        with contextlib.suppress(OSError):
+            os.rmdir(parts)  # only when empty: nothing else was there
     return removed
 
 
