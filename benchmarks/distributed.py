@@ -19,6 +19,14 @@
 4. A paper estimate, from the measured per-network durations of the vehicle config
    (three speeds) and the overheads above, of the wall time of every network of up to
    5 elements on 64 workers.
+
+``--compare-only N [--baseline DIR] [--repeat R]`` measures only ``lmopt compare`` on a
+merged file of N networks, for this tree and (``--baseline``, e.g. a checkout of main)
+another tree of lmopt in the same session: each tree writes its own file (``--build``,
+in a process of its own with that tree on PYTHONPATH), then the two are timed in turn,
+R times each: the wall of ``python -m lmopt.cli compare FILE`` and, in a process of its
+own, the summary read alone. Prints the medians and this tree's ratio to the baseline
+(issue 26's target for the checksums: within 1.5x).
 """
 
 from __future__ import annotations
@@ -227,14 +235,123 @@ def vehicle_tasks() -> list[tuple[int, float]]:
         return [(len(stored[n["network"]].element_names), float(n["wall_s"])) for n in res.networks]
 
 
+def build(path: Path, n: int) -> None:
+    """Write a merged results file of ``n`` realistic networks at ``path`` (``--build``).
+
+    The groups are written as the writer writes them into its part files (and stamped
+    with their checksums where this tree has them), all into one in-memory copy of the
+    file, then the summary index: the file a merge of ``n`` parts gives, built in one
+    pass instead of ``n`` part files (minutes on a loaded machine)."""
+    sys.path.insert(0, str(ROOT / "tests" / "io"))
+    import numpy as np
+    from test_results import SHA, VERSIONS, make_network
+
+    from lmopt.io import results_store as store
+    from lmopt.io.results_summary import write_index
+
+    try:
+        from lmopt.io.integrity import stamp
+    except ImportError:  # a tree without checksums
+        stamp = None
+    store.create_results_file(
+        path, config_text="x: 1\n", config_sha256=SHA, seed=1, command_line="",
+        versions=VERSIONS,
+    )  # fmt: skip
+    rng = np.random.default_rng(0)
+    t0 = time.perf_counter()
+    with store.written_from_memory(str(path), source=str(path)) as f:
+        for i in range(n):
+            net = make_network(f"N{i}", 0.5, seed=3)
+            n_eval = 1700  # as a two-mass search
+            net.history_values = rng.random((n_eval, 3))
+            net.history_cost = rng.random(n_eval)
+            net.history_feasible = np.ones(n_eval, bool)
+            net.n_evaluations = n_eval
+            group = f["networks"].create_group(net.name)
+            store._write_network_group(group, net)
+            group.attrs["complete"] = True
+            if stamp is not None:
+                stamp(group)
+        write_index(f)
+    t1 = time.perf_counter()
+    print(f"{(t1 - t0) / n * 1e3:.2f} {0.0:.2f} {path.stat().st_size / 1e6:.1f}")
+
+
+_READ = (
+    "import sys, time\nfrom lmopt.io.results import read_results\nt = time.perf_counter()\n"
+    "read_results(sys.argv[1], summary=True)\nprint(time.perf_counter() - t)"
+)
+
+
+def compare_only(n: int, baseline: Path | None, repeat: int, keep: Path | None = None) -> None:
+    """``lmopt compare`` on ``n`` networks: this tree against ``baseline`` (same session).
+
+    ``keep``: a folder where the files are built once and reused (``--keep DIR``; a
+    file's name records the tree and ``n``), so building and timing can be run apart."""
+    trees = {"this": ROOT}
+    if baseline is not None:
+        trees = {"baseline": baseline.resolve(), **trees}
+    with tempfile.TemporaryDirectory() as tmp:
+        files = {}
+        for label, tree in trees.items():
+            env = {**os.environ, "PYTHONPATH": str(tree)}
+            folder = keep if keep is not None else Path(tmp)
+            files[label] = folder / f"{tree.name}-{n}.h5"
+            if files[label].exists():
+                print(f"{label} ({tree}): reusing {files[label]}")
+                continue
+            out = subprocess.run(
+                [sys.executable, __file__, "--build", str(files[label]), "--compare-only", str(n)],
+                env=env, check=True, capture_output=True, text=True,
+            ).stdout.split()  # fmt: skip
+            print(f"{label} ({tree}): built at {out[0]} ms per network, file {out[2]} MB")
+        if repeat == 0:  # build only
+            return
+        walls: dict[str, list[float]] = {k: [] for k in trees}
+        reads: dict[str, list[float]] = {k: [] for k in trees}
+        for _ in range(repeat):
+            for label, tree in trees.items():  # in turn, so the load drifts alike on both
+                env = {**os.environ, "PYTHONPATH": str(tree)}
+                cmd = [sys.executable, "-m", "lmopt.cli", "compare", str(files[label])]
+                t0 = time.perf_counter()
+                subprocess.run(cmd, env=env, check=True, capture_output=True)
+                walls[label].append(time.perf_counter() - t0)
+                read = subprocess.run(
+                    [sys.executable, "-c", _READ, str(files[label])],
+                    env=env, check=True, capture_output=True, text=True,
+                )  # fmt: skip
+                reads[label].append(float(read.stdout.split()[-1]))
+        for label in trees:
+            print(f"{label}: compare walls {[round(w, 2) for w in walls[label]]} median "
+                  f"{statistics.median(walls[label]):.2f} s; summary read alone "
+                  f"{[round(r, 3) for r in reads[label]]} median "
+                  f"{statistics.median(reads[label]):.3f} s")  # fmt: skip
+        if baseline is not None:
+            ratio = statistics.median(walls["this"]) / statistics.median(walls["baseline"])
+            read_ratio = statistics.median(reads["this"]) / statistics.median(reads["baseline"])
+            print(f"ratio this / baseline: compare {ratio:.2f} (target <= 1.5), summary read "
+                  f"{read_ratio:.2f}")  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
+    ap.add_argument("--compare-only", type=int, default=0, metavar="N")
+    ap.add_argument("--baseline", type=Path, default=None)
+    ap.add_argument("--keep", type=Path, default=None)
+    ap.add_argument("--build", type=Path, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--tasks", type=int, default=12)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--sizes", default="6,500,5000")
     ap.add_argument("--skip-speedup", action="store_true")
     args = ap.parse_args()
+    if args.build is not None:
+        build(args.build, args.compare_only)
+        return
     print(f"load average before: {os.getloadavg()}")
+    if args.compare_only:
+        compare_only(args.compare_only, args.baseline, args.repeat, args.keep)
+        print(f"load average after: {os.getloadavg()}")
+        return
     if not args.skip_speedup:
         s = speedup(args.tasks, args.repeat)
         d1, d2 = statistics.median(s["dask1"]), statistics.median(s["dask2"])

@@ -103,6 +103,12 @@ results are complete at every instant, before and after the merge. An
 interruption at any point leaves readable files. Only one process writes a
 results file at a time: a run holds an exclusive lock on ``<path>.lock``.
 
+Checksums (:mod:`lmopt.io.integrity`): every file begins with a 512-byte header (an
+HDF5 user block) holding the CRC-32 of the rest; each network group and the root carry
+a ``checksums`` attribute (a CRC-32 per dataset and attribute) and ``/summary_index`` a
+``checksum`` attribute. :func:`read_results` checks the file, names what is damaged and
+refuses it, or (``salvage=True``) leaves the damaged networks out.
+
 Files are opened with HDF5's default file locking (which honours the environment
 variable ``HDF5_USE_FILE_LOCKING``); when locking fails, e.g. on a network file
 system without lock support, the open is retried without locking.

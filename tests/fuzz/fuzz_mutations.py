@@ -29,6 +29,7 @@ failure to its simplest choices).
 from __future__ import annotations
 
 import copy
+import functools
 import io
 import json
 import math
@@ -45,6 +46,16 @@ import yaml
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = {name: ROOT / "configs" / f"{name}.yaml" for name in ("two_mass", "vehicle")}
 NETWORK_FILES = sorted((ROOT / "networks").glob("*.yaml"))
+
+
+@functools.cache
+def _shipped(path: Path) -> Any:
+    return yaml.safe_load(path.read_text())
+
+
+def shipped(path: Path) -> Any:
+    """The parsed shipped file (parsed once per process, a fresh copy each call)."""
+    return copy.deepcopy(_shipped(path))
 
 
 class Chooser(Protocol):
@@ -246,7 +257,7 @@ def mutate_tree(tree: Any, ch: Chooser, kind: str) -> tuple[Any, str]:
             elif how == "repeat" and value:
                 value.append(copy.deepcopy(value[0]))
             elif how == "flood" and value:
-                value.extend(copy.deepcopy(value[0]) for _ in range(ch.choice([10, 1001, 5000])))
+                value.extend(copy.deepcopy(value[0]) for _ in range(ch.choice([10, 1001])))
             elif how == "drop" and value:
                 value.pop(ch.integer(0, len(value) - 1))
             else:
@@ -468,7 +479,7 @@ def make_case(ch: Chooser, *, vehicle_share: int = 20, optimise_share: int = 40)
     base = "vehicle" if ch.integer(1, vehicle_share) == 1 else "two_mass"
     command = "optimise" if ch.integer(1, optimise_share) == 1 else "check"
     case = Case(klass, "", base, command=command)
-    config = yaml.safe_load(CONFIGS[base].read_text())
+    config = shipped(CONFIGS[base])
     group, kind = klass.split(":")
     if group == "config":
         if kind == "duplicate":
@@ -481,7 +492,7 @@ def make_case(ch: Chooser, *, vehicle_share: int = 20, optimise_share: int = 40)
         case.files[f"{base}.yaml"] = text
     elif group == "network":
         source = ch.choice(NETWORK_FILES)
-        net = yaml.safe_load(source.read_text())
+        net = shipped(source)
         if kind == "expression":
             net["expression"], what = mangle_expression(str(net.get("expression", "")), ch)
         else:

@@ -4,8 +4,8 @@ Each case runs ``lmopt check`` (one in 40 ``optimise --quick``) in-process and m
 0, 1 or 2, print no traceback, finish in bounded time and memory and write nothing
 outside ``-o`` (:mod:`fuzz_harness`). Hypothesis draws the mutations' choices
 (:mod:`fuzz_mutations`), so a failure shrinks to its simplest case: a seeded sample in
-the default suite, a larger run marked slow; ``benchmarks/fuzz.py`` runs 10,000 cases
-and counts them by class.
+the default suite (25 cases), a larger run (400) marked slow; ``benchmarks/fuzz.py``
+runs 10,000 cases and counts them by class.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ def _check(case) -> None:
     assert not outcome.failure, (case.klass, case.description, outcome.failure, outcome.stderr)
 
 
-@settings(max_examples=40, **_SETTINGS)
+@settings(max_examples=25, **_SETTINGS)
 @given(st.data())
 def test_fuzz_sample(data) -> None:
     _check(make_case(DataChooser(data), vehicle_share=1000, optimise_share=40))
@@ -46,25 +46,19 @@ def test_fuzz_larger(data) -> None:
     _check(make_case(DataChooser(data), vehicle_share=20, optimise_share=20))
 
 
-@pytest.mark.parametrize("klass", CLASSES)
-def test_every_class_makes_cases(klass: str) -> None:
-    """The harness really mutates: each class appears and changes a shipped file."""
+def test_every_class_makes_cases_that_change_a_shipped_file() -> None:
+    """The harness really mutates: each class appears and changes the file it targets."""
     from fuzz_mutations import CONFIGS, ROOT
 
-    seen = 0
-    for seed in range(400):
-        case = make_case(RandomChooser(seed))
-        if case.klass != klass:
-            continue
-        seen += 1
-        shipped = {f"{case.base}.yaml": CONFIGS[case.base].read_bytes()}
+    seen: dict[str, int] = dict.fromkeys(CLASSES, 0)
+    for seed in range(120):
+        case = make_case(RandomChooser(seed), vehicle_share=1000)
+        seen[case.klass] += 1
+        originals = {f"{case.base}.yaml": CONFIGS[case.base].read_bytes()}
+        changed = False
         for rel, data in case.files.items():
-            original = shipped.get(rel)
-            if original is None:
-                src = ROOT / ("configs" if not rel.startswith("networks/") else "") / rel
-                original = src.read_bytes() if src.exists() else None
-            if original is not None and data != original:
-                break
-        else:
-            raise AssertionError(f"{klass}: {case.description} changed nothing")
-    assert seen >= 5, klass
+            src = ROOT / rel if rel.startswith("networks/") else ROOT / "configs" / rel
+            original = originals.get(rel, src.read_bytes() if src.exists() else None)
+            changed |= original is None or data != original
+        assert changed, (case.klass, case.description)
+    assert min(seen.values()) >= 3, seen

@@ -155,6 +155,9 @@ def test_issue_cases_refused_then_salvaged(real, copy, damage, network, item):
     assert {r["network"] for r in rows} == set(part.networks)
     for name, net in part.networks.items():  # what is read is what was written
         assert_same(net, full.networks[name], name)
+    html = copy.with_suffix(".html")
+    r = invoke("report", copy, "-o", html, "--salvage")
+    assert r.exit_code == 1 and html.exists() and "damaged, left out" in r.stderr, r.stderr
     if lost:
         gone = sorted(lost)[0]
         r = invoke("export", copy, gone, "-o", copy.with_suffix(".json"), "--salvage")
