@@ -238,10 +238,11 @@ def vehicle_tasks() -> list[tuple[int, float]]:
 def build(path: Path, n: int) -> None:
     """Write a merged results file of ``n`` realistic networks at ``path`` (``--build``).
 
-    The groups are written as the writer writes them into its part files (and stamped
-    with their checksums where this tree has them), all into one in-memory copy of the
-    file, then the summary index: the file a merge of ``n`` parts gives, built in one
-    pass instead of ``n`` part files (minutes on a loaded machine)."""
+    One network is written as the writer writes it into a part file (its group, and its
+    checksums where this tree has them) and copied ``n - 1`` times under new names, as
+    the merge copies parts (the benchmark above adds ``n`` equal networks too), all in
+    one in-memory copy of the file, then the summary index: the file a merge of ``n``
+    parts gives, in seconds instead of minutes on a loaded machine."""
     sys.path.insert(0, str(ROOT / "tests" / "io"))
     import numpy as np
     from test_results import SHA, VERSIONS, make_network
@@ -260,18 +261,20 @@ def build(path: Path, n: int) -> None:
     rng = np.random.default_rng(0)
     t0 = time.perf_counter()
     with store.written_from_memory(str(path), source=str(path)) as f:
-        for i in range(n):
-            net = make_network(f"N{i}", 0.5, seed=3)
-            n_eval = 1700  # as a two-mass search
-            net.history_values = rng.random((n_eval, 3))
-            net.history_cost = rng.random(n_eval)
-            net.history_feasible = np.ones(n_eval, bool)
-            net.n_evaluations = n_eval
-            group = f["networks"].create_group(net.name)
-            store._write_network_group(group, net)
-            group.attrs["complete"] = True
-            if stamp is not None:
-                stamp(group)
+        net = make_network("N0", 0.5, seed=3)
+        n_eval = 1700  # as a two-mass search
+        net.history_values = rng.random((n_eval, 3))
+        net.history_cost = rng.random(n_eval)
+        net.history_feasible = np.ones(n_eval, bool)
+        net.n_evaluations = n_eval
+        networks = f["networks"]
+        group = networks.create_group(net.name)
+        store._write_network_group(group, net)
+        group.attrs["complete"] = True
+        if stamp is not None:
+            stamp(group)
+        for i in range(1, n):
+            f.copy(group, networks, name=f"N{i}")
         write_index(f)
     t1 = time.perf_counter()
     print(f"{(t1 - t0) / n * 1e3:.2f} {0.0:.2f} {path.stat().st_size / 1e6:.1f}")

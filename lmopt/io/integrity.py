@@ -202,16 +202,32 @@ def _value_bytes(value: Any) -> bytes:
     return b"a" + head + np.ascontiguousarray(array).tobytes()
 
 
-def _attrs_bytes(obj: h5py.HLObject, skip: str | None = None) -> Iterator[tuple[str, bytes]]:
-    for name in sorted(obj.attrs):
+def _read(oid: Any) -> bytes:
+    """Canonical bytes of a low-level attribute or dataset identifier's value."""
+    if oid.shape is None:  # an empty dataspace
+        return b"e" + str(oid.dtype).encode("ascii")
+    out = np.empty(oid.shape, dtype=oid.dtype)
+    if isinstance(oid, h5py.h5a.AttrID):
+        oid.read(out)
+    else:
+        oid.read(h5py.h5s.ALL, h5py.h5s.ALL, out)
+    return _value_bytes(out)
+
+
+def _attrs_bytes(oid: Any, skip: str | None = None) -> Iterator[tuple[str, bytes]]:
+    """``(name, bytes)`` of every attribute of an object, in name order (low-level reads:
+    three to five times faster than h5py's attribute manager)."""
+    for index in range(h5py.h5a.get_num_attrs(oid)):
+        attr = h5py.h5a.open(oid, index=index, index_type=h5py.h5.INDEX_NAME)
+        name = attr.name.decode("utf-8", "surrogateescape")
         if name != skip:
-            yield name, _value_bytes(obj.attrs[name])
+            yield name, _read(attr)
 
 
-def _dataset_crc(ds: h5py.Dataset) -> int:
-    crc = _crc(_value_bytes(ds[()]))
-    for name, data in _attrs_bytes(ds):
-        crc = _crc(name.encode("utf-8") + b"=" + data, crc)
+def _dataset_crc(did: Any) -> int:
+    crc = _crc(_read(did))
+    for name, data in _attrs_bytes(did):
+        crc = _crc(name.encode("utf-8", "surrogateescape") + b"=" + data, crc)
     return crc
 
 
@@ -219,46 +235,54 @@ def manifest(obj: h5py.Group, *, root: bool = False) -> dict[str, str]:
     """``{item: crc32 hex}`` of a network group's tree (``root``: the file's attributes and
     ``/config`` only); an item that cannot be read gets the text ``"unreadable: ..."``."""
     items: dict[str, str] = {}
+    gid = obj["/"].id if isinstance(obj, h5py.File) else obj.id
 
-    def put(item: str, compute: Any) -> None:
-        try:
-            items[item] = f"{compute():08x}"
-        except Exception as exc:  # any failure of h5py on damaged data
-            items[item] = "unreadable: " + " ".join(str(exc).split())[:120]
+    def unreadable(exc: BaseException) -> str:
+        return "unreadable: " + " ".join(str(exc).split())[:120]
 
-    def attrs(prefix: str, node: h5py.HLObject, skip: str | None = None) -> None:
+    def attrs(prefix: str, oid: Any, skip: str | None = None) -> None:
         try:
-            pairs = list(_attrs_bytes(node, skip))
-        except Exception as exc:
-            items[f"{prefix}@"] = "unreadable: " + " ".join(str(exc).split())[:120]
+            pairs = list(_attrs_bytes(oid, skip))
+        except Exception as exc:  # any failure of HDF5 on damaged data
+            items[f"{prefix}@"] = unreadable(exc)
             return
         for name, data in pairs:
             items[f"{prefix}@{name}"] = f"{_crc(data):08x}"
 
-    attrs("", obj, MANIFEST_ATTR)
+    def dataset(name: str, did: Any) -> None:
+        try:
+            items[name] = f"{_dataset_crc(did):08x}"
+        except Exception as exc:
+            items[name] = unreadable(exc)
+
+    attrs("", gid, MANIFEST_ATTR)
     if root:
         try:
-            has_config = "config" in obj
+            has_config = gid.links.exists(b"config")
         except Exception:  # a damaged root group: reported as an unreadable /config
             has_config = True
         if has_config:
-            put("config", lambda: _dataset_crc(obj["config"]))
+            try:
+                dataset("config", h5py.h5o.open(gid, b"config"))
+            except Exception as exc:
+                items["config"] = unreadable(exc)
         return items
-    names: list[str] = []
+    names: list[bytes] = []
     try:
-        obj.visit(names.append)
+        h5py.h5o.visit(gid, names.append)
     except Exception as exc:
-        items["/"] = "unreadable: " + " ".join(str(exc).split())[:120]
-    for name in sorted(names):
+        items["/"] = unreadable(exc)
+    for raw in sorted(names):
+        name = raw.decode("utf-8", "surrogateescape")
         try:
-            node = obj[name]
+            oid = h5py.h5o.open(gid, raw)
         except Exception as exc:
-            items[name] = "unreadable: " + " ".join(str(exc).split())[:120]
+            items[name] = unreadable(exc)
             continue
-        if isinstance(node, h5py.Dataset):
-            put(name, lambda node=node: _dataset_crc(node))
+        if isinstance(oid, h5py.h5d.DatasetID):
+            dataset(name, oid)
         else:
-            attrs(name, node)
+            attrs(name, oid)
     return items
 
 
@@ -386,8 +410,8 @@ _PART_NAME = re.compile(r"^[0-9a-f]{24}\.h5$")
 
 
 def damaged_parts(folder: str) -> list[str]:
-    """The part files (lmopt's names) in ``folder`` that fail their checksum or cannot be
-    opened, each as ``"<path>: <problem>"``."""
+    """The part files (lmopt's names) in ``folder`` that fail their checksum, each as
+    ``"<path>: <problem>"`` (a part of an older lmopt, without checksums, passes)."""
     try:
         entries = sorted(os.listdir(folder))
     except OSError:
@@ -401,14 +425,8 @@ def damaged_parts(folder: str) -> list[str]:
             result = check_file(part)
         except OSError as exc:
             result = FileCheck("damaged", f"it cannot be read ({_short(exc)})")
-        if result.status == "damaged":
+        if result.status == "damaged":  # one that verifies is as written: it opens
             out.append(f"{part}: {result.problem}")
-            continue
-        try:
-            with h5py.File(part, "r", locking=False):
-                pass
-        except OSError as exc:
-            out.append(f"{part}: it cannot be opened ({_short(exc)})")
     return out
 
 
