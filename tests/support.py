@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from click.testing import CliRunner, Result
@@ -23,3 +24,18 @@ def cli_runner() -> CliRunner:
 def invoke(*args: object) -> Result:
     """Run ``lmopt ARGS...`` in-process, stdout and stderr apart."""
     return cli_runner().invoke(main, [str(a) for a in args])
+
+
+def restamp(path: str | os.PathLike[str]) -> None:
+    """Write a file's checksum header again after an in-place edit, as if lmopt had written
+    the edited file: for tests of what readers do with such contents, not of damage
+    (tests/io/test_integrity.py)."""
+    from lmopt.io.integrity import HDF5_SIGNATURE, HEADER_SIZE, file_header
+
+    with open(path, "rb") as f:
+        data = f.read()
+    if data[:8] == HDF5_SIGNATURE:
+        return  # no header: an older lmopt's file
+    body = data[HEADER_SIZE:]
+    with open(path, "wb") as f:
+        f.write(file_header(body) + body)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_HELP, handle_errors
+from lmopt.cli.options import EXIT_HELP, handle_errors, report_damage, salvage_option
 from lmopt.optimisation.ranking import FORMATS
 
 
@@ -46,6 +46,7 @@ from lmopt.optimisation.ranking import FORMATS
     is_flag=True,
     help="Print every network's Pareto front (comfort against wear) on one table instead.",
 )
+@salvage_option
 @handle_errors
 def compare(
     files: tuple[Path, ...],
@@ -54,6 +55,7 @@ def compare(
     complexity: bool | None,
     columns: str | None,
     fronts: bool,
+    salvage: bool = False,
 ) -> None:
     """Rank the networks of one or more results FILES by cost.
 
@@ -72,11 +74,12 @@ def compare(
         top_records,
     )
 
-    loaded = [read_results(f, summary=True) for f in files]  # what the ranking needs
+    loaded = [read_results(f, summary=True, salvage=salvage) for f in files]
     records = rank_records(loaded)
     if fronts:
         text = format_fronts(records, fmt)
         click.echo(text if text.endswith("\n") else text + "\n", nl=False)
+        report_damage(loaded)
         return
     chosen = None if columns is None else split_columns(columns)
     shown = top_records(records, top)
@@ -93,3 +96,4 @@ def compare(
                 f"note: {r.path}: incomplete networks not ranked: {', '.join(r.incomplete)}",
                 err=True,
             )
+    report_damage(loaded)

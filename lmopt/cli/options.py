@@ -68,6 +68,24 @@ json_option = click.option(
 )
 """``--json``."""
 
+salvage_option = click.option(
+    "--salvage",
+    is_flag=True,
+    help="Read what is intact of a damaged results file: the damaged networks are named on "
+    "stderr and left out, and the exit status is 1 (without it: refused, exit 2).",
+)
+"""``--salvage``, for the commands that read results files."""
+
+
+def report_damage(loaded) -> None:
+    """After a ``--salvage`` read: name each damaged network left out (stderr) and exit 1."""
+    lines = [line for r in loaded for line in r.damage]
+    for line in lines:
+        click.echo(f"lmopt: damaged, left out: {line}", err=True)
+    if lines:
+        sys.exit(EXIT_FAILED)
+
+
 quick_option = click.option("--quick", is_flag=True, help="Small budgets, for smoke runs.")
 """``--quick``."""
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_HELP, handle_errors, output_option
+from lmopt.cli.options import EXIT_HELP, handle_errors, output_option, report_damage, salvage_option
 from lmopt.io.output_folder import check_parent_folder
 
 
@@ -21,8 +21,9 @@ from lmopt.io.output_folder import check_parent_folder
     show_default=True,
     help="How many of the best networks the spectrum and speed figures compare.",
 )
+@salvage_option
 @handle_errors
-def report(files: tuple[Path, ...], output: Path, n_best: int) -> None:
+def report(files: tuple[Path, ...], output: Path, n_best: int, salvage: bool = False) -> None:
     """Write one self-contained HTML page (--output) with every figure the results FILES support.
 
     Needs Matplotlib: pip install 'lmopt[plot]'."""
@@ -31,7 +32,8 @@ def report(files: tuple[Path, ...], output: Path, n_best: int) -> None:
     from lmopt.report.html import write_report
 
     require_matplotlib()
-    loaded = [read_results(f) for f in files]
+    loaded = [read_results(f, salvage=salvage) for f in files]
     check_parent_folder(output)
     write_report(loaded, output, n_best=n_best)
     click.echo(f"wrote {output}")
+    report_damage(loaded)

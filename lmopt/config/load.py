@@ -22,7 +22,7 @@ from typing import Any
 
 from lmopt.config.context import Context, join_key
 from lmopt.config.cost_keys import cost_keys
-from lmopt.config.limits import MAX_DOFS, MAX_ELEMENT_VALUE
+from lmopt.config.limits import MAX_DOFS, MAX_ELEMENT_VALUE, check_nesting
 from lmopt.config.names import check_file_name, check_name
 from lmopt.config.optimisation import parse_optimisation
 from lmopt.config.schema import (
@@ -41,7 +41,7 @@ from lmopt.config.schema import (
     TrackConfig,
 )
 from lmopt.config.yaml import read_yaml
-from lmopt.errors import shown
+from lmopt.errors import InputError, shown
 
 
 @dataclass(frozen=True)
@@ -89,7 +89,15 @@ class Config:
         """
         import yaml
 
-        text = yaml.safe_dump(dict(data), sort_keys=False)
+        check_nesting(data, file=str(Path(base_dir).resolve() / f"{name}.yaml"))
+        try:
+            text = yaml.safe_dump(dict(data), sort_keys=False)
+        except (ValueError, yaml.YAMLError) as exc:  # e.g. an integer of 5,000 digits
+            raise InputError(
+                f"cannot be written as YAML ({' '.join(str(exc).split())[:200]}); expected "
+                "plain configuration data (mappings, lists, strings, numbers)",
+                file=str(Path(base_dir).resolve() / f"{name}.yaml"),
+            ) from None
         return config_from_mapping(dict(data), text, Path(base_dir).resolve() / f"{name}.yaml")
 
 
@@ -258,6 +266,12 @@ def _curving(ctx: Context, value: Any) -> CurvingConfig:
         )
     outs = _outputs(ctx, plain, key="curving.outputs")
     tg = ctx.mapping(m.get("tgamma"), "curving.tgamma", {"outputs", "coefficients"})
+    if tg and "outputs" not in tg:  # T-gamma is read from its outputs: name them at load
+        raise ctx.fail(
+            "curving.tgamma.outputs",
+            "missing required key 'outputs': the curving outputs T-gamma sums, e.g. "
+            "[gamma_x1, gamma_y1], one coefficient (N) each under 'coefficients'",
+        )
     tg_out = ctx.string_list(tg["outputs"], "curving.tgamma.outputs") if tg else []
     tg_co = tg.get("coefficients", []) if tg else []
     if tg and (not isinstance(tg_co, list) or len(tg_co) != len(tg_out)):

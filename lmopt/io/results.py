@@ -102,6 +102,12 @@ results are complete at every instant, before and after the merge. An
 interruption at any point leaves readable files. Only one process writes a
 results file at a time: a run holds an exclusive lock on ``<path>.lock``.
 
+Checksums (:mod:`lmopt.io.integrity`): every file begins with a 512-byte header (an
+HDF5 user block) holding the CRC-32 of the rest; each network group and the root carry
+a ``checksums`` attribute (a CRC-32 per dataset and attribute) and ``/summary_index`` a
+``checksum`` attribute. :func:`read_results` checks the file, names what is damaged and
+refuses it, or (``salvage=True``) leaves the damaged networks out.
+
 Files are opened with HDF5's default file locking (which honours the environment
 variable ``HDF5_USE_FILE_LOCKING``); when locking fails, e.g. on a network file
 system without lock support, the open is retried without locking.
@@ -121,6 +127,7 @@ import os
 import h5py
 
 from lmopt.errors import InputError
+from lmopt.io.integrity import Findings
 from lmopt.io.results_format import (
     CORRUPT,
     FORMAT,
@@ -162,12 +169,13 @@ def _read_parts(
     networks: dict[str, NetworkResult],
     incomplete: list[str],
     summary: bool = False,
+    found: Findings | None = None,
 ) -> None:
     folder = parts_folder(path)
     if os.path.islink(folder) or not os.path.isdir(folder):
         return
     read = read_summary if summary else read_network
-    found = []
+    parts = []
     for entry in os.listdir(folder):
         if not entry.endswith(".h5") or entry.startswith("."):
             continue
@@ -176,25 +184,37 @@ def _read_parts(
             f = open_h5(part, "r")
         except FileNotFoundError:
             raise _PartVanishedError from None
-        except OSError:
+        except OSError as exc:
+            if found is not None:
+                found.unopenable_part(part, exc)  # lmopt's name: damaged; else foreign
             continue  # not HDF5: not lmopt's
         with f:
             if to_str(read_attr(f, "format", "")) != PART_FORMAT:
                 continue
             if to_str(read_attr(f, "config_sha256", "")) != config_sha256:
                 continue  # left over from another configuration's file of that name
+            skip = found.check_part(f, part) if found is not None else frozenset()
             seq = int(read_attr(f, "sequence", 0))
             for name, group in f.get("networks", {}).items():
+                if name in skip:
+                    continue
                 if bool(read_attr(group, "complete", False)):
-                    found.append((seq, name, read(name, group)))
-    for _seq, name, net in sorted(found, key=lambda t: t[0]):
+                    try:
+                        parts.append((seq, name, read(name, group)))
+                    except CORRUPT as exc:
+                        if found is None or not found.salvage:
+                            raise
+                        found.unreadable(name, exc, part)
+    for _seq, name, net in sorted(parts, key=lambda t: t[0]):
         networks[name] = net
         if name in incomplete:
             incomplete.remove(name)
 
 
-def read_results(path: str | os.PathLike[str], *, summary: bool = False) -> ResultsFile:
-    """Read a results file.
+def read_results(
+    path: str | os.PathLike[str], *, summary: bool = False, salvage: bool = False
+) -> ResultsFile:
+    """Read a results file, verifying its checksums (:mod:`lmopt.io.integrity`).
 
     Parameters
     ----------
@@ -208,6 +228,10 @@ def read_results(path: str | os.PathLike[str], *, summary: bool = False) -> Resu
         file's ``/summary_index`` when it matches the groups (one read), else
         from each group's ``summary`` attribute, else from its datasets
         (:mod:`lmopt.io.results_summary`); the same result from each.
+    salvage:
+        Read what is intact of a damaged file: the networks whose data fails its
+        checksums are left out and listed in ``damage`` (``checksums = "damaged"``)
+        instead of raising.
 
     Returns
     -------
@@ -219,19 +243,23 @@ def read_results(path: str | os.PathLike[str], *, summary: bool = False) -> Resu
     ------
     InputError
         Missing file, not HDF5, corrupt or truncated, not an lmopt results file,
-        or an unsupported ``format_version``; the message names the file.
+        or an unsupported ``format_version``; the message names the file. Damage
+        found by the checksums (unless ``salvage``): the message names the file, the
+        network and the dataset or attribute.
     """
     path = os.fspath(path)
     for _attempt in range(10):
         try:
-            return _read_once(path, summary)
+            return _read_once(path, summary, salvage)
         except _PartVanishedError:
             continue  # a merge replaced the main file meanwhile: it now holds that part
-    return _read_once(path, summary)
+    return _read_once(path, summary, salvage)
 
 
-def _read_once(path: str, summary: bool) -> ResultsFile:
+def _read_once(path: str, summary: bool, salvage: bool = False) -> ResultsFile:
     with open_results(path) as f:  # opened first: a merge after this point keeps the parts
+        found = Findings(path, salvage)
+        skip = found.check_main(f)
         try:
             a = f.attrs
             versions = {
@@ -241,9 +269,11 @@ def _read_once(path: str, summary: bool) -> ResultsFile:
             }
             if "networks" not in f:  # every results file is created with the group
                 raise KeyError("the 'networks' group is missing")
-            networks, incomplete = _read_main(f, path, summary)
+            networks, incomplete = _read_main(
+                f, path, summary, skip=skip, use_index=not found.damaged, found=found
+            )
             sha = to_str(a.get("config_sha256", ""))
-            _read_parts(path, sha, networks, incomplete, summary)
+            _read_parts(path, sha, networks, incomplete, summary, found)
             if not _still_current(f, path):  # a merge replaced the file and removed parts
                 raise _PartVanishedError
             config = f["config"].asstr()[()] if "config" in f else ""
@@ -259,6 +289,7 @@ def _read_once(path: str, summary: bool) -> ResultsFile:
                 config_text=to_str(config),
                 networks=networks,
                 incomplete=incomplete,
+                **found.outcome(),
             )
         except CORRUPT as exc:
             raise InputError(
@@ -270,25 +301,36 @@ def _read_once(path: str, summary: bool) -> ResultsFile:
 
 
 def _read_main(
-    f: h5py.File, path: str, summary: bool
+    f: h5py.File,
+    path: str,
+    summary: bool,
+    *,
+    skip: frozenset[str] = frozenset(),
+    use_index: bool = True,
+    found: Findings | None = None,
 ) -> tuple[dict[str, NetworkResult], list[str]]:
     """The complete networks of the main file by name and the incomplete names, in file order.
 
     A summary read takes the merge's ``/summary_index`` when it matches the groups,
     else each group's ``summary`` attribute, else its datasets
-    (:mod:`lmopt.io.results_summary`).
+    (:mod:`lmopt.io.results_summary`). The networks in ``skip`` (found damaged) are left
+    out; ``use_index`` is false when the file failed its checksum. A salvaging read
+    (``found.salvage``) records a network h5py cannot read and goes on.
     """
-    if summary:
+    if summary and use_index:
         indexed = read_index(f)
         if indexed is not None:
             return indexed
     read = read_summary if summary else read_network
-    complete, incomplete = network_groups(f)
+    complete, incomplete = network_groups(f, skip)
     networks = {}
     for name, group in complete:
         try:
             networks[name] = read(name, group)
         except CORRUPT as exc:
+            if found is not None and found.salvage:
+                found.unreadable(name, exc)
+                continue
             raise InputError(
                 f"network {name}: its data is corrupt ({short_h5_error(exc)}); "
                 "re-run `lmopt optimise` (with --resume after removing the network, "

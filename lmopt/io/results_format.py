@@ -231,6 +231,13 @@ class ResultsFile:
         The completely written networks by name, in the order written.
     incomplete:
         Names of network groups without ``complete = True`` (not in ``networks``).
+    checksums:
+        ``"verified"`` (every file read is byte for byte as written), ``"absent"`` (some
+        file read has no checksums: written by an older lmopt) or ``"damaged"``
+        (a salvaging read found damage: see ``damage``).
+    damage:
+        What a salvaging read (``salvage=True``) found damaged and left out, one line
+        each naming the file, the network and the dataset or attribute; empty otherwise.
     """
 
     path: str
@@ -244,6 +251,8 @@ class ResultsFile:
     config_text: str
     networks: dict[str, NetworkResult]
     incomplete: list[str] = field(default_factory=list)
+    checksums: str = "verified"
+    damage: list[str] = field(default_factory=list)
 
 
 # ----------------------------------------------------------------------------- opening
@@ -333,14 +342,19 @@ def complete_names(f: h5py.File) -> tuple[list[str], list[str]]:
     return [name for name, _ in complete], incomplete
 
 
-def network_groups(f: h5py.File) -> tuple[list[tuple[str, h5py.Group]], list[str]]:
-    """The complete network groups as ``(name, group)`` and the incomplete names, in file order."""
+def network_groups(
+    f: h5py.File, skip: frozenset[str] = frozenset()
+) -> tuple[list[tuple[str, h5py.Group]], list[str]]:
+    """The complete network groups as ``(name, group)`` and the incomplete names, in file
+    order; the names in ``skip`` (found damaged) are left out of both."""
     complete: list[tuple[str, h5py.Group]] = []
     incomplete: list[str] = []
     networks = f.get("networks")
     if networks is None:
         return complete, incomplete
     for name in networks.keys():
+        if name in skip:
+            continue
         try:
             group = networks[name]
             done = isinstance(group, h5py.Group) and bool(read_attr(group, "complete", False))

@@ -65,6 +65,7 @@ import numpy as np
 
 from lmopt._version import __version__ as _lmopt_version
 from lmopt.errors import InputError
+from lmopt.io import integrity
 from lmopt.io.results import read_results
 from lmopt.io.results_format import (
     FORMAT,
@@ -98,6 +99,7 @@ __all__ = [
     "create_results_file",
     "lock_path",
     "open_for_resume",
+    "remove_stale_temporaries",
     "safe_temporary",
     "write_network",
     "written_from_memory",
@@ -174,20 +176,41 @@ def written_from_memory(target: str, source: str | None = None) -> Iterator[h5py
     the interpreter at exit, status -11, after the error is reported).
 
     Memory: the file and its image at once (benchmarks/README.md has the figures).
+
+    Checksums (:mod:`lmopt.io.integrity`): the root's attributes and ``/config`` are
+    stamped before the image is taken, and the file on the disk is a 512-byte header
+    holding the image's CRC-32 (an HDF5 user block) followed by the image. A ``source``
+    that fails its own checksum is refused (``InputError``), never copied.
     """
     kind = "r+" if source is not None else "w"
+    if source is not None:
+        _require_intact(source)  # a copy would carry the damage under a new checksum
     name = source if source is not None else f"{target}.{os.urandom(8).hex()}.in-memory"
     f = h5py.File(name, kind, driver="core", backing_store=False, locking=False)
     try:
         yield f
+        integrity.stamp(f, root=True)  # the root's attributes and /config
         f.flush()  # the image is complete only after a flush
-        image = memoryview(f.id.get_file_image())
+        image = memoryview(f.id.get_file_image())  # without a user block, wherever read from
     finally:
         f.close()
+    header = integrity.file_header(image)  # the file's checksum, in its HDF5 user block
     with safe_temporary(target) as (tmp, fd):
-        while image:
-            image = image[os.write(fd, image) :]
+        for data in (memoryview(header), image):
+            while data:
+                data = data[os.write(fd, data) :]
         _publish(tmp, fd, target)
+
+
+def _require_intact(path: str) -> None:
+    """Refuse to copy a file that fails its checksum (an older lmopt's file passes)."""
+    check = integrity.check_file(path)
+    if check.status == "damaged":
+        raise InputError(
+            f"the results file is damaged ({check.problem}); it was left unchanged. "
+            "`lmopt compare --salvage` names the damage and reads the intact networks",
+            file=path,
+        )
 
 
 def _publish(tmp: str, fd: int, target: str) -> None:
@@ -195,6 +218,44 @@ def _publish(tmp: str, fd: int, target: str) -> None:
     os.fsync(fd)
     os.replace(tmp, target)
     _fsync_dir(os.path.dirname(os.path.abspath(target)))
+
+
+def remove_stale_temporaries(path: str | os.PathLike[str]) -> list[str]:
+    """Delete the temporary files a killed writer of ``path`` left; returns their paths.
+
+    Only this results file's own temporaries are touched: regular files named
+    ``.<name>.h5.<random>.lmopt-tmp`` beside it (:func:`safe_temporary`) and
+    ``.<part>.h5.<random>.lmopt-tmp`` in its part folder. The caller holds the
+    results file's :class:`ResultsLock`, so no live writer owns them.
+    """
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    prefix = f".{os.path.basename(path)}."
+    removed = []
+    places = [(folder, prefix)]
+    parts = parts_folder(path)
+    if os.path.isdir(parts) and not os.path.islink(parts):
+        places.append((parts, "."))
+    for where, start in places:
+        try:
+            entries = os.listdir(where)
+        except OSError:
+            continue
+        for entry in entries:
+            if not (entry.startswith(start) and entry.endswith(_TMP_SUFFIX)):
+                continue
+            full = os.path.join(where, entry)
+            try:
+                if not stat.S_ISREG(os.lstat(full).st_mode):
+                    continue  # a link or a folder of that name is not lmopt's temporary
+                os.unlink(full)
+            except OSError:
+                continue
+            removed.append(full)
+    if removed and len(places) > 1:
+        with contextlib.suppress(OSError):
+            os.rmdir(parts)  # only when empty: nothing else was there
+    return removed
 
 
 # ----------------------------------------------------------------------------- the lock
@@ -733,6 +794,7 @@ class ResultsWriter:
             group = f.create_group("networks").create_group(result.name)
             _write_network_group(group, result)
             group.attrs["complete"] = True
+            integrity.stamp(group)  # every dataset and attribute, read back
 
     def merge(self) -> int:
         """Fold every part file into the main file (one copy of it); returns how many.
@@ -741,6 +803,13 @@ class ResultsWriter:
         added in the order written, the copy replaces the main file, and only then
         are the parts deleted.
         """
+        damaged = integrity.damaged_parts(parts_folder(self.path))
+        if damaged:  # a damaged part stays where it is, named; nothing is merged or deleted
+            raise InputError(
+                f"a part file is damaged ({damaged[0]}); the parts were not merged. `lmopt "
+                "compare --salvage` names the damage and reads the intact networks",
+                file=self.path,
+            )
         parts = list_parts(self.path)
         if not parts:
             _drop_parts(self.path)

@@ -12,6 +12,7 @@ import os
 import h5py
 import numpy as np
 import pytest
+from support import restamp
 
 from lmopt.errors import InputError
 from lmopt.io import results, results_store
@@ -237,6 +238,7 @@ def test_incomplete_group_is_skipped(h5):
     write_network(h5, make_network("L1", 0.9))
     with h5py.File(h5, "r+") as f:
         f["networks"].create_group("L9").attrs["status"] = "converged"
+    restamp(h5)
     r = read_results(h5)
     assert list(r.networks) == ["L1"]
     assert r.incomplete == ["L9"]

@@ -11,7 +11,7 @@ import h5py
 import numpy as np
 import pytest
 import yaml
-from support import invoke
+from support import invoke, restamp
 
 from lmopt.config import load_config
 from lmopt.errors import InputError
@@ -143,6 +143,7 @@ def test_resume_feeds_finished_networks_to_the_warm_start(tmp_path):
     full = read_results(path)
     with h5py.File(path, "a") as f:
         del f["networks/E2-004"]  # as if the run had stopped before it
+    restamp(path)  # the edit is the test's, not damage
     summary = run(prepare(load_config(cfg)), out, resume=True)
     assert [n["network"] for n in summary.networks] == ["E2-004"]
     again = read_results(path).networks["E2-004"]
