@@ -156,7 +156,10 @@ def _network(setup: Setup, network: str | Network) -> Network:
 def _values(
     setup: Setup, net: Network, values: Mapping[str, float] | Sequence[float] | None
 ) -> np.ndarray:
-    vec = element_plan(setup.config, net).start
+    plan = element_plan(setup.config, net)
+    vec = net.defaults  # the free elements: the network's values, not the search's start
+    fixed = np.setdiff1d(np.arange(vec.size), plan.free)
+    vec[fixed] = plan.start[fixed]
     if values is None:
         return vec
     if isinstance(values, Mapping):

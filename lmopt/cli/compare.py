@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import click
@@ -59,8 +60,13 @@ def compare(
     Shows everything computed: the cost, every report term (e.g. T-gamma on random
     track), steady curving (T-gamma and angle of attack, the worst export), critical
     speeds, constraint values, flags (with their advice under the table) and the
-    evaluations. Costs within 0.1 % share a rank and carry a ``tie`` flag.
+    evaluations. Costs within 0.1 % share a rank and carry a ``tie`` flag; within a
+    tie the simplest network comes first. It leads with the recommended design (a line
+    ``recommended:``): the simplest network within the tie tolerance of the best, what
+    limits it and what more complex networks and the ceiling would add (``--format
+    json``: ``{"recommendations": [...], "networks": [...]}``; csv: on stderr).
     """
+    from lmopt.formatting import json_safe
     from lmopt.io.results import read_results
     from lmopt.optimisation.complexity import complexity_report
     from lmopt.optimisation.ranking import (
@@ -70,6 +76,7 @@ def compare(
         split_columns,
         top_records,
     )
+    from lmopt.optimisation.recommendation import recommendation_text, recommendations
 
     loaded = [read_results(f, summary=True) for f in files]  # what the ranking needs
     records = rank_records(loaded)
@@ -79,7 +86,18 @@ def compare(
         return
     chosen = None if columns is None else split_columns(columns)
     shown = top_records(records, top)
-    text = format_ranking(shown, fmt, chosen)
+    recs = recommendations(loaded, records)
+    if fmt == "json":  # the recommendation leads, then the ranked records
+        payload = {"recommendations": [r.as_dict() for r in recs], "networks": shown}
+        text = json.dumps(json_safe(payload), indent=2, allow_nan=False)
+    else:
+        text = format_ranking(shown, fmt, chosen)
+        lead = recommendation_text(recs, fmt, several=len(loaded) > 1)
+        if fmt == "csv":  # the table stays machine-readable: the answer goes to stderr
+            for line in lead.splitlines():
+                click.echo(line, err=True)
+        elif lead:
+            text = f"{lead}\n\n{text}"
     click.echo(text if text.endswith("\n") else text + "\n", nl=False)
     extra = complexity_report(loaded, fmt, complexity)
     if extra:

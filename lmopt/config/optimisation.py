@@ -45,7 +45,12 @@ def _overrides(ctx: Context, m: Mapping, key: str) -> ElementOverrides:
     braw = m.get("bounds")
     bm = ctx.free_mapping(braw, f"{key}.bounds", "{element_name: [lower, upper]}")
     bounds = {k: ctx.bounds(v, f"{key}.bounds.{k}") for k, v in bm.items()}
-    return ElementOverrides(fixed=fixed, bounds=bounds)
+    sm = ctx.free_mapping(m.get("start"), f"{key}.start", "{element_name: value}")
+    start = {
+        k: ctx.number(v, f"{key}.start.{k}", positive=True, maximum=MAX_ELEMENT_VALUE)
+        for k, v in sm.items()
+    }
+    return ElementOverrides(fixed=fixed, bounds=bounds, start=start)
 
 
 def _stage(ctx: Context, value: Any, key: str, default: StageConfig, choices) -> StageConfig | None:
@@ -88,6 +93,7 @@ def parse_optimisation(ctx: Context, value: Any, output_names: set[str]) -> Opti
         "seed",
         "fixed",
         "bounds",
+        "start",
         "per_network",
         "constraints",
         "report",
@@ -116,10 +122,10 @@ def parse_optimisation(ctx: Context, value: Any, output_names: set[str]) -> Opti
     per = {}
     pn = m.get("per_network") or {}
     if not isinstance(pn, Mapping):
-        raise ctx.fail("optimisation.per_network", "expected {network: {fixed, bounds}}")
+        raise ctx.fail("optimisation.per_network", "expected {network: {fixed, bounds, start}}")
     for net, spec in pn.items():
         key = f"optimisation.per_network.{net}"
-        per[str(net)] = _overrides(ctx, ctx.mapping(spec, key, {"fixed", "bounds"}), key)
+        per[str(net)] = _overrides(ctx, ctx.mapping(spec, key, {"fixed", "bounds", "start"}), key)
     return OptimisationConfig(
         costs=costs,
         global_stage=_stage(

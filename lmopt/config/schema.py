@@ -104,10 +104,12 @@ class StageConfig:
 
 @dataclass(frozen=True)
 class ElementOverrides:
-    """Per-network (or all-network) element settings: fixed values and bounds."""
+    """Per-network (or all-network) element settings: fixed values, bounds and start values
+    (a free element without one starts at the geometric mean of its bounds)."""
 
     fixed: dict[str, float | None] = field(default_factory=dict)  # None: fix at default
     bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
+    start: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,15 @@
   come from the search there; for another network it says the network cannot reach
   the baseline's performance within its bounds (or the baseline breaks a constraint
   the optimum must meet).
+* ``negligible``: an element too small or too large to matter physically. Taking it to
+  the limit it approaches (0, or rigid) changes the device's admittance ``Y(jw)`` by
+  less than :data:`NEGLIGIBLE_RTOL` (relative) anywhere in the cost's frequency band:
+  an inerter of a few kg next to a tonne-scale body, a series spring that is rigid
+  within the band. The message gives the network it acts as, and for an inerter the
+  mass the device moves (``1 / (u^T M^-1 u)``).
+* ``device_mode_outside_band``: a pole of the device's own admittance ``Y(s)`` (its
+  internal mode with the terminals held, e.g. ``sqrt(k_s / b_s)`` or ``k_s / c_s``)
+  whose frequency ``|p| / 2 pi`` lies outside the cost's band: the cost cannot judge it.
 * ``tie`` is a property of a ranking, not of one optimum: see
   :func:`lmopt.optimisation.ranking.rank_records` (costs within :data:`TIE_RTOL`).
 
@@ -27,7 +36,7 @@ admittance) element drops out of a series chain and makes a parallel group rigid
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -36,10 +45,14 @@ from lmopt.devices.networks import Network
 
 __all__ = [
     "AT_BOUND_FRACTION",
+    "NEGLIGIBLE_RTOL",
     "REDUCES_RTOL",
     "TIE_RTOL",
     "Flag",
     "at_bound_flags",
+    "device_mass",
+    "device_mode_flags",
+    "negligible_flags",
     "reduce_expression",
     "reduces_to_flag",
     "worse_than_baseline_flag",
@@ -54,6 +67,12 @@ REDUCES_RTOL = 1e-3
 TIE_RTOL = 1e-3
 """Costs within 0.1 % (relative) are tied in a ranking."""
 
+NEGLIGIBLE_RTOL = 1e-2
+"""An element whose limit changes ``Y(jw)`` by less than 1 % over the band is negligible."""
+
+BAND_POINTS = 200
+"""Frequencies (log-spaced) on which the band's admittances are compared."""
+
 _ZERO, _RIGID = "zero", "rigid"
 
 
@@ -63,12 +82,14 @@ class Flag:
 
     Attributes
     ----------
-    kind: ``at_bound``, ``reduces_to``, ``worse_than_baseline`` or ``tie``.
+    kind: ``at_bound``, ``reduces_to``, ``worse_than_baseline``, ``negligible``,
+        ``device_mode_outside_band`` or ``tie``.
     message: one sentence for the engineer, with the advice.
     """
 
     kind: str
     message: str
+    data: dict = field(default_factory=dict, compare=False)  # e.g. the reduced network
 
     def __str__(self) -> str:
         return f"{self.kind}: {self.message}"
@@ -203,6 +224,7 @@ def reduces_to_flag(
             else f"below the optimum's {cost:.6g} (the bound stopped the search)"
         )
         + "; the extra elements buy nothing here",
+        data={"expression": expr, "cost": red_cost, "network": same[0] if same else ""},
     )
 
 
@@ -222,3 +244,136 @@ def worse_than_baseline_flag(cost: float, baseline_cost: float, same_network: bo
         "worse_than_baseline",
         f"cost {cost:.6g} is above the baseline's {baseline_cost:.6g}: {why}",
     )
+
+
+def _band_text(band: tuple[float, float]) -> str:
+    return f"{band[0]:.3g}-{band[1]:.3g} Hz"
+
+
+def device_mass(M: np.ndarray, U: np.ndarray) -> float:
+    """The mass one device moves, ``1 / (u^T M^-1 u)`` for the first column ``u`` of ``U``
+    (kg; NaN when ``M`` is singular): the inertia a force along the device meets."""
+    u = np.asarray(U, dtype=float)[:, 0]
+    try:
+        w = np.linalg.solve(np.asarray(M, dtype=float), u)
+    except np.linalg.LinAlgError:
+        return float("nan")
+    q = float(u @ w)
+    return 1.0 / q if q > 0 and np.isfinite(q) else float("nan")
+
+
+def _limit_change(
+    network: Network, values: np.ndarray, name: str, limit: str, s: np.ndarray
+) -> tuple[float, str] | None:
+    """(max relative change of Y over ``s``, reduced expression) with element ``name`` at
+    ``limit``; None when nothing finite is left or the element cannot be removed."""
+    expr = reduce_expression(network.expression, {name: limit})
+    if expr is None or expr == network.expression:
+        return None
+    kinds = {e.name: e.kind for e in network.elements}
+    used = parse_expression(expr).element_names()
+    reduced = Network.from_expression(expr, {n: kinds[n] for n in used}, name="reduced")
+    keep = {n: float(values[network.element_names.index(n)]) for n in used}
+    with np.errstate(all="ignore"):
+        y = network.admittance(s, values)
+        y_red = reduced.admittance(s, reduced.values_vector(keep))
+        change = np.abs(y_red - y) / np.abs(y)
+    if not np.all(np.isfinite(change)):
+        return None
+    return float(np.max(change)), expr
+
+
+def _element_admittance(kind: str, value: float, s: np.ndarray) -> np.ndarray:
+    """One element's admittance at ``s`` (Ns/m): ``k / s``, ``c`` or ``b s``."""
+    if kind == "spring":
+        return value / s
+    if kind == "damper":
+        return np.full(s.shape, value, dtype=complex)
+    return value * s
+
+
+def negligible_flags(
+    network: Network,
+    values: np.ndarray,
+    band: tuple[float, float],
+    mass_kg: float = float("nan"),
+    label: str = "the cost's band",
+) -> list[Flag]:
+    """``negligible`` flags: elements whose limit (0 or rigid) changes ``Y(jw)`` by less than
+    :data:`NEGLIGIBLE_RTOL` anywhere in ``band`` (Hz). ``mass_kg``: the mass the device
+    moves (:func:`device_mass`), named beside a negligible inerter."""
+    if network.tree is None or len(network.elements) < 2:
+        return []
+    f = np.geomspace(band[0], band[1], BAND_POINTS)
+    s = 2j * np.pi * f
+    flags = []
+    with np.errstate(all="ignore"):
+        y = np.abs(network.admittance(s, values))
+    for i, el in enumerate(network.elements):
+        own = np.abs(_element_admittance(el.kind, values[i], s))
+        for limit, word in ((_ZERO, "too small"), (_RIGID, "too large")):
+            # the element itself must be weaker (stronger) than the whole device across the
+            # band: a large damper in series with a tiny inerter is not "too small", though
+            # opening it removes the branch as well
+            if not (np.all(own < y) if limit == _ZERO else np.all(own > y)):
+                continue
+            got = _limit_change(network, values, el.name, limit, s)
+            if got is None or got[0] >= NEGLIGIBLE_RTOL:
+                continue
+            change, expr = got
+            what = (
+                "removing it" if limit == _ZERO else "making it rigid"
+            )
+            scale = ""
+            if el.kind == "inerter" and limit == _ZERO and np.isfinite(mass_kg):
+                scale = f" (the device moves {mass_kg:.4g} kg: {values[i] / mass_kg:.2g} of it)"
+            elif el.kind == "spring" and limit == _RIGID:
+                scale = " (rigid within the band)"
+            flags.append(
+                Flag(
+                    "negligible",
+                    f"{el.name} = {values[i]:.4g} {el.unit} is {word} to matter{scale}: "
+                    f"{what} changes the device's admittance by at most {100 * change:.2g} % "
+                    f"over {label} {_band_text(band)}, so the device acts as '{expr}'; "
+                    "use that network, or bound the element to a value that does something",
+                )
+            )
+            break
+    return flags
+
+
+def device_mode_flags(
+    network: Network, values: np.ndarray, band: tuple[float, float], label: str = "the cost's band"
+) -> list[Flag]:
+    """``device_mode_outside_band`` for each pole of ``Y(s)`` (not at 0) whose frequency
+    ``|p| / 2 pi`` lies outside ``band`` (Hz); a complex pair is one mode."""
+    den = np.asarray(network.rational(values).den, dtype=float)
+    if den.size < 2:
+        return []
+    poles = np.roots(den)
+    scale = max(float(np.max(np.abs(poles))), 1e-300) if poles.size else 1.0
+    flags = []
+    for p in poles:
+        if abs(p) <= 1e-9 * scale or p.imag < 0:  # the spring's pole at 0; a pair once
+            continue
+        f = abs(p) / (2.0 * np.pi)
+        if band[0] <= f <= band[1]:
+            continue
+        side = "above" if f > band[1] else "below"
+        kind = "mode" if abs(p.imag) > 0 else "relaxation (real pole)"
+        why = (
+            "the cost cannot see it, and the model may not hold that high; check the design "
+            "with a wider band, or bound the elements that set it"
+            if side == "above"
+            else "a slow internal creep the cost's band does not resolve; check the design "
+            "with a lower f_min_hz, or bound the elements that set it"
+        )
+        flags.append(
+            Flag(
+                "device_mode_outside_band",
+                f"the device's own {kind} at {f:.4g} Hz (pole {p.real:.4g}"
+                + (f" +/- {abs(p.imag):.4g}j" if p.imag else "")
+                + f" 1/s) is {side} {label} {_band_text(band)}: {why}",
+            )
+        )
+    return flags

@@ -119,27 +119,25 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
             ranked = _is_ranked(net.status, cost)
             return (not ranked, cost if ranked else 0.0, _natural_key(net.name))
 
-        rank = 0
-        ordered = sorted(networks, key=key)
-        ranked = [net for net in ordered if _is_ranked(net.status, float(net.best_cost))]
+        by_cost = sorted(networks, key=key)
+        ranked = [net for net in by_cost if _is_ranked(net.status, float(net.best_cost))]
         ranked_names = [net.name for net in ranked]
         ranked_costs = [float(net.best_cost) for net in ranked]  # ascending
-        n_ranked = 0  # the ranked networks come first in `ordered`
-        previous: float | None = None
-        for position, net in enumerate(ordered, start=1):
+        cost_index = {name: i for i, name in enumerate(ranked_names)}
+        groups = _simplest_first(ranked)
+        ordered = [net for g in groups for net in g] + by_cost[len(ranked) :]
+        ranks = {}
+        position = 1
+        for g in groups:
+            for net in g:
+                ranks[net.name] = position
+            position += len(g)
+        for net in ordered:
             cost = float(net.best_cost)
-            if _is_ranked(net.status, cost):
-                # a cost within TIE_RTOL of the previous one shares its rank (1, 1, 3)
-                if previous is None or cost > previous * (1.0 + TIE_RTOL):
-                    rank = position
-                previous = cost
-                this_rank: int | None = rank
-            else:
-                this_rank = None
+            this_rank = ranks.get(net.name)
             flags = _stored_flags(net)
             if this_rank is not None:
-                first, n_tied = _tied(ranked_costs, n_ranked)
-                n_ranked += 1
+                first, n_tied = _tied(ranked_costs, cost_index[net.name])
                 if n_tied:
                     more = n_tied - len(first)
                     flags.append(
@@ -176,6 +174,48 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
                 }
             )
     return records
+
+
+def _complexity(net: Any) -> tuple[int, int]:
+    """(elements of the network the optimum is, elements of the network): an optimum
+    flagged ``reduces_to`` counts as the simpler network it reduces to."""
+    own = len(net.element_names)
+    expr = net.extra.get("reduced_expression")
+    if expr is None or not str(expr):
+        return own, own
+    from lmopt.devices.grammar import parse_expression
+
+    return len(parse_expression(str(expr)).element_names()), own
+
+
+def _simplest_first(ranked: list[Any]) -> list[list[Any]]:
+    """The ranked networks (ascending cost) in groups of shared rank, simplest first in a group.
+
+    Costs within :data:`TIE_RTOL` of the previous one share its group (1, 1, 3). Within a
+    group the network with fewer elements (counted as the network it reduces to) comes
+    first. A network that reduces to a configured network ranked in a later group joins
+    that group, after it: a network is never ranked above the simpler one it reduces to.
+    """
+    groups: list[list[Any]] = []
+    previous: float | None = None
+    for net in ranked:
+        cost = float(net.best_cost)
+        if previous is None or cost > previous * (1.0 + TIE_RTOL):
+            groups.append([])
+        groups[-1].append(net)
+        previous = cost
+    where = {net.name: k for k, g in enumerate(groups) for net in g}
+    for k, g in enumerate(groups):
+        for net in list(g):
+            target = str(net.extra.get("reduced_network", ""))
+            if target and where.get(target, -1) > k:
+                g.remove(net)
+                groups[where[target]].append(net)
+                where[net.name] = where[target]
+    groups = [g for g in groups if g]
+    for g in groups:
+        g.sort(key=lambda n: (*_complexity(n), float(n.best_cost), _natural_key(n.name)))
+    return groups
 
 
 _TIE_NAMES = 5
@@ -263,6 +303,16 @@ def quantities(net: Any) -> dict[str, Any]:
         out["curving_tgamma"] = tg[1].tolist()
     if "point_names" in ex:
         out["point_names"] = [str(n) for n in ex["point_names"]]
+    if "reduced_expression" in ex:
+        out["reduced"] = {
+            "expression": str(ex["reduced_expression"]),
+            "network": str(ex.get("reduced_network", "")),
+            "cost": float(ex["reduced_cost"]),
+        }
+    if "stability_margin_per_s" in ex:
+        out["stability_margin_per_s"] = float(ex["stability_margin_per_s"])
+    elif "point_max_real_per_s" in ex:
+        out["stability_margin_per_s"] = -float(np.max(ex["point_max_real_per_s"]))
     if "critical_speed_m_s" in ex:
         cs = np.asarray(ex["critical_speed_m_s"], dtype=float)
         out["baseline_critical_speed_m_s"] = float(cs[0])

@@ -50,6 +50,9 @@ from lmopt.optimisation.executors import (
 from lmopt.optimisation.flags import (
     Flag,
     at_bound_flags,
+    device_mass,
+    device_mode_flags,
+    negligible_flags,
     reduces_to_flag,
     worse_than_baseline_flag,
 )
@@ -625,7 +628,34 @@ def optimum_flags(
         network, values, plan.lower, plan.upper, plan.free, cost, cost_of, setup.networks
     )
     worse = worse_than_baseline_flag(cost, base_cost, network.name == setup.baseline.name)
-    return flags + [f for f in (red, worse) if f is not None]
+    realism: list[Flag] = []
+    band, label = cost_band(setup)
+    if band is not None and network.tree is not None:
+        mass = device_mass(setup.model.M, setup.location.U)
+        realism = negligible_flags(network, values, band, mass, label)
+        realism += device_mode_flags(network, values, band, label)
+    return flags + [f for f in (red, worse) if f is not None] + realism
+
+
+def cost_band(setup: Setup) -> tuple[tuple[float, float] | None, str]:
+    """The frequency band (Hz) the realism flags judge a device in, and its name: the
+    weighted cost terms' ``f_min_hz .. f_max_hz``; for a cost without one (h2, time)
+    a decade either side of the baseline's modes."""
+    terms = [c for c in setup.config.optimisation.costs if c.weight > 0]
+    lims = [(c.params.get("f_min_hz"), c.params.get("f_max_hz")) for c in terms]
+    if lims and all(lo is not None and hi is not None for lo, hi in lims):
+        return (min(float(lo) for lo, _ in lims), max(float(hi) for _, hi in lims)), (
+            "the cost's band"
+        )
+    from lmopt.dynamics.statespace import physical_poles
+
+    m = setup.model
+    adm = setup.baseline.rational(setup.baseline_values)
+    f = np.abs(physical_poles(m.M, m.C, m.K, setup.location, adm)) / (2.0 * np.pi)
+    f = f[f > 1e-9 * max(float(np.max(f, initial=0.0)), 1e-300)]
+    if f.size == 0:
+        return None, ""
+    return (float(f.min()) / 10.0, float(f.max()) * 10.0), "the band of the baseline's modes"
 
 
 def optimise_network(
@@ -756,10 +786,17 @@ def optimise_network(
         extra["constraint_names"] = np.array(cnames, dtype=str)
         extra["constraint_values"] = np.array(cvals, dtype=float)
         extra["constraint_limits"] = np.array([k.max for k in opt.constraints], dtype=float)
+    # -max Re p over the operating points at the optimum, 1/s (what limits a design)
+    extra["stability_margin_per_s"] = np.array(float(evaluator.evaluate(best_values).margin))
     improvement = 100.0 * (base_cost - best_cost) / base_cost if feas[best] else float("nan")
     flags = optimum_flags(setup, network, plan, best_values, best_cost, base_cost)
     if poles_note:
         extra["poles_note"] = np.array(poles_note, dtype=str)
+    for fl in flags:  # the simpler network the optimum is, for the recommendation
+        if fl.kind == "reduces_to":
+            extra["reduced_expression"] = np.array(fl.data["expression"], dtype=str)
+            extra["reduced_network"] = np.array(fl.data["network"], dtype=str)
+            extra["reduced_cost"] = np.array(fl.data["cost"], dtype=float)
     extra["flags"] = np.array([f.kind for f in flags], dtype=str)
     extra["flag_messages"] = np.array([f.message for f in flags], dtype=str)
     return res.NetworkResult(

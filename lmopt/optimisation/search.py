@@ -109,6 +109,24 @@ def baseline_cost(setup: Setup) -> float:
     return out.cost
 
 
+def _incumbent(costs: Sequence[float], feasible: Sequence[bool]) -> float:
+    """The best feasible cost evaluated so far (inf when none is)."""
+    return min((c for c, ok in zip(costs, feasible, strict=True) if ok), default=np.inf)
+
+
+def _with_incumbent(report, incumbent: float):
+    """A stage's progress callback whose best is never above ``incumbent``, the best
+    feasible cost the search had before the stage (e.g. a feasible warm start): the
+    incumbent from the stage's first evaluation on."""
+    if not np.isfinite(incumbent):
+        return report
+
+    def with_incumbent(n: int, best: float, final: bool = False) -> None:
+        report(n, min(best, incumbent), final)
+
+    return with_incumbent
+
+
 @dataclass
 class SearchOutcome:
     """Every evaluation of one search, the stages run and the final status."""
@@ -261,12 +279,15 @@ def search(
             label, stage = runs.pop(0)
             if stage is None:
                 continue
-            report = stage_reporter(
-                setup.config.name,
-                name,
-                f"{label} {stage.algorithm}",
-                stage.max_evaluations,
-                started,
+            report = _with_incumbent(
+                stage_reporter(
+                    setup.config.name,
+                    name,
+                    f"{label} {stage.algorithm}",
+                    stage.max_evaluations,
+                    started,
+                ),
+                _incumbent(hist_c, hist_f),
             )
             # the first stage evaluates the starts before its algorithm runs (they count
             # in its budget) and starts from the best of them

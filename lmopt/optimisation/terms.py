@@ -443,9 +443,15 @@ def critical_speed_requirement(setup: Setup, network: Network) -> StabilityRequi
 
 @dataclass(frozen=True)
 class ElementPlan:
-    """Which elements are free, their bounds, and the values of the fixed ones."""
+    """Which elements are free, their bounds, and where the search starts.
 
-    start: np.ndarray  # full value vector: defaults, fixed values in place
+    ``start`` holds the fixed elements' values (given, or the network's defaults) and
+    the free elements' start values: the configuration's ``start`` when it gives one
+    (inside the bounds), else the geometric mean of the element's bounds, so a search
+    never starts outside the bounds it searches.
+    """
+
+    start: np.ndarray  # full value vector: fixed values and start values in place
     free: np.ndarray  # indices of free elements
     lower: np.ndarray  # bounds of all elements (SI units)
     upper: np.ndarray
@@ -487,4 +493,30 @@ def element_plan(config: Config, network: Network) -> ElementPlan:
                 )
             i = names.index(nm)
             lower[i], upper[i] = lo, hi
+    given: dict[str, tuple[str, float]] = {}  # element -> (key, start value)
+    for key, ov in layers:
+        for nm, val in ov.start.items():
+            if nm not in names:
+                if key == "optimisation":
+                    continue
+                raise InputError(
+                    f"network {network.name} has no element '{nm}'; elements: {names}",
+                    file=str(config.path),
+                    key=f"{key}.start",
+                )
+            given[nm] = (key, float(val))
+    for i in np.flatnonzero(~fixed):
+        nm = names[i]
+        if nm not in given:
+            start[i] = float(np.sqrt(lower[i] * upper[i]))
+            continue
+        key, val = given[nm]
+        if not lower[i] <= val <= upper[i]:
+            raise InputError(
+                f"the start value {val:.6g} of {nm} ({network.name}) is outside its bounds "
+                f"[{lower[i]:.6g}, {upper[i]:.6g}]; give a start inside the bounds",
+                file=str(config.path),
+                key=f"{key}.start.{nm}",
+            )
+        start[i] = val
     return ElementPlan(start, np.flatnonzero(~fixed), lower, upper)
