@@ -47,13 +47,17 @@ class OptimisationResult:
     results_file: the HDF5 results file written (``<output_dir>/<name>.h5``).
     networks: one record per network optimised in this call (status, cost, ...),
         as in ``lmopt optimise --json``.
-    skipped: networks already complete in the file (``resume=True``).
+    skipped: networks already complete in the file (``resume=True``, or all of them
+        when the file was up to date).
+    up_to_date: the results file was complete and written from the same configuration,
+        inputs and options: nothing was run (as ``make`` would).
     """
 
     config_name: str
     results_file: Path
     networks: list[dict[str, Any]]
     skipped: list[str]
+    up_to_date: bool = False
 
     @property
     def ok(self) -> bool:
@@ -103,7 +107,9 @@ def optimise(
         Small budgets, for smoke runs.
     resume, overwrite:
         What to do with an existing results file: finish it (same configuration
-        only) or replace it. Neither: an existing file is an :class:`InputError`.
+        only) or replace it. Neither: a complete file written from the same
+        configuration, inputs and options is up to date (nothing runs,
+        ``up_to_date``); any other existing file is an :class:`InputError`.
     pareto:
         ``(network or None, N)``: also sweep N weights between the configuration's
         two cost terms for that network (default: the first).
@@ -136,6 +142,7 @@ def _result(summary: RunSummary) -> OptimisationResult:
         results_file=Path(summary.results_file),
         networks=summary.networks,
         skipped=summary.skipped,
+        up_to_date=summary.up_to_date,
     )
 
 

@@ -32,6 +32,11 @@ def test_readme_python_example_runs(tmp_path, monkeypatch, capsys):
     # the printed Y(s) is the hand-derived k/s + c b s / (c + b s) with k, c, b = 2e5, 3e4, 500:
     # (c s^2 + k s + k c / b) / (s^2 + (c / b) s)
     assert out[-1] == "(3e+04 s^2 + 2e+05 s + 1.2e+07) / (s^2 + 60 s)"
+    # and a second time in the same folder: the results file is up to date, the same answer
+    stored = (tmp_path / "results" / "two_mass.h5").read_bytes()
+    exec(compile(_readme_example(), "README.md", "exec"), {})
+    assert capsys.readouterr().out.splitlines() == out
+    assert (tmp_path / "results" / "two_mass.h5").read_bytes() == stored
 
 
 def _two_mass_l1_h2(cs: float) -> float:
@@ -71,6 +76,28 @@ def test_evaluate_rejects_unknown_elements_and_networks():
         lmopt.evaluate(cfg, "L1", [2.55e5, -1.0])
 
 
+def test_evaluate_of_an_infeasible_design_reports_the_true_cost_and_what_it_breaks():
+    import yaml
+
+    path = ROOT / "configs" / "two_mass.yaml"
+    data = yaml.safe_load(path.read_text())
+    # a limit on the RMS of x1 that c_s = 3e4 Ns/m breaks
+    ref, _ = _two_mass_l1_h2(3.0e4)
+    data["optimisation"]["constraints"] = [
+        {"type": "h2", "outputs": ["x1"], "inputs": {"Fs1": 1.0, "Fs2": 1.0}, "max": 0.9 * ref}
+    ]
+    cfg = lmopt.Config.from_dict(data, base_dir=path.parent, name="two_mass")
+    d = lmopt.evaluate(cfg, "L1", {"c_s": 3.0e4})
+    assert not d.feasible
+    assert d.cost == pytest.approx(ref, rel=1e-10)  # the true cost, not the penalty
+    assert list(d.terms.values()) == [pytest.approx(ref, rel=1e-10)]
+    (broken,) = d.violated
+    assert broken.startswith("two_mass: h2(x1) = ") or "h2(x1) = " in broken
+    assert f"above its limit {0.9 * ref:.4g}" in broken
+    # a feasible design breaks nothing
+    assert lmopt.evaluate(lmopt.load_config(path), "L1", {"c_s": 3.0e4}).violated == []
+
+
 def test_config_from_dict_behaves_as_the_file(tmp_path):
     import yaml
 
@@ -108,14 +135,24 @@ def test_optimise_logs_progress_and_never_prints(tmp_path, capsys, caplog):
     assert res.ranking() == lmopt.rank_records([lmopt.read_results(res.results_file)])
     events = [r.progress for r in caplog.records if hasattr(r, "progress")]
     assert {e.network for e in events} == {f"L{i}" for i in range(1, 7)}
-    # each stage's final record counts what the results file stores for that stage
+    # each stage's final record counts what the results file stores for that stage, and
+    # its best is the stage's or, when lower, the incumbent: the best feasible point the
+    # history held before the stage (a warm start, the global stage's best)
     stored = res.read().networks
     for e in (e for e in events if e.final):
         assert isinstance(e, ProgressEvent) and 0 < e.n_evaluations <= e.budget
         kind = e.stage.split()[0]
-        (st,) = [s for s in stored[e.network].stages if s.name == kind]
+        net = stored[e.network]
+        (st,) = [s for s in net.stages if s.name == kind]
         assert st.n_evaluations == e.n_evaluations
-        assert st.best_cost == pytest.approx(e.best_cost)
+        before = sum(s.n_evaluations for s in net.stages[: net.stages.index(st)])
+        prior = net.history_cost[:before][net.history_feasible[:before]]
+        incumbent = float(prior.min()) if prior.size else np.inf
+        assert e.best_cost == pytest.approx(min(st.best_cost, incumbent))
+    # no stage of a warm-started network logs "none feasible" once a feasible point exists
+    for e in events:
+        if e.network != "L1":
+            assert e.best_cost < 1e11, e.text()
 
 
 def test_cli_prints_plain_progress_lines_and_quiet_silences_them(tmp_path):

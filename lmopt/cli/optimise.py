@@ -123,6 +123,7 @@ def optimise(
                 "config": s.config,
                 "results_file": s.results_file,
                 "skipped": s.skipped,
+                "up_to_date": s.up_to_date,
                 "networks": s.networks,
             }
             for s in summaries
@@ -130,5 +131,6 @@ def optimise(
         click.echo(json.dumps(json_safe({"ok": ok, "runs": payload}), indent=2))
     else:
         for s in summaries:
-            click.echo(f"{s.config} -> {s.results_file}")
+            note = " (up to date: nothing to do)" if s.up_to_date else ""
+            click.echo(f"{s.config} -> {s.results_file}{note}")
     sys.exit(0 if ok else EXIT_FAILED)

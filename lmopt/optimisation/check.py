@@ -8,7 +8,7 @@ baseline's cost terms through it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from lmopt.dynamics.statespace import (
     without_rigid_body,
 )
 from lmopt.model.setup import Setup
-from lmopt.optimisation.terms import element_plan, make_evaluator
+from lmopt.optimisation.terms import build_term, element_plan, make_evaluator
 
 __all__ = ["DesignEvaluation", "check_summary", "evaluate_design", "is_stable"]
 
@@ -55,12 +55,17 @@ class DesignEvaluation:
     values: element values by name, in their units (N/m, Ns/m, kg), with the
         configuration's fixed values applied where ``values`` was silent.
     cost: the aggregated weighted cost over the operating points, in
-        ``cost_unit``; for an infeasible design the optimiser's penalty (> 1e11).
+        ``cost_unit``: the true value whether the design is feasible or not (the
+        optimiser's penalty for an infeasible design is its own detail); NaN when
+        the design is not stable (no steady response, no cost).
     cost_unit: the cost's unit (e.g. ``m`` or ``m/s^2``).
     feasible: stable by the configured margin and within every constraint.
     message: why not, when infeasible.
-    terms: each configured cost term's value (unweighted, aggregated over
-        the points), by term label.
+    violated: each requirement the design breaks, one sentence each (empty when
+        feasible): a constraint above its limit, a stability margin or damping
+        ratio below the required one, unstable at ``critical_speed_min``.
+    terms: each configured cost term's true value (unweighted, aggregated over
+        the points), by term label; NaN only when the design is not stable.
     reports: each ``optimisation.report`` term's value likewise (e.g. T-gamma on
         random track, N), by term label.
     point_costs: the weighted cost at each operating point.
@@ -84,6 +89,50 @@ class DesignEvaluation:
     least_damped_pole: complex
     stability_margin: float
     poles: dict[str, np.ndarray] = field(repr=False)
+    violated: list[str] = field(default_factory=list)
+
+
+def _relaxed(setup: Setup) -> Setup:
+    """The setup with only "stable" required (no decay rate or damping ratio): the true
+    cost of a design that misses the margin but is stable."""
+    st = setup.config.stability
+    relaxed = replace(st, min_decay_rate=0.0, min_damping_ratio=0.0)
+    return replace(setup, config=replace(setup.config, stability=relaxed))
+
+
+def _violations(setup: Setup, ev, poles: dict[str, np.ndarray]) -> list[str]:
+    """The requirements an evaluation breaks, one sentence each."""
+    st = setup.config.stability
+    out = []
+    for name, p in poles.items():
+        kept = without_rigid_body(p, st.rigid_body_poles)
+        if kept.size == 0:
+            continue
+        margin = stability_margin(kept)
+        _, zeta = least_damped(kept)
+        if margin <= 0.0:
+            out.append(f"{name}: not stable (max Re p = {-margin:.4g} 1/s)")
+        elif margin < st.min_decay_rate:
+            out.append(
+                f"{name}: stability margin {margin:.4g} 1/s below the required "
+                f"{st.min_decay_rate:g} 1/s"
+            )
+        if margin > 0.0 and zeta < st.min_damping_ratio:
+            out.append(
+                f"{name}: damping ratio {zeta:.4g} below the required {st.min_damping_ratio:g}"
+            )
+    limits = {}
+    for k in setup.config.optimisation.constraints:
+        limits[build_term(setup, setup.points[0], k.cost).name] = k.max
+    for key, value in ev.constraint_values.items():
+        point, _, label = key.partition(":")
+        if label in limits and value > limits[label]:
+            out.append(f"{point}: {label} = {value:.4g} above its limit {limits[label]:.4g}")
+        elif not label and key.startswith("stable at") and value >= 0.0:
+            out.append(f"{key}: not stable there (max Re p = {value:.4g} 1/s)")
+    if not ev.feasible and not out:
+        out.append(ev.message)
+    return out
 
 
 def _term_values(setup: Setup, net: Network, vec: np.ndarray, terms) -> dict[str, float]:
@@ -109,8 +158,14 @@ def evaluate_design(setup: Setup, net: Network, vec: np.ndarray) -> DesignEvalua
     evaluator.check(vec)
     ev = evaluator.evaluate(vec)
     opt = setup.config.optimisation
-    terms = _term_values(setup, net, vec, opt.costs)
-    reports = _term_values(setup, net, vec, opt.report)
+    if ev.feasible:
+        cost, true = float(ev.cost), setup
+    else:  # the true cost: no constraints, stable only (the penalty is the optimiser's)
+        true = _relaxed(setup)
+        out = make_evaluator(true, net, constraints=False).evaluate(vec)
+        cost = float(out.cost) if out.feasible else math.nan
+    terms = _term_values(true, net, vec, opt.costs)
+    reports = _term_values(true, net, vec, opt.report)
     poles: dict[str, np.ndarray] = {}
     worst_pole, worst_re = complex(math.nan, math.nan), -math.inf
     adm = net.rational(vec)
@@ -125,10 +180,11 @@ def evaluate_design(setup: Setup, net: Network, vec: np.ndarray) -> DesignEvalua
     return DesignEvaluation(
         network=net.name,
         values=dict(zip(net.element_names, map(float, vec), strict=True)),
-        cost=float(ev.cost),
+        cost=cost,
         cost_unit=unit,
         feasible=bool(ev.feasible),
         message=ev.message,
+        violated=[] if ev.feasible else _violations(setup, ev, poles),
         terms=terms,
         reports=reports,
         point_costs=dict(ev.point_costs),

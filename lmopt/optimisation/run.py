@@ -72,6 +72,7 @@ from lmopt.optimisation.reports import (
 )
 from lmopt.optimisation.search import baseline_cost, network_seed, response_of, search
 from lmopt.optimisation.spectrum import spectrum_of
+from lmopt.optimisation.speed_curve import speed_curve
 from lmopt.optimisation.terms import (
     build_all_terms,
     build_cost,
@@ -80,6 +81,7 @@ from lmopt.optimisation.terms import (
     make_evaluator,
     prepare_points,
 )
+from lmopt.optimisation.uptodate import inputs_sha256, run_options, stamp, up_to_date
 from lmopt.optimisation.warmstart import WarmStart, dependencies, search_order, warm_starts
 
 # ---------------------------------------------------------------------------
@@ -146,6 +148,7 @@ class RunSummary:
     results_file: str
     networks: list[dict]
     skipped: list[str]
+    up_to_date: bool = False  # nothing run: the results file was complete and current
 
     @property
     def ok(self) -> bool:
@@ -315,7 +318,13 @@ def optimise_configs(
             for s in setups
         }
         for setup in setups:  # every existing results file is checked before anything runs
-            check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
+            check_results_file(
+                setup,
+                output_dir,
+                resume=resume,
+                overwrite=overwrite,
+                fresh=freshness(setup, quick, sweeps.get(setup.config.name)),
+            )
         if dask_local is not None or scheduler is not None:
             from lmopt.optimisation.executors import dask_executor
 
@@ -351,10 +360,22 @@ def _require_dask(scheduler: str | None) -> None:
         ) from None
 
 
+def freshness(setup: Setup, quick: bool, pareto: tuple[str, int] | None) -> tuple[str, str]:
+    """What makes a results file current (:mod:`lmopt.optimisation.uptodate`): the digest
+    of the configuration and every file it names, and the run options."""
+    return inputs_sha256(setup.config, setup.networks), run_options(quick, pareto)
+
+
 def check_results_file(
-    setup: Setup, output_dir: Path, *, resume: bool, overwrite: bool
+    setup: Setup,
+    output_dir: Path,
+    *,
+    resume: bool,
+    overwrite: bool,
+    fresh: tuple[str, str] | None = None,
 ) -> set[str]:
-    """Refuse to touch an existing results file unless resuming (same config) or overwriting.
+    """Refuse to touch an existing results file unless resuming (same config) or overwriting,
+    or (``fresh``: :func:`freshness` of this run) it is up to date: nothing to do then.
 
     Returns the networks already complete when resuming (empty otherwise).
     """
@@ -362,9 +383,14 @@ def check_results_file(
     if not path.exists():
         return set()
     if not (resume or overwrite):
+        names = [n.name for n in setup.networks]
+        if fresh is not None and up_to_date(path, names, *fresh):
+            return set()
         raise InputError(
-            "the results file already exists; pass --resume to finish it or --overwrite to "
-            "replace it",
+            "the results file already exists and is not up to date with this configuration "
+            "(its text, a file it names, --quick or --pareto differ, or a network is missing "
+            "or failed); pass --resume to finish it, --overwrite to replace it, or -o for "
+            "another folder",
             file=str(path),
         )
     return res.open_for_resume(path, setup.config.sha256) if resume else set()
@@ -402,6 +428,17 @@ def run(
     with contextlib.ExitStack() as stack:
         if lock is None:
             lock = stack.enter_context(res.ResultsLock(path, shlex.join(sys.argv)))
+        fresh = freshness(setup, quick, pareto)
+        names = [n.name for n in setup.networks]
+        if path.exists() and not (resume or overwrite) and up_to_date(path, names, *fresh):
+            LOG.info(
+                f"{config.name}: {path} is up to date (the same configuration, inputs and "
+                "options; every network complete): nothing to do"
+            )
+            stored = res.read_results(path, summary=True).networks
+            return RunSummary(
+                str(config.path), str(path), [_record(stored[n]) for n in names], names, True
+            )
         skipped = check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
         if path.exists() and resume:
             legacy = Path(str(path) + ".tmp")  # the fixed temporary name of older versions
@@ -409,6 +446,7 @@ def run(
                 legacy.unlink()
         else:
             new_results_file(path, config, overwrite=True)
+            stamp(path, *fresh)
         writer = res.ResultsWriter(path, config.sha256)
         if resume:
             _merge(writer)  # the parts a killed run left: the main file holds them again
@@ -772,6 +810,15 @@ def optimise_network(
         extra["critical_speed_error_m_s"] = np.array([cs_base.error_m_s, cs_opt.error_m_s])
         extra["critical_speed_method"] = np.array(cs_opt.method, dtype=str)
         extra["critical_speed_note"] = np.array(cs_opt.note, dtype=str)
+        curve = speed_curve(  # the critical-speed figure's curves: baseline, optimum
+            setup,
+            [(base, base_values), (network, best_values)],
+            [cs_base.speed_m_s, cs_opt.speed_m_s],
+        )
+        if curve is not None:
+            extra.update(curve)
+            extra_units["speed_curve_m_s"] = "m/s"
+            extra_units["speed_curve_max_real_per_s"] = "1/s"
     pareto_extra = pareto_sweep(setup, network, pareto, quick=quick) if pareto > 1 else {}
     if pareto_extra:
         extra_units.update(pareto_units(setup))

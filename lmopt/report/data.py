@@ -366,6 +366,11 @@ class PoleData:
     xlim: tuple[float, float]
     hidden: int
     least_ratio_pole: complex | None = None
+    # the poles too far to show beside the modes that matter (Im >= 0, rad/s): each with
+    # its count (r identical devices give r equal poles) and whether it is the device's
+    # own mode (a pole of Y(s) within 5 %)
+    far: list[tuple[complex, int, bool]] = field(default_factory=list)
+    ylim: tuple[float, float] | None = None
 
 
 def _ratio(p: np.ndarray) -> np.ndarray:
@@ -373,21 +378,61 @@ def _ratio(p: np.ndarray) -> np.ndarray:
     return np.where(mag > 0, -p.real / np.where(mag > 0, mag, 1.0), 1.0)
 
 
+FAR_FACTOR = 10.0
+"""A pole is far (listed, not drawn) beyond this many times the largest modulus of the
+baseline's poles (of the optimum's non-device poles without a baseline)."""
+
+
+def _device_like(p: np.ndarray, adm: Admittance | None) -> np.ndarray:
+    """Which poles sit within 5 % of a pole of ``Y(s)`` (the device's own modes)."""
+    if adm is None or np.size(adm.den) < 2:
+        return np.zeros(p.shape, dtype=bool)
+    q = np.roots(np.asarray(adm.den, dtype=float))
+    q = q[np.abs(q) > 1e-9 * max(float(np.max(np.abs(q))), 1e-300)]
+    if q.size == 0:
+        return np.zeros(p.shape, dtype=bool)
+    return (np.abs(p[:, None] - q[None, :]) <= 0.05 * np.abs(q)[None, :]).any(axis=1)
+
+
+def _grouped(poles: np.ndarray, device: np.ndarray) -> list[tuple[complex, int, bool]]:
+    """Equal poles (to 4 significant figures) counted once, fastest last."""
+    out: dict[tuple[float, float], list] = {}
+    for p, dev in zip(poles, device, strict=True):
+        key = (float(f"{p.real:.4g}"), float(f"{abs(p.imag):.4g}"))
+        got = out.setdefault(key, [complex(p.real, abs(p.imag)), 0, bool(dev)])
+        got[1] += 1
+    return sorted(((p, n, d) for p, n, d in out.values()), key=lambda t: abs(t[0]))
+
+
 def pole_data(net: Any) -> PoleData | None:
-    """Pole map data of one network, or None when the file stores no poles."""
+    """Pole map data of one network, or None when the file stores no poles.
+
+    The map is zoomed to the modes that matter: the poles within :data:`FAR_FACTOR` times
+    the largest modulus of the baseline's poles; the others (a stiff device's internal
+    mode at hundreds of Hz, say) are listed in :attr:`PoleData.far`.
+    """
     if net.poles is None or np.size(net.poles) == 0:
         return None
     p = np.asarray(net.poles, dtype=complex)
     ld = p[int(np.argmax(p.real))]
     osc = p[np.abs(p.imag) > 1e-9 * np.maximum(np.abs(p), 1.0)]
     base = None if net.baseline_poles is None else np.asarray(net.baseline_poles, dtype=complex)
-    reach = max(10.0 * abs(ld.real), 1.0)
-    # half again beyond the leftmost pole shown (a map of few poles, e.g. the certified
-    # pairs of a large model, clipped them at its left edge with 5 %)
-    low = float(p.real.min())
-    left = max(min(low * 1.05, 1.5 * low), -reach)
+    try:
+        adm = admittance_of(net)
+    except Exception:  # an admittance that cannot be rebuilt: no device poles marked
+        adm = None
+    device = _device_like(p, adm)
+    ref = base if base is not None and base.size else p[~device] if (~device).any() else p
+    limit = FAR_FACTOR * float(np.max(np.abs(ref))) if ref.size else np.inf
+    upper = p.imag >= 0
+    near = p[upper & (np.abs(p) <= limit)]
+    far_mask = upper & (np.abs(p) > limit)
+    shown = near if near.size else p[upper]
+    low = float(shown.real.min()) if shown.size else -1.0
+    reach = max(abs(low), 10.0 * abs(ld.real), 1e-3)
+    left = 1.1 * min(low, -0.05 * reach)
     right = max(0.05 * reach, 1.2 * ld.real if ld.real > 0 else 0.05 * reach)
-    upper = p[p.imag >= 0]
+    top = float(shown.imag.max()) / (2 * np.pi) if shown.size else 1.0
     return PoleData(
         network=net.name,
         poles=p,
@@ -396,8 +441,10 @@ def pole_data(net: Any) -> PoleData | None:
         least_damped_ratio=float(_ratio(np.array([ld]))[0]),
         min_damping_ratio=float(_ratio(osc).min()) if osc.size else float("nan"),
         xlim=(left, right),
-        hidden=int(np.sum(upper.real < left)),
-        least_ratio_pole=_least_ratio_pole(osc, ld),
+        hidden=int(np.sum(p[upper & ~far_mask].real < left)),
+        least_ratio_pole=_least_ratio_pole(osc[np.abs(osc) <= limit], ld),
+        far=_grouped(p[far_mask], device[far_mask]),
+        ylim=(0.0, max(top, 1e-3) * 1.15),
     )
 
 
@@ -482,6 +529,15 @@ class SpeedData:
     critical_baseline: float
     critical: dict[str, float]
     point_names: list[str] = field(default_factory=list)
+    # the speed-parametric model's curve (lmopt.optimisation.speed_curve), when stored:
+    # speeds (m/s), the baseline's and each optimum's largest real part of the vehicle's
+    # poles (1/s, the device's own modes left out), which samples are exports, and how
+    # many device poles each optimum's curve leaves out
+    curve_speed_m_s: np.ndarray | None = None
+    curve_baseline: np.ndarray | None = None
+    curve_optimum: dict[str, np.ndarray] = field(default_factory=dict)
+    curve_export: np.ndarray | None = None
+    device_modes: dict[str, int] = field(default_factory=dict)
 
 
 def speed_data(results: Any, networks: list[str] | None = None) -> SpeedData | None:
@@ -495,6 +551,23 @@ def speed_data(results: Any, networks: list[str] | None = None) -> SpeedData | N
         return None
     x0 = nets[0].extra
     cs = {n.name: n.extra.get("critical_speed_m_s", np.array([np.nan, np.nan])) for n in nets}
+    curved = [n for n in nets if "speed_curve_m_s" in n.extra]
+    curve: dict[str, Any] = {}
+    if curved:
+        v = np.asarray(curved[0].extra["speed_curve_m_s"], dtype=float)
+        same = [n for n in curved if np.array_equal(n.extra["speed_curve_m_s"], v)]
+        curve = {
+            "curve_speed_m_s": v,
+            "curve_baseline": np.asarray(same[0].extra["speed_curve_max_real_per_s"])[0],
+            "curve_optimum": {
+                n.name: np.asarray(n.extra["speed_curve_max_real_per_s"], dtype=float)[1]
+                for n in same
+            },
+            "curve_export": np.asarray(same[0].extra["speed_curve_export"], dtype=bool),
+            "device_modes": {
+                n.name: int(np.asarray(n.extra["speed_curve_device_modes"])[1]) for n in same
+            },
+        }
     return SpeedData(
         speed_m_s=np.asarray(x0["point_speed_m_s"], dtype=float),
         baseline=np.asarray(x0["baseline_point_max_real_per_s"], dtype=float),
@@ -502,6 +575,7 @@ def speed_data(results: Any, networks: list[str] | None = None) -> SpeedData | N
         critical_baseline=float(cs[nets[0].name][0]),
         critical={k: float(v[1]) for k, v in cs.items()},
         point_names=[str(p) for p in x0.get("point_names", [])],
+        **curve,
     )
 
 

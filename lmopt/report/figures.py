@@ -315,9 +315,32 @@ def pole_map(data, ax=None):
     left, right = data.xlim
     left = min(left, 1.1 * data.least_ratio_pole.real) if data.least_ratio_pole else left
     ax.set_xlim(left, right)
-    top = p.imag[(p.real >= left)] / (2 * np.pi)
-    ymax = max(float(top.max()) if top.size else 1.0, 1e-3) * 1.15
+    if data.ylim is not None:
+        ymax = data.ylim[1]
+    else:
+        top = p.imag[(p.real >= left)] / (2 * np.pi)
+        ymax = max(float(top.max()) if top.size else 1.0, 1e-3) * 1.15
     ax.set_ylim(0, ymax)
+    if data.far:  # the modes too far to draw beside the ones that matter, listed
+        rows = [
+            f"{abs(q) / (2 * np.pi):.4g} Hz, Re {q.real:.3g} 1/s"
+            + (f" (x{n})" if n > 1 else "")
+            + (" device" if dev else "")
+            for q, n, dev in data.far[:6]
+        ]
+        more = len(data.far) - len(rows)
+        ax.text(
+            0.99,
+            0.99,
+            "far poles, not drawn (|p|/2π):\n"
+            + "\n".join(rows)
+            + (f"\n+{more} more" if more > 0 else ""),
+            transform=ax.transAxes,
+            ha="right",
+            va="top",
+            fontsize="x-small",
+            bbox={"boxstyle": "round", "fc": "white", "ec": "0.7", "alpha": 0.9},
+        )
     ax.axvline(0.0, color="k", lw=1)
     for k, zeta in enumerate((0.05, 0.1, 0.2)):  # constant damping: Im/Re = -sqrt(1-z^2)/z
         slope = np.sqrt(1 - zeta**2) / zeta
@@ -334,8 +357,8 @@ def pole_map(data, ax=None):
         )
     ax.set_xlabel("real part [1/s]")
     ax.set_ylabel("imaginary part / 2π [Hz]")
-    hidden = f"; {data.hidden} faster decaying poles off the left edge" if data.hidden else ""
-    ax.set_title(f"Poles of {data.network} near the imaginary axis{hidden}", fontsize="medium")
+    hidden = f"; {data.hidden} faster decaying off the left edge" if data.hidden else ""
+    ax.set_title(f"Poles of {data.network}: the modes that matter{hidden}", fontsize="medium")
     ax.legend(loc="lower left", fontsize="small")
     ax.grid(True, alpha=0.3)
     return ax
@@ -373,7 +396,12 @@ def pareto_plot(data, ax=None):
 
 
 def speed_plot(data, ax=None):
-    """Largest pole real part against speed; a crossing of 0 is the critical speed.
+    """The least damped vehicle mode against speed; its crossing of 0 is the critical speed.
+
+    With the stored curve of the speed-parametric model (``data.curve_speed_m_s``) each
+    design is a line across speed, up to and past the crossing, with the exports'
+    speeds marked; the device's own modes (poles of ``Y(s)``) are left out, so the line
+    is the vehicle's mode that goes unstable. Without it, the exports' values only.
 
     Parameters
     ----------
@@ -381,38 +409,42 @@ def speed_plot(data, ax=None):
     ax : Axes, optional
     """
     ax = _one(ax)
-    v = data.speed_m_s
-    order = np.argsort(v)
-    ax.plot(
-        v[order],
-        data.baseline[order],
-        "s--",
-        color="0.35",
-        ms=9,
-        mfc="none",
-        lw=1.4,
-        label=_critical("baseline", data.critical_baseline, v, data.baseline),
-        zorder=5,
-    )
-    for i, (name, r) in enumerate(data.optimum.items()):
-        ax.plot(
-            v[order],
-            r[order],
-            "o-",
-            color=f"C{i}",
-            lw=1.4,
-            label=_critical(name, data.critical.get(name, np.nan), v, r),
-        )
-        cs = data.critical.get(name, np.nan)
-        if np.isfinite(cs):
-            ax.axvline(cs, color=f"C{i}", lw=1, ls=":")
+    if data.curve_speed_m_s is not None:
+        v, ex = data.curve_speed_m_s, data.curve_export
+        lines = [("baseline", data.curve_baseline, data.critical_baseline, "0.35", "--")]
+        lines += [
+            (name, r, data.critical.get(name, np.nan), f"C{i}", "-")
+            for i, (name, r) in enumerate(data.curve_optimum.items())
+        ]
+        for name, r, cs, color, ls in lines:
+            label = _critical(name, cs, v, r) + (
+                f" ({data.device_modes[name]} device poles left out)"
+                if data.device_modes.get(name)
+                else ""
+            )
+            ax.plot(v, r, ls, color=color, lw=1.6, label=label)
+            ax.plot(v[ex], r[ex], "o", color=color, ms=6, mfc="white", mew=1.5)
+            if np.isfinite(cs):
+                ax.plot([cs], [0.0], "D", color=color, ms=6)
+        ax.plot([], [], "o", color="0.3", mfc="white", label="an export (cost or stability)")
+        ax.plot([], [], "D", color="0.3", label="critical speed (bisection)")
+    else:
+        v = data.speed_m_s
+        order = np.argsort(v)
+        ax.plot(v[order], data.baseline[order], "s--", color="0.35", ms=9, mfc="none", lw=1.4,
+                label=_critical("baseline", data.critical_baseline, v, data.baseline),
+                zorder=5)  # fmt: skip
+        for i, (name, r) in enumerate(data.optimum.items()):
+            ax.plot(v[order], r[order], "o-", color=f"C{i}", lw=1.4,
+                    label=_critical(name, data.critical.get(name, np.nan), v, r))  # fmt: skip
     ax.axhline(0.0, color="k", lw=1)
+    ax.axhspan(0.0, max(ax.get_ylim()[1], 0.0), color="C3", alpha=0.06, lw=0)
+    ax.text(0.01, 0.98, "unstable (above 0)", transform=ax.transAxes, va="top",
+            fontsize="x-small", color="C3")  # fmt: skip
     ax.set_xlabel("speed [m/s]")
-    ax.set_ylabel("largest pole real part [1/s]")
-    ax.set_title(
-        "Stability against speed (critical speed where the curve crosses 0)", fontsize="medium"
-    )
-    ax.legend(loc="best", fontsize="small")
+    ax.set_ylabel("largest real part, vehicle modes [1/s]\n(lower is more stable)")
+    ax.set_title("Least damped vehicle mode against speed", fontsize="medium")
+    ax.legend(loc="lower left", fontsize="x-small")
     ax.grid(True, alpha=0.3)
     return ax
 

@@ -253,8 +253,13 @@ def _file_section(results: Any, *, n_best: int) -> str:
             _figure(
                 lambda: rf.speed_plot(speed),
                 "speed",
-                "Largest real part of the poles at each exported speed; the critical speed is "
-                "where it crosses zero (linear interpolation between exports).",
+                "The largest real part of the vehicle's poles across speed, on the "
+                "speed-parametric model fitted to the exports (the device's own modes, poles "
+                "of Y(s), left out); circles mark the exports, diamonds the critical speed "
+                "found by bisection where the curve crosses 0."
+                if speed.curve_speed_m_s is not None
+                else "Largest real part of the poles at each exported speed (the exports are "
+                "not speed-parametric: no curve between them).",
             )
         )
     terms = rd.report_terms_data(results, names[:n_best])

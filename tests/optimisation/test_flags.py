@@ -214,3 +214,67 @@ def test_columns_split_at_top_level_commas():
         "report:track_wear(gamma_x1,gamma_y1)",
         "flags",
     ]
+
+
+# ----------------------------------------------------------------------------- realism (issue 23.4)
+
+
+def test_device_mass_is_the_reduced_mass_of_the_two_masses():
+    from lmopt.optimisation.flags import device_mass
+
+    m1, m2 = M0[0, 0], M0[1, 1]
+    assert device_mass(M0, V1) == pytest.approx(m1 * m2 / (m1 + m2), rel=1e-12)
+
+
+def test_a_one_kg_inerter_beside_a_stiff_spring_is_negligible(nets):
+    from lmopt.optimisation.flags import negligible_flags
+
+    net = nets["L3"]  # k_y || (c_s -- b_s)
+    values = net.values_vector({"k_y": 6e6, "c_s": 1e6, "b_s": 1.2})
+    flags = negligible_flags(net, values, (0.1, 20.0), mass_kg=700.0)
+    # by hand: removing b_s removes the branch 1 / (1/c + 1/(b s)); relative to |Y| over the band
+    f = np.geomspace(0.1, 20.0, 200)
+    s = 2j * np.pi * f
+    branch = 1.0 / (1.0 / 1e6 + 1.0 / (1.2 * s))
+    change = np.max(np.abs(branch) / np.abs(6e6 / s + branch))
+    assert [f.kind for f in flags] == ["negligible"]
+    msg = flags[0].message
+    assert msg.startswith("b_s = 1.2 kg is too small to matter (the device moves 700 kg")
+    assert f"at most {100 * change:.2g} %" in msg and "acts as 'k_y'" in msg
+    # a large damper in series with the tiny inerter is not "too small", though opening it
+    # would remove the branch too; a damper that does something is not flagged
+    assert not negligible_flags(net, net.values_vector({"k_y": 6e6, "c_s": 1e4, "b_s": 500.0}),
+                                (0.1, 20.0))  # fmt: skip
+
+
+def test_a_series_spring_rigid_within_the_band_is_negligible(nets):
+    from lmopt.optimisation.flags import negligible_flags
+
+    net = nets["L4"]  # k_y || (k_s -- (c_s || b_s))
+    values = net.values_vector({"k_y": 6e6, "k_s": 1e9, "c_s": 3e4, "b_s": 10.0})
+    flags = negligible_flags(net, values, (0.1, 20.0))
+    assert [f.message.split(" = ")[0] for f in flags] == ["k_s"]
+    assert "too large to matter (rigid within the band)" in flags[0].message
+    assert "acts as 'k_y || c_s || b_s'" in flags[0].message
+
+
+def test_device_modes_outside_the_band(nets):
+    from lmopt.optimisation.flags import device_mode_flags
+
+    # L4 with a 1 kg inerter: b s^2 + c s + k_s = 0, |p| = sqrt(k_s / b) = 4000 rad/s
+    net = nets["L4"]
+    values = net.values_vector({"k_y": 6e6, "k_s": 1.6e7, "c_s": 105.0, "b_s": 1.0})
+    (flag,) = device_mode_flags(net, values, (0.1, 20.0))
+    assert f"mode at {4000 / (2 * np.pi):.4g} Hz" in flag.message and "above" in flag.message
+    # L5: roots of b s^2 + c s + k: about -k/c = -0.1 (below) and -c/b = -1e6 (above)
+    net = nets["L5"]
+    values = net.values_vector({"k_y": 6e6, "c_s": 1e6, "k_s": 1e5, "b_s": 1.0})
+    roots = np.sort(np.abs(np.roots([1.0, 1e6, 1e5])))
+    msgs = [f.message for f in device_mode_flags(net, values, (0.1, 20.0))]
+    assert len(msgs) == 2
+    assert any(f"{roots[0] / (2 * np.pi):.4g} Hz" in m and "below" in m for m in msgs)
+    assert any(f"{roots[1] / (2 * np.pi):.4g} Hz" in m and "above" in m for m in msgs)
+    # inside the band: nothing (sqrt(k_s / b) = 2 pi x 5 Hz)
+    values = net.values_vector({"k_y": 6e6, "c_s": 1e4, "k_s": (2 * np.pi * 5) ** 2 * 300,
+                                "b_s": 300.0})  # fmt: skip
+    assert all("mode at" not in f.message for f in device_mode_flags(net, values, (0.1, 20.0)))

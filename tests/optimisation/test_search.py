@@ -194,3 +194,52 @@ def test_time_cost_step_peak_matches_lsim(tmp_path):
     t = np.arange(0, 3.0 + 5e-4, 1e-3)
     _, y = sig.step((A, Bs, np.array([[1.0, 0, 0, 0]]), np.zeros((1, 1))), T=t)
     assert got == pytest.approx(1e4 * np.max(np.abs(y)), rel=1e-8)
+
+
+# ----------------------------------------------------------------------------- starts (issue 23.3)
+
+
+def test_the_default_start_is_the_geometric_mean_of_the_bounds(tmp_path):
+    import math
+    import shutil
+
+    import yaml
+
+    from lmopt.config import load_config
+    from lmopt.errors import InputError
+    from lmopt.io.network_files import network_catalogue
+    from lmopt.optimisation.terms import element_plan
+
+    root = Path(__file__).resolve().parents[2]
+    nets = network_catalogue([root / "networks"])
+    cfg = load_config(root / "configs" / "vehicle.yaml")
+    plan = element_plan(cfg, nets["L4"])  # k_y, k_s, c_s, b_s; bounds from the config
+    expected = [math.sqrt(1e6 * 2e7), math.sqrt(1e5 * 1e8), math.sqrt(1e2 * 1e6),
+                math.sqrt(1.0 * 2e4)]  # fmt: skip
+    np.testing.assert_allclose(plan.start, expected, rtol=1e-12)
+    assert np.all(plan.start >= plan.lower) and np.all(plan.start <= plan.upper)
+    # a start the config gives is used; outside the bounds it is bad input naming the key
+    shutil.copytree(root / "configs" / "vehicle", tmp_path / "vehicle")
+    data = yaml.safe_load((root / "configs" / "vehicle.yaml").read_text())
+    data["optimisation"]["start"] = {"c_s": 2.0e4}
+    data["optimisation"]["per_network"] = {"L4": {"start": {"b_s": 50.0}}}
+    (tmp_path / "v.yaml").write_text(yaml.safe_dump(data))
+    plan = element_plan(load_config(tmp_path / "v.yaml"), nets["L4"])
+    assert plan.start[2] == 2.0e4 and plan.start[3] == 50.0
+    data["optimisation"]["start"] = {"c_s": 5.0e6}
+    (tmp_path / "v.yaml").write_text(yaml.safe_dump(data))
+    with pytest.raises(InputError, match=r"outside its bounds") as err:
+        element_plan(load_config(tmp_path / "v.yaml"), nets["L4"])
+    assert err.value.key == "optimisation.start.c_s"
+
+
+def test_a_feasible_earlier_point_is_the_incumbent_of_a_stage_from_its_first_record():
+    from lmopt.optimisation.search import _incumbent, _with_incumbent
+
+    seen = []
+    report = _with_incumbent(lambda n, best, final=False: seen.append(best), 0.12)
+    report(1, 1e12)  # the stage's first evaluation is infeasible: the warm start stands
+    report(2, 0.11)
+    assert seen == [0.12, 0.11]
+    assert _incumbent([1e12, 0.3, 0.2, 5e11], [False, True, True, False]) == 0.2
+    assert _incumbent([1e12], [False]) == np.inf
