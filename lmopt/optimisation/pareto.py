@@ -97,6 +97,7 @@ def pareto_front(setup: Setup, points: Sequence[ParetoPoint]) -> dict[str, np.nd
     return {
         "pareto_weight": np.array([p.weight for p in pts]),
         "pareto_terms": np.array([t.name for t in build_cost(setup).terms]),
+        "pareto_term_units": np.array([t.unit for t in build_cost(setup).terms]),
         "pareto_cost": np.array([p.costs for p in pts]),
         "pareto_baseline_cost": np.array(pareto_baseline(setup)),
         "pareto_values": np.array([p.values for p in pts]),

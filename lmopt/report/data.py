@@ -501,7 +501,9 @@ def pareto_data(net: Any) -> ParetoData | None:
         baseline=np.asarray(x.get("pareto_baseline_cost", [np.nan, np.nan]), dtype=float),
         weight=np.asarray(x.get("pareto_weight", []), dtype=float),
         feasible=np.asarray(x.get("pareto_feasible", []), dtype=bool),
-        units=[unit, unit],
+        units=[str(u) for u in x["pareto_term_units"]]
+        if "pareto_term_units" in x
+        else [unit, unit],
     )
 
 

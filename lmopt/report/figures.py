@@ -214,7 +214,7 @@ def convergence_plot(data, ax=None):
                 late = a > 0.75 * d.evaluation.size  # a short last stage: label to its left
                 ax.text(
                     b + 0.5 if late else a,
-                    1.0,
+                    1.0 - 0.06 * (j % 3),  # staggered: labels of short stages never overlap
                     f"{label} " if late else f" {label}",
                     transform=ax.get_xaxis_transform(),
                     va="top",
@@ -382,15 +382,24 @@ def pareto_plot(data, ax=None):
         ax.plot(c[~ok, 0], c[~ok, 1], "x", color="C3", label="infeasible")
     if np.all(np.isfinite(data.baseline)):
         ax.plot(*data.baseline, "s", color="0.3", ms=8, label="baseline")
-    for w, x, y in zip(data.weight, c[:, 0], c[:, 1], strict=False):
+    # weight labels: alternately above-right and below-left of their point; margins keep
+    # them inside the axes, so none is cut at the edge
+    ax.margins(0.15)
+    for k, (w, x, y) in enumerate(zip(data.weight, c[:, 0], c[:, 1], strict=False)):
         ax.annotate(
-            f"w={w:.2g}", (x, y), fontsize="x-small", xytext=(3, 3), textcoords="offset points"
+            f"w={w:.2g}",
+            (x, y),
+            fontsize="x-small",
+            xytext=(5, 4) if k % 2 == 0 else (-5, -9),
+            textcoords="offset points",
+            ha="left" if k % 2 == 0 else "right",
         )
     u = [f" [{u}]" if u else "" for u in data.units]
-    ax.set_xlabel(data.terms[0] + u[0])
-    ax.set_ylabel(data.terms[1] + u[1])
-    ax.set_title(f"Pareto front of {data.network}", fontsize="medium")
-    ax.legend(loc="best", fontsize="small")
+    ax.set_xlabel(data.terms[0] + u[0] + " (lower is better)")
+    ax.set_ylabel(data.terms[1] + u[1] + "\n(lower is better)")
+    ax.set_title(f"Pareto front of {data.network} (w: weight of the second term)",
+                 fontsize="medium")  # fmt: skip
+    ax.legend(loc="upper right", fontsize="small")
     ax.grid(True, alpha=0.3)
     return ax
 
@@ -511,7 +520,8 @@ def report_terms_plot(data, ax=None):
     ]
     ax.set_yticks(y, labels, fontsize="x-small")
     ax.invert_yaxis()
-    ax.set_xlabel("change against baseline [%] (bar labels: value at the optimum)")
+    ax.set_xlabel("change against the baseline [%] (< 0 is better: each quantity is a cost)"
+                  "\nbar labels: the value at the optimum, unit as beside its name")  # fmt: skip
     ax.set_title("Reported quantities at each optimum", fontsize="medium")
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, axis="x", alpha=0.3)

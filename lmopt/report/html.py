@@ -4,8 +4,9 @@ The page needs no network access: the figures are inline SVG (Matplotlib, text
 kept as text), the style sheet is inline and there is no script. For each
 results file it shows
 
-* the ranking table as ``lmopt compare`` prints it (with a ``flags`` column
-  when the records carry flags);
+* the recommendation (:mod:`lmopt.optimisation.recommendation`), the ranking table
+  as ``lmopt compare`` prints it (columns chosen to fit the page, long cells
+  wrapped), the flags with their advice, and the ceiling when the file stores it;
 * the PSD of the cost's output and its cumulative RMS, baseline against the
   best networks (when the file stores ``spectrum/``);
 * the convergence of every network; the critical-speed sweep, reported terms
@@ -53,6 +54,9 @@ figcaption{font-size:.85em;color:#444;margin-top:.2em}
 .formula .num{border-bottom:1px solid #222;padding:0 .3em} .formula .den{padding:0 .3em}
 .flag{color:#a40;font-weight:600} .network{border-left:3px solid #ccd;padding-left:1em}
 .note{color:#555;font-size:.85em}
+table.ranking{width:100%} table.ranking td,table.ranking th{overflow-wrap:anywhere}
+.recommendation{background:#f3f8f0;border-left:4px solid #4a7;padding:.3em .8em;margin:.5em 0}
+.recommendation ul,.flags ul{margin:.2em 0;font-size:.9em} details.flags{font-size:.9em}
 """
 
 
@@ -80,31 +84,97 @@ def _figure(draw: Callable[[], Any], kind: str, caption: str, network: str = "")
     return f"<figure {attrs}>{svg}<figcaption>{_e(caption)}</figcaption></figure>"
 
 
+_DROPPED = ("curving:", "expression", "baseline_critical_speed")
+"""Columns of ``compare`` the page leaves out of its ranking table so that it fits: the
+per-output curving quantities (the T-gamma in curves stays), the expression (in each
+network's section) and the baseline's critical speed (in the recommendation)."""
+
+
 def _ranking_table(results_list: list[Any]) -> str:
-    from lmopt.optimisation.ranking import _columns, _group_title, _groups, rank_records
+    """Per file: the recommendation, the ranking (columns chosen to fit the page, long
+    cells wrapped), the flags' advice and the ceiling when stored."""
+    from lmopt.optimisation.ranking import (
+        _columns,
+        _group_title,
+        _groups,
+        available_columns,
+        rank_records,
+    )
+    from lmopt.optimisation.recommendation import recommendations
 
     records = rank_records(results_list)
+    recs = {r.file: r for r in recommendations(results_list, records)}
+    by_path = {str(r.path): r for r in results_list}
     blocks = []
     for file, group in _groups(records):
-        columns = list(_columns(group))
-        headers = [h for h, _, _ in columns]
-        if any("flags" in r for r in group) and "flags" not in headers:
-
-            def flags(r: dict) -> str:
-                f = r.get("flags", "")
-                return ", ".join(map(str, f)) if isinstance(f, list | tuple) else str(f or "")
-
-            columns.insert(6, ("flags", False, flags))
+        keys = [k for k in available_columns(group) if not k.startswith(_DROPPED)]
+        columns = list(_columns(group, keys))
         rows = ["<tr>" + "".join(f"<th>{_e(h)}</th>" for h, _, _ in columns) + "</tr>"]
         for r in group:
             cells = "".join(
-                f'<td class="num">{_e(cell(r))}</td>' if right else f"<td>{_e(cell(r))}</td>"
+                f'<td class="num">{_e(cell(r))}</td>'
+                if right
+                else "<td>" + "<br>".join(_e(x) for x in cell(r).split(", ")) + "</td>"
                 for _, right, cell in columns
             )
             rows.append(f"<tr>{cells}</tr>")
         title = _e(_group_title(file, group))
-        blocks.append(f'<p class="meta">{title}</p><table class="ranking">{"".join(rows)}</table>')
+        parts = [f'<p class="meta">{title}</p>']
+        if file in recs:
+            parts.append(_recommendation(recs[file]))
+        parts.append(f'<table class="ranking">{"".join(rows)}</table>')
+        notes = [(r["network"], f["flag"], f["message"]) for r in group for f in r["flags"]]
+        if notes:
+            items = "".join(
+                f"<li><b>{_e(n)}</b> <span class='flag'>{_e(k)}</span>: {_e(m)}</li>"
+                for n, k, m in notes
+            )
+            parts.append(
+                f"<details class='flags' open><summary>flags and their advice "
+                f"({len(notes)})</summary><ul>{items}</ul></details>"
+            )
+        if file in by_path:
+            parts.append(_ceiling_table(by_path[file], recs.get(file)))
+        blocks.append("\n".join(p for p in parts if p))
     return "\n".join(blocks)
+
+
+def _recommendation(rec: Any) -> str:
+    """The recommendation as ``compare`` leads with it: the line, then its details."""
+    first, *rest = rec.text().splitlines()
+    items = "".join(f"<li>{_e(x.strip())}</li>" for x in rest)
+    return (
+        f'<div class="recommendation"><p><b>{_e(first)}</b></p><ul>{items}</ul></div>'
+    )
+
+
+def _ceiling_table(results: Any, rec: Any) -> str:
+    """The ceiling (``lmopt ceiling``) of each order when the file stores it, else ""."""
+    from lmopt.io.ceiling_results import read_ceilings
+
+    try:
+        ceilings = read_ceilings(results.path)
+    except Exception:  # an unreadable ceiling group: the rest of the page stands
+        return ""
+    if not ceilings:
+        return ""
+    rows = [
+        "<tr><th>order</th><th>cost</th><th>below the recommendation [%]</th>"
+        "<th>feasible</th><th>passive</th><th>realised as</th></tr>"
+    ]
+    for d in sorted(ceilings):
+        c = ceilings[d]
+        gap = 100.0 * (rec.cost - c.cost) / abs(rec.cost) if rec is not None else float("nan")
+        rows.append(
+            f"<tr><td class='num'>{d}</td><td class='num'>{_num(c.cost)} {_e(c.cost_unit)}</td>"
+            f"<td class='num'>{_num(gap)}</td><td>{'yes' if c.feasible else 'no'}</td>"
+            f"<td>{'yes' if c.passive else 'no'}</td><td><code>{_e(c.expression)}</code></td></tr>"
+        )
+    return (
+        "<p class='meta'>The ceiling: the best cost any passive device of each order reaches "
+        "(<code>lmopt ceiling</code>).</p>"
+        f"<table class='ceiling'>{''.join(rows)}</table>"
+    )
 
 
 def _formula(adm) -> str:

@@ -416,7 +416,11 @@ def test_existing_results_file_needs_resume_or_overwrite(tmp_path):
     path = out / "two_mass.h5"
     stamp = path.stat().st_mtime_ns
 
+    # unchanged: up to date, nothing touched (as make would); without --quick the run's
+    # options differ: the existing file needs --resume or --overwrite
     r = cli("optimise", config, "-o", out, "-j", "1", "--quick")
+    assert r.exit_code == 0 and "up to date" in r.stdout
+    r = cli("optimise", config, "-o", out, "-j", "1")
     assert_input_error(r, str(path), "--resume", "--overwrite")
     r = cli("optimise", config, "-o", out, "-j", "1", "--quick", "--resume", "--overwrite")
     assert_input_error(r, "--resume", "--overwrite")
@@ -441,11 +445,11 @@ def test_existing_file_of_a_later_config_stops_before_anything_runs(tmp_path):
     out = tmp_path / "out"
     r = cli("optimise", b, "-o", out, "-j", "1", "--quick")
     assert r.exit_code == 0, (r.output, r.exception)
+    b.write_text(b.read_text() + "\n# changed\n")  # b.h5 is no longer up to date
     r = cli("optimise", a, b, "-o", out, "-j", "1", "--quick")
     assert_input_error(r, str(out / "b.h5"))
     assert not (out / "a.h5").exists()
 
-    b.write_text(b.read_text() + "\n# changed\n")
     r = cli("optimise", a, b, "-o", out, "-j", "1", "--quick", "--resume")
     assert_input_error(r, str(out / "b.h5"), "different configuration")
     assert not (out / "a.h5").exists()
@@ -523,7 +527,7 @@ def test_infeasible_network_exit_1_others_written(tmp_path):
     # compare ranks the feasible networks and lists the infeasible one last, unranked
     r = cli("compare", out / "two_mass.h5", "--format", "json")
     assert r.exit_code == 0, (r.output, r.exception)
-    records = json.loads(r.stdout)
+    records = json.loads(r.stdout)["networks"]
     assert [rec["network"] for rec in records][-1] == "L2"
     assert records[-1]["rank"] is None
     assert [rec["rank"] for rec in records[:-1]] == [1, 2]
@@ -657,7 +661,7 @@ def test_compare_json(quick_run):
     _, path, _ = quick_run
     r = cli("compare", path, "--format", "json")
     assert r.exit_code == 0, (r.output, r.exception)
-    records = json.loads(r.stdout)
+    records = json.loads(r.stdout)["networks"]
     assert len(records) == 6
     keys = (
         "network",
@@ -682,7 +686,14 @@ def test_compare_json(quick_run):
         [rec["rank"] for rec in records],
         [";".join(f["flag"] for f in rec["flags"]) for rec in records],
     )
-    assert [rec["cost"] for rec in records] == sorted(rec["cost"] for rec in records)
+    # by cost, but within a tie (one rank) the simplest network comes first
+    ranks = [rec["rank"] for rec in records]
+    for a, b in zip(records, records[1:], strict=False):
+        if a["rank"] == b["rank"]:
+            assert len(a["values"]) <= len(b["values"]) or "reduced" in a
+        else:
+            assert a["cost"] < b["cost"]
+    assert ranks == sorted(ranks)
 
 
 def test_compare_two_files(quick_run, tmp_path):
@@ -693,8 +704,10 @@ def test_compare_two_files(quick_run, tmp_path):
     second = tmp_path / "second.h5"
     r = cli("compare", first, second, "--format", "json")
     assert r.exit_code == 0, (r.output, r.exception)
-    records = json.loads(r.stdout)
+    payload = json.loads(r.stdout)
+    records = payload["networks"]
     assert [rec["file"] for rec in records] == [str(first)] * 6 + [str(second)] * 2
+    assert [rec["file"] for rec in payload["recommendations"]] == [str(first), str(second)]
     assert [rec["rank"] for rec in records[6:]] == [1, 2]
     r = cli("compare", first, second)
     assert r.exit_code == 0
