@@ -109,13 +109,22 @@ def admittance_text(adm: Admittance) -> tuple[str, str]:
 
 
 def ranked_names(results: Any) -> list[str]:
-    """Network names of one file, best (lowest finite cost) first, unranked last."""
+    """Network names of one file in ranking order (best first, the simplest first within
+    a tie, :func:`lmopt.optimisation.ranking.rank_records`), unranked last."""
 
     def key(name: str) -> tuple[bool, float, str]:
         net = results.networks[name]
         ok = net.status not in _UNRANKED and np.isfinite(net.best_cost)
         return (not ok, float(net.best_cost) if ok else 0.0, name)
 
+    try:  # the order compare prints: within a tie the simplest network first
+        from lmopt.optimisation.ranking import rank_records
+
+        order = [r["network"] for r in rank_records([results])]
+        if sorted(order) == sorted(results.networks):
+            return order
+    except Exception:  # a partial results object (tests, old files): by cost
+        pass
     return sorted(results.networks, key=key)
 
 
@@ -407,9 +416,11 @@ def _grouped(poles: np.ndarray, device: np.ndarray) -> list[tuple[complex, int, 
 def pole_data(net: Any) -> PoleData | None:
     """Pole map data of one network, or None when the file stores no poles.
 
-    The map is zoomed to the modes that matter: the poles within :data:`FAR_FACTOR` times
-    the largest modulus of the baseline's poles; the others (a stiff device's internal
-    mode at hundreds of Hz, say) are listed in :attr:`PoleData.far`.
+    The map is zoomed to the modes that matter: the poles with ``|p| / 2 pi`` up to twice
+    the top of the cost's frequency grid (the stored response's), else within
+    :data:`FAR_FACTOR` times the largest modulus of the baseline's poles; the others (a
+    stiff device's internal mode at hundreds of Hz, fast creep relaxations) are listed
+    in :attr:`PoleData.far`.
     """
     if net.poles is None or np.size(net.poles) == 0:
         return None
@@ -422,8 +433,13 @@ def pole_data(net: Any) -> PoleData | None:
     except Exception:  # an admittance that cannot be rebuilt: no device poles marked
         adm = None
     device = _device_like(p, adm)
-    ref = base if base is not None and base.size else p[~device] if (~device).any() else p
-    limit = FAR_FACTOR * float(np.max(np.abs(ref))) if ref.size else np.inf
+    f = getattr(net, "frequency_hz", None)
+    if f is not None and np.size(f) and np.all(np.isfinite(f)):
+        # the cost's band (its response grid) and an octave beyond it
+        limit = 2.0 * 2.0 * np.pi * float(np.max(f))
+    else:
+        ref = base if base is not None and base.size else p[~device] if (~device).any() else p
+        limit = FAR_FACTOR * float(np.max(np.abs(ref))) if ref.size else np.inf
     upper = p.imag >= 0
     near = p[upper & (np.abs(p) <= limit)]
     far_mask = upper & (np.abs(p) > limit)
@@ -540,6 +556,10 @@ class SpeedData:
     curve_optimum: dict[str, np.ndarray] = field(default_factory=dict)
     curve_export: np.ndarray | None = None
     device_modes: dict[str, int] = field(default_factory=dict)
+    # each optimum's own samples (speeds, export marks): its range reaches past its own
+    # critical speed
+    curve_speeds: dict[str, np.ndarray] = field(default_factory=dict)
+    curve_exports: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def speed_data(results: Any, networks: list[str] | None = None) -> SpeedData | None:
@@ -557,8 +577,14 @@ def speed_data(results: Any, networks: list[str] | None = None) -> SpeedData | N
     curve: dict[str, Any] = {}
     if curved:
         v = np.asarray(curved[0].extra["speed_curve_m_s"], dtype=float)
-        same = [n for n in curved if np.array_equal(n.extra["speed_curve_m_s"], v)]
+        same = curved
         curve = {
+            "curve_speeds": {
+                n.name: np.asarray(n.extra["speed_curve_m_s"], dtype=float) for n in same
+            },
+            "curve_exports": {
+                n.name: np.asarray(n.extra["speed_curve_export"], dtype=bool) for n in same
+            },
             "curve_speed_m_s": v,
             "curve_baseline": np.asarray(same[0].extra["speed_curve_max_real_per_s"])[0],
             "curve_optimum": {

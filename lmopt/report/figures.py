@@ -321,26 +321,13 @@ def pole_map(data, ax=None):
         top = p.imag[(p.real >= left)] / (2 * np.pi)
         ymax = max(float(top.max()) if top.size else 1.0, 1e-3) * 1.15
     ax.set_ylim(0, ymax)
-    if data.far:  # the modes too far to draw beside the ones that matter, listed
-        rows = [
-            f"{abs(q) / (2 * np.pi):.4g} Hz, Re {q.real:.3g} 1/s"
-            + (f" (x{n})" if n > 1 else "")
-            + (" device" if dev else "")
-            for q, n, dev in data.far[:6]
-        ]
-        more = len(data.far) - len(rows)
-        ax.text(
-            0.99,
-            0.99,
-            "far poles, not drawn (|p|/2π):\n"
-            + "\n".join(rows)
-            + (f"\n+{more} more" if more > 0 else ""),
-            transform=ax.transAxes,
-            ha="right",
-            va="top",
-            fontsize="x-small",
-            bbox={"boxstyle": "round", "fc": "white", "ec": "0.7", "alpha": 0.9},
-        )
+    for q, n, dev in data.far[:4]:  # the modes too far to draw, listed in the legend
+        ax.plot([], [], " ", label=(
+            f"not drawn: {abs(q) / (2 * np.pi):.4g} Hz, Re {q.real:.3g} 1/s"
+            + (f" (x{n})" if n > 1 else "") + (", device's own" if dev else "")
+        ))  # fmt: skip
+    if len(data.far) > 4:
+        ax.plot([], [], " ", label=f"not drawn: {len(data.far) - 4} more far poles")
     ax.axvline(0.0, color="k", lw=1)
     for k, zeta in enumerate((0.05, 0.1, 0.2)):  # constant damping: Im/Re = -sqrt(1-z^2)/z
         slope = np.sqrt(1 - zeta**2) / zeta
@@ -417,15 +404,20 @@ def speed_plot(data, ax=None):
     data : lmopt.report.data.SpeedData
     ax : Axes, optional
     """
-    ax = _one(ax)
+    ax = new_axes(1, left=0.16) if ax is None else ax
     if data.curve_speed_m_s is not None:
-        v, ex = data.curve_speed_m_s, data.curve_export
-        lines = [("baseline", data.curve_baseline, data.critical_baseline, "0.35", "--")]
+        lines = [
+            ("baseline", data.curve_speed_m_s, data.curve_export, data.curve_baseline,
+             data.critical_baseline, "0.35", "--")
+        ]  # fmt: skip
         lines += [
-            (name, r, data.critical.get(name, np.nan), f"C{i}", "-")
+            (name, data.curve_speeds.get(name, data.curve_speed_m_s),
+             data.curve_exports.get(name, data.curve_export), r,
+             data.critical.get(name, np.nan), f"C{i}", "-")
             for i, (name, r) in enumerate(data.curve_optimum.items())
-        ]
-        for name, r, cs, color, ls in lines:
+        ]  # fmt: skip
+        lowest = min(float(np.nanmin(x[3])) for x in lines)
+        for name, v, ex, r, cs, color, ls in lines:
             label = _critical(name, cs, v, r) + (
                 f" ({data.device_modes[name]} device poles left out)"
                 if data.device_modes.get(name)
@@ -437,6 +429,8 @@ def speed_plot(data, ax=None):
                 ax.plot([cs], [0.0], "D", color=color, ms=6)
         ax.plot([], [], "o", color="0.3", mfc="white", label="an export (cost or stability)")
         ax.plot([], [], "D", color="0.3", label="critical speed (bisection)")
+        # the stable side in full, the unstable side only far enough to show the crossing
+        ax.set_ylim(1.15 * min(lowest, -1e-3), 0.6 * abs(min(lowest, -1e-3)))
     else:
         v = data.speed_m_s
         order = np.argsort(v)
@@ -448,12 +442,12 @@ def speed_plot(data, ax=None):
                     label=_critical(name, data.critical.get(name, np.nan), v, r))  # fmt: skip
     ax.axhline(0.0, color="k", lw=1)
     ax.axhspan(0.0, max(ax.get_ylim()[1], 0.0), color="C3", alpha=0.06, lw=0)
-    ax.text(0.01, 0.98, "unstable (above 0)", transform=ax.transAxes, va="top",
+    ax.text(0.99, 0.98, "unstable (above 0)", transform=ax.transAxes, va="top", ha="right",
             fontsize="x-small", color="C3")  # fmt: skip
     ax.set_xlabel("speed [m/s]")
-    ax.set_ylabel("largest real part, vehicle modes [1/s]\n(lower is more stable)")
+    ax.set_ylabel("max Re p, vehicle modes [1/s]\n(lower is more stable)")
     ax.set_title("Least damped vehicle mode against speed", fontsize="medium")
-    ax.legend(loc="lower left", fontsize="x-small")
+    ax.legend(loc="center left", fontsize="x-small")
     ax.grid(True, alpha=0.3)
     return ax
 
@@ -520,8 +514,8 @@ def report_terms_plot(data, ax=None):
     ]
     ax.set_yticks(y, labels, fontsize="x-small")
     ax.invert_yaxis()
-    ax.set_xlabel("change against the baseline [%] (< 0 is better: each quantity is a cost)"
-                  "\nbar labels: the value at the optimum, unit as beside its name")  # fmt: skip
+    ax.set_xlabel("change against the baseline [%], < 0 is better\n"
+                  "(bar labels: the value at the optimum)")  # fmt: skip
     ax.set_title("Reported quantities at each optimum", fontsize="medium")
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, axis="x", alpha=0.3)
