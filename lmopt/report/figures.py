@@ -372,9 +372,19 @@ def pareto_plot(data, ax=None):
     # weight labels: alternately above-right and below-left of their point; margins keep
     # them inside the axes, so none is cut at the edge
     ax.margins(0.15)
-    for k, (w, x, y) in enumerate(zip(data.weight, c[:, 0], c[:, 1], strict=False)):
+    span = np.nanmax(c, axis=0) - np.nanmin(c, axis=0)
+    span = np.where(span > 0, span, 1.0)
+    groups: list[tuple[list[float], float, float]] = []  # coinciding optima share a label
+    for w, x, y in zip(data.weight, c[:, 0], c[:, 1], strict=False):
+        for ws, gx, gy in groups:
+            if abs(x - gx) <= 0.01 * span[0] and abs(y - gy) <= 0.01 * span[1]:
+                ws.append(float(w))
+                break
+        else:
+            groups.append(([float(w)], float(x), float(y)))
+    for k, (ws, x, y) in enumerate(groups):
         ax.annotate(
-            f"w={w:.2g}",
+            "w=" + ", ".join(f"{w:.2g}" for w in ws),
             (x, y),
             fontsize="x-small",
             xytext=(5, 4) if k % 2 == 0 else (-5, -9),
@@ -485,12 +495,14 @@ def report_terms_plot(data, ax=None):
         )
         pos = y + (i - (len(names) - 1) / 2) * height
         ax.barh(pos, rel, height, label=name, color=f"C{i}")
-        for yy, v in zip(pos, data.optimum[name], strict=True):
-            ax.annotate(
+        for yy, v, d in zip(pos, data.optimum[name], rel, strict=True):
+            d = float(d) if np.isfinite(d) else 0.0
+            ax.annotate(  # at the bar's end, outside it: never over a bar
                 f"{v:.4g}",
-                (0.0, yy),
-                xytext=(3, 0),
+                (d, yy),
+                xytext=(3 if d >= 0 else -3, 0),
                 textcoords="offset points",
+                ha="left" if d >= 0 else "right",
                 va="center",
                 fontsize="x-small",
             )
@@ -507,16 +519,16 @@ def report_terms_plot(data, ax=None):
     rels = rels[np.isfinite(rels)]
     lo, hi = float(rels.min()), float(rels.max())
     span = max(hi - lo, 1e-3)
-    ax.set_xlim(lo - 0.05 * span, hi + 0.2 * span)  # room for the value labels
+    ax.set_xlim(lo - 0.25 * span, hi + 0.25 * span)  # room for the value labels
     labels = [
         f"{n}\nbaseline {b:.4g} {u}"
         for n, b, u in zip(data.names, data.baseline, data.units, strict=True)
     ]
     ax.set_yticks(y, labels, fontsize="x-small")
     ax.invert_yaxis()
-    ax.set_xlabel("change against the baseline [%], < 0 is better\n"
-                  "(bar labels: the value at the optimum)")  # fmt: skip
-    ax.set_title("Reported quantities at each optimum", fontsize="medium")
+    ax.set_xlabel("change against the baseline [%] (< 0 is better)")
+    ax.set_title("Reported quantities at each optimum (bar labels: its value)",
+                 fontsize="medium")  # fmt: skip
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, axis="x", alpha=0.3)
     return ax

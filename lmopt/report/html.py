@@ -54,7 +54,8 @@ figcaption{font-size:.85em;color:#444;margin-top:.2em}
 .formula .num{border-bottom:1px solid #222;padding:0 .3em} .formula .den{padding:0 .3em}
 .flag{color:#a40;font-weight:600} .network{border-left:3px solid #ccd;padding-left:1em}
 .note{color:#555;font-size:.85em}
-table.ranking{width:100%} table.ranking td,table.ranking th{overflow-wrap:anywhere}
+table.ranking{max-width:100%} table.ranking th{overflow-wrap:break-word;font-size:.95em}
+table.ranking td.num,table.ranking .v{white-space:nowrap}
 .recommendation{background:#f3f8f0;border-left:4px solid #4a7;padding:.3em .8em;margin:.5em 0}
 .recommendation ul,.flags ul{margin:.2em 0;font-size:.9em} details.flags{font-size:.9em}
 """
@@ -109,12 +110,14 @@ def _ranking_table(results_list: list[Any]) -> str:
     for file, group in _groups(records):
         keys = [k for k in available_columns(group) if not k.startswith(_DROPPED)]
         columns = list(_columns(group, keys))
-        rows = ["<tr>" + "".join(f"<th>{_e(h)}</th>" for h, _, _ in columns) + "</tr>"]
+        rows = ["<tr>" + "".join(f"<th>{_header(h)}</th>" for h, _, _ in columns) + "</tr>"]
         for r in group:
             cells = "".join(
                 f'<td class="num">{_e(cell(r))}</td>'
                 if right
-                else "<td>" + "<br>".join(_e(x) for x in cell(r).split(", ")) + "</td>"
+                else "<td>"
+                + "<br>".join(f'<span class="v">{_e(x)}</span>' for x in cell(r).split(", "))
+                + "</td>"
                 for _, right, cell in columns
             )
             rows.append(f"<tr>{cells}</tr>")
@@ -137,6 +140,14 @@ def _ranking_table(results_list: list[Any]) -> str:
             parts.append(_ceiling_table(by_path[file], recs.get(file)))
         blocks.append("\n".join(p for p in parts if p))
     return "\n".join(blocks)
+
+
+def _header(text: str) -> str:
+    """A column header that may wrap after ``(``, ``,`` and ``_`` (long term labels)."""
+    out = _e(text)
+    for ch in ("(", ",", "_"):
+        out = out.replace(ch, ch + "<wbr>")
+    return out
 
 
 def _recommendation(rec: Any) -> str:
