@@ -117,11 +117,15 @@ def optimise(
         )
         sys.exit(EXIT_FAILED)
     ok = all(s.ok for s in summaries)
+    answers = {s.results_file: _recommendation(s.results_file) for s in summaries}
     if as_json:
         payload = [
             {
                 "config": s.config,
                 "results_file": s.results_file,
+                "recommendation": None
+                if answers[s.results_file] is None
+                else answers[s.results_file].as_dict(),
                 "skipped": s.skipped,
                 "up_to_date": s.up_to_date,
                 "networks": s.networks,
@@ -133,4 +137,21 @@ def optimise(
         for s in summaries:
             note = " (up to date: nothing to do)" if s.up_to_date else ""
             click.echo(f"{s.config} -> {s.results_file}{note}")
+            rec = answers[s.results_file]
+            if rec is not None:
+                click.echo(rec.text().splitlines()[0])
     sys.exit(0 if ok else EXIT_FAILED)
+
+
+def _recommendation(path: str):
+    """The results file's recommended design (None when nothing is ranked or unreadable)."""
+    from lmopt.io.results import read_results
+    from lmopt.optimisation.ranking import rank_records
+    from lmopt.optimisation.recommendation import recommendations
+
+    try:
+        files = [read_results(path, summary=True)]
+    except Exception:  # a write failure left no readable file: the summary says the rest
+        return None
+    found = recommendations(files, rank_records(files))
+    return found[0] if found else None

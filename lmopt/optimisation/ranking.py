@@ -2,8 +2,12 @@
 
 :func:`rank_records` turns one or more :class:`~lmopt.io.results.ResultsFile` into
 records, one per network per file, ranked within each file by optimal cost
-(ascending). Networks whose status is ``"infeasible"`` or ``"failed"``, or whose
-cost is not finite, come last and have no rank (``None``).
+(ascending); costs within :data:`~lmopt.optimisation.flags.TIE_RTOL` share a rank,
+and within it the simplest network comes first (an optimum flagged ``reduces_to``
+counts as the simpler network it is), and a network is never ranked above the
+configured network it reduces to. Networks whose status is ``"infeasible"`` or
+``"failed"``, or whose cost is not finite, come last and have no rank (``None``).
+:mod:`lmopt.optimisation.recommendation` picks the answer from these records.
 
 Each record is a dict with the keys
 
@@ -107,8 +111,9 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
     -------
     list of dict
         The records (keys in the module docstring), file by file in the order
-        given; within a file ranked networks by ascending cost (ties by name),
-        then the unranked ones (infeasible, failed or non-finite cost) by name.
+        given; within a file ranked networks by ascending cost (within a tie the
+        simplest first, then by cost and name), then the unranked ones
+        (infeasible, failed or non-finite cost) by name.
     """
     records: list[dict[str, Any]] = []
     for results in files:
@@ -285,7 +290,9 @@ def quantities(net: Any) -> dict[str, Any]:
     attack in rad), ``curving_tgamma`` and ``baseline_curving_tgamma`` (N, per export),
     ``critical_speed_m_s`` and ``baseline_critical_speed_m_s`` (m/s, None when not
     found), ``critical_speed_method``, ``constraints`` (constraint label -> value at
-    the optimum, worst export) and ``point_names``.
+    the optimum, worst export), ``point_names``, ``reduced`` (the simpler network the
+    optimum is: ``{"expression", "network", "cost"}``) and ``stability_margin_per_s``
+    (``-max Re p`` over the operating points at the optimum, 1/s).
     """
     ex = net.extra
     out: dict[str, Any] = {}

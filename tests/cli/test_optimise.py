@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import io
+import itertools
 import json
 import os
 import shutil
@@ -688,7 +689,7 @@ def test_compare_json(quick_run):
     )
     # by cost, but within a tie (one rank) the simplest network comes first
     ranks = [rec["rank"] for rec in records]
-    for a, b in zip(records, records[1:], strict=False):
+    for a, b in itertools.pairwise(records):
         if a["rank"] == b["rank"]:
             assert len(a["values"]) <= len(b["values"]) or "reduced" in a
         else:

@@ -37,6 +37,8 @@ def test_an_unchanged_run_is_up_to_date_and_touches_nothing(run):
     assert r.exit_code == 0, r.stderr
     (payload,) = json.loads(r.stdout)["runs"]
     assert payload["up_to_date"] is True
+    assert list(payload)[:3] == ["config", "results_file", "recommendation"]
+    assert payload["recommendation"]["text"].startswith("recommended: ")
     assert sorted(payload["skipped"]) == ["L1", "L2", "L3"]
     stored = read_results(path)
     assert [n["cost"] for n in payload["networks"]] == [
@@ -45,6 +47,7 @@ def test_an_unchanged_run_is_up_to_date_and_touches_nothing(run):
     assert (path.read_bytes(), os.stat(path).st_mtime_ns) == before
     r = invoke("optimise", config, "-o", path.parent, "-j", "1", "--quick")
     assert r.exit_code == 0 and "up to date" in r.stdout
+    assert r.stdout.splitlines()[1] == invoke("compare", path).stdout.splitlines()[0]
 
 
 @pytest.mark.parametrize("change", ["text", "model", "options"])
