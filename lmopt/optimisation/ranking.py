@@ -291,7 +291,8 @@ def quantities(net: Any) -> dict[str, Any]:
     ``critical_speed_m_s`` and ``baseline_critical_speed_m_s`` (m/s, None when not
     found), ``critical_speed_method``, ``constraints`` (constraint label -> value at
     the optimum, worst export), ``point_names``, ``reduced`` (the simpler network the
-    optimum is: ``{"expression", "network", "cost"}``) and ``stability_margin_per_s``
+    optimum is: ``{"expression", "network", "cost"}``), ``fixed`` (the elements the
+    configuration fixes) and ``stability_margin_per_s``
     (``-max Re p`` over the operating points at the optimum, 1/s).
     """
     ex = net.extra
@@ -316,6 +317,9 @@ def quantities(net: Any) -> dict[str, Any]:
             "network": str(ex.get("reduced_network", "")),
             "cost": float(ex["reduced_cost"]),
         }
+    if "free" in ex:
+        free = np.asarray(ex["free"], dtype=bool)
+        out["fixed"] = [str(n) for n, f in zip(net.element_names, free, strict=False) if not f]
     if "stability_margin_per_s" in ex:
         out["stability_margin_per_s"] = float(ex["stability_margin_per_s"])
     elif "point_max_real_per_s" in ex:

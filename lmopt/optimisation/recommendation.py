@@ -389,9 +389,13 @@ def _notes(
             f"a plain {name} = {value:.4g} {rec.units.get(name, '')} suffices: the gain over "
             f"the baseline comes from its value alone{than}"
         )
+    fixed = [n for n in pick.record.get("fixed", []) if n in rec.values]
+    if fixed:
+        notes.append(f"{', '.join(fixed)} fixed by the configuration")
     if not rec.active_constraints and not rec.bounds_hit:
         notes.append(
             "no constraint or bound is active: the optimum is interior, set by the cost itself"
+            + (" (for the free elements)" if fixed else "")
         )
     return notes
 

@@ -321,13 +321,13 @@ def pole_map(data, ax=None):
         top = p.imag[(p.real >= left)] / (2 * np.pi)
         ymax = max(float(top.max()) if top.size else 1.0, 1e-3) * 1.15
     ax.set_ylim(0, ymax)
-    for q, n, dev in data.far[:4]:  # the modes too far to draw, listed in the legend
+    for q, n, dev in data.far[:4]:  # the modes too far to show, listed in the legend
         ax.plot([], [], " ", label=(
-            f"not drawn: {abs(q) / (2 * np.pi):.4g} Hz, Re {q.real:.3g} 1/s"
+            f"off the map: {abs(q) / (2 * np.pi):.4g} Hz, Re {q.real:.3g} 1/s"
             + (f" (x{n})" if n > 1 else "") + (", device's own" if dev else "")
         ))  # fmt: skip
     if len(data.far) > 4:
-        ax.plot([], [], " ", label=f"not drawn: {len(data.far) - 4} more far poles")
+        ax.plot([], [], " ", label=f"off the map: {len(data.far) - 4} more far poles")
     ax.axvline(0.0, color="k", lw=1)
     for k, zeta in enumerate((0.05, 0.1, 0.2)):  # constant damping: Im/Re = -sqrt(1-z^2)/z
         slope = np.sqrt(1 - zeta**2) / zeta

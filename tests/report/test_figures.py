@@ -159,8 +159,12 @@ def test_pole_map_marks_the_least_damped_root_of_the_characteristic_polynomial(r
 def test_speed_plot_shows_the_baseline_least_damped_real_part_of_each_export(results):
     res = results["vehicle"]
     ax = rf.speed_plot(rd.speed_data(res))
-    v, r = drawn(ax.lines[0])
-    np.testing.assert_array_equal(v, [20.0, 30.0, 40.0])
+    # the baseline's curve across speed on the speed-parametric model, past its crossing
+    vc, rc = drawn(ax.lines[0])
+    assert vc.size > 20 and rc[0] < 0 < rc[-1]
+    # its markers: every export (the three cost exports and the 60 m/s stability export)
+    v, r = drawn(ax.lines[1])
+    np.testing.assert_array_equal(v, [20.0, 30.0, 40.0, 60.0])
     for speed, drawn_real in zip(v, r, strict=True):
         m = sio.loadmat(ROOT / "configs" / "vehicle" / f"vehicle_V{int(speed)}.mat")
         L = m["V"] @ m["V"].T
@@ -168,7 +172,8 @@ def test_speed_plot_shows_the_baseline_least_damped_real_part_of_each_export(res
         n = M.shape[0]
         Mi = np.linalg.inv(M)
         A = np.block([[np.zeros((n, n)), np.eye(n)], [-Mi @ K, -Mi @ C]])
-        assert drawn_real == pytest.approx(np.linalg.eigvals(A).real.max(), rel=1e-6)
+        # the fitted model at an export's speed: that export to the fit's accuracy
+        assert drawn_real == pytest.approx(np.linalg.eigvals(A).real.max(), rel=1e-4)
     # the baseline's critical speed is a number now (bisection on the speed-parametric
     # model, checked against a dense bisection in tests/optimisation/test_critical_speed.py)
     crit = next(iter(res.networks.values())).extra["critical_speed_m_s"][0]

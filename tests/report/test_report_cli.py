@@ -132,3 +132,45 @@ def test_without_matplotlib_report_and_plot_name_the_extra_and_compare_still_wor
         "export", runs["two_mass"], "L4", "-o", tmp_path / "L4.json", cwd=tmp_path
     )
     assert p.returncode == 0, p.stderr
+
+
+def test_report_leads_with_the_recommendation_the_flags_advice_and_the_ceiling(runs, tmp_path):
+    """Issue 23.2: the answer first, the flags' advice text, the ceiling when stored, and a
+    ranking table without the per-output curving columns (it fits the page)."""
+    import html
+    import json
+    import shutil
+
+    from lmopt.io.ceiling_results import CeilingRecord, write_ceiling
+    from lmopt.io.results import read_results
+    from lmopt.report.html import build_report
+
+    path = tmp_path / "two_mass.h5"
+    shutil.copy(runs["two_mass"], path)
+    answer = json.loads(invoke("compare", path, "--format", "json").stdout)
+    rec = answer["recommendations"][0]
+    ceiling = 0.9 * rec["cost"]  # a ceiling 10 % below the recommendation
+    write_ceiling(
+        path,
+        CeilingRecord(
+            degree=1, total_degree=2, family="n1", cost=ceiling, cost_name="h2(x1)",
+            cost_unit="m", feasible=True, k_y=2.55e5, k_y_fixed=True, passive=True,
+            certificate="kyp", passivity_reason="", n_evaluations=10, wall_s=1.0,
+            num=np.array([1.0, 2.0]), den=np.array([1.0, 0.0]), expression="k || c",
+            element_names=["k", "c"], element_types=["spring", "damper"],
+            element_values=np.array([2.55e5, 1.0e3]), realisation_error=0.0,
+        ),
+    )  # fmt: skip
+    page = html.unescape(build_report([read_results(path), read_results(runs["vehicle"])]))
+    first = rec["text"].splitlines()[0]
+    assert page.index(first) < page.index('<table class="ranking">')
+    for net in answer["networks"]:
+        for flag in net["flags"]:
+            assert flag["message"] in page  # the advice, not only the flag's name
+    gap = 100 * (rec["cost"] - ceiling) / rec["cost"]
+    assert re.search(rf"<td class='num'>1</td><td class='num'>{ceiling:.4g} m</td>"
+                     rf"<td class='num'>{gap:.4g}</td>", page)  # fmt: skip
+    assert "the ceiling (any passive device of order 1) would add 10 %" in page
+    vehicle = page[page.index("vehicle.h5 (6 networks"):]
+    table = vehicle[: vehicle.index("</table>")]
+    assert "curve aoa1" not in table and "T-gamma curve [N]" in table
