@@ -158,10 +158,18 @@ class Recommendation:
             lines.append("  more complex networks add nothing: none is better")
         if self.ceiling is not None:
             c = self.ceiling
-            lines.append(
-                f"  the ceiling (any passive device of order {c['degree']}) would add "
-                f"{c['gain_pct']:.3g} % ({c['cost']:.6g}{unit})"
-            )
+            what = f"the ceiling (any passive device up to order {c['degree']})"
+            if c["gain_pct"] <= 100 * TIE_RTOL:
+                lines.append(
+                    f"  {what} adds nothing beyond the tie tolerance ({c['cost']:.6g}{unit}, "
+                    f"{c['gain_pct']:.2g} %): the recommended design reaches it"
+                )
+            else:
+                lines.append(
+                    f"  {what} would add {c['gain_pct']:.3g} % ({c['cost']:.6g}{unit}"
+                    + (f", realised as {c['expression']}" if c["expression"] else "")
+                    + ")"
+                )
         lines += [f"  {n}" for n in self.notes]
         return "\n".join(lines)
 
@@ -326,7 +334,7 @@ def recommend(
     ceiling = None
     feasible = [c for c in (ceilings or {}).values() if c.feasible and math.isfinite(c.cost)]
     if feasible:
-        c = min(feasible, key=lambda c: c.cost)
+        c = min(feasible, key=lambda c: (c.cost, -int(c.degree)))  # the widest at that cost
         ceiling = {
             "degree": int(c.degree),
             "cost": float(c.cost),

@@ -819,6 +819,7 @@ def optimise_network(
             extra.update(curve)
             extra_units["speed_curve_m_s"] = "m/s"
             extra_units["speed_curve_max_real_per_s"] = "1/s"
+            extra_units["speed_curve_frequency_hz"] = "Hz"
     pareto_extra = pareto_sweep(setup, network, pareto, quick=quick) if pareto > 1 else {}
     if pareto_extra:
         extra_units.update(pareto_units(setup))

@@ -41,9 +41,10 @@ def _device_poles(adm: Any) -> np.ndarray:
 
 def vehicle_max_real(
     M: np.ndarray, C: np.ndarray, K: np.ndarray, location: Any, adm: Any
-) -> tuple[float, int]:
+) -> tuple[float, int, float]:
     """Largest real part (1/s) of the system's poles other than the device's own modes,
-    and how many poles were left out as device modes."""
+    how many poles were left out as device modes, and that pole's frequency
+    ``|Im p| / 2 pi`` (Hz): which mode the curve follows."""
     p = physical_poles(M, C, K, location, adm)
     q = _device_poles(adm)
     if q.size and p.size:
@@ -53,8 +54,9 @@ def vehicle_max_real(
         device = np.zeros(p.shape, dtype=bool)
     kept = p[~device]
     if kept.size == 0:
-        return float("nan"), int(device.sum())
-    return float(kept.real.max()), int(device.sum())
+        return float("nan"), int(device.sum()), float("nan")
+    lead = kept[int(np.argmax(kept.real))]
+    return float(lead.real), int(device.sum()), float(abs(lead.imag) / (2.0 * np.pi))
 
 
 def speed_curve(
@@ -80,15 +82,17 @@ def speed_curve(
     top = max([1.25 * c for c in known] + [1.1 * exports[-1]] + ([1.1 * v_min] if v_min else []))
     v = np.union1d(np.linspace(0.5 * exports[0], top, N_SPEEDS), exports)
     mats = [sm.matrices(float(x)) for x in v]
-    curves, hidden = [], []
+    curves, hidden, freqs = [], [], []
     for network, values in designs:
         adm = network.rational(values)
         got = [vehicle_max_real(M, C, K, setup.location, adm) for M, C, K in mats]
         curves.append([g[0] for g in got])
         hidden.append(max(g[1] for g in got))
+        freqs.append([g[2] for g in got])
     return {
         "speed_curve_m_s": v,
         "speed_curve_max_real_per_s": np.array(curves, dtype=float),
         "speed_curve_export": np.isin(v, exports),
         "speed_curve_device_modes": np.array(hidden, dtype=np.int64),
+        "speed_curve_frequency_hz": np.array(freqs, dtype=float),
     }

@@ -560,6 +560,8 @@ class SpeedData:
     # critical speed
     curve_speeds: dict[str, np.ndarray] = field(default_factory=dict)
     curve_exports: dict[str, np.ndarray] = field(default_factory=dict)
+    # the frequency (Hz) of the mode each curve follows, per sample ("baseline" included)
+    curve_frequency_hz: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def speed_data(results: Any, networks: list[str] | None = None) -> SpeedData | None:
@@ -584,6 +586,18 @@ def speed_data(results: Any, networks: list[str] | None = None) -> SpeedData | N
             },
             "curve_exports": {
                 n.name: np.asarray(n.extra["speed_curve_export"], dtype=bool) for n in same
+            },
+            "curve_frequency_hz": {
+                **{
+                    n.name: np.asarray(n.extra["speed_curve_frequency_hz"], dtype=float)[1]
+                    for n in same
+                    if "speed_curve_frequency_hz" in n.extra
+                },
+                **(
+                    {"baseline": np.asarray(same[0].extra["speed_curve_frequency_hz"])[0]}
+                    if "speed_curve_frequency_hz" in same[0].extra
+                    else {}
+                ),
             },
             "curve_speed_m_s": v,
             "curve_baseline": np.asarray(same[0].extra["speed_curve_max_real_per_s"])[0],

@@ -428,8 +428,10 @@ def speed_plot(data, ax=None):
         ]  # fmt: skip
         lowest = min(float(np.nanmin(x[3])) for x in lines)
         for name, v, ex, r, cs, color, ls in lines:
-            label = _critical(name, cs, v, r) + (
-                f" ({data.device_modes[name]} device poles left out)"
+            label = _critical(name, cs, v, r) + _crossing_mode(
+                v, r, data.curve_frequency_hz.get(name)
+            ) + (
+                f"; {data.device_modes[name]} device poles left out"
                 if data.device_modes.get(name)
                 else ""
             )
@@ -460,6 +462,16 @@ def speed_plot(data, ax=None):
     ax.legend(loc="center left", fontsize="x-small")
     ax.grid(True, alpha=0.3)
     return ax
+
+
+def _crossing_mode(v: np.ndarray, r: np.ndarray, f_hz: np.ndarray | None) -> str:
+    """``" (the 3.1 Hz mode)"``: the frequency of the mode that crosses 0, else ""."""
+    if f_hz is None:
+        return ""
+    up = np.flatnonzero(r >= 0)
+    if up.size == 0 or not np.isfinite(f_hz[up[0]]):
+        return ""
+    return f" (its {f_hz[up[0]]:.3g} Hz mode)"
 
 
 def _critical(name: str, value: float, speeds: np.ndarray, max_real: np.ndarray) -> str:

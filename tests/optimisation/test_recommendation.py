@@ -98,7 +98,12 @@ def test_a_clearly_better_complex_network_wins_and_the_ceiling_is_reported():
     assert rec.network == "L5" and not rec.reduced and rec.cost == 0.09
     assert rec.more_complex is None
     assert rec.ceiling["gain_pct"] == pytest.approx(100 * (0.09 - 0.081) / 0.09, rel=1e-12)
-    assert "the ceiling (any passive device of order 2) would add 10 %" in rec.text()
+    assert "the ceiling (any passive device up to order 2) would add 10 % (0.081 m/s^2, " \
+        "realised as k || c)" in rec.text()
+    # a ceiling the recommendation reaches: nothing to add
+    same = SimpleNamespace(degree=3, cost=0.09 * (1 - 1e-5), feasible=True, expression="")
+    rec = recommend(recs, "", {3: same})
+    assert "adds nothing beyond the tie tolerance" in rec.text()
 
 
 def test_unranked_networks_give_no_recommendation():

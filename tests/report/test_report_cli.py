@@ -134,6 +134,7 @@ def test_without_matplotlib_report_and_plot_name_the_extra_and_compare_still_wor
     assert p.returncode == 0, p.stderr
 
 
+@pytest.mark.slow
 def test_report_leads_with_the_recommendation_the_flags_advice_and_the_ceiling(runs, tmp_path):
     """Issue 23.2: the answer first, the flags' advice text, the ceiling when stored, and a
     ranking table without the per-output curving columns (it fits the page)."""
@@ -170,7 +171,7 @@ def test_report_leads_with_the_recommendation_the_flags_advice_and_the_ceiling(r
     gap = 100 * (rec["cost"] - ceiling) / rec["cost"]
     assert re.search(rf"<td class='num'>1</td><td class='num'>{ceiling:.4g} m</td>"
                      rf"<td class='num'>{gap:.4g}</td>", page)  # fmt: skip
-    assert "the ceiling (any passive device of order 1) would add 10 %" in page
+    assert "the ceiling (any passive device up to order 1) would add 10 %" in page
     vehicle = page[page.index("vehicle.h5 (6 networks"):]
     table = vehicle[: vehicle.index("</table>")]
     assert "curve aoa1" not in table and "T-gamma curve [N]" in table
