@@ -15,6 +15,8 @@ from lmopt.io.results import read_results
 
 ROOT = Path(__file__).resolve().parents[2]
 
+pytestmark = pytest.mark.slow  # whole (quick) optimisations
+
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
