@@ -48,8 +48,11 @@ class OptimisationResult:
     results_file: the HDF5 results file written (``<output_dir>/<name>.h5``).
     networks: one record per network optimised in this call (status, cost, ...),
         as in ``lmopt optimise --json``.
-    skipped: networks already complete in the file (``resume=True``).
     config_file: the configuration's file (as ``lmopt optimise`` prints it).
+    skipped: networks already complete in the file (``resume=True``, or all of them
+        when the file was up to date).
+    up_to_date: the results file was complete and written from the same configuration,
+        inputs and options: nothing was run (as ``make`` would).
     """
 
     config_name: str
@@ -57,6 +60,7 @@ class OptimisationResult:
     networks: list[dict[str, Any]]
     skipped: list[str]
     config_file: str = ""
+    up_to_date: bool = False
 
     @property
     def ok(self) -> bool:
@@ -155,7 +159,9 @@ def optimise(
         Small budgets, for smoke runs.
     resume, overwrite:
         What to do with an existing results file: finish it (same configuration
-        only) or replace it. Neither: an existing file is an :class:`InputError`.
+        only) or replace it. Neither: a complete file written from the same
+        configuration, inputs and options is up to date (nothing runs,
+        ``up_to_date``); any other existing file is an :class:`InputError`.
     pareto:
         ``(network or None, N)``: also sweep N weights between the configuration's
         two cost terms for that network (default: the first).
@@ -194,6 +200,7 @@ def _result(summary: RunSummary) -> OptimisationResult:
         networks=summary.networks,
         skipped=summary.skipped,
         config_file=summary.config,
+        up_to_date=summary.up_to_date,
     )
 
 
@@ -214,7 +221,10 @@ def _network(setup: Setup, network: str | Network) -> Network:
 def _values(
     setup: Setup, net: Network, values: Mapping[str, float] | Sequence[float] | None
 ) -> np.ndarray:
-    vec = element_plan(setup.config, net).start
+    plan = element_plan(setup.config, net)
+    vec = net.defaults  # the free elements: the network's values, not the search's start
+    fixed = np.setdiff1d(np.arange(vec.size), plan.free)
+    vec[fixed] = plan.start[fixed]
     if values is None:
         return vec
     if isinstance(values, Mapping):

@@ -120,12 +120,17 @@ def optimise(
         )
         sys.exit(EXIT_FAILED)
     ok = all(r.ok for r in results)
+    answers = {r.results_file: _recommendation(r.results_file) for r in results}
     if as_json:
         payload = [
             {
                 "config": r.config_file,
                 "results_file": str(r.results_file),
+                "recommendation": None
+                if answers[r.results_file] is None
+                else answers[r.results_file].as_dict(),
                 "skipped": r.skipped,
+                "up_to_date": r.up_to_date,
                 "networks": r.networks,
             }
             for r in results
@@ -133,5 +138,23 @@ def optimise(
         click.echo(json.dumps(json_safe({"ok": ok, "runs": payload}), indent=2))
     else:
         for r in results:
-            click.echo(f"{r.config_file} -> {r.results_file}")
+            note = " (up to date: nothing to do)" if r.up_to_date else ""
+            click.echo(f"{r.config_file} -> {r.results_file}{note}")
+            rec = answers[r.results_file]
+            if rec is not None:
+                click.echo(rec.text().splitlines()[0])
     sys.exit(0 if ok else EXIT_FAILED)
+
+
+def _recommendation(path: str):
+    """The results file's recommended design (None when nothing is ranked or unreadable)."""
+    from lmopt.io.results import read_results
+    from lmopt.optimisation.ranking import rank_records
+    from lmopt.optimisation.recommendation import recommendations
+
+    try:
+        files = [read_results(path, summary=True)]
+    except Exception:  # a write failure left no readable file: the summary says the rest
+        return None
+    found = recommendations(files, rank_records(files))
+    return found[0] if found else None

@@ -408,6 +408,7 @@ def create_results_file(
     command_line: str,
     versions: dict[str, str],
     overwrite: bool = False,
+    attributes: dict[str, str] | None = None,
 ) -> None:
     """Create an empty results file, or check an existing one for resuming.
 
@@ -433,6 +434,9 @@ def create_results_file(
         Replace an existing file (and drop its part files). When ``False`` an
         existing file is left unchanged (the resume case) after checking it is a
         results file of the same configuration.
+    attributes:
+        Further root attributes (text), written and checksummed with the others, e.g.
+        what :mod:`lmopt.optimisation.uptodate` compares.
 
     Raises
     ------
@@ -460,6 +464,8 @@ def create_results_file(
         f.attrs["seed"] = np.int64(seed)
         for name, version in _library_versions(versions).items():
             f.attrs[f"{name}_version"] = version
+        for name, text in (attributes or {}).items():
+            f.attrs[name] = str(text)
         f.create_dataset("config", data=str(config_text), dtype=_STR)
         f.create_group("networks", track_order=True)
     _drop_parts(path)  # parts of a replaced file must not be read as its networks

@@ -2,8 +2,12 @@
 
 :func:`rank_records` turns one or more :class:`~lmopt.io.results.ResultsFile` into
 records, one per network per file, ranked within each file by optimal cost
-(ascending). Networks whose status is ``"infeasible"`` or ``"failed"``, or whose
-cost is not finite, come last and have no rank (``None``).
+(ascending); costs within :data:`~lmopt.optimisation.flags.TIE_RTOL` share a rank,
+and within it the simplest network comes first (an optimum flagged ``reduces_to``
+counts as the simpler network it is), and a network is never ranked above the
+configured network it reduces to. Networks whose status is ``"infeasible"`` or
+``"failed"``, or whose cost is not finite, come last and have no rank (``None``).
+:mod:`lmopt.optimisation.recommendation` picks the answer from these records.
 
 Each record is a dict with the keys
 
@@ -107,8 +111,9 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
     -------
     list of dict
         The records (keys in the module docstring), file by file in the order
-        given; within a file ranked networks by ascending cost (ties by name),
-        then the unranked ones (infeasible, failed or non-finite cost) by name.
+        given; within a file ranked networks by ascending cost (within a tie the
+        simplest first, then by cost and name), then the unranked ones
+        (infeasible, failed or non-finite cost) by name.
     """
     records: list[dict[str, Any]] = []
     for results in files:
@@ -119,27 +124,25 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
             ranked = _is_ranked(net.status, cost)
             return (not ranked, cost if ranked else 0.0, _natural_key(net.name))
 
-        rank = 0
-        ordered = sorted(networks, key=key)
-        ranked = [net for net in ordered if _is_ranked(net.status, float(net.best_cost))]
+        by_cost = sorted(networks, key=key)
+        ranked = [net for net in by_cost if _is_ranked(net.status, float(net.best_cost))]
         ranked_names = [net.name for net in ranked]
         ranked_costs = [float(net.best_cost) for net in ranked]  # ascending
-        n_ranked = 0  # the ranked networks come first in `ordered`
-        previous: float | None = None
-        for position, net in enumerate(ordered, start=1):
+        cost_index = {name: i for i, name in enumerate(ranked_names)}
+        groups = _simplest_first(ranked)
+        ordered = [net for g in groups for net in g] + by_cost[len(ranked) :]
+        ranks = {}
+        position = 1
+        for g in groups:
+            for net in g:
+                ranks[net.name] = position
+            position += len(g)
+        for net in ordered:
             cost = float(net.best_cost)
-            if _is_ranked(net.status, cost):
-                # a cost within TIE_RTOL of the previous one shares its rank (1, 1, 3)
-                if previous is None or cost > previous * (1.0 + TIE_RTOL):
-                    rank = position
-                previous = cost
-                this_rank: int | None = rank
-            else:
-                this_rank = None
+            this_rank = ranks.get(net.name)
             flags = _stored_flags(net)
             if this_rank is not None:
-                first, n_tied = _tied(ranked_costs, n_ranked)
-                n_ranked += 1
+                first, n_tied = _tied(ranked_costs, cost_index[net.name])
                 if n_tied:
                     more = n_tied - len(first)
                     flags.append(
@@ -176,6 +179,48 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
                 }
             )
     return records
+
+
+def _complexity(net: Any) -> tuple[int, int]:
+    """(elements of the network the optimum is, elements of the network): an optimum
+    flagged ``reduces_to`` counts as the simpler network it reduces to."""
+    own = len(net.element_names)
+    expr = net.extra.get("reduced_expression")
+    if expr is None or not str(expr):
+        return own, own
+    from lmopt.devices.grammar import parse_expression
+
+    return len(parse_expression(str(expr)).element_names()), own
+
+
+def _simplest_first(ranked: list[Any]) -> list[list[Any]]:
+    """The ranked networks (ascending cost) in groups of shared rank, simplest first in a group.
+
+    Costs within :data:`TIE_RTOL` of the previous one share its group (1, 1, 3). Within a
+    group the network with fewer elements (counted as the network it reduces to) comes
+    first. A network that reduces to a configured network ranked in a later group joins
+    that group, after it: a network is never ranked above the simpler one it reduces to.
+    """
+    groups: list[list[Any]] = []
+    previous: float | None = None
+    for net in ranked:
+        cost = float(net.best_cost)
+        if previous is None or cost > previous * (1.0 + TIE_RTOL):
+            groups.append([])
+        groups[-1].append(net)
+        previous = cost
+    where = {net.name: k for k, g in enumerate(groups) for net in g}
+    for k, g in enumerate(groups):
+        for net in list(g):
+            target = str(net.extra.get("reduced_network", ""))
+            if target and where.get(target, -1) > k:
+                g.remove(net)
+                groups[where[target]].append(net)
+                where[net.name] = where[target]
+    groups = [g for g in groups if g]
+    for g in groups:
+        g.sort(key=lambda n: (*_complexity(n), float(n.best_cost), _natural_key(n.name)))
+    return groups
 
 
 _TIE_NAMES = 5
@@ -245,7 +290,10 @@ def quantities(net: Any) -> dict[str, Any]:
     attack in rad), ``curving_tgamma`` and ``baseline_curving_tgamma`` (N, per export),
     ``critical_speed_m_s`` and ``baseline_critical_speed_m_s`` (m/s, None when not
     found), ``critical_speed_method``, ``constraints`` (constraint label -> value at
-    the optimum, worst export) and ``point_names``.
+    the optimum, worst export), ``point_names``, ``reduced`` (the simpler network the
+    optimum is: ``{"expression", "network", "cost"}``), ``fixed`` (the elements the
+    configuration fixes) and ``stability_margin_per_s``
+    (``-max Re p`` over the operating points at the optimum, 1/s).
     """
     ex = net.extra
     out: dict[str, Any] = {}
@@ -263,6 +311,19 @@ def quantities(net: Any) -> dict[str, Any]:
         out["curving_tgamma"] = tg[1].tolist()
     if "point_names" in ex:
         out["point_names"] = [str(n) for n in ex["point_names"]]
+    if "reduced_expression" in ex:
+        out["reduced"] = {
+            "expression": str(ex["reduced_expression"]),
+            "network": str(ex.get("reduced_network", "")),
+            "cost": float(ex["reduced_cost"]),
+        }
+    if "free" in ex:
+        free = np.asarray(ex["free"], dtype=bool)
+        out["fixed"] = [str(n) for n, f in zip(net.element_names, free, strict=False) if not f]
+    if "stability_margin_per_s" in ex:
+        out["stability_margin_per_s"] = float(ex["stability_margin_per_s"])
+    elif "point_max_real_per_s" in ex:
+        out["stability_margin_per_s"] = -float(np.max(ex["point_max_real_per_s"]))
     if "critical_speed_m_s" in ex:
         cs = np.asarray(ex["critical_speed_m_s"], dtype=float)
         out["baseline_critical_speed_m_s"] = float(cs[0])

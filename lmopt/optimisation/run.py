@@ -60,6 +60,9 @@ from lmopt.optimisation.executors import (
 from lmopt.optimisation.flags import (
     Flag,
     at_bound_flags,
+    device_mass,
+    device_mode_flags,
+    negligible_flags,
     reduces_to_flag,
     worse_than_baseline_flag,
 )
@@ -80,6 +83,7 @@ from lmopt.optimisation.reported import (
 )
 from lmopt.optimisation.search import baseline_cost, network_seed, response_of, search
 from lmopt.optimisation.spectrum import spectrum_of
+from lmopt.optimisation.speed_curve import speed_curve
 from lmopt.optimisation.term_builder import (
     build_all_terms,
     build_cost,
@@ -88,6 +92,7 @@ from lmopt.optimisation.term_builder import (
     make_evaluator,
     prepare_points,
 )
+from lmopt.optimisation.uptodate import inputs_sha256, run_options, stamp, up_to_date
 from lmopt.optimisation.warmstart import WarmStart, dependencies, search_order, warm_starts
 
 # ---------------------------------------------------------------------------
@@ -146,6 +151,7 @@ class RunSummary:
     results_file: str
     networks: list[dict]
     skipped: list[str]
+    up_to_date: bool = False  # nothing run: the results file was complete and current
 
     @property
     def ok(self) -> bool:
@@ -327,7 +333,13 @@ def optimise_configs(
             for s in setups
         }
         for setup in setups:  # every existing results file is checked before anything runs
-            check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
+            check_results_file(
+                setup,
+                output_dir,
+                resume=resume,
+                overwrite=overwrite,
+                fresh=freshness(setup, quick, sweeps.get(setup.config.name)),
+            )
         if dask_local is not None or scheduler is not None:
             executor = stack.enter_context(
                 dask_executor(local_workers=dask_local, scheduler=scheduler)
@@ -359,10 +371,22 @@ def _require_dask(scheduler: str | None) -> None:
         ) from None
 
 
+def freshness(setup: Setup, quick: bool, pareto: tuple[str, int] | None) -> tuple[str, str]:
+    """What makes a results file current (:mod:`lmopt.optimisation.uptodate`): the digest
+    of the configuration and every file it names, and the run options."""
+    return inputs_sha256(setup.config, setup.networks), run_options(quick, pareto)
+
+
 def check_results_file(
-    setup: Setup, output_dir: Path, *, resume: bool, overwrite: bool
+    setup: Setup,
+    output_dir: Path,
+    *,
+    resume: bool,
+    overwrite: bool,
+    fresh: tuple[str, str] | None = None,
 ) -> set[str]:
-    """Refuse to touch an existing results file unless resuming (same config) or overwriting.
+    """Refuse to touch an existing results file unless resuming (same config) or overwriting,
+    or (``fresh``: :func:`freshness` of this run) it is up to date: nothing to do then.
 
     Returns the networks already complete when resuming (empty otherwise).
     """
@@ -370,9 +394,14 @@ def check_results_file(
     if not path.exists():
         return set()
     if not (resume or overwrite):
+        names = [n.name for n in setup.networks]
+        if fresh is not None and up_to_date(path, names, *fresh):
+            return set()
         raise InputError(
-            "the results file already exists; pass --resume to finish it or --overwrite to "
-            "replace it",
+            "the results file already exists and is not up to date with this configuration "
+            "(its text, a file it names, --quick or --pareto differ, or a network is missing "
+            "or failed); pass --resume to finish it, --overwrite to replace it, or -o for "
+            "another folder",
             file=str(path),
         )
     return open_for_resume(path, setup.config.sha256) if resume else set()
@@ -410,6 +439,17 @@ def run(
     with contextlib.ExitStack() as stack:
         if lock is None:
             lock = stack.enter_context(ResultsLock(path, shlex.join(sys.argv)))
+        fresh = freshness(setup, quick, pareto)
+        names = [n.name for n in setup.networks]
+        if path.exists() and not (resume or overwrite) and up_to_date(path, names, *fresh):
+            LOG.info(
+                f"{config.name}: {path} is up to date (the same configuration, inputs and "
+                "options; every network complete): nothing to do"
+            )
+            stored = res.read_results(path, summary=True).networks
+            return RunSummary(
+                str(config.path), str(path), [_record(stored[n]) for n in names], names, True
+            )
         skipped = check_results_file(setup, output_dir, resume=resume, overwrite=overwrite)
         for stale in remove_stale_temporaries(path):  # a killed run's, under our lock
             LOG.info(f"{config.name}: removed a killed run's temporary file {stale}")
@@ -418,7 +458,7 @@ def run(
             if legacy.is_file() and not legacy.is_symlink():
                 legacy.unlink()
         else:
-            new_results_file(path, config, overwrite=True)
+            new_results_file(path, config, overwrite=True, attributes=stamp(*fresh))
         writer = ResultsWriter(path, config.sha256)
         if resume:
             _merge(writer)  # the parts a killed run left: the main file holds them again
@@ -427,7 +467,9 @@ def run(
     raise AssertionError("unreachable")  # pragma: no cover
 
 
-def new_results_file(path: Path, config: Config, *, overwrite: bool = False) -> None:
+def new_results_file(
+    path: Path, config: Config, *, overwrite: bool = False, attributes: dict[str, str] | None = None
+) -> None:
     """Create the results file of ``config`` (root attributes, the config text)."""
     create_results_file(
         path,
@@ -437,6 +479,7 @@ def new_results_file(path: Path, config: Config, *, overwrite: bool = False) -> 
         command_line=shlex.join(sys.argv),
         versions=_versions(),
         overwrite=overwrite,
+        attributes=attributes,
     )
 
 
@@ -640,7 +683,34 @@ def optimum_flags(
         network, values, plan.lower, plan.upper, plan.free, cost, cost_of, setup.networks
     )
     worse = worse_than_baseline_flag(cost, base_cost, network.name == setup.baseline.name)
-    return flags + [f for f in (red, worse) if f is not None]
+    realism: list[Flag] = []
+    band, label = cost_band(setup)
+    if band is not None and network.tree is not None:
+        mass = device_mass(setup.model.M, setup.location.U)
+        realism = negligible_flags(network, values, band, mass, label)
+        realism += device_mode_flags(network, values, band, label)
+    return flags + [f for f in (red, worse) if f is not None] + realism
+
+
+def cost_band(setup: Setup) -> tuple[tuple[float, float] | None, str]:
+    """The frequency band (Hz) the realism flags judge a device in, and its name: the
+    weighted cost terms' ``f_min_hz .. f_max_hz``; for a cost without one (h2, time)
+    a decade either side of the baseline's modes."""
+    terms = [c for c in setup.config.optimisation.costs if c.weight > 0]
+    lims = [(c.params.get("f_min_hz"), c.params.get("f_max_hz")) for c in terms]
+    if lims and all(lo is not None and hi is not None for lo, hi in lims):
+        return (min(float(lo) for lo, _ in lims), max(float(hi) for _, hi in lims)), (
+            "the cost's band"
+        )
+    from lmopt.dynamics.statespace import physical_poles
+
+    m = setup.model
+    adm = setup.baseline.rational(setup.baseline_values)
+    f = np.abs(physical_poles(m.M, m.C, m.K, setup.location, adm)) / (2.0 * np.pi)
+    f = f[f > 1e-9 * max(float(np.max(f, initial=0.0)), 1e-300)]
+    if f.size == 0:
+        return None, ""
+    return (float(f.min()) / 10.0, float(f.max()) * 10.0), "the band of the baseline's modes"
 
 
 def network_task(setup: Setup, task: Task) -> res.NetworkResult:
@@ -761,6 +831,16 @@ def optimise_network(
         extra["critical_speed_error_m_s"] = np.array([cs_base.error_m_s, cs_opt.error_m_s])
         extra["critical_speed_method"] = np.array(cs_opt.method, dtype=str)
         extra["critical_speed_note"] = np.array(cs_opt.note, dtype=str)
+        curve = speed_curve(  # the critical-speed figure's curves: baseline, optimum
+            setup,
+            [(base, base_values), (network, best_values)],
+            [cs_base.speed_m_s, cs_opt.speed_m_s],
+        )
+        if curve is not None:
+            extra.update(curve)
+            extra_units["speed_curve_m_s"] = "m/s"
+            extra_units["speed_curve_max_real_per_s"] = "1/s"
+            extra_units["speed_curve_frequency_hz"] = "Hz"
     pareto_extra = pareto_sweep(setup, network, pareto, quick=quick) if pareto > 1 else {}
     if pareto_extra:
         extra_units.update(pareto_units(setup))
@@ -775,10 +855,17 @@ def optimise_network(
         extra["constraint_names"] = np.array(cnames, dtype=str)
         extra["constraint_values"] = np.array(cvals, dtype=float)
         extra["constraint_limits"] = np.array([k.max for k in opt.constraints], dtype=float)
+    # -max Re p over the operating points at the optimum, 1/s (what limits a design)
+    extra["stability_margin_per_s"] = np.array(float(evaluator.evaluate(best_values).margin))
     improvement = 100.0 * (base_cost - best_cost) / base_cost if feas[best] else float("nan")
     flags = optimum_flags(setup, network, plan, best_values, best_cost, base_cost)
     if poles_note:
         extra["poles_note"] = np.array(poles_note, dtype=str)
+    for fl in flags:  # the simpler network the optimum is, for the recommendation
+        if fl.kind == "reduces_to":
+            extra["reduced_expression"] = np.array(fl.data["expression"], dtype=str)
+            extra["reduced_network"] = np.array(fl.data["network"], dtype=str)
+            extra["reduced_cost"] = np.array(fl.data["cost"], dtype=float)
     extra["flags"] = np.array([f.kind for f in flags], dtype=str)
     extra["flag_messages"] = np.array([f.message for f in flags], dtype=str)
     return res.NetworkResult(

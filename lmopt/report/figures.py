@@ -214,7 +214,7 @@ def convergence_plot(data, ax=None):
                 late = a > 0.75 * d.evaluation.size  # a short last stage: label to its left
                 ax.text(
                     b + 0.5 if late else a,
-                    1.0,
+                    1.0 - 0.06 * (j % 3),  # staggered: labels of short stages never overlap
                     f"{label} " if late else f" {label}",
                     transform=ax.get_xaxis_transform(),
                     va="top",
@@ -315,9 +315,19 @@ def pole_map(data, ax=None):
     left, right = data.xlim
     left = min(left, 1.1 * data.least_ratio_pole.real) if data.least_ratio_pole else left
     ax.set_xlim(left, right)
-    top = p.imag[(p.real >= left)] / (2 * np.pi)
-    ymax = max(float(top.max()) if top.size else 1.0, 1e-3) * 1.15
+    if data.ylim is not None:
+        ymax = data.ylim[1]
+    else:
+        top = p.imag[(p.real >= left)] / (2 * np.pi)
+        ymax = max(float(top.max()) if top.size else 1.0, 1e-3) * 1.15
     ax.set_ylim(0, ymax)
+    for q, n, dev in data.far[:4]:  # the modes too far to show, listed in the legend
+        ax.plot([], [], " ", label=(
+            f"off the map: {abs(q) / (2 * np.pi):.4g} Hz, Re {q.real:.3g} 1/s"
+            + (f" (x{n})" if n > 1 else "") + (", device's own" if dev else "")
+        ))  # fmt: skip
+    if len(data.far) > 4:
+        ax.plot([], [], " ", label=f"off the map: {len(data.far) - 4} more far poles")
     ax.axvline(0.0, color="k", lw=1)
     for k, zeta in enumerate((0.05, 0.1, 0.2)):  # constant damping: Im/Re = -sqrt(1-z^2)/z
         slope = np.sqrt(1 - zeta**2) / zeta
@@ -334,8 +344,8 @@ def pole_map(data, ax=None):
         )
     ax.set_xlabel("real part [1/s]")
     ax.set_ylabel("imaginary part / 2π [Hz]")
-    hidden = f"; {data.hidden} faster decaying poles off the left edge" if data.hidden else ""
-    ax.set_title(f"Poles of {data.network} near the imaginary axis{hidden}", fontsize="medium")
+    hidden = f"; {data.hidden} faster decaying off the left edge" if data.hidden else ""
+    ax.set_title(f"Poles of {data.network}: the modes that matter{hidden}", fontsize="medium")
     ax.legend(loc="lower left", fontsize="small")
     ax.grid(True, alpha=0.3)
     return ax
@@ -359,62 +369,109 @@ def pareto_plot(data, ax=None):
         ax.plot(c[~ok, 0], c[~ok, 1], "x", color="C3", label="infeasible")
     if np.all(np.isfinite(data.baseline)):
         ax.plot(*data.baseline, "s", color="0.3", ms=8, label="baseline")
+    # weight labels: alternately above-right and below-left of their point; margins keep
+    # them inside the axes, so none is cut at the edge
+    ax.margins(0.15)
+    span = np.nanmax(c, axis=0) - np.nanmin(c, axis=0)
+    span = np.where(span > 0, span, 1.0)
+    groups: list[tuple[list[float], float, float]] = []  # coinciding optima share a label
     for w, x, y in zip(data.weight, c[:, 0], c[:, 1], strict=False):
+        for ws, gx, gy in groups:
+            if abs(x - gx) <= 0.01 * span[0] and abs(y - gy) <= 0.01 * span[1]:
+                ws.append(float(w))
+                break
+        else:
+            groups.append(([float(w)], float(x), float(y)))
+    for k, (ws, x, y) in enumerate(groups):
         ax.annotate(
-            f"w={w:.2g}", (x, y), fontsize="x-small", xytext=(3, 3), textcoords="offset points"
+            "w=" + ", ".join(f"{w:.2g}" for w in ws),
+            (x, y),
+            fontsize="x-small",
+            xytext=(5, 4) if k % 2 == 0 else (-5, -9),
+            textcoords="offset points",
+            ha="left" if k % 2 == 0 else "right",
         )
     u = [f" [{u}]" if u else "" for u in data.units]
-    ax.set_xlabel(data.terms[0] + u[0])
-    ax.set_ylabel(data.terms[1] + u[1])
-    ax.set_title(f"Pareto front of {data.network}", fontsize="medium")
-    ax.legend(loc="best", fontsize="small")
+    ax.set_xlabel(data.terms[0] + u[0] + " (lower is better)")
+    ax.set_ylabel(data.terms[1] + u[1] + "\n(lower is better)")
+    ax.set_title(f"Pareto front of {data.network} (w: weight of the second term)",
+                 fontsize="medium")  # fmt: skip
+    ax.legend(loc="upper right", fontsize="small")
     ax.grid(True, alpha=0.3)
     return ax
 
 
 def speed_plot(data, ax=None):
-    """Largest pole real part against speed; a crossing of 0 is the critical speed.
+    """The least damped vehicle mode against speed; its crossing of 0 is the critical speed.
+
+    With the stored curve of the speed-parametric model (``data.curve_speed_m_s``) each
+    design is a line across speed, up to and past the crossing, with the exports'
+    speeds marked; the device's own modes (poles of ``Y(s)``) are left out, so the line
+    is the vehicle's mode that goes unstable. Without it, the exports' values only.
 
     Parameters
     ----------
     data : lmopt.report.data.SpeedData
     ax : Axes, optional
     """
-    ax = _one(ax)
-    v = data.speed_m_s
-    order = np.argsort(v)
-    ax.plot(
-        v[order],
-        data.baseline[order],
-        "s--",
-        color="0.35",
-        ms=9,
-        mfc="none",
-        lw=1.4,
-        label=_critical("baseline", data.critical_baseline, v, data.baseline),
-        zorder=5,
-    )
-    for i, (name, r) in enumerate(data.optimum.items()):
-        ax.plot(
-            v[order],
-            r[order],
-            "o-",
-            color=f"C{i}",
-            lw=1.4,
-            label=_critical(name, data.critical.get(name, np.nan), v, r),
-        )
-        cs = data.critical.get(name, np.nan)
-        if np.isfinite(cs):
-            ax.axvline(cs, color=f"C{i}", lw=1, ls=":")
+    ax = new_axes(1, left=0.16) if ax is None else ax
+    if data.curve_speed_m_s is not None:
+        lines = [
+            ("baseline", data.curve_speed_m_s, data.curve_export, data.curve_baseline,
+             data.critical_baseline, "0.35", "--")
+        ]  # fmt: skip
+        lines += [
+            (name, data.curve_speeds.get(name, data.curve_speed_m_s),
+             data.curve_exports.get(name, data.curve_export), r,
+             data.critical.get(name, np.nan), f"C{i}", "-")
+            for i, (name, r) in enumerate(data.curve_optimum.items())
+        ]  # fmt: skip
+        lowest = min(float(np.nanmin(x[3])) for x in lines)
+        for name, v, ex, r, cs, color, ls in lines:
+            label = _critical(name, cs, v, r) + _crossing_mode(
+                v, r, data.curve_frequency_hz.get(name)
+            ) + (
+                f"; {data.device_modes[name]} device poles left out"
+                if data.device_modes.get(name)
+                else ""
+            )
+            ax.plot(v, r, ls, color=color, lw=1.6, label=label)
+            ax.plot(v[ex], r[ex], "o", color=color, ms=6, mfc="white", mew=1.5)
+            if np.isfinite(cs):
+                ax.plot([cs], [0.0], "D", color=color, ms=6)
+        ax.plot([], [], "o", color="0.3", mfc="white", label="an export (cost or stability)")
+        ax.plot([], [], "D", color="0.3", label="critical speed (bisection)")
+        # the stable side in full, the unstable side only far enough to show the crossing
+        ax.set_ylim(1.15 * min(lowest, -1e-3), 0.6 * abs(min(lowest, -1e-3)))
+    else:
+        v = data.speed_m_s
+        order = np.argsort(v)
+        ax.plot(v[order], data.baseline[order], "s--", color="0.35", ms=9, mfc="none", lw=1.4,
+                label=_critical("baseline", data.critical_baseline, v, data.baseline),
+                zorder=5)  # fmt: skip
+        for i, (name, r) in enumerate(data.optimum.items()):
+            ax.plot(v[order], r[order], "o-", color=f"C{i}", lw=1.4,
+                    label=_critical(name, data.critical.get(name, np.nan), v, r))  # fmt: skip
     ax.axhline(0.0, color="k", lw=1)
+    ax.axhspan(0.0, max(ax.get_ylim()[1], 0.0), color="C3", alpha=0.06, lw=0)
+    ax.text(0.99, 0.98, "unstable (above 0)", transform=ax.transAxes, va="top", ha="right",
+            fontsize="x-small", color="C3")  # fmt: skip
     ax.set_xlabel("speed [m/s]")
-    ax.set_ylabel("largest pole real part [1/s]")
-    ax.set_title(
-        "Stability against speed (critical speed where the curve crosses 0)", fontsize="medium"
-    )
-    ax.legend(loc="best", fontsize="small")
+    ax.set_ylabel("max Re p, vehicle modes [1/s]\n(lower is more stable)")
+    ax.set_title("Least damped vehicle mode against speed", fontsize="medium")
+    ax.legend(loc="center left", fontsize="x-small")
     ax.grid(True, alpha=0.3)
     return ax
+
+
+def _crossing_mode(v: np.ndarray, r: np.ndarray, f_hz: np.ndarray | None) -> str:
+    """``" (the 3.1 Hz mode)"``: the frequency of the mode that crosses 0, else ""."""
+    if f_hz is None:
+        return ""
+    up = np.flatnonzero(r >= 0)
+    if up.size == 0 or not np.isfinite(f_hz[up[0]]):
+        return ""
+    return f" (its {f_hz[up[0]]:.3g} Hz mode)"
 
 
 def _critical(name: str, value: float, speeds: np.ndarray, max_real: np.ndarray) -> str:
@@ -450,12 +507,14 @@ def report_terms_plot(data, ax=None):
         )
         pos = y + (i - (len(names) - 1) / 2) * height
         ax.barh(pos, rel, height, label=name, color=f"C{i}")
-        for yy, v in zip(pos, data.optimum[name], strict=True):
-            ax.annotate(
+        for yy, v, d in zip(pos, data.optimum[name], rel, strict=True):
+            d = float(d) if np.isfinite(d) else 0.0
+            ax.annotate(  # at the bar's end, outside it: never over a bar
                 f"{v:.4g}",
-                (0.0, yy),
-                xytext=(3, 0),
+                (d, yy),
+                xytext=(3 if d >= 0 else -3, 0),
                 textcoords="offset points",
+                ha="left" if d >= 0 else "right",
                 va="center",
                 fontsize="x-small",
             )
@@ -472,15 +531,16 @@ def report_terms_plot(data, ax=None):
     rels = rels[np.isfinite(rels)]
     lo, hi = float(rels.min()), float(rels.max())
     span = max(hi - lo, 1e-3)
-    ax.set_xlim(lo - 0.05 * span, hi + 0.2 * span)  # room for the value labels
+    ax.set_xlim(lo - 0.25 * span, hi + 0.25 * span)  # room for the value labels
     labels = [
         f"{n}\nbaseline {b:.4g} {u}"
         for n, b, u in zip(data.names, data.baseline, data.units, strict=True)
     ]
     ax.set_yticks(y, labels, fontsize="x-small")
     ax.invert_yaxis()
-    ax.set_xlabel("change against baseline [%] (bar labels: value at the optimum)")
-    ax.set_title("Reported quantities at each optimum", fontsize="medium")
+    ax.set_xlabel("change against the baseline [%] (< 0 is better)")
+    ax.set_title("Reported quantities at each optimum (bar labels: its value)",
+                 fontsize="medium")  # fmt: skip
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, axis="x", alpha=0.3)
     return ax

@@ -36,7 +36,9 @@ def test_non_finite_cost_is_infeasible(monkeypatch, bad: float) -> None:
     ev = lmopt.evaluate(CONFIG, "L1", {"c_s": 5.2e4})
     assert not ev.feasible
     assert ev.message.endswith("non-finite cost")
-    assert np.isfinite(ev.cost) and ev.cost > 1e11
+    # the true cost is reported (not the optimiser's penalty), with the violation named
+    assert not np.isfinite(ev.cost)
+    assert ev.violated == ["model: non-finite cost"]
 
 
 @pytest.mark.parametrize("rigid", [0, 2])
