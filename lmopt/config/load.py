@@ -22,6 +22,7 @@ from typing import Any
 from lmopt.config.context import Context, join_key
 from lmopt.config.limits import MAX_DOFS, MAX_ELEMENT_VALUE
 from lmopt.config.names import check_file_name, check_name
+from lmopt.config.nonlinear import parse_nonlinear
 from lmopt.config.optimisation import parse_optimisation
 from lmopt.config.schema import (
     AGGREGATES,
@@ -102,6 +103,7 @@ def config_from_mapping(data: Any, text: str, path: Path) -> Config:
             "aggregate",
             "track",
             "curving",
+            "nonlinear",
         },
         required={"model", "location", "networks"},
     )
@@ -196,6 +198,9 @@ def config_from_mapping(data: Any, text: str, path: Path) -> Config:
         aggregate=ctx.string(top.get("aggregate", "max"), "aggregate", AGGREGATES),
         track=track,
         curving=_curving(ctx, top["curving"]) if top.get("curving") is not None else None,
+        nonlinear=parse_nonlinear(ctx, top["nonlinear"])
+        if top.get("nonlinear") is not None
+        else None,
     )
 
 

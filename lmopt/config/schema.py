@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    from lmopt.config.nonlinear import NonlinearConfig
     from lmopt.devices.enumeration import EnumerationSpec
 
 
@@ -221,6 +222,7 @@ class Config:
     aggregate: str = "max"
     track: TrackConfig | None = None
     curving: CurvingConfig | None = None
+    nonlinear: NonlinearConfig | None = None  # lmopt.config.nonlinear
 
     @classmethod
     def from_dict(

@@ -15,6 +15,7 @@ import numpy as np
 import scipy.io
 
 from lmopt.railway.curving import creepage_matrices, curve_matrices, tgamma_weights
+from lmopt.railway.vehicle_contact import contact_arrays
 from lmopt.railway.vehicle import (
     CREEP_NAMES,
     VehicleModel,
@@ -129,6 +130,10 @@ def _mat_dict(model: VehicleModel) -> dict[str, Any]:
             "tgamma_weights": tgamma_weights(model.params).reshape(1, -1),
             **curve_matrices(model.params),
         }
+    )
+    # nonlinear contact rows and maps (lmopt.railway.vehicle_contact), for `lmopt nonlinear`
+    out.update(
+        {k: v for k, v in contact_arrays(model.speed, model.params).items() if k not in out}
     )
     return out
 

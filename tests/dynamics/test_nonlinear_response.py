@@ -86,7 +86,7 @@ def test_small_amplitude_equals_the_frequency_domain_response() -> None:
     Zs = np.linalg.solve(1j * w * np.eye(ss.A.shape[0]) - ss.A, ss.B @ U)
     z0 = Zs.real
     periods = 3
-    t = dt * np.arange(int(round(periods / f / dt)) + 1)
+    t = dt * np.arange(round(periods / f / dt) + 1)
     u = np.real(U[None, :] * np.exp(1j * w * t)[:, None])
     r = simulate_nonlinear(nl, dt, u, z0)
     H = ss.frequency_response(np.array([1j * w]))[0]  # (1, 4)
@@ -109,7 +109,7 @@ def test_engines_agree_at_full_amplitude() -> None:
 
 
 def _comfort(nl, V: float, dt: float, u_fine: np.ndarray, dt_fine: float) -> float:
-    k = int(round(dt / dt_fine))
+    k = round(dt / dt_fine)
     r = simulate_nonlinear(nl, dt, u_fine[::k])
     assert not r.diverged
     return float(np.sqrt(np.mean(r.y[:, 0] ** 2)))
