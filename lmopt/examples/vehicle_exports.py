@@ -15,7 +15,6 @@ import numpy as np
 import scipy.io
 
 from lmopt.railway.curving import creepage_matrices, curve_matrices, tgamma_weights
-from lmopt.railway.vehicle_contact import contact_arrays
 from lmopt.railway.vehicle import (
     CREEP_NAMES,
     VehicleModel,
@@ -23,6 +22,7 @@ from lmopt.railway.vehicle import (
     build_vehicle,
     wheelset_delays,
 )
+from lmopt.railway.vehicle_contact import contact_arrays
 
 
 def export_filename(speed: float, *, conventional: bool = False) -> str:
