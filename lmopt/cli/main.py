@@ -19,6 +19,7 @@ from lmopt.cli.export import export
 from lmopt.cli.locate import locate
 from lmopt.cli.logs import configure_logging
 from lmopt.cli.networks import networks
+from lmopt.cli.nonlinear import nonlinear
 from lmopt.cli.optimise import optimise
 from lmopt.cli.plot import plot
 from lmopt.cli.report import report
@@ -56,6 +57,7 @@ main.add_command(track)
 main.add_command(report)
 main.add_command(plot)
 main.add_command(export)
+main.add_command(nonlinear)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -214,7 +214,7 @@ def _track(
     x, y = synthesise_track(psd, L, dx, seed, omega_min=max(2 * np.pi * f_lo / V, 1.01 * np.pi / L),
                             omega_max=min(2 * np.pi * f_hi / V, 0.99 * np.pi / dx))
     period = x.size * dx
-    n_lead = int(round(LEAD_IN_S / dt))
+    n_lead = round(LEAD_IN_S / dt)
     s = V * dt * np.arange(-n_lead, x.size)  # position of the leading wheelset
     pos = np.asarray(setup.config.track.positions_m, float)
     return np.column_stack([np.interp(s - p, x, y, period=period) for p in pos]), n_lead
@@ -381,9 +381,9 @@ def _step_test(setup: Setup, fam: SpeedFamily, adm, check: DesignCheck) -> None:
                                   extra_forces=force)
     ss = assemble(M, C, K, np.hstack([B, force]), setup.location, adm, [out])
     dt = nl.time_step_s
-    t = dt * np.arange(int(round(nl.step_duration_s / dt)) + 1)
+    t = dt * np.arange(round(nl.step_duration_s / dt) + 1)
     shape = np.where(t < 1.0, 1.0, 0.0) - np.where((t >= 5.0) & (t < 6.0), 1.0, 0.0)
-    every = max(1, int(round(1.0 / (STORE_HZ * dt))))
+    every = max(1, round(1.0 / (STORE_HZ * dt)))
     check.step_speed_m_s = float(V)
     check.step_time_s = t[::every]
     for F in nl.step_forces_n:

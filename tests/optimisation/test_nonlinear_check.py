@@ -1,0 +1,150 @@
+"""The ``nonlinear:`` config section, the check of designs, ``/nonlinear`` and the CLI."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lmopt.config import load_config
+from lmopt.errors import InputError
+from lmopt.io.nonlinear_results import read_nonlinear
+
+FAST = """
+  comfort: {track_length_m: 300, seed: 5}
+  critical_speed: {start_m_s: 70, stop_m_s: 60, step_m_s: 4, disturbance_m: 0.006,
+    settle_s: 6, step_s: 4, window_s: 1, amplitude_tol_m: 2.0e-4}
+  step_test: {forces_n: [1.0e4, 1.0e5], wheelset: 1, output: carbody_y,
+    speed_m_s: 40, duration_s: 8}
+"""
+
+
+def _edit(cfg: Path, old: str, new: str) -> Path:
+    text = cfg.read_text()
+    assert old in text
+    cfg.write_text(text.replace(old, new, 1))
+    return cfg
+
+
+def _fast(cfg: Path) -> Path:
+    text = cfg.read_text()
+    text = re.sub(r"\n  comfort: .*?duration_s: 12}\n", "\n" + FAST.strip("\n") + "\n", text,
+                  flags=re.S)
+    cfg.write_text(text)
+    return cfg
+
+
+def test_shipped_vehicle_config_has_the_section(shipped_configs: Path) -> None:
+    nl = load_config(shipped_configs / "vehicle.yaml").nonlinear
+    assert nl is not None and nl.creep_law == "polach"
+    assert nl.friction_coefficient == 0.3 and nl.clearance_m == 0.0075
+    assert nl.step_forces_n == (1.0e4, 1.0e5)
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "key"),
+    [
+        ("creep_law: polach", "creep_law: polak", "nonlinear.creep_law"),
+        ("friction_coefficient: 0.3", "friction_coefficient: -0.3",
+         "nonlinear.friction_coefficient"),
+        ("time_step_s: 0.001", "time_step_s: 0.001\n  time_stepp: 1", "nonlinear.time_stepp"),
+        ("clearance_m: 0.0075", "clearance_m: fast", "nonlinear.flange.clearance_m"),
+    ],
+)
+def test_bad_nonlinear_keys_name_file_and_key(shipped_configs: Path, old, new, key) -> None:
+    cfg = _edit(shipped_configs / "vehicle.yaml", old, new)
+    with pytest.raises(InputError) as e:
+        load_config(cfg)
+    assert e.value.key == key
+    assert str(cfg) in e.value.paragraph()
+
+
+def test_missing_contact_variable_is_reported(shipped_configs: Path) -> None:
+    from lmopt.model.contact_setup import SpeedFamily
+    from lmopt.model.setup import prepare
+
+    cfg = _edit(shipped_configs / "vehicle.yaml", "force_map: contact_W", "force_map: contact_Q")
+    with pytest.raises(InputError) as e:
+        SpeedFamily.build(prepare(load_config(cfg)))
+    assert "contact_Q" in e.value.paragraph()
+    assert e.value.key == "nonlinear.force_map"
+
+
+def test_speed_family_fit_reproduces_an_export(shipped_configs: Path) -> None:
+    """The A_a + A_b/V fit over 20, 30, 60 m/s gives the 40 m/s export's matrices."""
+    from dataclasses import replace
+
+    from lmopt.model.contact_setup import SpeedFamily
+    from lmopt.model.setup import prepare
+
+    setup = prepare(load_config(shipped_configs / "vehicle.yaml"))
+    fam = SpeedFamily.build(setup)
+    i = [p.name for p in fam.points].index("V40")
+    exact = fam.points[i].model, fam.contacts[i]
+    fam2 = replace(fam, points=fam.points[:i] + fam.points[i + 1 :],
+                   contacts=fam.contacts[:i] + fam.contacts[i + 1 :], _fits=None)
+    M, C, K, B, c = fam2.at(40.0)
+    np.testing.assert_allclose(C, exact[0].C, atol=1e-9 * np.abs(exact[0].C).max())
+    np.testing.assert_allclose(c.Gv, exact[1].Gv, atol=1e-12)
+    np.testing.assert_allclose(c.Gqv, exact[1].Gqv, atol=1e-9 * np.abs(exact[1].Gqv).max())
+
+
+@pytest.fixture(scope="module")
+def vehicle_results(tmp_path_factory) -> Path:
+    """A quick optimisation of L1 and L5 on the shipped vehicle, with a fast check section."""
+    import shutil
+
+    from support import invoke
+
+    root = Path(__file__).resolve().parents[2]
+    d = tmp_path_factory.mktemp("nl") / "configs"
+    shutil.copytree(root / "configs", d)
+    cfg = _fast(d / "vehicle.yaml")
+    _edit(cfg, "networks: [L1, L2, L3, L4, L5, L6]", "networks: [L1, L5]")
+    _edit(cfg, "pareto_points: 5", "pareto_points: 0")
+    r = invoke("optimise", cfg, "--quick", "-o", d.parent / "out")
+    assert r.exit_code in (0, 1), r.output
+    return d.parent / "out" / "vehicle.h5"
+
+
+@pytest.mark.slow
+def test_cli_writes_records_and_the_group(vehicle_results: Path) -> None:
+    from support import invoke
+
+    r = invoke("nonlinear", vehicle_results, "--top", "1", "--json")
+    assert r.exit_code == 0, r.output + r.stderr
+    data = json.loads(r.stdout)
+    recs = data["designs"]
+    assert [x["design"] for x in recs][0] == "baseline" and len(recs) == 2
+    for rec in recs:
+        for k in ("network", "linear_critical_speed_m_s", "nonlinear_critical_speed_m_s",
+                  "linear_comfort", "nonlinear_comfort"):
+            assert k in rec
+        # frequency-domain and time-domain linear comfort agree on a 300 m seeded track
+        assert rec["linear_comfort"] == pytest.approx(rec["frequency_domain_comfort"], rel=0.2)
+        assert rec["nonlinear_critical_speed_m_s"] <= rec["linear_critical_speed_m_s"]
+        st = rec["step_test"]
+        # the step response: linear scales with the force exactly
+        assert st["peak_linear_m"][1] == pytest.approx(10 * st["peak_linear_m"][0], rel=1e-9)
+    stored = read_nonlinear(vehicle_results)
+    assert stored is not None
+    assert set(stored["designs"]) == {x["design"] for x in recs}
+    b = stored["designs"]["baseline"]
+    assert b["linear_comfort"] == pytest.approx(recs[0]["linear_comfort"], rel=1e-12)
+    assert b["arrays"]["step/linear"].shape[0] == 2
+    assert stored["ranking"]["linear_order"] == data["ranking"]["linear_order"]
+
+
+@pytest.mark.slow
+def test_cli_bad_input_exit_2(vehicle_results: Path, tmp_path: Path) -> None:
+    from support import invoke
+
+    r = invoke("nonlinear", vehicle_results, "--network", "L9")
+    assert r.exit_code == 2 and "L9" in r.stderr
+    r = invoke("nonlinear", vehicle_results, "--network", "L1", "--top", "2")
+    assert r.exit_code == 2
+    r = invoke("nonlinear", tmp_path / "missing.h5")
+    assert r.exit_code == 2
