@@ -62,7 +62,8 @@ class NonlinearCriticalSpeed:
         The bifurcation diagram: each speed visited (descending), the amplitude at its
         end (m) and whether the cycle was sustained there.
     flange_contact:
-        Per speed, whether the leading wheelset touched the flange (``|d| > clearance``).
+        Per speed, whether the leading wheelset touched the flange (``|d| > clearance``) in
+        the last window.
     step_m_s:
         The speed step: the result is within one step above the true value.
     diverged:
@@ -191,7 +192,8 @@ def nonlinear_critical_speed(
                 break
             extensions += 1
             duration = step_s
-        d1 = resp.rows[:, 4 * system.contact.n_wheelsets]
+        n_win = max(round(window_s / dt), 1)
+        d1 = resp.rows[-n_win:, 4 * system.contact.n_wheelsets]
         sustained = amp >= amplitude_tol_m and not falling
         out.speeds.append(V)
         out.amplitudes.append(amp)

@@ -15,7 +15,7 @@ from lmopt.io.nonlinear_results import read_nonlinear
 
 FAST = """
   comfort: {track_length_m: 300, seed: 5}
-  critical_speed: {start_m_s: 70, stop_m_s: 60, step_m_s: 4, disturbance_m: 0.006,
+  critical_speed: {stop_m_s: 50, step_m_s: 4, disturbance_m: 0.006,
     settle_s: 6, step_s: 4, window_s: 1, amplitude_tol_m: 2.0e-4}
   step_test: {forces_n: [1.0e4, 1.0e5], wheelset: 1, output: carbody_y,
     speed_m_s: 40, duration_s: 8}
@@ -86,14 +86,14 @@ def test_speed_family_fit_reproduces_an_export(shipped_configs: Path) -> None:
     exact = fam.points[i].model, fam.contacts[i]
     fam2 = replace(fam, points=fam.points[:i] + fam.points[i + 1 :],
                    contacts=fam.contacts[:i] + fam.contacts[i + 1 :], _fits=None)
-    M, C, K, B, c = fam2.at(40.0)
+    _, C, _, _, c = fam2.at(40.0)
     np.testing.assert_allclose(C, exact[0].C, atol=1e-9 * np.abs(exact[0].C).max())
     np.testing.assert_allclose(c.Gv, exact[1].Gv, atol=1e-12)
     np.testing.assert_allclose(c.Gqv, exact[1].Gqv, atol=1e-9 * np.abs(exact[1].Gqv).max())
 
 
 @pytest.fixture(scope="module")
-def vehicle_results(tmp_path_factory) -> Path:
+def vehicle_results(tmp_path_factory) -> tuple[Path, Path]:
     """A quick optimisation of L1 and L5 on the shipped vehicle, with a fast check section."""
     import shutil
 
@@ -107,18 +107,19 @@ def vehicle_results(tmp_path_factory) -> Path:
     _edit(cfg, "pareto_points: 5", "pareto_points: 0")
     r = invoke("optimise", cfg, "--quick", "-o", d.parent / "out")
     assert r.exit_code in (0, 1), r.output
-    return d.parent / "out" / "vehicle.h5"
+    return d.parent / "out" / "vehicle.h5", cfg
 
 
 @pytest.mark.slow
-def test_cli_writes_records_and_the_group(vehicle_results: Path) -> None:
+def test_cli_writes_records_and_the_group(vehicle_results: tuple[Path, Path]) -> None:
     from support import invoke
 
-    r = invoke("nonlinear", vehicle_results, "--top", "1", "--json")
+    h5, cfg = vehicle_results
+    r = invoke("nonlinear", h5, "--config", cfg, "--top", "1", "--json")
     assert r.exit_code == 0, r.output + r.stderr
     data = json.loads(r.stdout)
     recs = data["designs"]
-    assert [x["design"] for x in recs][0] == "baseline" and len(recs) == 2
+    assert recs[0]["design"] == "baseline" and len(recs) == 2
     for rec in recs:
         for k in ("network", "linear_critical_speed_m_s", "nonlinear_critical_speed_m_s",
                   "linear_comfort", "nonlinear_comfort"):
@@ -129,7 +130,7 @@ def test_cli_writes_records_and_the_group(vehicle_results: Path) -> None:
         st = rec["step_test"]
         # the step response: linear scales with the force exactly
         assert st["peak_linear_m"][1] == pytest.approx(10 * st["peak_linear_m"][0], rel=1e-9)
-    stored = read_nonlinear(vehicle_results)
+    stored = read_nonlinear(h5)
     assert stored is not None
     assert set(stored["designs"]) == {x["design"] for x in recs}
     b = stored["designs"]["baseline"]
@@ -139,12 +140,16 @@ def test_cli_writes_records_and_the_group(vehicle_results: Path) -> None:
 
 
 @pytest.mark.slow
-def test_cli_bad_input_exit_2(vehicle_results: Path, tmp_path: Path) -> None:
+def test_cli_bad_input_exit_2(vehicle_results: tuple[Path, Path], tmp_path: Path) -> None:
     from support import invoke
 
-    r = invoke("nonlinear", vehicle_results, "--network", "L9")
+    h5, cfg = vehicle_results
+    r = invoke("nonlinear", h5, "--config", cfg, "--network", "L9")
     assert r.exit_code == 2 and "L9" in r.stderr
-    r = invoke("nonlinear", vehicle_results, "--network", "L1", "--top", "2")
+    r = invoke("nonlinear", h5, "--config", cfg, "--network", "L1", "--top", "2")
     assert r.exit_code == 2
+    # the results' command line names no configuration here (an in-process run)
+    r = invoke("nonlinear", h5)
+    assert r.exit_code == 2 and "--config" in r.stderr
     r = invoke("nonlinear", tmp_path / "missing.h5")
     assert r.exit_code == 2
