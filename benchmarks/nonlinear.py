@@ -42,16 +42,16 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from lmopt.dynamics.nonlinear_kernel import HAVE_NUMBA  # noqa: E402
-from lmopt.dynamics.nonlinear_response import (  # noqa: E402
-    build_nonlinear_system,
-    simulate_nonlinear,
-)
 from lmopt.dynamics.statespace import Output, assemble  # noqa: E402
 from lmopt.dynamics.time_response import simulate_fast  # noqa: E402
 from lmopt.io.network_files import network_catalogue  # noqa: E402
 from lmopt.model.location import from_v  # noqa: E402
 from lmopt.railway.nonlinear_critical_speed import nonlinear_critical_speed  # noqa: E402
+from lmopt.railway.nonlinear_kernel import HAVE_NUMBA  # noqa: E402
+from lmopt.railway.nonlinear_response import (  # noqa: E402
+    build_nonlinear_system,
+    simulate_nonlinear,
+)
 from lmopt.railway.track import erri_b176, synthesise_track  # noqa: E402
 from lmopt.railway.vehicle import build_vehicle, wheelset_delays  # noqa: E402
 from lmopt.railway.vehicle_contact import reference_contact  # noqa: E402

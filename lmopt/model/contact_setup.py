@@ -8,8 +8,8 @@ operating point and stability export holds its own values (the velocity rows fal
 matrices and the contact at any speed: an export's own where a speed matches, else each
 array fitted entry by entry as ``A_a + A_b / V`` over the exports (the form of linear
 creep terms), checked on the exports to :data:`FIT_RTOL` of its largest entry;
-``M, C, K`` come from :func:`lmopt.optimisation.reports.speed_model` (the same fit the
-linear critical speed uses).
+``M, C, K`` come from :func:`lmopt.model.speed_fit.fit_speed_model` over the same
+exports (the fit the linear critical speed uses).
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from lmopt.config.nonlinear import NonlinearConfig
 from lmopt.errors import InputError
 from lmopt.io.matrices import read_matrix
 from lmopt.model.setup import OperatingPoint, Setup
+from lmopt.model.speed_fit import fit_speed_model
 from lmopt.railway.contact import ContactModel, RollingRadiusTable
 
 __all__ = ["FIT_RTOL", "SpeedFamily", "contact_model", "contact_models"]
@@ -158,10 +159,10 @@ class SpeedFamily:
 
     @classmethod
     def build(cls, setup: Setup) -> SpeedFamily:
-        from lmopt.optimisation.reports import speed_model
-
-        pts = [p for p in list(setup.points) + list(setup.stability_points)
-               if p.speed_m_s is not None]
+        pts = sorted(
+            (p for p in (*setup.points, *setup.stability_points) if p.speed_m_s is not None),
+            key=lambda p: p.speed_m_s,
+        )
         if not pts:
             raise InputError(
                 "the nonlinear check needs the vehicle speed of each export: give "
@@ -169,7 +170,11 @@ class SpeedFamily:
                 file=str(setup.config.path),
                 key="operating_points",
             )
-        return cls(pts, contact_models(setup, pts), speed_model(setup))
+        speeds = [p.speed_m_s for p in pts]
+        sm = None
+        if len(set(speeds)) == len(speeds) >= 2:
+            sm = fit_speed_model(speeds, [(p.model.M, p.model.C, p.model.K) for p in pts])
+        return cls(pts, contact_models(setup, pts), sm)
 
     @property
     def speeds(self) -> np.ndarray:

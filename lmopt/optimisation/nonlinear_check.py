@@ -35,7 +35,6 @@ from typing import Any
 import numpy as np
 
 from lmopt.devices.networks import Network
-from lmopt.dynamics.nonlinear_response import build_nonlinear_system, simulate_nonlinear
 from lmopt.dynamics.statespace import Output, assemble
 from lmopt.dynamics.time_response import simulate_fast
 from lmopt.errors import InputError
@@ -45,6 +44,7 @@ from lmopt.railway.nonlinear_critical_speed import (
     NonlinearCriticalSpeed,
     nonlinear_critical_speed,
 )
+from lmopt.railway.nonlinear_response import build_nonlinear_system, simulate_nonlinear
 
 __all__ = ["LEAD_IN_S", "Design", "DesignCheck", "check_designs", "designs_from_results"]
 

@@ -19,7 +19,7 @@ time simulation at small amplitude: the first speed of a grid at which a tiny
 disturbance grows.
 
 The model at each speed comes from a callable ``system_at(V)`` returning a
-:class:`lmopt.dynamics.nonlinear_response.NonlinearSystem` on ideal track (its inputs
+:class:`lmopt.railway.nonlinear_response.NonlinearSystem` on ideal track (its inputs
 held at zero). Speeds in m/s, times in s, amplitudes in m.
 """
 
@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lmopt.dynamics.nonlinear_response import (
+from lmopt.railway.nonlinear_response import (
     NonlinearResponse,
     NonlinearSystem,
     simulate_nonlinear,

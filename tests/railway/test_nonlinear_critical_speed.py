@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lmopt.dynamics.nonlinear_response import build_nonlinear_system
 from lmopt.dynamics.statespace import physical_poles
 from lmopt.io.network_files import network_catalogue
 from lmopt.model.location import from_v
@@ -15,6 +14,7 @@ from lmopt.railway.nonlinear_critical_speed import (
     linear_critical_speed_by_simulation,
     nonlinear_critical_speed,
 )
+from lmopt.railway.nonlinear_response import build_nonlinear_system
 from lmopt.railway.vehicle import build_vehicle
 from lmopt.railway.vehicle_contact import reference_contact
 

@@ -1,4 +1,4 @@
-"""The compiled form of :func:`lmopt.dynamics.nonlinear_response.simulate_nonlinear`'s loop.
+"""The compiled form of :func:`lmopt.railway.nonlinear_response.simulate_nonlinear`'s loop.
 
 The same exponential predictor-corrector and the same contact force
 (:meth:`lmopt.railway.contact.ContactModel.forces_from_rows`) as the NumPy loop, compiled

@@ -28,15 +28,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 
 from lmopt.devices.admittance import Admittance
-from lmopt.dynamics.nonlinear_kernel import HAVE_NUMBA, run_loop
 from lmopt.dynamics.responses import discretise
 from lmopt.dynamics.statespace import Output, assemble
-from lmopt.model.location import LocationMatrix
 from lmopt.railway.contact import ContactModel
+from lmopt.railway.nonlinear_kernel import HAVE_NUMBA, run_loop
 
 __all__ = ["NonlinearResponse", "NonlinearSystem", "build_nonlinear_system", "simulate_nonlinear"]
 
@@ -102,7 +102,7 @@ def build_nonlinear_system(
     C: np.ndarray,
     K: np.ndarray,
     B: np.ndarray,
-    location: LocationMatrix,
+    location: Any,
     admittance: Admittance,
     outputs: Sequence[Output],
     contact: ContactModel,
@@ -117,7 +117,7 @@ def build_nonlinear_system(
         The exported model (``B`` the selected input columns, ``contact.Gu`` must have
         one column per column of ``B``).
     location, admittance:
-        The devices.
+        The devices: a :class:`lmopt.model.location.LocationMatrix` and the admittance.
     outputs:
         The outputs (any kind; combination outputs' input terms refer to ``B``).
     contact:
@@ -180,7 +180,7 @@ def simulate_nonlinear(
         ``False`` sets the contact force vector to zero: the linear model, by the same
         recursion.
     engine:
-        ``"numba"`` (the compiled loop of :mod:`lmopt.dynamics.nonlinear_kernel`),
+        ``"numba"`` (the compiled loop of :mod:`lmopt.railway.nonlinear_kernel`),
         ``"numpy"`` (the reference loop) or ``"auto"`` (numba when installed).
 
     Returns

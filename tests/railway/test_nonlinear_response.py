@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lmopt.dynamics.nonlinear_kernel import HAVE_NUMBA
-from lmopt.dynamics.nonlinear_response import build_nonlinear_system, simulate_nonlinear
 from lmopt.dynamics.statespace import Output, assemble
 from lmopt.dynamics.time_response import simulate_fast
 from lmopt.io.network_files import network_catalogue
 from lmopt.model.location import from_v
+from lmopt.railway.nonlinear_kernel import HAVE_NUMBA
+from lmopt.railway.nonlinear_response import build_nonlinear_system, simulate_nonlinear
 from lmopt.railway.track import erri_b176, synthesise_track
 from lmopt.railway.vehicle import build_vehicle, wheelset_delays
 from lmopt.railway.vehicle_contact import reference_contact
