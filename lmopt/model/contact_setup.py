@@ -37,12 +37,11 @@ _ARRAYS = ("Gx", "Gv", "Gu", "D", "W", "Q0", "Gq", "Gqv", "Gd", "Gdu", "Wf")
 
 
 def _file_of(setup: Setup, point: OperatingPoint) -> Path:
+    """The model file of an export (where its nonlinear rows are)."""
     cfg = setup.config
-    for op in list(cfg.operating_points) + list(cfg.stability.exports):
+    for op in (*cfg.operating_points, *cfg.stability.exports):
         if op.name == point.name:
-            if op.model.M.file is None:
-                break
-            return Path(op.model.file or op.model.M.file)
+            return Path(op.model.file if op.model.file is not None else op.model.M.file)
     raise InputError(
         f"export '{point.name}' has no model file to read the nonlinear rows from",
         file=str(cfg.path),
