@@ -24,6 +24,7 @@ from lmopt.config.context import Context, join_key
 from lmopt.config.cost_keys import cost_keys
 from lmopt.config.limits import MAX_DOFS, MAX_ELEMENT_VALUE, check_nesting
 from lmopt.config.names import check_file_name, check_name
+from lmopt.config.nonlinear import NonlinearConfig, parse_nonlinear
 from lmopt.config.optimisation import parse_optimisation
 from lmopt.config.schema import (
     AGGREGATES,
@@ -65,6 +66,7 @@ class Config:
     aggregate: str = "max"
     track: TrackConfig | None = None
     curving: CurvingConfig | None = None
+    nonlinear: NonlinearConfig | None = None  # lmopt.config.nonlinear
 
     @classmethod
     def from_dict(
@@ -152,6 +154,7 @@ def config_from_mapping(data: Any, text: str, path: Path) -> Config:
             "aggregate",
             "track",
             "curving",
+            "nonlinear",
         },
         required={"model", "location", "networks"},
     )
@@ -245,6 +248,9 @@ def config_from_mapping(data: Any, text: str, path: Path) -> Config:
         aggregate=ctx.string(top.get("aggregate", "max"), "aggregate", AGGREGATES),
         track=track,
         curving=_curving(ctx, top["curving"]) if top.get("curving") is not None else None,
+        nonlinear=parse_nonlinear(ctx, top["nonlinear"])
+        if top.get("nonlinear") is not None
+        else None,
     )
 
 

@@ -22,6 +22,7 @@ from lmopt.railway.vehicle import (
     build_vehicle,
     wheelset_delays,
 )
+from lmopt.railway.vehicle_contact import contact_arrays
 
 
 def export_filename(speed: float, *, conventional: bool = False, secondary: bool = False) -> str:
@@ -157,6 +158,10 @@ def _mat_dict(model: VehicleModel) -> dict[str, Any]:
             "tgamma_weights": tgamma_weights(model.params).reshape(1, -1),
             **curve_matrices(model.params),
         }
+    )
+    # nonlinear contact rows and maps (lmopt.railway.vehicle_contact), for `lmopt nonlinear`
+    out.update(
+        {k: v for k, v in contact_arrays(model.speed, model.params).items() if k not in out}
     )
     return out
 

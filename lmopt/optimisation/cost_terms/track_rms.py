@@ -30,6 +30,7 @@ from lmopt.dynamics.laplace import transfer
 from lmopt.dynamics.time_response import simulate_fast
 from lmopt.errors import InputError
 from lmopt.io.tables import read_track_csv, spatial_psd_table
+from lmopt.model.setup import Setup
 from lmopt.optimisation.cost_terms.registry import CostType, register
 from lmopt.optimisation.cost_terms.source import TermSource
 from lmopt.optimisation.costs import (
@@ -237,11 +238,11 @@ def track_params(ctx: Context, m: Mapping, key: str) -> dict[str, Any]:
     return params
 
 
-def spatial_psd(src: TermSource):
-    """The configured spatial alignment PSD, a function of wavenumber (rad/m)."""
+def spatial_psd(setup: Setup):
+    """The configured spatial alignment PSD, a function of wavenumber (rad/m), or None."""
     from lmopt.railway import track as trk
 
-    spec = src.setup.config.track.spectrum
+    spec = setup.config.track.spectrum
     if spec is None:
         return None
     if spec["type"] == "erri_b176":
@@ -286,7 +287,7 @@ def build_track_term(src: TermSource, cls: type[TrackRmsCost], *head: Any) -> Tr
         tc.positions_m,
         src.point.speed_m_s,
         weighting=p["weighting"],
-        spectrum=spatial_psd(src) if geometry is None else None,
+        spectrum=spatial_psd(src.setup) if geometry is None else None,
         f_hz=f,
         geometry=geometry,
         dt_s=p["dt_s"],
