@@ -4,12 +4,16 @@
 that has the element; ``per_network`` names networks of the run and their elements.
 A name that matches nothing is a typo (``fixed: [k_yy]``) that would otherwise pass
 silently: it is an :class:`~lmopt.errors.InputError` naming the key and the nearest
-valid name. (``baseline.values`` is checked against the baseline network where it is
-read, :func:`lmopt.model.setup.baseline_design`.)
+valid name. A common ``fixed`` or ``bounds`` entry for an element that only networks of
+the config's network folders outside this run have (``bounds: {b_s2: ...}`` in a run
+cut down to ``networks: [L1]``) is no typo: it is logged, not refused.
+(``baseline.values`` is checked against the baseline network where it is read,
+:func:`lmopt.model.setup.baseline_design`.)
 """
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 
 from lmopt.config.load import Config
@@ -19,8 +23,12 @@ from lmopt.errors import InputError, one_of
 
 __all__ = ["check_element_names"]
 
+LOG = logging.getLogger("lmopt")
 
-def check_element_names(config: Config, networks: Sequence[Network]) -> None:
+
+def check_element_names(
+    config: Config, networks: Sequence[Network], known: Sequence[str] = ()
+) -> None:
     """Raise InputError for a name under ``optimisation`` that no network of the run has.
 
     Parameters
@@ -29,6 +37,9 @@ def check_element_names(config: Config, networks: Sequence[Network]) -> None:
         The validated configuration.
     networks:
         Every network of the run (named, from files, inline and enumerated).
+    known:
+        The element names of the networks in the config's network folders; a common
+        entry naming one of them (but no network of the run) is logged, not refused.
 
     Raises
     ------
@@ -42,7 +53,9 @@ def check_element_names(config: Config, networks: Sequence[Network]) -> None:
     if opt is None:
         return
     run_elements = list(dict.fromkeys(n for net in networks for n in net.element_names))
-    _check_overrides(config, opt.common, "optimisation", run_elements, "no network of the run")
+    _check_overrides(
+        config, opt.common, "optimisation", run_elements, "no network of the run", known
+    )
     by_name = {net.name: net for net in networks}
     for name, overrides in opt.per_network.items():
         key = f"optimisation.per_network.{name}"
@@ -57,11 +70,21 @@ def check_element_names(config: Config, networks: Sequence[Network]) -> None:
 
 
 def _check_overrides(
-    config: Config, overrides: ElementOverrides, key: str, elements: Sequence[str], who: str
+    config: Config,
+    overrides: ElementOverrides,
+    key: str,
+    elements: Sequence[str],
+    who: str,
+    known: Sequence[str] = (),
 ) -> None:
     for what, names in (("fixed", overrides.fixed), ("bounds", overrides.bounds)):
         for name in names:
-            if name not in elements:
+            if name not in elements and name in known:
+                LOG.info(
+                    f"{config.path}: {key}.{what} names '{name}', which no network of this run "
+                    "has (networks outside the run do): it applies to none here"
+                )
+            elif name not in elements:
                 raise InputError(
                     f"{who} has an element '{name}'; expected {one_of(name, list(elements))}",
                     file=str(config.path),

@@ -38,6 +38,7 @@ from lmopt.config.limits import MAX_JOBS
 from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.io import results as res
+from lmopt.io.network_files import network_catalogue
 from lmopt.io.output_folder import check_not_a_file, check_output_folder
 from lmopt.io.results_store import (
     ResultsLock,
@@ -216,7 +217,9 @@ def validate_setup(setup: Setup) -> None:
         Naming the configuration file and the key.
     """
     try:
-        check_element_names(setup.config, setup.networks)
+        folders = network_catalogue(setup.config.network_paths).values()
+        known = {name for net in folders for name in net.element_names}
+        check_element_names(setup.config, setup.networks, sorted(known))
         build_all_terms(setup)
         prepare_points(setup)  # every point's precompute, in parallel for a large model
         baseline_cost(setup)

@@ -177,6 +177,17 @@ def test_element_names_no_network_has_are_refused(tmp_path, section, key, neares
     assert not out.exists() or not any(out.glob("*.h5"))
 
 
+def test_a_bound_of_a_network_outside_a_cut_down_run_is_not_a_typo(tmp_path) -> None:
+    """``bounds: {b_s: ...}`` stays valid when the run is cut down to L1 (k_y || c_s):
+    L3 of the shipped folder has b_s. A name that no network of the folders has is refused."""
+    cfg = base_config()
+    cfg["networks"] = ["L1"]
+    cfg["optimisation"]["bounds"] = {"b_s": [1.0, 1.0e3]}
+    assert invoke("check", setup_case(tmp_path, cfg)).exit_code == 0
+    cfg["optimisation"]["bounds"] = {"b_sss": [1.0, 1.0e3]}
+    assert_refused(invoke("check", setup_case(tmp_path, cfg)), "bounds.b_sss", "expected one of")
+
+
 def test_baseline_value_of_an_unknown_element_is_refused(tmp_path: Path) -> None:
     cfg = base_config()
     cfg["baseline"] = {"network": "L1", "values": {"c_ss": 1.0e4}}
