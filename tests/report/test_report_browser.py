@@ -2,7 +2,8 @@
 figure is there and drawn, and a full-page screenshot is taken.
 
 Needs Chromium and its driver (Debian: ``apt-get install -y chromium chromium-driver``)
-and the ``selenium`` package (the ``dev`` extra); skipped cleanly without them. Set
+and the ``selenium`` package (the ``dev`` extra); skipped, saying so, without them
+(failed under ``CI``, where ``.ci/run`` installs them). Set
 ``LMOPT_SCREENSHOT`` to a file name to keep the screenshot.
 """
 
@@ -36,7 +37,13 @@ FLAGS = (
 @pytest.fixture(scope="module")
 def browser(tmp_path_factory):
     if CHROMIUM is None or DRIVER is None:
-        pytest.skip("chromium and chromedriver are not installed")
+        why = (
+            "the browser test needs chromium and chromedriver: apt-get install -y chromium "
+            "chromium-driver (as .ci/run does)"
+        )
+        if os.environ.get("CI"):  # CI installs them: missing there is a failure, not a skip
+            pytest.fail(why)
+        pytest.skip(why)
     webdriver = pytest.importorskip("selenium.webdriver")
     from selenium.webdriver.chrome.service import Service
 
