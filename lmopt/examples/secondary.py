@@ -4,13 +4,15 @@
 lacks the secondary lateral springs and dampers (:func:`write_secondary_exports`) and this
 config: the device between each bogie frame and the carbody, with the air spring's lateral
 stiffness fixed as its static part, searched over L1..L6 and every network of up to four
-elements in parallel with it, for Wd-weighted floor comfort.
+elements in parallel with it, for Wd-weighted floor comfort; and the nonlinear contact of
+:mod:`lmopt.examples.nonlinear_section` for ``lmopt nonlinear``.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from lmopt.examples.nonlinear_section import nonlinear_section
 from lmopt.examples.vehicle_exports import export_filename, write_secondary_exports
 from lmopt.railway.vehicle import VehicleParameters
 
@@ -143,6 +145,7 @@ optimisation:
   global: {{algorithm: GN_DIRECT_L, max_evaluations: 60, max_time_s: 60}}
   # COBYLA takes the travel limits and the critical speed as constraints itself
   local: {{algorithm: LN_COBYLA, max_evaluations: 80, max_time_s: 60, xtol_rel: 1.0e-4}}
+
 """
 
 
@@ -167,9 +170,7 @@ def write_vehicle_secondary(directory: str | Path, *, overwrite: bool = False) -
     if cfg.exists() and not overwrite:
         raise FileExistsError(cfg)
     p = VehicleParameters()
-    write_secondary_exports(
-        directory / "vehicle", SECONDARY_SPEEDS + SECONDARY_STABILITY_SPEEDS, p
-    )
+    write_secondary_exports(directory / "vehicle", SECONDARY_SPEEDS + SECONDARY_STABILITY_SPEEDS, p)
 
     def point(v: float, indent: str) -> str:
         name = export_filename(v, secondary=True)
@@ -204,5 +205,6 @@ def write_vehicle_secondary(directory: str | Path, *, overwrite: bool = False) -
             room_mm=1e3 * room,
             rms_max=room / 3.0,
         )
+        + nonlinear_section(p, max(SECONDARY_SPEEDS))
     )
     return cfg
