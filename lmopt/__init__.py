@@ -9,6 +9,7 @@ element values inside a large linear vehicle model (Lewis et al., ISMA 2018)::
     res.ranking()                                       # the records `lmopt compare` prints
     lmopt.read_results("results/two_mass.h5")
     lmopt.evaluate(cfg, "L4", {"c_s": 4e4})             # one design: cost terms, poles
+    lmopt.run_nonlinear_check("results/vehicle.h5")     # the best designs, nonlinear contact
     lmopt.Network.from_expression("k || (c -- b)")
     lmopt.enumerate_networks(4, {"inerter": 2}, "k_y")  # every network of up to 4 elements
 
@@ -34,6 +35,7 @@ from lmopt.devices.enumeration import enumerate_networks
 from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.io.results import ResultsFile, read_results
+from lmopt.optimisation.nonlinear_run import NonlinearRun, run_nonlinear_check
 from lmopt.optimisation.ranking import format_ranking, rank_records
 
 __all__ = [
@@ -42,6 +44,7 @@ __all__ = [
     "DesignEvaluation",
     "InputError",
     "Network",
+    "NonlinearRun",
     "OptimisationResult",
     "ResultsFile",
     "__version__",
@@ -53,4 +56,5 @@ __all__ = [
     "optimise",
     "rank_records",
     "read_results",
+    "run_nonlinear_check",
 ]

@@ -133,10 +133,15 @@ class DesignCheck:
                     "flange_contact": fc,
                 }
                 for p, v, f, lc, nc, u, d, fc in zip(
-                    self.points, self.speeds_m_s, self.frequency_comfort,
-                    self.linear_comfort_per_point, self.nonlinear_comfort_per_point,
-                    self.max_utilisation, self.max_lateral_displacement_m,
-                    self.flange_contact, strict=True,
+                    self.points,
+                    self.speeds_m_s,
+                    self.frequency_comfort,
+                    self.linear_comfort_per_point,
+                    self.nonlinear_comfort_per_point,
+                    self.max_utilisation,
+                    self.max_lateral_displacement_m,
+                    self.flange_contact,
+                    strict=True,
                 )
             ],
             "step_test": {
@@ -150,13 +155,21 @@ class DesignCheck:
 
 
 def designs_from_results(
-    setup: Setup, results: Any, *, top: int = 3, network: str | None = None
+    setup: Setup,
+    results: Any,
+    *,
+    top: int = 3,
+    network: str | None = None,
+    include: Sequence[str] = (),
 ) -> list[Design]:
     """The baseline and the ``top`` best networks of a results file (lowest best cost of
-    the complete, non-failed ones), or the baseline and the network named ``network``."""
+    the complete, non-failed ones) followed by the networks named in ``include`` that are
+    not among them (e.g. the recommended one); or the baseline and the network named
+    ``network``."""
     by_name = {n.name: n for n in setup.networks}
     done = [
-        r for r in results.networks.values()
+        r
+        for r in results.networks.values()
         if r.status not in ("failed", "infeasible") and np.isfinite(r.best_cost)
     ]
     if network is not None:
@@ -169,6 +182,7 @@ def designs_from_results(
             )
     else:
         chosen = sorted(done, key=lambda r: r.best_cost)[:top]
+        chosen += [r for r in done if r.name in include and r not in chosen]
     out = [Design("baseline", setup.baseline, np.asarray(setup.baseline_values, float))]
     for r in chosen:
         net = by_name.get(r.name)
@@ -195,9 +209,7 @@ def _comfort_term(setup: Setup):
     return terms[0]
 
 
-def _track(
-    setup: Setup, V: float, dt: float, f_lo: float, f_hi: float
-) -> tuple[np.ndarray, int]:
+def _track(setup: Setup, V: float, dt: float, f_lo: float, f_hi: float) -> tuple[np.ndarray, int]:
     """Inputs (T, len(track_inputs)) of one period of the seeded track plus the lead-in."""
     from lmopt.optimisation.cost_terms.track_rms import spatial_psd
     from lmopt.railway.track import synthesise_track
@@ -211,8 +223,14 @@ def _track(
     seed = nl.seed if nl.seed is not None else int(setup.config.optimisation.seed or 0)
     dx = V * dt
     L = nl.track_length_m
-    x, y = synthesise_track(psd, L, dx, seed, omega_min=max(2 * np.pi * f_lo / V, 1.01 * np.pi / L),
-                            omega_max=min(2 * np.pi * f_hi / V, 0.99 * np.pi / dx))
+    x, y = synthesise_track(
+        psd,
+        L,
+        dx,
+        seed,
+        omega_min=max(2 * np.pi * f_lo / V, 1.01 * np.pi / L),
+        omega_max=min(2 * np.pi * f_hi / V, 0.99 * np.pi / dx),
+    )
     period = x.size * dx
     n_lead = round(LEAD_IN_S / dt)
     s = V * dt * np.arange(-n_lead, x.size)  # position of the leading wheelset
@@ -255,7 +273,8 @@ def check_designs(setup: Setup, designs: Sequence[Design]) -> list[DesignCheck]:
     nl = setup.config.nonlinear
     if nl is None:
         raise InputError(
-            "the configuration has no 'nonlinear' section", file=str(setup.config.path),
+            "the configuration has no 'nonlinear' section",
+            file=str(setup.config.path),
             key="nonlinear",
         )
     fam = SpeedFamily.build(setup)
@@ -266,8 +285,9 @@ def check_designs(setup: Setup, designs: Sequence[Design]) -> list[DesignCheck]:
     dt = nl.time_step_s
     cols = list(setup.track_inputs)
     points = [pt for pt in setup.points if pt.speed_m_s is not None]
-    tracks = {pt.name: _track(setup, pt.speed_m_s, dt, p["f_min_hz"], p["f_max_hz"])
-              for pt in points}
+    tracks = {
+        pt.name: _track(setup, pt.speed_m_s, dt, p["f_min_hz"], p["f_max_hz"]) for pt in points
+    }
     out = []
     for d in designs:
         t0 = time.perf_counter()
@@ -294,8 +314,9 @@ def check_designs(setup: Setup, designs: Sequence[Design]) -> list[DesignCheck]:
             else:
                 nl_c.append(_rms(r.y[keep], dt, weighting))
             lin_c.append(_rms(y_lin[keep], dt, weighting))
-            util.append(float(np.max(cm.utilisation(r.rows[n_lead:]))) if not r.diverged
-                        else math.inf)
+            util.append(
+                float(np.max(cm.utilisation(r.rows[n_lead:]))) if not r.diverged else math.inf
+            )
             dd = np.abs(r.lateral_displacement(cm)[n_lead:])
             dmax.append(float(np.max(dd)))
             fl.append(bool(np.max(dd) > cm.clearance_m))
@@ -350,9 +371,15 @@ def _critical(setup: Setup, fam: SpeedFamily, adm, v_lin: float) -> NonlinearCri
         return build_nonlinear_system(M, C, K, B, setup.location, adm, [], contact)
 
     return nonlinear_critical_speed(
-        system_at, start, v_stop=float(cs["stop_m_s"]), step_m_s=step, dt=nl.time_step_s,
-        disturbance_m=float(cs["disturbance_m"]), settle_s=float(cs["settle_s"]),
-        step_s=float(cs["step_s"]), window_s=float(cs["window_s"]),
+        system_at,
+        start,
+        v_stop=float(cs["stop_m_s"]),
+        step_m_s=step,
+        dt=nl.time_step_s,
+        disturbance_m=float(cs["disturbance_m"]),
+        settle_s=float(cs["settle_s"]),
+        step_s=float(cs["step_s"]),
+        window_s=float(cs["window_s"]),
         amplitude_tol_m=float(cs["amplitude_tol_m"]),
     )
 
@@ -367,18 +394,21 @@ def _step_test(setup: Setup, fam: SpeedFamily, adm, check: DesignCheck) -> None:
         out = Output(name, "displacement", weights=np.eye(n)[setup.model.dof_names.index(name)])
     else:
         raise InputError(
-            f"step_test.output '{name}' is not a DOF of the model", file=str(setup.config.path),
+            f"step_test.output '{name}' is not a DOF of the model",
+            file=str(setup.config.path),
             key="nonlinear.step_test.output",
         )
     k = nl.step_wheelset - 1
     if not 0 <= k < contact.n_wheelsets:
         raise InputError(
-            f"there are {contact.n_wheelsets} wheelsets", file=str(setup.config.path),
+            f"there are {contact.n_wheelsets} wheelsets",
+            file=str(setup.config.path),
             key="nonlinear.step_test.wheelset",
         )
     force = contact.Wf[:, [k]]
-    sysn = build_nonlinear_system(M, C, K, B, setup.location, adm, [out], contact,
-                                  extra_forces=force)
+    sysn = build_nonlinear_system(
+        M, C, K, B, setup.location, adm, [out], contact, extra_forces=force
+    )
     ss = assemble(M, C, K, np.hstack([B, force]), setup.location, adm, [out])
     dt = nl.time_step_s
     t = dt * np.arange(round(nl.step_duration_s / dt) + 1)
