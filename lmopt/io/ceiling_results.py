@@ -20,7 +20,8 @@ the group). Written by ``lmopt ceiling``, read by :func:`read_ceilings`.
 
 Writing copies the file to a safe temporary file (:func:`lmopt.io.results_store.safe_temporary`),
 writes the group into the copy and renames it over the original; ``lmopt ceiling`` holds
-the results file's lock (:class:`lmopt.io.results_store.ResultsLock`) meanwhile.
+the results file's lock (:class:`lmopt.io.results_store.ResultsLock`) meanwhile. The
+group ``/ceiling`` carries a manifest of checksums over its tree (:mod:`lmopt.io.integrity`).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from dataclasses import dataclass
 import h5py
 import numpy as np
 
+from lmopt.io import integrity
 from lmopt.io.results_format import open_results, to_str
 from lmopt.io.results_store import written_from_memory
 
@@ -114,6 +116,7 @@ def write_ceiling(path: str | os.PathLike[str], rec: CeilingRecord) -> None:
             g.attrs[key] = v if isinstance(v, bool | int | float) else str(v)
         g.attrs["n_elements"] = rec.n_elements
         g.attrs["complete"] = True
+        integrity.stamp(top)  # the whole /ceiling tree (lmopt.io.integrity.ADDITIONS)
 
 
 def read_ceilings(path: str | os.PathLike[str]) -> dict[int, CeilingRecord]:

@@ -25,6 +25,11 @@ The objects
     ``checksum`` over its bytes. When the file's check fails, these name what is
     damaged (the network and the dataset or attribute, or an item that is missing or
     was added), and a salvaging read takes the networks whose every item verifies.
+The additions
+    The groups other commands add to a results file (:data:`ADDITIONS`: ``/nonlinear``
+    of ``lmopt nonlinear``, ``/ceiling`` of ``lmopt ceiling``) carry the same
+    ``checksums`` attribute over their tree, so damage to them is named as theirs, not
+    as damage outside every network.
 
 Why not HDF5's Fletcher32 filter: it covers the raw data of chunked datasets only, not
 attributes (``best_cost`` edited into a string), not a deleted dataset, not the
@@ -52,6 +57,7 @@ import h5py
 import numpy as np
 
 __all__ = [
+    "ADDITIONS",
     "CHECKSUM_ATTR",
     "HEADER_SIZE",
     "MANIFEST_ATTR",
@@ -80,6 +86,10 @@ MANIFEST_ATTR = "checksums"
 
 CHECKSUM_ATTR = "checksum"
 """The attribute of ``/summary_index`` holding the CRC-32 of its bytes."""
+
+ADDITIONS = {"nonlinear": "the nonlinear check", "ceiling": "the ceiling"}
+"""The groups at the root that other commands add, with their manifests: name -> what
+they hold (how a damage names them)."""
 
 HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 LOG = logging.getLogger("lmopt")
@@ -174,8 +184,8 @@ def check_file(source: h5py.File | str | os.PathLike[str]) -> FileCheck:
             offset += len(block)
         if got != crc:
             return FileCheck(
-                "damaged", f"its bytes do not match the file's checksum (CRC-32 {got:08x}, "
-                f"written {crc:08x})"
+                "damaged",
+                f"its bytes do not match the file's checksum (CRC-32 {got:08x}, written {crc:08x})",
             )
         return FileCheck("verified")
     finally:
@@ -305,18 +315,21 @@ def _describe(item: str) -> str:
 
 @dataclass
 class Damage:
-    """What a check found: ``network`` (None: the file's root, config or index), and the
-    items that are damaged, missing or unexpected, described."""
+    """What a check found: ``network`` (None: the file's root, config or index, or the
+    addition ``group``), and the items that are damaged, missing or unexpected, described."""
 
     network: str | None
     problems: list[str] = field(default_factory=list)
+    group: str | None = None
+    """One of :data:`ADDITIONS` when the damage lies in it."""
 
     def text(self) -> str:
-        who = (
-            f"network {self.network} (networks/{self.network})"
-            if self.network is not None
-            else "the file"
-        )
+        if self.network is not None:
+            who = f"network {self.network} (networks/{self.network})"
+        elif self.group is not None:
+            who = f"{ADDITIONS.get(self.group, 'the group')} (/{self.group})"
+        else:
+            who = "the file"
         shown = "; ".join(self.problems[:4])
         more = f"; and {len(self.problems) - 4} more" if len(self.problems) > 4 else ""
         return f"{who}: {shown}{more}"
@@ -363,7 +376,8 @@ def verify_dataset(ds: h5py.Dataset) -> bool | None:
 def locate(f: h5py.File) -> list[Damage]:
     """Every damaged item of a results or part file, by network (the slow path, taken when
     :func:`check_file` fails): the root's attributes and ``/config``, ``/summary_index``,
-    and every complete network group against its manifest.
+    the :data:`ADDITIONS` that carry a manifest, and every complete network group against
+    its manifest.
 
     A network group that cannot be opened is damaged; when ``/networks`` itself cannot be
     listed, that is the one damage returned (no network can be told from another).
@@ -378,6 +392,14 @@ def locate(f: h5py.File) -> list[Damage]:
             out.append(Damage(None, ["dataset summary_index does not match its checksum"]))
     except Exception as exc:
         out.append(Damage(None, [f"dataset summary_index is unreadable ({_short(exc)})"]))
+    for name in ADDITIONS:
+        try:
+            group = f.get(name)
+            problems = verify(group) if isinstance(group, h5py.Group) else None
+        except Exception as exc:
+            problems = [f"its group cannot be opened ({_short(exc)})"]
+        if problems:
+            out.append(Damage(None, problems, group=name))
     try:
         networks = f["networks"]
         names = list(networks.keys())

@@ -34,11 +34,19 @@ the group). A new check replaces the whole group.
 Writing copies the file into memory, writes the group and renames the copy over the
 original (:func:`lmopt.io.results_store.written_from_memory`): an interruption leaves the
 file as it was.
+
+Checksums: the file's CRC-32 (its header) covers every byte, ``/nonlinear`` included, and
+the group carries a manifest of checksums over its tree (attribute ``checksums``,
+:mod:`lmopt.io.integrity`): :func:`lmopt.io.results.read_results` verifies the file and,
+when it fails, names ``/nonlinear`` and the dataset or attribute damaged;
+:func:`read_nonlinear` verifies the group itself (so a salvaging read never takes a
+damaged check).
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import os
 from collections.abc import Sequence
 from typing import Any
@@ -46,10 +54,13 @@ from typing import Any
 import numpy as np
 
 from lmopt.formatting import json_safe
+from lmopt.io import integrity
 from lmopt.io.results_format import open_results, to_str
 from lmopt.io.results_store import written_from_memory
 
 __all__ = ["read_nonlinear", "write_nonlinear"]
+
+log = logging.getLogger("lmopt")
 
 
 def _put(g: Any, name: str, data: Any, units: str) -> None:
@@ -83,8 +94,14 @@ def write_nonlinear(
             g = designs.create_group(c.label)
             rec = c.record()
             g.attrs["record"] = json.dumps(json_safe(rec))
-            for k in ("network", "linear_critical_speed_m_s", "nonlinear_critical_speed_m_s",
-                      "linear_comfort", "nonlinear_comfort", "comfort_unit"):
+            for k in (
+                "network",
+                "linear_critical_speed_m_s",
+                "nonlinear_critical_speed_m_s",
+                "linear_comfort",
+                "nonlinear_comfort",
+                "comfort_unit",
+            ):
                 g.attrs[k] = rec[k]
             b = g.create_group("bifurcation")
             _put(b, "speed_m_s", np.asarray(c.critical.speeds, float), "m/s")
@@ -99,15 +116,23 @@ def write_nonlinear(
             _put(s, "nonlinear", np.asarray(c.step_nonlinear, float).reshape(shape), "m")
         top.attrs["ranking"] = json.dumps(json_safe(ranking))
         top.attrs["complete"] = True
+        integrity.stamp(top)
 
 
-def read_nonlinear(path: str | os.PathLike[str]) -> dict[str, Any] | None:
+def read_nonlinear(path: str | os.PathLike[str], *, arrays: bool = True) -> dict[str, Any] | None:
     """``/nonlinear`` of a results file: ``{"settings", "ranking", "designs"}``, each design
-    its record plus the arrays (``bifurcation``, ``step``); ``None`` when absent or
-    incomplete."""
+    its record plus (``arrays``) the arrays (``bifurcation``, ``step``) under ``"arrays"``.
+
+    Returns ``None`` when the group is absent or incomplete, or when it fails its checksums
+    (logged as a warning: a strict :func:`lmopt.io.results.read_results` names the damage).
+    """
     with open_results(os.fspath(path)) as f:
         top = f.get("nonlinear")
         if top is None or not top.attrs.get("complete", False):
+            return None
+        problems = integrity.verify(top)
+        if problems:
+            log.warning("%s: /nonlinear is damaged (%s); not read", path, "; ".join(problems[:3]))
             return None
         settings = {
             k: (to_str(v) if isinstance(v, bytes | str | np.bytes_) else v.item())
@@ -121,8 +146,12 @@ def read_nonlinear(path: str | os.PathLike[str]) -> dict[str, Any] | None:
         }
         for name, g in top["designs"].items():
             rec = json.loads(to_str(g.attrs["record"]))
+            if not arrays:
+                out["designs"][name] = rec
+                continue
             rec["arrays"] = {
-                f"{grp}/{k}": np.asarray(g[grp][k][()]) for grp in ("bifurcation", "step")
+                f"{grp}/{k}": np.asarray(g[grp][k][()])
+                for grp in ("bifurcation", "step")
                 for k in g[grp]
             }
             out["designs"][name] = rec

@@ -80,9 +80,11 @@ def test_manifest_covers_every_dataset_and_attribute(real):
         stored = __import__("json").loads(g.attrs[integrity.MANIFEST_ATTR])["crc32"]
         datasets, attributes = [], [f"@{a}" for a in g.attrs if a != integrity.MANIFEST_ATTR]
         g.visititems(
-            lambda n, o: datasets.append(n)
-            if isinstance(o, h5py.Dataset)
-            else attributes.extend(f"{n}@{a}" for a in o.attrs)
+            lambda n, o: (
+                datasets.append(n)
+                if isinstance(o, h5py.Dataset)
+                else attributes.extend(f"{n}@{a}" for a in o.attrs)
+            )
         )
         assert set(stored) == set(datasets) | set(attributes)
         assert {"best_values", "history/values", "extra/flags", "@best_cost", "@summary"} <= set(
@@ -283,3 +285,96 @@ def test_truncated_and_extended_files_are_named(real, copy):
     assert "extended" in integrity.check_file(copy).problem
     with pytest.raises(InputError, match="truncated or extended"):
         read_results(copy)
+
+
+# ----------------------------------------------------------------------------- additions
+
+
+def _with_nonlinear(real: Path, path: Path) -> dict[str, dict[str, float]]:
+    """``real`` copied to ``path`` with a made-up ``/nonlinear`` of L1 and L3 at their optima."""
+    from support import fake_check
+
+    from lmopt.io.nonlinear_results import write_nonlinear
+
+    shutil.copy(real, path)
+    full = read_results(path)
+    values = {
+        n: dict(
+            zip(
+                full.networks[n].element_names,
+                map(float, full.networks[n].best_values),
+                strict=True,
+            )
+        )
+        for n in ("L1", "L3")
+    }
+    checks = [fake_check("baseline", values["L1"], network="L1", comfort=0.12)]
+    checks += [fake_check(n, v, comfort=0.1 + 0.01 * i) for i, (n, v) in enumerate(values.items())]
+    ranking = {"linear_order": ["L1", "L3", "baseline"], "order_changes": False}
+    write_nonlinear(path, checks, ranking, {"creep_law": "polach", "config_sha256": SHA})
+    return values
+
+
+def test_nonlinear_group_is_checksummed_and_damage_in_it_is_named(real, tmp_path):
+    path = tmp_path / "checked.h5"
+    _with_nonlinear(real, path)
+    assert read_results(path).checksums == "verified"
+    with h5py.File(path, "r") as f:
+        assert integrity.verify(f["nonlinear"]) == []
+        stored = __import__("json").loads(f["nonlinear"].attrs[integrity.MANIFEST_ATTR])
+        assert "designs/L3/step/linear" in stored["crc32"]
+        ds = f["nonlinear/designs/L3/step/linear"]
+        offset, expected = ds.id.get_offset(), ds[()].tobytes()
+    data = bytearray(path.read_bytes())
+    start = offset  # the dataset's bytes where HDF5 says they are (the header included)
+    assert bytes(data[start : start + len(expected)]) == expected
+    ok = invoke("compare", path)
+    assert ok.exit_code == 0, ok.stderr
+    assert "nonlinear crit. [m/s]" in ok.stdout and "nonlinear check:" in ok.stdout
+    data[start + 3] ^= 0x40
+    path.write_bytes(bytes(data))
+    with pytest.raises(InputError) as e:
+        read_results(path)
+    named = "the nonlinear check (/nonlinear): dataset designs/L3/step/linear does not match"
+    assert named in e.value.paragraph()
+    refused = invoke("compare", path)
+    assert refused.exit_code == 2 and named in refused.stderr, refused.stderr
+    salvaged = invoke("compare", path, "--salvage", "--format", "json")
+    assert salvaged.exit_code == 1, salvaged.stderr
+    rows = __import__("json").loads(salvaged.stdout)["networks"]
+    assert {r["network"] for r in rows} == set(NETWORKS)  # the networks are intact
+    assert not any("nonlinear_comfort" in r for r in rows)  # the damaged check is not read
+
+
+def test_ceiling_group_carries_a_manifest(real, tmp_path):
+    from lmopt.io.ceiling_results import CeilingRecord, write_ceiling
+
+    path = tmp_path / "ceiling.h5"
+    shutil.copy(real, path)
+    rec = CeilingRecord(
+        degree=0,
+        device_order=0,
+        total_degree=0,
+        family="",
+        cost=0.1,
+        cost_name="J",
+        cost_unit="m",
+        feasible=True,
+        k_y=1e5,
+        k_y_fixed=False,
+        passive=True,
+        certificate="",
+        passivity_reason="",
+        n_evaluations=1,
+        wall_s=0.1,
+        num=np.array([1e5]),
+        den=np.array([1.0]),
+        expression="k",
+        element_names=["k"],
+        element_types=["spring"],
+        element_values=np.array([1e5]),
+        realisation_error=0.0,
+    )
+    write_ceiling(path, rec)
+    with h5py.File(path, "r") as f:
+        assert integrity.verify(f["ceiling"]) == []
