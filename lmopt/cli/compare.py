@@ -39,7 +39,8 @@ from lmopt.optimisation.ranking import FORMATS
     default=None,
     help="Comma-separated columns to show [default: all]: rank, network, cost, baseline, "
     "improvement, status, evaluations, report:<term>, curving:<output>, tgamma_curve, "
-    "critical_speed, baseline_critical_speed, constraint:<term>, flags, expression, values "
+    "critical_speed, baseline_critical_speed, constraint:<term>, nonlinear_critical_speed, "
+    "nonlinear_comfort_ratio, flags, expression, values "
     "(an unknown name lists those the files hold).",
 )
 @click.option(
@@ -62,12 +63,14 @@ def compare(
 
     Shows everything computed: the cost, every report term (e.g. T-gamma on random
     track), steady curving (T-gamma and angle of attack, the worst export), critical
-    speeds, constraint values, flags (with their advice under the table) and the
-    evaluations. Costs within 0.1 % share a rank and carry a ``tie`` flag; within a
-    tie the simplest network comes first. It leads with the recommended design (a line
-    ``recommended:``): the simplest network within the tie tolerance of the best, what
-    limits it and what more complex networks and the ceiling would add (``--format
-    json``: ``{"recommendations": [...], "networks": [...]}``; csv: on stderr).
+    speeds, constraint values, the nonlinear check when `lmopt nonlinear` stored one
+    (the nonlinear critical speed and the nonlinear/linear comfort ratio), flags (with
+    their advice under the table) and the evaluations. Costs within 0.1 % share a rank
+    and carry a ``tie`` flag; within a tie the simplest network comes first. It leads
+    with the recommended design (a line ``recommended:``): the simplest network within
+    the tie tolerance of the best, what limits it, what more complex networks and the
+    ceiling would add, and whether the nonlinear check holds it (``--format json``:
+    ``{"recommendations": [...], "networks": [...]}``; csv: on stderr).
     """
     from lmopt.formatting import json_safe
     from lmopt.io.results import read_results

@@ -27,6 +27,14 @@ Each record is a dict with the keys
 ``file``           the results file
 =================  ===========================================================
 
+When the file holds the nonlinear check (``/nonlinear``, ``lmopt nonlinear``) of a
+network at its optimum, its record also holds ``nonlinear_critical_speed_m_s`` (m/s),
+``nonlinear_comfort`` and ``nonlinear_linear_comfort`` (the comfort in the time domain
+with the nonlinear and the linear contact on the same seeded track, in
+``nonlinear_comfort_unit``), ``nonlinear_comfort_ratio`` (nonlinear / linear) and
+``nonlinear_flange_contact``; a check made at other element values is not shown but
+flagged ``nonlinear_stale``.
+
 :func:`format_ranking` prints records as
 
 ``table``
@@ -118,6 +126,7 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
     records: list[dict[str, Any]] = []
     for results in files:
         networks = list(results.networks.values())
+        checked = nonlinear_designs(results)
 
         def key(net: Any) -> tuple[Any, ...]:
             cost = float(net.best_cost)
@@ -154,6 +163,10 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
                             + ": tied, not ranked on noise",
                         }
                     )
+            values = {
+                str(n): float(v) for n, v in zip(net.element_names, net.best_values, strict=True)
+            }
+            nonlinear = _nonlinear_columns(checked.get(net.name), values, flags)
             records.append(
                 {
                     "rank": this_rank,
@@ -164,10 +177,7 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
                     "cost_unit": net.cost_unit,
                     "baseline_cost": float(net.baseline_cost),
                     "improvement_pct": float(net.improvement_pct),
-                    "values": {
-                        str(n): float(v)
-                        for n, v in zip(net.element_names, net.best_values, strict=True)
-                    },
+                    "values": values,
                     "units": {
                         str(n): str(u) for n, u in zip(net.element_names, net.units, strict=True)
                     },
@@ -176,9 +186,63 @@ def rank_records(files: list[ResultsFile]) -> list[dict[str, Any]]:
                     "flags": flags,
                     "file": str(results.path),
                     **quantities(net),
+                    **nonlinear,
                 }
             )
     return records
+
+
+def nonlinear_designs(results: ResultsFile) -> dict[str, dict[str, Any]]:
+    """The records of the nonlinear check stored in a results file, by design label
+    (``baseline`` or a network's name); empty when the file holds none (or cannot be
+    opened again, e.g. a results object built in memory)."""
+    from lmopt.io.nonlinear_results import read_nonlinear
+
+    try:
+        stored = read_nonlinear(results.path, arrays=False)
+    except (InputError, OSError):
+        return {}
+    return {} if stored is None else dict(stored["designs"])
+
+
+def same_values(checked: dict[str, Any], values: dict[str, float]) -> bool:
+    """Whether a nonlinear check's element values are these (to 1e-9 relative)."""
+    mine = checked.get("values", {})
+    return set(mine) == set(values) and all(
+        math.isclose(float(mine[n]), v, rel_tol=1e-9, abs_tol=0.0) for n, v in values.items()
+    )
+
+
+def _nonlinear_columns(
+    checked: dict[str, Any] | None, values: dict[str, float], flags: list[dict[str, str]]
+) -> dict[str, Any]:
+    """The record's nonlinear keys (module docstring); a stale check adds a flag instead."""
+    if checked is None:
+        return {}
+    if not same_values(checked, values):
+        flags.append(
+            {
+                "flag": "nonlinear_stale",
+                "message": "the nonlinear check in the file was made at other element values "
+                "(the network was optimised again): re-run `lmopt nonlinear`",
+            }
+        )
+        return {}
+
+    def num(key: str) -> float:
+        v = checked.get(key)
+        return math.nan if v is None else float(v)
+
+    return {
+        "nonlinear_critical_speed_m_s": num("nonlinear_critical_speed_m_s"),
+        "nonlinear_comfort": num("nonlinear_comfort"),
+        "nonlinear_linear_comfort": num("linear_comfort"),
+        "nonlinear_comfort_ratio": num("comfort_ratio"),
+        "nonlinear_comfort_unit": str(checked.get("comfort_unit", "")),
+        "nonlinear_flange_contact": any(
+            bool(p.get("flange_contact")) for p in checked.get("operating_points", [])
+        ),
+    }
 
 
 def _complexity(net: Any) -> tuple[int, int]:
@@ -416,6 +480,9 @@ def _quantity_columns(records: list[dict[str, Any]]) -> list[tuple[str, str, Cal
             seen.setdefault("baseline_critical_speed")
         for name in r.get("constraints", {}):
             seen.setdefault(f"constraint:{name}")
+        if "nonlinear_critical_speed_m_s" in r:
+            seen.setdefault("nonlinear_critical_speed")
+            seen.setdefault("nonlinear_comfort_ratio")
     for key in seen:
         kind, _, name = key.partition(":")
         if kind == "report":
@@ -431,6 +498,14 @@ def _quantity_columns(records: list[dict[str, Any]]) -> list[tuple[str, str, Cal
         elif key == "baseline_critical_speed":
             out.append(
                 (key, "baseline crit. [m/s]", lambda r: r.get("baseline_critical_speed_m_s"))
+            )
+        elif key == "nonlinear_critical_speed":
+            out.append(
+                (key, "nonlinear crit. [m/s]", lambda r: r.get("nonlinear_critical_speed_m_s"))
+            )
+        elif key == "nonlinear_comfort_ratio":
+            out.append(
+                (key, "nonlinear/linear comfort", lambda r: r.get("nonlinear_comfort_ratio"))
             )
         else:
             out.append(

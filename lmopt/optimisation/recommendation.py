@@ -14,7 +14,12 @@ baseline, what limits it (the constraints within :data:`ACTIVE_FRACTION` of thei
 limit, the bounds hit, the stability margin against the required decay rate, the
 critical speed against the required one; read at the optimum it comes from) and
 what the more complex networks and the ceiling (``lmopt ceiling``, when stored)
-would add. :meth:`Recommendation.text` prints it as ``compare`` does, starting
+would add. When the file holds the nonlinear check (``lmopt nonlinear``, ``/nonlinear``)
+it says whether that check holds the recommendation (:func:`nonlinear_verdict`): the
+recommended network was checked at these values, no checked design rides better with the
+nonlinear contact beyond the tie tolerance, and its nonlinear critical speed meets the
+required one; otherwise it names the design the check would prefer, or why it does not
+hold. :meth:`Recommendation.text` prints it as ``compare`` does, starting
 ``recommended:``; :meth:`Recommendation.as_dict` is the JSON form.
 """
 
@@ -33,6 +38,7 @@ from lmopt.optimisation.flags import TIE_RTOL
 __all__ = [
     "ACTIVE_FRACTION",
     "Recommendation",
+    "nonlinear_verdict",
     "recommend",
     "recommendation_text",
     "recommendations",
@@ -72,6 +78,8 @@ class Recommendation:
         (gain over the recommendation, %), or None.
     ceiling: the best stored ceiling, ``{"degree", "cost", "gain_pct", "expression"}``,
         or None.
+    nonlinear: the nonlinear check's verdict (:func:`nonlinear_verdict`), or None when
+        the file holds no check.
     notes: sentences of interpretation.
     """
 
@@ -97,6 +105,7 @@ class Recommendation:
     critical_speed_min_m_s: float | None = None
     more_complex: dict[str, Any] | None = None
     ceiling: dict[str, Any] | None = None
+    nonlinear: dict[str, Any] | None = None
     notes: list[str] = field(default_factory=list)
 
     @property
@@ -170,6 +179,8 @@ class Recommendation:
                     + (f", realised as {c['expression']}" if c["expression"] else "")
                     + ")"
                 )
+        if self.nonlinear is not None:
+            lines.append(f"  nonlinear check: {self.nonlinear['text']}")
         lines += [f"  {n}" for n in self.notes]
         return "\n".join(lines)
 
@@ -273,11 +284,13 @@ def recommend(
     records: list[dict[str, Any]],
     config_text: str = "",
     ceilings: dict[int, Any] | None = None,
+    nonlinear: dict[str, Any] | None = None,
 ) -> Recommendation | None:
     """The recommended design of one file's ranked records (None when none is ranked).
 
     ``config_text``: the stored configuration (for the required margins);
-    ``ceilings``: :func:`lmopt.io.ceiling_results.read_ceilings` of the file.
+    ``ceilings``: :func:`lmopt.io.ceiling_results.read_ceilings` of the file;
+    ``nonlinear``: :func:`lmopt.io.nonlinear_results.read_nonlinear` of the file.
     """
     cands = _candidates(records)
     if not cands:
@@ -292,9 +305,7 @@ def recommend(
         key=lambda c: (len(c.record["values"]), c.cost),
     )
     r = pick.record
-    kept = (
-        parse_expression(pick.layout).element_names() if pick.reduced else list(r["values"])
-    )
+    kept = parse_expression(pick.layout).element_names() if pick.reduced else list(r["values"])
     values = {n: float(r["values"][n]) for n in kept}
     units = {n: str(r["units"].get(n, "")) for n in kept}
     base = float(r["baseline_cost"])
@@ -321,9 +332,7 @@ def recommend(
         name = c.record["network"]
         if any(t.split(" ")[0] == name for t in tied_names):
             continue
-        tied_names.append(
-            f"{name} (as {c.layout_network or c.layout})" if c.reduced else name
-        )
+        tied_names.append(f"{name} (as {c.layout_network or c.layout})" if c.reduced else name)
     richer = [c for c in cands if c.n_elements > pick.n_elements and not c.reduced]
     more = None
     if richer:
@@ -366,7 +375,113 @@ def recommend(
         ceiling=ceiling,
     )
     rec.notes = _notes(rec, tied, pick, _baseline_values(config_text))
+    if nonlinear is not None:
+        rec.nonlinear = nonlinear_verdict(rec.network, r["values"], nonlinear, v_min)
     return rec
+
+
+def nonlinear_verdict(
+    network: str,
+    values: dict[str, float],
+    stored: dict[str, Any],
+    critical_speed_min_m_s: float | None = None,
+) -> dict[str, Any]:
+    """Whether the nonlinear check holds the recommendation of ``network`` at ``values``.
+
+    Parameters
+    ----------
+    network, values:
+        The network the recommendation comes from and its optimum's element values (SI).
+    stored:
+        ``/nonlinear`` as :func:`lmopt.io.nonlinear_results.read_nonlinear` reads it.
+    critical_speed_min_m_s:
+        The configuration's required critical speed (m/s), if any.
+
+    Returns
+    -------
+    dict
+        ``holds`` (True, False, or None when the check does not cover the design),
+        ``prefers`` (the checked design with the lowest nonlinear comfort when it beats
+        the recommendation's by more than the tie tolerance, else None),
+        ``nonlinear_critical_speed_m_s``, ``linear_critical_speed_m_s`` (m/s),
+        ``comfort_ratio`` (nonlinear / linear) and ``text`` (one clause for ``compare``).
+    """
+    from lmopt.optimisation.ranking import same_values
+
+    designs = stored.get("designs", {})
+    mine = designs.get(network)
+    out: dict[str, Any] = {
+        "holds": None,
+        "prefers": None,
+        "nonlinear_critical_speed_m_s": None,
+        "linear_critical_speed_m_s": None,
+        "comfort_ratio": None,
+    }
+    if mine is None:
+        out["text"] = (
+            f"{network} was not checked; run `lmopt nonlinear RESULTS --network {network}`"
+        )
+        return out
+    if not same_values(mine, values):
+        out["text"] = (
+            f"stale: {network} was checked at other element values; re-run `lmopt nonlinear`"
+        )
+        return out
+
+    def num(rec: dict[str, Any], key: str) -> float:
+        v = rec.get(key)
+        return math.nan if v is None else float(v)
+
+    v_nl = num(mine, "nonlinear_critical_speed_m_s")
+    v_lin = num(mine, "linear_critical_speed_m_s")
+    ratio = num(mine, "comfort_ratio")
+    comfort = num(mine, "nonlinear_comfort")
+    unit = str(mine.get("comfort_unit", ""))
+    out.update(
+        nonlinear_critical_speed_m_s=v_nl, linear_critical_speed_m_s=v_lin, comfort_ratio=ratio
+    )
+    if not math.isfinite(comfort):
+        out["holds"] = False
+        out["text"] = f"does not hold: {network} left the rail in the nonlinear simulation"
+        return out
+    finite = {k: num(d, "nonlinear_comfort") for k, d in designs.items()}
+    finite = {k: v for k, v in finite.items() if math.isfinite(v)}
+    best = min(finite, key=lambda k: finite[k])
+    if best != network and finite[best] < comfort and not _tied(finite[best], comfort):
+        out["prefers"] = best
+    if math.isfinite(v_nl):
+        speed = f"V_crit {v_nl:.3g} m/s nonlinear against {v_lin:.3g} m/s linear"
+    else:
+        speed = f"no sustained limit cycle ({mine.get('critical_speed_note', '')})"
+    too_slow = (
+        critical_speed_min_m_s is not None and math.isfinite(v_nl) and v_nl < critical_speed_min_m_s
+    )
+    rank = stored.get("ranking", {})
+    order = (
+        "ranking unchanged"
+        if not rank.get("order_changes", False)
+        else f"the order of the checked designs changes (Spearman "
+        f"{rank.get('rank_correlation', math.nan):.2g}), the best does not"
+    )
+    comfort_text = f"comfort x{ratio:.4g} nonlinear/linear"
+    if out["prefers"] is None and not too_slow:
+        out["holds"] = True
+        out["text"] = f"holds ({order}, {speed}, {comfort_text})"
+        return out
+    out["holds"] = False
+    why = []
+    if out["prefers"] is not None:
+        why.append(
+            f"it would prefer {best}, nonlinear comfort {finite[best]:.4g} against "
+            f"{comfort:.4g} {unit}".rstrip()
+        )
+    if too_slow:
+        why.append(
+            f"the nonlinear critical speed {v_nl:.3g} m/s is below the required "
+            f"{critical_speed_min_m_s:g} m/s"
+        )
+    out["text"] = f"changes it: {'; '.join(why)}; {speed}, {comfort_text}"
+    return out
 
 
 def _notes(
@@ -385,7 +500,7 @@ def _notes(
             + (f" ({', '.join(others)} included)" if others else "")
         )
     if rec.n_elements == 1:
-        (name, value), = rec.values.items()
+        ((name, value),) = rec.values.items()
         base = baseline_values.get(name)
         than = (
             f" ({'softer' if value < base else 'stiffer'} than the baseline's {base:.4g} "
@@ -415,6 +530,7 @@ def recommendations(files: list[Any], records: list[dict[str, Any]]) -> list[Rec
     records (:func:`~lmopt.optimisation.ranking.rank_records`).
     """
     from lmopt.io.ceiling_results import read_ceilings
+    from lmopt.io.nonlinear_results import read_nonlinear
 
     out = []
     for f in files:
@@ -423,7 +539,11 @@ def recommendations(files: list[Any], records: list[dict[str, Any]]) -> list[Rec
             ceilings = read_ceilings(f.path)
         except Exception:  # an older or unreadable ceiling group: no ceiling line
             ceilings = {}
-        rec = recommend(mine, f.config_text, ceilings)
+        try:
+            nonlinear = read_nonlinear(f.path, arrays=False)
+        except Exception:  # an unreadable group: no nonlinear line
+            nonlinear = None
+        rec = recommend(mine, f.config_text, ceilings, nonlinear)
         if rec is not None:
             out.append(rec)
     return out

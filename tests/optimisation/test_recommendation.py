@@ -98,8 +98,10 @@ def test_a_clearly_better_complex_network_wins_and_the_ceiling_is_reported():
     assert rec.network == "L5" and not rec.reduced and rec.cost == 0.09
     assert rec.more_complex is None
     assert rec.ceiling["gain_pct"] == pytest.approx(100 * (0.09 - 0.081) / 0.09, rel=1e-12)
-    assert "the ceiling (any passive device up to order 2) would add 10 % (0.081 m/s^2, " \
+    assert (
+        "the ceiling (any passive device up to order 2) would add 10 % (0.081 m/s^2, "
         "realised as k || c)" in rec.text()
+    )
     # a ceiling the recommendation reaches: nothing to add
     same = SimpleNamespace(degree=3, cost=0.09 * (1 - 1e-5), feasible=True, expression="")
     rec = recommend(recs, "", {3: same})
@@ -132,3 +134,57 @@ def test_a_network_is_never_ranked_above_the_simpler_network_it_reduces_to():
     nets = [_net("L4", 1.00, 4, "k_y || c_s", "L1"), _net("L2", 1.005, 3), _net("L1", 1.01, 2)]
     groups = _simplest_first(sorted(nets, key=lambda n: n.best_cost))
     assert [[n.name for n in g] for g in groups] == [["L2"], ["L1", "L4"]]
+
+
+def _stored(**designs):
+    """``/nonlinear`` as read_nonlinear reads it, from (values, nonlinear comfort, V_crit nl)."""
+    return {
+        "ranking": {"order_changes": False, "rank_correlation": 1.0},
+        "designs": {
+            name: {
+                "values": values,
+                "nonlinear_comfort": comfort,
+                "linear_comfort": comfort / 1.01,
+                "comfort_ratio": 1.01,
+                "comfort_unit": "m/s^2",
+                "nonlinear_critical_speed_m_s": v_nl,
+                "linear_critical_speed_m_s": 86.4,
+            }
+            for name, (values, comfort, v_nl) in designs.items()
+        },
+    }
+
+
+def test_nonlinear_verdict_holds_changes_or_cannot_say():
+    from lmopt.optimisation.recommendation import nonlinear_verdict
+
+    v1, v3 = {"k_y": 6e6, "c_s": 100.0}, {"k_y": 5.9e6, "c_s": 1e6, "b_s": 1.2}
+    same = _stored(baseline=(v1, 0.12, 62.0), L1=(v1, 0.1000, 64.0), L3=(v3, 0.09995, 64.0))
+    v = nonlinear_verdict("L1", v1, same, critical_speed_min_m_s=44.0)
+    assert v["holds"] is True and v["prefers"] is None  # L3 within the tie tolerance
+    assert v["text"] == (
+        "holds (ranking unchanged, V_crit 64 m/s nonlinear against 86.4 m/s linear, "
+        "comfort x1.01 nonlinear/linear)"
+    )
+    better = _stored(L1=(v1, 0.1000, 64.0), L3=(v3, 0.0990, 64.0))
+    v = nonlinear_verdict("L1", v1, better)
+    assert v["holds"] is False and v["prefers"] == "L3"
+    assert "would prefer L3, nonlinear comfort 0.099 against 0.1 m/s^2" in v["text"]
+    slow = _stored(L1=(v1, 0.1000, 40.0))
+    v = nonlinear_verdict("L1", v1, slow, critical_speed_min_m_s=44.0)
+    assert v["holds"] is False and "40 m/s is below the required 44 m/s" in v["text"]
+    v = nonlinear_verdict("L2", v1, same)
+    assert v["holds"] is None and "--network L2" in v["text"]
+    v = nonlinear_verdict("L1", {"k_y": 5e6, "c_s": 100.0}, same)
+    assert v["holds"] is None and v["text"].startswith("stale")
+    railed = _stored(L1=(v1, float("inf"), float("nan")))
+    assert nonlinear_verdict("L1", v1, railed)["holds"] is False
+
+
+def test_recommendation_prints_the_nonlinear_line():
+    l1, l3 = _six_way_tie()
+    stored = _stored(L1=(l1["values"], 0.1, 64.0), L3=(l3["values"], 0.1, 64.0))
+    rec = recommend([l1, l3], "", None, stored)
+    assert rec.nonlinear["holds"] is True
+    assert "  nonlinear check: holds (ranking unchanged" in rec.text()
+    assert rec.as_dict()["nonlinear"]["holds"] is True
