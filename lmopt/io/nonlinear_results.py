@@ -5,8 +5,8 @@ the group). A new check replaces the whole group.
 
 ``/nonlinear``
     attributes ``creep_law``, ``friction_coefficient``, ``time_step_s`` (s),
-    ``track_length_m`` (m), ``seed``, ``config_sha256`` (of the configuration the check
-    ran on), ``ranking`` (JSON: ``linear_order``, ``nonlinear_order``,
+    ``track_length_m`` (m), ``seed``, ``flange_clearance_m`` (m), ``config_sha256`` (of
+    the configuration the check ran on), ``ranking`` (JSON: ``linear_order``, ``nonlinear_order``,
     ``rank_correlation``, ``order_changes``, ``best_linear``, ``best_nonlinear``),
     ``complete`` (written last).
 

@@ -50,7 +50,7 @@ class NonlinearRun:
     ranking: the designs' order under both models (:func:`~lmopt.optimisation.
         nonlinear_check.ranking`).
     settings: the attributes stored on ``/nonlinear`` (creep law, friction coefficient,
-        time step, track length, seed, the configuration's SHA-256).
+        time step, track length, seed, flange clearance, the configuration's SHA-256).
     written: whether ``/nonlinear`` was written.
     """
 
@@ -178,6 +178,7 @@ def run_nonlinear_check(
         "time_step_s": nl.time_step_s,
         "track_length_m": nl.track_length_m,
         "seed": -1 if nl.seed is None else nl.seed,
+        "flange_clearance_m": nl.clearance_m,
         "config_sha256": config.sha256,
     }
     lock = ResultsLock(results_path, shlex.join(sys.argv)) if write else nullcontext()
@@ -217,7 +218,7 @@ def format_nonlinear(run: NonlinearRun) -> str:
         f"nonlinear check ({nl.creep_law}, mu {nl.friction_coefficient:g}, flange "
         f"clearance {nl.clearance_m * 1e3:g} mm, dt {nl.time_step_s * 1e3:g} ms)",
         f"{'design':<10} {'network':<8} {'V_crit lin':>10} {'V_crit nl':>10} "
-        f"{'comfort lin':>12} {'comfort nl':>12} {'ratio':>7} {'freq.dom.':>10}  flange",
+        f"{'comfort lin':>12} {'comfort nl':>12} {'ratio':>7} {'freq.dom.':>10}  flange on track",
     ]
     for r in records:
         flange = any(p["flange_contact"] for p in r["operating_points"])
@@ -229,7 +230,10 @@ def format_nonlinear(run: NonlinearRun) -> str:
             f"{_fmt(r['comfort_ratio'], '.4f'):>7} {_fmt(r['frequency_domain_comfort']):>10}"
             f"  {'yes' if flange else 'no'}"
         )
-    lines.append(f"(comfort in {unit}; critical speeds in m/s)")
+    lines.append(
+        f"(comfort in {unit} on the seeded track; critical speeds in m/s; flange on track: the "
+        "wheelset passed the flange clearance there)"
+    )
     lines.append(
         f"ranking: linear {' < '.join(rank['linear_order'])}; nonlinear "
         f"{' < '.join(rank['nonlinear_order'])}; Spearman {_fmt(rank['rank_correlation'])}"

@@ -8,5 +8,16 @@
 
 __all__ = ["KINDS"]
 
-KINDS = ("bode", "spectrum", "convergence", "poles", "pareto", "speed", "report", "complexity")
+KINDS = (
+    "bode",
+    "spectrum",
+    "convergence",
+    "poles",
+    "pareto",
+    "speed",
+    "report",
+    "complexity",
+    "bifurcation",
+    "step-test",
+)
 """The figure kinds of ``lmopt plot`` (see :mod:`lmopt.report.kinds`)."""

@@ -21,6 +21,8 @@ Sources in the results file (see :mod:`lmopt.results`):
 * Pareto front: ``extra/pareto_*``; speed sweep: ``extra/point_*``,
   ``extra/baseline_point_max_real_per_s``, ``extra/critical_speed_m_s``;
   reported terms: ``extra/report_*``, ``extra/curving_tgamma``.
+* The nonlinear check: ``/nonlinear`` (:mod:`lmopt.io.nonlinear_results`): the
+  bifurcation diagram, the step test and the linear-against-nonlinear table.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ __all__ = [
     "BodeData",
     "ComplexityData",
     "ConvergenceData",
+    "NonlinearData",
     "ParetoData",
     "PoleData",
     "ReportTermsData",
@@ -49,6 +52,7 @@ __all__ = [
     "complexity_data",
     "convergence_data",
     "cumulative_rms",
+    "nonlinear_data",
     "pareto_data",
     "pole_data",
     "ranked_names",
@@ -712,4 +716,132 @@ def complexity_data(results: Any) -> ComplexityData | None:
         best_n=best_n,
         best_cost=best_c,
         unit=nets[0].cost_unit,
+    )
+
+
+@dataclass
+class NonlinearData:
+    """The nonlinear check of a results file (``/nonlinear``, ``lmopt nonlinear``).
+
+    Attributes
+    ----------
+    designs : list of str
+        The designs checked, in order (``baseline`` first, then network names).
+    networks : dict of str to str
+        The network of each design.
+    linear_critical_speed, nonlinear_critical_speed : dict of str to float
+        Each design's critical speed from the eigenvalues of the linear model and from
+        the continuation with the nonlinear contact, m/s (NaN: none found).
+    bifurcation_speed : dict of str to ndarray
+        The continuation's speeds, m/s, descending.
+    bifurcation_amplitude : dict of str to ndarray
+        The limit-cycle amplitude there (half peak-to-peak of the leading wheelset's
+        displacement relative to the rail), m.
+    bifurcation_sustained : dict of str to ndarray
+        Whether the cycle was sustained at each speed (bool).
+    step_time : dict of str to ndarray
+        Times of the step test, s.
+    step_forces : dict of str to ndarray
+        The step forces, N.
+    step_linear, step_nonlinear : dict of str to ndarray
+        The step output (carbody lateral displacement), m, ``(n_forces, n_t)``: linear
+        contact and nonlinear contact (NaN after a divergence).
+    step_speed : dict of str to float
+        Speed of the step test, m/s.
+    table : list of dict
+        One row per design: ``design``, ``network``, ``linear_critical_speed_m_s``,
+        ``nonlinear_critical_speed_m_s``, ``linear_comfort``, ``nonlinear_comfort``,
+        ``comfort_ratio``, ``frequency_domain_comfort``, ``flange_contact``.
+    comfort_unit : str
+        Unit of the comfort values.
+    ranking : dict
+        The order of the designs under both models and Spearman's correlation.
+    settings : dict
+        The check's settings (creep law, friction coefficient, time step, ...).
+    flange_clearance_m : float
+        The flange clearance, m (NaN when the file does not store it).
+    """
+
+    designs: list[str]
+    networks: dict[str, str]
+    linear_critical_speed: dict[str, float]
+    nonlinear_critical_speed: dict[str, float]
+    bifurcation_speed: dict[str, np.ndarray]
+    bifurcation_amplitude: dict[str, np.ndarray]
+    bifurcation_sustained: dict[str, np.ndarray]
+    step_time: dict[str, np.ndarray]
+    step_forces: dict[str, np.ndarray]
+    step_linear: dict[str, np.ndarray]
+    step_nonlinear: dict[str, np.ndarray]
+    step_speed: dict[str, float]
+    table: list[dict[str, Any]]
+    comfort_unit: str
+    ranking: dict[str, Any]
+    settings: dict[str, Any]
+    flange_clearance_m: float = float("nan")
+
+
+def _float(x: Any) -> float:
+    return float("nan") if x is None else float(x)
+
+
+def nonlinear_data(results: Any) -> NonlinearData | None:
+    """The nonlinear check stored in a results file, or None when it holds none."""
+    from lmopt.io.nonlinear_results import read_nonlinear
+
+    try:
+        stored = read_nonlinear(results.path)
+    except Exception:  # an unreadable group: the rest of the report stands
+        return None
+    if stored is None or not stored["designs"]:
+        return None
+    designs = list(stored["designs"])
+    recs = stored["designs"]
+    arr = {d: recs[d]["arrays"] for d in designs}
+    table = [
+        {
+            "design": d,
+            "network": str(recs[d]["network"]),
+            **{
+                k: _float(recs[d].get(k))
+                for k in (
+                    "linear_critical_speed_m_s",
+                    "nonlinear_critical_speed_m_s",
+                    "linear_comfort",
+                    "nonlinear_comfort",
+                    "comfort_ratio",
+                    "frequency_domain_comfort",
+                )
+            },
+            "flange_contact": any(
+                bool(p.get("flange_contact")) for p in recs[d].get("operating_points", [])
+            ),
+        }
+        for d in designs
+    ]
+    settings = stored["settings"]
+    return NonlinearData(
+        designs=designs,
+        networks={d: str(recs[d]["network"]) for d in designs},
+        linear_critical_speed={d: _float(recs[d]["linear_critical_speed_m_s"]) for d in designs},
+        nonlinear_critical_speed={
+            d: _float(recs[d]["nonlinear_critical_speed_m_s"]) for d in designs
+        },
+        bifurcation_speed={d: np.asarray(arr[d]["bifurcation/speed_m_s"], float) for d in designs},
+        bifurcation_amplitude={
+            d: np.asarray(arr[d]["bifurcation/amplitude_m"], float) for d in designs
+        },
+        bifurcation_sustained={
+            d: np.asarray(arr[d]["bifurcation/sustained"], bool) for d in designs
+        },
+        step_time={d: np.asarray(arr[d]["step/time_s"], float) for d in designs},
+        step_forces={d: np.asarray(arr[d]["step/forces_n"], float) for d in designs},
+        step_linear={d: np.asarray(arr[d]["step/linear"], float) for d in designs},
+        step_nonlinear={d: np.asarray(arr[d]["step/nonlinear"], float) for d in designs},
+        step_speed={d: _float(recs[d].get("step_test", {}).get("speed_m_s")) for d in designs},
+        table=table,
+        comfort_unit=str(recs[designs[0]].get("comfort_unit", "")),
+        ranking=dict(stored["ranking"]),
+        settings=dict(settings),
+        flange_clearance_m=_float(settings.get("flange_clearance_m")),
     )

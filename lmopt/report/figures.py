@@ -29,6 +29,7 @@ from lmopt.errors import InputError
 
 __all__ = [
     "FIGSIZE",
+    "bifurcation_plot",
     "bode_plot",
     "complexity_plot",
     "convergence_plot",
@@ -40,6 +41,7 @@ __all__ = [
     "save_figure",
     "spectrum_plot",
     "speed_plot",
+    "step_test_plot",
     "svg_text",
 ]
 
@@ -428,12 +430,14 @@ def speed_plot(data, ax=None):
         ]  # fmt: skip
         lowest = min(float(np.nanmin(x[3])) for x in lines)
         for name, v, ex, r, cs, color, ls in lines:
-            label = _critical(name, cs, v, r) + _crossing_mode(
-                v, r, data.curve_frequency_hz.get(name)
-            ) + (
-                f"; {data.device_modes[name]} device poles left out"
-                if data.device_modes.get(name)
-                else ""
+            label = (
+                _critical(name, cs, v, r)
+                + _crossing_mode(v, r, data.curve_frequency_hz.get(name))
+                + (
+                    f"; {data.device_modes[name]} device poles left out"
+                    if data.device_modes.get(name)
+                    else ""
+                )
             )
             ax.plot(v, r, ls, color=color, lw=1.6, label=label)
             ax.plot(v[ex], r[ex], "o", color=color, ms=6, mfc="white", mew=1.5)
@@ -567,3 +571,117 @@ def complexity_plot(data, ax=None):
     ax.legend(loc="best", fontsize="small")
     ax.grid(True, alpha=0.3)
     return ax
+
+
+_MARKERS = ("o", "s", "^", "v", "D", "P", "X", "<", ">")
+
+
+def bifurcation_plot(data, ax=None):
+    """The nonlinear check's bifurcation diagram: limit-cycle amplitude against speed.
+
+    Each design's continuation (down in speed from above its linear critical speed, each
+    speed starting from the last state) with filled markers where the cycle was sustained
+    and an open one where it died out; a diamond marks the nonlinear critical speed (the
+    lowest sustained speed) and a dotted vertical line of the same colour the linear
+    critical speed (eigenvalues). Only the stable large-amplitude branch is computed (the
+    unstable one between it and zero is not). Designs whose curves coincide are drawn
+    with shrinking markers, so each stays visible.
+
+    Parameters
+    ----------
+    data : lmopt.report.data.NonlinearData
+    ax : Axes, optional
+    """
+    ax = new_axes(1, left=0.12) if ax is None else ax
+    n = len(data.designs)
+    for i, d in enumerate(data.designs):
+        color = "0.35" if d == "baseline" else f"C{i % 10}"
+        v = data.bifurcation_speed[d]
+        a = 1e3 * data.bifurcation_amplitude[d]  # mm
+        ok = data.bifurcation_sustained[d]
+        m = _MARKERS[i % len(_MARKERS)]
+        ms = 4.0 + 1.2 * (n - 1 - i)
+        v_nl, v_lin = data.nonlinear_critical_speed[d], data.linear_critical_speed[d]
+        label = (
+            f"{d}: nonlinear {v_nl:.0f} m/s, linear {v_lin:.1f} m/s"
+            if np.isfinite(v_nl)
+            else f"{d}: no sustained cycle, linear {v_lin:.1f} m/s"
+        )
+        # the sustained branch as a line; the speed where the cycle died out is a lone
+        # open marker (the amplitude collapses there: no branch joins it)
+        ax.plot(v[ok], a[ok], m, color=color, ms=ms, label=label,
+                ls="--" if d == "baseline" else "-", lw=1.2)  # fmt: skip
+        ax.plot(v[~ok], a[~ok], m, color=color, ms=ms, mfc="white")
+        if np.isfinite(v_nl) and np.any(v == v_nl):
+            j = int(np.flatnonzero(v == v_nl)[0])
+            ax.plot([v_nl], [a[j]], "D", color=color, ms=ms + 3, mfc="none", mew=1.5)
+        if np.isfinite(v_lin):
+            ax.axvline(v_lin, color=color, ls=":", lw=1.3)
+    if np.isfinite(data.flange_clearance_m):
+        c = 1e3 * data.flange_clearance_m
+        ax.axhline(c, color="k", lw=0.8, ls="-.")
+        ax.text(0.01, c, f" flange clearance {c:g} mm", transform=ax.get_yaxis_transform(),
+                va="bottom", ha="left", fontsize="x-small")  # fmt: skip
+    ax.plot([], [], "o", color="0.3", mfc="white", label="cycle died out")
+    ax.plot([], [], "D", color="0.3", mfc="none", label="nonlinear critical speed")
+    ax.plot([], [], ":", color="0.3", label="linear critical speed (eigenvalues)")
+    lo = min(float(np.min(data.bifurcation_speed[d])) for d in data.designs if
+             data.bifurcation_speed[d].size)  # fmt: skip
+    hi = max([float(np.max(data.bifurcation_speed[d])) for d in data.designs
+              if data.bifurcation_speed[d].size]
+             + [v for v in data.linear_critical_speed.values() if np.isfinite(v)])  # fmt: skip
+    ax.set_xlim(lo - 2.0, hi + 0.25 * (hi - lo) + 2.0)  # room on the right for the legend
+    ax.set_ylim(bottom=0.0)
+    ax.set_xlabel("speed [m/s]")
+    ax.set_ylabel("limit-cycle amplitude [mm]\n(leading wheelset, to the rail)")
+    ax.set_title("Nonlinear contact: limit cycle against speed", fontsize="medium")
+    ax.legend(loc="lower right", fontsize="x-small")
+    ax.grid(True, alpha=0.3)
+    return ax
+
+
+def step_test_plot(data, designs=None, axes=None):
+    """The seed paper's step test: carbody lateral displacement, linear against nonlinear.
+
+    One panel per step force (the force acts on the leading wheelset during the first
+    second and reversed during the sixth, both shaded); per design the linear contact
+    dashed and the nonlinear contact solid, in the same colour.
+
+    Parameters
+    ----------
+    data : lmopt.report.data.NonlinearData
+    designs : list of str, optional
+        The designs drawn (default: the baseline and the best under each model).
+    axes : two or more Axes, optional
+    """
+    if designs is None:
+        best = [data.ranking.get("best_linear"), data.ranking.get("best_nonlinear")]
+        designs = list(dict.fromkeys(["baseline", *[b for b in best if b]]))
+        designs = [d for d in designs if d in data.designs]
+    forces = data.step_forces[designs[0]]
+    k = max(len(forces), 1)
+    if axes is None:
+        axes = new_axes(k, sharex=True, figsize=(FIGSIZE[0], 2.6 * k + 0.6), left=0.13)
+    axes = np.atleast_1d(np.asarray(axes, dtype=object))
+    for j, ax in enumerate(axes[:k]):
+        for d in designs:
+            color = "0.35" if d == "baseline" else f"C{data.designs.index(d) % 10}"
+            t = data.step_time[d]
+            ax.plot(t, 1e3 * data.step_linear[d][j], "--", color=color, lw=1.3,
+                    label=f"{d}, linear")  # fmt: skip
+            ax.plot(t, 1e3 * data.step_nonlinear[d][j], "-", color=color, lw=1.3,
+                    label=f"{d}, nonlinear")  # fmt: skip
+        ax.axvspan(0.0, 1.0, color="C1", alpha=0.10, lw=0)
+        ax.axvspan(5.0, 6.0, color="C0", alpha=0.10, lw=0)
+        ax.axhline(0.0, color="k", lw=0.6)
+        ax.text(0.99, 0.95, f"{forces[j] / 1e3:g} kN", transform=ax.transAxes, ha="right",
+                va="top", fontsize="small", fontweight="bold")  # fmt: skip
+        ax.set_ylabel("carbody lateral [mm]")
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="lower right", fontsize="x-small", ncol=2)
+    axes[0].set_title(
+        f"Step test at {data.step_speed[designs[0]]:g} m/s: +F in 0-1 s, -F in 5-6 s (shaded)",
+        fontsize="medium",
+    )
+    axes[k - 1].set_xlabel("time [s]")
+    return axes[:k]

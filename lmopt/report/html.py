@@ -12,6 +12,8 @@ results file it shows
 * the convergence of every network; the critical-speed sweep, reported terms
   (e.g. T-gamma) and the cost against complexity of enumerated networks, when
   present;
+* the nonlinear check when the file stores it (``lmopt nonlinear``): the linear
+  against nonlinear table, the bifurcation diagram and the step test;
 * per network: element values with units and bounds (values at a bound are
   flagged), ``Y(s)`` as a formula, the Bode plot of ``Y(j w)`` against the
   baseline, its convergence, its pole map and its Pareto front (when stored).
@@ -154,9 +156,7 @@ def _recommendation(rec: Any) -> str:
     """The recommendation as ``compare`` leads with it: the line, then its details."""
     first, *rest = rec.text().splitlines()
     items = "".join(f"<li>{_e(x.strip())}</li>" for x in rest)
-    return (
-        f'<div class="recommendation"><p><b>{_e(first)}</b></p><ul>{items}</ul></div>'
-    )
+    return f'<div class="recommendation"><p><b>{_e(first)}</b></p><ul>{items}</ul></div>'
 
 
 def _ceiling_table(results: Any, rec: Any) -> str:
@@ -185,6 +185,86 @@ def _ceiling_table(results: Any, rec: Any) -> str:
         "<p class='meta'>The ceiling: the best cost any passive device of each order reaches "
         "(<code>lmopt ceiling</code>).</p>"
         f"<table class='ceiling'>{''.join(rows)}</table>"
+    )
+
+
+def _nonlinear_table(nl: rd.NonlinearData) -> str:
+    """Linear against nonlinear, one row per design, as ``lmopt nonlinear`` prints it."""
+    u = _e(nl.comfort_unit)
+    rows = [
+        "<tr><th>design</th><th>network</th><th>critical speed, linear [m/s]</th>"
+        "<th>critical speed, nonlinear [m/s]</th>"
+        f"<th>comfort, linear [{u}]</th><th>comfort, nonlinear [{u}]</th>"
+        f"<th>nonlinear / linear</th><th>comfort, frequency domain [{u}]</th>"
+        "<th>flange contact on the track</th></tr>"
+    ]
+    for r in nl.table:
+        rows.append(
+            f"<tr><td>{_e(r['design'])}</td><td>{_e(r['network'])}</td>"
+            + "".join(
+                f"<td class='num'>{_num(r[k])}</td>"
+                for k in (
+                    "linear_critical_speed_m_s",
+                    "nonlinear_critical_speed_m_s",
+                    "linear_comfort",
+                    "nonlinear_comfort",
+                    "comfort_ratio",
+                    "frequency_domain_comfort",
+                )
+            )
+            + f"<td>{'yes' if r['flange_contact'] else 'no'}</td></tr>"
+        )
+    return f"<table class='nonlinear'>{''.join(rows)}</table>"
+
+
+def _nonlinear_section(results: Any) -> str:
+    """The nonlinear check (``lmopt nonlinear``) when the file stores it, else ""."""
+    nl = rd.nonlinear_data(results)
+    if nl is None:
+        return ""
+    s = nl.settings
+    rank = nl.ranking
+    rho = rank.get("rank_correlation")
+    order = (
+        f"Linear order {' &lt; '.join(_e(x) for x in rank.get('linear_order', []))}; "
+        f"nonlinear order {' &lt; '.join(_e(x) for x in rank.get('nonlinear_order', []))}; "
+        f"Spearman {_num(rho)}"
+        + (" (the nonlinear check changes the order)." if rank.get("order_changes") else ".")
+    )
+    clearance = (
+        f", flange clearance {1e3 * nl.flange_clearance_m:g} mm"
+        if np.isfinite(nl.flange_clearance_m)
+        else ""
+    )
+    return "\n".join(
+        [
+            "<h3>Nonlinear check</h3>",
+            f"<p class='meta'>The best designs with saturating creep forces "
+            f"({_e(s.get('creep_law', ''))}, friction coefficient "
+            f"{_num(s.get('friction_coefficient'))}{clearance}, time step "
+            f"{_num(1e3 * float(s.get('time_step_s', np.nan)))} ms): comfort on one seeded "
+            f"track of {_num(s.get('track_length_m'))} m, linear and nonlinear contact "
+            "from the same track (<code>lmopt nonlinear</code>).</p>",
+            _nonlinear_table(nl),
+            f"<p class='meta'>{order}</p>",
+            _figure(
+                lambda: rf.bifurcation_plot(nl),
+                "bifurcation",
+                "Limit-cycle amplitude of the leading wheelset against speed with the "
+                "nonlinear contact, stepping down in speed from above the linear critical "
+                "speed, each step from the last state: filled markers sustained, an open "
+                "marker where the cycle died out, a diamond at the nonlinear critical speed; "
+                "dotted lines mark each design's linear critical speed (eigenvalues). Only "
+                "the large-amplitude branch is traced.",
+            ),
+            _figure(
+                lambda: rf.step_test_plot(nl),
+                "step-test",
+                "The seed paper's step test: a lateral force on the leading wheelset for "
+                "the first second and the opposite force for the sixth; carbody lateral "
+                "displacement with the linear contact (dashed) and the nonlinear one (solid).",
+            ),
+        ]
     )
 
 
@@ -352,6 +432,7 @@ def _file_section(results: Any, *, n_best: int) -> str:
                 "Reported quantities (not optimised), each optimum against the baseline.",
             )
         )
+    parts.append(_nonlinear_section(results))
     comp = rd.complexity_data(results)
     if comp is not None:
         parts.append(

@@ -12,6 +12,9 @@ kind               figure                                                       
 ``speed``          largest pole real part against speed, critical speed         any
 ``report``         reported quantities (T-gamma, ...) against the baseline      any
 ``complexity``     best cost against number of elements (enumerated networks)   all
+``bifurcation``    limit-cycle amplitude against speed, the nonlinear check     all
+                   (``lmopt nonlinear``), linear critical speeds marked
+``step-test``      the step test, carbody lateral, linear against nonlinear     any
 =================  ===========================================================  ========
 
 "one": the network given (default: the best ranked); "any": the network given,
@@ -121,6 +124,20 @@ def draw_kind(kind: str, results: Any, network: str | None = None):
         if d is None:
             raise _missing(results, "enumerated networks (names like E4-017)")
         out = rf.complexity_plot(d)
+    elif kind in ("bifurcation", "step-test"):
+        d = rd.nonlinear_data(results)
+        if d is None:
+            raise _missing(results, "nonlinear check (/nonlinear: run `lmopt nonlinear`)")
+        if network is not None and network not in d.designs:
+            raise InputError(
+                f"the nonlinear check holds no design {network!r}; it holds {', '.join(d.designs)}",
+                file=str(results.path),
+                key="--network",
+            )
+        if kind == "bifurcation":
+            out = rf.bifurcation_plot(d)
+        else:
+            out = rf.step_test_plot(d, None if network is None else ["baseline", network])
     else:
         raise InputError(f"unknown figure kind {kind!r}; expected one of {', '.join(KINDS)}")
     return np.asarray(out, dtype=object).ravel()[0].figure
