@@ -200,7 +200,7 @@ def nonlinear_designs(results: ResultsFile) -> dict[str, dict[str, Any]]:
 
     try:
         stored = read_nonlinear(results.path, arrays=False)
-    except (InputError, OSError):
+    except (InputError, OSError, KeyError, RuntimeError, ValueError):  # unreadable: no columns
         return {}
     return {} if stored is None else dict(stored["designs"])
 
