@@ -137,7 +137,8 @@ def draw_kind(kind: str, results: Any, network: str | None = None):
         if kind == "bifurcation":
             out = rf.bifurcation_plot(d)
         else:
-            out = rf.step_test_plot(d, None if network is None else ["baseline", network])
+            only = None if network is None else list(dict.fromkeys(["baseline", network]))
+            out = rf.step_test_plot(d, only)
     else:
         raise InputError(f"unknown figure kind {kind!r}; expected one of {', '.join(KINDS)}")
     return np.asarray(out, dtype=object).ravel()[0].figure

@@ -378,3 +378,22 @@ def test_ceiling_group_carries_a_manifest(real, tmp_path):
     write_ceiling(path, rec)
     with h5py.File(path, "r") as f:
         assert integrity.verify(f["ceiling"]) == []
+
+
+def test_a_check_at_other_values_is_flagged_stale_not_shown(real, tmp_path):
+    from support import fake_check
+
+    from lmopt.io.nonlinear_results import write_nonlinear
+
+    path = tmp_path / "stale.h5"
+    values = _with_nonlinear(real, path)
+    moved = {k: 1.5 * v for k, v in values["L3"].items()}  # L3 optimised again since
+    checks = [fake_check("L1", values["L1"]), fake_check("L3", moved)]
+    write_nonlinear(path, checks, {"order_changes": False}, {"creep_law": "polach"})
+    r = invoke("compare", path, "--format", "json")
+    assert r.exit_code == 0, r.stderr
+    rows = {x["network"]: x for x in __import__("json").loads(r.stdout)["networks"]}
+    assert rows["L1"]["nonlinear_critical_speed_m_s"] == 60.0
+    assert "nonlinear_critical_speed_m_s" not in rows["L3"]
+    assert "nonlinear_stale" in [f["flag"] for f in rows["L3"]["flags"]]
+    assert "nonlinear_stale" not in [f["flag"] for f in rows["L1"]["flags"]]
