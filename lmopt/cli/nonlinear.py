@@ -28,7 +28,8 @@ from lmopt.formatting import json_safe
     "-k",
     type=click.IntRange(0, 100),
     default=None,
-    help="How many of the best networks, besides the baseline [default: 3].",
+    help="How many of the best networks, besides the baseline and the recommended one "
+    "[default: 3].",
 )
 @click.option("--network", "-n", default=None, help="Check only this network (and the baseline).")
 @json_option
@@ -42,11 +43,12 @@ def nonlinear(
     as_json: bool,
     no_write: bool,
 ) -> None:
-    """Does the optimum survive the real contact? For the baseline and the best designs of
-    RESULTS (written by `lmopt optimise`): comfort linear against nonlinear on one seeded
-    track at each operating speed, whether the ranking holds, the linear and the nonlinear
-    critical speed (with the limit-cycle amplitude against speed), and the seed paper's
-    10 kN / 100 kN step test. Stored under /nonlinear of RESULTS.
+    """Does the optimum survive the real contact? For the baseline, the best designs of
+    RESULTS (written by `lmopt optimise`) and the one `lmopt compare` recommends: comfort
+    linear against nonlinear on one seeded track at each operating speed, whether the
+    ranking holds, the linear and the nonlinear critical speed (with the limit-cycle
+    amplitude against speed), and the seed paper's 10 kN / 100 kN step test. Stored
+    under /nonlinear of RESULTS, where compare and report read it (docs/nonlinear.md).
 
     Exit status: 0 success; 1 a nonlinear simulation left the rail; 2 bad input.
     """
