@@ -183,6 +183,8 @@ def run_nonlinear_check(
     }
     lock = ResultsLock(results_path, shlex.join(sys.argv)) if write else nullcontext()
     with lock:
+        if write:  # read again under the lock: what is checked is what the group joins
+            rf = res.read_results(results_path)
         setup = prepare(config)
         recommended = [] if network is not None else _recommended(rf)
         designs = designs_from_results(
