@@ -32,6 +32,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 MEMORY_CAP = 4 << 30
 
+BATCH = 200
+"""Cases per pool of worker processes."""
+
 
 def _init() -> None:
     resource.setrlimit(resource.RLIMIT_AS, (MEMORY_CAP, MEMORY_CAP))
@@ -71,9 +74,12 @@ def main() -> int:
         for seed in range(args.start, args.start + args.cases)
     ]
     rows = []
-    with ProcessPoolExecutor(args.jobs, initializer=_init, max_tasks_per_child=200) as pool:
-        for row in pool.map(_run, work, chunksize=8):
-            rows.append(row)
+    # a fresh pool per batch bounds what a worker accumulates; (max_tasks_per_child can hang
+    # on Python 3.11 when a worker is replaced, so the pools are replaced instead)
+    for first in range(0, len(work), BATCH):
+        with ProcessPoolExecutor(args.jobs, initializer=_init) as pool:
+            rows.extend(pool.map(_run, work[first : first + BATCH], chunksize=8))
+        print(f"  {len(rows)} cases, {time.perf_counter() - t0:.0f} s", flush=True)
     wall = time.perf_counter() - t0
     by_class: dict[str, collections.Counter] = collections.defaultdict(collections.Counter)
     for _seed, klass, _base, _command, code, _s, failure in rows:
