@@ -49,7 +49,10 @@ def _run(args: tuple[int, int, int]) -> tuple[int, str, str, str, int | None, fl
     from fuzz_mutations import RandomChooser, make_case
 
     chooser = RandomChooser(seed)
-    case = make_case(chooser, vehicle_share=vehicle_share, optimise_share=optimise_share)
+    try:
+        case = make_case(chooser, vehicle_share=vehicle_share, optimise_share=optimise_share)
+    except BaseException as exc:  # the mutation itself failed: counted, never hidden
+        return seed, "harness", "", "", None, 0.0, f"make_case: {type(exc).__name__}: {exc}"[:300]
     with tempfile.TemporaryDirectory() as tmp:
         try:
             out = run_case(case, Path(tmp))

@@ -513,7 +513,7 @@ def make_case(ch: Chooser, *, vehicle_share: int = 20, optimise_share: int = 40)
 def _small_budgets(text: bytes, base: str) -> bytes:
     try:
         data = yaml.safe_load(text)
-    except yaml.YAMLError:
+    except (yaml.YAMLError, RecursionError, ValueError):  # too deep or odd for PyYAML: as is
         return text
     if not isinstance(data, dict) or not isinstance(data.get("optimisation"), dict):
         return text
