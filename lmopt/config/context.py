@@ -69,7 +69,9 @@ class Context:
             raise self.fail(key, f"expected a number >= {minimum:g}, got {shown(value)}")
         if abs(v) > maximum:
             raise self.fail(
-                key, f"{v:g} is beyond the limit {maximum:g} for this key (the README lists limits)"
+                key,
+                f"{v:g} is beyond the limit {maximum:g} for this key "
+                "(docs/configuration.md lists the limits)",
             )
         return v
 
@@ -80,8 +82,8 @@ class Context:
         if value > maximum:
             raise self.fail(
                 key,
-                f"{shown(value)} is beyond the limit {maximum} for this key (the README lists "
-                "limits)",
+                f"{shown(value)} is beyond the limit {maximum} for this key "
+                "(docs/configuration.md lists the limits)",
             )
         return int(value)
 
@@ -119,7 +121,9 @@ class Context:
         """``value`` unless it has more than ``limit`` items."""
         if len(value) > limit:
             raise self.fail(
-                key, f"{len(value)} items is beyond the limit {limit} (the README lists limits)"
+                key,
+                f"{len(value)} items is beyond the limit {limit} "
+                "(docs/configuration.md lists the limits)",
             )
         return value
 
@@ -138,8 +142,8 @@ def out_of_range(value: object, maximum: float) -> str:
     if isinstance(value, int):  # about that many digits, without str() (limited to 4300)
         digits = f" (an integer of about {int(abs(value).bit_length() * 0.30103) + 1} digits)"
     return (
-        f"number out of range{digits}: beyond the limit {maximum:g} for this key (the README "
-        "lists limits) and beyond what a double-precision number holds"
+        f"number out of range{digits}: beyond the limit {maximum:g} for this key "
+        "(docs/configuration.md lists the limits) and beyond what a double-precision number holds"
     )
 
 

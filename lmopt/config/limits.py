@@ -3,7 +3,7 @@
 A value beyond its limit is an :class:`~lmopt.errors.InputError` (exit 2) naming the key,
 so a typo such as ``n_frequencies: 10000000000`` fails in ``lmopt check`` instead of
 exhausting memory, overflowing a C integer (NLopt) or running for a year. The limits
-are far above what a vehicle study needs; the README lists them.
+are far above what a vehicle study needs; docs/configuration.md lists them.
 """
 
 from __future__ import annotations

@@ -394,7 +394,7 @@ def derived_extra_unit(key: str, dataset: h5py.Dataset, cost_unit: str) -> str:
     for suffix, unit in _EXTRA_SUFFIX_UNITS:
         if key.endswith(suffix):
             return unit
-    return "see the key's description in the README"
+    return "see the key's description in docs/results-file.md"
 
 
 def to_str(value: Any) -> str:

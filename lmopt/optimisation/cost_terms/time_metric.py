@@ -109,7 +109,7 @@ def _parse(ctx: Context, m: Mapping, key: str, outputs: list[str]) -> dict[str, 
         raise ctx.fail(
             f"{key}.duration_s",
             f"duration_s / dt_s = {steps:.3g} time steps is beyond the limit "
-            f"{MAX_TIME_SAMPLES} (the README lists limits); shorten the duration or "
+            f"{MAX_TIME_SAMPLES} (docs/configuration.md lists the limits); shorten the duration or "
             "lengthen dt_s",
         )
     params["settling_band"] = ctx.number(
