@@ -50,6 +50,7 @@ class Table:
 TABLES: tuple[Table, ...] = (
     Table("two_mass/ceiling", "configs/two_mass.yaml", "ceiling"),
     Table("two_mass/compare", "configs/two_mass.yaml", "compare", ("--format", "markdown")),
+    Table("vehicle_secondary/ceiling", "configs/vehicle_secondary.yaml", "ceiling"),
     Table(
         "vehicle_secondary/complexity",
         "configs/vehicle_secondary.yaml",
