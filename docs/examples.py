@@ -4,12 +4,19 @@
     python docs/examples.py --results DIR      # reuse the runs kept in DIR
     python docs/examples.py --sync             # only copy docs/examples.md's blocks
 
-Writes ``docs/examples.md``: one block per table, between ``<!-- example: NAME -->``
-and ``<!-- /example -->``, with the command that made it. The README and the pages
-under ``docs/`` hold copies of these blocks; ``tests/test_docs_examples.py`` fails when
-a copy differs from this file's last committed output, so a quoted number is always one
-that a run of the shipped configs printed. After running, paste changed blocks with
-``python docs/examples.py --sync`` (rewrites the copies in place).
+For each config of :data:`TABLES` it runs ``lmopt optimise`` (and ``lmopt ceiling`` where a
+table asks for it) into the results folder, then ``lmopt compare`` with each table's
+options. It writes ``docs/examples.md``: one block per table, between
+``<!-- example: NAME -->`` and ``<!-- /example -->``, with the command that made it and
+its wall time. The README and the pages under ``docs/`` hold copies of these blocks;
+``tests/test_docs_examples.py`` fails when a copy differs from this file's last committed
+output, so a quoted number is always one that a run of the shipped configs printed.
+The copies are rewritten in place at the end of a run (``--sync`` does only that).
+
+A run keeps each command's wall time and output beside its results
+(``DIR/<name>.optimise.txt``, ``DIR/<name>.ceiling.txt``); ``--results DIR`` on a later
+call reuses them instead of running again. A results file without them counts as made
+by an earlier run.
 """
 
 from __future__ import annotations
