@@ -8,11 +8,15 @@ from pathlib import Path
 
 import click
 
-from lmopt.cli.options import EXIT_FAILED, EXIT_HELP, handle_errors, json_option
+from lmopt.cli.options import EXIT_FAILED, handle_errors, json_option
 from lmopt.formatting import json_safe
 
 
-@click.command(epilog=EXIT_HELP)
+@click.command(
+    epilog="Exit status: 0 success; 1 a nonlinear simulation left the rail (diverged); 2 bad "
+    "input (one paragraph on stderr, nothing written); 130 interrupted (the results file is "
+    "left as it was)."
+)
 @click.argument("results", type=click.Path(path_type=Path))
 @click.option(
     "--config",
@@ -49,8 +53,6 @@ def nonlinear(
     ranking holds, the linear and the nonlinear critical speed (with the limit-cycle
     amplitude against speed), and the seed paper's 10 kN / 100 kN step test. Stored
     under /nonlinear of RESULTS, where compare and report read it (docs/nonlinear.md).
-
-    Exit status: 0 success; 1 a nonlinear simulation left the rail; 2 bad input.
     """
     from lmopt.optimisation.nonlinear_run import format_nonlinear, run_nonlinear_check
 

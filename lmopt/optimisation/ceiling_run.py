@@ -156,7 +156,7 @@ def compare_with_networks(records, networks, *, k_y: float, k_y_fixed: bool) -> 
                 "note": note,
             }
         )
-    return sorted(rows, key=lambda row: (row["n_elements"], row["cost"]))
+    return sorted(rows, key=lambda row: (row["n_elements"], row["cost"], row["network"]))
 
 
 def run_config(
