@@ -63,6 +63,10 @@ table.ranking td.num,table.ranking .v{white-space:nowrap}
 """
 
 
+FLAGS_SHOWN_OPEN = 30
+"""Up to this many flags the report lists them open; a longer list starts folded."""
+
+
 def _e(text: Any) -> str:
     return html.escape(str(text), quote=True)
 
@@ -134,8 +138,9 @@ def _ranking_table(results_list: list[Any]) -> str:
                 f"<li><b>{_e(n)}</b> <span class='flag'>{_e(k)}</span>: {_e(m)}</li>"
                 for n, k, m in notes
             )
+            shown = " open" if len(notes) <= FLAGS_SHOWN_OPEN else ""  # a long list folds
             parts.append(
-                f"<details class='flags' open><summary>flags and their advice "
+                f"<details class='flags'{shown}><summary>flags and their advice "
                 f"({len(notes)})</summary><ul>{items}</ul></details>"
             )
         if file in by_path:

@@ -177,3 +177,20 @@ def test_report_leads_with_the_recommendation_the_flags_advice_and_the_ceiling(r
     vehicle = page[page.index("vehicle.h5 (6 networks"):]
     table = vehicle[: vehicle.index("</table>")]
     assert "curve aoa1" not in table and "T-gamma curve [N]" in table
+
+
+def test_a_long_list_of_flags_starts_folded(runs, monkeypatch):
+    """The flags' list is open up to FLAGS_SHOWN_OPEN entries and folded beyond (a run of a
+    hundred networks has hundreds of flags, which would bury the figures)."""
+    from lmopt.io.results import read_results
+    from lmopt.optimisation.ranking import rank_records
+    from lmopt.report import html as report_html
+
+    loaded = [read_results(runs["two_mass"])]
+    n = sum(len(r["flags"]) for r in rank_records(loaded))
+    assert n > 1
+    monkeypatch.setattr(report_html, "FLAGS_SHOWN_OPEN", n)
+    assert "<details class='flags' open>" in report_html._ranking_table(loaded)
+    monkeypatch.setattr(report_html, "FLAGS_SHOWN_OPEN", n - 1)
+    table = report_html._ranking_table(loaded)
+    assert "<details class='flags'>" in table and "<details class='flags' open>" not in table
