@@ -122,7 +122,6 @@ batches of candidates are evaluated by the component
 compiled loops, :mod:`lmopt.dynamics.frequency_kernels`.
 """
 
-
 from __future__ import annotations
 
 import math
@@ -467,6 +466,8 @@ class FrequencyPrecompute:
         numpy.ndarray
             H, (n_f, n_outputs, m) complex, in the order of ``outputs``.
         """
+        if np.ndim(Y) == 2:
+            return self.transfer_columns(Y)
         Yb = np.broadcast_to(np.asarray(Y, dtype=complex), self.s.shape)
         Zd, HE = self.blocks.solve(self.s * (Yb - self.Y_ref_poly))
         plan = self.blocks.plan
@@ -478,6 +479,26 @@ class FrequencyPrecompute:
                 H[:, j] = Zd[:, p.row]
             else:
                 H[:, j] = (self.s * Yb)[:, None] * Zd[:, p.row]
+        return H
+
+    def transfer_columns(self, Y: np.ndarray) -> np.ndarray:
+        """:meth:`transfer` with one admittance per device column, ``Y`` (n_f, r) in Ns/m
+        (several device groups, each ``Y_g`` repeated over its columns): the block-diagonal
+        Woodbury update, one r x r solve per frequency
+        (:meth:`~lmopt.dynamics.frequency_solve.FrequencyBlocks.solve_columns`)."""
+        Yc = np.asarray(Y, dtype=complex)
+        if Yc.shape != (self.n_f, self.r):
+            raise ValueError(f"Y must be (n_f, r) = {(self.n_f, self.r)}, got {Yc.shape}")
+        Zd, HE = self.blocks.solve_columns(self.s[:, None] * (Yc - self.Y_ref_poly[:, None]))
+        plan = self.blocks.plan
+        H = np.empty((self.n_f, len(plan), self.m), dtype=complex)
+        for j, p in enumerate(plan):
+            if p.kind in DOF_KINDS:
+                H[:, j] = HE[:, p.row]
+            elif p.kind == "device_deflection":
+                H[:, j] = Zd[:, p.row]
+            else:
+                H[:, j] = (self.s * Yc[:, p.row])[:, None] * Zd[:, p.row]
         return H
 
     def mean_square(
@@ -526,7 +547,6 @@ class FrequencyPrecompute:
     ) -> float:
         """Root of :meth:`mean_square` (output unit), clipped at 0 against rounding."""
         return math.sqrt(max(self.mean_square(Y, spectra, weights, output_weights), 0.0))
-
 
     # ------------------------------------------------------------ batches of candidates
     def diagonal_form(self) -> DiagonalForm:

@@ -33,6 +33,7 @@ __all__ = [
     "reference_polynomial",
 ]
 
+
 def reference_polynomial(
     Y_ref: Admittance | AdmittanceSplit | Sequence[float] | None,
 ) -> tuple[float, float, float]:
@@ -171,9 +172,9 @@ class FrequencyBlocks:
     @property
     def dof_signals_only(self) -> bool:
         """Whether every output is a DOF signal, in the order of the rows of ``E``."""
-        return all(p.kind in DOF_KINDS for p in self.plan) and [
-            p.row for p in self.plan
-        ] == list(range(self.n_e))
+        return all(p.kind in DOF_KINDS for p in self.plan) and [p.row for p in self.plan] == list(
+            range(self.n_e)
+        )
 
     def full(self, idx: np.ndarray | None = None) -> Blocks:
         """``(G_EB, G_EU, G_UU, G_UB)`` including the bordered poles, at ``idx`` (all if
@@ -199,6 +200,24 @@ class FrequencyBlocks:
         )
         Zd, yJ = X[:, :r], X[:, r:]
         return Zd, self.G_EB - d3 * (self.G_EU @ Zd) + bd.LE @ yJ
+
+    def solve_columns(self, dl: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`solve` with one ``delta`` per device column, ``dl`` (n_f, r) in N/m (several
+        device groups): the update is ``U diag(dl) U^T``, so ``(I + G_UU diag(dl)) Z = G_UB``
+        and ``H_E = G_EB - G_EU diag(dl) Z``, one r x r solve per frequency."""
+        right = dl[:, None, :]  # multiplies the columns of G_UU (diag(dl) on the right)
+        bd = self.border
+        if bd is None:
+            Zd = np.linalg.solve(self.eye_r + self.G_UU * right, self.G_UB)
+            return Zd, self.G_EB - self.G_EU @ (dl[:, :, None] * Zd)
+        r = self.r
+        top = np.concatenate([self.eye_r + self.G_UU * right, -bd.LU], axis=2)
+        bot = np.concatenate([bd.RU * right, bd.A], axis=2)
+        X = np.linalg.solve(
+            np.concatenate([top, bot], axis=1), np.concatenate([self.G_UB, bd.RB], axis=1)
+        )
+        Zd, yJ = X[:, :r], X[:, r:]
+        return Zd, self.G_EB - self.G_EU @ (dl[:, :, None] * Zd) + bd.LE @ yJ
 
     def solve_at(self, dl: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`solve` for a batch: ``dl`` (Q, k) at the frequencies ``idx`` (k,).

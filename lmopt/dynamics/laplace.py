@@ -52,6 +52,8 @@ def transfer(
     H: (len(s), n_outputs, n_inputs), complex.
     """
     s = np.atleast_1d(np.asarray(s, dtype=complex))
+    if np.ndim(Y) == 2:  # one admittance per device column (several device groups)
+        return _transfer_columns(M, C, K, B, U, Y, s, outputs, inputs, input_columns)
     Y = np.broadcast_to(np.asarray(Y, dtype=complex), s.shape)
     Lm = U @ U.T
     B = np.asarray(B)
@@ -67,6 +69,32 @@ def transfer(
         X = np.linalg.solve(sk * sk * M + sk * C + K + (sk * yk) * Lm, Bk @ u)
         for j, out in enumerate(outputs):
             H[k, j] = _observe(out, X, U, sk, yk)
+            if G[j] is not None:
+                H[k, j] += G[j] @ u
+    return H
+
+
+def _transfer_columns(M, C, K, B, U, Y, s, outputs, inputs, input_columns) -> np.ndarray:
+    """:func:`transfer` with ``Y`` (n_f, r), one admittance per column of U:
+    ``D(s) = s^2 M + s C + K + s U diag(Y(s)) U^T``."""
+    Y = np.asarray(Y, dtype=complex)
+    if Y.shape != (s.size, U.shape[1]):
+        raise ValueError(f"Y must be (n_f, r) = {(s.size, U.shape[1])}, got {Y.shape}")
+    B = np.asarray(B)
+    per_freq = B.ndim == 3
+    m = B.shape[-1]
+    ncol = m if inputs is None else inputs.shape[-1]
+    G = [o.input_terms(input_columns, m) if o.kind == "combination" else None for o in outputs]
+    H = np.empty((s.size, len(outputs), ncol), dtype=complex)
+    eye = np.eye(m)
+    for k, (sk, yk) in enumerate(zip(s, Y, strict=True)):
+        Bk = B[k] if per_freq else B
+        u = eye if inputs is None else inputs[k]
+        D = sk * sk * M + sk * C + K + sk * ((U * yk) @ U.T)
+        X = np.linalg.solve(D, Bk @ u)
+        for j, out in enumerate(outputs):
+            dev = out.device if out.kind.startswith("device_") else None
+            H[k, j] = _observe(out, X, U, sk, yk[dev] if dev is not None else 0.0)
             if G[j] is not None:
                 H[k, j] += G[j] @ u
     return H

@@ -222,6 +222,14 @@ def assemble(
     input_columns: which of the model's inputs the columns of B are (for the
         input terms of ``combination`` outputs); default: all, in order.
     """
+    if not isinstance(admittance, Admittance):  # several device groups
+        from lmopt.dynamics.group_statespace import assemble_groups
+
+        if realisation != "physical":
+            raise InputError("a design of several device groups has the physical realisation only")
+        return assemble_groups(
+            M, C, K, B, location, admittance, outputs, input_columns=input_columns
+        )
     if realisation == "physical":
         return _assemble_physical(M, C, K, B, location.U, admittance, outputs, input_columns)
     if realisation == "paper":
@@ -340,6 +348,8 @@ def physical_poles(
 ) -> np.ndarray:
     """Poles of the system with the devices (rad/s), from the physical realisation."""
     n = M.shape[0]
+    if not isinstance(admittance, Admittance):  # several device groups
+        return assemble(M, C, K, np.zeros((n, 1)), location, admittance, []).poles()
     ss = _assemble_physical(M, C, K, np.zeros((n, 1)), location.U, admittance, [])
     return ss.poles()
 
