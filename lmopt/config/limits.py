@@ -14,11 +14,13 @@ from lmopt.devices.networks import MAX_ELEMENT_VALUE
 
 __all__ = [
     "MAX_CONFIG_NUMBER",
+    "MAX_DESIGNS",
     "MAX_DOFS",
     "MAX_ELEMENT_VALUE",
     "MAX_EVALUATIONS",
     "MAX_EXPRESSION_DEPTH",
     "MAX_FREQUENCIES",
+    "MAX_GROUPS",
     "MAX_JOBS",
     "MAX_LIST",
     "MAX_MODEL_ENTRY",
@@ -70,6 +72,13 @@ MAX_PARETO = 1_000
 
 MAX_LIST = 1_000
 """Most networks, outputs, operating points, devices or cost terms in one configuration."""
+
+MAX_GROUPS = 8
+"""Most device groups (``groups:``) in one configuration."""
+
+MAX_DESIGNS = 10_000
+"""Most designs one run searches: with device groups, the product of the groups' network
+counts (each design is one network per group)."""
 
 
 def check_nesting(data: object, *, file: str | None = None, limit: int = MAX_YAML_DEPTH) -> None:

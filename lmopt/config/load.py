@@ -22,6 +22,7 @@ from typing import Any
 
 from lmopt.config.context import Context, join_key
 from lmopt.config.cost_keys import cost_keys
+from lmopt.config.groups import GroupConfig, check_exclusive, parse_groups
 from lmopt.config.limits import MAX_DOFS, MAX_ELEMENT_VALUE, check_nesting
 from lmopt.config.names import check_file_name, check_name
 from lmopt.config.nonlinear import NonlinearConfig, parse_nonlinear
@@ -67,6 +68,9 @@ class Config:
     track: TrackConfig | None = None
     curving: CurvingConfig | None = None
     nonlinear: NonlinearConfig | None = None  # lmopt.config.nonlinear
+    # lmopt.config.groups: several device groups; then ``location`` is the first group's
+    # and ``networks`` is empty (each group has its own)
+    groups: tuple[GroupConfig, ...] = ()
 
     @classmethod
     def from_dict(
@@ -155,15 +159,30 @@ def config_from_mapping(data: Any, text: str, path: Path) -> Config:
             "track",
             "curving",
             "nonlinear",
+            "groups",
         },
-        required={"model", "location", "networks"},
+        required={"model", "groups"}
+        if isinstance(data, Mapping) and "groups" in data
+        else {"model", "location", "networks"},
     )
     name = check_file_name(
         ctx.string(top.get("name", path.stem), "name"), file=str(path), key="name"
     )
     model = _model(ctx, top["model"])
-    location = _location(ctx, top["location"], model)
-    networks = _networks(ctx, top["networks"])
+    groups: tuple[GroupConfig, ...] = ()
+    if "groups" in top:
+        check_exclusive(ctx, top)
+        groups = parse_groups(
+            ctx,
+            top["groups"],
+            lambda v, key: _location(ctx, v, model, key),
+            lambda v, key: _networks(ctx, v, key),
+            lambda v, key: _baseline(ctx, v, key),
+        )
+        location, networks = groups[0].location, []
+    else:
+        location = _location(ctx, top["location"], model)
+        networks = _networks(ctx, top["networks"])
     raw_paths = top.get("network_paths") or []
     if isinstance(raw_paths, str):
         raw_paths = [raw_paths]
@@ -251,6 +270,7 @@ def config_from_mapping(data: Any, text: str, path: Path) -> Config:
         nonlinear=parse_nonlinear(ctx, top["nonlinear"])
         if top.get("nonlinear") is not None
         else None,
+        groups=groups,
     )
 
 
@@ -446,32 +466,36 @@ def _model(ctx: Context, value: Any, prefix: str = "model") -> ModelConfig:
     )
 
 
-def _location(ctx: Context, value: Any, model: ModelConfig) -> LocationConfig:
+def _location(
+    ctx: Context, value: Any, model: ModelConfig, prefix: str = "location"
+) -> LocationConfig:
     keys = {"V", "Lm", "devices", "device_names", "decomposition", "rank_tol"}
-    m = ctx.mapping(value, "location", keys)
+    m = ctx.mapping(value, prefix, keys)
     given = [k for k in ("V", "Lm", "devices") if k in m]
     if len(given) != 1:
         raise ctx.fail(
-            "location",
+            prefix,
             "give exactly one of 'V' (n x m, a column per device), 'Lm' (n x n) or 'devices' "
             f"(DOF names and coefficients); got {given or 'none'}",
         )
     kind = given[0]
     default = model.M.file if model.M.variable is not None else None
     names = (
-        ctx.string_list(m["device_names"], "location.device_names") if "device_names" in m else None
+        ctx.string_list(m["device_names"], f"{prefix}.device_names")
+        if "device_names" in m
+        else None
     )
     for i, dname in enumerate(names or []):
-        check_name(dname, "device", file=str(ctx.file), key=f"location.device_names[{i}]")
+        check_name(dname, "device", file=str(ctx.file), key=f"{prefix}.device_names[{i}]")
     if kind == "devices":
         raw = m["devices"]
         if not isinstance(raw, list) or not raw:
             raise ctx.fail(
-                "location.devices", "expected a list of {name, dofs: {dof: coefficient}}"
+                f"{prefix}.devices", "expected a list of {name, dofs: {dof: coefficient}}"
             )
         devices = []
         for i, d in enumerate(raw):
-            key = f"location.devices[{i}]"
+            key = f"{prefix}.devices[{i}]"
             dm = ctx.mapping(d, key, {"name", "dofs"}, required={"dofs"})
             terms = ctx.free_mapping(dm["dofs"], f"{key}.dofs", "{dof_name: coefficient}")
             if not terms:
@@ -481,19 +505,19 @@ def _location(ctx: Context, value: Any, model: ModelConfig) -> LocationConfig:
             check_name(dname, "device", file=str(ctx.file), key=f"{key}.name")
             devices.append((dname, coeffs))
         return LocationConfig(kind="devices", devices=devices)
-    source = _source(ctx, m[kind], f"location.{kind}", default)
+    source = _source(ctx, m[kind], f"{prefix}.{kind}", default)
     return LocationConfig(
         kind=kind,
         source=source,
         decomposition=ctx.string(
-            m.get("decomposition", "eig"), "location.decomposition", ("eig", "svd")
+            m.get("decomposition", "eig"), f"{prefix}.decomposition", ("eig", "svd")
         ),
-        rank_tol=ctx.number(m.get("rank_tol", 1e-9), "location.rank_tol", positive=True),
+        rank_tol=ctx.number(m.get("rank_tol", 1e-9), f"{prefix}.rank_tol", positive=True),
         device_names=names,
     )
 
 
-def _networks(ctx: Context, value: Any) -> list[NetworkRef]:
+def _networks(ctx: Context, value: Any, prefix: str = "networks") -> list[NetworkRef]:
     """Names, files, inline definitions and at most one ``{enumerate: {...}}`` item.
 
     ``networks: {enumerate: {...}}`` alone is the one-item list.
@@ -504,13 +528,13 @@ def _networks(ctx: Context, value: Any) -> list[NetworkRef]:
         value = [value]
     if not isinstance(value, list) or not value:
         raise ctx.fail(
-            "networks",
+            prefix,
             "expected a list of network names, files, definitions and {enumerate: {...}}",
         )
-    ctx.count(value, "networks")
+    ctx.count(value, prefix)
     refs = []
     for i, v in enumerate(value):
-        key = f"networks[{i}]"
+        key = f"{prefix}[{i}]"
         if isinstance(v, Mapping) and "enumerate" in v:
             if set(v) != {"enumerate"}:
                 raise ctx.fail(key, "an {enumerate: {...}} item takes no other key")
@@ -599,17 +623,17 @@ def _outputs(ctx: Context, value: Any, key: str = "outputs") -> list[OutputConfi
     return outs
 
 
-def _baseline(ctx: Context, value: Any) -> BaselineConfig:
+def _baseline(ctx: Context, value: Any, prefix: str = "baseline") -> BaselineConfig:
     if value is None:
         return BaselineConfig()
     if isinstance(value, str):
         return BaselineConfig(network=value)
-    m = ctx.mapping(value, "baseline", {"network", "values"}, required={"network"})
-    vals = ctx.free_mapping(m.get("values"), "baseline.values", "{element_name: value}")
+    m = ctx.mapping(value, prefix, {"network", "values"}, required={"network"})
+    vals = ctx.free_mapping(m.get("values"), f"{prefix}.values", "{element_name: value}")
     return BaselineConfig(
-        network=ctx.string(m["network"], "baseline.network"),
+        network=ctx.string(m["network"], f"{prefix}.network"),
         values={
-            k: ctx.number(v, f"baseline.values.{k}", positive=True, maximum=MAX_ELEMENT_VALUE)
+            k: ctx.number(v, f"{prefix}.values.{k}", positive=True, maximum=MAX_ELEMENT_VALUE)
             for k, v in vals.items()
         },
     )

@@ -137,8 +137,15 @@ def load_model(config: Config, mc: ModelConfig | None = None) -> ExportedModel:
     )
 
 
-def build_location(config: Config, model: ExportedModel) -> LocationMatrix:
-    lc = config.location
+def build_location(
+    config: Config, model: ExportedModel, lc=None, prefix: str = "location"
+) -> LocationMatrix:
+    """The location matrix ``lc`` (default ``config.location``) describes; ``prefix`` its key."""
+    if config.groups and lc is None:
+        from lmopt.model.group_setup import build_group_location
+
+        return build_group_location(config, model)
+    lc = lc or config.location
     try:
         if lc.kind == "devices":
             return loc_mod.from_devices(lc.devices, model.dof_names)
@@ -153,7 +160,7 @@ def build_location(config: Config, model: ExportedModel) -> LocationMatrix:
         return loc_mod.from_lm(A, method=lc.decomposition, rank_tol=lc.rank_tol)
     except InputError as exc:
         file = str(lc.source.file) if lc.source else str(config.path)
-        key = lc.source.key if lc.source else "location.devices"
+        key = lc.source.key if lc.source else f"{prefix}.devices"
         raise exc.located(file=file, key=key) from None
 
 
@@ -324,9 +331,12 @@ def check_cost_inputs(config: Config, input_names: Sequence[str]) -> None:
                 )
 
 
-def baseline_design(config: Config, networks: list[Network]) -> tuple[Network, np.ndarray]:
-    """The design improvements are measured against (default: first network at defaults)."""
-    bc = config.baseline
+def baseline_design(
+    config: Config, networks: list[Network], bc=None, prefix: str = "baseline"
+) -> tuple[Network, np.ndarray]:
+    """The design improvements are measured against (default: first network at defaults);
+    ``bc`` (default ``config.baseline``) at key ``prefix``."""
+    bc = bc or config.baseline
     net = networks[0]
     if bc.network is not None:
         match = [n for n in networks if n.name == bc.network]
@@ -342,7 +352,7 @@ def baseline_design(config: Config, networks: list[Network]) -> tuple[Network, n
                         bc.network, dict.fromkeys([n.name for n in networks] + sorted(catalogue))
                     ),
                     file=str(config.path),
-                    key="baseline.network",
+                    key=f"{prefix}.network",
                 )
             net = catalogue[bc.network]
     try:
@@ -353,7 +363,7 @@ def baseline_design(config: Config, networks: list[Network]) -> tuple[Network, n
             f"network {net.name} has no element '{name}'; expected "
             f"{one_of(name, net.element_names)}",
             file=str(config.path),
-            key=f"baseline.values.{name}",
+            key=f"{prefix}.values.{name}",
         ) from None
     return net, values
 
@@ -363,11 +373,17 @@ def prepare(config: Config) -> Setup:
     points = load_operating_points(config)
     model = points[0].model
     location = build_location(config, model)
-    networks = resolve_networks(config.networks, config.network_paths, config.path)
+    if config.groups:
+        from lmopt.model.group_setup import group_designs
+
+        networks, base_net, base_vals = group_designs(config, location)
+    else:
+        networks = resolve_networks(config.networks, config.network_paths, config.path)
     outputs = build_outputs(config, model, location, config.operating_points[0].model)
     inputs = build_inputs(config, model)
     check_cost_inputs(config, [model.input_names[i] for i in inputs])
-    base_net, base_vals = baseline_design(config, networks)
+    if not config.groups:
+        base_net, base_vals = baseline_design(config, networks)
     track, track_vel = build_track_inputs(config, model)
     point_outputs = [tuple(outputs)]
     for op, pc in zip(points[1:], config.operating_points[1:], strict=True):

@@ -295,12 +295,19 @@ def element_plan(config: Config, network: Network) -> ElementPlan:
     upper = np.array([e.upper for e in network.elements])
     fixed = np.zeros(len(names), dtype=bool)
     layers = [("optimisation", opt.common)]
+    lenient = {"optimisation"}  # settings that apply to the networks that have the element
+    if config.groups:  # each group's own settings, on its elements' qualified names
+        from lmopt.model.group_setup import qualified_overrides
+
+        for g in config.groups:
+            layers.append((g.key, qualified_overrides(g)))
+            lenient.add(g.key)
     if network.name in opt.per_network:
         layers.append((f"optimisation.per_network.{network.name}", opt.per_network[network.name]))
     for key, ov in layers:
         for nm, val in ov.fixed.items():
             if nm not in names:
-                if key == "optimisation":
+                if key in lenient:
                     continue  # common settings apply to the networks that have the element
                 raise InputError(
                     f"network {network.name} has no element '{nm}'; elements: {names}",
@@ -313,7 +320,7 @@ def element_plan(config: Config, network: Network) -> ElementPlan:
                 start[i] = val
         for nm, (lo, hi) in ov.bounds.items():
             if nm not in names:
-                if key == "optimisation":
+                if key in lenient:
                     continue
                 raise InputError(
                     f"network {network.name} has no element '{nm}'; elements: {names}",
@@ -326,7 +333,7 @@ def element_plan(config: Config, network: Network) -> ElementPlan:
     for key, ov in layers:
         for nm, val in ov.start.items():
             if nm not in names:
-                if key == "optimisation":
+                if key in lenient:
                     continue
                 raise InputError(
                     f"network {network.name} has no element '{nm}'; elements: {names}",
