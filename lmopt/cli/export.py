@@ -43,5 +43,12 @@ def export(file: Path, network: str, fmt: str | None, output: Path, salvage: boo
     if network not in loaded.networks and lost:
         raise InputError(f"network {network} is damaged: {lost[0]}", file=str(file))
     record = export_network(loaded, network, fmt, output)
+    if "groups" in record:  # several device groups: one device each
+        for dev in record["groups"]:
+            click.echo(
+                f"wrote {output}: {network}, group {dev['group']} ({dev['network']}), "
+                f"{dev['admittance']}, {dev['A'].shape[0]} states"
+            )
+        return
     click.echo(f"wrote {output}: {network}, {record['admittance']}, {record['A'].shape[0]} states")
     report_damage([loaded])

@@ -18,6 +18,9 @@ Three formats hold the same content (:func:`device_record`):
     in MATLAB gives ``device.A`` etc.
 ``json``
     the same fields; matrices as lists of rows.
+
+A design of several device groups is written one device per group
+(:mod:`lmopt.io.group_export`).
 """
 
 from __future__ import annotations
@@ -37,6 +40,8 @@ from lmopt.devices.admittance import Admittance
 from lmopt.devices.polynomials import format_polynomial
 from lmopt.devices.realisation import EQUATIONS, INPUT, OUTPUT, realise_admittance
 from lmopt.errors import InputError
+from lmopt.io.group_export import design_record, write_group_export
+from lmopt.io.group_results import is_group_result
 from lmopt.io.results_store import safe_temporary
 
 __all__ = [
@@ -203,6 +208,14 @@ def export_network(
     path = Path(path)
     if not path.parent.is_dir():
         raise InputError(f"cannot write: no folder {path.parent}", file=str(path))
+    net = results.networks.get(network)
+    if net is not None and is_group_result(net.extra):  # one device per group
+        record = design_record(results, net)
+        with safe_temporary(str(path)) as (tmp_name, _fd):
+            tmp = Path(tmp_name)
+            write_group_export(fmt, tmp, record, _plain)
+            os.replace(tmp, path)
+        return record
     record = device_record(results, network)
     with safe_temporary(str(path)) as (tmp_name, _fd):
         tmp = Path(tmp_name)

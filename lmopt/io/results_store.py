@@ -636,6 +636,9 @@ def _write_network_group(group: h5py.Group, result: NetworkResult) -> None:
     extra = group.create_group("extra", track_order=True)
     for key, value in result.extra.items():
         _write_array(extra, key, value)
+    if "group_names" in result.extra:  # device groups: which network each group holds
+        group.attrs["groups"] = [str(g) for g in result.extra["group_names"]]
+        group.attrs["group_networks"] = [str(g) for g in result.extra["group_networks"]]
     _write_units(group, result)
     for name in ("expression", "status", "message", "cost_name", "cost_unit", "baseline_network"):
         group.attrs[name] = str(getattr(result, name))

@@ -15,6 +15,7 @@ import numpy as np
 from lmopt.config import (
     StabilityConfig,
 )
+from lmopt.devices.group_design import is_grouped
 from lmopt.devices.networks import Network
 from lmopt.dynamics.statespace import (
     at_origin,
@@ -206,14 +207,22 @@ def check_summary(setup: Setup) -> dict:
         else:
             start, free = net.defaults, list(net.element_names)
         adm = net.rational(start)
+        if is_grouped(adm):  # per group: states of one device, static stiffness
+            per_device = {g: a.split().n_states for g, a in zip(net.groups, adm.parts, strict=True)}
+            total = 2 * m.n + adm.n_states
+            static = {g: a.static_stiffness for g, a in zip(net.groups, adm.parts, strict=True)}
+        else:
+            per_device = adm.split().n_states
+            total = 2 * m.n + loc.r * adm.split().n_states
+            static = adm.static_stiffness
         nets.append(
             {
                 "name": net.name,
                 "expression": net.expression,
                 "elements": net.element_names,
-                "states_per_device": adm.split().n_states,
-                "total_states": 2 * m.n + loc.r * adm.split().n_states,
-                "static_stiffness_N_per_m": adm.static_stiffness,
+                "states_per_device": per_device,
+                "total_states": total,
+                "static_stiffness_N_per_m": static,
                 "admittance": str(adm),
                 "values": dict(zip(net.element_names, map(float, start), strict=True)),
                 "free": free,

@@ -21,6 +21,7 @@ import numpy as np
 from lmopt.config import StabilityConfig
 from lmopt.devices.admittance import Admittance
 from lmopt.devices.batch import RationalBatch, rational_batch
+from lmopt.devices.group_design import is_grouped
 from lmopt.devices.networks import Network
 from lmopt.dynamics.engines import LeastDampedPoles, StabilityEngine, StabilityVerdicts
 from lmopt.dynamics.statespace import (
@@ -200,7 +201,7 @@ class DesignEvaluator:
         For a population method, which reads only costs and feasibility.
         """
         V = np.atleast_2d(np.asarray(values, dtype=float))
-        if self.needs_state_space or V.shape[0] == 0:
+        if self.needs_state_space or V.shape[0] == 0 or is_grouped(self.network):
             return [self.evaluate(v) for v in V]
         rb = rational if rational is not None else rational_batch(self.network, V)
         out: list[Evaluation | None] = [None] * V.shape[0]
@@ -384,6 +385,8 @@ class OperatingPointsEvaluator:
         :meth:`DesignEvaluator.evaluate_batch` (also for ``verdict``). The admittances are
         formed once for every point (:func:`lmopt.devices.batch.rational_batch`)."""
         V = np.atleast_2d(np.asarray(values, dtype=float))
+        if is_grouped(self.network):  # one candidate at a time (no batched rational form)
+            return [self.evaluate(v) for v in V]
         rb = rational_batch(self.network, V) if V.shape[0] else None
         per_point = [
             (name, w, ev.evaluate_batch(V, rb if ev.network is self.network else None, verdict))

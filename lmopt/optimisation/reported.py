@@ -20,6 +20,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from lmopt.devices.group_design import is_grouped
 from lmopt.devices.networks import Network
 from lmopt.dynamics.statespace import physical_poles
 from lmopt.model.setup import OperatingPoint, Setup
@@ -47,7 +48,10 @@ def for_baseline(setup: Setup, key: str, compute: Callable[[], T]) -> T:
 
 def n_states(setup: Setup, adm: Any) -> int:
     """States of the physical realisation of the model with admittance ``adm`` at the
-    devices (``2 n + r q``, ``q`` the states of one device)."""
+    devices (``2 n + r q``, ``q`` the states of one device; with device groups
+    ``2 n + sum_g r_g q_g``)."""
+    if is_grouped(adm):
+        return 2 * setup.model.n + adm.n_states
     return 2 * setup.model.n + setup.location.r * adm.split().n_states
 
 
@@ -79,11 +83,17 @@ def curving_report(setup: Setup, network: Network, values: np.ndarray) -> dict[s
     static stiffness: ``(K0 + k0 Lm) x = F [1/R, a]``; the outputs and T-gamma there."""
     cc = setup.config.curving
     r = np.array([1.0 / cc.radius_m, cc.unbalanced_acceleration])
-    k0 = network.static_stiffness(values)
-    Lm = setup.location.Lm
+    if is_grouped(network):  # sum_g k0_g U_g U_g^T
+        loc, adm = setup.location, network.rational(values)
+        k_col = np.concatenate(
+            [np.full(c, a.static_stiffness) for a, c in zip(adm.parts, adm.columns, strict=True)]
+        )
+        static = (loc.U * k_col) @ loc.U.T
+    else:
+        static = network.static_stiffness(values) * setup.location.Lm
     vals, tg = [], []
     for op, data in zip(setup.points, setup.curving, strict=True):
-        Ks = op.model.K + k0 * Lm
+        Ks = op.model.K + static
         try:
             x = np.linalg.solve(Ks, data.forces @ r)
         except np.linalg.LinAlgError:

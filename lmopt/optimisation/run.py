@@ -35,9 +35,11 @@ import numpy as np
 
 from lmopt.config import Config, load_config
 from lmopt.config.limits import MAX_JOBS
+from lmopt.devices.group_design import is_grouped
 from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.io import results as res
+from lmopt.io.group_results import group_extra
 from lmopt.io.network_files import network_catalogue
 from lmopt.io.output_folder import check_not_a_file, check_output_folder
 from lmopt.io.results_store import (
@@ -682,9 +684,17 @@ def optimum_flags(
         return out.cost if out.feasible else float("nan")
 
     flags = at_bound_flags(network, values, plan.lower, plan.upper, plan.free)
-    red = reduces_to_flag(
-        network, values, plan.lower, plan.upper, plan.free, cost, cost_of, setup.networks
-    )
+    if is_grouped(network):  # one group's network at a time
+        from lmopt.optimisation.group_flags import group_reduces_to_flags
+
+        flags += group_reduces_to_flags(
+            network, values, plan.lower, plan.upper, plan.free, cost, cost_of, setup.networks
+        )
+        red = None
+    else:
+        red = reduces_to_flag(
+            network, values, plan.lower, plan.upper, plan.free, cost, cost_of, setup.networks
+        )
     worse = worse_than_baseline_flag(cost, base_cost, network.name == setup.baseline.name)
     realism: list[Flag] = []
     band, label = cost_band(setup)
@@ -865,12 +875,15 @@ def optimise_network(
     if poles_note:
         extra["poles_note"] = np.array(poles_note, dtype=str)
     for fl in flags:  # the simpler network the optimum is, for the recommendation
-        if fl.kind == "reduces_to":
+        if fl.kind == "reduces_to" and "group" not in fl.data:  # a group's: message only
             extra["reduced_expression"] = np.array(fl.data["expression"], dtype=str)
             extra["reduced_network"] = np.array(fl.data["network"], dtype=str)
             extra["reduced_cost"] = np.array(fl.data["cost"], dtype=float)
     extra["flags"] = np.array([f.kind for f in flags], dtype=str)
     extra["flag_messages"] = np.array([f.message for f in flags], dtype=str)
+    if is_grouped(network):  # one Y_g(s) per group (no single admittance)
+        extra.update(group_extra(network, best_adm, base, base_adm))
+        best_adm = base_adm = None
     return res.NetworkResult(
         name=network.name,
         expression=network.expression,
@@ -902,10 +915,10 @@ def optimise_network(
         poles=best_poles,
         extra={**extra, **pareto_extra},
         extra_units=extra_units,
-        admittance_num=best_adm.num,
-        admittance_den=best_adm.den,
-        baseline_admittance_num=base_adm.num,
-        baseline_admittance_den=base_adm.den,
+        admittance_num=None if best_adm is None else best_adm.num,
+        admittance_den=None if best_adm is None else best_adm.den,
+        baseline_admittance_num=None if base_adm is None else base_adm.num,
+        baseline_admittance_den=None if base_adm is None else base_adm.den,
         baseline_poles=base_poles,
         spectrum=spectrum_of(setup, network, best_values, extra.get("point_cost")),
     )

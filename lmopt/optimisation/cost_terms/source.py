@@ -71,11 +71,16 @@ def frequency_grid(cc: CostConfig) -> np.ndarray:
 
 
 def engine_options(setup: Setup) -> dict[str, Any]:
-    """How frequency-domain terms solve: the configured method, the baseline as reference."""
-    return {
-        "method": setup.config.optimisation.frequency_method,
-        "Y_ref": setup.baseline.rational(setup.baseline_values),
-    }
+    """How frequency-domain terms solve: the configured method, the baseline as reference.
+
+    With device groups the reference is one admittance on every device column (the
+    fast engine's reference system takes one): the first group's baseline admittance;
+    each candidate's groups then differ from it column by column.
+    """
+    ref = setup.baseline.rational(setup.baseline_values)
+    if setup.config.groups:
+        ref = ref.parts[0]
+    return {"method": setup.config.optimisation.frequency_method, "Y_ref": ref}
 
 
 class TermSource:

@@ -1,0 +1,173 @@
+"""A configuration of two device groups through optimise, compare and export.
+
+The two-mass model with a ground spring-damper on mass 1 (group ``primary``, network
+``k || c``) and the device between the masses (group ``secondary``). The oracles,
+built here by hand: the ``h2`` cost from a Lyapunov solve of the hand-assembled state
+space, and the ``psd_rms`` cost of the grouped design equal to that of the one-group
+model with the primary spring and damper moved into K0 and C0.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+from configcases import MODEL
+from scipy.linalg import solve_continuous_lyapunov
+from support import invoke
+
+from lmopt.api import evaluate, load_config, prepare
+
+KC = {
+    "name": "KC",
+    "expression": "k || c",
+    "elements": {
+        "k": {"type": "spring", "value": 1e5, "bounds": [1e3, 1e7]},
+        "c": {"type": "damper", "value": 1e3, "bounds": [1e1, 1e5]},
+    },
+}
+
+BUDGET = {
+    "global": {"algorithm": "GN_DIRECT_L", "max_evaluations": 40, "max_time_s": 10},
+    "local": {"algorithm": "LN_BOBYQA", "max_evaluations": 40, "max_time_s": 10},
+}
+
+
+def grouped_config(cost: dict) -> dict:
+    return {
+        "name": "grouped",
+        "model": {
+            "file": "model.npz",
+            "M": "M0",
+            "C": "C0",
+            "K": "K0",
+            "B": "B",
+            "dof_names": "dof_names",
+            "input_names": "input_names",
+        },
+        "groups": [
+            {
+                "name": "primary",
+                "location": {"devices": [{"name": "ground1", "dofs": {"mass1": 1.0}}]},
+                "networks": [KC],
+                "baseline": {"network": "KC"},
+            },
+            {
+                "name": "secondary",
+                "location": {"V": "V"},
+                "networks": ["L1", "L3"],
+                "fixed": ["k_y"],
+                "baseline": {"network": "L1"},
+            },
+        ],
+        "outputs": [
+            {"name": "x1", "kind": "displacement", "dofs": {"mass1": 1.0}},
+            {"name": "force", "kind": "device_force", "device": "secondary.device1"},
+        ],
+        "optimisation": {"seed": 1, "cost": cost, **BUDGET},
+    }
+
+
+H2 = {"type": "h2", "outputs": ["x1"], "inputs": {"Fs1": 1.0, "Fs2": 1.0}}
+PSD = {
+    "type": "psd_rms",
+    "outputs": ["x1"],
+    "inputs": {"Fs1": 1.0},
+    "f_min_hz": 0.5,
+    "f_max_hz": 50.0,
+    "n_frequencies": 120,
+}
+
+
+def _write(tmp_path, cfg, name="grouped.yaml"):
+    shutil.copy(MODEL, tmp_path / "model.npz")
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(cfg, sort_keys=False))
+    return path
+
+
+def _h2_by_hand(values):
+    """RMS of x1 for design KC + L1 at (k, c, k_y, c_s): both devices are polynomial."""
+    d = np.load(MODEL)
+    M, C, K, B = d["M0"], d["C0"], d["K0"], d["B"]
+    k, c, ky, cs = values
+    L1 = np.array([[1.0, 0.0], [0.0, 0.0]])
+    V = d["V"].reshape(2, -1)
+    L2 = V @ V.T
+    Kt, Ct = K + k * L1 + ky * L2, C + c * L1 + cs * L2
+    Mi = np.linalg.inv(M)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Mi @ Kt, -Mi @ Ct]])
+    Bs = np.vstack([np.zeros((2, 2)), Mi @ B])
+    P = solve_continuous_lyapunov(A, -Bs @ Bs.T)
+    return float(np.sqrt(P[0, 0]))
+
+
+@pytest.mark.slow
+def test_grouped_optimise_compare_export(tmp_path):
+    path = _write(tmp_path, grouped_config(H2))
+    out = tmp_path / "out"
+    res = invoke("optimise", path, "-o", out, "-j", "1")
+    assert res.exit_code == 0, res.stderr
+    with h5py.File(out / "grouped.h5", "r") as f:
+        nets = f["networks"]
+        assert sorted(nets) == ["primary=KC+secondary=L1", "primary=KC+secondary=L3"]
+        g = nets["primary=KC+secondary=L1"]
+        assert list(g.attrs["groups"]) == ["primary", "secondary"]
+        assert list(g.attrs["group_networks"]) == ["KC", "L1"]
+        values = g["best_values"][...]
+        cost = float(g.attrs["best_cost"])
+        assert "admittance" not in g
+    assert cost == pytest.approx(_h2_by_hand(values), rel=1e-9)
+    res = invoke("compare", out / "grouped.h5")
+    assert res.exit_code == 0, res.stderr
+    assert "secondary.c_s" in res.output and "primary=KC+secondary=L1" in res.output
+    res = invoke("export", out / "grouped.h5", "primary=KC+secondary=L1", "-o", tmp_path / "d.json")
+    assert res.exit_code == 0, res.stderr
+    rec = json.loads((tmp_path / "d.json").read_text())
+    prim, sec = rec["groups"]
+    assert (prim["group"], prim["network"], prim["element_names"]) == ("primary", "KC", ["k", "c"])
+    k, c, ky, cs = values
+    # Y = (c s + k) / s and (c_s s + k_y) / s, highest power first
+    np.testing.assert_allclose(prim["num"], [c, k], rtol=1e-12)
+    np.testing.assert_allclose(sec["num"], [cs, ky], rtol=1e-12)
+    np.testing.assert_allclose(prim["den"], [1.0, 0.0])
+
+
+def test_grouped_cost_equals_primary_moved_into_the_base(tmp_path):
+    """psd_rms through the fast engine's block-diagonal Woodbury solve equals the one-group
+    model with k L1 in K0 and c L1 in C0 (the existing one-group path) to 1e-10."""
+    vals = {"primary.k": 3.0e5, "primary.c": 2.0e3, "secondary.c_s": 4.0e4, "secondary.b_s": 300.0}
+    grouped = evaluate(
+        load_config(_write(tmp_path, grouped_config(PSD))), "primary=KC+secondary=L3", vals
+    )
+    d = dict(np.load(MODEL))
+    L1 = np.array([[1.0, 0.0], [0.0, 0.0]])
+    d["K0"] = d["K0"] + 3.0e5 * L1
+    d["C0"] = d["C0"] + 2.0e3 * L1
+    sub = tmp_path / "one"
+    sub.mkdir()
+    np.savez(sub / "model.npz", **d)
+    one = grouped_config(PSD)
+    del one["groups"]
+    one.update(
+        location={"V": "V"},
+        networks=["L3"],
+        baseline={"network": "L1"},
+        outputs=[
+            {"name": "x1", "kind": "displacement", "dofs": {"mass1": 1.0}},
+            {"name": "force", "kind": "device_force", "device": 1},
+        ],
+    )
+    one["optimisation"]["fixed"] = ["k_y"]
+    path = sub / "one.yaml"
+    path.write_text(yaml.safe_dump(one, sort_keys=False))
+    single = evaluate(load_config(path), "L3", {"c_s": 4.0e4, "b_s": 300.0})
+    assert grouped.feasible and single.feasible
+    assert grouped.cost == pytest.approx(single.cost, rel=1e-10)
+    assert grouped.stability_margin == pytest.approx(single.stability_margin, rel=1e-9)
+    setup = prepare(load_config(tmp_path / "grouped.yaml"))
+    assert setup.networks[1].name == "primary=KC+secondary=L3"
