@@ -13,7 +13,8 @@ the best warm start.
 That needs an order: a network is searched after the networks it contains.
 :func:`dependencies` gives, for each network of a run, the networks of the same
 run it contains, and :func:`search_order` sorts a run by element count so that
-they come first.
+they come first. With device groups a design contains another through one group's
+network (:mod:`lmopt.optimisation.group_warmstart`).
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lmopt.devices.containment import Containment, contained_networks
+from lmopt.devices.group_design import GroupDesign
 from lmopt.devices.networks import Network
 
 __all__ = ["WarmStart", "dependencies", "search_order", "warm_starts"]
@@ -58,6 +60,10 @@ def dependencies(networks: Sequence[Network]) -> dict[str, list[Containment]]:
     Fixed admittances (polynomial networks) contain nothing and are contained
     in nothing.
     """
+    if networks and isinstance(networks[0], GroupDesign):  # across the groups' product
+        from lmopt.optimisation.group_warmstart import group_dependencies
+
+        return group_dependencies(networks)
     sp = [n for n in networks if n.tree is not None]
     found = contained_networks(sp)
     return {n.name: found.get(n.name, []) for n in networks}

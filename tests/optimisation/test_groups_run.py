@@ -171,3 +171,26 @@ def test_grouped_cost_equals_primary_moved_into_the_base(tmp_path):
     assert grouped.stability_margin == pytest.approx(single.stability_margin, rel=1e-9)
     setup = prepare(load_config(tmp_path / "grouped.yaml"))
     assert setup.networks[1].name == "primary=KC+secondary=L3"
+
+
+def test_warm_starts_across_the_product():
+    """KC+L2 contains K+L2 (primary c -> 0) and KC+L1 (secondary b_s -> 0); each smaller
+    optimum maps into KC+L2's vector with the other group's values as they are."""
+    from lmopt.devices.group_design import GroupDesign
+    from lmopt.devices.networks import Network
+    from lmopt.optimisation.warmstart import dependencies
+
+    k = Network.from_expression("k", name="K")
+    kc = Network.from_expression("k || c", name="KC")
+    l1 = Network.from_expression("k_y || c_s", name="L1")
+    l2 = Network.from_expression("k_y || c_s || b_s", name="L2")
+    designs = [GroupDesign(("p", "s"), (a, b), (1, 1)) for a in (k, kc) for b in (l1, l2)]
+    deps = dependencies(designs)
+    big = {(c.smaller, c.element, c.limit): c for c in deps["p=KC+s=L2"]}
+    assert set(big) == {("p=K+s=L2", "p.c", "zero"), ("p=KC+s=L1", "s.b_s", "zero")}
+    lower, upper = np.full(5, 1.0), np.full(5, 1e7)
+    got = big[("p=K+s=L2", "p.c", "zero")].map_values([5e5, 2e5, 3e4, 70.0], lower, upper)
+    np.testing.assert_array_equal(got, [5e5, 1.0, 2e5, 3e4, 70.0])
+    got = big[("p=KC+s=L1", "s.b_s", "zero")].map_values([5e5, 9e3, 2e5, 3e4], lower, upper)
+    np.testing.assert_array_equal(got, [5e5, 9e3, 2e5, 3e4, 1.0])
+    assert deps["p=K+s=L1"] == []
