@@ -25,9 +25,11 @@ from lmopt.railway.vehicle import (
 from lmopt.railway.vehicle_contact import contact_arrays
 
 
-def export_filename(speed: float, *, conventional: bool = False, secondary: bool = False) -> str:
+def export_filename(
+    speed: float, *, conventional: bool = False, secondary: bool = False, codesign: bool = False
+) -> str:
     """File name of one export: ``vehicle_V30.mat``, ``vehicle_V27p5_conventional.mat``,
-    ``vehicle_V40_secondary.mat``.
+    ``vehicle_V40_secondary.mat``, ``vehicle_V40_codesign.mat``.
 
     Parameters
     ----------
@@ -39,19 +41,41 @@ def export_filename(speed: float, *, conventional: bool = False, secondary: bool
         Whether the file holds the secondary-lateral base: the primary lateral springs in
         ``K0``, the secondary lateral springs and dampers removed (``V`` places the
         secondary lateral devices).
+    codesign:
+        Whether the file holds the co-design base: the primary lateral springs AND the
+        secondary lateral springs and dampers removed (``V`` places the secondary lateral
+        devices, ``V_primary`` the primary lateral ones).
     """
     text = f"{float(speed):g}"
     if not re.fullmatch(r"[0-9.]+", text):
         raise ValueError(f"cannot name an export for speed {speed!r}")
-    if conventional and secondary:
-        raise ValueError("an export is either conventional or the secondary-lateral base")
-    suffix = "_conventional" if conventional else "_secondary" if secondary else ""
+    if conventional + secondary + codesign > 1:
+        raise ValueError("an export is conventional, the secondary-lateral base or the co-design")
+    suffix = (
+        "_conventional"
+        if conventional
+        else "_secondary"
+        if secondary
+        else "_codesign"
+        if codesign
+        else ""
+    )
     return f"vehicle_V{text.replace('.', 'p')}{suffix}.mat"
 
 
 def _readme(model: VehicleModel) -> str:
     p = model.params
-    if not model.include_secondary_lateral:
+    if not model.include_secondary_lateral and not model.include_primary_lateral:
+        which = (
+            "CO-DESIGN BASE vehicle: the primary lateral springs AND the secondary lateral "
+            "springs and dampers are REMOVED from K0 and C0; add the primary lateral device "
+            "through V_primary (17x4, one per wheelset) and the secondary lateral device "
+            "through V (17x2: one per bogie, both sides lumped, at the secondary's height): "
+            "(s^2 M0 + s C0 + K0 + s Yp(s) V_primary V_primary' + s Ys(s) V V') X = B U. "
+            "k_primary_lateral (N/m per wheelset), k_secondary_lateral and "
+            "c_secondary_lateral (N/m, Ns/m per bogie) are the benchmark's elements removed."
+        )
+    elif not model.include_secondary_lateral:
         which = (
             "SECONDARY-LATERAL BASE vehicle: K0 INCLUDES the primary lateral springs; the "
             "secondary lateral springs and dampers are REMOVED from K0 and C0; add the "
@@ -160,9 +184,7 @@ def _mat_dict(model: VehicleModel) -> dict[str, Any]:
         }
     )
     # nonlinear contact rows and maps (lmopt.railway.vehicle_contact), for `lmopt nonlinear`
-    out.update(
-        {k: v for k, v in contact_arrays(model.speed, model.params).items() if k not in out}
-    )
+    out.update({k: v for k, v in contact_arrays(model.speed, model.params).items() if k not in out})
     return out
 
 
@@ -247,6 +269,46 @@ def write_secondary_exports(
             float(v), params, include_primary_lateral=True, include_secondary_lateral=False
         )
         path = out / export_filename(v, secondary=True)
+        scipy.io.savemat(path, _mat_dict(model), format="5", do_compression=False)
+        written.append(path)
+    return written
+
+
+def write_codesign_exports(
+    directory: str | Path,
+    speeds: Iterable[float],
+    params: VehicleParameters | None = None,
+) -> list[Path]:
+    """Write the co-design base exports ``vehicle_V{V}_codesign.mat``, one per speed.
+
+    Each holds the variables of :func:`write_secondary_exports`, with BOTH lateral
+    suspensions removed: the primary lateral springs (``primary_lateral_included = 0``)
+    and the secondary lateral springs and dampers (``secondary_lateral_included = 0``).
+    ``V`` (17 x 2) places the secondary lateral devices, ``V_primary`` (17 x 4) the
+    primary lateral ones.
+
+    Parameters
+    ----------
+    directory:
+        Output folder; created if missing.
+    speeds:
+        Speeds in m/s.
+    params:
+        The parameters; the defaults if ``None``.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, in the order of ``speeds``.
+    """
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    for v in speeds:
+        model = build_vehicle(
+            float(v), params, include_primary_lateral=False, include_secondary_lateral=False
+        )
+        path = out / export_filename(v, codesign=True)
         scipy.io.savemat(path, _mat_dict(model), format="5", do_compression=False)
         written.append(path)
     return written

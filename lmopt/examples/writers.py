@@ -11,7 +11,9 @@
     every network, an RMS primary-deflection constraint and stability up to
     44 m/s (1.1 x the top speed). Beside it, the secondary lateral suspension
     (:mod:`lmopt.examples.secondary`): exports at 30 to 70 m/s without the
-    secondary lateral springs and dampers, and ``vehicle_secondary.yaml``.
+    secondary lateral springs and dampers, and ``vehicle_secondary.yaml``; and the
+    co-design of both (:mod:`lmopt.examples.codesign`): exports without either lateral
+    suspension and ``vehicle_codesign.yaml``, two device groups.
 ``two_mass``
     The paper's two-mass system and ``two_mass.yaml``.
 
@@ -25,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lmopt.examples.codesign import write_vehicle_codesign
 from lmopt.examples.secondary import write_vehicle_secondary
 from lmopt.examples.vehicle_exports import export_filename, write_exports
 from lmopt.railway.vehicle import VehicleParameters
@@ -228,10 +231,15 @@ def write_vehicle(directory: str | Path, *, overwrite: bool = False) -> Path:
     and the secondary-lateral example beside them (:mod:`lmopt.examples.secondary`)."""
     directory = Path(directory)
     cfg = directory / "vehicle.yaml"
-    for existing in (cfg, directory / "vehicle_secondary.yaml"):
+    for existing in (
+        cfg,
+        directory / "vehicle_secondary.yaml",
+        directory / "vehicle_codesign.yaml",
+    ):
         if existing.exists() and not overwrite:
             raise FileExistsError(existing)
     write_vehicle_secondary(directory, overwrite=overwrite)
+    write_vehicle_codesign(directory, overwrite=overwrite)
     params = VehicleParameters()
     write_exports(directory / "vehicle", VEHICLE_SPEEDS + STABILITY_SPEEDS, params)
     b, lc = params.b, params.l_c

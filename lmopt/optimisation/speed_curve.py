@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from lmopt.devices.group_design import is_grouped
 from lmopt.dynamics.statespace import physical_poles
 
 __all__ = ["DEVICE_POLE_RTOL", "MAX_CURVE_DOFS", "N_SPEEDS", "speed_curve", "vehicle_max_real"]
@@ -33,6 +34,10 @@ device's own mode."""
 
 
 def _device_poles(adm: Any) -> np.ndarray:
+    """The poles of ``Y(s)`` other than 0 (with device groups, of every group's)."""
+    if is_grouped(adm):
+        parts = [_device_poles(a) for a in adm.parts]
+        return np.concatenate(parts) if parts else np.zeros(0, dtype=complex)
     den = np.asarray(adm.den, dtype=float)
     q = np.roots(den) if den.size > 1 else np.zeros(0, dtype=complex)
     scale = max(float(np.max(np.abs(q))), 1e-300) if q.size else 1.0
