@@ -32,6 +32,7 @@ __all__ = [
     "bode_plot",
     "complexity_plot",
     "convergence_plot",
+    "group_bode_plot",
     "new_axes",
     "pareto_plot",
     "pole_map",
@@ -151,6 +152,30 @@ def bode_plot(data, axes=None):
     for a in (mag, ph):
         a.grid(True, which="both", alpha=0.3)
     return np.array([mag, ph], dtype=object)
+
+
+def group_bode_plot(datas):
+    """:func:`bode_plot` of each group of a grouped design, side by side.
+
+    Parameters
+    ----------
+    datas : list of lmopt.report.data.BodeData
+        One per group (:func:`lmopt.report.group_data.group_bode_data`).
+
+    Returns
+    -------
+    ndarray of Axes, shape (2 * len(datas),)
+    """
+    require_matplotlib()
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(FIGSIZE[0] * len(datas), 1.5 * FIGSIZE[1]))
+    axes = fig.subplots(2, len(datas), sharex="col", squeeze=False)
+    fig.subplots_adjust(left=0.13 / len(datas), right=0.98, wspace=0.3, hspace=0.25)
+    out = []
+    for j, d in enumerate(datas):
+        out.extend(bode_plot(d, axes=(axes[0, j], axes[1, j])))
+    return np.array(out, dtype=object)
 
 
 def spectrum_plot(data, axes=None):

@@ -34,6 +34,7 @@ import numpy as np
 from lmopt._version import __version__
 from lmopt.report import data as rd
 from lmopt.report import figures as rf
+from lmopt.report.group_data import group_admittance_list, group_bode_data, is_grouped_result
 
 __all__ = ["build_report", "write_report"]
 
@@ -223,6 +224,26 @@ def _elements_table(net: Any) -> str:
     return f'<table class="elements">{"".join(rows)}</table>'
 
 
+def _group_admittances(net: Any, name: str) -> list[str]:
+    """Each group's formula (optimum, baseline) and Bode plot of a grouped design."""
+    out = []
+    for (g, nw, opt, base), bode in zip(
+        group_admittance_list(net), group_bode_data(net), strict=True
+    ):
+        out.append(f"<p>group {_e(g)} ({_e(nw)}): {_formula(opt)}</p>")
+        out.append(f'<p class="note">baseline {_e(bode.baseline_network)}: {_formula(base)}</p>')
+        out.append(
+            _figure(
+                lambda bode=bode: rf.bode_plot(bode),
+                "bode",
+                f"Bode plot of group {g}'s admittance in {name} at its optimum against the "
+                "baseline.",
+                name,
+            )
+        )
+    return out
+
+
 def _network_section(results: Any, name: str) -> str:
     net = results.networks[name]
     parts = [f'<div class="network" id="{_e(_anchor(results, name))}">']
@@ -234,19 +255,24 @@ def _network_section(results: Any, name: str) -> str:
         f"{net.n_evaluations} evaluations</p>"
     )
     parts.append(_elements_table(net))
-    parts.append(f"<p>{_formula(rd.admittance_of(net))}</p>")
-    base = rd.baseline_admittance_of(net, results)
-    if base is not None:
-        parts.append(f'<p class="note">baseline {_e(net.baseline_network)}: {_formula(base)}</p>')
-    bode = rd.bode_data(net, results)
-    parts.append(
-        _figure(
-            lambda: rf.bode_plot(bode),
-            "bode",
-            f"Bode plot of the admittance of {name} at its optimum against the baseline.",
-            name,
+    if is_grouped_result(net):  # several device groups: each group's Y_g(s) and Bode plot
+        parts.extend(_group_admittances(net, name))
+    else:
+        parts.append(f"<p>{_formula(rd.admittance_of(net))}</p>")
+        base = rd.baseline_admittance_of(net, results)
+        if base is not None:
+            parts.append(
+                f'<p class="note">baseline {_e(net.baseline_network)}: {_formula(base)}</p>'
+            )
+        bode = rd.bode_data(net, results)
+        parts.append(
+            _figure(
+                lambda: rf.bode_plot(bode),
+                "bode",
+                f"Bode plot of the admittance of {name} at its optimum against the baseline.",
+                name,
+            )
         )
-    )
     conv = rd.convergence_data(net)
     if conv.evaluation.size:
         parts.append(

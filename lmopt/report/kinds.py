@@ -28,6 +28,7 @@ from lmopt.errors import InputError
 from lmopt.report import KINDS
 from lmopt.report import data as rd
 from lmopt.report import figures as rf
+from lmopt.report.group_data import group_bode_data, is_grouped_result
 
 __all__ = ["KINDS", "draw_kind"]
 
@@ -77,7 +78,11 @@ def draw_kind(kind: str, results: Any, network: str | None = None):
     if network is not None:
         _network(results, network)
     if kind == "bode":
-        out = rf.bode_plot(rd.bode_data(_network(results, network), results))
+        net = _network(results, network)
+        if is_grouped_result(net):  # several device groups: one pair of axes per group
+            out = rf.group_bode_plot(group_bode_data(net))
+        else:
+            out = rf.bode_plot(rd.bode_data(net, results))
     elif kind == "spectrum":
         d = rd.spectrum_data(results, only)
         if d is None:

@@ -135,6 +135,19 @@ def test_grouped_optimise_compare_export(tmp_path):
     np.testing.assert_allclose(prim["num"], [c, k], rtol=1e-12)
     np.testing.assert_allclose(sec["num"], [cs, ky], rtol=1e-12)
     np.testing.assert_allclose(prim["den"], [1.0, 0.0])
+    # the report: one Bode plot per group, Y_g from the stored values by hand
+    from lmopt.io.results import read_results
+    from lmopt.report.group_data import group_bode_data
+
+    net = read_results(out / "grouped.h5").networks["primary=KC+secondary=L1"]
+    b_prim, b_sec = group_bode_data(net)
+    s = 2j * np.pi * b_prim.f_hz
+    np.testing.assert_allclose(b_prim.optimum, k / s + c, rtol=1e-12)
+    np.testing.assert_allclose(b_sec.optimum, ky / s + cs, rtol=1e-12)
+    res = invoke("report", out / "grouped.h5", "-o", tmp_path / "r.html")
+    assert res.exit_code == 0, res.stderr
+    page = (tmp_path / "r.html").read_text()
+    assert "group primary (KC)" in page and "group secondary (L1)" in page
 
 
 def test_grouped_cost_equals_primary_moved_into_the_base(tmp_path):
