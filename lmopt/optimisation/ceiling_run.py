@@ -192,6 +192,14 @@ def run(
     InputError
         When the results file was written for another configuration.
     """
+    if setup.config.groups:
+        raise InputError(
+            "the ceiling takes one device group (one admittance on every device); a "
+            "configuration with 'groups' has several: run the ceiling on a one-group "
+            "configuration (location: and networks:) for the group in question",
+            file=str(setup.config.path),
+            key="groups",
+        )
     log = log or LOG.info
     config = setup.config
     path = results_path(config, Path(output_dir))

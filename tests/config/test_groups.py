@@ -119,3 +119,12 @@ def test_too_many_designs(tmp_path, monkeypatch):
     monkeypatch.setattr(gs, "MAX_DESIGNS", 2)
     cfg = grouped(tmp_path)
     assert_input_error(check(tmp_path, cfg), "cfg.yaml", "groups", "3 designs", "MAX_DESIGNS")
+
+
+def test_ceiling_refuses_groups(tmp_path):
+    from configcases import run, write_config
+
+    cfg = grouped(tmp_path)
+    cfg["optimisation"] = {"cost": {"type": "h2", "outputs": ["x1"], "inputs": {"Fs1": 1.0}}}
+    res = run("ceiling", write_config(tmp_path, cfg), "-o", tmp_path / "o")
+    assert_input_error(res, "cfg.yaml", "groups", "one device group")
