@@ -356,7 +356,7 @@ def element_plan(config: Config, network: Network) -> ElementPlan:
                 f"the start value {val:.6g} of {nm} ({network.name}) is outside its bounds "
                 f"[{lower[i]:.6g}, {upper[i]:.6g}]; give a start inside the bounds",
                 file=str(config.path),
-                key=f"{key}.start.{nm}",
+                key=f"{key}.start.{nm.split('.', 1)[1] if key.startswith('groups[') else nm}",
             )
         start[i] = val
     return ElementPlan(start, np.flatnonzero(~fixed), lower, upper)

@@ -128,3 +128,10 @@ def test_ceiling_refuses_groups(tmp_path):
     cfg["optimisation"] = {"cost": {"type": "h2", "outputs": ["x1"], "inputs": {"Fs1": 1.0}}}
     res = run("ceiling", write_config(tmp_path, cfg), "-o", tmp_path / "o")
     assert_input_error(res, "cfg.yaml", "groups", "one device group")
+
+
+def test_group_start_outside_bounds_names_the_group_key(tmp_path):
+    cfg = grouped(tmp_path)
+    cfg["groups"][0]["start"] = {"k": 5e6}  # bounds [1e4, 1e6]
+    cfg["optimisation"] = {"cost": {"type": "h2", "outputs": ["x1"], "inputs": {"Fs1": 1.0}}}
+    assert_input_error(check(tmp_path, cfg), "cfg.yaml", "groups[0].start.k", "outside its bounds")
