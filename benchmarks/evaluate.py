@@ -37,6 +37,12 @@ Paths, per candidate:
     path above it), one batch per network L1..L6; per candidate = batch time / batch size.
     The share of the stacked dense eigenvalue call itself (``numpy.linalg.eigvals``) is
     printed too.
+(vii) two device groups of the same total r: wheelsets 1-2 and 3-4 each hold their own
+    network (:mod:`lmopt.devices.group_design`); the frequency part by the block-diagonal
+    Woodbury solve on the same precompute
+    (:meth:`lmopt.dynamics.frequency.FrequencyPrecompute.transfer_columns`), stability by
+    dense eigenvalues of the assembled grouped state space (the certified engine is
+    single-group); the cost of the first pair checked against direct Laplace solves.
 
 Every path's cost is compared in the same run (reference: the dense path; for the batch
 candidates, which are too many for it, the one-at-a-time fast path for every candidate and
@@ -54,7 +60,8 @@ The last line is ``speedup_vs_dense=<x> speedup_vs_control=<y> speedup_vs_modal=
 max_rel_cost_err=<e> speedup_vs_modal_poles=<w>`` (per-candidate medians of the totals,
 frequency part plus stability, of the one-at-a-time path (i) for the first two, of the
 verdict batches (vi) against the modal peer for the third and of the batches with every
-candidate's certified pole (v) for the last; ``nan`` for a skipped column).
+candidate's certified pole (v) for the last; ``nan`` for a skipped column), and
+``two_group_ratio=<r>``: (vii)'s total per candidate over (i)'s.
 
     python benchmarks/evaluate.py [--n-flex 183] [--n-freq 1000] [--candidates 5] [--batch 64]
 """
@@ -72,8 +79,11 @@ import numpy as np
 from _common import RANGES, random_candidates, set_blas_threads, trapezoid_weights
 
 from lmopt.devices.batch import rational_batch
+from lmopt.devices.group_design import GroupDesign
 from lmopt.dynamics.dense_poles import physical_matrices
 from lmopt.dynamics.frequency import FrequencyPrecompute, delay_mix
+from lmopt.dynamics.group_location import grouped_location
+from lmopt.dynamics.laplace import transfer as laplace_transfer
 from lmopt.dynamics.location import from_v
 from lmopt.dynamics.statespace import Output, assemble, physical_poles
 from lmopt.examples.testmodels import flexible_vehicle
@@ -329,6 +339,34 @@ def main() -> None:
         Jd = cost_from(np.einsum("foi,fi->fo", ss.frequency_response(s), delay), weight)
         bat_dense_err.append(abs(Jb[0] - Jd) / Jd)
 
+    # ---- (vii) two device groups of the same total r: wheelsets 1-2 and 3-4 each with its
+    # own network (candidate k and k + 1), the block-diagonal Woodbury solve on the same
+    # precompute and dense eigenvalues of the assembled grouped state space
+    glo = grouped_location(("front", "rear"), [from_v(model.V[:, :2]), from_v(model.V[:, 2:])])
+    two_f, two_s, two_err = [], [], []
+    for k, (net_a, vals_a) in enumerate(cands):
+        net_b, vals_b = cands[(k + 1) % len(cands)]
+        design = GroupDesign(("front", "rear"), (net_a, net_b), (2, 2))
+        vals = np.concatenate([net_a.values_vector(vals_a), net_b.values_vector(vals_b)])
+        tf = []
+        for _ in range(args.fast_repeats):
+            t0 = time.perf_counter()
+            J2 = np.sqrt(fp.mean_square(design.admittance(s, vals), ones, weight, None))
+            tf.append(time.perf_counter() - t0)
+        two_f.append(statistics.median(tf))
+        t0 = time.perf_counter()
+        pp = physical_poles(model.M0, model.C0, model.K0, glo, design.rational(vals))
+        two_s.append(time.perf_counter() - t0)
+        if k == 0:  # the reference: direct Laplace solves with one admittance per column
+            Hd = laplace_transfer(
+                model.M0, model.C0, model.K0, model.B, glo.U, design.admittance(s, vals), s,
+                outputs, inputs=delay[:, :, None],
+            )  # fmt: skip
+            Jd = cost_from(Hd[:, :, 0], weight)
+            two_err.append(abs(J2 - Jd) / Jd)
+    del pp
+    two_tot = [a + b for a, b in zip(two_f, two_s, strict=True)]
+
     # ---- report
     fast_tot = [a + b for a, b in zip(fast_f, fast_s, strict=True)]
     dense_tot = [a + b for a, b in zip(dense_f, dense_s, strict=True)]
@@ -426,13 +464,21 @@ def main() -> None:
             else ""
         )
     )
+    two_ratio = median_ms(two_tot) / med_fast
+    print(
+        f"(vii) two groups (wheelsets 1-2, 3-4; r = 4 in all): frequency part "
+        f"{median_ms(two_f):.3f} ms ({median_ms(two_f) / median_ms(fast_f):.2f}x the one-group "
+        f"fast path), stability (dense eigenvalues of the grouped state space) "
+        f"{median_ms(two_s):.3f} ms, total {median_ms(two_tot):.3f} ms = {two_ratio:.1f}x "
+        f"(i); cost vs direct Laplace solves rel err {max(two_err):.1e}"
+    )
     print(
         f"{os.cpu_count()} CPUs, BLAS threads {os.environ.get('OPENBLAS_NUM_THREADS', 'default')}"
         f"; load average {os.getloadavg()[0]:.1f} (shared machine)"
     )
     print(f"speedup_vs_dense={sp_dense:.1f} speedup_vs_control={sp_ctl:.1f} "
           f"speedup_vs_modal={sp_verdict:.1f} max_rel_cost_err={max(errs):.2e} "
-          f"speedup_vs_modal_poles={sp_modal:.1f}")  # fmt: skip
+          f"speedup_vs_modal_poles={sp_modal:.1f} two_group_ratio={two_ratio:.2f}")  # fmt: skip
     if ver_wrong:
         raise SystemExit(f"{ver_wrong} stability verdicts disagree with dense eigenvalues")
 
