@@ -23,12 +23,11 @@ from lmopt.dynamics.group_location import GroupedLocation, grouped_location
 from lmopt.errors import InputError, one_of
 from lmopt.io.network_files import resolve_networks
 from lmopt.model.exported import ExportedModel
+from lmopt.model.one_group import baseline_design, build_location
 
 
 def build_group_location(config: Config, model: ExportedModel) -> GroupedLocation:
     """Every group's location matrix (each checked as ``location:`` is), side by side."""
-    from lmopt.model.setup import build_location
-
     parts = [build_location(config, model, g.location, f"{g.key}.location") for g in config.groups]
     return grouped_location([g.name for g in config.groups], parts)
 
@@ -72,8 +71,6 @@ def group_designs(
         group has, more than :data:`~lmopt.config.limits.MAX_DESIGNS` designs, or a design
         name beyond the name length limit.
     """
-    from lmopt.model.setup import baseline_design
-
     lists, bases = [], []
     for g in config.groups:
         nets = resolve_networks(g.networks, config.network_paths, config.path)

@@ -20,7 +20,6 @@ from lmopt.config import (
     OperatingPointConfig,
 )
 from lmopt.devices.networks import Network
-from lmopt.dynamics import location as loc_mod
 from lmopt.dynamics.location import LocationMatrix
 from lmopt.dynamics.statespace import (
     Output,
@@ -28,8 +27,10 @@ from lmopt.dynamics.statespace import (
 )
 from lmopt.errors import InputError, one_of
 from lmopt.io.matrices import read_matrix, read_names
-from lmopt.io.network_files import network_catalogue, resolve_networks
+from lmopt.io.network_files import resolve_networks
 from lmopt.model.exported import ExportedModel, make_model
+from lmopt.model.group_setup import build_group_location, group_designs
+from lmopt.model.one_group import baseline_design, build_location
 
 
 @dataclass(frozen=True)
@@ -135,33 +136,6 @@ def load_model(config: Config, mc: ModelConfig | None = None) -> ExportedModel:
             "input_names": "model.input_names",
         },
     )
-
-
-def build_location(
-    config: Config, model: ExportedModel, lc=None, prefix: str = "location"
-) -> LocationMatrix:
-    """The location matrix ``lc`` (default ``config.location``) describes; ``prefix`` its key."""
-    if config.groups and lc is None:
-        from lmopt.model.group_setup import build_group_location
-
-        return build_group_location(config, model)
-    lc = lc or config.location
-    try:
-        if lc.kind == "devices":
-            return loc_mod.from_devices(lc.devices, model.dof_names)
-        A = _read(lc.source)
-        if A.shape[0] != model.n:
-            raise InputError(
-                f"has {A.shape[0]} rows but the model has {model.n} DOFs "
-                f"(expected {'n x m' if lc.kind == 'V' else 'n x n'} with n = {model.n})"
-            )
-        if lc.kind == "V":
-            return loc_mod.from_v(A, lc.device_names)
-        return loc_mod.from_lm(A, method=lc.decomposition, rank_tol=lc.rank_tol)
-    except InputError as exc:
-        file = str(lc.source.file) if lc.source else str(config.path)
-        key = lc.source.key if lc.source else f"{prefix}.devices"
-        raise exc.located(file=file, key=key) from None
 
 
 def _dof(model: ExportedModel, name: str, file: str, key: str) -> int:
@@ -331,53 +305,15 @@ def check_cost_inputs(config: Config, input_names: Sequence[str]) -> None:
                 )
 
 
-def baseline_design(
-    config: Config, networks: list[Network], bc=None, prefix: str = "baseline"
-) -> tuple[Network, np.ndarray]:
-    """The design improvements are measured against (default: first network at defaults);
-    ``bc`` (default ``config.baseline``) at key ``prefix``."""
-    bc = bc or config.baseline
-    net = networks[0]
-    if bc.network is not None:
-        match = [n for n in networks if n.name == bc.network]
-        if match:
-            net = match[0]
-        else:
-            catalogue = network_catalogue(config.network_paths)
-            if bc.network not in catalogue:
-                raise InputError(
-                    f"baseline network '{bc.network}' is neither listed under 'networks' nor "
-                    "found in the network folders; expected "
-                    + one_of(
-                        bc.network, dict.fromkeys([n.name for n in networks] + sorted(catalogue))
-                    ),
-                    file=str(config.path),
-                    key=f"{prefix}.network",
-                )
-            net = catalogue[bc.network]
-    try:
-        values = net.values_vector(bc.values)
-    except KeyError as exc:
-        name = str(exc.args[0])
-        raise InputError(
-            f"network {net.name} has no element '{name}'; expected "
-            f"{one_of(name, net.element_names)}",
-            file=str(config.path),
-            key=f"{prefix}.values.{name}",
-        ) from None
-    return net, values
-
-
 def prepare(config: Config) -> Setup:
     """Load and check everything the configuration names."""
     points = load_operating_points(config)
     model = points[0].model
-    location = build_location(config, model)
     if config.groups:
-        from lmopt.model.group_setup import group_designs
-
+        location = build_group_location(config, model)
         networks, base_net, base_vals = group_designs(config, location)
     else:
+        location = build_location(config, model)
         networks = resolve_networks(config.networks, config.network_paths, config.path)
     outputs = build_outputs(config, model, location, config.operating_points[0].model)
     inputs = build_inputs(config, model)
