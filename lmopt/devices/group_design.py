@@ -16,6 +16,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -106,7 +107,7 @@ class GroupDesign:
             f"{g}: {n.expression}" for g, n in zip(self.groups, self.networks, strict=True)
         )
 
-    @property
+    @cached_property
     def elements(self) -> tuple[Element, ...]:
         """Every group's elements in turn, named ``<group>.<element>``."""
         return tuple(
@@ -115,9 +116,13 @@ class GroupDesign:
             for e in n.elements
         )
 
+    @cached_property
+    def _names(self) -> tuple[str, ...]:
+        return tuple(e.name for e in self.elements)
+
     @property
     def element_names(self) -> list[str]:
-        return [e.name for e in self.elements]
+        return list(self._names)
 
     @property
     def defaults(self) -> np.ndarray:
