@@ -1,4 +1,6 @@
-"""``reduces_to`` for a design of several device groups: one group's network at a time.
+"""Flags of a design of several device groups: one group's network at a time.
+
+``reduces_to``:
 
 For each group whose network has free elements at a bound,
 :func:`lmopt.optimisation.flags.reduces_to_flag` is asked about that group's network
@@ -6,6 +8,11 @@ alone, the design's cost of a reduced network being the cost of the design with 
 group's network replaced (the other groups' networks and values kept). The reduced
 layout is named by the group's own networks (``secondary: L3 reduces to L1``).
 Reductions of several groups at once are not tried.
+
+``negligible`` and ``device_mode_outside_band``: each group's network judged as one
+device (:func:`lmopt.optimisation.flags.negligible_flags`,
+:func:`~lmopt.optimisation.flags.device_mode_flags`), the mass it moves that of the
+group's first device column.
 """
 
 from __future__ import annotations
@@ -16,7 +23,13 @@ import numpy as np
 
 from lmopt.devices.group_design import GroupDesign
 from lmopt.devices.networks import Network
-from lmopt.optimisation.flags import Flag, reduces_to_flag
+from lmopt.optimisation.flags import (
+    Flag,
+    device_mass,
+    device_mode_flags,
+    negligible_flags,
+    reduces_to_flag,
+)
 
 
 def group_reduces_to_flags(
@@ -68,3 +81,35 @@ def group_reduces_to_flags(
                 Flag(flag.kind, f"group {name}: {flag.message}", {**flag.data, "group": name})
             )
     return flags
+
+
+def group_realism_flags(
+    design: GroupDesign,
+    values: np.ndarray,
+    band: tuple[float, float],
+    M: np.ndarray,
+    location,
+    label: str,
+) -> list[Flag]:
+    """``negligible`` and ``device_mode_outside_band`` of every group's network, each
+    message naming its group.
+
+    Parameters
+    ----------
+    design, values: the design and its element values (qualified order).
+    band: the cost's frequency band (Hz); ``label`` its name.
+    M: the model's mass matrix; ``location`` the groups' location
+        (:class:`lmopt.dynamics.group_location.GroupedLocation`).
+    """
+    out = []
+    for g, (name, net, part) in enumerate(
+        zip(design.groups, design.networks, design.split(values), strict=True)
+    ):
+        if net.tree is None:
+            continue
+        mass = device_mass(M, location.parts[g].U)
+        for f in negligible_flags(net, part, band, mass, label) + device_mode_flags(
+            net, part, band, label
+        ):
+            out.append(Flag(f.kind, f"group {name}: {f.message}", {**f.data, "group": name}))
+    return out

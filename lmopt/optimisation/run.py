@@ -698,7 +698,11 @@ def optimum_flags(
     worse = worse_than_baseline_flag(cost, base_cost, network.name == setup.baseline.name)
     realism: list[Flag] = []
     band, label = cost_band(setup)
-    if band is not None and network.tree is not None:
+    if band is not None and is_grouped(network):  # each group's network as one device
+        from lmopt.optimisation.group_flags import group_realism_flags
+
+        realism = group_realism_flags(network, values, band, setup.model.M, setup.location, label)
+    elif band is not None and network.tree is not None:
         mass = device_mass(setup.model.M, setup.location.U)
         realism = negligible_flags(network, values, band, mass, label)
         realism += device_mode_flags(network, values, band, label)

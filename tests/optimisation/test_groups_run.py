@@ -207,3 +207,29 @@ def test_warm_starts_across_the_product():
     got = big[("p=KC+s=L1", "s.b_s", "zero")].map_values([5e5, 9e3, 2e5, 3e4], lower, upper)
     np.testing.assert_array_equal(got, [5e5, 9e3, 2e5, 3e4, 1.0])
     assert deps["p=K+s=L1"] == []
+
+
+def test_realism_flags_name_their_group():
+    """A 0.01 kg inerter in group s is negligible over 0.5-50 Hz (|b w| <= 3.2 Ns/m beside
+    the damper's 2e4 Ns/m: 0.016 %), as the one-group flag says of the same network; group
+    p's plain spring (one element) is never flagged."""
+    from lmopt.devices.group_design import GroupDesign
+    from lmopt.devices.networks import Network
+    from lmopt.dynamics.group_location import grouped_location
+    from lmopt.dynamics.location import from_v
+    from lmopt.optimisation.flags import negligible_flags
+    from lmopt.optimisation.group_flags import group_realism_flags
+
+    k = Network.from_expression("k", name="K")
+    l2 = Network.from_expression("k_y || c_s || b_s", name="L2")
+    design = GroupDesign(("p", "s"), (k, l2), (1, 1))
+    M = np.diag([1250.0, 3000.0])
+    loc = grouped_location(("p", "s"), [from_v([[1.0], [0.0]]), from_v([[1.0], [-1.0]])])
+    vals = np.array([1e5, 1e5, 2e4, 0.01])
+    flags = group_realism_flags(design, vals, (0.5, 50.0), M, loc, "the cost's band")
+    one = negligible_flags(
+        l2, vals[1:], (0.5, 50.0), 1.0 / (1 / 1250 + 1 / 3000), "the cost's band"
+    )
+    assert [f.kind for f in flags] == [f.kind for f in one] == ["negligible"]
+    assert flags[0].message == f"group s: {one[0].message}"
+    assert flags[0].data["group"] == "s"
