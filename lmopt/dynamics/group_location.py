@@ -35,6 +35,11 @@ class GroupedLocation(LocationMatrix):
         """r_g of each group."""
         return tuple(p.r for p in self.parts)
 
+    def device_physical(self, j: int) -> bool:
+        """Whether column ``j`` of ``U`` is a physical device (its group's V or devices)."""
+        ends = np.cumsum(self.columns)
+        return self.parts[int(np.searchsorted(ends, j, side="right"))].physical
+
     def group_columns(self, group: str) -> slice:
         """The columns of ``U`` that are group ``group``'s devices."""
         i = self.groups.index(group)

@@ -185,7 +185,8 @@ def check_outputs(outputs: Sequence[Output], n: int, location: LocationMatrix) -
                     f"output '{out.name}': device {out.device} does not exist "
                     f"(there are {location.r})"
                 )
-            if not location.physical:
+            per_device = getattr(location, "device_physical", None)  # device groups
+            if not (location.physical if per_device is None else per_device(out.device)):
                 raise InputError(
                     f"output '{out.name}': device outputs need physical device locations (V or "
                     "devices); a decomposed Lm gives only fictitious devices"

@@ -188,3 +188,18 @@ def test_design_names_are_qualified():
     loc = grouped_location(("primary", "secondary"), _groups())
     assert loc.device_names == ("primary.device1", "primary.device2", "secondary.device1")
     assert loc.group_columns("secondary") == slice(2, 3)
+
+
+def test_device_outputs_of_a_physical_group_beside_a_decomposed_one():
+    """Group 1 given as Lm (fictitious devices), group 2 as V: a device output of group 2
+    is accepted, one of group 1 refused."""
+    from lmopt.dynamics.location import from_lm
+    from lmopt.dynamics.statespace import check_outputs
+    from lmopt.errors import InputError
+
+    g1 = from_lm(_groups()[0].Lm)
+    loc = grouped_location(("primary", "secondary"), [g1, _groups()[1]])
+    assert [loc.device_physical(j) for j in range(3)] == [False, False, True]
+    check_outputs([Output("f", "device_force", device=2)], N, loc)
+    with pytest.raises(InputError, match="physical"):
+        check_outputs([Output("f", "device_force", device=0)], N, loc)
