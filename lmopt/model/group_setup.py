@@ -10,6 +10,7 @@ network changing slowest), with the baseline design of every group's baseline.
 from __future__ import annotations
 
 import itertools
+import logging
 import math
 
 import numpy as np
@@ -21,9 +22,11 @@ from lmopt.config.schema import ElementOverrides
 from lmopt.devices.group_design import GroupDesign, qualified
 from lmopt.dynamics.group_location import GroupedLocation, grouped_location
 from lmopt.errors import InputError, one_of
-from lmopt.io.network_files import resolve_networks
+from lmopt.io.network_files import network_catalogue, resolve_networks
 from lmopt.model.exported import ExportedModel
 from lmopt.model.one_group import baseline_design, build_location
+
+LOG = logging.getLogger("lmopt")
 
 
 def build_group_location(config: Config, model: ExportedModel) -> GroupedLocation:
@@ -45,18 +48,31 @@ def qualified_overrides(group) -> ElementOverrides:
 
 def _check_overrides(config: Config, group, networks) -> None:
     """Every element a group's ``fixed``, ``bounds`` or ``start`` names is in one of its
-    networks."""
+    networks; one that only networks of the config's network folders outside the run have
+    (a group cut down to ``[L1]`` keeping ``b_s2``'s bound) is logged, not refused."""
     known = {e.name for n in networks for e in n.elements}
     ov = group.overrides
+    folders = None
     for part, names in (("fixed", ov.fixed), ("bounds", ov.bounds), ("start", ov.start)):
         for nm in names:
-            if nm not in known:
-                raise InputError(
-                    f"no network of group '{group.name}' has an element '{nm}'; expected "
-                    + one_of(nm, sorted(known)),
-                    file=str(config.path),
-                    key=f"{group.key}.{part}.{nm}",
+            if nm in known:
+                continue
+            if folders is None:
+                folders = {e.name for n in network_catalogue(config.network_paths).values()
+                           for e in n.elements}  # fmt: skip
+            if nm in folders:
+                LOG.info(
+                    f"{config.path}: {group.key}.{part} names '{nm}', which no network of "
+                    f"group '{group.name}' has (networks outside the run do): it applies to "
+                    "none here"
                 )
+                continue
+            raise InputError(
+                f"no network of group '{group.name}' has an element '{nm}'; expected "
+                + one_of(nm, sorted(known)),
+                file=str(config.path),
+                key=f"{group.key}.{part}.{nm}",
+            )
 
 
 def group_designs(

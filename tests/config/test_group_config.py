@@ -135,3 +135,20 @@ def test_group_start_outside_bounds_names_the_group_key(tmp_path):
     cfg["groups"][0]["start"] = {"k": 5e6}  # bounds [1e4, 1e6]
     cfg["optimisation"] = {"cost": {"type": "h2", "outputs": ["x1"], "inputs": {"Fs1": 1.0}}}
     assert_input_error(check(tmp_path, cfg), "cfg.yaml", "groups[0].start.k", "outside its bounds")
+
+
+def test_group_bound_of_an_element_of_networks_outside_the_run_is_logged(tmp_path, caplog):
+    """bounds: {b_s: ...} in a group cut down to [L1]: L2 in the network folders has b_s."""
+    import logging
+
+    import yaml
+
+    cfg = grouped(tmp_path)
+    cfg["groups"][1]["networks"] = ["L1"]
+    cfg["groups"][1]["bounds"] = {"b_s": [1.0, 1e4]}
+    path = tmp_path / "cfg.yaml"
+    path.write_text(yaml.safe_dump(cfg, sort_keys=False))
+    with caplog.at_level(logging.INFO, logger="lmopt"):
+        setup = prepare(load_config(path))
+    assert [n.name for n in setup.networks] == ["primary=KC+secondary=L1"]
+    assert "groups[1].bounds names 'b_s'" in caplog.text

@@ -7,6 +7,8 @@ lateral spring and bush damping put back into its exports by hand.
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pytest
 import scipy.io
@@ -92,3 +94,35 @@ def test_codesign_equals_the_secondary_example_with_the_primary_restored(tmp_pat
         else:
             continue
         assert grouped.constraint_values[key] == pytest.approx(v, rel=1e-9)
+
+
+@pytest.mark.slow
+def test_codesign_answer_depends_on_what_lmopt_varies(tmp_path):
+    """The co-design's ranking is no tie and its optimum no all-at-bound: the secondary's
+    parallel inerter (L2) beats the conventional L1 by more than 10 %, and the primary
+    stiffness, which the search varies, ends inside its bounds (each design's optimum
+    checked against a fresh evaluation of the stored values)."""
+    from support import invoke
+
+    from lmopt.api import prepare
+    from lmopt.io.results import read_results
+    from lmopt.optimisation.term_builder import make_evaluator
+
+    shutil.copytree(ROOT / "configs" / "vehicle", tmp_path / "vehicle")
+    data = yaml.safe_load((ROOT / "configs" / "vehicle_codesign.yaml").read_text())
+    data["groups"][1]["networks"] = ["L1", "L2"]
+    data["optimisation"]["pareto_points"] = 0
+    cfg = tmp_path / "codesign.yaml"
+    cfg.write_text(yaml.safe_dump(data, sort_keys=False))
+    res = invoke("optimise", cfg, "-o", tmp_path / "o", "-j", "1")
+    assert res.exit_code == 0, res.stderr
+    nets = read_results(tmp_path / "o" / "vehicle_codesign.h5").networks
+    l1, l2 = nets["primary=KC+secondary=L1"], nets["primary=KC+secondary=L2"]
+    assert l2.best_cost < 0.9 * l1.best_cost
+    setup = prepare(load_config(cfg))
+    for net in (l1, l2):
+        k = net.best_values[net.element_names.index("primary.k_y")]
+        assert 1.5e6 < k < 1.5e7  # bounds [1e6, 2e7]
+        design = next(d for d in setup.networks if d.name == net.name)
+        ev = make_evaluator(setup, design).evaluate(net.best_values)
+        assert ev.feasible and ev.cost == pytest.approx(net.best_cost, rel=1e-12)
