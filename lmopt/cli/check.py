@@ -42,9 +42,11 @@ def check(config: Path, as_json: bool) -> None:
         "networks",
     ]
     for n in summary["networks"]:
+        per = n["states_per_device"]
+        if isinstance(per, dict):  # several device groups: per group
+            per = ", ".join(f"{g} {q}" for g, q in per.items())
         lines.append(
-            f"  {n['name']:<8} {n['expression']:<40} states/device {n['states_per_device']}, "
-            f"total {n['total_states']}"
+            f"  {n['name']:<8} {n['expression']:<40} states/device {per}, total {n['total_states']}"
         )
         vals = ", ".join(
             f"{k}={v:.4g}" + ("" if k in n["free"] else " (fixed)") for k, v in n["values"].items()

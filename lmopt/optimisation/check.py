@@ -211,10 +211,12 @@ def check_summary(setup: Setup) -> dict:
             per_device = {g: a.split().n_states for g, a in zip(net.groups, adm.parts, strict=True)}
             total = 2 * m.n + adm.n_states
             static = {g: a.static_stiffness for g, a in zip(net.groups, adm.parts, strict=True)}
+            text = "; ".join(f"{g}: {a}" for g, a in zip(net.groups, adm.parts, strict=True))
         else:
             per_device = adm.split().n_states
             total = 2 * m.n + loc.r * adm.split().n_states
             static = adm.static_stiffness
+            text = str(adm)
         nets.append(
             {
                 "name": net.name,
@@ -223,7 +225,7 @@ def check_summary(setup: Setup) -> dict:
                 "states_per_device": per_device,
                 "total_states": total,
                 "static_stiffness_N_per_m": static,
-                "admittance": str(adm),
+                "admittance": text,
                 "values": dict(zip(net.element_names, map(float, start), strict=True)),
                 "free": free,
             }
