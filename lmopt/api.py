@@ -26,6 +26,7 @@ from typing import Any, overload
 import numpy as np
 
 from lmopt.config import Config, load_config
+from lmopt.devices.group_design import GroupDesign
 from lmopt.devices.networks import Network
 from lmopt.errors import InputError, one_of
 from lmopt.io.results import ResultsFile, read_results
@@ -204,8 +205,8 @@ def _result(summary: RunSummary) -> OptimisationResult:
     )
 
 
-def _network(setup: Setup, network: str | Network) -> Network:
-    if isinstance(network, Network):
+def _network(setup: Setup, network: str | Network | GroupDesign) -> Network | GroupDesign:
+    if isinstance(network, Network | GroupDesign):
         return network
     for net in setup.networks:
         if net.name == network:
@@ -253,7 +254,7 @@ def _values(
 
 def evaluate(
     config: Config | str | Path,
-    network: str | Network,
+    network: str | Network | GroupDesign,
     values: Mapping[str, float] | Sequence[float] | None = None,
 ) -> DesignEvaluation:
     """Cost terms, constraints and stability of one design, without a search.
@@ -263,10 +264,13 @@ def evaluate(
     config:
         A :class:`~lmopt.config.Config` or the path of a YAML configuration.
     network:
-        A network of the configuration by name, or a :class:`~lmopt.Network`.
+        A network of the configuration by name, or a :class:`~lmopt.Network`; with
+        device groups a design name (``primary=KC+secondary=L2``) or a
+        :class:`~lmopt.devices.group_design.GroupDesign`.
     values:
         Element values by name (the rest: the configuration's fixed values, then
         the network's defaults) or a full vector in element order; N/m, Ns/m, kg.
+        With device groups the names are qualified (``secondary.c_s``).
 
     Returns
     -------
