@@ -20,7 +20,6 @@ from lmopt.config import (
     OperatingPointConfig,
 )
 from lmopt.devices.networks import Network
-from lmopt.dynamics import location as loc_mod
 from lmopt.dynamics.location import LocationMatrix
 from lmopt.dynamics.statespace import (
     Output,
@@ -28,8 +27,10 @@ from lmopt.dynamics.statespace import (
 )
 from lmopt.errors import InputError, one_of
 from lmopt.io.matrices import read_matrix, read_names
-from lmopt.io.network_files import network_catalogue, resolve_networks
+from lmopt.io.network_files import resolve_networks
 from lmopt.model.exported import ExportedModel, make_model
+from lmopt.model.group_setup import build_group_location, group_designs
+from lmopt.model.one_group import baseline_design, build_location
 
 
 @dataclass(frozen=True)
@@ -135,26 +136,6 @@ def load_model(config: Config, mc: ModelConfig | None = None) -> ExportedModel:
             "input_names": "model.input_names",
         },
     )
-
-
-def build_location(config: Config, model: ExportedModel) -> LocationMatrix:
-    lc = config.location
-    try:
-        if lc.kind == "devices":
-            return loc_mod.from_devices(lc.devices, model.dof_names)
-        A = _read(lc.source)
-        if A.shape[0] != model.n:
-            raise InputError(
-                f"has {A.shape[0]} rows but the model has {model.n} DOFs "
-                f"(expected {'n x m' if lc.kind == 'V' else 'n x n'} with n = {model.n})"
-            )
-        if lc.kind == "V":
-            return loc_mod.from_v(A, lc.device_names)
-        return loc_mod.from_lm(A, method=lc.decomposition, rank_tol=lc.rank_tol)
-    except InputError as exc:
-        file = str(lc.source.file) if lc.source else str(config.path)
-        key = lc.source.key if lc.source else "location.devices"
-        raise exc.located(file=file, key=key) from None
 
 
 def _dof(model: ExportedModel, name: str, file: str, key: str) -> int:
@@ -324,50 +305,21 @@ def check_cost_inputs(config: Config, input_names: Sequence[str]) -> None:
                 )
 
 
-def baseline_design(config: Config, networks: list[Network]) -> tuple[Network, np.ndarray]:
-    """The design improvements are measured against (default: first network at defaults)."""
-    bc = config.baseline
-    net = networks[0]
-    if bc.network is not None:
-        match = [n for n in networks if n.name == bc.network]
-        if match:
-            net = match[0]
-        else:
-            catalogue = network_catalogue(config.network_paths)
-            if bc.network not in catalogue:
-                raise InputError(
-                    f"baseline network '{bc.network}' is neither listed under 'networks' nor "
-                    "found in the network folders; expected "
-                    + one_of(
-                        bc.network, dict.fromkeys([n.name for n in networks] + sorted(catalogue))
-                    ),
-                    file=str(config.path),
-                    key="baseline.network",
-                )
-            net = catalogue[bc.network]
-    try:
-        values = net.values_vector(bc.values)
-    except KeyError as exc:
-        name = str(exc.args[0])
-        raise InputError(
-            f"network {net.name} has no element '{name}'; expected "
-            f"{one_of(name, net.element_names)}",
-            file=str(config.path),
-            key=f"baseline.values.{name}",
-        ) from None
-    return net, values
-
-
 def prepare(config: Config) -> Setup:
     """Load and check everything the configuration names."""
     points = load_operating_points(config)
     model = points[0].model
-    location = build_location(config, model)
-    networks = resolve_networks(config.networks, config.network_paths, config.path)
+    if config.groups:
+        location = build_group_location(config, model)
+        networks, base_net, base_vals = group_designs(config, location)
+    else:
+        location = build_location(config, model)
+        networks = resolve_networks(config.networks, config.network_paths, config.path)
     outputs = build_outputs(config, model, location, config.operating_points[0].model)
     inputs = build_inputs(config, model)
     check_cost_inputs(config, [model.input_names[i] for i in inputs])
-    base_net, base_vals = baseline_design(config, networks)
+    if not config.groups:
+        base_net, base_vals = baseline_design(config, networks)
     track, track_vel = build_track_inputs(config, model)
     point_outputs = [tuple(outputs)]
     for op, pc in zip(points[1:], config.operating_points[1:], strict=True):

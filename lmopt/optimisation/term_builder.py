@@ -36,6 +36,8 @@ def fast_stability(setup: Setup, point: OperatingPoint):
     """The certified fast stability precompute of one export for one candidate at a time
     (None for small models: dense eigenvalues are cheaper there); see
     :func:`stability_precompute`."""
+    if setup.config.groups:  # several device groups: dense eigenvalues of the assembled model
+        return None
     return stability_precompute(setup, point) if point.model.n >= FAST_STABILITY_MIN_DOFS else None
 
 
@@ -49,6 +51,8 @@ def stability_precompute(setup: Setup, point: OperatingPoint):
     (:func:`prepare_point`) when that is usable, else with its own default reference.
     """
     key = ("stability", point.name)
+    if setup.config.groups:  # the certified engine takes one admittance on every device
+        return None
     if key not in setup.cache:
         from lmopt.dynamics.stability import StabilityPrecompute
 
@@ -261,7 +265,7 @@ def critical_speed_requirement(setup: Setup, network: Network) -> StabilityRequi
                 key="stability.critical_speed_min",
             )
         fast = None
-        if M.shape[0] >= FAST_STABILITY_MIN_DOFS:
+        if M.shape[0] >= FAST_STABILITY_MIN_DOFS and not setup.config.groups:
             from lmopt.dynamics.stability import StabilityPrecompute
 
             fast = StabilityPrecompute(M, C, K, setup.location)
@@ -295,12 +299,19 @@ def element_plan(config: Config, network: Network) -> ElementPlan:
     upper = np.array([e.upper for e in network.elements])
     fixed = np.zeros(len(names), dtype=bool)
     layers = [("optimisation", opt.common)]
+    lenient = {"optimisation"}  # settings that apply to the networks that have the element
+    if config.groups:  # each group's own settings, on its elements' qualified names
+        from lmopt.model.group_setup import qualified_overrides
+
+        for g in config.groups:
+            layers.append((g.key, qualified_overrides(g)))
+            lenient.add(g.key)
     if network.name in opt.per_network:
         layers.append((f"optimisation.per_network.{network.name}", opt.per_network[network.name]))
     for key, ov in layers:
         for nm, val in ov.fixed.items():
             if nm not in names:
-                if key == "optimisation":
+                if key in lenient:
                     continue  # common settings apply to the networks that have the element
                 raise InputError(
                     f"network {network.name} has no element '{nm}'; elements: {names}",
@@ -313,7 +324,7 @@ def element_plan(config: Config, network: Network) -> ElementPlan:
                 start[i] = val
         for nm, (lo, hi) in ov.bounds.items():
             if nm not in names:
-                if key == "optimisation":
+                if key in lenient:
                     continue
                 raise InputError(
                     f"network {network.name} has no element '{nm}'; elements: {names}",
@@ -326,7 +337,7 @@ def element_plan(config: Config, network: Network) -> ElementPlan:
     for key, ov in layers:
         for nm, val in ov.start.items():
             if nm not in names:
-                if key == "optimisation":
+                if key in lenient:
                     continue
                 raise InputError(
                     f"network {network.name} has no element '{nm}'; elements: {names}",
@@ -345,7 +356,7 @@ def element_plan(config: Config, network: Network) -> ElementPlan:
                 f"the start value {val:.6g} of {nm} ({network.name}) is outside its bounds "
                 f"[{lower[i]:.6g}, {upper[i]:.6g}]; give a start inside the bounds",
                 file=str(config.path),
-                key=f"{key}.start.{nm}",
+                key=f"{key}.start.{nm.split('.', 1)[1] if key.startswith('groups[') else nm}",
             )
         start[i] = val
     return ElementPlan(start, np.flatnonzero(~fixed), lower, upper)
