@@ -293,9 +293,10 @@ def _address(path: Path, name: str) -> int:
 @pytest.mark.parametrize(
     "target, phrases",
     [
-        ("networks/L1", ("network L1", "networks/L1")),
+        # damage in L1's large groups takes 5-16 s to locate: run with the slow tests
+        pytest.param("networks/L1", ("network L1", "networks/L1"), marks=pytest.mark.slow),
         ("networks/L2", ("network L2", "networks/L2")),
-        ("networks/L1/history", ("network L1",)),
+        pytest.param("networks/L1/history", ("network L1",), marks=pytest.mark.slow),
         ("networks/L2/stages", ("network L2",)),
         ("networks", ("corrupt",)),
         ("middle", ("corrupt",)),
