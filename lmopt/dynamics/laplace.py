@@ -56,22 +56,11 @@ def transfer(
         return _transfer_columns(M, C, K, B, U, Y, s, outputs, inputs, input_columns)
     Y = np.broadcast_to(np.asarray(Y, dtype=complex), s.shape)
     Lm = U @ U.T
-    B = np.asarray(B)
-    per_freq = B.ndim == 3
-    m = B.shape[-1]
-    ncol = m if inputs is None else inputs.shape[-1]
-    G = [o.input_terms(input_columns, m) if o.kind == "combination" else None for o in outputs]
-    H = np.empty((s.size, len(outputs), ncol), dtype=complex)
-    eye = np.eye(m)
-    for k, (sk, yk) in enumerate(zip(s, Y, strict=True)):
-        Bk = B[k] if per_freq else B
-        u = eye if inputs is None else inputs[k]
-        X = np.linalg.solve(sk * sk * M + sk * C + K + (sk * yk) * Lm, Bk @ u)
-        for j, out in enumerate(outputs):
-            H[k, j] = _observe(out, X, U, sk, yk)
-            if G[j] is not None:
-                H[k, j] += G[j] @ u
-    return H
+    return _solve_frequencies(
+        M, C, K, B, U, Y, s, outputs, inputs, input_columns,
+        device=lambda sk, yk: (sk * yk) * Lm,
+        admittance=lambda yk, out: yk,
+    )  # fmt: skip
 
 
 def _transfer_columns(M, C, K, B, U, Y, s, outputs, inputs, input_columns) -> np.ndarray:
@@ -80,6 +69,22 @@ def _transfer_columns(M, C, K, B, U, Y, s, outputs, inputs, input_columns) -> np
     Y = np.asarray(Y, dtype=complex)
     if Y.shape != (s.size, U.shape[1]):
         raise ValueError(f"Y must be (n_f, r) = {(s.size, U.shape[1])}, got {Y.shape}")
+
+    def admittance(yk: np.ndarray, out: Output) -> complex:
+        return yk[out.device] if out.kind.startswith("device_") else 0.0
+
+    return _solve_frequencies(
+        M, C, K, B, U, Y, s, outputs, inputs, input_columns,
+        device=lambda sk, yk: sk * ((U * yk) @ U.T),
+        admittance=admittance,
+    )  # fmt: skip
+
+
+def _solve_frequencies(
+    M, C, K, B, U, Y, s, outputs, inputs, input_columns, *, device, admittance
+) -> np.ndarray:
+    """The direct solve at each frequency: ``D(s_k) = s_k^2 M + s_k C + K + device(s_k,
+    Y_k)``, each output observed with the admittance ``admittance(Y_k, output)``."""
     B = np.asarray(B)
     per_freq = B.ndim == 3
     m = B.shape[-1]
@@ -90,11 +95,9 @@ def _transfer_columns(M, C, K, B, U, Y, s, outputs, inputs, input_columns) -> np
     for k, (sk, yk) in enumerate(zip(s, Y, strict=True)):
         Bk = B[k] if per_freq else B
         u = eye if inputs is None else inputs[k]
-        D = sk * sk * M + sk * C + K + sk * ((U * yk) @ U.T)
-        X = np.linalg.solve(D, Bk @ u)
+        X = np.linalg.solve(sk * sk * M + sk * C + K + device(sk, yk), Bk @ u)
         for j, out in enumerate(outputs):
-            dev = out.device if out.kind.startswith("device_") else None
-            H[k, j] = _observe(out, X, U, sk, yk[dev] if dev is not None else 0.0)
+            H[k, j] = _observe(out, X, U, sk, admittance(yk, out))
             if G[j] is not None:
                 H[k, j] += G[j] @ u
     return H

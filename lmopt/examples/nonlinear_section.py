@@ -12,11 +12,15 @@ from lmopt.railway.vehicle_contact import CONTACT_DEFAULTS, static_wheel_load
 
 __all__ = ["nonlinear_section"]
 
-_SECTION = """\
+_INTRO = """\
 # The nonlinear wheel-rail check of the best designs (`lmopt nonlinear RESULTS.h5`): the
 # exports' linear creep forces replaced by saturating ones. Rows and maps are in every
 # export (lmopt.railway.vehicle_contact): creepages creep_Gx/Gv/Gu; creep_D = the Kalker
 # values the export used (2 f11, 2 f22 per wheelset, N); contact_W = V Gv' (the
+"""
+"""The comment that opens the section (what the check does, what the rows are)."""
+
+_BODY = """\
 # generalised force of each row's force); wheel loads = static {q0:.4g} N per wheel
 # (the weight over 8 wheels) plus rows of the state: primary vertical springs under
 # bogie roll and the roll balance of each wheelset under its linear lateral creep force
@@ -47,7 +51,7 @@ nonlinear:
 """
 
 
-def nonlinear_section(params: VehicleParameters, step_speed_m_s: float) -> str:
+def nonlinear_section(params: VehicleParameters, step_speed_m_s: float, intro: str = _INTRO) -> str:
     """The YAML text of the ``nonlinear:`` section, with its comments.
 
     Parameters
@@ -56,13 +60,16 @@ def nonlinear_section(params: VehicleParameters, step_speed_m_s: float) -> str:
         The vehicle's parameters (static wheel load, conicity).
     step_speed_m_s:
         Speed of the step test (m/s): the top operating speed.
+    intro:
+        The opening comment lines, up to ``# generalised force``; a config may word them
+        for its own context.
 
     Returns
     -------
     str
         The section, ending in a newline.
     """
-    return _SECTION.format(
+    return intro + _BODY.format(
         q0=static_wheel_load(params),
         clearance=CONTACT_DEFAULTS["flange_clearance_m"][0],
         kflange=CONTACT_DEFAULTS["flange_stiffness_n_m"][0],

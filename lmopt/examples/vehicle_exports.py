@@ -261,17 +261,7 @@ def write_secondary_exports(
     list of pathlib.Path
         The files written, in the order of ``speeds``.
     """
-    out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
-    for v in speeds:
-        model = build_vehicle(
-            float(v), params, include_primary_lateral=True, include_secondary_lateral=False
-        )
-        path = out / export_filename(v, secondary=True)
-        scipy.io.savemat(path, _mat_dict(model), format="5", do_compression=False)
-        written.append(path)
-    return written
+    return _write_lateral_exports(directory, speeds, params, primary=True, kind="secondary")
 
 
 def write_codesign_exports(
@@ -301,14 +291,27 @@ def write_codesign_exports(
     list of pathlib.Path
         The files written, in the order of ``speeds``.
     """
+    return _write_lateral_exports(directory, speeds, params, primary=False, kind="codesign")
+
+
+def _write_lateral_exports(
+    directory: str | Path,
+    speeds: Iterable[float],
+    params: VehicleParameters | None,
+    *,
+    primary: bool,
+    kind: str,
+) -> list[Path]:
+    """The exports without the secondary lateral suspension (and without the primary's
+    when ``primary`` is false), named by :func:`export_filename` with ``kind=True``."""
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
     for v in speeds:
         model = build_vehicle(
-            float(v), params, include_primary_lateral=False, include_secondary_lateral=False
+            float(v), params, include_primary_lateral=primary, include_secondary_lateral=False
         )
-        path = out / export_filename(v, codesign=True)
+        path = out / export_filename(v, **{kind: True})
         scipy.io.savemat(path, _mat_dict(model), format="5", do_compression=False)
         written.append(path)
     return written
