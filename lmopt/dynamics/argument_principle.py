@@ -85,6 +85,16 @@ class Candidate:
         """Whether the candidate is the reference itself (its poles are the reference modes)."""
         return self.q == 0 and self.db == 0.0 and self.dd == 0.0 and self.dk == 0.0
 
+    @staticmethod
+    def stack(cands: list[Candidate]) -> CandidateBatch:
+        """The candidates stacked for a vectorised ``h(s)`` (:class:`CandidateBatch`)."""
+        return CandidateBatch.of(cands)
+
+    def counted_device_poles(self, r: int) -> np.ndarray:
+        """The device poles as the argument principle counts them: each of the ``r``
+        devices carries its own copy (rad/s)."""
+        return np.tile(self.device_poles, r)
+
     def h(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``h(s)`` (N/m) and ``h'(s)`` (Ns/m) at complex ``s``."""
         hs = (self.db * s + self.dd) * s + self.dk
@@ -447,6 +457,12 @@ def _log_f_kernel():
     return None if loops is None else loops[0]
 
 
+def _log_f_columns_kernel():
+    """The compiled loop of :func:`log_f` with one ``h`` per device column, or None."""
+    loops = compiled_loops(_KERNEL, _build_loops)
+    return None if loops is None else loops[2]
+
+
 def _deflation_kernel():
     """The compiled loop of :func:`deflation_per_point`, or None (numba not installed, or
     ``LMOPT_NUMBA=0``: the stacked numpy expressions)."""
@@ -525,7 +541,62 @@ def _build_loops(numba: ModuleType) -> tuple:  # pragma: no cover - compiled
             logf[p] = complex(logabs, math.atan2(phase.imag, phase.real))
             g[p] = tr
 
-    return (log_f_loop, deflation_loop)
+    @numba.njit(cache=True, error_model="numpy")
+    def log_f_columns_loop(G, Gp, hs, hp, logf, g):  # pragma: no cover - compiled
+        P, r = G.shape[0], G.shape[1]
+        T = np.empty((r, r), np.complex128)
+        X = np.empty((r, r), np.complex128)
+        for p in range(P):
+            for i in range(r):
+                for j in range(r):
+                    T[i, j] = hs[p, i] * G[p, i, j]
+                    X[i, j] = hp[p, i] * G[p, i, j] + hs[p, i] * Gp[p, i, j]
+                T[i, i] += 1.0
+            # LU with partial pivoting, the row swaps applied to X as well
+            logabs = 0.0
+            phase = 1.0 + 0j
+            singular = False
+            for c in range(r):
+                piv, best = c, abs(T[c, c])
+                for i in range(c + 1, r):
+                    if abs(T[i, c]) > best:
+                        piv, best = i, abs(T[i, c])
+                if piv != c:
+                    phase = -phase
+                    for j in range(r):
+                        T[c, j], T[piv, j] = T[piv, j], T[c, j]
+                        X[c, j], X[piv, j] = X[piv, j], X[c, j]
+                u = T[c, c]
+                au = abs(u)
+                if au == 0.0:  # singular: numba's complex division would raise
+                    singular = True
+                    break
+                logabs += math.log(au)
+                phase *= u / au
+                for i in range(c + 1, r):
+                    m = T[i, c] / u
+                    for j in range(c + 1, r):
+                        T[i, j] -= m * T[c, j]
+                    for j in range(r):
+                        X[i, j] -= m * X[c, j]
+            if singular:  # f = 0 here: as numpy's slogdet (sign 0) and a failed solve
+                logf[p] = complex(-np.inf, 0.0)
+                g[p] = complex(np.nan, np.nan)
+                continue
+            # back substitution: only the diagonal of T^-1 rhs is needed, but every
+            # column's back substitution needs the rows below it
+            tr = 0j
+            for j in range(r):
+                for i in range(r - 1, -1, -1):
+                    acc = X[i, j]
+                    for k in range(i + 1, r):
+                        acc -= T[i, k] * X[k, j]
+                    X[i, j] = acc / T[i, i]
+                tr += X[j, j]
+            logf[p] = complex(logabs, math.atan2(phase.imag, phase.real))
+            g[p] = tr
+
+    return (log_f_loop, deflation_loop, log_f_columns_loop)
 
 
 def log_f(
@@ -534,10 +605,11 @@ def log_f(
     """``log f`` (principal phase) and ``f'/f`` of ``f = det(I + h G)`` at P points.
 
     ``G``, ``Gp`` (P, r, r): ``G(s)`` (m/N) and ``G'(s)``; ``hs``, ``hp`` (P,): ``h(s)``
-    (N/m) and ``h'(s)``. ``f'/f = tr((I + h G)^-1 (h' G + h G'))``. Where ``I + h G`` is
+    (N/m) and ``h'(s)``, or (P, r) with one ``h`` per device column (device groups:
+    ``f = det(I + diag(h) G)``). ``f'/f = tr((I + h G)^-1 (h' G + h G'))``. Where ``I + h G`` is
     singular the point's values are not finite (the other points are unaffected).
     """
-    kernel = _log_f_kernel()
+    kernel = _log_f_kernel() if hs.ndim == 1 else _log_f_columns_kernel()
     P, r = G.shape[0], G.shape[1]
     if kernel is not None:
         logf = np.empty(P, dtype=complex)
@@ -548,9 +620,13 @@ def log_f(
             logf, g,
         )  # fmt: skip
         return logf, g
-    T = np.eye(r)[None] + hs[:, None, None] * G
+    if hs.ndim == 2:  # one h per device column (device groups): rows of G scaled
+        hsx, hpx = hs[:, :, None], hp[:, :, None]
+    else:
+        hsx, hpx = hs[:, None, None], hp[:, None, None]
+    T = np.eye(r)[None] + hsx * G
     sign, logabs = np.linalg.slogdet(T)
-    rhs = hp[:, None, None] * G + hs[:, None, None] * Gp
+    rhs = hpx * G + hsx * Gp
     try:
         g = np.trace(np.linalg.solve(T, rhs), axis1=1, axis2=2)
     except np.linalg.LinAlgError:

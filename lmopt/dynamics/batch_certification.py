@@ -139,9 +139,7 @@ class BatchCertification:
         return out  # type: ignore[return-value]
 
     @staticmethod
-    def _fast_batch(
-        path: PolePath, cands: list[Candidate], margin: float
-    ) -> list[StabilityReport]:
+    def _fast_batch(path: PolePath, cands: list[Candidate], margin: float) -> list[StabilityReport]:
         """The first attempt of the fast path for every candidate at once (see
         :meth:`analyse_batch`); the others are finished one at a time."""
         nq = len(cands)

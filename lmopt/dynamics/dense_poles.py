@@ -115,13 +115,17 @@ def upper_half(p: complex) -> complex:
 class BaseModel:
     """The base model of a stability engine: ``M``, ``C``, ``K`` (n x n; kg, Ns/m, N/m,
     without the devices) and the device locations ``U`` (n x r), with ``rank`` the
-    numerical rank of ``U``. Built by :meth:`of`, which checks the shapes."""
+    numerical rank of ``U`` and ``location`` the location matrix it came from (None for an
+    array; a :class:`~lmopt.dynamics.group_location.GroupedLocation` carries the device
+    groups that a grouped design's dense poles need). Built by :meth:`of`, which checks
+    the shapes."""
 
     M: np.ndarray
     C: np.ndarray
     K: np.ndarray
     U: np.ndarray
     rank: int
+    location: LocationMatrix | None = None
 
     @classmethod
     def of(
@@ -137,7 +141,7 @@ class BaseModel:
             raise ValueError(f"M, C, K must be {n} x {n} to match U ({n} x {r})")
         sv = np.linalg.svd(Ua, compute_uv=False)
         rank = int(np.sum(sv > 1e-12 * max(sv[0], 1e-300))) if sv.size else 0
-        return cls(Ma, Ca, Ka, Ua, rank)
+        return cls(Ma, Ca, Ka, Ua, rank, U if isinstance(U, LocationMatrix) else None)
 
     @property
     def n(self) -> int:
@@ -151,7 +155,11 @@ class BaseModel:
 
     def dense(self, admittance: Admittance, margin: float) -> StabilityReport:
         """:func:`dense_least_damped` of one candidate on this model."""
-        return dense_least_damped(self.M, self.C, self.K, self.U, admittance, margin)
+        return dense_least_damped(self.M, self.C, self.K, self._where, admittance, margin)
+
+    @property
+    def _where(self) -> np.ndarray | LocationMatrix:
+        return self.U if self.location is None else self.location
 
     def fallback(
         self, admittance: Admittance, margin: float, why: str, n_eval: int = 0
@@ -159,8 +167,9 @@ class BaseModel:
         """The dense answer when the fast path cannot certify one (``why``), with the
         evaluations ``n_eval`` it spent."""
         rep = dense_least_damped(
-            self.M, self.C, self.K, self.U, admittance, margin, method="dense-fallback", reason=why
-        )
+            self.M, self.C, self.K, self._where, admittance, margin,
+            method="dense-fallback", reason=why,
+        )  # fmt: skip
         return StabilityReport(
             rep.pole, rep.stable, rep.method, rep.margin, why, n_evaluations=n_eval
         )
@@ -204,9 +213,9 @@ def dense_least_damped(
     """
     Um = location_array(U)
     poles = physical_poles(
-        np.asarray(M, float), np.asarray(C, float), np.asarray(K, float), location_of(Um),
-        admittance,
-    )
+        np.asarray(M, float), np.asarray(C, float), np.asarray(K, float),
+        U if isinstance(U, LocationMatrix) else location_of(Um), admittance,
+    )  # fmt: skip
     if poles.size == 0:
         return StabilityReport(complex("nan"), True, method, margin, reason)
     p = upper_half(poles[int(np.argmax(poles.real))])

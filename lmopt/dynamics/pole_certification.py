@@ -80,15 +80,16 @@ class PoleCertification:
         lo = bisect.bisect_left(self.modes.lam_imag_sorted, p.imag - rho)
         hi = bisect.bisect_right(self.modes.lam_imag_sorted, p.imag + rho)
         inside_ref = int(np.sum(np.abs(by_imag[lo:hi] - p) < rho)) if hi > lo else 0
-        inside_dev = sum(abs(d - p) < rho for d in cand.device_poles.tolist())
-        return int(round(w) + inside_ref + self.modes.r * inside_dev)
+        counted = cand.counted_device_poles(self.modes.r)
+        inside_dev = sum(abs(d - p) < rho for d in counted.tolist())
+        return int(round(w) + inside_ref + inside_dev)
 
     def local_count(self, cand: Candidate, p: complex, rho: float) -> tuple[int | None, int]:
         """Certified number of candidate poles in the disc ``|s - p| < rho`` (argument principle).
 
         ``rho`` in rad/s; the circle is tracked as in :meth:`track`.
         """
-        (out,), n_eval = self.track(CandidateBatch.of([cand]), [self.circle(p, rho)])
+        (out,), n_eval = self.track(cand.stack([cand]), [self.circle(p, rho)])
         return self.circle_count(cand, p, rho, out), int(n_eval[0])
 
     def certify(
@@ -108,7 +109,7 @@ class PoleCertification:
         job = self.certify_paths(cand, p, refined, zeros, seeds, 0)
         if not job.paths:
             return (None if refined else 1), None, job.sigma, 0
-        outs, n_eval = self.track(CandidateBatch.of([cand]), job.paths)
+        outs, n_eval = self.track(cand.stack([cand]), job.paths)
         local, cnt = self.certify_counts(cand, job, outs)
         return local, cnt, job.sigma, int(n_eval[0])
 
@@ -388,15 +389,19 @@ class PoleCertification:
         w_big = max(
             self.modes.omega_big,
             max((abs(x) for x in cand.device_poles.tolist()), default=0.0),
-            math.sqrt(abs(cand.dk) * gm),
-            abs(cand.dd) * gm,
+            math.sqrt(float(np.max(np.abs(cand.dk))) * gm),
+            float(np.max(np.abs(cand.dd))) * gm,
             abs(sigma),
         )
         if deflate is not None and deflate.size:
             w_big = max(w_big, float(np.abs(deflate).max()))
-        c = 1.0 + 0.0j
-        for mu in self.modes.gm_eig:
-            c *= 1.0 + cand.db * mu
+        if np.ndim(cand.db):  # one inertance per column (device groups)
+            Gm = self.modes.Gm
+            c = complex(np.linalg.det(np.eye(Gm.shape[0]) + cand.db[:, None] * Gm))
+        else:
+            c = 1.0 + 0.0j
+            for mu in self.modes.gm_eig:
+                c *= 1.0 + cand.db * mu
         return math.asinh(1e5 * w_big / self.modes.omega_lo), c
 
     def line_counts(
@@ -409,8 +414,9 @@ class PoleCertification:
     ) -> np.ndarray:
         """:meth:`line_count` of several tracked lines at one ``sigma``: ``c`` (L,),
         ``out`` (L, 3) the tracked ``(total, log f(start), log f(end))`` (NaN rows:
-        unresolved), ``n_device_right`` (L,) device poles right of the line; counts (L,)
-        with -1 where unresolved."""
+        unresolved), ``n_device_right`` (L,) device poles right of the line, every
+        device's copy counted (:meth:`~lmopt.dynamics.argument_principle.Candidate.
+        counted_device_poles`); counts (L,) with -1 where unresolved."""
         total, F0, F_end = out[:, 0].real.copy(), out[:, 1], out[:, 2]
         with np.errstate(all="ignore"):
             f_end = np.exp(F_end - np.log(c))  # far end: f -> c
@@ -423,7 +429,7 @@ class PoleCertification:
             ok &= np.abs(w - wi) <= 0.1
         re_sorted = self.modes.lam_real_sorted
         p_ref = len(re_sorted) - bisect.bisect_right(re_sorted, sigma)
-        counts = wi - shift + p_ref + self.modes.r * n_device_right
+        counts = wi - shift + p_ref + n_device_right
         return np.where(ok & np.isfinite(counts), counts, -1).astype(int)
 
     def line_count(
@@ -440,7 +446,7 @@ class PoleCertification:
         poles of ``f`` right of it (:func:`deflation_shift`)."""
         if out is None:
             return None
-        z_dev = sum(d.real > sigma for d in cand.device_poles.tolist())
+        z_dev = sum(d.real > sigma for d in cand.counted_device_poles(self.modes.r).tolist())
         (cnt,) = self.line_counts(
             sigma, np.array([c]), np.array([out], dtype=complex), np.array([z_dev]), shift
         )
@@ -454,6 +460,6 @@ class PoleCertification:
         if line is None:
             return None, 0
         path, c = line
-        (out,), n_eval = self.track(CandidateBatch.of([cand]), [path])
+        (out,), n_eval = self.track(cand.stack([cand]), [path])
         shift = deflation_shift(path.deflate, sigma)
         return self.line_count(cand, sigma, c, out, shift), int(n_eval[0])

@@ -11,12 +11,15 @@ Units: s and poles in rad/s, ``M`` in kg, ``C`` in Ns/m, ``K`` in N/m.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
 
 from lmopt.dynamics.argument_principle import Candidate, CandidateBatch
+from lmopt.dynamics.column_candidate import ColumnCandidate
 from lmopt.dynamics.dense_poles import location_of
+from lmopt.dynamics.group_location import GroupedLocation, grouped_location
 from lmopt.dynamics.reference_modes import ReferenceModes
 from lmopt.dynamics.statespace import physical_poles
 
@@ -99,6 +102,10 @@ class PoleRefinement:
     def ritz(self, cand: Candidate) -> np.ndarray:
         """Eigenvalues of the reduced model with the candidate (physical realisation, eq. 31
         without the outputs): ``[x, v, w_1 .. w_r]``, ``M_p v' = -K_p x - C_p v - U c w``."""
+        if isinstance(cand, ColumnCandidate):  # device groups: each group on its columns
+            return physical_poles(
+                self.Mred, self.Cred, self.Kred, self._grouped_location(cand), cand.adm
+            )
         A = self._ritz_matrix(cand)
         if A is None:
             Ur = self.Ured
@@ -107,6 +114,8 @@ class PoleRefinement:
 
     def ritz_batch(self, cands: list[Candidate]) -> list[np.ndarray]:
         """:meth:`ritz` of many candidates: one stacked eigenvalue call per matrix size."""
+        if any(isinstance(c, ColumnCandidate) for c in cands):
+            return [self.ritz(c) for c in cands]
         mats = self._ritz_matrices(cands)
         out: list[np.ndarray | None] = [None] * len(cands)
         sizes: dict[int, list[int]] = {}
@@ -185,7 +194,7 @@ class PoleRefinement:
         ``f(s) / prod (s - z_j)``, so that starts which converged to a known zero reach the
         next one (e.g. two pole pairs 6e-8 apart, relative, of which the plain iteration
         found one from both starts)."""
-        zs, ne = self.newton_batch(CandidateBatch.of([cand]), np.asarray(s0, dtype=complex),
+        zs, ne = self.newton_batch(cand.stack([cand]), np.asarray(s0, dtype=complex),
                                     np.zeros(np.size(s0), dtype=int), known)  # fmt: skip
         return zs[0], int(ne[0])
 
@@ -284,7 +293,9 @@ class PoleRefinement:
         P, r = p.size, self.modes.r
         if P == 0:
             return np.zeros(0)
-        cb = CandidateBatch.of(list(cands))
+        cands = list(cands)
+        columns = isinstance(cands[0], ColumnCandidate)
+        cb = cands[0].stack(cands)
         k = np.arange(P)
         hs, hp = cb.h(p, k)
         Gp = np.empty((P, r * r), dtype=complex)
@@ -296,13 +307,21 @@ class PoleRefinement:
         for sel, ps in ((cheap, self.modes.ps_line), (~cheap, self.modes.ps)):
             if np.any(sel):
                 Gp[sel] = ps.evaluate(p[sel], derivative=False)[0]
-        Tm = np.eye(r)[None] + hs[:, None, None] * Gp.reshape(P, r, r)
+        hsx = hs[:, :, None] if columns else hs[:, None, None]
+        Tm = np.eye(r)[None] + hsx * Gp.reshape(P, r, r)
         _, _, vh = np.linalg.svd(Tm)
         alpha = vh[:, -1].conj()  # (P, r)
         md, base = self.modes, self.modes.base
         c = (md.R @ alpha.T) / (p[None, :] - md.lam[:, None])  # (N, P) modal coordinates
-        pY = p * np.array([complex(cd.adm(pi)) for cd, pi in zip(cands, p, strict=True)])
         Utx = self.modes.L @ c  # U^T x, exact
+        if columns:  # s U diag(Y_col) U^T x: each column's force by its own Y
+            pYc = p[:, None] * np.concatenate(
+                [cd.column_values(np.array([pi])) for cd, pi in zip(cands, p, strict=True)]
+            )
+            w = pYc.T * Utx  # (r, P)
+        else:
+            pY = p * np.array([complex(cd.adm(pi)) for cd, pi in zip(cands, p, strict=True)])
+            w = Utx
         if self.sketch is None:
             x = self.modes.Vx @ c  # (n, P)
             xr = np.hstack([x.real, x.imag])  # real products: no complex copy of M, C, K
@@ -311,27 +330,37 @@ class PoleRefinement:
                 y = A @ xr
                 return y[:, :P] + 1j * y[:, P:]
 
-            yM, yC, yK, yU = mul(base.M), mul(base.C), mul(base.K), base.U @ Utx
+            yM, yC, yK, yU = mul(base.M), mul(base.C), mul(base.K), base.U @ w
         else:
             S, SU = self.sketch
             yM, yC, yK = np.split(S @ c, 3)
-            yU = SU @ Utx
-        terms = (p * p * yM, p * yC, yK, pY * yU)
+            yU = SU @ w
+        terms = (p * p * yM, p * yC, yK, yU if columns else pY * yU)
         Dx = terms[0] + terms[1] + terms[2] + terms[3]
         scale = sum(np.linalg.norm(t, axis=0) for t in terms)
         # what D(s) x changes by (first order) as s moves within the radius that the local
         # count certifies the pole to: next to a device pole, s Y(s) turns over that
         # distance, and a pole accurate to rounding in s would fail a test on s Y alone
         b_ref, d_ref, _ = self.modes.reference
-        dpY = hp + 2.0 * b_ref * p + d_ref  # d(s Y)/ds = h' + d(s Y_ref,poly)/ds
         rho = self.modes.radius(p)
+        if columns:  # d(s Y_col)/ds per column, on that column's part of U^T x
+            dpY = hp + 2.0 * b_ref * p[:, None] + d_ref  # (P, r)
+            wd = dpY.T * Utx
+            dU = np.linalg.norm(base.U @ wd if self.sketch is None else self.sketch[1] @ wd, axis=0)
+        else:
+            dpY = hp + 2.0 * b_ref * p + d_ref  # d(s Y)/ds = h' + d(s Y_ref,poly)/ds
+            dU = np.abs(dpY) * np.linalg.norm(yU, axis=0)
         scale = scale + rho * (
-            2.0 * np.abs(p) * np.linalg.norm(yM, axis=0)
-            + np.linalg.norm(yC, axis=0)
-            + np.abs(dpY) * np.linalg.norm(yU, axis=0)
+            2.0 * np.abs(p) * np.linalg.norm(yM, axis=0) + np.linalg.norm(yC, axis=0) + dU
         )
         with np.errstate(all="ignore"):
             return np.where(scale > 0, np.linalg.norm(Dx, axis=0) / scale, np.inf)
+
+    def _grouped_location(self, cand: ColumnCandidate) -> GroupedLocation:
+        """The reduced model's device locations split into the candidate's groups."""
+        ends = np.cumsum((0, *cand.columns))
+        parts = [location_of(self.Ured[:, a:b]) for a, b in itertools.pairwise(ends)]
+        return grouped_location([f"g{i}" for i in range(len(parts))], parts)
 
     def _build_sketch(self, rows: int) -> None:
         """Random projections ``W M0 V_x``, ``W C0 V_x``, ``W K0 V_x``, ``W U`` for the residual.

@@ -26,6 +26,7 @@ import scipy.linalg as sla
 
 from lmopt.devices.admittance import Admittance
 from lmopt.devices.batch import RationalBatch
+from lmopt.devices.group_design import GroupedAdmittance
 from lmopt.dynamics.argument_principle import (
     Candidate,
     CandidateBatch,
@@ -34,6 +35,7 @@ from lmopt.dynamics.argument_principle import (
     deflation_terms,
     log_f,
 )
+from lmopt.dynamics.column_candidate import ColumnCandidate, column_candidate_of
 from lmopt.dynamics.dense_poles import BaseModel
 from lmopt.dynamics.polesum import PoleSum
 
@@ -143,8 +145,11 @@ class ReferenceModes:
                 logf, g = logf + dl, g + dg
         return logf, g
 
-    def candidate(self, adm: Admittance) -> Candidate:
-        """One candidate relative to the reference (:func:`candidate_of`)."""
+    def candidate(self, adm: Admittance | GroupedAdmittance) -> Candidate | ColumnCandidate:
+        """One candidate relative to the reference (:func:`candidate_of`; a grouped design:
+        :func:`~lmopt.dynamics.column_candidate.column_candidate_of`)."""
+        if not isinstance(adm, Admittance):
+            return column_candidate_of(adm, self.reference)
         return candidate_of(adm, self.reference)
 
     def candidates(self, batch: RationalBatch, idx: list[int]) -> list[Candidate]:
@@ -276,10 +281,15 @@ def build_reference_modes(
         Gmod = _modal_g(ps, r, np.array([st]))[0]
         err = max(err, float(np.linalg.norm(Gmod - Gd) / max(np.linalg.norm(Gd), 1e-300)))
     if not np.isfinite(err) or err > 1e-8:
-        return None, (
-            f"the modal form of the reference is inaccurate (relative error {err:.2g}): "
-            "defective reference modes, e.g. rigid-body modes the devices do not restrain"
-        ), err, ps_err
+        return (
+            None,
+            (
+                f"the modal form of the reference is inaccurate (relative error {err:.2g}): "
+                "defective reference modes, e.g. rigid-body modes the devices do not restrain"
+            ),
+            err,
+            ps_err,
+        )
     ps_line, n_cut, cut_error = ps, 0, 0.0
     cut_moduli, cut_err_upto = np.zeros(0), np.zeros(0)
     near = _near_mask(ps, lam, Zm, mags, omega_lo)

@@ -381,9 +381,7 @@ class StabilityPrecompute:
                 n_refine=self.n_refine,
                 residual_tol=self.residual_tol,
             )
-        self.batches = BatchCertification(
-            base, self.path, self.reason, self.auto_dense_below_batch
-        )
+        self.batches = BatchCertification(base, self.path, self.reason, self.auto_dense_below_batch)
         self.verdict = StabilityVerdict(self.batches, self.path)
 
     def _build(
@@ -474,8 +472,11 @@ class StabilityPrecompute:
         if method not in ("fast", "dense", "auto"):
             raise ValueError(f"method '{method}' is not one of fast, dense, auto")
         if method == "auto":
-            q = admittance.split().n_states
-            small = 2 * self.n + self.r * q <= self.auto_dense_below
+            if isinstance(admittance, Admittance):
+                states = self.r * admittance.split().n_states
+            else:  # device groups: every device's copy of its group's states
+                states = admittance.n_states
+            small = 2 * self.n + states <= self.auto_dense_below
             method = "dense" if small else "fast"
         if method == "dense":
             return self.base.dense(admittance, margin)
@@ -497,7 +498,10 @@ class StabilityPrecompute:
     ) -> list[StabilityReport]:
         """:meth:`analyse` of many candidates, each round vectorised across the batch
         (:meth:`~lmopt.dynamics.batch_certification.BatchCertification.analyse_batch`;
-        ``"auto"`` switches at :attr:`auto_dense_below_batch` states)."""
+        ``"auto"`` switches at :attr:`auto_dense_below_batch` states). Grouped designs
+        are analysed one at a time."""
+        if _grouped(admittances):
+            return [self.analyse(a, margin, method) for a in admittances]
         return self.batches.analyse_batch(admittances, margin, method)
 
     def verdict_sigma(self, margin: float = 0.0) -> float:
@@ -512,7 +516,10 @@ class StabilityPrecompute:
     ) -> list[StabilityReport]:
         """Certified ``stable`` of many candidates from one shared line, the pole only where
         it is needed
-        (:meth:`~lmopt.dynamics.stability_verdict.StabilityVerdict.verdict_batch`)."""
+        (:meth:`~lmopt.dynamics.stability_verdict.StabilityVerdict.verdict_batch`); grouped
+        designs one at a time."""
+        if _grouped(admittances):
+            return [self.analyse(a, margin, method) for a in admittances]
         return self.verdict.verdict_batch(admittances, margin, method)
 
     def certified_stable(
@@ -520,5 +527,14 @@ class StabilityPrecompute:
     ) -> list[StabilityReport | None]:
         """Per candidate its ``"line"`` report when the shared line certifies it stable,
         else None (:meth:`~lmopt.dynamics.stability_verdict.StabilityVerdict.
-        certified_stable`)."""
+        certified_stable`); None for grouped designs (no shared line)."""
+        if _grouped(admittances):
+            return [None] * len(admittances)
         return self.verdict.certified_stable(admittances, margin)
+
+
+def _grouped(admittances: list | RationalBatch) -> bool:
+    """Whether a list holds a grouped design (one admittance per device group)."""
+    return isinstance(admittances, list) and any(
+        not isinstance(a, Admittance) for a in admittances
+    )

@@ -171,11 +171,12 @@ class StabilityVerdict:
                  for k in range(len(live))]  # fmt: skip
         outs, n_eval = certification.track(CandidateBatch.of(sub), paths, self._log_f_shared)
         nan3 = (complex("nan"),) * 3
+        r = path.modes.r
         counts = certification.line_counts(
             sigma,
             np.array([ends[i][1] for i in live]),
             np.array([nan3 if o is None else o for o in outs], dtype=complex),
-            np.array([int(np.sum(c.device_poles.real > sigma)) for c in sub]),
+            np.array([int(np.sum(c.counted_device_poles(r).real > sigma)) for c in sub]),
         )
         for k in np.flatnonzero(counts == 0).tolist():
             done[live[k]] = StabilityReport(

@@ -36,8 +36,6 @@ def fast_stability(setup: Setup, point: OperatingPoint):
     """The certified fast stability precompute of one export for one candidate at a time
     (None for small models: dense eigenvalues are cheaper there); see
     :func:`stability_precompute`."""
-    if setup.config.groups:  # several device groups: dense eigenvalues of the assembled model
-        return None
     return stability_precompute(setup, point) if point.model.n >= FAST_STABILITY_MIN_DOFS else None
 
 
@@ -51,8 +49,6 @@ def stability_precompute(setup: Setup, point: OperatingPoint):
     (:func:`prepare_point`) when that is usable, else with its own default reference.
     """
     key = ("stability", point.name)
-    if setup.config.groups:  # the certified engine takes one admittance on every device
-        return None
     if key not in setup.cache:
         from lmopt.dynamics.stability import StabilityPrecompute
 
@@ -265,7 +261,7 @@ def critical_speed_requirement(setup: Setup, network: Network) -> StabilityRequi
                 key="stability.critical_speed_min",
             )
         fast = None
-        if M.shape[0] >= FAST_STABILITY_MIN_DOFS and not setup.config.groups:
+        if M.shape[0] >= FAST_STABILITY_MIN_DOFS:
             from lmopt.dynamics.stability import StabilityPrecompute
 
             fast = StabilityPrecompute(M, C, K, setup.location)
