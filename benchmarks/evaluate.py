@@ -41,8 +41,10 @@ Paths, per candidate:
     network (:mod:`lmopt.devices.group_design`); the frequency part by the block-diagonal
     Woodbury solve on the same precompute
     (:meth:`lmopt.dynamics.frequency.FrequencyPrecompute.transfer_columns`), stability by
-    dense eigenvalues of the assembled grouped state space (the certified engine is
-    single-group); the cost of the first pair checked against direct Laplace solves.
+    the certified engine with one admittance per device column
+    (:mod:`lmopt.dynamics.column_candidate`; dense eigenvalues of the assembled grouped
+    state space timed beside it); the cost of the first pair checked against direct
+    Laplace solves, every pair's pole against dense eigenvalues.
 
 Every path's cost is compared in the same run (reference: the dense path; for the batch
 candidates, which are too many for it, the one-at-a-time fast path for every candidate and
@@ -341,9 +343,14 @@ def main() -> None:
 
     # ---- (vii) two device groups of the same total r: wheelsets 1-2 and 3-4 each with its
     # own network (candidate k and k + 1), the block-diagonal Woodbury solve on the same
-    # precompute and dense eigenvalues of the assembled grouped state space
+    # precompute and the certified stability engine with one admittance per device column
+    # (its own precompute on the grouped location, the same reference); dense eigenvalues
+    # of the assembled grouped state space timed beside it and the pole checked against them
     glo = grouped_location(("front", "rear"), [from_v(model.V[:, :2]), from_v(model.V[:, 2:])])
-    two_f, two_s, two_err = [], [], []
+    t0 = time.perf_counter()
+    stab_two = faststab.StabilityPrecompute(model.M0, model.C0, model.K0, glo, baseline)
+    t_pre_two = time.perf_counter() - t0
+    two_f, two_s, two_d, two_err, two_pole_err, two_methods = [], [], [], [], [], []
     for k, (net_a, vals_a) in enumerate(cands):
         net_b, vals_b = cands[(k + 1) % len(cands)]
         design = GroupDesign(("front", "rear"), (net_a, net_b), (2, 2))
@@ -354,9 +361,21 @@ def main() -> None:
             J2 = np.sqrt(fp.mean_square(design.admittance(s, vals), ones, weight, None))
             tf.append(time.perf_counter() - t0)
         two_f.append(statistics.median(tf))
+        ts = []
+        for _ in range(max(1, args.fast_repeats // 4)):  # as (i): rational form and pole
+            t0 = time.perf_counter()
+            adm2 = design.rational(vals)
+            rep2 = stab_two.analyse(adm2, 0.0)
+            ts.append(time.perf_counter() - t0)
+        two_s.append(statistics.median(ts))
+        two_methods.append(rep2.method)
         t0 = time.perf_counter()
         pp = physical_poles(model.M0, model.C0, model.K0, glo, design.rational(vals))
-        two_s.append(time.perf_counter() - t0)
+        two_d.append(time.perf_counter() - t0)
+        p_ref = pp[np.argmax(pp.real)]
+        p_ref = complex(p_ref.real, abs(p_ref.imag))
+        p_two = complex(rep2.pole.real, abs(rep2.pole.imag))
+        two_pole_err.append(abs(p_two - p_ref) / abs(p_ref))
         if k == 0:  # the reference: direct Laplace solves with one admittance per column
             Hd = laplace_transfer(
                 model.M0, model.C0, model.K0, model.B, glo.U, design.admittance(s, vals), s,
@@ -468,9 +487,12 @@ def main() -> None:
     print(
         f"(vii) two groups (wheelsets 1-2, 3-4; r = 4 in all): frequency part "
         f"{median_ms(two_f):.3f} ms ({median_ms(two_f) / median_ms(fast_f):.2f}x the one-group "
-        f"fast path), stability (dense eigenvalues of the grouped state space) "
-        f"{median_ms(two_s):.3f} ms, total {median_ms(two_tot):.3f} ms = {two_ratio:.1f}x "
-        f"(i); cost vs direct Laplace solves rel err {max(two_err):.1e}"
+        f"fast path), stability (certified, one admittance per column; methods "
+        f"{sorted(set(two_methods))}) {median_ms(two_s):.3f} ms "
+        f"({median_ms(two_s) / median_ms(fast_s):.2f}x (i)'s), total {median_ms(two_tot):.3f} "
+        f"ms = {two_ratio:.2f}x (i); precompute {t_pre_two:.2f} s; dense eigenvalues of the "
+        f"grouped state space {median_ms(two_d):.3f} ms; cost vs direct Laplace solves rel err "
+        f"{max(two_err):.1e}; pole vs dense eigenvalues max rel err {max(two_pole_err):.1e}"
     )
     print(
         f"{os.cpu_count()} CPUs, BLAS threads {os.environ.get('OPENBLAS_NUM_THREADS', 'default')}"
@@ -481,6 +503,8 @@ def main() -> None:
           f"speedup_vs_modal_poles={sp_modal:.1f} two_group_ratio={two_ratio:.2f}")  # fmt: skip
     if ver_wrong:
         raise SystemExit(f"{ver_wrong} stability verdicts disagree with dense eigenvalues")
+    if max(two_pole_err) > 1e-6:
+        raise SystemExit(f"a two-group pole is {max(two_pole_err):.1e} from dense eigenvalues")
 
 
 if __name__ == "__main__":

@@ -92,6 +92,17 @@ Per candidate
    :attr:`StabilityReport.method` says which path gave the answer and
    :attr:`StabilityReport.reason` why a fallback happened.
 
+Device groups
+-------------
+A grouped design (:class:`~lmopt.devices.group_design.GroupedAdmittance`: group ``g``'s
+``Y_g`` on its ``r_g`` columns of ``U``) is a candidate with one ``h`` per device column,
+``f(s) = det(I + diag(h_col(s)) G(s))`` on the same reference modes, and the count's device
+term is the sum over the columns of their group's device poles right of the line
+(:class:`~lmopt.dynamics.column_candidate.ColumnCandidate`); ``c = det(I + diag(db_col)
+Gm)``. Its Ritz values come from the reduced model with each group on its own columns.
+Grouped designs are analysed one at a time: batches and the shared line's verdict take one
+admittance on every device.
+
 Reference modes the devices cannot see (coupling ``|L_i| |R_i| / |lambda_i|`` below 1e-13
 of the largest, e.g. bending modes with nodes at the device locations) are poles of every
 candidate to within that coupling and enter the pool of poles as they are.
@@ -144,6 +155,7 @@ import numpy as np
 
 from lmopt.devices.admittance import Admittance
 from lmopt.devices.batch import RationalBatch
+from lmopt.devices.group_design import GroupedAdmittance
 from lmopt.dynamics.batch_certification import BATCH_DENSE_BELOW, BatchCertification
 from lmopt.dynamics.dense_poles import (
     BaseModel,
@@ -454,14 +466,15 @@ class StabilityPrecompute:
         return self.certification.count(cand, float(sigma), deflate, seeds=np.zeros(0))
 
     def analyse(
-        self, admittance: Admittance, margin: float = 0.0, method: str = "fast"
+        self, admittance: Admittance | GroupedAdmittance, margin: float = 0.0, method: str = "fast"
     ) -> StabilityReport:
         """Least-damped pole of one candidate, certified (or from the dense fallback).
 
         Parameters
         ----------
         admittance:
-            The candidate device ``Y(s)``, Ns/m.
+            The candidate device ``Y(s)``, Ns/m, or a grouped design (one ``Y_g`` per
+            device group, on a precompute built with the groups' location).
         margin:
             Required decay rate, 1/s: stable means ``max Re(pole) < -margin``.
         method:
@@ -485,7 +498,7 @@ class StabilityPrecompute:
         return self.path.analyse(admittance, margin)
 
     def least_damped(
-        self, admittance: Admittance, margin: float = 0.0, method: str = "fast"
+        self, admittance: Admittance | GroupedAdmittance, margin: float = 0.0, method: str = "fast"
     ) -> tuple[complex, bool, str]:
         """``(pole, stable, method_used)`` of one candidate; see :meth:`analyse`."""
         return self.analyse(admittance, margin, method).as_tuple()
@@ -535,6 +548,4 @@ class StabilityPrecompute:
 
 def _grouped(admittances: list | RationalBatch) -> bool:
     """Whether a list holds a grouped design (one admittance per device group)."""
-    return isinstance(admittances, list) and any(
-        not isinstance(a, Admittance) for a in admittances
-    )
+    return isinstance(admittances, list) and any(not isinstance(a, Admittance) for a in admittances)

@@ -233,3 +233,41 @@ def test_realism_flags_name_their_group():
     assert [f.kind for f in flags] == [f.kind for f in one] == ["negligible"]
     assert flags[0].message == f"group s: {one[0].message}"
     assert flags[0].data["group"] == "s"
+
+
+def test_grouped_design_through_the_certified_stability_engine(tmp_path, monkeypatch):
+    """With the fast engine switched on for this small model, a grouped design's stability
+    margin comes from the certified engine (one admittance per device column) and equals
+    the dense eigenvalues' margin of the assembled grouped state space; the cost is the
+    same frequency-domain value either way."""
+    import lmopt.optimisation.term_builder as terms
+
+    vals = {"primary.k": 3.0e5, "primary.c": 2.0e3, "secondary.c_s": 4.0e4, "secondary.b_s": 300.0}
+    path = _write(tmp_path, grouped_config(PSD))
+    dense = evaluate(load_config(path), "primary=KC+secondary=L3", vals)
+    calls = []
+    from lmopt.dynamics.stability import StabilityPrecompute
+
+    real = StabilityPrecompute.least_damped
+
+    def spy(self, adm, margin=0.0, method="fast"):
+        out = real(self, adm, margin, method)
+        calls.append(out[2])
+        return out
+
+    monkeypatch.setattr(StabilityPrecompute, "least_damped", spy)
+    monkeypatch.setattr(terms, "FAST_STABILITY_MIN_DOFS", 1)
+    # the small model would take dense eigenvalues under method="auto": force the fast path
+    monkeypatch.setattr(StabilityPrecompute, "analyse", _fast_analyse(StabilityPrecompute.analyse))
+    fast = evaluate(load_config(path), "primary=KC+secondary=L3", vals)
+    assert "fast" in calls
+    assert dense.feasible and fast.feasible
+    assert fast.stability_margin == pytest.approx(dense.stability_margin, rel=1e-9)
+    assert fast.cost == pytest.approx(dense.cost, rel=1e-12)
+
+
+def _fast_analyse(analyse):
+    def forced(self, admittance, margin=0.0, method="fast"):
+        return analyse(self, admittance, margin, "fast")
+
+    return forced
