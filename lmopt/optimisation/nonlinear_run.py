@@ -216,16 +216,19 @@ def format_nonlinear(run: NonlinearRun) -> str:
     records = run.records
     rank = run.ranking
     unit = records[0]["comfort_unit"] if records else ""
+    # the columns as wide as their longest entry (grouped designs have long names)
+    wd = max([10, *(len(str(r["design"])) for r in records)])
+    wn = max([8, *(len(str(r["network"])) for r in records)])
     lines = [
         f"nonlinear check ({nl.creep_law}, mu {nl.friction_coefficient:g}, flange "
         f"clearance {nl.clearance_m * 1e3:g} mm, dt {nl.time_step_s * 1e3:g} ms)",
-        f"{'design':<10} {'network':<8} {'V_crit lin':>10} {'V_crit nl':>10} "
+        f"{'design':<{wd}} {'network':<{wn}} {'V_crit lin':>10} {'V_crit nl':>10} "
         f"{'comfort lin':>12} {'comfort nl':>12} {'ratio':>7} {'freq.dom.':>10}  flange on track",
     ]
     for r in records:
         flange = any(p["flange_contact"] for p in r["operating_points"])
         lines.append(
-            f"{r['design']:<10} {r['network']:<8} "
+            f"{r['design']:<{wd}} {r['network']:<{wn}} "
             f"{_fmt(r['linear_critical_speed_m_s'], '.1f'):>10} "
             f"{_fmt(r['nonlinear_critical_speed_m_s'], '.1f'):>10} "
             f"{_fmt(r['linear_comfort']):>12} {_fmt(r['nonlinear_comfort']):>12} "
