@@ -20,7 +20,6 @@ from lmopt.devices.admittance import Admittance
 from lmopt.devices.batch import RationalBatch, SplitBatch
 from lmopt.dynamics.argument_principle import (
     Candidate,
-    CandidateBatch,
     CertifyJob,
     merge_zeros,
     nearest_distance,
@@ -159,7 +158,7 @@ class BatchCertification:
             st = ups[i][: path.n_refine]
             s0.append(st)
             k0.append(np.full(st.size, i, dtype=int))
-        cb = CandidateBatch.of(cands)
+        cb = cands[0].stack(cands)
         zs, n_eval = refinement.newton_batch(
             cb,
             np.concatenate(s0) if s0 else np.zeros(0, dtype=complex),

@@ -100,8 +100,8 @@ A grouped design (:class:`~lmopt.devices.group_design.GroupedAdmittance`: group 
 term is the sum over the columns of their group's device poles right of the line
 (:class:`~lmopt.dynamics.column_candidate.ColumnCandidate`); ``c = det(I + diag(db_col)
 Gm)``. Its Ritz values come from the reduced model with each group on its own columns.
-Grouped designs are analysed one at a time: batches and the shared line's verdict take one
-admittance on every device.
+The shared line's verdict takes grouped designs as it takes one-group batches (one ``G`` per
+point, one ``h`` per candidate and column); the pole path analyses them one at a time.
 
 Reference modes the devices cannot see (coupling ``|L_i| |R_i| / |lambda_i|`` below 1e-13
 of the largest, e.g. bending modes with nodes at the device locations) are poles of every
@@ -530,9 +530,13 @@ class StabilityPrecompute:
         """Certified ``stable`` of many candidates from one shared line, the pole only where
         it is needed
         (:meth:`~lmopt.dynamics.stability_verdict.StabilityVerdict.verdict_batch`); grouped
-        designs one at a time."""
-        if _grouped(admittances):
-            return [self.analyse(a, margin, method) for a in admittances]
+        designs: the shared line, then the pole path one at a time."""
+        if _grouped(admittances):  # the shared line, then one at a time
+            out = self.certified_stable(admittances, margin) if method != "dense" else None
+            return [
+                self.analyse(a, margin, method) if out is None or out[i] is None else out[i]
+                for i, a in enumerate(admittances)
+            ]
         return self.verdict.verdict_batch(admittances, margin, method)
 
     def certified_stable(
@@ -540,9 +544,7 @@ class StabilityPrecompute:
     ) -> list[StabilityReport | None]:
         """Per candidate its ``"line"`` report when the shared line certifies it stable,
         else None (:meth:`~lmopt.dynamics.stability_verdict.StabilityVerdict.
-        certified_stable`); None for grouped designs (no shared line)."""
-        if _grouped(admittances):
-            return [None] * len(admittances)
+        certified_stable`)."""
         return self.verdict.certified_stable(admittances, margin)
 
 

@@ -169,7 +169,7 @@ class StabilityVerdict:
         w_lo = float(path.modes.omega_lo)
         paths = [TrackedPath(complex(sigma), w_lo, False, u0, None, True, k)
                  for k in range(len(live))]  # fmt: skip
-        outs, n_eval = certification.track(CandidateBatch.of(sub), paths, self._log_f_shared)
+        outs, n_eval = certification.track(sub[0].stack(sub), paths, self._log_f_shared)
         nan3 = (complex("nan"),) * 3
         r = path.modes.r
         counts = certification.line_counts(

@@ -124,15 +124,30 @@ def test_flexible_vehicle_two_groups_against_dense_eigenvalues():
         assert sp.analyse(adm, -p.real - 1e-3, "fast").stable is True
 
 
-def test_batches_of_grouped_designs_are_analysed_one_at_a_time():
+def test_batches_and_the_shared_line_of_grouped_designs():
+    """Batches are analysed one at a time (the same poles); the shared line certifies a
+    grouped design stable only when every dense eigenvalue lies left of it, and a margin
+    beyond a design's least-damped pole is never certified."""
     model, loc, designs = _vehicle_designs()
     sp = StabilityPrecompute(model.M0, model.C0, model.K0, loc)
-    adms = [a for _, a in designs[:2]]
+    adms = [a for _, a in designs]
     one = [sp.analyse(a, 0.0, "fast").pole for a in adms]
     batch = [rep.pole for rep in sp.analyse_batch(adms, 0.0, "fast")]
     assert batch == one
-    assert sp.certified_stable(adms) == [None, None]  # no shared line for groups
-    assert [rep.pole for rep in sp.verdict_batch(adms, 0.0, "fast")] == one
+    tops = []
+    for a in adms:
+        poles = physical_poles(model.M0, model.C0, model.K0, loc, a)
+        tops.append(float(np.max(poles.real)))
+    for margin in (0.05, 0.5 * -max(tops), -min(tops) + 0.01):
+        line = sp.certified_stable(adms, margin)
+        for rep, top in zip(line, tops, strict=True):
+            if rep is not None:
+                assert rep.method == "line" and rep.stable
+                assert top < rep.sigma_line <= -margin
+        certified = [rep is not None for rep in line]
+        assert certified == [top < -margin for top in tops], margin
+        verdict = sp.verdict_batch(adms, margin, "fast")
+        assert [rep.stable for rep in verdict] == [top < -margin for top in tops]
 
 
 def test_the_reference_on_every_column_gives_the_reference_modes():
