@@ -47,21 +47,40 @@ def parse_degrees(text: str) -> list[int]:
     show_default=True,
     help="Orders d: the McMillan degree bound of the positive-real part beside k_y.",
 )
+@click.option(
+    "--group",
+    "-g",
+    "groups",
+    multiple=True,
+    metavar="NAME",
+    help="With device groups: the group whose ceiling is computed (repeatable; default "
+    "every group), the other groups held at the recommended design's optimum.",
+)
 @output_dir_option
 @quick_option
 @json_option
 @handle_errors
-def ceiling(config: Path, degree: str, output_dir: Path, quick: bool, as_json: bool) -> None:
+def ceiling(
+    config: Path,
+    degree: str,
+    groups: tuple[str, ...],
+    output_dir: Path,
+    quick: bool,
+    as_json: bool,
+) -> None:
     """The best cost of any passive device of each order for CONFIG, its realisation as a
     spring/damper/inerter network, and how close each optimised network gets to it.
 
     Stored under /ceiling/d<k> of the results file written by `lmopt optimise`
-    (created if absent), whose networks are compared. Exit status: 0 success; 1 some
+    (created if absent), whose networks are compared. With device groups (`groups:`)
+    the ceiling is one group's, on its devices, with every other group held at the
+    optimised values of the design `lmopt compare` recommends; it needs the results
+    file and is stored under /ceiling/<group>/d<k>. Exit status: 0 success; 1 some
     order found no feasible device or its optimum failed the KYP check; 2 bad input.
     """
     from lmopt.optimisation.ceiling_run import format_summary, run_config
 
-    summary = run_config(config, output_dir, parse_degrees(degree), quick=quick)
+    summary = run_config(config, output_dir, parse_degrees(degree), quick=quick, groups=groups)
     if as_json:
         click.echo(json.dumps(json_safe(summary), indent=2))
     else:

@@ -18,6 +18,15 @@ the group). Written by ``lmopt ceiling``, read by :func:`read_ceilings`.
     ``element_names``, ``element_types`` (spring, damper, inerter) and
     ``element_values`` (N/m, Ns/m, kg) of the realisation.
 
+``/ceiling/<group>/d<k>/`` (a configuration with ``groups``)
+    The ceiling of group ``<group>`` with the other groups held at one stored design's
+    optimum: the attributes and datasets above (``num``, ``den``: that group's ``Y_g``;
+    ``k_y``: its static stiffness), and ``group``, ``held_design`` (the design whose
+    optimised values the other groups keep), ``held_basis`` (``"recommended"``: the
+    recommendation of ``lmopt compare``; ``"best"``: the lowest stored cost),
+    ``held_cost`` (that design's cost) and ``held_values`` (JSON text: the held groups'
+    element values, qualified names, SI units).
+
 Writing copies the file to a safe temporary file (:func:`lmopt.io.results_store.safe_temporary`),
 writes the group into the copy and renames it over the original; ``lmopt ceiling`` holds
 the results file's lock (:class:`lmopt.io.results_store.ResultsLock`) meanwhile. The
@@ -26,8 +35,9 @@ group ``/ceiling`` carries a manifest of checksums over its tree (:mod:`lmopt.io
 
 from __future__ import annotations
 
+import json
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import h5py
 import numpy as np
@@ -36,7 +46,7 @@ from lmopt.io import integrity
 from lmopt.io.results_format import open_results, to_str
 from lmopt.io.results_store import written_from_memory
 
-__all__ = ["CeilingRecord", "read_ceilings", "write_ceiling"]
+__all__ = ["CeilingRecord", "read_ceilings", "read_group_ceilings", "write_ceiling"]
 
 _STR = h5py.string_dtype("utf-8")
 
@@ -68,6 +78,11 @@ class CeilingRecord:
     realisation_error: float
     synthesis_message: str = ""
     device_order: int = -1
+    group: str = ""
+    held_design: str = ""
+    held_basis: str = ""
+    held_cost: float = float("nan")
+    held_values: dict[str, float] = field(default_factory=dict)
 
     @property
     def n_elements(self) -> int:
@@ -95,6 +110,9 @@ _ATTRS = (
     "device_order",
 )
 
+_GROUP_ATTRS = ("group", "held_design", "held_basis", "held_cost")
+"""Attributes of a group's ceiling only (``/ceiling/<group>/d<k>``)."""
+
 
 def write_ceiling(path: str | os.PathLike[str], rec: CeilingRecord) -> None:
     """Add (or replace) ``/ceiling/d<degree>`` in an existing results file, crash safe."""
@@ -103,10 +121,11 @@ def write_ceiling(path: str | os.PathLike[str], rec: CeilingRecord) -> None:
         pass
     with written_from_memory(path, source=path) as f:
         top = f.require_group("ceiling")
+        parent = top.require_group(rec.group) if rec.group else top
         name = f"d{int(rec.degree)}"
-        if name in top:
-            del top[name]
-        g = top.create_group(name)
+        if name in parent:
+            del parent[name]
+        g = parent.create_group(name)
         for key in ("num", "den", "element_values"):
             g.create_dataset(key, data=np.asarray(getattr(rec, key), dtype=np.float64))
         for key in ("element_names", "element_types"):
@@ -114,6 +133,11 @@ def write_ceiling(path: str | os.PathLike[str], rec: CeilingRecord) -> None:
         for key in _ATTRS:
             v = getattr(rec, key)
             g.attrs[key] = v if isinstance(v, bool | int | float) else str(v)
+        if rec.group:
+            for key in _GROUP_ATTRS:
+                v = getattr(rec, key)
+                g.attrs[key] = v if isinstance(v, float) else str(v)
+            g.attrs["held_values"] = json.dumps(rec.held_values, sort_keys=True)
         g.attrs["n_elements"] = rec.n_elements
         g.attrs["complete"] = True
         integrity.stamp(top)  # the whole /ceiling tree (lmopt.io.integrity.ADDITIONS)
@@ -121,27 +145,51 @@ def write_ceiling(path: str | os.PathLike[str], rec: CeilingRecord) -> None:
 
 def read_ceilings(path: str | os.PathLike[str]) -> dict[int, CeilingRecord]:
     """The complete ``/ceiling/d<k>`` groups of a results file, by degree (may be empty)."""
-    out: dict[int, CeilingRecord] = {}
+    with open_results(os.fspath(path)) as f:
+        top = f.get("ceiling")
+        return {} if top is None else _records(top)
+
+
+def read_group_ceilings(path: str | os.PathLike[str]) -> dict[str, dict[int, CeilingRecord]]:
+    """The complete ``/ceiling/<group>/d<k>`` groups of a results file: by group, then by
+    degree (empty when the file holds none)."""
+    out: dict[str, dict[int, CeilingRecord]] = {}
     with open_results(os.fspath(path)) as f:
         top = f.get("ceiling")
         if top is None:
             return out
-        for name in top:
+        for name in sorted(top):
             g = top[name]
-            a = g.attrs
-            if not a.get("complete", False):
-                continue
-            kw = {}
-            for key in _ATTRS:
-                v = a[key]
-                kw[key] = to_str(v) if isinstance(v, bytes | str | np.bytes_) else v.item()
-            rec = CeilingRecord(
-                **kw,
-                num=np.asarray(g["num"][()]),
-                den=np.asarray(g["den"][()]),
-                element_names=[to_str(v) for v in g["element_names"].asstr()[()]],
-                element_types=[to_str(v) for v in g["element_types"].asstr()[()]],
-                element_values=np.asarray(g["element_values"][()]),
-            )
-            out[rec.degree] = rec
+            if isinstance(g, h5py.Group) and "degree" not in g.attrs:
+                recs = _records(g)
+                if recs:
+                    out[name] = recs
+    return out
+
+
+def _records(top: h5py.Group) -> dict[int, CeilingRecord]:
+    """The complete records ``d<k>`` directly under ``top``, by degree."""
+    out: dict[int, CeilingRecord] = {}
+    for name in top:
+        g = top[name]
+        a = g.attrs
+        if "degree" not in a or not a.get("complete", False):
+            continue
+        kw = {}
+        for key in _ATTRS + (_GROUP_ATTRS if "group" in a else ()):
+            v = a[key]
+            kw[key] = to_str(v) if isinstance(v, bytes | str | np.bytes_) else v.item()
+        if "held_values" in a:
+            kw["held_values"] = {
+                k: float(v) for k, v in json.loads(to_str(a["held_values"])).items()
+            }
+        rec = CeilingRecord(
+            **kw,
+            num=np.asarray(g["num"][()]),
+            den=np.asarray(g["den"][()]),
+            element_names=[to_str(v) for v in g["element_names"].asstr()[()]],
+            element_types=[to_str(v) for v in g["element_types"].asstr()[()]],
+            element_values=np.asarray(g["element_values"][()]),
+        )
+        out[rec.degree] = rec
     return dict(sorted(out.items()))

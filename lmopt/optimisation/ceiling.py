@@ -37,6 +37,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from lmopt.devices.admittance import Admittance
+from lmopt.devices.group_design import GroupedAdmittance, qualified
 from lmopt.devices.passivity import check_positive_real
 from lmopt.devices.pr_admittance import PRFamily
 from lmopt.dynamics.statespace import physical_poles
@@ -51,6 +52,8 @@ LOG = logging.getLogger("lmopt")
 __all__ = [
     "CandidateDevice",
     "CeilingResult",
+    "HeldGroups",
+    "HeldGroupsDevice",
     "StaticStiffness",
     "ceiling",
     "ceilings",
@@ -88,17 +91,23 @@ class StaticStiffness:
     upper: float
 
 
-def static_stiffness(setup: Setup, name: str = STATIC_ELEMENT) -> StaticStiffness:
+def static_stiffness(
+    setup: Setup, name: str = STATIC_ELEMENT, group: str | None = None
+) -> StaticStiffness:
     """The static stiffness of the configured networks: value, fixed or free, bounds.
 
     Taken from the baseline network, else the first configured network with element
-    ``name``, through the same plan (fixed values, bounds) their optimisation uses.
+    ``name``, through the same plan (fixed values, bounds) their optimisation uses. With
+    ``group`` (a configuration with device groups) the element is that group's,
+    ``<group>.<name>``, with the group's own settings.
 
     Raises
     ------
     InputError
         When no configured network has the element.
     """
+    if group is not None:
+        name = qualified(group, name)
     for net in (setup.baseline, *setup.networks):
         if name in net.element_names:
             plan = element_plan(setup.config, net)
@@ -106,25 +115,31 @@ def static_stiffness(setup: Setup, name: str = STATIC_ELEMENT) -> StaticStiffnes
             return StaticStiffness(
                 float(plan.start[i]), i not in plan.free, float(plan.lower[i]), float(plan.upper[i])
             )
+    key = "networks"
+    if group is not None:
+        key = next(g.key for g in setup.config.groups if g.name == group) + ".networks"
     raise InputError(
         f"the ceiling keeps the static stiffness of the configured networks, but neither the "
         f"baseline nor any listed network has an element '{name}'",
         file=str(setup.config.path),
-        key="networks",
+        key=key,
     )
 
 
-def reference_scales(setup: Setup) -> tuple[float, float]:
+def reference_scales(setup: Setup, group: str | None = None) -> tuple[float, float]:
     """``(w0, Y0)``: reference frequency (rad/s) and admittance (Ns/m) of the coordinates.
 
     ``w0`` is the geometric mean of the magnitudes of the baseline design's physical poles
-    at the first operating point; ``Y0 = |Y_baseline(j w0)|``.
+    at the first operating point; ``Y0 = |Y_baseline(j w0)|``, with ``group`` that
+    group's baseline ``Y_g``.
     """
     m = setup.points[0].model
     adm = setup.baseline.rational(setup.baseline_values)
     poles = physical_poles(m.M, m.C, m.K, setup.location, adm)
     mags = np.abs(poles[np.abs(poles) > 0])
     w0 = float(np.exp(np.mean(np.log(mags)))) if mags.size else 1.0
+    if group is not None:
+        adm = adm.parts[setup.location.groups.index(group)]
     return w0, float(abs(adm(1j * w0)))
 
 
@@ -190,6 +205,92 @@ class CandidateDevice:
 
     def admittance(self, s: complex | np.ndarray, values: np.ndarray) -> np.ndarray:
         return self.rational(values)(s)
+
+
+@dataclass(frozen=True)
+class HeldGroups:
+    """The other device groups of a ceiling, held at one stored design's optimum.
+
+    Attributes
+    ----------
+    group : str
+        The group whose ceiling is sought.
+    design : str
+        The design (its name in the results file) whose optimised element values the
+        other groups keep.
+    basis : str
+        Why that design: ``"recommended"`` (the recommendation ``lmopt compare`` leads
+        with) or ``"best"`` (the lowest stored cost, when nothing is recommended).
+    admittances : tuple of Admittance
+        Every group's ``Y_g(s)`` (Ns/m) at that optimum, in the groups' order; the
+        searched group's own entry is only a warm start.
+    values : dict of str -> float
+        The held groups' element values (qualified names, SI units).
+    cost : float
+        The design's optimised cost.
+    """
+
+    group: str
+    design: str
+    basis: str
+    admittances: tuple[Admittance, ...]
+    values: dict[str, float]
+    cost: float
+
+
+class HeldGroupsDevice:
+    """A :class:`CandidateDevice` on one group's columns, the other groups held fixed.
+
+    As the evaluator sees it, a design of several groups: ``rational`` gives every group's
+    admittance (:class:`~lmopt.devices.group_design.GroupedAdmittance`, the candidate's
+    ``Y`` on its group, the held ``Y_g`` on the others) and ``admittance`` the ``(n_f, r)``
+    values of every device column, which the frequency engines, the state-space assembly
+    and the stability check take as they take any grouped design. A held group may have
+    internal states (an inerter-damper in series, say): nothing is folded into the base.
+    """
+
+    def __init__(
+        self,
+        inner: CandidateDevice,
+        index: int,
+        held: Sequence[Admittance],
+        columns: Sequence[int],
+        groups: Sequence[str],
+    ):
+        self.inner = inner
+        self.index = index
+        self.held = tuple(held)
+        self.columns = tuple(columns)
+        self.groups = tuple(groups)
+        self.name = f"{groups[index]}.{inner.name}"
+        self.expression = inner.expression
+        self.elements = ()
+        self._last: tuple[bytes, GroupedAdmittance] | None = None
+
+    @property
+    def dim(self) -> int:
+        return self.inner.dim
+
+    @property
+    def lower(self) -> np.ndarray:
+        return self.inner.lower
+
+    @property
+    def upper(self) -> np.ndarray:
+        return self.inner.upper
+
+    def rational(self, values: np.ndarray) -> GroupedAdmittance:
+        key = np.asarray(values, dtype=float).tobytes()
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
+        parts = list(self.held)
+        parts[self.index] = self.inner.rational(values)
+        out = GroupedAdmittance(tuple(parts), self.columns)
+        self._last = (key, out)
+        return out
+
+    def admittance(self, s: complex | np.ndarray, values: np.ndarray) -> np.ndarray:
+        return self.rational(values).column_values(s)
 
 
 @dataclass
@@ -277,8 +378,13 @@ def ceiling(
     quick: bool = False,
     global_scale: float | None = None,
     log: Callable[[str], None] | None = None,
+    held: HeldGroups | None = None,
 ) -> CeilingResult:
     """The best configured cost over ``k_y/s + Y_r``, ``Y_r`` PR of degree ``<= degree``.
+
+    With device groups (``held``) the candidate is group ``held.group``'s admittance, on
+    every device of that group, and the other groups keep ``held``'s admittances; ``k_y``
+    is that group's element.
 
     Parameters
     ----------
@@ -295,6 +401,9 @@ def ceiling(
         Multiplier of the global stage's evaluation budget (default ``max(1, dim / 2)``).
     log : callable, optional
         Receives one line per family (default: the ``lmopt`` logger at INFO).
+    held : HeldGroups, optional
+        Required for a configuration with ``groups``: the group searched and the values
+        the others keep.
     """
     log = log or LOG.info
     opt = setup.config.optimisation
@@ -302,15 +411,20 @@ def ceiling(
         raise InputError(
             "the configuration has no 'optimisation' section", file=str(setup.config.path)
         )
-    static = static_stiffness(setup)
-    w0, y0 = reference_scales(setup)
+    group = None
+    if setup.config.groups:
+        if held is None:
+            raise ValueError("a configuration with device groups needs the held groups")
+        group = held.group
+    static = static_stiffness(setup, group=group)
+    w0, y0 = reference_scales(setup, group)
     t0 = time.perf_counter()
     best = None
     n_evals = 0
     family_costs: dict[str, float] = {}
     for fam in families(degree, w0, y0):
         dev = CandidateDevice(fam, static)
-        evaluator = make_evaluator(setup, dev)
+        evaluator = make_evaluator(setup, dev if group is None else _held_device(setup, dev, held))
         problem = SearchProblem(lambda z, ev=evaluator: ev.evaluate(z).cost, dev.lower, dev.upper)
         z_centre = fam.centre
         if not static.fixed:
@@ -399,14 +513,18 @@ def ceilings(
     warm_starts: Sequence[tuple[str, Admittance]] = (),
     quick: bool = False,
     log: Callable[[str], None] | None = None,
+    held: HeldGroups | None = None,
 ) -> list[CeilingResult]:
     """:func:`ceiling` for each degree, in increasing order, each search also started from
     the optima of the lower orders computed before it (the families are nested, so a
-    higher order is never worse than a computed lower one for want of a start)."""
+    higher order is never worse than a computed lower one for want of a start); ``held``
+    as :func:`ceiling`'s."""
     out: list[CeilingResult] = []
     for d in sorted(set(int(d) for d in degrees)):
         below = [(f"ceiling d={c.degree}", c.admittance) for c in out if c.feasible]
-        found = ceiling(setup, d, warm_starts=[*warm_starts, *below], quick=quick, log=log)
+        found = ceiling(
+            setup, d, warm_starts=[*warm_starts, *below], quick=quick, log=log, held=held
+        )
         simpler = [c for c in out if c.feasible and c.cost <= found.cost * (1 + SAME_COST_RTOL)]
         if found.feasible and simpler:
             # the higher order buys nothing: report the simplest device reaching the cost
@@ -423,6 +541,13 @@ def setup_cost_name(setup: Setup) -> tuple[str, str]:
 
     c = build_cost(setup)
     return c.name, c.unit
+
+
+def _held_device(setup: Setup, dev: CandidateDevice, held: HeldGroups) -> HeldGroupsDevice:
+    """``dev`` on group ``held.group``'s columns, the other groups at ``held``'s admittances."""
+    loc = setup.location
+    return HeldGroupsDevice(dev, loc.groups.index(held.group), held.admittances, loc.columns,
+                            loc.groups)  # fmt: skip
 
 
 def _warm_coordinates(dev: CandidateDevice, adm: Admittance) -> np.ndarray | None:

@@ -22,11 +22,15 @@ from lmopt.devices.networks import network_from_mapping
 from lmopt.devices.synthesis import realise
 from lmopt.errors import InputError
 from lmopt.io import results as res
-from lmopt.io.ceiling_results import CeilingRecord, read_ceilings, write_ceiling
+from lmopt.io.ceiling_results import (
+    CeilingRecord,
+    read_ceilings,
+    write_ceiling,
+)
 from lmopt.io.output_folder import check_not_a_file
 from lmopt.io.results_store import ResultsLock
 from lmopt.model.setup import Setup, prepare
-from lmopt.optimisation.ceiling import CeilingResult, ceilings, static_stiffness
+from lmopt.optimisation.ceiling import CeilingResult, HeldGroups, ceilings, static_stiffness
 from lmopt.optimisation.run import new_results_file, results_path
 
 LOG = logging.getLogger("lmopt")
@@ -34,11 +38,12 @@ LOG = logging.getLogger("lmopt")
 __all__ = ["compare_with_networks", "format_summary", "network_order", "record_of", "run"]
 
 
-def record_of(result: CeilingResult) -> CeilingRecord:
+def record_of(result: CeilingResult, held: HeldGroups | None = None) -> CeilingRecord:
     """The stored form of a ceiling, with its Bott-Duffin realisation (when it succeeds).
 
     The realisation's check (``realisation_error``) compares the network's ``Y(s)``,
-    evaluated from its tree, with the ceiling's on a grid over eight decades.
+    evaluated from its tree, with the ceiling's on a grid over eight decades. ``held``: a
+    group's ceiling, stored with the group and the design the other groups keep.
     """
     names: list[str] = []
     types: list[str] = []
@@ -56,7 +61,17 @@ def record_of(result: CeilingResult) -> CeilingRecord:
                 message = "element values refined by least squares"
         except ArithmeticError as exc:
             message = f"synthesis failed: {exc}"
+    extra = {}
+    if held is not None:
+        extra = {
+            "group": held.group,
+            "held_design": held.design,
+            "held_basis": held.basis,
+            "held_cost": float(held.cost),
+            "held_values": dict(held.values),
+        }
     return CeilingRecord(
+        **extra,
         degree=result.degree,
         device_order=result.device_order,
         total_degree=result.total_degree,
@@ -160,11 +175,16 @@ def compare_with_networks(records, networks, *, k_y: float, k_y_fixed: bool) -> 
 
 
 def run_config(
-    config: str | Path, output_dir: str | Path, degrees: Sequence[int], *, quick: bool = False
+    config: str | Path,
+    output_dir: str | Path,
+    degrees: Sequence[int],
+    *,
+    quick: bool = False,
+    groups: Sequence[str] = (),
 ) -> dict:
     """``lmopt ceiling``: check the output folder, load and prepare ``config``, :func:`run`."""
     check_not_a_file(output_dir, "the results file")
-    return run(prepare(load_config(config)), output_dir, degrees, quick=quick)
+    return run(prepare(load_config(config)), output_dir, degrees, quick=quick, groups=groups)
 
 
 def run(
@@ -174,31 +194,39 @@ def run(
     *,
     quick: bool = False,
     log: Callable[[str], None] | None = None,
+    groups: Sequence[str] = (),
 ) -> dict:
     """Ceilings of ``degrees`` for one configuration, stored in ``DIR/<name>.h5``.
 
     When the results file exists (``lmopt optimise`` wrote it for the same
     configuration), its optimised networks are the warm starts and the comparison;
-    otherwise the file is created holding the ceilings only.
+    otherwise the file is created holding the ceilings only. A configuration with
+    ``groups`` takes :func:`run_groups` (``groups``: the groups to run, default every
+    one).
 
     Returns
     -------
     dict
         ``results_file``, ``ceilings`` (one dict per order) and ``networks`` (the rows of
-        :func:`compare_with_networks`).
+        :func:`compare_with_networks`); with groups, :func:`run_groups`'s.
 
     Raises
     ------
     InputError
-        When the results file was written for another configuration.
+        When the results file was written for another configuration, or ``groups`` is
+        given for a configuration without groups.
     """
     if setup.config.groups:
+        from lmopt.optimisation.group_ceiling import run_groups
+
+        return run_groups(setup, output_dir, degrees, quick=quick, log=log, groups=groups)
+    if groups:
         raise InputError(
-            "the ceiling takes one device group (one admittance on every device); a "
-            "configuration with 'groups' has several: run the ceiling on a one-group "
-            "configuration (location: and networks:) for the group in question",
+            f"--group {groups[0]} names a device group, but the configuration has one "
+            "location and no 'groups' section: leave out --group (the ceiling is then "
+            "that of its one group)",
             file=str(setup.config.path),
-            key="groups",
+            key="--group",
         )
     log = log or LOG.info
     config = setup.config
@@ -276,7 +304,27 @@ def _g(x: float) -> str:
 
 
 def format_summary(summary: dict) -> str:
-    """Two plain-text tables: the ceilings, then each network against its order's ceiling."""
+    """Two plain-text tables: the ceilings, then each network against its order's ceiling;
+    with device groups, the two per group, each headed by the design held."""
+    if summary.get("groups"):
+        blocks = []
+        for g in summary["groups"]:
+            held = ", ".join(f"{k} = {v:.4g}" for k, v in g["held_values"].items())
+            head = (
+                f"{summary['results_file']}: ceiling of group {g['group']} (best "
+                f"positive-real device of each order on its devices), the other groups held "
+                f"at {g['held_design']}'s optimum ({g['held_basis']}, cost "
+                f"{_g(g['held_cost'])}): {held}"
+            )
+            sub = {
+                "results_file": "",
+                "ceilings": g["ceilings"],
+                "networks": g["networks"],
+                "grouped": True,
+            }
+            body = format_summary(sub).splitlines()[1:]
+            blocks.append("\n".join([head, *body]))
+        return "\n\n".join(blocks) + "\n"
     lines = [f"{summary['results_file']}: ceiling (best positive-real device of each order)"]
     head = ["order d", "device", "deg Y", "cost", "family", "realised", "elements"]
     head += ["max rel err"]
@@ -302,7 +350,11 @@ def format_summary(summary: dict) -> str:
     lines += _table(head, rows)
     if summary["networks"]:
         lines.append("")
-        lines.append("networks against the ceiling of their order (order = deg Y - 1 beside k_y)")
+        lines.append(
+            "designs against the ceiling of their group's order (order = deg Y_g - 1 beside k_y)"
+            if summary.get("grouped")
+            else "networks against the ceiling of their order (order = deg Y - 1 beside k_y)"
+        )
         nrows = [
             [
                 r["network"],

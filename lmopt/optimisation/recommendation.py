@@ -13,8 +13,9 @@ The recommendation gives its element values with units, the improvement over the
 baseline, what limits it (the constraints within :data:`ACTIVE_FRACTION` of their
 limit, the bounds hit, the stability margin against the required decay rate, the
 critical speed against the required one; read at the optimum it comes from) and
-what the more complex networks and the ceiling (``lmopt ceiling``, when stored)
-would add. When the file holds the nonlinear check (``lmopt nonlinear``, ``/nonlinear``)
+what the more complex networks and the ceiling (``lmopt ceiling``, when stored;
+with device groups, each group's ceiling with the other groups held) would add.
+When the file holds the nonlinear check (``lmopt nonlinear``, ``/nonlinear``)
 it says whether that check holds the recommendation (:func:`nonlinear_verdict`): the
 recommended network was checked at these values, no checked design rides better with the
 nonlinear contact beyond the tie tolerance, and its nonlinear critical speed meets the
@@ -78,6 +79,9 @@ class Recommendation:
         (gain over the recommendation, %), or None.
     ceiling: the best stored ceiling, ``{"degree", "cost", "gain_pct", "expression"}``,
         or None.
+    group_ceilings: with device groups, each group's best stored ceiling (the other
+        groups held at a stored design's optimum): the keys of ``ceiling`` and ``group``,
+        ``held_design``, ``held_basis``.
     nonlinear: the nonlinear check's verdict (:func:`nonlinear_verdict`), or None when
         the file holds no check.
     notes: sentences of interpretation.
@@ -105,6 +109,7 @@ class Recommendation:
     critical_speed_min_m_s: float | None = None
     more_complex: dict[str, Any] | None = None
     ceiling: dict[str, Any] | None = None
+    group_ceilings: list[dict[str, Any]] = field(default_factory=list)
     nonlinear: dict[str, Any] | None = None
     notes: list[str] = field(default_factory=list)
 
@@ -179,10 +184,38 @@ class Recommendation:
                     + (f", realised as {c['expression']}" if c["expression"] else "")
                     + ")"
                 )
+        for c in self.group_ceilings:
+            lines.append(f"  {self._group_ceiling_text(c, unit)}")
         if self.nonlinear is not None:
             lines.append(f"  nonlinear check: {self.nonlinear['text']}")
         lines += [f"  {n}" for n in self.notes]
         return "\n".join(lines)
+
+    def _group_ceiling_text(self, c: dict[str, Any], unit: str) -> str:
+        """One group's ceiling line: what any passive device of that group would add."""
+        held = (
+            "the other groups at the recommended design's values"
+            if c["held_design"] == self.network
+            else f"the other groups at {c['held_design']}'s values"
+        )
+        what = (
+            f"the ceiling of group {c['group']} (any passive device up to order "
+            f"{c['degree']}, {held})"
+        )
+        if c["gain_pct"] <= 100 * TIE_RTOL:
+            text = (
+                f"{what} adds nothing beyond the tie tolerance ({c['cost']:.6g}{unit}, "
+                f"{c['gain_pct']:.2g} %): the recommended design reaches it"
+            )
+        else:
+            text = (
+                f"{what} would add {c['gain_pct']:.3g} % ({c['cost']:.6g}{unit}"
+                + (f", realised as {c['expression']}" if c["expression"] else "")
+                + ")"
+            )
+        if c["held_design"] != self.network:
+            text += f"; {c['held_design']} is not the recommended design: run `lmopt ceiling` again"
+        return text
 
     def as_dict(self) -> dict[str, Any]:
         out = asdict(self)
@@ -285,11 +318,13 @@ def recommend(
     config_text: str = "",
     ceilings: dict[int, Any] | None = None,
     nonlinear: dict[str, Any] | None = None,
+    group_ceilings: dict[str, dict[int, Any]] | None = None,
 ) -> Recommendation | None:
     """The recommended design of one file's ranked records (None when none is ranked).
 
     ``config_text``: the stored configuration (for the required margins);
     ``ceilings``: :func:`lmopt.io.ceiling_results.read_ceilings` of the file;
+    ``group_ceilings``: :func:`lmopt.io.ceiling_results.read_group_ceilings` of it;
     ``nonlinear``: :func:`lmopt.io.nonlinear_results.read_nonlinear` of the file.
     """
     cands = _candidates(records)
@@ -343,13 +378,21 @@ def recommend(
     ceiling = None
     feasible = [c for c in (ceilings or {}).values() if c.feasible and math.isfinite(c.cost)]
     if feasible:
-        c = min(feasible, key=lambda c: (c.cost, -int(c.degree)))  # the widest at that cost
-        ceiling = {
-            "degree": int(c.degree),
-            "cost": float(c.cost),
-            "gain_pct": 100.0 * (pick.cost - c.cost) / abs(pick.cost),
-            "expression": str(c.expression),
-        }
+        ceiling = _best_ceiling(feasible, pick.cost)
+    per_group = []
+    for group, recs in (group_ceilings or {}).items():
+        feasible = [c for c in recs.values() if c.feasible and math.isfinite(c.cost)]
+        if feasible:
+            best_c = _best_ceiling(feasible, pick.cost)
+            held = min(feasible, key=lambda c: (c.cost, -int(c.degree)))
+            per_group.append(
+                {
+                    "group": group,
+                    **best_c,
+                    "held_design": str(held.held_design),
+                    "held_basis": str(held.held_basis),
+                }
+            )
     rec = Recommendation(
         file=str(r.get("file", "")),
         network=str(r["network"]),
@@ -373,11 +416,23 @@ def recommend(
         critical_speed_min_m_s=v_min,
         more_complex=more,
         ceiling=ceiling,
+        group_ceilings=per_group,
     )
     rec.notes = _notes(rec, tied, pick, _baseline_values(config_text))
     if nonlinear is not None:
         rec.nonlinear = nonlinear_verdict(rec.network, r["values"], nonlinear, v_min)
     return rec
+
+
+def _best_ceiling(feasible: list[Any], cost: float) -> dict[str, Any]:
+    """The best of stored ceiling records (the widest order at that cost) against ``cost``."""
+    c = min(feasible, key=lambda c: (c.cost, -int(c.degree)))
+    return {
+        "degree": int(c.degree),
+        "cost": float(c.cost),
+        "gain_pct": 100.0 * (cost - c.cost) / abs(cost),
+        "expression": str(c.expression),
+    }
 
 
 def nonlinear_verdict(
@@ -529,7 +584,7 @@ def recommendations(files: list[Any], records: list[dict[str, Any]]) -> list[Rec
     ``files``: :class:`~lmopt.io.results.ResultsFile` objects; ``records`` their ranked
     records (:func:`~lmopt.optimisation.ranking.rank_records`).
     """
-    from lmopt.io.ceiling_results import read_ceilings
+    from lmopt.io.ceiling_results import read_ceilings, read_group_ceilings
     from lmopt.io.nonlinear_results import read_nonlinear
 
     out = []
@@ -537,13 +592,14 @@ def recommendations(files: list[Any], records: list[dict[str, Any]]) -> list[Rec
         mine = [r for r in records if r.get("file") == str(f.path)]
         try:
             ceilings = read_ceilings(f.path)
+            groups = read_group_ceilings(f.path)
         except Exception:  # an older or unreadable ceiling group: no ceiling line
-            ceilings = {}
+            ceilings, groups = {}, {}
         try:
             nonlinear = read_nonlinear(f.path, arrays=False)
         except Exception:  # an unreadable group: no nonlinear line
             nonlinear = None
-        rec = recommend(mine, f.config_text, ceilings, nonlinear)
+        rec = recommend(mine, f.config_text, ceilings, nonlinear, groups)
         if rec is not None:
             out.append(rec)
     return out

@@ -166,15 +166,37 @@ def _recommendation(rec: Any) -> str:
 
 
 def _ceiling_table(results: Any, rec: Any) -> str:
-    """The ceiling (``lmopt ceiling``) of each order when the file stores it, else ""."""
-    from lmopt.io.ceiling_results import read_ceilings
+    """The ceiling (``lmopt ceiling``) of each order when the file stores it, else ""; with
+    device groups, one table per group, headed by the design the other groups are held at."""
+    from lmopt.io.ceiling_results import read_ceilings, read_group_ceilings
 
     try:
         ceilings = read_ceilings(results.path)
+        groups = read_group_ceilings(results.path)
     except Exception:  # an unreadable ceiling group: the rest of the page stands
         return ""
+    if groups:
+        out = []
+        for g, recs in groups.items():
+            last = recs[max(recs)]
+            held = ", ".join(f"{k} = {v:.4g}" for k, v in last.held_values.items())
+            out.append(
+                f"<p class='meta'>The ceiling of group <code>{_e(g)}</code>: the best cost any "
+                "passive device of each order on its devices reaches, the other groups held at "
+                f"<code>{_e(last.held_design)}</code>'s optimum ({_e(last.held_basis)}: "
+                f"{_e(held)}).</p>" + _orders_table(recs, rec)
+            )
+        return "\n".join(out)
     if not ceilings:
         return ""
+    return (
+        "<p class='meta'>The ceiling: the best cost any passive device of each order reaches "
+        "(<code>lmopt ceiling</code>).</p>" + _orders_table(ceilings, rec)
+    )
+
+
+def _orders_table(ceilings: dict, rec: Any) -> str:
+    """The stored ceilings by order, against the recommendation's cost."""
     rows = [
         "<tr><th>order</th><th>cost</th><th>below the recommendation [%]</th>"
         "<th>feasible</th><th>passive</th><th>realised as</th></tr>"
@@ -187,11 +209,7 @@ def _ceiling_table(results: Any, rec: Any) -> str:
             f"<td class='num'>{_num(gap)}</td><td>{'yes' if c.feasible else 'no'}</td>"
             f"<td>{'yes' if c.passive else 'no'}</td><td><code>{_e(c.expression)}</code></td></tr>"
         )
-    return (
-        "<p class='meta'>The ceiling: the best cost any passive device of each order reaches "
-        "(<code>lmopt ceiling</code>).</p>"
-        f"<table class='ceiling'>{''.join(rows)}</table>"
-    )
+    return f"<table class='ceiling'>{''.join(rows)}</table>"
 
 
 def _nonlinear_table(nl: rd.NonlinearData) -> str:
