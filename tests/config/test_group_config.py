@@ -121,13 +121,19 @@ def test_too_many_designs(tmp_path, monkeypatch):
     assert_input_error(check(tmp_path, cfg), "cfg.yaml", "groups", "3 designs", "MAX_DESIGNS")
 
 
-def test_ceiling_refuses_groups(tmp_path):
+def test_ceiling_of_a_group_without_k_y_names_the_group_and_the_others(tmp_path):
+    """The per-group ceiling (tests/optimisation/test_group_ceiling.py) needs each chosen
+    group's static stiffness k_y; the secondary's L networks have one, this primary not;
+    with the secondary alone chosen, the results file is what is missing."""
     from configcases import run, write_config
 
     cfg = grouped(tmp_path)
     cfg["optimisation"] = {"cost": {"type": "h2", "outputs": ["x1"], "inputs": {"Fs1": 1.0}}}
-    res = run("ceiling", write_config(tmp_path, cfg), "-o", tmp_path / "o")
-    assert_input_error(res, "cfg.yaml", "groups", "one device group")
+    path = write_config(tmp_path, cfg)
+    res = run("ceiling", path, "-o", tmp_path / "o")
+    assert_input_error(res, "cfg.yaml", "groups[0].networks", "'k_y'", "--group secondary")
+    res = run("ceiling", path, "-o", tmp_path / "o", "--group", "secondary")
+    assert_input_error(res, "test.h5", None, "no results file yet", "lmopt optimise")
 
 
 def test_group_start_outside_bounds_names_the_group_key(tmp_path):
