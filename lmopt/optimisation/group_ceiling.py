@@ -72,7 +72,7 @@ def held_design(setup: Setup, rf: res.ResultsFile) -> tuple[str, str]:
     InputError
         The file holds no design of this configuration with a finite cost.
     """
-    from lmopt.optimisation.ranking import rank_records
+    from lmopt.optimisation.ranking import _is_ranked, rank_records
     from lmopt.optimisation.recommendation import recommend
 
     known = {d.name for d in setup.networks}
@@ -82,13 +82,13 @@ def held_design(setup: Setup, rf: res.ResultsFile) -> tuple[str, str]:
     finite = [
         (float(n.best_cost), name)
         for name, n in rf.networks.items()
-        if name in known and math.isfinite(float(n.best_cost))
+        if name in known and _is_ranked(n.status, float(n.best_cost))
     ]
     if not finite:
         raise InputError(
             "the ceiling of a group holds the other groups at a stored design's optimum, but "
-            "the results file holds no design of this configuration with a finite cost: run "
-            "`lmopt optimise` (with a budget that finds a feasible design) first",
+            "the results file holds no feasible design of this configuration: run `lmopt "
+            "optimise` (with a budget that finds a feasible design) first",
             file=str(rf.path),
         )
     return min(finite)[1], "best"

@@ -382,6 +382,8 @@ def recommend(
     per_group = []
     for group, recs in (group_ceilings or {}).items():
         feasible = [c for c in recs.values() if c.feasible and math.isfinite(c.cost)]
+        # the records computed with this recommendation held, when there are any
+        feasible = [c for c in feasible if c.held_design == r["network"]] or feasible
         if feasible:
             best_c = _best_ceiling(feasible, pick.cost)
             held = min(feasible, key=lambda c: (c.cost, -int(c.degree)))

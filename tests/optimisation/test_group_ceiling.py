@@ -233,6 +233,31 @@ def test_a_held_group_keeps_its_admittance_on_its_columns(grouped_setup):
     np.testing.assert_allclose(Y[:, 1], dev.admittance(s, z), rtol=1e-14)
 
 
+def test_a_held_group_with_internal_states_is_evaluated_exactly(grouped_setup):
+    """A held primary ``k_y/s + c b s / (b s + c)`` (an inerter and a damper in series: one
+    internal state, no quadratic-pencil form) costs what the dense solve with that
+    admittance on its column gives."""
+    setup, held = grouped_setup
+    from dataclasses import replace
+
+    from lmopt.devices.pr_admittance import PRFamily
+    from lmopt.optimisation.ceiling import CandidateDevice, _held_device, static_stiffness
+
+    b, c = 400.0, 3.0e3
+    y_p = Admittance(
+        np.polyadd(np.polymul([c * b, 0.0], [1.0, 0.0]), K_HELD * np.array([b, c])),
+        np.polymul([b, c], [1.0, 0.0]),
+    )  # (c b s^2 + k (b s + c)) / (s (b s + c))
+    held = replace(held, admittances=(y_p, held.admittances[1]))
+    dev = CandidateDevice(PRFamily(1, False, 10.0, 1e4), static_stiffness(setup, group="secondary"))
+    z = dev.family.centre
+    ev = make_evaluator(setup, _held_device(setup, dev, held)).evaluate(z)
+    assert ev.feasible
+    y_sec = dev.rational(z)
+    want = dense_cost(lambda s: K_HELD / s + c * b * s / (b * s + c), lambda s: complex(y_sec(s)))
+    assert ev.cost == pytest.approx(want, rel=1e-9)
+
+
 # --- the command: results file, storage, compare, errors -----------------------------
 
 
@@ -271,8 +296,8 @@ def test_the_command_stores_each_groups_ceiling_and_bounds_the_held_design(optim
         # the held design's own network is a candidate of its order's ceiling: a bound
         row = next(r for r in g["networks"] if r["network"] == g["held_design"])
         assert "held design" in row["note"]
-        if np.isfinite(row["ceiling"]):
-            assert row["ceiling"] <= row["cost"] * (1 + 1e-9)
+        assert row["order"] in (0, 1) and np.isfinite(row["ceiling"])
+        assert row["ceiling"] <= row["cost"] * (1 + 1e-9)
     # the secondary's held primary: its held k/s + c reproduces the design's stored cost
     sec = next(g for g in data["groups"] if g["group"] == "secondary")
     assert set(sec["held_values"]) == {"primary.k_y", "primary.c"}
@@ -311,7 +336,7 @@ def test_errors_are_one_paragraph_and_exit_2(tmp_path):
     assert res.exit_code == 2 and "another configuration" in res.stderr
     # the same configuration's file holding no optimised design
     res = invoke("ceiling", tmp_path / "b" / "grouped.yaml", "-d", "0", "-o", out)
-    assert res.exit_code == 2 and "no design" in res.stderr
+    assert res.exit_code == 2 and "no feasible design" in res.stderr
     assert "Traceback" not in res.stderr
     # a group whose networks have no static stiffness k_y: named, with --group offered
     cfg = grouped_config()
