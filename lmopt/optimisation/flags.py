@@ -321,7 +321,9 @@ def negligible_flags(
             if got is None or got[0] >= NEGLIGIBLE_RTOL:
                 continue
             change, expr = got
-            what = "removing it" if limit == _ZERO else "making it rigid"
+            what = (
+                "removing it" if limit == _ZERO else "making it rigid"
+            )
             scale = ""
             if el.kind == "inerter" and limit == _ZERO and np.isfinite(mass_kg):
                 scale = f" (the device moves {mass_kg:.4g} kg: {values[i] / mass_kg:.2g} of it)"
