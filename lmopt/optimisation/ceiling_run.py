@@ -4,12 +4,16 @@
 for the requested orders, each realised by :func:`lmopt.devices.synthesis.realise` and
 written to ``/ceiling/d<k>`` of the configuration's results file
 (:mod:`lmopt.io.ceiling_results`), and the table that says how close each optimised
-network gets to the ceiling of its order (:func:`compare_with_networks`).
+network gets to the ceiling of its order (:func:`compare_with_networks`). With device
+groups, :func:`run_groups`: each group's ceiling with the other groups held at the
+recommended design's optimum (:mod:`lmopt.optimisation.group_ceiling`), under
+``/ceiling/<group>/d<k>``.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import shlex
 import sys
 from collections.abc import Callable, Sequence
@@ -25,17 +29,33 @@ from lmopt.io import results as res
 from lmopt.io.ceiling_results import (
     CeilingRecord,
     read_ceilings,
+    read_group_ceilings,
     write_ceiling,
 )
 from lmopt.io.output_folder import check_not_a_file
 from lmopt.io.results_store import ResultsLock
 from lmopt.model.setup import Setup, prepare
 from lmopt.optimisation.ceiling import CeilingResult, HeldGroups, ceilings, static_stiffness
+from lmopt.optimisation.group_ceiling import (
+    check_static,
+    chosen_groups,
+    compare_with_designs,
+    held_design,
+    held_groups,
+    row,
+)
 from lmopt.optimisation.run import new_results_file, results_path
 
 LOG = logging.getLogger("lmopt")
 
-__all__ = ["compare_with_networks", "format_summary", "network_order", "record_of", "run"]
+__all__ = [
+    "compare_with_networks",
+    "format_summary",
+    "network_order",
+    "record_of",
+    "run",
+    "run_groups",
+]
 
 
 def record_of(result: CeilingResult, held: HeldGroups | None = None) -> CeilingRecord:
@@ -217,8 +237,6 @@ def run(
         given for a configuration without groups.
     """
     if setup.config.groups:
-        from lmopt.optimisation.group_ceiling import run_groups
-
         return run_groups(setup, output_dir, degrees, quick=quick, log=log, groups=groups)
     if groups:
         raise InputError(
@@ -269,6 +287,119 @@ def run(
         "results_file": str(path),
         "ceilings": [_record_dict(r) for r in records.values() if r.degree in set(degrees)],
         "networks": rows,
+    }
+
+
+def run_groups(
+    setup: Setup,
+    output_dir,
+    degrees: Sequence[int],
+    *,
+    quick: bool = False,
+    log: Callable[[str], None] | None = None,
+    groups: Sequence[str] = (),
+) -> dict:
+    """Each chosen group's ceilings of ``degrees``, the other groups held at the file's
+    recommended design, stored under ``/ceiling/<group>/d<k>`` of ``DIR/<name>.h5``.
+
+    Returns
+    -------
+    dict
+        ``results_file``, ``ceilings`` (one dict per group and order, with ``group``) and
+        ``groups``: per group ``group``, ``held_design``, ``held_basis``, ``held_cost``,
+        ``held_values``, ``k_y``, ``k_y_fixed`` and ``networks`` (the rows of
+        :func:`compare_with_designs`).
+
+    Raises
+    ------
+    InputError
+        An unknown group, no results file yet, or one written for another configuration.
+    """
+    log = log or LOG.info
+    config = setup.config
+    chosen = chosen_groups(setup, groups)
+    check_static(setup, chosen)
+    path = results_path(config, Path(output_dir))
+    if not path.exists():
+        raise InputError(
+            "the ceiling of a device group holds the other groups at the optimised values "
+            "of a stored design, and there is no results file yet: run `lmopt optimise "
+            f"{config.path} -o {output_dir}` first, then the ceiling with the same output "
+            "folder",
+            file=str(path),
+        )
+    with ResultsLock(path, shlex.join(sys.argv)):  # one writer of the file at a time
+        rf = res.read_results(path)
+        if rf.config_sha256 != config.sha256:
+            raise InputError(
+                "the results file was written for another configuration (or another "
+                "version of it); the ceiling holds the other groups at its stored optimum, "
+                "so run `lmopt optimise --overwrite` first or choose another output folder",
+                file=str(path),
+            )
+        design, basis = held_design(setup, rf)
+        held = {g: held_groups(setup, rf, design, basis, g) for g in chosen}
+        for g in chosen:
+            h = held[g]
+            i = setup.location.groups.index(g)
+            own = [(design, h.admittances[i])]
+            warm = own + [
+                (d.name, d.rational(rf.networks[d.name].best_values).parts[i])
+                for d in row(setup, design, g)
+                if d.name != design
+                and d.name in rf.networks
+                and math.isfinite(float(rf.networks[d.name].best_cost))
+            ]
+            log(
+                f"{config.name} ceiling of group {g}: the other groups at {design}'s optimum "
+                f"({basis}, cost {h.cost:.6g})"
+            )
+            for result in ceilings(setup, degrees, warm_starts=warm, quick=quick, log=log, held=h):
+                rec = record_of(result, h)
+                write_ceiling(path, rec)
+                same = (
+                    ""
+                    if rec.device_order == rec.degree
+                    else f"the device of d={rec.device_order}, "
+                )
+                log(
+                    f"{config.name} ceiling of group {g} d={rec.degree}: cost {rec.cost:.6g} "
+                    f"{rec.cost_unit}, {same}Y of degree {rec.total_degree}, realised with "
+                    f"{rec.n_elements} elements (max rel. error {rec.realisation_error:.1e})"
+                )
+    stored = read_group_ceilings(path)
+    out_groups, flat = [], []
+    wanted = set(degrees)
+    for g in chosen:
+        records = stored.get(g, {})
+        static = static_stiffness(setup, group=g)
+        h = held[g]
+        rows = compare_with_designs(setup, records, rf.networks, h, static.value, static.fixed)
+        mine = []
+        for r in records.values():
+            if r.degree in wanted:
+                dct = {"group": g, **_record_dict(r)}
+                mine.append(dct)
+                flat.append(dct)
+        out_groups.append(
+            {
+                "group": g,
+                "held_design": h.design,
+                "held_basis": h.basis,
+                "held_cost": h.cost,
+                "held_values": h.values,
+                "k_y": static.value,
+                "k_y_fixed": static.fixed,
+                "ceilings": mine,
+                "networks": rows,
+            }
+        )
+    return {
+        "config": str(config.path),
+        "results_file": str(path),
+        "ceilings": flat,
+        "groups": out_groups,
+        "networks": [],
     }
 
 

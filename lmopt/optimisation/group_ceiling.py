@@ -1,5 +1,10 @@
 """The ceiling of a configuration with device groups: one group at a time, the others held.
 
+The parts of :func:`lmopt.optimisation.ceiling_run.run_groups`: which design is held
+(:func:`held_design`, :func:`held_groups`), which groups run (:func:`chosen_groups`,
+:func:`check_static`) and the comparison with the stored designs
+(:func:`compare_with_designs`).
+
 The ceiling of group ``g`` and order ``d`` is the best configured cost over every device
 
     Y_g(s) = k_y,g / s + Y_r(s),      Y_r PR, McMillan degree <= d,
@@ -25,27 +30,25 @@ ceiling does not bound it.
 
 from __future__ import annotations
 
-import logging
 import math
-import shlex
-import sys
-from collections.abc import Callable, Sequence
-from pathlib import Path
+from collections.abc import Sequence
 
 import numpy as np
 
 from lmopt.devices.group_design import GroupDesign
 from lmopt.errors import InputError, one_of
 from lmopt.io import results as res
-from lmopt.io.ceiling_results import read_group_ceilings, write_ceiling
-from lmopt.io.results_store import ResultsLock
 from lmopt.model.setup import Setup
-from lmopt.optimisation.ceiling import HeldGroups, ceilings, static_stiffness
-from lmopt.optimisation.run import results_path
+from lmopt.optimisation.ceiling import HeldGroups, static_stiffness
 
-LOG = logging.getLogger("lmopt")
-
-__all__ = ["compare_with_designs", "held_design", "held_groups", "run_groups"]
+__all__ = [
+    "check_static",
+    "chosen_groups",
+    "compare_with_designs",
+    "held_design",
+    "held_groups",
+    "row",
+]
 
 SAME_VALUES_RTOL = 1e-9
 """A design's other groups hold the held design's values when every one agrees to this."""
@@ -113,7 +116,7 @@ def _design(setup: Setup, name: str) -> GroupDesign:
     return next(d for d in setup.networks if d.name == name)
 
 
-def _row(setup: Setup, design: str, group: str) -> list[GroupDesign]:
+def row(setup: Setup, design: str, group: str) -> list[GroupDesign]:
     """The designs whose other groups hold the same networks as ``design``'s."""
     d = _design(setup, design)
     i = d.groups.index(group)
@@ -139,7 +142,7 @@ def compare_with_designs(
     """
     group = held.group
     rows = []
-    for d in _row(setup, held.design, group):
+    for d in row(setup, held.design, group):
         r = networks.get(d.name)
         if r is None or not math.isfinite(float(r.best_cost)):
             continue
@@ -186,7 +189,7 @@ def compare_with_designs(
     return sorted(rows, key=lambda row: (row["n_elements"], row["cost"], row["network"]))
 
 
-def _chosen(setup: Setup, groups: Sequence[str]) -> list[str]:
+def chosen_groups(setup: Setup, groups: Sequence[str]) -> list[str]:
     """The groups to run, in configuration order (InputError naming ``--group``)."""
     names = [g.name for g in setup.config.groups]
     for g in groups:
@@ -200,7 +203,7 @@ def _chosen(setup: Setup, groups: Sequence[str]) -> list[str]:
     return [n for n in names if not groups or n in set(groups)]
 
 
-def _check_static(setup: Setup, chosen: Sequence[str]) -> None:
+def check_static(setup: Setup, chosen: Sequence[str]) -> None:
     """Every chosen group's networks carry the static stiffness ``k_y`` (InputError naming
     the group's networks and the groups that do)."""
     ok, missing = [], []
@@ -225,118 +228,3 @@ def _check_static(setup: Setup, chosen: Sequence[str]) -> None:
             file=str(setup.config.path),
             key=f"{key}.networks",
         )
-
-
-def run_groups(
-    setup: Setup,
-    output_dir,
-    degrees: Sequence[int],
-    *,
-    quick: bool = False,
-    log: Callable[[str], None] | None = None,
-    groups: Sequence[str] = (),
-) -> dict:
-    """Each chosen group's ceilings of ``degrees``, the other groups held at the file's
-    recommended design, stored under ``/ceiling/<group>/d<k>`` of ``DIR/<name>.h5``.
-
-    Returns
-    -------
-    dict
-        ``results_file``, ``ceilings`` (one dict per group and order, with ``group``) and
-        ``groups``: per group ``group``, ``held_design``, ``held_basis``, ``held_cost``,
-        ``held_values``, ``k_y``, ``k_y_fixed`` and ``networks`` (the rows of
-        :func:`compare_with_designs`).
-
-    Raises
-    ------
-    InputError
-        An unknown group, no results file yet, or one written for another configuration.
-    """
-    from lmopt.optimisation.ceiling_run import _record_dict, record_of
-
-    log = log or LOG.info
-    config = setup.config
-    chosen = _chosen(setup, groups)
-    _check_static(setup, chosen)
-    path = results_path(config, Path(output_dir))
-    if not path.exists():
-        raise InputError(
-            "the ceiling of a device group holds the other groups at the optimised values "
-            "of a stored design, and there is no results file yet: run `lmopt optimise "
-            f"{config.path} -o {output_dir}` first, then the ceiling with the same output "
-            "folder",
-            file=str(path),
-        )
-    with ResultsLock(path, shlex.join(sys.argv)):  # one writer of the file at a time
-        rf = res.read_results(path)
-        if rf.config_sha256 != config.sha256:
-            raise InputError(
-                "the results file was written for another configuration (or another "
-                "version of it); the ceiling holds the other groups at its stored optimum, "
-                "so run `lmopt optimise --overwrite` first or choose another output folder",
-                file=str(path),
-            )
-        design, basis = held_design(setup, rf)
-        held = {g: held_groups(setup, rf, design, basis, g) for g in chosen}
-        for g in chosen:
-            h = held[g]
-            i = setup.location.groups.index(g)
-            own = [(design, h.admittances[i])]
-            warm = own + [
-                (d.name, d.rational(rf.networks[d.name].best_values).parts[i])
-                for d in _row(setup, design, g)
-                if d.name != design
-                and d.name in rf.networks
-                and math.isfinite(float(rf.networks[d.name].best_cost))
-            ]
-            log(
-                f"{config.name} ceiling of group {g}: the other groups at {design}'s optimum "
-                f"({basis}, cost {h.cost:.6g})"
-            )
-            for result in ceilings(setup, degrees, warm_starts=warm, quick=quick, log=log, held=h):
-                rec = record_of(result, h)
-                write_ceiling(path, rec)
-                same = (
-                    ""
-                    if rec.device_order == rec.degree
-                    else f"the device of d={rec.device_order}, "
-                )
-                log(
-                    f"{config.name} ceiling of group {g} d={rec.degree}: cost {rec.cost:.6g} "
-                    f"{rec.cost_unit}, {same}Y of degree {rec.total_degree}, realised with "
-                    f"{rec.n_elements} elements (max rel. error {rec.realisation_error:.1e})"
-                )
-    stored = read_group_ceilings(path)
-    out_groups, flat = [], []
-    wanted = set(degrees)
-    for g in chosen:
-        records = stored.get(g, {})
-        static = static_stiffness(setup, group=g)
-        h = held[g]
-        rows = compare_with_designs(setup, records, rf.networks, h, static.value, static.fixed)
-        mine = []
-        for r in records.values():
-            if r.degree in wanted:
-                dct = {"group": g, **_record_dict(r)}
-                mine.append(dct)
-                flat.append(dct)
-        out_groups.append(
-            {
-                "group": g,
-                "held_design": h.design,
-                "held_basis": h.basis,
-                "held_cost": h.cost,
-                "held_values": h.values,
-                "k_y": static.value,
-                "k_y_fixed": static.fixed,
-                "ceilings": mine,
-                "networks": rows,
-            }
-        )
-    return {
-        "config": str(config.path),
-        "results_file": str(path),
-        "ceilings": flat,
-        "groups": out_groups,
-        "networks": [],
-    }
