@@ -65,3 +65,45 @@ def test_a_group_without_complete_is_ignored(tmp_path):
     with h5py.File(path, "r+") as f:
         f["ceiling/d2"].attrs["complete"] = False
     assert read_ceilings(path) == {}
+
+
+def test_a_groups_ceiling_reads_back_under_its_group_with_the_held_design(tmp_path):
+    """``/ceiling/<group>/d<k>``: the held design, basis, cost and values read back; the
+    one-group reader does not see it; the file's checksums verify, and the manifest over
+    ``/ceiling`` names an edited record of a group."""
+    from dataclasses import replace
+
+    from lmopt.io import integrity
+    from lmopt.io.ceiling_results import read_group_ceilings
+
+    path = new_file(tmp_path)
+    held = {"primary.k_y": 9.8e6, "primary.c": 100.0}
+    for g, cost in (("secondary", 0.088), ("primary", 0.0901)):
+        write_ceiling(
+            path,
+            replace(
+                record(2, cost),
+                group=g,
+                held_design="primary=KC+secondary=L2",
+                held_basis="recommended",
+                held_cost=0.0903,
+                held_values=held if g == "secondary" else {"secondary.c_s": 2.4e4},
+            ),
+        )
+    write_ceiling(path, replace(record(3, 0.087), group="secondary", held_design="x"))
+    assert read_ceilings(path) == {}
+    got = read_group_ceilings(path)
+    assert list(got) == ["primary", "secondary"] and list(got["secondary"]) == [2, 3]
+    r = got["secondary"][2]
+    assert (r.group, r.held_design, r.held_basis, r.held_cost) == (
+        "secondary", "primary=KC+secondary=L2", "recommended", 0.0903,
+    )  # fmt: skip
+    assert r.held_values == held and r.cost == 0.088
+    assert got["primary"][2].held_values == {"secondary.c_s": 2.4e4}
+    assert integrity.check_file(path).status == "verified"
+    with h5py.File(path, "r") as f:
+        assert integrity.verify(f["ceiling"]) == []
+    with h5py.File(path, "r+") as f:  # an edited group record is named by the manifest
+        f["ceiling/secondary/d2"].attrs["cost"] = 0.05
+    with h5py.File(path, "r") as f:
+        assert any("secondary/d2" in p for p in integrity.verify(f["ceiling"]))

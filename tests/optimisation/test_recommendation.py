@@ -108,6 +108,43 @@ def test_a_clearly_better_complex_network_wins_and_the_ceiling_is_reported():
     assert "adds nothing beyond the tie tolerance" in rec.text()
 
 
+def test_each_groups_ceiling_is_a_line_naming_the_held_design():
+    """Grouped results: one line per group; the records computed with the recommended
+    design held are read before those of another held design, which are named."""
+    recs = _six_way_tie()
+    recs.append(
+        _record("L5", "k_y || (c_s -- b_s)", 0.09, {"k_y": 5e6, "c_s": 1e4, "b_s": 300.0}, U)
+    )
+
+    def c(degree, cost, held):
+        return SimpleNamespace(
+            degree=degree, cost=cost, feasible=True, expression="b1 || k1", held_design=held,
+            held_basis="recommended",
+        )  # fmt: skip
+
+    groups = {
+        "primary": {1: c(1, 0.09 * (1 - 1e-5), "L5")},
+        "secondary": {2: c(2, 0.081, "L5"), 3: c(3, 0.05, "L1")},
+    }
+    rec = recommend(recs, "", None, None, groups)
+    text = rec.text()
+    assert (
+        "the ceiling of group primary (any passive device up to order 1, the other groups at "
+        "the recommended design's values) adds nothing beyond the tie tolerance" in text
+    )
+    assert (
+        "the ceiling of group secondary (any passive device up to order 2, the other groups "
+        "at the recommended design's values) would add 10 % (0.081 m/s^2, realised as "
+        "b1 || k1)" in text
+    )
+    assert [g["group"] for g in rec.group_ceilings] == ["primary", "secondary"]
+    # only a record of another held design: used, and its design named
+    rec = recommend(recs, "", None, None, {"secondary": {3: c(3, 0.05, "L1")}})
+    assert "the other groups at L1's values" in rec.text()
+    assert "L1 is not the recommended design: run `lmopt ceiling` again" in rec.text()
+    json.dumps(rec.as_dict())
+
+
 def test_unranked_networks_give_no_recommendation():
     assert recommend([_record("L1", "k_y || c_s", float("nan"), {}, U, rank=None)]) is None
 
