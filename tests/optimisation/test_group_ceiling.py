@@ -307,6 +307,14 @@ def test_the_command_stores_each_groups_ceiling_and_bounds_the_held_design(optim
     assert "the ceiling of group primary" in res.stdout
     text = invoke("ceiling", path, "-d", "1", "-g", "secondary", "-o", out, "--quick").stdout
     assert "ceiling of group secondary" in text and "primary.k_y = " in text
+    # the report's ceiling tables: one per group, headed by the held design
+    from types import SimpleNamespace
+
+    from lmopt.report.html import _ceiling_table
+
+    page = _ceiling_table(SimpleNamespace(path=out / "grouped.h5"), None)
+    assert "The ceiling of group <code>secondary</code>" in page
+    assert f"<code>{rec['network']}</code>" in page and page.count("<table") == 2
     # the file's checksums still verify (read_results raises on damage)
     from lmopt.io.results import read_results
 
