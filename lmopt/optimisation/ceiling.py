@@ -21,6 +21,10 @@ same evaluator as a network (:func:`lmopt.optimisation.term_builder.make_evaluat
 constraints and stability at every operating point) through :class:`CandidateDevice`, which
 offers the two methods the evaluator asks of a network (``rational`` and ``admittance``).
 
+With device groups the candidate is one group's admittance ``Y_g``, the other groups
+held at given admittances (:class:`HeldGroups`, :class:`HeldGroupsDevice`; which design
+is held is :mod:`lmopt.optimisation.group_ceiling`'s choice).
+
 Search: the configured global stage (budget scaled by the dimension), then the configured
 local stage from its best point and from each warm start (the optimised networks' own
 admittances mapped into the family, so the ceiling is never worse than a network it
