@@ -4,12 +4,16 @@
 for the requested orders, each realised by :func:`lmopt.devices.synthesis.realise` and
 written to ``/ceiling/d<k>`` of the configuration's results file
 (:mod:`lmopt.io.ceiling_results`), and the table that says how close each optimised
-network gets to the ceiling of its order (:func:`compare_with_networks`).
+network gets to the ceiling of its order (:func:`compare_with_networks`). With device
+groups, :func:`run_groups`: each group's ceiling with the other groups held at the
+recommended design's optimum (:mod:`lmopt.optimisation.group_ceiling`), under
+``/ceiling/<group>/d<k>``.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import shlex
 import sys
 from collections.abc import Callable, Sequence
@@ -22,23 +26,44 @@ from lmopt.devices.networks import network_from_mapping
 from lmopt.devices.synthesis import realise
 from lmopt.errors import InputError
 from lmopt.io import results as res
-from lmopt.io.ceiling_results import CeilingRecord, read_ceilings, write_ceiling
+from lmopt.io.ceiling_results import (
+    CeilingRecord,
+    read_ceilings,
+    read_group_ceilings,
+    write_ceiling,
+)
 from lmopt.io.output_folder import check_not_a_file
 from lmopt.io.results_store import ResultsLock
 from lmopt.model.setup import Setup, prepare
-from lmopt.optimisation.ceiling import CeilingResult, ceilings, static_stiffness
+from lmopt.optimisation.ceiling import CeilingResult, HeldGroups, ceilings, static_stiffness
+from lmopt.optimisation.group_ceiling import (
+    check_static,
+    chosen_groups,
+    compare_with_designs,
+    held_design,
+    held_groups,
+    row,
+)
 from lmopt.optimisation.run import new_results_file, results_path
 
 LOG = logging.getLogger("lmopt")
 
-__all__ = ["compare_with_networks", "format_summary", "network_order", "record_of", "run"]
+__all__ = [
+    "compare_with_networks",
+    "format_summary",
+    "network_order",
+    "record_of",
+    "run",
+    "run_groups",
+]
 
 
-def record_of(result: CeilingResult) -> CeilingRecord:
+def record_of(result: CeilingResult, held: HeldGroups | None = None) -> CeilingRecord:
     """The stored form of a ceiling, with its Bott-Duffin realisation (when it succeeds).
 
     The realisation's check (``realisation_error``) compares the network's ``Y(s)``,
-    evaluated from its tree, with the ceiling's on a grid over eight decades.
+    evaluated from its tree, with the ceiling's on a grid over eight decades. ``held``: a
+    group's ceiling, stored with the group and the design the other groups keep.
     """
     names: list[str] = []
     types: list[str] = []
@@ -56,7 +81,17 @@ def record_of(result: CeilingResult) -> CeilingRecord:
                 message = "element values refined by least squares"
         except ArithmeticError as exc:
             message = f"synthesis failed: {exc}"
+    extra = {}
+    if held is not None:
+        extra = {
+            "group": held.group,
+            "held_design": held.design,
+            "held_basis": held.basis,
+            "held_cost": float(held.cost),
+            "held_values": dict(held.values),
+        }
     return CeilingRecord(
+        **extra,
         degree=result.degree,
         device_order=result.device_order,
         total_degree=result.total_degree,
@@ -160,11 +195,16 @@ def compare_with_networks(records, networks, *, k_y: float, k_y_fixed: bool) -> 
 
 
 def run_config(
-    config: str | Path, output_dir: str | Path, degrees: Sequence[int], *, quick: bool = False
+    config: str | Path,
+    output_dir: str | Path,
+    degrees: Sequence[int],
+    *,
+    quick: bool = False,
+    groups: Sequence[str] = (),
 ) -> dict:
     """``lmopt ceiling``: check the output folder, load and prepare ``config``, :func:`run`."""
     check_not_a_file(output_dir, "the results file")
-    return run(prepare(load_config(config)), output_dir, degrees, quick=quick)
+    return run(prepare(load_config(config)), output_dir, degrees, quick=quick, groups=groups)
 
 
 def run(
@@ -174,31 +214,37 @@ def run(
     *,
     quick: bool = False,
     log: Callable[[str], None] | None = None,
+    groups: Sequence[str] = (),
 ) -> dict:
     """Ceilings of ``degrees`` for one configuration, stored in ``DIR/<name>.h5``.
 
     When the results file exists (``lmopt optimise`` wrote it for the same
     configuration), its optimised networks are the warm starts and the comparison;
-    otherwise the file is created holding the ceilings only.
+    otherwise the file is created holding the ceilings only. A configuration with
+    ``groups`` takes :func:`run_groups` (``groups``: the groups to run, default every
+    one).
 
     Returns
     -------
     dict
         ``results_file``, ``ceilings`` (one dict per order) and ``networks`` (the rows of
-        :func:`compare_with_networks`).
+        :func:`compare_with_networks`); with groups, :func:`run_groups`'s.
 
     Raises
     ------
     InputError
-        When the results file was written for another configuration.
+        When the results file was written for another configuration, or ``groups`` is
+        given for a configuration without groups.
     """
     if setup.config.groups:
+        return run_groups(setup, output_dir, degrees, quick=quick, log=log, groups=groups)
+    if groups:
         raise InputError(
-            "the ceiling takes one device group (one admittance on every device); a "
-            "configuration with 'groups' has several: run the ceiling on a one-group "
-            "configuration (location: and networks:) for the group in question",
+            f"--group {groups[0]} names a device group, but the configuration has one "
+            "location and no 'groups' section: leave out --group (the ceiling is then "
+            "that of its one group)",
             file=str(setup.config.path),
-            key="groups",
+            key="--group",
         )
     log = log or LOG.info
     config = setup.config
@@ -244,6 +290,119 @@ def run(
     }
 
 
+def run_groups(
+    setup: Setup,
+    output_dir,
+    degrees: Sequence[int],
+    *,
+    quick: bool = False,
+    log: Callable[[str], None] | None = None,
+    groups: Sequence[str] = (),
+) -> dict:
+    """Each chosen group's ceilings of ``degrees``, the other groups held at the file's
+    recommended design, stored under ``/ceiling/<group>/d<k>`` of ``DIR/<name>.h5``.
+
+    Returns
+    -------
+    dict
+        ``results_file``, ``ceilings`` (one dict per group and order, with ``group``) and
+        ``groups``: per group ``group``, ``held_design``, ``held_basis``, ``held_cost``,
+        ``held_values``, ``k_y``, ``k_y_fixed`` and ``networks`` (the rows of
+        :func:`compare_with_designs`).
+
+    Raises
+    ------
+    InputError
+        An unknown group, no results file yet, or one written for another configuration.
+    """
+    log = log or LOG.info
+    config = setup.config
+    chosen = chosen_groups(setup, groups)
+    check_static(setup, chosen)
+    path = results_path(config, Path(output_dir))
+    if not path.exists():
+        raise InputError(
+            "the ceiling of a device group holds the other groups at the optimised values "
+            "of a stored design, and there is no results file yet: run `lmopt optimise "
+            f"{config.path} -o {output_dir}` first, then the ceiling with the same output "
+            "folder",
+            file=str(path),
+        )
+    with ResultsLock(path, shlex.join(sys.argv)):  # one writer of the file at a time
+        rf = res.read_results(path)
+        if rf.config_sha256 != config.sha256:
+            raise InputError(
+                "the results file was written for another configuration (or another "
+                "version of it); the ceiling holds the other groups at its stored optimum, "
+                "so run `lmopt optimise --overwrite` first or choose another output folder",
+                file=str(path),
+            )
+        design, basis = held_design(setup, rf)
+        held = {g: held_groups(setup, rf, design, basis, g) for g in chosen}
+        for g in chosen:
+            h = held[g]
+            i = setup.location.groups.index(g)
+            own = [(design, h.admittances[i])]
+            warm = own + [
+                (d.name, d.rational(rf.networks[d.name].best_values).parts[i])
+                for d in row(setup, design, g)
+                if d.name != design
+                and d.name in rf.networks
+                and math.isfinite(float(rf.networks[d.name].best_cost))
+            ]
+            log(
+                f"{config.name} ceiling of group {g}: the other groups at {design}'s optimum "
+                f"({basis}, cost {h.cost:.6g})"
+            )
+            for result in ceilings(setup, degrees, warm_starts=warm, quick=quick, log=log, held=h):
+                rec = record_of(result, h)
+                write_ceiling(path, rec)
+                same = (
+                    ""
+                    if rec.device_order == rec.degree
+                    else f"the device of d={rec.device_order}, "
+                )
+                log(
+                    f"{config.name} ceiling of group {g} d={rec.degree}: cost {rec.cost:.6g} "
+                    f"{rec.cost_unit}, {same}Y of degree {rec.total_degree}, realised with "
+                    f"{rec.n_elements} elements (max rel. error {rec.realisation_error:.1e})"
+                )
+    stored = read_group_ceilings(path)
+    out_groups, flat = [], []
+    wanted = set(degrees)
+    for g in chosen:
+        records = stored.get(g, {})
+        static = static_stiffness(setup, group=g)
+        h = held[g]
+        rows = compare_with_designs(setup, records, rf.networks, h, static.value, static.fixed)
+        mine = []
+        for r in records.values():
+            if r.degree in wanted:
+                dct = {"group": g, **_record_dict(r)}
+                mine.append(dct)
+                flat.append(dct)
+        out_groups.append(
+            {
+                "group": g,
+                "held_design": h.design,
+                "held_basis": h.basis,
+                "held_cost": h.cost,
+                "held_values": h.values,
+                "k_y": static.value,
+                "k_y_fixed": static.fixed,
+                "ceilings": mine,
+                "networks": rows,
+            }
+        )
+    return {
+        "config": str(config.path),
+        "results_file": str(path),
+        "ceilings": flat,
+        "groups": out_groups,
+        "networks": [],
+    }
+
+
 def _record_dict(r: CeilingRecord) -> dict:
     return {
         "degree": r.degree,
@@ -276,7 +435,27 @@ def _g(x: float) -> str:
 
 
 def format_summary(summary: dict) -> str:
-    """Two plain-text tables: the ceilings, then each network against its order's ceiling."""
+    """Two plain-text tables: the ceilings, then each network against its order's ceiling;
+    with device groups, the two per group, each headed by the design held."""
+    if summary.get("groups"):
+        blocks = []
+        for g in summary["groups"]:
+            held = ", ".join(f"{k} = {v:.4g}" for k, v in g["held_values"].items())
+            head = (
+                f"{summary['results_file']}: ceiling of group {g['group']} (best "
+                f"positive-real device of each order on its devices), the other groups held "
+                f"at {g['held_design']}'s optimum ({g['held_basis']}, cost "
+                f"{_g(g['held_cost'])}): {held}"
+            )
+            sub = {
+                "results_file": "",
+                "ceilings": g["ceilings"],
+                "networks": g["networks"],
+                "grouped": True,
+            }
+            body = format_summary(sub).splitlines()[1:]
+            blocks.append("\n".join([head, *body]))
+        return "\n\n".join(blocks) + "\n"
     lines = [f"{summary['results_file']}: ceiling (best positive-real device of each order)"]
     head = ["order d", "device", "deg Y", "cost", "family", "realised", "elements"]
     head += ["max rel err"]
@@ -302,7 +481,11 @@ def format_summary(summary: dict) -> str:
     lines += _table(head, rows)
     if summary["networks"]:
         lines.append("")
-        lines.append("networks against the ceiling of their order (order = deg Y - 1 beside k_y)")
+        lines.append(
+            "designs against the ceiling of their group's order (order = deg Y_g - 1 beside k_y)"
+            if summary.get("grouped")
+            else "networks against the ceiling of their order (order = deg Y - 1 beside k_y)"
+        )
         nrows = [
             [
                 r["network"],
