@@ -22,7 +22,7 @@ from pathlib import Path
 import h5py
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = ("configs/two_mass.yaml", "configs/vehicle.yaml")
+CONFIGS = ("configs/two_mass.yaml", "configs/vehicle_primary.yaml")
 
 
 def digest() -> dict[str, dict[str, dict[str, object]]]:

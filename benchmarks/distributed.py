@@ -226,11 +226,11 @@ def compare_parts(path: Path) -> tuple[float, float]:
 
 
 def vehicle_tasks() -> list[tuple[int, float]]:
-    """(free elements, wall s) of each network of configs/vehicle.yaml, run with -j 1."""
+    """(free elements, wall s) of each network of configs/vehicle_primary.yaml, run with -j 1."""
     import lmopt
 
     with tempfile.TemporaryDirectory() as tmp:
-        res = lmopt.optimise(ROOT / "configs" / "vehicle.yaml", tmp, jobs=1)
+        res = lmopt.optimise(ROOT / "configs" / "vehicle_primary.yaml", tmp, jobs=1)
         stored = res.read().networks
         return [(len(stored[n["network"]].element_names), float(n["wall_s"])) for n in res.networks]
 

@@ -10,7 +10,7 @@ networks flagged under-converged, and, as the baseline measured in the same run,
 the wall time per network of the shipped L1..L6 run of the same config.
 
     python benchmarks/explore.py two_mass [--jobs 2]   # target: under 2 minutes
-    python benchmarks/explore.py vehicle  [--jobs 2]   # three speeds, under 10 minutes
+    python benchmarks/explore.py vehicle_primary [--jobs 2]   # three speeds, under 10 minutes
     python benchmarks/explore.py vehicle_secondary --max-elements 5 [--jobs 2]
                                     # the secondary lateral device, up to five elements,
                                     # three speeds: under 10 minutes (issue 22)
@@ -32,7 +32,7 @@ from pathlib import Path
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
-TARGETS = {"two_mass": 120.0, "vehicle": 600.0, "vehicle_secondary": 600.0}
+TARGETS = {"two_mass": 120.0, "vehicle_primary": 600.0, "vehicle_secondary": 600.0}
 
 
 def _optimise(config: Path, out: Path, jobs: int) -> float:

@@ -1,4 +1,4 @@
-"""End-to-end `lmopt optimise configs/vehicle.yaml` (L1..L6, three speeds).
+"""End-to-end `lmopt optimise configs/vehicle_primary.yaml` (L1..L6, three speeds).
 
 Prints the wall time (median of --repeat runs; target under 60 s on a 2-core
 machine) and, per network: evaluations, the Wd-weighted RMS carbody
@@ -23,9 +23,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--jobs", type=int, default=2)
     args = ap.parse_args()
-    walls, med, res = time_optimise("configs/vehicle.yaml", args.jobs, args.repeat)
+    walls, med, res = time_optimise("configs/vehicle_primary.yaml", args.jobs, args.repeat)
     print(
-        f"lmopt optimise configs/vehicle.yaml -j {args.jobs}: wall median {med:.2f} s over "
+        f"lmopt optimise configs/vehicle_primary.yaml -j {args.jobs}: wall median {med:.2f} s over "
         f"{args.repeat} runs (min {min(walls):.2f}, max {max(walls):.2f}); "
         f"target {TARGET_S:.0f} s; ratio to target {med / TARGET_S:.3f}"
     )

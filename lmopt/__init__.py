@@ -9,7 +9,7 @@ element values inside a large linear vehicle model (Lewis et al., ISMA 2018)::
     res.ranking()                                       # the records `lmopt compare` prints
     lmopt.read_results("results/two_mass.h5")
     lmopt.evaluate(cfg, "L4", {"c_s": 4e4})             # one design: cost terms, poles
-    lmopt.run_nonlinear_check("results/vehicle.h5")     # the best designs, nonlinear contact
+    lmopt.run_nonlinear_check("results/vehicle_primary.h5")  # the best designs, nonlinear contact
     lmopt.Network.from_expression("k || (c -- b)")
     lmopt.enumerate_networks(4, {"inerter": 2}, "k_y")  # every network of up to 4 elements
 

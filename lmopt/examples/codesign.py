@@ -1,6 +1,7 @@
-"""Primary and secondary lateral suspension chosen together: ``vehicle_codesign.yaml``.
+"""Primary and secondary lateral suspension chosen together: ``vehicle.yaml``.
 
-``lmopt example vehicle`` writes, beside the one-group examples, exports whose base lacks
+``lmopt example vehicle`` writes, beside the one-group examples (``vehicle_primary.yaml``,
+``vehicle_secondary.yaml``), exports whose base lacks
 BOTH lateral suspensions (:func:`~lmopt.examples.vehicle_exports.write_codesign_exports`)
 and this config of two device groups: the primary lateral ``k_y || c`` per wheelset with
 free values (its stiffness trades ride comfort against curving and random-track wear and
@@ -27,7 +28,7 @@ __all__ = ["PRIMARY_DEFLECTION_RMS_MAX_M", "write_vehicle_codesign"]
 
 PRIMARY_DEFLECTION_RMS_MAX_M = 3.5e-4
 """RMS primary lateral deflection limit of the leading wheelset on random track (m), as
-``vehicle.yaml``'s."""
+``vehicle_primary.yaml``'s."""
 
 _YAML = """\
 # Primary and secondary lateral suspension of a four-axle passenger vehicle chosen
@@ -37,7 +38,7 @@ _YAML = """\
 # lateral springs AND WITHOUT the secondary lateral springs and dampers; V_primary places
 # one device per wheelset, V one per bogie (both sides lumped; lever arms included).
 # Two device groups: a design is one network per group (docs/groups.md).
-name: vehicle_codesign
+name: vehicle
 
 model:
   file: vehicle/{first}
@@ -165,14 +166,14 @@ curving:
 
 def write_vehicle_codesign(directory: str | Path, *, overwrite: bool = False) -> Path:
     """Write the co-design exports under ``directory/vehicle/`` and
-    ``directory/vehicle_codesign.yaml``.
+    ``directory/vehicle.yaml``.
 
     Parameters
     ----------
     directory:
-        The example folder (the one that holds ``vehicle.yaml``).
+        The example folder.
     overwrite:
-        Replace an existing ``vehicle_codesign.yaml``.
+        Replace an existing ``vehicle.yaml``.
 
     Returns
     -------
@@ -180,7 +181,7 @@ def write_vehicle_codesign(directory: str | Path, *, overwrite: bool = False) ->
         The config written.
     """
     directory = Path(directory)
-    cfg = directory / "vehicle_codesign.yaml"
+    cfg = directory / "vehicle.yaml"
     if cfg.exists() and not overwrite:
         raise FileExistsError(cfg)
     p = VehicleParameters()

@@ -156,7 +156,7 @@ def write_vehicle_secondary(directory: str | Path, *, overwrite: bool = False) -
     Parameters
     ----------
     directory:
-        The example folder (the one that holds ``vehicle.yaml``).
+        The example folder (the one that holds ``vehicle.yaml``, the co-design).
     overwrite:
         Replace an existing ``vehicle_secondary.yaml``.
 

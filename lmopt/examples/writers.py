@@ -2,18 +2,20 @@
 
 ``vehicle``
     The reference four-axle vehicle (:mod:`lmopt.railway.vehicle`, Manchester
-    Benchmark Vehicle 1 parameters) exported as numbers at 20, 30 and 40 m/s
-    (and at 60 m/s for stability only) with the primary lateral suspension
-    removed, and ``vehicle.yaml``: L1..L6 in the primary lateral position with
-    k_y free, ERRI B176 low track, ride comfort (Wd-weighted RMS carbody lateral
-    acceleration over the leading bogie, the worst of the three speeds) against
-    wear (T-gamma of the leading wheelset on random track) as a Pareto sweep of
-    every network, an RMS primary-deflection constraint and stability up to
-    44 m/s (1.1 x the top speed). Beside it, the secondary lateral suspension
-    (:mod:`lmopt.examples.secondary`): exports at 30 to 70 m/s without the
-    secondary lateral springs and dampers, and ``vehicle_secondary.yaml``; and the
-    co-design of both (:mod:`lmopt.examples.codesign`): exports without either lateral
-    suspension and ``vehicle_codesign.yaml``, two device groups.
+    Benchmark Vehicle 1 parameters) in three questions. ``vehicle.yaml`` is the
+    co-design (:mod:`lmopt.examples.codesign`): exports at 30 to 70 m/s without
+    either lateral suspension, two device groups, the primary lateral ``k_y || c``
+    per wheelset with free values and the secondary lateral per bogie searched over
+    L1..L6, with each design's comfort-against-wear front.
+    ``vehicle_secondary.yaml`` (:mod:`lmopt.examples.secondary`): exports without the
+    secondary lateral springs and dampers, L1..L6 and every network of up to four
+    elements at the secondary. ``vehicle_primary.yaml``: exports at 20, 30 and 40 m/s
+    (and at 60 m/s for stability only) with the primary lateral suspension removed,
+    L1..L6 in the primary lateral position with k_y free, ERRI B176 low track, ride
+    comfort (Wd-weighted RMS carbody lateral acceleration over the leading bogie, the
+    worst of the three speeds) against wear (T-gamma of the leading wheelset on random
+    track) as a Pareto sweep of every network, an RMS primary-deflection constraint and
+    stability up to 44 m/s (1.1 x the top speed).
 ``two_mass``
     The paper's two-mass system and ``two_mass.yaml``.
 
@@ -44,7 +46,7 @@ _VEHICLE_YAML = """\
 # `lmopt example vehicle`. The exports hold the base vehicle WITHOUT the primary
 # lateral springs; V places one device per wheelset (both sides lumped, lever
 # arms to bogie yaw and roll included). lmopt sees only these numbers.
-name: vehicle
+name: vehicle_primary
 
 model:
   file: vehicle/{first}
@@ -146,12 +148,12 @@ curving:
 
 
 _VEHICLE_NONLINEAR_INTRO = """\
-# The nonlinear wheel-rail check of the best designs (`lmopt nonlinear results/vehicle.h5`):
+# The nonlinear wheel-rail check of the best designs (`lmopt nonlinear results/vehicle_primary.h5`):
 # the exports' linear creep forces replaced by saturating ones. Rows and maps are in
 # every export (lmopt.railway.vehicle_contact): creepages as above; creep_D = the
 # Kalker values the export used (2 f11, 2 f22 per wheelset, N); contact_W = V Gv' (the
 """
-"""The opening comment of vehicle.yaml's ``nonlinear:`` section (its creepage rows are
+"""The opening comment of vehicle_primary.yaml's ``nonlinear:`` section (its creepage rows are
 defined above it, under ``curving``)."""
 
 
@@ -206,19 +208,45 @@ optimisation:
 
 
 def write_vehicle(directory: str | Path, *, overwrite: bool = False) -> Path:
-    """Write the vehicle exports under ``directory/vehicle/`` and ``directory/vehicle.yaml``,
-    and the secondary-lateral example beside them (:mod:`lmopt.examples.secondary`)."""
+    """Write the reference vehicle's three examples into ``directory``: the co-design
+    ``vehicle.yaml`` (:mod:`lmopt.examples.codesign`), ``vehicle_secondary.yaml``
+    (:mod:`lmopt.examples.secondary`) and ``vehicle_primary.yaml``
+    (:func:`write_vehicle_primary`), with their exports under ``directory/vehicle/``.
+
+    Returns
+    -------
+    pathlib.Path
+        The co-design config, ``vehicle.yaml``.
+    """
     directory = Path(directory)
-    cfg = directory / "vehicle.yaml"
-    for existing in (
-        cfg,
-        directory / "vehicle_secondary.yaml",
-        directory / "vehicle_codesign.yaml",
-    ):
-        if existing.exists() and not overwrite:
-            raise FileExistsError(existing)
+    for name in ("vehicle.yaml", "vehicle_secondary.yaml", "vehicle_primary.yaml"):
+        if (directory / name).exists() and not overwrite:
+            raise FileExistsError(directory / name)
     write_vehicle_secondary(directory, overwrite=overwrite)
-    write_vehicle_codesign(directory, overwrite=overwrite)
+    write_vehicle_primary(directory, overwrite=overwrite)
+    return write_vehicle_codesign(directory, overwrite=overwrite)
+
+
+def write_vehicle_primary(directory: str | Path, *, overwrite: bool = False) -> Path:
+    """Write the primary lateral exports under ``directory/vehicle/`` and
+    ``directory/vehicle_primary.yaml``: L1..L6 at the primary lateral position.
+
+    Parameters
+    ----------
+    directory:
+        The example folder.
+    overwrite:
+        Replace an existing ``vehicle_primary.yaml``.
+
+    Returns
+    -------
+    pathlib.Path
+        The config written.
+    """
+    directory = Path(directory)
+    cfg = directory / "vehicle_primary.yaml"
+    if cfg.exists() and not overwrite:
+        raise FileExistsError(cfg)
     params = VehicleParameters()
     write_exports(directory / "vehicle", VEHICLE_SPEEDS + STABILITY_SPEEDS, params)
     b, lc = params.b, params.l_c

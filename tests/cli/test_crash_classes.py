@@ -99,10 +99,10 @@ def test_expression_at_the_depth_limit_parses(tmp_path: Path) -> None:
 
 
 def test_missing_tgamma_outputs_is_named_at_load(tmp_path: Path) -> None:
-    data = yaml.safe_load((ROOT / "configs" / "vehicle.yaml").read_text())
+    data = yaml.safe_load((ROOT / "configs" / "vehicle_primary.yaml").read_text())
     del data["curving"]["tgamma"]["outputs"]
     shutil.copytree(ROOT / "configs" / "vehicle", tmp_path / "vehicle")
-    path = tmp_path / "vehicle.yaml"
+    path = tmp_path / "vehicle_primary.yaml"
     path.write_text(_text(data))
     with pytest.raises(InputError, match=r"curving\.tgamma\.outputs: missing required key"):
         load_config(path)

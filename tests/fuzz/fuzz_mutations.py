@@ -1,7 +1,7 @@
 """Mutations of the shipped inputs for the fuzz harness: configs, network files, matrix files.
 
 A *case* is a folder of files made from one shipped config (``configs/two_mass.yaml`` or
-``configs/vehicle.yaml``, with its exported matrices) and one mutation of one class:
+``configs/vehicle_primary.yaml``, with its exported matrices) and one mutation of one class:
 
 =====================  =====================================================================
 class                  what it does
@@ -44,7 +44,10 @@ import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
-CONFIGS = {name: ROOT / "configs" / f"{name}.yaml" for name in ("two_mass", "vehicle")}
+CONFIGS = {
+    "two_mass": ROOT / "configs" / "two_mass.yaml",
+    "vehicle": ROOT / "configs" / "vehicle_primary.yaml",  # one group: every key mutable
+}
 NETWORK_FILES = sorted((ROOT / "networks").glob("*.yaml"))
 
 

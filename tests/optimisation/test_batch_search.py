@@ -53,7 +53,7 @@ def test_differential_evolution_passes_generations_in_batches(budget):
 
 def _vehicle_with_differential_evolution(budget: int):
     """The shipped vehicle config with a differential-evolution global stage only."""
-    setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    setup = prepare(load_config(ROOT / "configs" / "vehicle_primary.yaml"))
     opt = setup.config.optimisation
     g = StageConfig("scipy.differential_evolution", budget, 60.0, population=4)
     return replace(setup, config=replace(setup.config, optimisation=replace(

@@ -152,7 +152,7 @@ def test_on_the_reference_vehicle_no_network_beats_the_bare_static_spring():
     """Finding: with k_y fixed at the conventional 7.768e6 N/m, every PR device beside it
     makes ride comfort worse; the ceiling of orders 0 and 1 is k_y alone and L1..L3 stop
     at their lower bounds (c = 100 Ns/m, b = 1 kg), just above it."""
-    vsetup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    vsetup = prepare(load_config(ROOT / "configs" / "vehicle_primary.yaml"))
     found = run_ceilings(vsetup, (0, 1))
     for net in vsetup.networks[:3]:  # L1, L2, L3: orders 0, 1, 1
         r = optimise_network(vsetup, net, quick=True)

@@ -26,7 +26,7 @@ BOUNDS = [3.0e6, 1.5e7]
 def _config(tmp_path: Path, v_min: float | None, local: str = "LN_COBYLA") -> Path:
     if not (tmp_path / "vehicle").exists():
         shutil.copytree(ROOT / "configs" / "vehicle", tmp_path / "vehicle")
-    d = yaml.safe_load((ROOT / "configs" / "vehicle.yaml").read_text())
+    d = yaml.safe_load((ROOT / "configs" / "vehicle_primary.yaml").read_text())
     d["networks"] = ["L1"]
     if v_min is not None:
         d["stability"]["critical_speed_min"] = v_min

@@ -42,10 +42,10 @@ def _dense_critical_speed(k: float, c: float, lo=20.0, hi=200.0, step=1.0, tol=1
 
 def _vehicle_config(tmp_path: Path, edit=None) -> Path:
     shutil.copytree(ROOT / "configs" / "vehicle", tmp_path / "vehicle")
-    data = yaml.safe_load((ROOT / "configs" / "vehicle.yaml").read_text())
+    data = yaml.safe_load((ROOT / "configs" / "vehicle_primary.yaml").read_text())
     if edit is not None:
         edit(data)
-    path = tmp_path / "vehicle.yaml"
+    path = tmp_path / "vehicle_primary.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
 

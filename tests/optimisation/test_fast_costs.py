@@ -23,7 +23,7 @@ def _both(cfg: str):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("cfg", ["vehicle.yaml"])
+@pytest.mark.parametrize("cfg", ["vehicle_primary.yaml"])
 def test_fast_and_direct_costs_agree_on_shipped_model(cfg):
     fast, direct = _both(cfg)
     rng = np.random.default_rng(5)
@@ -113,7 +113,7 @@ def test_stored_poles_are_all_physical_poles_even_with_fast_stability(monkeypatc
     from lmopt.dynamics.statespace import physical_poles
 
     monkeypatch.setattr(terms, "FAST_STABILITY_MIN_DOFS", 1)  # fast path on the 17-DOF vehicle
-    setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    setup = prepare(load_config(ROOT / "configs" / "vehicle_primary.yaml"))
     net = setup.networks[0]
     r = oj.optimise_network(setup, net, quick=True)
     assert setup.cache[("stability", setup.points[0].name)] is not None
@@ -148,7 +148,7 @@ def test_evaluate_batch_equals_evaluate_on_shipped_model():
     """The vehicle config (two operating points, constraints, dense stability on 17 DOFs):
     a batch of candidates, stable and unstable, equals one at a time, and the fast batch
     equals the direct solve."""
-    fast, direct = _both("vehicle.yaml")
+    fast, direct = _both("vehicle_primary.yaml")
     rng = np.random.default_rng(8)
     n_feasible = n_infeasible = 0
     for net in fast.networks:
@@ -176,7 +176,7 @@ def test_admittance_formed_once_for_every_operating_point(monkeypatch):
     import lmopt.optimisation.evaluator as problem
     from lmopt.devices.networks import Network
 
-    fast, _ = _both("vehicle.yaml")
+    fast, _ = _both("vehicle_primary.yaml")
     net = fast.networks[3]  # L4
     ev = make_evaluator(fast, net)
     assert len(ev.points) == 3 and len(ev.requirements) == 1
@@ -240,7 +240,7 @@ def test_verdict_batches_keep_costs_and_feasibility():
     (17 DOFs: dense eigenvalues one at a time; three operating points, constraints, a
     stability requirement, min decay rate 0.05 1/s): every row equals evaluate's, stable
     and unstable; most stable rows are certified by the shared line."""
-    fast, _ = _both("vehicle.yaml")
+    fast, _ = _both("vehicle_primary.yaml")
     rng = np.random.default_rng(11)
     n_line = n_other = 0
     for net in fast.networks:
@@ -320,7 +320,7 @@ def test_one_eigendecomposition_per_operating_point(monkeypatch):
 
     monkeypatch.setattr(np.linalg, "eig", counting)
     monkeypatch.setattr(sla, "eig", counting_scipy)
-    setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    setup = prepare(load_config(ROOT / "configs" / "vehicle_primary.yaml"))
     for net in setup.networks:
         make_evaluator(setup, net)
     n = setup.points[0].model.n
@@ -347,10 +347,10 @@ def test_points_prepared_in_parallel_threads_equal_one_after_the_other(monkeypat
     import lmopt.optimisation.term_builder as terms
 
     monkeypatch.setattr(terms, "FAST_STABILITY_MIN_DOFS", 1)
-    seq = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    seq = prepare(load_config(ROOT / "configs" / "vehicle_primary.yaml"))
     terms.prepare_points(seq, threads=1)
     monkeypatch.setattr(terms, "PARALLEL_PREPARE_MIN_DOFS", 1)
-    par = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    par = prepare(load_config(ROOT / "configs" / "vehicle_primary.yaml"))
     threads: set[str] = set()
     real = terms.prepare_point
 
@@ -383,7 +383,7 @@ def test_small_model_whose_stability_precompute_fails_keeps_dense_batches(monkey
         raise np.linalg.LinAlgError("forced")
 
     monkeypatch.setattr(stability.StabilityPrecompute, "__init__", refuse)
-    fast, _ = _both("vehicle.yaml")
+    fast, _ = _both("vehicle_primary.yaml")
     net = fast.networks[1]
     ev = make_evaluator(fast, net)
     assert all(e.verdict_stability is None for _, _, e in ev.points)
@@ -394,4 +394,4 @@ def test_small_model_whose_stability_precompute_fails_keeps_dense_batches(monkey
 
     monkeypatch.setattr(terms, "FAST_STABILITY_MIN_DOFS", 1)
     with pytest.raises(np.linalg.LinAlgError, match="forced"):
-        make_evaluator(_both("vehicle.yaml")[0], net)
+        make_evaluator(_both("vehicle_primary.yaml")[0], net)

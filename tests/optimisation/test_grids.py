@@ -38,7 +38,7 @@ def test_trapezoid_in_f_is_exact_for_piecewise_linear():
 def _vehicle(tmp_path: Path, **grid) -> Path:
     if not (tmp_path / "vehicle").exists():
         shutil.copytree(ROOT / "configs" / "vehicle", tmp_path / "vehicle")
-    d = yaml.safe_load((ROOT / "configs" / "vehicle.yaml").read_text())
+    d = yaml.safe_load((ROOT / "configs" / "vehicle_primary.yaml").read_text())
     d["optimisation"]["cost"] = [{**d["optimisation"]["cost"][0], **grid}]
     d["optimisation"].pop("pareto_points")
     path = tmp_path / f"v{len(list(tmp_path.glob('v*.yaml')))}.yaml"

@@ -31,7 +31,7 @@ def large(monkeypatch):
     monkeypatch.setattr(reported, "DENSE_POLES_MAX_STATES", 10)
     monkeypatch.setattr(reported, "BISECTION_MAX_STATES", 10)
     monkeypatch.setattr(track_rms, "DIRECT_SPECTRUM_MAX_DOFS", 5)
-    return prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    return prepare(load_config(ROOT / "configs" / "vehicle_primary.yaml"))
 
 
 def _dense_least_damped(setup, point, adm) -> complex:

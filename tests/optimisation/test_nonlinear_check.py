@@ -39,7 +39,7 @@ def _fast(cfg: Path) -> Path:
 
 
 def test_shipped_vehicle_config_has_the_section(shipped_configs: Path) -> None:
-    nl = load_config(shipped_configs / "vehicle.yaml").nonlinear
+    nl = load_config(shipped_configs / "vehicle_primary.yaml").nonlinear
     assert nl is not None and nl.creep_law == "polach"
     assert nl.friction_coefficient == 0.3 and nl.clearance_m == 0.0075
     assert nl.step_forces_n == (1.0e4, 1.0e5)
@@ -59,7 +59,7 @@ def test_shipped_vehicle_config_has_the_section(shipped_configs: Path) -> None:
     ],
 )
 def test_bad_nonlinear_keys_name_file_and_key(shipped_configs: Path, old, new, key) -> None:
-    cfg = _edit(shipped_configs / "vehicle.yaml", old, new)
+    cfg = _edit(shipped_configs / "vehicle_primary.yaml", old, new)
     with pytest.raises(InputError) as e:
         load_config(cfg)
     assert e.value.key == key
@@ -70,7 +70,7 @@ def test_missing_contact_variable_is_reported(shipped_configs: Path) -> None:
     from lmopt.model.contact_setup import SpeedFamily
     from lmopt.model.setup import prepare
 
-    cfg = _edit(shipped_configs / "vehicle.yaml", "force_map: contact_W", "force_map: contact_Q")
+    cfg = _edit(shipped_configs / "vehicle_primary.yaml", "force_map: contact_W", "force_map: contact_Q")
     with pytest.raises(InputError) as e:
         SpeedFamily.build(prepare(load_config(cfg)))
     assert "contact_Q" in e.value.paragraph()
@@ -84,7 +84,7 @@ def test_speed_family_fit_reproduces_an_export(shipped_configs: Path) -> None:
     from lmopt.model.contact_setup import SpeedFamily
     from lmopt.model.setup import prepare
 
-    setup = prepare(load_config(shipped_configs / "vehicle.yaml"))
+    setup = prepare(load_config(shipped_configs / "vehicle_primary.yaml"))
     fam = SpeedFamily.build(setup)
     i = [p.name for p in fam.points].index("V40")
     exact = fam.points[i].model, fam.contacts[i]
@@ -110,12 +110,12 @@ def vehicle_results(tmp_path_factory) -> tuple[Path, Path]:
     root = Path(__file__).resolve().parents[2]
     d = tmp_path_factory.mktemp("nl") / "configs"
     shutil.copytree(root / "configs", d)
-    cfg = _fast(d / "vehicle.yaml")
+    cfg = _fast(d / "vehicle_primary.yaml")
     _edit(cfg, "networks: [L1, L2, L3, L4, L5, L6]", "networks: [L1, L5]")
     _edit(cfg, "pareto_points: 5", "pareto_points: 0")
     r = invoke("optimise", cfg, "--quick", "-o", d.parent / "out")
     assert r.exit_code in (0, 1), r.output
-    return d.parent / "out" / "vehicle.h5", cfg
+    return d.parent / "out" / "vehicle_primary.h5", cfg
 
 
 @pytest.fixture(scope="module")

@@ -214,7 +214,7 @@ def test_the_default_start_is_the_geometric_mean_of_the_bounds(tmp_path):
 
     root = Path(__file__).resolve().parents[2]
     nets = network_catalogue([root / "networks"])
-    cfg = load_config(root / "configs" / "vehicle.yaml")
+    cfg = load_config(root / "configs" / "vehicle_primary.yaml")
     plan = element_plan(cfg, nets["L4"])  # k_y, k_s, c_s, b_s; bounds from the config
     expected = [math.sqrt(1e6 * 2e7), math.sqrt(1e5 * 1e8), math.sqrt(1e2 * 1e6),
                 math.sqrt(1.0 * 2e4)]  # fmt: skip
@@ -222,7 +222,7 @@ def test_the_default_start_is_the_geometric_mean_of_the_bounds(tmp_path):
     assert np.all(plan.start >= plan.lower) and np.all(plan.start <= plan.upper)
     # a start the config gives is used; outside the bounds it is bad input naming the key
     shutil.copytree(root / "configs" / "vehicle", tmp_path / "vehicle")
-    data = yaml.safe_load((root / "configs" / "vehicle.yaml").read_text())
+    data = yaml.safe_load((root / "configs" / "vehicle_primary.yaml").read_text())
     data["optimisation"]["start"] = {"c_s": 2.0e4}
     data["optimisation"]["per_network"] = {"L4": {"start": {"b_s": 50.0}}}
     (tmp_path / "v.yaml").write_text(yaml.safe_dump(data))

@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 @pytest.fixture(scope="module")
 def setup():
-    return prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    return prepare(load_config(ROOT / "configs" / "vehicle_primary.yaml"))
 
 
 def test_the_curve_passes_through_the_exports_and_crosses_at_the_critical_speed(setup):

@@ -46,7 +46,7 @@ def test_codesign_exports_against_the_benchmark_vehicle(tmp_path, speed):
 
 def test_shipped_codesign_example_is_what_lmopt_example_writes(tmp_path):
     cfg = write_vehicle_codesign(tmp_path)
-    assert cfg.read_text() == (ROOT / "configs" / "vehicle_codesign.yaml").read_text()
+    assert cfg.read_text() == (ROOT / "configs" / "vehicle.yaml").read_text()
     for v in SECONDARY_SPEEDS + SECONDARY_STABILITY_SPEEDS:
         name = export_filename(v, codesign=True)
         a = scipy.io.loadmat(ROOT / "configs" / "vehicle" / name)
@@ -77,7 +77,7 @@ def test_codesign_equals_the_secondary_example_with_the_primary_restored(tmp_pat
     vals = {"c_s": 3.0e4, "b_s": 1.0e4}
     single = evaluate(load_config(path), "L3", vals)
     grouped = evaluate(
-        load_config(ROOT / "configs" / "vehicle_codesign.yaml"),
+        load_config(ROOT / "configs" / "vehicle.yaml"),
         "primary=KC+secondary=L3",
         {"primary.k_y": P.k_py_total, "primary.c": c}
         | {f"secondary.{k}": v for k, v in vals.items()},
@@ -109,14 +109,14 @@ def test_codesign_answer_depends_on_what_lmopt_varies(tmp_path):
     from lmopt.optimisation.term_builder import make_evaluator
 
     shutil.copytree(ROOT / "configs" / "vehicle", tmp_path / "vehicle")
-    data = yaml.safe_load((ROOT / "configs" / "vehicle_codesign.yaml").read_text())
+    data = yaml.safe_load((ROOT / "configs" / "vehicle.yaml").read_text())
     data["groups"][1]["networks"] = ["L1", "L2"]
     data["optimisation"]["pareto_points"] = 0
     cfg = tmp_path / "codesign.yaml"
     cfg.write_text(yaml.safe_dump(data, sort_keys=False))
     res = invoke("optimise", cfg, "-o", tmp_path / "o", "-j", "1")
     assert res.exit_code == 0, res.stderr
-    nets = read_results(tmp_path / "o" / "vehicle_codesign.h5").networks
+    nets = read_results(tmp_path / "o" / "vehicle.h5").networks
     l1, l2 = nets["primary=KC+secondary=L1"], nets["primary=KC+secondary=L2"]
     assert l2.best_cost < 0.9 * l1.best_cost
     setup = prepare(load_config(cfg))

@@ -222,7 +222,12 @@ def test_critical_speed_interpolation():
 
 def test_shipped_vehicle_example_is_what_lmopt_example_writes(tmp_path):
     cfg = write_vehicle(tmp_path)
-    assert cfg.read_text() == (ROOT / "configs" / "vehicle.yaml").read_text()
+    assert cfg == tmp_path / "vehicle.yaml"  # the co-design, what `lmopt example` names
+    for name in ("vehicle.yaml", "vehicle_primary.yaml", "vehicle_secondary.yaml"):
+        assert (tmp_path / name).read_text() == (ROOT / "configs" / name).read_text()
+    assert sorted(p.name for p in tmp_path.glob("*.yaml")) == sorted(
+        p.name for p in (ROOT / "configs").glob("vehicle*.yaml")
+    )
     for f in (ROOT / "configs" / "vehicle").glob("*.mat"):
         a, b = scipy.io.loadmat(f), scipy.io.loadmat(tmp_path / "vehicle" / f.name)
         for k in ("M0", "C0", "K0", "B", "V"):
@@ -231,7 +236,7 @@ def test_shipped_vehicle_example_is_what_lmopt_example_writes(tmp_path):
 
 @pytest.mark.slow
 def test_vehicle_config_operating_points_and_baseline():
-    setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    setup = prepare(load_config(ROOT / "configs" / "vehicle_primary.yaml"))
     assert [p.speed_m_s for p in setup.points] == [20.0, 30.0, 40.0]
     ev = make_evaluator(setup, setup.baseline, constraints=False)
     per_point = ev.evaluate(setup.baseline_values).point_costs
@@ -243,7 +248,7 @@ def test_vehicle_config_operating_points_and_baseline():
 @pytest.mark.slow
 def test_constraint_is_enforced_and_critical_speed_stored(tmp_path):
     shutil.copytree(ROOT / "configs" / "vehicle", tmp_path / "vehicle")
-    data = yaml.safe_load((ROOT / "configs" / "vehicle.yaml").read_text())
+    data = yaml.safe_load((ROOT / "configs" / "vehicle_primary.yaml").read_text())
     data["networks"] = ["L1", "L2"]
     limit = 2.5e-4  # below the unconstrained optimum's deflection at 40 m/s
     data["optimisation"]["constraints"][0]["max"] = limit
@@ -253,7 +258,7 @@ def test_constraint_is_enforced_and_critical_speed_stored(tmp_path):
     cfg.write_text(yaml.safe_dump(data))
     r = CliRunner().invoke(main, ["optimise", str(cfg), "-o", str(tmp_path / "o"), "-j", "1"])
     assert r.exit_code in (0, 1), r.output
-    res = read_results(tmp_path / "o" / "vehicle.h5")
+    res = read_results(tmp_path / "o" / "vehicle_primary.h5")
     setup = prepare(load_config(cfg))
     for name, nr in res.networks.items():
         net = next(n for n in setup.networks if n.name == name)
@@ -275,7 +280,7 @@ def test_curving_report_matches_the_vehicles_own_solver():
     from lmopt.optimisation.reported import curving_report as lm_curving
     from lmopt.railway.curving import steady_curving as own_curving
 
-    setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    setup = prepare(load_config(ROOT / "configs" / "vehicle_primary.yaml"))
     cc = setup.config.curving
     for k in (PARAMS.k_py_total, 2.0e6):  # the network's static stiffness matters
         net = _spring(k)
@@ -293,7 +298,7 @@ def test_track_wear_frequency_domain_equals_time_domain():
     from lmopt.model.setup import OperatingPoint  # noqa: F401  (documentation of the point type)
     from lmopt.optimisation.cost_terms.track_wear import TrackWearCost
 
-    setup = prepare(load_config(ROOT / "configs" / "vehicle.yaml"))
+    setup = prepare(load_config(ROOT / "configs" / "vehicle_primary.yaml"))
     point = setup.points[1]  # 30 m/s
     outs = setup.point_outputs[1]
     idx = [i for i, o in enumerate(outs) if o.name in ("gamma_x1", "gamma_y1")]
@@ -373,7 +378,7 @@ def test_track_wear_frequency_domain_equals_time_domain():
 )
 def test_vehicle_config_bad_input_is_reported_by_check(tmp_path, edit, phrase):
     shutil.copytree(ROOT / "configs" / "vehicle", tmp_path / "vehicle")
-    data = yaml.safe_load((ROOT / "configs" / "vehicle.yaml").read_text())
+    data = yaml.safe_load((ROOT / "configs" / "vehicle_primary.yaml").read_text())
     edit(data)
     cfg = tmp_path / "b.yaml"
     cfg.write_text(yaml.safe_dump(data))
@@ -381,7 +386,7 @@ def test_vehicle_config_bad_input_is_reported_by_check(tmp_path, edit, phrase):
         r = CliRunner().invoke(main, args)
         assert r.exit_code == 2, (args, r.output)
         assert phrase in r.stderr and "Traceback" not in r.output
-    assert not (tmp_path / "o" / "vehicle.h5").exists()
+    assert not (tmp_path / "o" / "vehicle_primary.h5").exists()
 
 
 def test_lmopt_track_writes_the_target_variance(tmp_path):

@@ -3,7 +3,7 @@
 One session-scoped run each (about 10 s on two cores in all):
 
 * ``two_mass``: ``configs/two_mass.yaml`` (H2 cost, six networks);
-* ``vehicle``: ``configs/vehicle.yaml`` (track_rms with Wd, three speeds,
+* ``vehicle``: ``configs/vehicle_primary.yaml`` (track_rms with Wd, three speeds,
   a constraint, T-gamma reported, curving);
 * ``enum``: the two-mass model with three inline networks named like an
   enumeration (``E2-001``, ``E3-001``, ``E3-002``) and two cost terms, with a
@@ -83,14 +83,15 @@ def runs(tmp_path_factory) -> dict[str, Path]:
     run_cli(
         "optimise",
         CONFIGS / "two_mass.yaml",
-        CONFIGS / "vehicle.yaml",
+        CONFIGS / "vehicle_primary.yaml",
         "--quick",
         "-o",
         out,
     )
     enum = _enum_config(out)
     run_cli("optimise", enum, "--quick", "-o", out, "--pareto", "3", "--pareto-network", "E3-002")
-    return {name: out / f"{name}.h5" for name in ("two_mass", "vehicle", "enum")}
+    stems = {"two_mass": "two_mass", "vehicle": "vehicle_primary", "enum": "enum"}
+    return {name: out / f"{stem}.h5" for name, stem in stems.items()}
 
 
 @pytest.fixture(scope="session")
