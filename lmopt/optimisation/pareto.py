@@ -17,6 +17,7 @@ from lmopt.optimisation.term_builder import (
     element_plan,
     make_evaluator,
 )
+from lmopt.optimisation.warmstart import WarmStart
 
 __all__ = [
     "ParetoPoint",
@@ -24,6 +25,7 @@ __all__ = [
     "pareto_front",
     "pareto_point",
     "pareto_request",
+    "pareto_starts",
     "pareto_sweep",
     "pareto_units",
     "pareto_weights",
@@ -89,6 +91,25 @@ def pareto_point(
     best = out.values[out.best]
     costs = np.array([te.evaluate(best).cost for te in _term_evaluators(setup, network)])
     return ParetoPoint(index, w, costs, np.asarray(best), bool(out.feasible[out.best]))
+
+
+def pareto_starts(network: str, points: Sequence[ParetoPoint]) -> list[WarmStart]:
+    """The feasible optima of a network's sweep as start points of its own search.
+
+    The sweep's searches run on other objectives, from other starts; at the weight that
+    matches the run's cost, or near it, their optimum may lie in a basin the network's
+    own search did not reach. Its search evaluates these first and refines the best
+    from there when it beats its own result (:func:`lmopt.optimisation.search.search`),
+    so the reported optimum is no worse than any feasible point of the front.
+    ``element`` names the weight (``"pareto w=0"``), ``limit`` is empty and
+    ``source_cost`` NaN (the point's cost on the run's cost is the search's
+    ``warm_start_cost``).
+    """
+    return [
+        WarmStart(network, f"pareto w={p.weight:.3g}", "", np.asarray(p.values, float), np.nan)
+        for p in sorted(points, key=lambda p: p.index)
+        if p.feasible
+    ]
 
 
 def pareto_front(setup: Setup, points: Sequence[ParetoPoint]) -> dict[str, np.ndarray]:

@@ -74,7 +74,7 @@ from lmopt.optimisation.pareto import (
     pareto_front,
     pareto_point,
     pareto_request,
-    pareto_sweep,
+    pareto_starts,
     pareto_units,
 )
 from lmopt.optimisation.reported import (
@@ -534,12 +534,16 @@ def _run_networks(
     in_run = {n.name for n in setup.networks}
 
     def starts_for(net: Network) -> list[WarmStart]:
+        # the feasible optima of its own sweep, which ran first (pareto_starts)
+        own = [p for k, p in sorted(parts.get(net.name, {}).items()) if k >= 0]
+        swept = pareto_starts(net.name, [p for p in own if isinstance(p, ParetoPoint)])
         if not warm_on:
-            return []
+            return swept
         plan = element_plan(config, net)
         free = {int(i) for i in plan.free}
         fixed = {i: float(plan.start[i]) for i in range(len(net.elements)) if i not in free}
-        return warm_starts(deps.get(net.name, []), finished, plan.lower, plan.upper, fixed)
+        contained = warm_starts(deps.get(net.name, []), finished, plan.lower, plan.upper, fixed)
+        return contained + swept
 
     def ready(net: Network) -> bool:
         return all(c.smaller in finished for c in deps.get(net.name, []) if c.smaller in in_run)
@@ -551,11 +555,6 @@ def _run_networks(
         if task.network in sweeps:  # a network with a sweep: written when all its tasks are
             got = parts.setdefault(task.network, {})
             got[task.weight] = outcome
-            if task.weight < 0 and not isinstance(outcome, TaskFailure):
-                finished[task.network] = (
-                    np.asarray(outcome.best_values, dtype=float),
-                    float(outcome.best_cost),
-                )  # the warm starts of the networks that contain it need not wait
             if len(got) < 1 + sweeps[task.network]:
                 return
             outcome = _with_sweep(setup, parts.pop(task.network))
@@ -596,25 +595,33 @@ def _run_networks(
         LOG.info(f"{config.name}: {len(setup.networks)} networks on {backend.description}")
         tasks = []
         for n in todo:
+            # each weight of its Pareto sweep: a task of its own, before its search
+            points = sweep(n.name)
+            swept = []
+            if points > 1:
+                sweeps[n.name] = points
+                swept = [Task(n.name, quick=quick, pareto=points, weight=k) for k in range(points)]
             tasks.append(
                 Task(
                     n.name,
                     quick=quick,
-                    # a network waits for the networks it contains (its warm starts)
+                    # a network waits for the networks it contains and for its own sweep
+                    # (its warm starts)
                     needs=tuple(
                         dict.fromkeys(
-                            c.smaller
-                            for c in deps.get(n.name, [])
-                            if c.smaller in in_run and c.smaller != n.name
+                            [
+                                *(
+                                    c.smaller
+                                    for c in deps.get(n.name, [])
+                                    if c.smaller in in_run and c.smaller != n.name
+                                ),
+                                *(t.key for t in swept),
+                            ]
                         )
                     ),
                 )
             )
-            # each weight of its Pareto sweep: a task of its own
-            points = sweep(n.name)
-            if points > 1:
-                sweeps[n.name] = points
-                tasks += [Task(n.name, quick=quick, pareto=points, weight=k) for k in range(points)]
+            tasks += swept
         if not isinstance(backend, InlineBackend):
             for t in tasks:
                 if t.weight < 0:
@@ -751,11 +758,13 @@ def optimise_network(
     """Global then local search over one network's free element values (in log10).
 
     With ``pareto > 1`` a sweep of that many weights between the config's two
-    cost terms is run too and stored under ``extra/pareto_*``. ``warm`` are
-    start points from contained networks' optima
-    (:func:`lmopt.optimisation.warmstart.warm_starts`), evaluated first and
-    stored under ``extra/warm_start_*`` (source network, element at its limit,
-    cost here, the source's cost).
+    cost terms is run first and stored under ``extra/pareto_*``; its feasible optima
+    join the warm starts (:func:`lmopt.optimisation.pareto.pareto_starts`), as in a
+    run, where each weight is a task of its own. ``warm`` are start points from
+    contained networks' optima (:func:`lmopt.optimisation.warmstart.warm_starts`) and
+    from the network's sweep, evaluated first and stored under ``extra/warm_start_*``
+    (source network, element at its limit or the sweep's weight, cost here, the
+    source's cost).
     """
     config = setup.config
     opt = config.optimisation
@@ -766,6 +775,12 @@ def optimise_network(
     evaluator.check(plan.start)
     seed = network_seed(opt.seed, network.name)
     t0 = time.perf_counter()
+    pareto_extra: dict[str, np.ndarray] = {}
+    if pareto > 1:
+        pareto_request(setup, network.name, pareto)
+        points = [pareto_point(setup, network, k, pareto, quick=quick) for k in range(pareto)]
+        pareto_extra = pareto_front(setup, points)
+        warm = [*warm, *pareto_starts(network.name, points)]
     starts = [w.values for w in warm]
     found = search(
         setup,
@@ -798,7 +813,9 @@ def optimise_network(
     extra = {"free": np.isin(np.arange(len(network.elements)), plan.free)}
     if warm and plan.free.size:
         extra["warm_start_from"] = np.array([w.source for w in warm])
-        extra["warm_start_element"] = np.array([f"{w.element}->{w.limit}" for w in warm])
+        extra["warm_start_element"] = np.array(
+            [f"{w.element}->{w.limit}" if w.limit else w.element for w in warm]
+        )
         extra["warm_start_cost"] = np.array(found.start_costs, dtype=float)
         extra["warm_start_source_cost"] = np.array([w.source_cost for w in warm])
     if opt.report:
@@ -858,7 +875,6 @@ def optimise_network(
             extra_units["speed_curve_m_s"] = "m/s"
             extra_units["speed_curve_max_real_per_s"] = "1/s"
             extra_units["speed_curve_frequency_hz"] = "Hz"
-    pareto_extra = pareto_sweep(setup, network, pareto, quick=quick) if pareto > 1 else {}
     if pareto_extra:
         extra_units.update(pareto_units(setup))
     if opt.constraints:  # each constraint's value at the optimum, at its worst export
