@@ -146,10 +146,12 @@ optimisation:
     - {{type: track_rms, outputs: [floor_front], weighting: wd, f_min_hz: 0.1,
         f_max_hz: 20.0, n_frequencies: 400}}
   # five to seven free values across the two groups: larger budgets than the one-group
-  # examples (the whole run, fronts included, takes about 6 min with -j 2)
-  global: {{algorithm: GN_DIRECT_L, max_evaluations: 200, max_time_s: 120}}
+  # examples. L6's cost has several basins (0.086 to 0.092 m/s^2); 200 global evaluations
+  # leave the search in a worse one. The whole run, fronts included, takes about 5 min
+  # with -j 2 on a quiet 2-core machine.
+  global: {{algorithm: GN_DIRECT_L, max_evaluations: 700, max_time_s: 120}}
   # COBYLA takes the travel limits and the critical speed as constraints itself
-  local: {{algorithm: LN_COBYLA, max_evaluations: 300, max_time_s: 120, xtol_rel: 1.0e-4}}
+  local: {{algorithm: LN_COBYLA, max_evaluations: 500, max_time_s: 120, xtol_rel: 1.0e-4}}
 
 # Steady curving (static solve with each group's static stiffness): leading wheelset
 curving:
