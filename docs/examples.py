@@ -95,8 +95,8 @@ TABLES: tuple[Table, ...] = (
         ("L1", "L2", "L3", "E3-010", "E4-082"),
     ),
     Table(
-        "vehicle/compare",
-        "configs/vehicle.yaml",
+        "vehicle_primary/compare",
+        "configs/vehicle_primary.yaml",
         "compare",
         (
             "--format",
@@ -105,6 +105,22 @@ TABLES: tuple[Table, ...] = (
             "rank,network,cost,improvement,report:track_wear(gamma_x1,gamma_y1),"
             "tgamma_curve,critical_speed,constraint:track_rms(deflection1),status,values",
         ),
+    ),
+    Table(
+        "vehicle/compare",
+        "configs/vehicle.yaml",
+        "compare",
+        (
+            "--format",
+            "markdown",
+            "--no-complexity",
+            "--columns",
+            "rank,network,cost,improvement,report:track_wear(gamma_x1,gamma_y1),"
+            "tgamma_curve,critical_speed,constraint:track_rms(primary1),status,values",
+        ),
+    ),
+    Table(
+        "vehicle/fronts", "configs/vehicle.yaml", "compare", ("--format", "markdown", "--fronts")
     ),
 )
 
