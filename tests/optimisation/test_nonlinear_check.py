@@ -70,7 +70,9 @@ def test_missing_contact_variable_is_reported(shipped_configs: Path) -> None:
     from lmopt.model.contact_setup import SpeedFamily
     from lmopt.model.setup import prepare
 
-    cfg = _edit(shipped_configs / "vehicle_primary.yaml", "force_map: contact_W", "force_map: contact_Q")
+    cfg = _edit(
+        shipped_configs / "vehicle_primary.yaml", "force_map: contact_W", "force_map: contact_Q"
+    )
     with pytest.raises(InputError) as e:
         SpeedFamily.build(prepare(load_config(cfg)))
     assert "contact_Q" in e.value.paragraph()

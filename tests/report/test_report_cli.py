@@ -174,7 +174,7 @@ def test_report_leads_with_the_recommendation_the_flags_advice_and_the_ceiling(r
     assert re.search(rf"<td class='num'>1</td><td class='num'>{ceiling:.4g} m</td>"
                      rf"<td class='num'>{gap:.4g}</td>", page)  # fmt: skip
     assert "the ceiling (any passive device up to order 1) would add 10 %" in page
-    vehicle = page[page.index("vehicle_primary.h5 (6 networks"):]
+    vehicle = page[page.index("vehicle_primary.h5 (6 networks") :]
     table = vehicle[: vehicle.index("</table>")]
     assert "curve aoa1" not in table and "T-gamma curve [N]" in table
 
