@@ -133,3 +133,34 @@ curving:
     - {name: gamma_x1, rows: {displacement: creep_Gx}, row: 1, curve_terms: curve_Gr}
     - {name: gamma_y1, rows: {displacement: creep_Gx}, row: 2, curve_terms: curve_Gr}
   tgamma: {outputs: [gamma_x1, gamma_y1], coefficients: [2e+07, 2e+07]}
+# The nonlinear wheel-rail check of the best designs (`lmopt nonlinear RESULTS.h5`): the
+# exports' linear creep forces replaced by saturating ones. Rows and maps are in every
+# export (lmopt.railway.vehicle_contact): creepages creep_Gx/Gv/Gu; creep_D = the Kalker
+# values the export used (2 f11, 2 f22 per wheelset, N); contact_W = V Gv' (the
+# generalised force of each row's force); wheel loads = static 5.455e+04 N per wheel
+# (the weight over 8 wheels) plus rows of the state: primary vertical springs under
+# bogie roll and the roll balance of each wheelset under its linear lateral creep force
+# at rail level; flange rows = each wheelset's lateral displacement relative to the rail.
+nonlinear:
+  creepage: {displacement: creep_Gx, velocity: creep_Gv, input: creep_Gu}
+  creep_coefficients: creep_D
+  force_map: contact_W
+  wheel_loads: {static: wheel_load_static, displacement: wheel_load_Gx,
+    velocity: wheel_load_Gv}
+  # clearance: assumed, 7-9 mm for new profiles (Iwnicki (ed.), Handbook of Railway
+  # Vehicle Dynamics); stiffness: assumed, order 1e7 N/m (textbook dead-band models)
+  flange: {displacement: flange_Gx, input: flange_Gu, force_map: flange_W,
+    clearance_m: 0.0075, stiffness_n_m: 1e+07}
+  friction_coefficient: 0.3    # assumed: low end of dry rail (0.3-0.4; wet 0.1-0.2)
+  creep_law: polach           # Polach, VSD Suppl. 33 (1999), without spin; or shen_hedrick_elkins
+  kalker_load_exponent: 0.6667  # Hertz: contact area a b ~ Q^(2/3), f = G a b C
+  # No rolling_radius_difference table: the conicity 0.15 stays linear (the benchmark's
+  # real profiles are not shipped); give {file, conicity, r0_m} to use one.
+  time_step_s: 0.001
+  comfort: {track_length_m: 2000, seed: 2026}   # a seeded track of the config's spectrum
+  critical_speed: {stop_m_s: 20, step_m_s: 2, disturbance_m: 0.006, settle_s: 10,
+    step_s: 5, window_s: 1, amplitude_tol_m: 2.0e-4}   # start: 2 steps above the linear one
+  # the paper's test: a lateral force on the leading wheelset for the 1st second and the
+  # opposite force for the 6th; carbody lateral displacement, linear against nonlinear
+  step_test: {forces_n: [1.0e4, 1.0e5], wheelset: 1, output: carbody_y,
+    speed_m_s: 50, duration_s: 12}

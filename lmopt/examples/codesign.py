@@ -8,7 +8,9 @@ free values (its stiffness trades ride comfort against curving and random-track 
 the critical speed), and the secondary lateral device per bogie searched over L1..L6 with
 the air spring's lateral stiffness fixed. The cost is Wd-weighted floor comfort; the
 random-track wear of the leading wheelset is the weight-0 term that
-``optimisation.pareto_points`` sweeps, giving each design's comfort-against-wear front.
+``optimisation.pareto_points`` sweeps, giving each design's comfort-against-wear front;
+and the nonlinear contact of :mod:`lmopt.examples.nonlinear_section` for ``lmopt
+nonlinear``.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from lmopt.examples.secondary import (
     SECONDARY_SPEEDS,
     SECONDARY_STABILITY_SPEEDS,
 )
+from lmopt.examples.nonlinear_section import nonlinear_section
 from lmopt.examples.vehicle_exports import export_filename, write_codesign_exports
 from lmopt.railway.vehicle import VehicleParameters
 
@@ -222,5 +225,6 @@ def write_vehicle_codesign(directory: str | Path, *, overwrite: bool = False) ->
             rms_max=(BUMP_STOP_CLEARANCE_M - offset) / 3.0,
             pmax=PRIMARY_DEFLECTION_RMS_MAX_M,
         )
+        + nonlinear_section(p, max(SECONDARY_SPEEDS))
     )
     return cfg
