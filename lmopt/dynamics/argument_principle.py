@@ -457,12 +457,6 @@ def _log_f_kernel():
     return None if loops is None else loops[0]
 
 
-def _log_f_columns_kernel():
-    """The compiled loop of :func:`log_f` with one ``h`` per device column, or None."""
-    loops = compiled_loops(_KERNEL, _build_loops)
-    return None if loops is None else loops[2]
-
-
 def _deflation_kernel():
     """The compiled loop of :func:`deflation_per_point`, or None (numba not installed, or
     ``LMOPT_NUMBA=0``: the stacked numpy expressions)."""
@@ -488,61 +482,6 @@ def _build_loops(numba: ModuleType) -> tuple:  # pragma: no cover - compiled
 
     @numba.njit(cache=True, error_model="numpy")
     def log_f_loop(G, Gp, hs, hp, logf, g):  # pragma: no cover - compiled
-        P, r = G.shape[0], G.shape[1]
-        T = np.empty((r, r), np.complex128)
-        X = np.empty((r, r), np.complex128)
-        for p in range(P):
-            for i in range(r):
-                for j in range(r):
-                    T[i, j] = hs[p] * G[p, i, j]
-                    X[i, j] = hp[p] * G[p, i, j] + hs[p] * Gp[p, i, j]
-                T[i, i] += 1.0
-            # LU with partial pivoting, the row swaps applied to X as well
-            logabs = 0.0
-            phase = 1.0 + 0j
-            singular = False
-            for c in range(r):
-                piv, best = c, abs(T[c, c])
-                for i in range(c + 1, r):
-                    if abs(T[i, c]) > best:
-                        piv, best = i, abs(T[i, c])
-                if piv != c:
-                    phase = -phase
-                    for j in range(r):
-                        T[c, j], T[piv, j] = T[piv, j], T[c, j]
-                        X[c, j], X[piv, j] = X[piv, j], X[c, j]
-                u = T[c, c]
-                au = abs(u)
-                if au == 0.0:  # singular: numba's complex division would raise
-                    singular = True
-                    break
-                logabs += math.log(au)
-                phase *= u / au
-                for i in range(c + 1, r):
-                    m = T[i, c] / u
-                    for j in range(c + 1, r):
-                        T[i, j] -= m * T[c, j]
-                    for j in range(r):
-                        X[i, j] -= m * X[c, j]
-            if singular:  # f = 0 here: as numpy's slogdet (sign 0) and a failed solve
-                logf[p] = complex(-np.inf, 0.0)
-                g[p] = complex(np.nan, np.nan)
-                continue
-            # back substitution: only the diagonal of T^-1 rhs is needed, but every
-            # column's back substitution needs the rows below it
-            tr = 0j
-            for j in range(r):
-                for i in range(r - 1, -1, -1):
-                    acc = X[i, j]
-                    for k in range(i + 1, r):
-                        acc -= T[i, k] * X[k, j]
-                    X[i, j] = acc / T[i, i]
-                tr += X[j, j]
-            logf[p] = complex(logabs, math.atan2(phase.imag, phase.real))
-            g[p] = tr
-
-    @numba.njit(cache=True, error_model="numpy")
-    def log_f_columns_loop(G, Gp, hs, hp, logf, g):  # pragma: no cover - compiled
         P, r = G.shape[0], G.shape[1]
         T = np.empty((r, r), np.complex128)
         X = np.empty((r, r), np.complex128)
@@ -596,7 +535,8 @@ def _build_loops(numba: ModuleType) -> tuple:  # pragma: no cover - compiled
             logf[p] = complex(logabs, math.atan2(phase.imag, phase.real))
             g[p] = tr
 
-    return (log_f_loop, deflation_loop, log_f_columns_loop)
+
+    return (log_f_loop, deflation_loop)
 
 
 def log_f(
@@ -609,16 +549,16 @@ def log_f(
     ``f = det(I + diag(h) G)``). ``f'/f = tr((I + h G)^-1 (h' G + h G'))``. Where ``I + h G`` is
     singular the point's values are not finite (the other points are unaffected).
     """
-    kernel = _log_f_kernel() if hs.ndim == 1 else _log_f_columns_kernel()
+    kernel = _log_f_kernel()
     P, r = G.shape[0], G.shape[1]
-    if kernel is not None:
+    if kernel is not None:  # the loop takes one h per column: a scalar h is repeated
         logf = np.empty(P, dtype=complex)
         g = np.empty(P, dtype=complex)
-        kernel(
-            np.ascontiguousarray(G), np.ascontiguousarray(Gp),
-            np.ascontiguousarray(hs, dtype=complex), np.ascontiguousarray(hp, dtype=complex),
-            logf, g,
-        )  # fmt: skip
+        hs_c, hp_c = (
+            np.ascontiguousarray(np.broadcast_to(np.reshape(x, (P, -1)), (P, r)), dtype=complex)
+            for x in (hs, hp)
+        )
+        kernel(np.ascontiguousarray(G), np.ascontiguousarray(Gp), hs_c, hp_c, logf, g)
         return logf, g
     if hs.ndim == 2:  # one h per device column (device groups): rows of G scaled
         hsx, hpx = hs[:, :, None], hp[:, :, None]

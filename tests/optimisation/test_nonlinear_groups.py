@@ -11,12 +11,12 @@ it (not the exports' speed fit), and the step test's linearity.
 from __future__ import annotations
 
 import json
-import re
 import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
+from optimisation.test_nonlinear_check import _fast
 from support import ROOT, invoke
 
 from lmopt.config import load_config
@@ -26,23 +26,6 @@ from lmopt.dynamics.statespace import physical_poles
 from lmopt.io.results import read_results
 from lmopt.model.setup import prepare
 from lmopt.railway.vehicle import build_vehicle
-
-FAST = """
-  comfort: {track_length_m: 300, seed: 5}
-  critical_speed: {stop_m_s: 50, step_m_s: 4, disturbance_m: 0.006,
-    settle_s: 6, step_s: 4, window_s: 1, amplitude_tol_m: 2.0e-4}
-  step_test: {forces_n: [1.0e4, 1.0e5], wheelset: 1, output: carbody_y,
-    speed_m_s: 40, duration_s: 8}
-"""
-
-
-def _fast(cfg: Path) -> None:
-    """The check's track, speed steps and step test shortened (as in test_nonlinear_check)."""
-    text = cfg.read_text()
-    new = re.sub(r"\n  comfort: .*?duration_s: 12}\n", "\n" + FAST.strip("\n") + "\n", text,
-                 flags=re.S)  # fmt: skip
-    assert new != text
-    cfg.write_text(new)
 
 
 def _edit(path: Path, old: str, new: str) -> None:
@@ -59,7 +42,8 @@ def codesign_checked(tmp_path_factory) -> tuple[Path, Path, dict]:
     shutil.copytree(ROOT / "configs", d)
     cfg = d / "vehicle.yaml"
     _edit(cfg, "networks: [L1, L2, L3, L4, L5, L6]", "networks: [L1, L2]")
-    _fast(cfg)
+    _edit(cfg, "pareto_points: 5", "pareto_points: 0")
+    _fast(cfg)  # the check's track, speed steps and step test shortened
     r = invoke("optimise", cfg, "--quick", "-o", d.parent / "out")
     assert r.exit_code in (0, 1), r.output
     h5 = d.parent / "out" / "vehicle.h5"
