@@ -17,13 +17,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from lmopt.examples.nonlinear_section import nonlinear_section
 from lmopt.examples.secondary import (
     BUMP_STOP_CLEARANCE_M,
     CURVING_ACCELERATION,
     SECONDARY_SPEEDS,
     SECONDARY_STABILITY_SPEEDS,
 )
-from lmopt.examples.nonlinear_section import nonlinear_section
 from lmopt.examples.vehicle_exports import export_filename, write_codesign_exports
 from lmopt.railway.vehicle import VehicleParameters
 
