@@ -2,7 +2,7 @@
 
 A run is a set of independent :class:`Task` objects (one network, with its
 Pareto sweep, of one prepared setup) and a :data:`TaskFunction` that runs one of
-them on the setup (the run passes :func:`lmopt.optimisation.run.network_task`;
+them on the setup (the run passes :func:`lmopt.optimisation.network_run.network_task`;
 this module knows nothing of searches). They go to a :class:`Backend`:
 
 * :class:`InlineBackend`: in this process, one after the other (``jobs = 1``);

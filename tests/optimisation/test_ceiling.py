@@ -1,7 +1,7 @@
 """The ceiling on the paper's two-mass system: no network of equal or lower order beats it.
 
 Independent checks: each L network is optimised by ``lmopt optimise``'s own search
-(:func:`lmopt.optimisation.run.optimise_network`); the ceiling runs without the networks as
+(:func:`lmopt.optimisation.network_run.optimise_network`); the ceiling runs without the networks as
 warm starts (only from the optimum of the order below), so its own search found it. The
 ceiling's RMS is recomputed by integrating ``|H(jw)|^2`` of the hand-written two-mass
 model (``tests/twomass.py``) over frequency, and its Bott-Duffin realisation is evaluated
@@ -21,7 +21,7 @@ from lmopt.devices.networks import Network
 from lmopt.devices.synthesis import realise
 from lmopt.model.setup import prepare
 from lmopt.optimisation.ceiling import ceilings as run_ceilings
-from lmopt.optimisation.run import optimise_network
+from lmopt.optimisation.network_run import optimise_network
 from lmopt.optimisation.term_builder import make_evaluator
 
 

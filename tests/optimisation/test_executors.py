@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 import lmopt
+from lmopt.optimisation import network_run
 from lmopt.optimisation import run as run_mod
 from lmopt.optimisation.executors import Backend, Task, TaskFailure, run_task, run_tasks
 
@@ -107,14 +108,14 @@ def test_tasks_with_missing_or_circular_needs_are_refused():
 
 
 def test_a_task_that_raises_is_recorded_failed_and_the_others_go_on(tmp_path, monkeypatch):
-    real = run_mod.optimise_network
+    real = network_run.optimise_network
 
     def flaky(setup, net, **kw):
         if net.name == "L2":
             raise ZeroDivisionError("simulated bug in L2")
         return real(setup, net, **kw)
 
-    monkeypatch.setattr(run_mod, "optimise_network", flaky)
+    monkeypatch.setattr(network_run, "optimise_network", flaky)
     cfg = lmopt.load_config(ROOT / "configs" / "two_mass.yaml")
     with ThreadPoolExecutor(2) as pool:  # any concurrent.futures executor
         res = lmopt.optimise(cfg, tmp_path, quick=True, executor=pool)

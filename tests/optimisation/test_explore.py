@@ -106,7 +106,7 @@ def test_the_warm_start_never_loses_the_simpler_optimum(tmp_path):
 
 
 def test_the_warm_start_rescues_a_starved_search(tmp_path):
-    from lmopt.optimisation.run import optimise_network
+    from lmopt.optimisation.network_run import optimise_network
     from lmopt.optimisation.term_builder import element_plan
     from lmopt.optimisation.warmstart import dependencies, warm_starts
 

@@ -43,7 +43,7 @@ def _dense_least_damped(setup, point, adm) -> complex:
 
 @pytest.mark.slow
 def test_large_model_results_against_dense_and_direct(large):
-    import lmopt.optimisation.run as run
+    import lmopt.optimisation.network_run as run
     from lmopt.optimisation.spectrum import output_spectrum
     from lmopt.optimisation.speed_exports import speed_exports
 
@@ -79,8 +79,8 @@ def test_large_model_results_against_dense_and_direct(large):
 @pytest.mark.slow
 def test_baseline_reports_once_per_setup(large, monkeypatch):
     """The second network reuses the baseline's poles, response, spectrum and speeds."""
+    import lmopt.optimisation.network_run as run
     import lmopt.optimisation.reported as reported
-    import lmopt.optimisation.run as run
 
     setup = large
     r1 = run.optimise_network(setup, setup.networks[0], quick=True)

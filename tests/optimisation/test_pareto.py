@@ -131,7 +131,7 @@ def test_each_weight_is_a_task_with_the_sequential_sweeps_results(tmp_path):
 
 
 def test_a_failed_weight_fails_its_network_only(tmp_path, monkeypatch):
-    import lmopt.optimisation.run as run  # its task function runs each weight
+    import lmopt.optimisation.network_run as run  # its task function runs each weight
 
     real = run.pareto_point
 

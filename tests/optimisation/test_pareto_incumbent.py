@@ -18,7 +18,7 @@ import scipy.linalg
 import yaml
 from click.testing import CliRunner
 
-import lmopt.optimisation.run as run
+import lmopt.optimisation.network_run as run
 from lmopt.cli.main import main
 from lmopt.config import load_config
 from lmopt.io.results import StageResult, read_results

@@ -93,7 +93,7 @@ def test_the_grid_bounds_the_resonance_peak_from_below():
 
 
 def test_a_quick_search_stores_the_peak_gain_and_its_response():
-    import lmopt.optimisation.run as run
+    import lmopt.optimisation.network_run as run
     from lmopt.model.setup import prepare
 
     setup = prepare(_config(_cost(["x1"], ["Fs1"])))
