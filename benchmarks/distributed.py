@@ -216,7 +216,8 @@ def write_cost(sizes: list[int]) -> dict:
 def compare_parts(path: Path) -> tuple[float, float]:
     """``lmopt compare``'s own work in this process: (summary read s, ranking and table s)."""
     from lmopt.io.results import read_results
-    from lmopt.optimisation.ranking import format_ranking, rank_records
+    from lmopt.optimisation.ranking import rank_records
+    from lmopt.optimisation.ranking_format import format_ranking
 
     t0 = time.perf_counter()
     loaded = read_results(path, summary=True)

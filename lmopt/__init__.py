@@ -36,7 +36,8 @@ from lmopt.devices.networks import Network
 from lmopt.errors import InputError
 from lmopt.io.results import ResultsFile, read_results
 from lmopt.optimisation.nonlinear_run import NonlinearRun, run_nonlinear_check
-from lmopt.optimisation.ranking import format_ranking, rank_records
+from lmopt.optimisation.ranking import rank_records
+from lmopt.optimisation.ranking_format import format_ranking
 
 __all__ = [
     "Admittance",

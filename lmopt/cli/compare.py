@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from lmopt.cli.options import EXIT_HELP, handle_errors, report_damage, salvage_option
-from lmopt.optimisation.ranking import FORMATS
+from lmopt.optimisation.ranking_format import FORMATS
 
 
 @click.command(epilog=EXIT_HELP)
@@ -75,13 +75,8 @@ def compare(
     from lmopt.formatting import json_safe
     from lmopt.io.results import read_results
     from lmopt.optimisation.complexity import complexity_report
-    from lmopt.optimisation.ranking import (
-        format_fronts,
-        format_ranking,
-        rank_records,
-        split_columns,
-        top_records,
-    )
+    from lmopt.optimisation.ranking import rank_records, top_records
+    from lmopt.optimisation.ranking_format import format_fronts, format_ranking, split_columns
     from lmopt.optimisation.recommendation import recommendation_text, recommendations
 
     loaded = [read_results(f, summary=True, salvage=salvage) for f in files]

@@ -101,12 +101,12 @@ network's section) and the baseline's critical speed (in the recommendation)."""
 def _ranking_table(results_list: list[Any]) -> str:
     """Per file: the recommendation, the ranking (columns chosen to fit the page, long
     cells wrapped), the flags' advice and the ceiling when stored."""
-    from lmopt.optimisation.ranking import (
+    from lmopt.optimisation.ranking import rank_records
+    from lmopt.optimisation.ranking_format import (
         _columns,
         _group_title,
         _groups,
         available_columns,
-        rank_records,
     )
     from lmopt.optimisation.recommendation import recommendations
 

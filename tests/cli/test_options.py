@@ -12,7 +12,7 @@ from lmopt.dynamics.location import DECOMPOSITIONS
 from lmopt.examples.writers import EXAMPLES
 from lmopt.io.export import FORMATS as EXPORT_FORMATS
 from lmopt.model.locate import LOCATE_MATRIX
-from lmopt.optimisation.ranking import FORMATS as RANKING_FORMATS
+from lmopt.optimisation.ranking_format import FORMATS as RANKING_FORMATS
 
 SHARED = ("--json", "--quick", "--overwrite", "--output", "--output-dir")
 

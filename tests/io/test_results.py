@@ -18,8 +18,9 @@ from lmopt.errors import InputError
 from lmopt.io import results, results_store
 from lmopt.io.results import NetworkResult, ResultsFile, StageResult, read_results
 from lmopt.io.results_store import create_results_file, open_for_resume, write_network
-from lmopt.optimisation import ranking
-from lmopt.optimisation.ranking import format_ranking, rank_records
+from lmopt.optimisation import ranking_format as ranking
+from lmopt.optimisation.ranking import rank_records
+from lmopt.optimisation.ranking_format import format_ranking
 
 SHA = "a" * 64
 VERSIONS = {"numpy": "2.0.0", "scipy": "1.14.0", "nlopt": "2.7.1", "h5py": "3.16.0"}

@@ -27,7 +27,8 @@ from lmopt.io.results import read_results
 from lmopt.io.results_store import ResultsWriter, create_results_file, write_network
 from lmopt.io.results_summary import SUMMARY_ATTR, SUMMARY_INDEX, decode_summary, encode_summary
 from lmopt.optimisation.flags import TIE_RTOL
-from lmopt.optimisation.ranking import _TIE_NAMES, _tied, format_ranking, rank_records
+from lmopt.optimisation.ranking import _TIE_NAMES, _tied, rank_records
+from lmopt.optimisation.ranking_format import format_ranking
 
 EXTRAS = {
     "f64_2d": np.array([[1.0, np.nan], [np.inf, -np.inf]]),

@@ -21,7 +21,8 @@ from lmopt.optimisation.flags import (
     reduces_to_flag,
     worse_than_baseline_flag,
 )
-from lmopt.optimisation.ranking import format_ranking, rank_records
+from lmopt.optimisation.ranking import rank_records
+from lmopt.optimisation.ranking_format import format_ranking
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "configs" / "two_mass.yaml"
@@ -207,7 +208,7 @@ def test_ties_share_a_rank_and_are_flagged():
 
 
 def test_columns_split_at_top_level_commas():
-    from lmopt.optimisation.ranking import split_columns
+    from lmopt.optimisation.ranking_format import split_columns
 
     assert split_columns("rank, report:track_wear(gamma_x1,gamma_y1),flags") == [
         "rank",
