@@ -27,9 +27,9 @@ the group). Written by ``lmopt ceiling``, read by :func:`read_ceilings`.
     ``held_cost`` (that design's cost) and ``held_values`` (JSON text: the held groups'
     element values, qualified names, SI units).
 
-Writing copies the file to a safe temporary file (:func:`lmopt.io.results_store.safe_temporary`),
+Writing copies the file to a safe temporary file (:func:`lmopt.io.safe_files.safe_temporary`),
 writes the group into the copy and renames it over the original; ``lmopt ceiling`` holds
-the results file's lock (:class:`lmopt.io.results_store.ResultsLock`) meanwhile. The
+the results file's lock (:class:`lmopt.io.results_lock.ResultsLock`) meanwhile. The
 group ``/ceiling`` carries a manifest of checksums over its tree (:mod:`lmopt.io.integrity`).
 """
 
@@ -44,7 +44,7 @@ import numpy as np
 
 from lmopt.io import integrity
 from lmopt.io.results_format import open_results, to_str
-from lmopt.io.results_store import written_from_memory
+from lmopt.io.safe_files import written_from_memory
 
 __all__ = ["CeilingRecord", "read_ceilings", "read_group_ceilings", "write_ceiling"]
 

@@ -42,7 +42,7 @@ from lmopt.devices.realisation import EQUATIONS, INPUT, OUTPUT, realise_admittan
 from lmopt.errors import InputError
 from lmopt.io.group_export import design_record, write_group_export
 from lmopt.io.group_results import is_group_result
-from lmopt.io.results_store import safe_temporary
+from lmopt.io.safe_files import safe_temporary
 
 __all__ = [
     "EXPORT_FORMATS",

@@ -1,7 +1,7 @@
 """Checksums of results files: one over the whole file, one per dataset and attribute.
 
 Every results file and part file is written whole from memory
-(:func:`lmopt.io.results_store.written_from_memory`), and readers verify what it holds:
+(:func:`lmopt.io.safe_files.written_from_memory`), and readers verify what it holds:
 
 The file
     Its first :data:`HEADER_SIZE` bytes are an HDF5 *user block* (HDF5, h5py and

@@ -32,7 +32,7 @@ the group). A new check replaces the whole group.
     ===========================  =================================================
 
 Writing copies the file into memory, writes the group and renames the copy over the
-original (:func:`lmopt.io.results_store.written_from_memory`): an interruption leaves the
+original (:func:`lmopt.io.safe_files.written_from_memory`): an interruption leaves the
 file as it was.
 
 Checksums: the file's CRC-32 (its header) covers every byte, ``/nonlinear`` included, and
@@ -56,7 +56,7 @@ import numpy as np
 from lmopt.formatting import json_safe
 from lmopt.io import integrity
 from lmopt.io.results_format import open_results, to_str
-from lmopt.io.results_store import written_from_memory
+from lmopt.io.safe_files import written_from_memory
 
 __all__ = ["read_nonlinear", "write_nonlinear"]
 

@@ -1,4 +1,7 @@
-"""Writing results files: safe temporary files, the run lock, per-network part files, the merge.
+"""Writing results files: the file, per-network part files, the merge.
+
+Safe temporary files are :mod:`lmopt.io.safe_files`, the run lock
+:mod:`lmopt.io.results_lock` (both re-exported here).
 
 The layout of a results file is documented in :mod:`lmopt.io.results`; this module
 writes it. Three promises hold at every instant, whatever kills the writer:
@@ -49,15 +52,10 @@ from __future__ import annotations
 
 import contextlib
 import datetime
-import errno
 import hashlib
 import importlib.metadata
-import json
 import os
-import socket
 import stat
-import tempfile
-from collections.abc import Iterator
 from typing import Any
 
 import h5py
@@ -80,6 +78,7 @@ from lmopt.io.results_format import (
     open_results,
     parts_folder,
 )
+from lmopt.io.results_lock import ResultsLock, lock_path
 from lmopt.io.results_summary import (
     SUMMARY_ATTR,
     SUMMARY_INDEX,
@@ -87,11 +86,14 @@ from lmopt.io.results_summary import (
     summary_text,
     write_index,
 )
-
-try:  # POSIX; elsewhere the lock is advisory only through the lock file's content
-    import fcntl
-except ImportError:  # pragma: no cover - Windows
-    fcntl = None  # type: ignore[assignment]
+from lmopt.io.safe_files import (
+    TMP_SUFFIX,
+    fsync_dir,
+    remove_file,
+    remove_stale_temporaries,
+    safe_temporary,
+    written_from_memory,
+)
 
 __all__ = [
     "ResultsLock",
@@ -107,277 +109,6 @@ __all__ = [
 
 _VERSION_KEYS = ("numpy", "scipy", "nlopt", "h5py")
 _STR = h5py.string_dtype("utf-8")
-_TMP_SUFFIX = ".lmopt-tmp"
-
-
-# ----------------------------------------------------------------------------- safe files
-
-
-def _fsync_fd(fd: int) -> None:
-    with contextlib.suppress(OSError):
-        os.fsync(fd)
-
-
-def _fsync_dir(folder: str) -> None:
-    """Make a rename durable (POSIX); ignored where folders cannot be opened."""
-    try:
-        fd = os.open(folder or ".", os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
-    except OSError:
-        return
-    try:
-        _fsync_fd(fd)
-    finally:
-        os.close(fd)
-
-
-def _remove(path: str) -> None:
-    with contextlib.suppress(OSError):
-        os.unlink(path)
-
-
-@contextlib.contextmanager
-def safe_temporary(target: str) -> Iterator[tuple[str, int]]:
-    """A new, empty temporary file next to ``target``: ``(path, fd)``, removed on error.
-
-    The name is random (``.<target name>.<random>.lmopt-tmp``), created exclusively
-    (``O_CREAT | O_EXCL``, so never through an existing file or symbolic link),
-    with the permissions open() gives (0666 less the umask), in ``target``'s folder (so the
-    final ``os.replace`` is a rename within one file system). The caller renames it onto
-    ``target`` or it is removed when the block raises.
-    """
-    folder = os.path.dirname(os.path.abspath(target))
-    fd, tmp = tempfile.mkstemp(
-        prefix=f".{os.path.basename(target)}.", suffix=_TMP_SUFFIX, dir=folder
-    )
-    try:
-        mask = os.umask(0o022)  # read and restored at once: a file as open() would create it
-        os.umask(mask)
-        os.fchmod(fd, 0o666 & ~mask)
-        yield tmp, fd
-    except BaseException:
-        _remove(tmp)
-        raise
-    finally:
-        with contextlib.suppress(OSError):
-            os.close(fd)
-
-
-@contextlib.contextmanager
-def written_from_memory(target: str, source: str | None = None) -> Iterator[h5py.File]:
-    """An HDF5 file built in memory and written onto ``target`` at the end of the block.
-
-    HDF5 never writes to the disk itself: the file lives in HDF5's in-memory (core)
-    driver, a copy of ``source`` when given (opened read and write, the original left
-    unchanged), else empty. When the block ends without an exception its image is
-    written to a :func:`safe_temporary` beside ``target`` with plain ``os.write``,
-    synced and renamed onto ``target``; when the block raises, nothing is written. A
-    full or read-only disk is therefore an ``OSError`` of that write, the rename or the
-    sync, with no HDF5 handle left on a file whose write failed (such a handle crashes
-    the interpreter at exit, status -11, after the error is reported).
-
-    Memory: the file and its image at once (benchmarks/README.md has the figures).
-
-    Checksums (:mod:`lmopt.io.integrity`): the root's attributes and ``/config`` are
-    stamped before the image is taken, and the file on the disk is a 512-byte header
-    holding the image's CRC-32 (an HDF5 user block) followed by the image. A ``source``
-    that fails its own checksum is refused (``InputError``), never copied.
-    """
-    kind = "r+" if source is not None else "w"
-    if source is not None:
-        _require_intact(source)  # a copy would carry the damage under a new checksum
-    name = source if source is not None else f"{target}.{os.urandom(8).hex()}.in-memory"
-    f = h5py.File(name, kind, driver="core", backing_store=False, locking=False)
-    try:
-        yield f
-        integrity.stamp(f, root=True)  # the root's attributes and /config
-        f.flush()  # the image is complete only after a flush
-        image = memoryview(f.id.get_file_image())  # without a user block, wherever read from
-    finally:
-        f.close()
-    header = integrity.file_header(image)  # the file's checksum, in its HDF5 user block
-    with safe_temporary(target) as (tmp, fd):
-        for data in (memoryview(header), image):
-            while data:
-                data = data[os.write(fd, data) :]
-        _publish(tmp, fd, target)
-
-
-def _require_intact(path: str) -> None:
-    """Refuse to copy a file that fails its checksum (an older lmopt's file passes)."""
-    check = integrity.check_file(path)
-    if check.status == "damaged":
-        raise InputError(
-            f"the results file is damaged ({check.problem}); it was left unchanged. "
-            "`lmopt compare --salvage` names the damage and reads the intact networks",
-            file=path,
-        )
-
-
-def _publish(tmp: str, fd: int, target: str) -> None:
-    """Sync ``tmp``, rename it onto ``target`` (a link there is replaced, not followed)."""
-    os.fsync(fd)
-    os.replace(tmp, target)
-    _fsync_dir(os.path.dirname(os.path.abspath(target)))
-
-
-def remove_stale_temporaries(path: str | os.PathLike[str]) -> list[str]:
-    """Delete the temporary files a killed writer of ``path`` left; returns their paths.
-
-    Only this results file's own temporaries are touched: regular files named
-    ``.<name>.h5.<random>.lmopt-tmp`` beside it (:func:`safe_temporary`) and
-    ``.<part>.h5.<random>.lmopt-tmp`` in its part folder. The caller holds the
-    results file's :class:`ResultsLock`, so no live writer owns them.
-    """
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    prefix = f".{os.path.basename(path)}."
-    removed = []
-    places = [(folder, prefix)]
-    parts = parts_folder(path)
-    if os.path.isdir(parts) and not os.path.islink(parts):
-        places.append((parts, "."))
-    for where, start in places:
-        try:
-            entries = os.listdir(where)
-        except OSError:
-            continue
-        for entry in entries:
-            if not (entry.startswith(start) and entry.endswith(_TMP_SUFFIX)):
-                continue
-            full = os.path.join(where, entry)
-            try:
-                if not stat.S_ISREG(os.lstat(full).st_mode):
-                    continue  # a link or a folder of that name is not lmopt's temporary
-                os.unlink(full)
-            except OSError:
-                continue
-            removed.append(full)
-    if removed and len(places) > 1:
-        with contextlib.suppress(OSError):
-            os.rmdir(parts)  # only when empty: nothing else was there
-    return removed
-
-
-# ----------------------------------------------------------------------------- the lock
-
-
-def lock_path(path: str | os.PathLike[str]) -> str:
-    """The lock file of a results file: ``<path>.lock``."""
-    return os.fspath(path) + ".lock"
-
-
-class ResultsLock:
-    """An exclusive lock on a results file for a whole run (``<path>.lock``, ``flock``).
-
-    The lock file holds who took it (JSON: ``pid``, ``host``, ``started_utc``,
-    ``command_line``), so a second writer's error names the run holding it. The
-    kernel releases the lock when the holder dies, however it dies; a stale lock
-    file is simply taken over. The file is opened without following a link.
-
-    Parameters
-    ----------
-    path:
-        The results file.
-    command_line:
-        Recorded in the lock file.
-
-    Raises
-    ------
-    InputError
-        Another run holds the lock, or the lock file cannot be created (e.g. a
-        read-only folder; exit 2 before anything is written).
-    """
-
-    def __init__(self, path: str | os.PathLike[str], command_line: str = "") -> None:
-        self.path = os.fspath(path)
-        self.lock_file = lock_path(path)
-        self._fd: int | None = None
-        self._acquire(command_line)
-
-    def _acquire(self, command_line: str) -> None:
-        flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
-        for _attempt in range(20):
-            try:
-                fd = os.open(self.lock_file, flags, 0o644)
-            except OSError as exc:
-                what = "is a symbolic link" if exc.errno == errno.ELOOP else f"({exc.strerror})"
-                raise InputError(
-                    f"cannot create the lock file {self.lock_file} {what}; expected a writable "
-                    "output folder where lmopt may create <name>.h5.lock",
-                    file=self.path,
-                    key="--output-dir",
-                ) from exc
-            try:
-                if fcntl is not None:
-                    try:
-                        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                    except BlockingIOError:
-                        holder = _describe_holder(fd)
-                        raise InputError(
-                            f"another lmopt run ({holder}) is writing this results file; "
-                            "wait for it to finish, or write to another --output-dir "
-                            "(`lmopt compare` can read the file meanwhile)",
-                            file=self.path,
-                        ) from None
-                    except OSError as exc:
-                        if exc.errno not in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS):
-                            raise
-                        # a file system without locks: the content still names the run
-                # the holder before us may have removed the file after we opened it
-                try:
-                    same = os.path.samestat(os.fstat(fd), os.lstat(self.lock_file))
-                except FileNotFoundError:
-                    same = False
-                if not same:
-                    os.close(fd)
-                    continue
-                info = {
-                    "pid": os.getpid(),
-                    "host": socket.gethostname(),
-                    "started_utc": datetime.datetime.now(datetime.UTC).isoformat(
-                        timespec="seconds"
-                    ),
-                    "command_line": command_line,
-                }
-                os.ftruncate(fd, 0)
-                os.pwrite(fd, (json.dumps(info) + "\n").encode("utf-8"), 0)
-                self._fd = fd
-                return
-            except BaseException:
-                with contextlib.suppress(OSError):
-                    os.close(fd)
-                raise
-        raise InputError("could not take the lock file (it keeps changing)", file=self.lock_file)
-
-    def release(self) -> None:
-        """Remove the lock file and release the lock (idempotent)."""
-        if self._fd is None:
-            return
-        fd, self._fd = self._fd, None
-        with contextlib.suppress(OSError):
-            if os.path.samestat(os.fstat(fd), os.lstat(self.lock_file)):
-                os.unlink(self.lock_file)
-        os.close(fd)
-
-    def __enter__(self) -> ResultsLock:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.release()
-
-
-def _describe_holder(fd: int) -> str:
-    try:
-        info = json.loads(os.pread(fd, 4096, 0).decode("utf-8") or "{}")
-    except (OSError, ValueError):
-        info = {}
-    if not info:
-        return "holder unknown"
-    cmd = str(info.get("command_line", ""))[:200]
-    return (
-        f"pid {info.get('pid', '?')} on host {info.get('host', '?')}, started "
-        f"{info.get('started_utc', '?')}" + (f", `{cmd}`" if cmd else "")
-    )
 
 
 # ----------------------------------------------------------------------------- creating
@@ -748,11 +479,11 @@ def _drop_parts(path: str) -> None:
     if not stat.S_ISDIR(st.st_mode):
         return
     for entry in os.listdir(folder):
-        if entry.endswith(".h5") or entry.endswith(_TMP_SUFFIX):
-            _remove(os.path.join(folder, entry))
+        if entry.endswith(".h5") or entry.endswith(TMP_SUFFIX):
+            remove_file(os.path.join(folder, entry))
     with contextlib.suppress(OSError):
         os.rmdir(folder)
-    _fsync_dir(os.path.dirname(os.path.abspath(path)))
+    fsync_dir(os.path.dirname(os.path.abspath(path)))
 
 
 class ResultsWriter:

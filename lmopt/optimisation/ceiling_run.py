@@ -33,7 +33,7 @@ from lmopt.io.ceiling_results import (
     write_ceiling,
 )
 from lmopt.io.output_folder import check_not_a_file
-from lmopt.io.results_store import ResultsLock
+from lmopt.io.results_lock import ResultsLock
 from lmopt.model.setup import Setup, prepare
 from lmopt.optimisation.ceiling import CeilingResult, HeldGroups, ceilings, static_stiffness
 from lmopt.optimisation.group_ceiling import (

@@ -24,7 +24,7 @@ from lmopt.config import Config, load_config
 from lmopt.errors import InputError
 from lmopt.io import results as res
 from lmopt.io.nonlinear_results import write_nonlinear
-from lmopt.io.results_store import ResultsLock
+from lmopt.io.results_lock import ResultsLock
 from lmopt.model.setup import prepare
 from lmopt.optimisation.nonlinear_check import (
     DesignCheck,

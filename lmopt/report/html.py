@@ -542,7 +542,7 @@ def write_report(results_list: list[Any], path: str | os.PathLike[str], **kw: An
     """Write :func:`build_report` to ``path`` (through a temporary file and a rename)."""
     text = build_report(results_list, **kw)
     path = os.fspath(path)
-    from lmopt.io.results_store import safe_temporary
+    from lmopt.io.safe_files import safe_temporary
 
     with safe_temporary(path) as (tmp, fd):  # a random name, never through a link
         with os.fdopen(os.dup(fd), "w", encoding="utf-8") as fh:

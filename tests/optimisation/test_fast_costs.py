@@ -108,7 +108,7 @@ def test_evaluator_fast_stability_equals_dense_on_a_flexible_vehicle():
 @pytest.mark.slow
 def test_stored_poles_are_all_physical_poles_even_with_fast_stability(monkeypatch):
     """Large models use the fast stability check; the stored poles must still be complete."""
-    import lmopt.optimisation.run as oj
+    import lmopt.optimisation.network_run as oj
     import lmopt.optimisation.term_builder as terms
     from lmopt.dynamics.statespace import physical_poles
 
