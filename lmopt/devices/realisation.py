@@ -24,6 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import matrix_balance
 
+from lmopt.devices.polynomials import format_polynomial
+
 __all__ = ["DeviceRealisation", "realise_admittance"]
 
 INPUT = "relative velocity across the device, v = xdot_1 - xdot_2 (m/s)"
@@ -63,6 +65,24 @@ class DeviceRealisation:
     def n_states(self) -> int:
         """Number of states ``q``."""
         return int(self.A.shape[0])
+
+    def record(self) -> dict:
+        """The exported form of the device (``lmopt export``): ``num``, ``den``, the
+        admittance as text, ``A`` .. ``E`` and the meaning of input, output and equations."""
+        return {
+            "num": self.num,
+            "den": self.den,
+            "admittance": f"Y(s) = ({format_polynomial(self.num)}) / "
+            f"({format_polynomial(self.den)}) [Ns/m]",
+            "A": self.A,
+            "B": self.B,
+            "C": self.C,
+            "D": self.D,
+            "E": float(self.E),
+            "input": INPUT,
+            "output": OUTPUT,
+            "equations": EQUATIONS,
+        }
 
     def frequency_response(self, f_hz: np.ndarray) -> np.ndarray:
         """``C (j w I - A)^-1 B + D + E j w`` at ``f_hz`` (Hz), Ns/m, shape ``(n_freq,)``."""

@@ -470,16 +470,7 @@ class FrequencyPrecompute:
             return self.transfer_columns(Y)
         Yb = np.broadcast_to(np.asarray(Y, dtype=complex), self.s.shape)
         Zd, HE = self.blocks.solve(self.s * (Yb - self.Y_ref_poly))
-        plan = self.blocks.plan
-        H = np.empty((self.n_f, len(plan), self.m), dtype=complex)
-        for j, p in enumerate(plan):
-            if p.kind in DOF_KINDS:
-                H[:, j] = HE[:, p.row]
-            elif p.kind == "device_deflection":
-                H[:, j] = Zd[:, p.row]
-            else:
-                H[:, j] = (self.s * Yb)[:, None] * Zd[:, p.row]
-        return H
+        return self._outputs(Zd, HE, self.s * Yb)
 
     def transfer_columns(self, Y: np.ndarray) -> np.ndarray:
         """:meth:`transfer` with one admittance per device column, ``Y`` (n_f, r) in Ns/m
@@ -490,6 +481,12 @@ class FrequencyPrecompute:
         if Yc.shape != (self.n_f, self.r):
             raise ValueError(f"Y must be (n_f, r) = {(self.n_f, self.r)}, got {Yc.shape}")
         Zd, HE = self.blocks.solve_columns(self.s[:, None] * (Yc - self.Y_ref_poly[:, None]))
+        return self._outputs(Zd, HE, self.s[:, None] * Yc)
+
+    def _outputs(self, Zd: np.ndarray, HE: np.ndarray, sY: np.ndarray) -> np.ndarray:
+        """The declared outputs (n_f, n_out, m) from the solve's device deflections ``Zd``
+        and DOF responses ``HE``; a device force is ``s Y`` times its deflection, ``sY``
+        (n_f,) for one admittance on every device or (n_f, r) one per column."""
         plan = self.blocks.plan
         H = np.empty((self.n_f, len(plan), self.m), dtype=complex)
         for j, p in enumerate(plan):
@@ -498,7 +495,8 @@ class FrequencyPrecompute:
             elif p.kind == "device_deflection":
                 H[:, j] = Zd[:, p.row]
             else:
-                H[:, j] = (self.s * Yc[:, p.row])[:, None] * Zd[:, p.row]
+                force = sY if sY.ndim == 1 else sY[:, p.row]
+                H[:, j] = force[:, None] * Zd[:, p.row]
         return H
 
     def mean_square(

@@ -37,8 +37,7 @@ import numpy as np
 import yaml
 
 from lmopt.devices.admittance import Admittance
-from lmopt.devices.polynomials import format_polynomial
-from lmopt.devices.realisation import EQUATIONS, INPUT, OUTPUT, realise_admittance
+from lmopt.devices.realisation import realise_admittance
 from lmopt.errors import InputError
 from lmopt.io.group_export import design_record, write_group_export
 from lmopt.io.group_results import is_group_result
@@ -130,18 +129,7 @@ def device_record(results: Any, network: str) -> dict[str, Any]:
         "element_names": [str(n) for n in net.element_names],
         "element_values": np.asarray(net.best_values, dtype=float),
         "element_units": [str(u) for u in net.units],
-        "num": real.num,
-        "den": real.den,
-        "admittance": f"Y(s) = ({format_polynomial(real.num)}) / ({format_polynomial(real.den)})"
-        " [Ns/m]",
-        "A": real.A,
-        "B": real.B,
-        "C": real.C,
-        "D": real.D,
-        "E": float(real.E),
-        "input": INPUT,
-        "output": OUTPUT,
-        "equations": EQUATIONS,
+        **real.record(),
         "cost": float(net.best_cost),
         "cost_unit": net.cost_unit,
         "cost_name": net.cost_name,

@@ -26,8 +26,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from lmopt.devices.polynomials import format_polynomial
-from lmopt.devices.realisation import EQUATIONS, INPUT, OUTPUT, realise_admittance
+from lmopt.devices.realisation import realise_admittance
 from lmopt.io.group_results import group_admittances
 
 
@@ -53,18 +52,7 @@ def group_records(net: Any) -> list[dict[str, Any]]:
                 "element_units": [str(net.units[i]) for i in idx],
                 "lower": [float(net.lower[i]) for i in idx],
                 "upper": [float(net.upper[i]) for i in idx],
-                "num": real.num,
-                "den": real.den,
-                "admittance": f"Y(s) = ({format_polynomial(real.num)}) / "
-                f"({format_polynomial(real.den)}) [Ns/m]",
-                "A": real.A,
-                "B": real.B,
-                "C": real.C,
-                "D": real.D,
-                "E": float(real.E),
-                "input": INPUT,
-                "output": OUTPUT,
-                "equations": EQUATIONS,
+                **real.record(),
             }
         )
     return out
